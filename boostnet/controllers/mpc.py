@@ -1,0 +1,87 @@
+"""Finite-control-set MPC of the boost converter by enumeration of all 2^N switch sequences.
+
+Prediction uses the controller's own model (``ControlContext.maps``: the exact one-period maps
+of each switch state at the measured load and input voltage), with the predicted inductor
+current clamped at zero in place of the diode's discontinuous mode.
+
+Costs:
+* ``paper_literal`` - eq. (6) read as the text says, J = sum_j (Vref - v(k+j))^2. It never
+  boosts: turning the switch on lowers v(k+1) (non-minimum phase), so the optimum is always OFF.
+* ``current_reference`` - J = sum_j (i_ref - i(k+j))^2 with
+  i_ref = clip(K (Vref - v) + b, 0, I_max) from the (predicted) voltage one step earlier;
+  b = ``i_bias_a``, or the load feed-forward v^2 g / Vin (input current of a lossless
+  converter at that load) when ``load_feedforward`` is set.
+Ties go to switch OFF.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..errors import ConfigError
+from .base import ControlContext, Controller
+
+COSTS = ("current_reference", "paper_literal")
+
+
+class MPC(Controller):
+    name = "mpc"
+    pwm = False
+
+    def __init__(self, horizon: int = 1, cost: str = "current_reference", k_a_per_v: float = 10.0,
+                 i_bias_a: float = 6.5, i_max_a: float = 40.0, load_feedforward: bool = False):
+        if not isinstance(horizon, int) or isinstance(horizon, bool) or not 1 <= horizon <= 10:
+            raise ConfigError("expert.horizon", horizon, "an integer in 1..10 (2^N sequences are enumerated)")
+        if cost not in COSTS:
+            raise ConfigError("expert.cost", cost, f"one of {list(COSTS)}")
+        if not k_a_per_v > 0:
+            raise ConfigError("expert.k_a_per_v", k_a_per_v, "a number > 0")
+        if not i_max_a > 0:
+            raise ConfigError("expert.i_max_a", i_max_a, "a number > 0")
+        self.horizon, self.cost = horizon, cost
+        self.k_a_per_v, self.i_bias_a, self.i_max_a = float(k_a_per_v), float(i_bias_a), float(i_max_a)
+        self.load_feedforward = bool(load_feedforward)
+
+    def _i_ref(self, v, vref, ctx):
+        bias = v * v * ctx.g_s / ctx.vin_v if self.load_feedforward else self.i_bias_a
+        return np.clip(self.k_a_per_v * (vref - v) + bias, 0.0, self.i_max_a)
+
+    def _branches(self, i, v, ctx):
+        """Both successors of each state: (i_off, v_off, i_on, v_on), current clamped at 0."""
+        m = ctx.maps
+        i_on, v_on = m.predict_on(i, v, ctx.vin_v)
+        i_off, v_off = m.predict_off(i, v, ctx.vin_v)
+        # Diode blocks: no negative current; the capacitor then only discharges into the load.
+        blocked = i_off < 0.0
+        i_off = np.where(blocked, 0.0, i_off)
+        v_off = np.where(blocked, m.on_av * v, v_off)
+        return i_off, v_off, i_on, v_on
+
+    def decide(self, vc_v, il_a, vref_v, ctx: ControlContext) -> np.ndarray:
+        if self.horizon == 1:
+            i_off, v_off, i_on, v_on = self._branches(il_a, vc_v, ctx)
+            if self.cost == "current_reference":
+                i_ref = self._i_ref(vc_v, vref_v, ctx)
+                j_off, j_on = (i_ref - i_off) ** 2, (i_ref - i_on) ** 2
+            else:
+                j_off, j_on = (vref_v - v_off) ** 2, (vref_v - v_on) ** 2
+            return (j_on < j_off).astype(np.float64)
+        return self._enumerate(vc_v, il_a, vref_v, ctx)
+
+    def _enumerate(self, vc_v, il_a, vref_v, ctx):
+        # States of all sequences so far, shape (M, B); a child's index is parent + M * branch
+        # (branch 0 = OFF, 1 = ON), so the first move of final sequence m is m % 2.
+        i, v = il_a[None, :], vc_v[None, :]
+        cost = np.zeros_like(i)
+        for _ in range(self.horizon):
+            i_off, v_off, i_on, v_on = self._branches(i, v, ctx)
+            if self.cost == "current_reference":
+                i_ref = self._i_ref(v, vref_v, ctx)
+                c_off, c_on = (i_ref - i_off) ** 2, (i_ref - i_on) ** 2
+            else:
+                c_off, c_on = (vref_v - v_off) ** 2, (vref_v - v_on) ** 2
+            cost = np.concatenate([cost + c_off, cost + c_on])
+            i = np.concatenate([i_off, i_on])
+            v = np.concatenate([v_off, v_on])
+        best = np.argmin(cost, axis=0)  # lowest index on ties -> OFF first
+        return (best % 2).astype(np.float64)

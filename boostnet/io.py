@@ -1,0 +1,144 @@
+"""Artifact I/O: the one place that touches files. Atomic writes, checked reads, no pickle.
+
+Every write goes to a temporary file in the destination folder and is moved into place with
+``os.replace``, so a killed stage never leaves a half-written artifact. Parquet files are written
+without timestamps, so the same data gives the same bytes.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import os
+import tempfile
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pyarrow as pa
+import pyarrow.parquet as pq
+
+from .errors import MissingArtifactError
+
+_UMASK = os.umask(0)
+os.umask(_UMASK)
+
+SAMPLE_COLUMNS = {"t_s": "float", "vref_v": "float", "vc_v": "float", "il_a": "float", "s_opt": "int"}
+
+
+def _atomic(path: Path, write) -> Path:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    os.close(fd)
+    try:
+        write(tmp)
+        os.chmod(tmp, 0o666 & ~_UMASK)  # mkstemp makes 0600; artifacts are ordinary files
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+    return path
+
+
+def write_parquet(df: pd.DataFrame, path) -> Path:
+    table = pa.Table.from_pandas(df, preserve_index=False)
+    return _atomic(path, lambda tmp: pq.write_table(table, tmp, compression="zstd"))
+
+
+def _jsonable(obj):
+    if isinstance(obj, dict):
+        return {str(k): _jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_jsonable(v) for v in obj]
+    if isinstance(obj, (np.integer,)):
+        return int(obj)
+    if isinstance(obj, (np.floating, float)):
+        x = float(obj)
+        return x if math.isfinite(x) else None  # strict JSON has no NaN/inf
+    if isinstance(obj, np.ndarray):
+        return _jsonable(obj.tolist())
+    if isinstance(obj, np.bool_):
+        return bool(obj)
+    return obj
+
+
+def dumps_json(obj) -> str:
+    return json.dumps(_jsonable(obj), indent=2, sort_keys=True, allow_nan=False) + "\n"
+
+
+def write_json(obj, path) -> Path:
+    text = dumps_json(obj)
+    return _atomic(path, lambda tmp: Path(tmp).write_text(text))
+
+
+def write_text(text: str, path) -> Path:
+    return _atomic(path, lambda tmp: Path(tmp).write_text(text))
+
+
+def write_bytes(data: bytes, path) -> Path:
+    return _atomic(path, lambda tmp: Path(tmp).write_bytes(data))
+
+
+def write_npz(arrays: dict, path) -> Path:
+    def _w(tmp):
+        with open(tmp, "wb") as fh:
+            np.savez(fh, **arrays)
+    return _atomic(path, _w)
+
+
+def read_npz(path, stage: str) -> dict:
+    path = Path(path)
+    if not path.is_file():
+        raise MissingArtifactError(path, stage)
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            return {k: z[k] for k in z.files}
+    except Exception as exc:  # noqa: BLE001 - any unreadable file gets the same clear line
+        raise MissingArtifactError(path, stage, f"unreadable ({type(exc).__name__})") from None
+
+
+def read_json(path, stage: str) -> dict:
+    path = Path(path)
+    if not path.is_file():
+        raise MissingArtifactError(path, stage)
+    try:
+        return json.loads(path.read_text())
+    except (json.JSONDecodeError, UnicodeDecodeError):
+        raise MissingArtifactError(path, stage, "not valid JSON") from None
+
+
+def read_parquet(path, stage: str, columns: dict[str, str] | None = None) -> pd.DataFrame:
+    """Read a Parquet artifact and check its schema; errors name the stage that makes it."""
+    path = Path(path)
+    if not path.is_file():
+        raise MissingArtifactError(path, stage)
+    try:
+        df = pq.read_table(path).to_pandas()
+    except Exception as exc:  # noqa: BLE001
+        raise MissingArtifactError(path, stage, f"unreadable or truncated ({type(exc).__name__})") from None
+    for col, kind in (columns or {}).items():
+        if col not in df.columns:
+            raise MissingArtifactError(path, stage, f"missing column '{col}'")
+        ok = {
+            "float": pd.api.types.is_float_dtype,
+            "int": pd.api.types.is_integer_dtype,
+            "str": lambda s: pd.api.types.is_string_dtype(s) or pd.api.types.is_object_dtype(s),
+        }[kind](df[col])
+        if not ok:
+            raise MissingArtifactError(path, stage, f"of wrong type in column '{col}' (expected {kind})")
+    return df
+
+
+def file_sha256(path) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for chunk in iter(lambda: fh.read(1 << 20), b""):
+            h.update(chunk)
+    return h.hexdigest()
+
+
+def config_hash(obj) -> str:
+    return hashlib.sha256(dumps_json(obj).encode()).hexdigest()

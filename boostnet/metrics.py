@@ -1,0 +1,411 @@
+"""Closed-loop performance metrics of one run, per scenario segment.
+
+Pure numpy (plus pandas for the table helpers); no configuration system, no
+file I/O.
+
+Inputs
+------
+A *run* is one controller on one scenario, sampled at ``k = 0..n`` with a
+uniform sample period ``T`` (``T = (t_s[-1] - t_s[0]) / n``, typically 50 us):
+``t_s``, ``vc_v`` (output voltage), ``il_a`` (inductor current), ``s`` (applied
+switch state 0/1 for switching controllers, or duty in [0, 1] for PWM
+controllers), ``vref_v`` (reference per sample), and ``event_times_s`` (times
+where the scenario changes load / reference / input voltage; 0 not included).
+Optionally ``agree`` (per sample: did the controller's decision equal the
+MPC's at the same state).
+
+Segments
+--------
+Segment 0 runs from the first sample to the first event, then there is one
+segment per event until the next event or the end of the run. Index ranges
+are half-open ``[start, stop)``. An event at time ``te`` starts at the first
+sample with ``t >= te - T/2`` (nearest sample, ties to the later one).
+Events that are non-finite or outside the open interval ``(t_s[0], t_s[-1])``
+are ignored; events are sorted, and events that fall on the same sample
+collapse into one segment (so segment numbers count distinct start samples).
+
+Definitions (per segment; ``e = v - vref`` per sample)
+-----------------------------------------------------
+* ``vref_seg``: the segment's reference, i.e. ``vref`` at the segment's last
+  sample (last finite one). Band and percentages are relative to
+  ``|vref_seg|``.
+* band: ``|e| <= band * |vref_seg|`` (``band = 0.02``, i.e. +-2 %).
+* steady window: the last ``m = max(1, round(steady_window_s / T))`` samples
+  of the segment (``steady_window_s = 10 ms``), or the whole segment if it is
+  shorter; its duration is ``m * T``.
+
+| metric | definition |
+|---|---|
+| ``settling_time_s`` | ``t[j] - t[start]`` where ``j`` is the first sample from which the output stays inside the band until the segment's end; 0 if inside throughout; NaN if outside at the segment's last sample (never settles). Sample resolution. |
+| ``overshoot_pct`` | ``100 * max(0, max(e)) / |vref_seg|`` over the segment. |
+| ``undershoot_pct`` | ``100 * max(0, max(-e)) / |vref_seg|`` over the samples from the first entry into the band onwards (whole segment if it starts inside the band or never enters it). A start-up from below is therefore not counted as an undershoot; a monotone approach from below still reports up to ``100 * band`` (the deficit at band entry). |
+| ``steady_state_error_v`` | ``mean(e)`` over the steady window (signed). |
+| ``ripple_pp_v`` | ``max(v) - min(v)`` over the steady window. |
+| ``iae_vs`` | ``sum(|e|) * T`` over the segment's samples (rectangle rule). |
+| ``rmse_v`` | ``sqrt(mean(e**2))`` over the segment. |
+| ``rise_time_s`` | 10-90 % rise time of the step from ``v0 = v[start]`` to ``vref_seg``: ``t[i90] - t[i10]``, with ``i_p`` the first sample where ``(v - v0) / (vref_seg - v0) >= p``; NaN if ``|vref_seg - v0| < 0.01 * |vref_seg|`` or the 90 % level is never reached. Sample resolution. |
+| ``switching_freq_hz`` | ``pwm=False``: number of OFF->ON transitions (``s >= 0.5`` is ON) in the steady window, including a transition into its first sample from the sample before it, divided by ``m * T``. ``pwm=True``: number of samples (PWM periods) in the steady window with ``0 < duty < 1`` (each has one turn-on) divided by ``m * T``. |
+| ``peak_il_a`` | ``max(il)`` over the segment. |
+| ``duty_mean`` | ``mean(s)`` over the steady window (share of time ON / mean duty). |
+| ``mpc_agreement`` | ``mean(agree)`` over the segment; only reported when ``agree`` is given. |
+| ``diverged`` | 1.0 if any ``v`` or ``il`` sample in the segment is non-finite or ``|v| > diverge_v`` (default 1000 V), else 0.0. |
+
+Robustness: samples where a quantity is non-finite (NaN/inf) are left out of
+that metric (they count as *outside* the band for settling / undershoot);
+a metric with no usable samples is NaN. The functions never raise on
+non-finite data and emit no numpy warnings; they raise ``ValueError`` only for
+malformed inputs (shapes, fewer than two samples, non-increasing time).
+"""
+
+from __future__ import annotations
+
+from typing import Iterable, Sequence
+
+import numpy as np
+import pandas as pd
+
+__all__ = [
+    "METRICS",
+    "sample_period",
+    "segment_bounds",
+    "run_metrics",
+    "metrics_frame",
+    "batch_metrics",
+]
+
+#: Metric names in the order they are reported.
+METRICS: tuple[str, ...] = (
+    "settling_time_s",
+    "overshoot_pct",
+    "undershoot_pct",
+    "steady_state_error_v",
+    "ripple_pp_v",
+    "iae_vs",
+    "rmse_v",
+    "rise_time_s",
+    "switching_freq_hz",
+    "peak_il_a",
+    "duty_mean",
+    "mpc_agreement",
+    "diverged",
+)
+
+_COLUMNS = ["segment", "metric", "value"]
+
+
+# ---------------------------------------------------------------------------
+# segments
+# ---------------------------------------------------------------------------
+
+
+def _time_vector(t_s) -> np.ndarray:
+    t = np.asarray(t_s, dtype=float)
+    if t.ndim != 1:
+        raise ValueError(f"t_s must be 1-D, got shape {t.shape}")
+    if t.size < 2:
+        raise ValueError("need at least two samples")
+    return t
+
+
+def sample_period(t_s) -> float:
+    """Uniform sample period ``T = (t_s[-1] - t_s[0]) / n``."""
+    t = _time_vector(t_s)
+    T = (t[-1] - t[0]) / (t.size - 1)
+    if not (np.isfinite(T) and T > 0):
+        raise ValueError("t_s must be finite and increasing")
+    return float(T)
+
+
+def segment_bounds(t_s, event_times_s: Iterable[float] | None) -> list[tuple[int, int]]:
+    """Half-open sample ranges ``[start, stop)`` of the scenario segments.
+
+    Segment 0 starts at sample 0; each event ``te`` starts a segment at the
+    first sample with ``t >= te - T/2``. Events that are non-finite or outside
+    ``(t_s[0], t_s[-1])`` are ignored; events mapping to the same sample are
+    merged. Segments cover all samples without gaps.
+    """
+    t = _time_vector(t_s)
+    T = sample_period(t)
+    n = t.size
+    ev = np.asarray([] if event_times_s is None else list(event_times_s), dtype=float).ravel()
+    ev = ev[np.isfinite(ev)]
+    ev = ev[(ev > t[0]) & (ev < t[-1])]
+    starts = np.searchsorted(t, np.sort(ev) - T / 2.0, side="left")
+    starts = np.unique(np.concatenate([[0], starts]).astype(np.int64))
+    starts = starts[(starts >= 0) & (starts < n)]
+    stops = np.append(starts[1:], n)
+    return [(int(a), int(b)) for a, b in zip(starts, stops)]
+
+
+# ---------------------------------------------------------------------------
+# masked reductions along axis 0 (no warnings, NaN when nothing is valid)
+# ---------------------------------------------------------------------------
+
+
+def _mmax(x: np.ndarray, m: np.ndarray) -> np.ndarray:
+    out = np.where(m, x, -np.inf).max(axis=0)
+    return np.where(m.any(axis=0), out, np.nan)
+
+
+def _mmin(x: np.ndarray, m: np.ndarray) -> np.ndarray:
+    out = np.where(m, x, np.inf).min(axis=0)
+    return np.where(m.any(axis=0), out, np.nan)
+
+
+def _msum(x: np.ndarray, m: np.ndarray) -> np.ndarray:
+    out = np.where(m, x, 0.0).sum(axis=0)
+    return np.where(m.any(axis=0), out, np.nan)
+
+
+def _mmean(x: np.ndarray, m: np.ndarray) -> np.ndarray:
+    cnt = m.sum(axis=0)
+    out = np.where(m, x, 0.0).sum(axis=0) / np.maximum(cnt, 1)
+    return np.where(cnt > 0, out, np.nan)
+
+
+def _first_true(c: np.ndarray) -> np.ndarray:
+    """Index of the first True along axis 0 (0 where none)."""
+    return np.argmax(c, axis=0)
+
+
+def _last_true(c: np.ndarray) -> np.ndarray:
+    """Index of the last True along axis 0 (L-1 where none)."""
+    return c.shape[0] - 1 - np.argmax(c[::-1], axis=0)
+
+
+# ---------------------------------------------------------------------------
+# core: all runs at once, shape (n+1, B)
+# ---------------------------------------------------------------------------
+
+
+def _as_2d(x, n: int, B: int, name: str) -> np.ndarray:
+    a = np.asarray(x, dtype=float)
+    if a.ndim == 0:
+        a = np.full((n, 1), float(a))
+    elif a.ndim == 1:
+        if a.shape[0] != n:
+            raise ValueError(f"{name} has {a.shape[0]} samples, t_s has {n}")
+        a = a[:, None]
+    elif a.ndim == 2:
+        if a.shape[0] != n or a.shape[1] not in (1, B):
+            raise ValueError(f"{name} has shape {a.shape}, expected ({n}, {B})")
+    else:
+        raise ValueError(f"{name} must be 1-D or 2-D, got shape {a.shape}")
+    return np.broadcast_to(a, (n, B))
+
+
+def _segment_metrics(
+    t: np.ndarray,
+    T: float,
+    a: int,
+    b: int,
+    V: np.ndarray,
+    IL: np.ndarray,
+    S: np.ndarray,
+    R: np.ndarray,
+    AG: np.ndarray | None,
+    *,
+    pwm: bool,
+    band: float,
+    steady_window_s: float,
+    diverge_v: float,
+) -> dict[str, np.ndarray]:
+    L = b - a
+    B = V.shape[1]
+    cols = np.arange(B)
+    tt = t[a:b] - t[a]
+    v, r, il, s = V[a:b], R[a:b], IL[a:b], S[a:b]
+
+    fv = np.isfinite(v)
+    fil = np.isfinite(il)
+    fr = np.isfinite(r)
+    vref = np.where(fr.any(axis=0), r[_last_true(fr), cols], np.nan)
+    scale = np.abs(vref)
+
+    e = v - r
+    fe = np.isfinite(e)
+    inside = fe & (np.abs(e) <= band * scale)
+
+    out: dict[str, np.ndarray] = {}
+
+    # settling time
+    outside = ~inside
+    j = np.where(outside.any(axis=0), _last_true(outside) + 1, 0)
+    out["settling_time_s"] = np.where(inside[-1], tt[np.minimum(j, L - 1)], np.nan)
+
+    # overshoot / undershoot
+    out["overshoot_pct"] = 100.0 * np.maximum(0.0, _mmax(e, fe)) / scale
+    f = np.where(inside.any(axis=0), _first_true(inside), 0)
+    after = np.arange(L)[:, None] >= f[None, :]
+    out["undershoot_pct"] = 100.0 * np.maximum(0.0, _mmax(-e, fe & after)) / scale
+
+    # steady window
+    m = int(round(steady_window_s / T)) if np.isfinite(steady_window_s) else L
+    m = min(max(m, 1), L)
+    w = slice(L - m, L)
+    out["steady_state_error_v"] = _mmean(e[w], fe[w])
+    out["ripple_pp_v"] = _mmax(v[w], fv[w]) - _mmin(v[w], fv[w])
+
+    # integral errors
+    out["iae_vs"] = _msum(np.abs(e), fe) * T
+    out["rmse_v"] = np.sqrt(_mmean(e * e, fe))
+
+    # 10-90 % rise time
+    v0 = v[0]
+    d = vref - v0
+    ok = np.isfinite(d) & (np.abs(d) >= 0.01 * scale) & (d != 0)
+    y = (v - v0) / np.where(ok, d, 1.0)
+    c10 = y >= 0.1
+    c90 = y >= 0.9
+    ok &= c90.any(axis=0)
+    out["rise_time_s"] = np.where(ok, tt[_first_true(c90)] - tt[_first_true(c10)], np.nan)
+
+    # switching frequency and duty over the steady window
+    duration = m * T
+    sw = s[w]
+    if pwm:
+        count = ((sw > 0.0) & (sw < 1.0)).sum(axis=0)
+    else:
+        g0 = max(a + L - m - 1, 0)  # include the sample before the window
+        on = S[g0:b] >= 0.5
+        count = (on[1:] & ~on[:-1]).sum(axis=0)
+    out["switching_freq_hz"] = count / duration
+    out["peak_il_a"] = _mmax(il, fil)
+    out["duty_mean"] = _mmean(sw, np.isfinite(sw))
+
+    if AG is not None:
+        ag = AG[a:b]
+        out["mpc_agreement"] = _mmean(ag, np.isfinite(ag))
+
+    bad = ~fv | ~fil | (np.abs(np.where(fv, v, 0.0)) > diverge_v)
+    out["diverged"] = bad.any(axis=0).astype(float)
+
+    return {k: np.asarray(out[k], dtype=float) for k in METRICS if k in out}
+
+
+def _compute(
+    t_s,
+    vc_v,
+    il_a,
+    s,
+    vref_v,
+    event_times_s,
+    *,
+    pwm: bool,
+    agree,
+    band: float,
+    steady_window_s: float,
+    diverge_v: float,
+    batch: bool,
+) -> tuple[list[str], np.ndarray]:
+    """Return metric names and values of shape (n_segments, n_metrics, B)."""
+    t = _time_vector(t_s)
+    T = sample_period(t)
+    n = t.size
+    vc = np.asarray(vc_v, dtype=float)
+    if batch:
+        if vc.ndim != 2:
+            raise ValueError(f"vc_v must be 2-D (n+1, B) for batch_metrics, got {vc.shape}")
+        B = vc.shape[1]
+    else:
+        if vc.ndim != 1:
+            raise ValueError(f"vc_v must be 1-D for run_metrics, got {vc.shape}")
+        B = 1
+    V = _as_2d(vc, n, B, "vc_v")
+    IL = _as_2d(il_a, n, B, "il_a")
+    S = _as_2d(s, n, B, "s")
+    R = _as_2d(vref_v, n, B, "vref_v")
+    AG = None if agree is None else _as_2d(agree, n, B, "agree")
+
+    bounds = segment_bounds(t, event_times_s)
+    names = [k for k in METRICS if AG is not None or k != "mpc_agreement"]
+    vals = np.empty((len(bounds), len(names), B))
+    with np.errstate(all="ignore"):
+        for i, (a, b) in enumerate(bounds):
+            seg = _segment_metrics(
+                t, T, a, b, V, IL, S, R, AG,
+                pwm=pwm, band=band, steady_window_s=steady_window_s, diverge_v=diverge_v,
+            )
+            for k, name in enumerate(names):
+                vals[i, k] = seg[name]
+    return names, vals
+
+
+# ---------------------------------------------------------------------------
+# public API
+# ---------------------------------------------------------------------------
+
+
+def run_metrics(
+    t_s,
+    vc_v,
+    il_a,
+    s,
+    vref_v,
+    event_times_s: Sequence[float] | None,
+    *,
+    pwm: bool = False,
+    agree=None,
+    band: float = 0.02,
+    steady_window_s: float = 0.01,
+    diverge_v: float = 1000.0,
+) -> list[dict]:
+    """Metrics of one run as long-form rows ``{"segment", "metric", "value"}``.
+
+    ``vc_v``, ``il_a``, ``s``, ``vref_v`` (and ``agree``) are 1-D arrays of
+    the same length as ``t_s`` (``vref_v`` may also be a scalar). See the
+    module docstring for the definitions.
+    """
+    names, vals = _compute(
+        t_s, vc_v, il_a, s, vref_v, event_times_s,
+        pwm=pwm, agree=agree, band=band, steady_window_s=steady_window_s,
+        diverge_v=diverge_v, batch=False,
+    )
+    return [
+        {"segment": i, "metric": name, "value": float(vals[i, k, 0])}
+        for i in range(vals.shape[0])
+        for k, name in enumerate(names)
+    ]
+
+
+def metrics_frame(*args, **kwargs) -> pd.DataFrame:
+    """:func:`run_metrics` as a DataFrame with columns segment, metric, value."""
+    df = pd.DataFrame(run_metrics(*args, **kwargs), columns=_COLUMNS)
+    return df.astype({"segment": "int64", "value": "float64"})
+
+
+def batch_metrics(
+    t_s,
+    vc_v,
+    il_a,
+    s,
+    vref_v,
+    event_times_s: Sequence[float] | None,
+    *,
+    pwm: bool = False,
+    agree=None,
+    band: float = 0.02,
+    steady_window_s: float = 0.01,
+    diverge_v: float = 1000.0,
+) -> pd.DataFrame:
+    """Metrics of B runs sharing ``t_s`` and the event times.
+
+    ``vc_v`` has shape ``(n+1, B)``; ``il_a``, ``s``, ``vref_v``, ``agree``
+    have shape ``(n+1, B)`` or ``(n+1,)`` (shared by all runs). Returns a
+    DataFrame with columns run, segment, metric, value (run-major order; for
+    each run the rows equal :func:`run_metrics` of that column).
+    """
+    names, vals = _compute(
+        t_s, vc_v, il_a, s, vref_v, event_times_s,
+        pwm=pwm, agree=agree, band=band, steady_window_s=steady_window_s,
+        diverge_v=diverge_v, batch=True,
+    )
+    n_seg, n_met, B = vals.shape
+    return pd.DataFrame(
+        {
+            "run": np.repeat(np.arange(B, dtype=np.int64), n_seg * n_met),
+            "segment": np.tile(np.repeat(np.arange(n_seg, dtype=np.int64), n_met), B),
+            "metric": np.tile(np.asarray(names, dtype=object), B * n_seg),
+            "value": vals.transpose(2, 0, 1).ravel(),
+        }
+    )

@@ -1,0 +1,260 @@
+"""Switched DC/DC boost converter: exact zero-order-hold flows of each conduction mode.
+
+State x = (i_L, v_C). The corrected model of PAPER-NOTES.md section 2 (series resistance
+``rl_ohm`` and load kept apart, diode included) has three modes:
+
+* switch ON:                       L di/dt = Vin - rL i,       C dv/dt = -g v
+* switch OFF, diode conducting:    L di/dt = Vin - rL i - v,   C dv/dt = i - g v
+* switch OFF, i = 0 and v > Vin:   di/dt = 0,                  C dv/dt = -g v   (DCM)
+
+with the load written as a conductance ``g = 1 / R_load`` so an open circuit is g = 0.
+Every mode is affine with constant coefficients inside a period, so each flow is evaluated in
+closed form (the matrix exponential of the 2x2 system, written with cosh/sinh or cos/sin of the
+discriminant), for any interval length and vectorised over a batch of B scenarios, each with its
+own parameters. The diode turning off inside an OFF interval is found by a bracketed Newton
+search on the closed-form current, then the rest of the interval runs in DCM.
+
+Assumption (checked by :func:`check_resolvable`): the LC natural frequency is far below the
+switching frequency, so inside one period the current crosses zero at most once; a period's
+end-point sign therefore tells whether the diode turned off.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .errors import ConfigError
+
+Array = np.ndarray
+
+
+@dataclass(frozen=True)
+class PlantParams:
+    """Per-scenario circuit parameters, each an array of shape (B,) (SI units)."""
+
+    l_h: Array
+    c_f: Array
+    rl_ohm: Array
+
+    @classmethod
+    def broadcast(cls, batch: int, l_h, c_f, rl_ohm) -> "PlantParams":
+        def arr(x):
+            return np.broadcast_to(np.asarray(x, dtype=np.float64), (batch,)).copy()
+
+        return cls(arr(l_h), arr(c_f), arr(rl_ohm))
+
+    def take(self, idx) -> "PlantParams":
+        return PlantParams(self.l_h[idx], self.c_f[idx], self.rl_ohm[idx])
+
+    @property
+    def batch(self) -> int:
+        return self.l_h.shape[0]
+
+
+def validate_params(l_h, c_f, rl_ohm, fs_hz, prefix: str = "plant") -> None:
+    """Reject physically meaningless parameters with one clear line."""
+    for key, val, ok, allowed in (
+        ("l_h", l_h, lambda x: x > 0, "> 0"),
+        ("c_f", c_f, lambda x: x > 0, "> 0"),
+        ("rl_ohm", rl_ohm, lambda x: x >= 0, ">= 0"),
+        ("fs_hz", fs_hz, lambda x: x > 0, "> 0"),
+    ):
+        a = np.asarray(val, dtype=np.float64)
+        if not np.all(np.isfinite(a)) or not np.all(ok(a)):
+            raise ConfigError(f"{prefix}.{key}", val, f"a finite number {allowed}")
+
+
+def check_resolvable(params: PlantParams, t_s: float) -> None:
+    """Refuse plants whose LC ringing is fast against the period (see module docstring)."""
+    w0 = 1.0 / np.sqrt(params.l_h * params.c_f)
+    if np.any(w0 * t_s > np.pi / 4):
+        raise ConfigError(
+            "plant.fs_hz", 1.0 / t_s,
+            f"at least {4 * float(np.max(w0)) / np.pi:.0f} Hz "
+            "(resonance 1/sqrt(LC) must stay below fs/8 for exact diode turn-off detection)",
+        )
+
+
+def _cosh_sinhc(q2: Array, t: Array) -> tuple[Array, Array]:
+    """cosh(sqrt(q2) t) and sinh(sqrt(q2) t)/sqrt(q2), real for either sign of q2."""
+    r = np.sqrt(np.abs(q2))
+    rt = r * t
+    small = rt < 1e-4
+    safe_r = np.where(r > 0, r, 1.0)
+    pos = q2 > 0
+    ch = np.where(pos, np.cosh(rt), np.cos(rt))
+    sh = np.where(pos, np.sinh(rt), np.sin(rt)) / safe_r
+    # Series where rt is tiny: cancellation-free and correct at q2 = 0 (critical damping).
+    q2t2 = q2 * t * t
+    ch = np.where(small, 1.0 + q2t2 / 2.0 + q2t2 * q2t2 / 24.0, ch)
+    sh = np.where(small, t * (1.0 + q2t2 / 6.0 + q2t2 * q2t2 / 120.0), sh)
+    return ch, sh
+
+
+def on_coeffs(tau: Array, p: PlantParams, g: Array):
+    """Switch ON over tau: i' = a_i i + vin b_i ; v' = a_v v (decoupled)."""
+    a = p.rl_ohm / p.l_h
+    at = a * tau
+    a_i = np.exp(-at)
+    # (1 - exp(-a tau)) / a, written with expm1 so rL -> 0 is exact (b_i -> tau / L).
+    phi = np.where(at > 1e-12, -np.expm1(-at) / np.where(a > 0, a, 1.0), tau * (1.0 - at / 2.0))
+    b_i = phi / p.l_h
+    a_v = np.exp(-g * tau / p.c_f)
+    return a_i, b_i, a_v
+
+
+def off_coeffs(tau: Array, p: PlantParams, g: Array):
+    """Switch OFF, diode conducting, over tau: x' = P x + vin e (P 2x2, e 2-vector).
+
+    A = [[-rL/L, -1/L], [1/C, -g/C]] and exp(A t) = exp(s t) (cosh I + sinhc (A - s I)),
+    s = tr(A)/2, q2 = s^2 - det(A). The equilibrium per volt of Vin is
+    (g, 1) / (1 + rL g), so e = (I - P) x_eq.
+    """
+    a = p.rl_ohm / p.l_h
+    gc = g / p.c_f
+    s = -(a + gc) / 2.0
+    h = (a - gc) / 2.0
+    q2 = h * h - 1.0 / (p.l_h * p.c_f)
+    ch, sh = _cosh_sinhc(q2, tau)
+    es = np.exp(s * tau)
+    p11 = es * (ch - h * sh)
+    p12 = es * (-sh / p.l_h)
+    p21 = es * (sh / p.c_f)
+    p22 = es * (ch + h * sh)
+    ve = 1.0 / (1.0 + p.rl_ohm * g)
+    ie = g * ve
+    e1 = ie - (p11 * ie + p12 * ve)
+    e2 = ve - (p21 * ie + p22 * ve)
+    return p11, p12, p21, p22, e1, e2
+
+
+@dataclass
+class ModeMaps:
+    """Affine one-period maps of both switch states, for fixed (params, load, period)."""
+
+    on_ai: Array
+    on_bi: Array
+    on_av: Array
+    off: tuple
+
+    @classmethod
+    def build(cls, p: PlantParams, g: Array, t_s: float) -> "ModeMaps":
+        tau = np.full(p.batch, t_s)
+        return cls(*on_coeffs(tau, p, g), off=off_coeffs(tau, p, g))
+
+    def update(self, idx: Array, p: PlantParams, g: Array, t_s: float) -> None:
+        """Recompute the maps of scenarios ``idx`` (after a load event)."""
+        sub = ModeMaps.build(p.take(idx), g[idx], t_s)
+        self.on_ai[idx], self.on_bi[idx], self.on_av[idx] = sub.on_ai, sub.on_bi, sub.on_av
+        for full, part in zip(self.off, sub.off):
+            full[idx] = part
+
+    def predict_on(self, i, v, vin):
+        return self.on_ai * i + vin * self.on_bi, self.on_av * v
+
+    def predict_off(self, i, v, vin):
+        p11, p12, p21, p22, e1, e2 = self.off
+        return p11 * i + p12 * v + vin * e1, p21 * i + p22 * v + vin * e2
+
+
+def _off_current(t, i0, v0, vin, p, g):
+    p11, p12, _, _, e1, _ = off_coeffs(t, p, g)
+    return p11 * i0 + p12 * v0 + vin * e1
+
+
+def _dcm_finish(i0, v0, tau, vin, p: PlantParams, g):
+    """OFF interval in which the diode turns off: find the zero of i(t), then decay in DCM.
+
+    All arguments are the subset's arrays. Returns (i_end, v_end) with i_end = 0.
+    """
+    # Already blocked at the start: no current and output above input.
+    t_lo = np.zeros_like(tau)
+    t_hi = tau.copy()
+    blocked = (i0 <= 0.0) & (v0 >= vin)
+    t = np.where(blocked, 0.0, tau * 0.5)
+    i_hi = _off_current(tau, i0, v0, vin, p, g)
+    # Secant first guess, then bracketed Newton (the current is smooth and nearly linear).
+    denom = i0 - i_hi
+    t = np.where(blocked, 0.0, np.clip(tau * i0 / np.where(denom > 0, denom, 1.0), 0.0, tau))
+    for _ in range(8):
+        p11, p12, p21, p22, e1, e2 = off_coeffs(t, p, g)
+        it = p11 * i0 + p12 * v0 + vin * e1
+        vt = p21 * i0 + p22 * v0 + vin * e2
+        t_lo = np.where(it > 0, t, t_lo)
+        t_hi = np.where(it <= 0, t, t_hi)
+        didt = (vin - p.rl_ohm * it - vt) / p.l_h
+        step = np.where(didt < 0, it / np.where(didt < 0, didt, -1.0), 0.0)
+        t_new = t - step
+        bad = (t_new <= t_lo) | (t_new >= t_hi) | (didt >= 0)
+        t = np.where(blocked, 0.0, np.where(bad, 0.5 * (t_lo + t_hi), t_new))
+    _, _, p21, p22, _, e2 = off_coeffs(t, p, g)
+    v_star = np.where(blocked, v0, p21 * i0 + p22 * v0 + vin * e2)
+    v_end = v_star * np.exp(-g * (tau - t) / p.c_f)
+    return np.zeros_like(v_end), v_end
+
+
+def step_switch(i, v, u, vin, maps: ModeMaps, p: PlantParams, g, t_s: float):
+    """Advance one period with the switch held at u in {0, 1} (finite-control-set control)."""
+    on = u > 0.5
+    i_on, v_on = maps.predict_on(i, v, vin)
+    i_off, v_off = maps.predict_off(i, v, vin)
+    i_new = np.where(on, i_on, i_off)
+    v_new = np.where(on, v_on, v_off)
+    off = ~on
+    # Diode already blocked at the period start: the capacitor just discharges into the load.
+    blocked = off & (i <= 0.0) & (v >= vin)
+    if blocked.any():
+        i_new = np.where(blocked, 0.0, i_new)
+        v_new = np.where(blocked, v_on, v_new)
+    dcm = off & ~blocked & (i_off < 0.0)
+    if dcm.any():
+        idx = np.flatnonzero(dcm)
+        i_new[idx], v_new[idx] = _dcm_finish(
+            i[idx], v[idx], np.full(idx.size, t_s), vin[idx], p.take(idx), g[idx]
+        )
+    return i_new, v_new
+
+
+def flow_off(i, v, tau, vin, p: PlantParams, g):
+    """OFF interval of arbitrary length tau per scenario, diode turn-off included."""
+    p11, p12, p21, p22, e1, e2 = off_coeffs(tau, p, g)
+    i_new = p11 * i + p12 * v + vin * e1
+    v_new = p21 * i + p22 * v + vin * e2
+    dcm = (tau > 0) & ((i_new < 0.0) | ((i <= 0.0) & (v >= vin)))
+    if dcm.any():
+        idx = np.flatnonzero(dcm)
+        i_new[idx], v_new[idx] = _dcm_finish(i[idx], v[idx], tau[idx], vin[idx], p.take(idx), g[idx])
+    return i_new, v_new
+
+
+def flow_on(i, v, tau, vin, p: PlantParams, g):
+    a_i, b_i, a_v = on_coeffs(tau, p, g)
+    return a_i * i + vin * b_i, a_v * v
+
+
+def step_pwm(i, v, duty, vin, maps: ModeMaps, p: PlantParams, g, t_s: float):
+    """Advance one period of trailing-edge PWM: ON for duty*T, then OFF for (1-duty)*T.
+
+    The switching instant inside the period is exact (each mode's flow is evaluated for its
+    own interval length); duty 0 and 1 fall back on the precomputed one-period maps.
+    """
+    d = np.clip(duty, 0.0, 1.0)
+    full_on = d >= 1.0
+    full_off = d <= 0.0
+    i_new, v_new = step_switch(i, v, full_on.astype(np.float64), vin, maps, p, g, t_s)
+    frac = ~(full_on | full_off)
+    if frac.any():
+        idx = np.flatnonzero(frac)
+        ps, gs, vs = p.take(idx), g[idx], vin[idx]
+        tau_on = d[idx] * t_s
+        i_m, v_m = flow_on(i[idx], v[idx], tau_on, vs, ps, gs)
+        i_new[idx], v_new[idx] = flow_off(i_m, v_m, t_s - tau_on, vs, ps, gs)
+    return i_new, v_new
+
+
+def averaged_steady_state_v(vin_v, duty, rl_ohm, r_load_ohm):
+    """Closed-form CCM steady state of the averaged model: Vin (1-D) / ((1-D)^2 + rL/R)."""
+    dp = 1.0 - np.asarray(duty, dtype=np.float64)
+    return vin_v * dp / (dp * dp + rl_ohm / r_load_ohm)

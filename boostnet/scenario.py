@@ -1,0 +1,233 @@
+"""Scenarios: piecewise-constant reference, load and input voltage over time (CONTRACT.md schema).
+
+A scenario file is YAML::
+
+    name: paper_load_disconnect
+    duration_s: 0.8
+    vref_v: [[0.0, 95.0]]                      # [time_s, value] steps, first at t = 0
+    load_ohm: [[0.0, 20.0], [0.4, .inf]]       # .inf = open circuit
+    vin_v: [[0.0, 70.0]]
+    plant: {}                                  # true plant parameters differing from the model
+    initial: {vc_v: 70.0, il_a: 0.0}
+
+Extensions of this project (all optional):
+``noise: {vc_v: sigma, il_a: sigma}`` Gaussian measurement noise seen by the controller (seeded);
+``delay_periods: 1`` the decision taken at sample k is applied in period k+1 (computation delay);
+``random_load: {levels: 10, p_min_w: 0, p_max_w: 1500}`` replaces ``load_ohm`` by ``levels``
+equal-length segments whose powers are drawn one per equal-width power bin (so the whole range is
+covered) in a seeded random order; R = Vref^2 / P.
+
+Events take effect at the period boundary nearest to their time.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from .errors import ConfigError
+
+SCENARIO_KEYS = {
+    "name", "duration_s", "vref_v", "load_ohm", "vin_v", "plant", "initial", "noise",
+    "delay_periods", "random_load", "description",
+}
+PLANT_OVERRIDE_KEYS = {"l_h", "c_f", "rl_ohm"}
+
+
+@dataclass(frozen=True)
+class Steps:
+    """A piecewise-constant signal: value[j] holds from time[j] until time[j+1]."""
+
+    time_s: tuple[float, ...]
+    value: tuple[float, ...]
+
+    def at(self, t: float) -> float:
+        j = int(np.searchsorted(np.asarray(self.time_s), t, side="right")) - 1
+        return self.value[max(j, 0)]
+
+
+@dataclass(frozen=True)
+class Scenario:
+    name: str
+    duration_s: float
+    vref_v: Steps
+    load_ohm: Steps
+    vin_v: Steps
+    plant: dict = field(default_factory=dict)
+    initial: dict = field(default_factory=dict)
+    noise: dict = field(default_factory=dict)
+    delay_periods: int = 0
+    description: str = ""
+
+    def event_times(self) -> list[float]:
+        """Times > 0 at which any input of the scenario changes (segment boundaries)."""
+        times = set()
+        for s in (self.vref_v, self.load_ohm, self.vin_v):
+            times.update(t for t in s.time_s if t > 0)
+        return sorted(times)
+
+    def n_steps(self, t_s: float) -> int:
+        return int(round(self.duration_s / t_s))
+
+    def truncated(self, duration_s: float) -> "Scenario":
+        """The first ``duration_s`` seconds (e.g. a shorter training episode at scale=ci)."""
+        def cut(s: Steps) -> Steps:
+            keep = [j for j, t in enumerate(s.time_s) if t < duration_s]
+            return Steps(tuple(s.time_s[j] for j in keep), tuple(s.value[j] for j in keep))
+        return dataclasses.replace(self, duration_s=float(duration_s), vref_v=cut(self.vref_v),
+                                   load_ohm=cut(self.load_ohm), vin_v=cut(self.vin_v))
+
+    def to_dict(self) -> dict:
+        """The realised scenario in the YAML schema (open circuit as .inf, JSON null)."""
+        def pairs(s: Steps):
+            return [[t, v] for t, v in zip(s.time_s, s.value)]
+        return {
+            "name": self.name, "duration_s": self.duration_s, "vref_v": pairs(self.vref_v),
+            "load_ohm": pairs(self.load_ohm), "vin_v": pairs(self.vin_v), "plant": dict(self.plant),
+            "initial": dict(self.initial), "noise": dict(self.noise), "delay_periods": self.delay_periods,
+        }
+
+
+def _steps(raw, key: str, name: str, duration: float, positive_or_inf=False) -> Steps:
+    where = f"scenario {name}: {key}"
+    if not isinstance(raw, (list, tuple)) or not raw:
+        raise ConfigError(where, raw, "a non-empty list of [time_s, value] pairs")
+    times, values = [], []
+    for pair in raw:
+        if not isinstance(pair, (list, tuple)) or len(pair) != 2:
+            raise ConfigError(where, raw, "a list of [time_s, value] pairs")
+        try:
+            t, v = float(pair[0]), float(pair[1])
+        except (TypeError, ValueError):
+            raise ConfigError(where, pair, "numbers in each [time_s, value] pair") from None
+        times.append(t)
+        values.append(v)
+    if times[0] != 0.0:
+        raise ConfigError(where, raw, "a first step at time 0.0")
+    if any(b <= a for a, b in zip(times, times[1:])):
+        raise ConfigError(where, times, "strictly increasing (sorted) step times")
+    if any(not (0.0 <= t < duration) for t in times):
+        raise ConfigError(where, times, f"step times inside [0, duration_s={duration})")
+    for v in values:
+        if positive_or_inf:
+            if math.isnan(v) or v <= 0:
+                raise ConfigError(where, v, "a load > 0 ohm or .inf (open circuit)")
+        elif not math.isfinite(v) or v <= 0:
+            raise ConfigError(where, v, "a finite value > 0")
+    return Steps(tuple(times), tuple(values))
+
+
+def _random_load(spec, name, duration, vref: Steps, rng: np.random.Generator) -> Steps:
+    where = f"scenario {name}: random_load"
+    if not isinstance(spec, dict) or set(spec) - {"levels", "p_min_w", "p_max_w"}:
+        raise ConfigError(where, spec, "a mapping with keys levels, p_min_w, p_max_w")
+    levels = spec.get("levels", 10)
+    lo, hi = float(spec.get("p_min_w", 0.0)), float(spec.get("p_max_w", 1500.0))
+    if not isinstance(levels, int) or levels < 1:
+        raise ConfigError(f"{where}.levels", levels, "an integer >= 1")
+    if not (0.0 <= lo < hi and math.isfinite(hi)):
+        raise ConfigError(where, spec, "0 <= p_min_w < p_max_w < inf")
+    edges = np.linspace(lo, hi, levels + 1)
+    powers = rng.uniform(edges[:-1], edges[1:])
+    rng.shuffle(powers)
+    times = [duration * j / levels for j in range(levels)]
+    ohms = [vref.at(t) ** 2 / p if p > 0 else math.inf for t, p in zip(times, powers)]
+    return Steps(tuple(times), tuple(float(r) for r in ohms))
+
+
+def _float_map(raw, where: str, allowed: set[str], positive: bool) -> dict:
+    if raw is None:
+        return {}
+    if not isinstance(raw, dict):
+        raise ConfigError(where, raw, f"a mapping with keys from {sorted(allowed)}")
+    out = {}
+    for k, v in raw.items():
+        if k not in allowed:
+            raise ConfigError(f"{where}.{k}", v, f"one of the keys {sorted(allowed)}")
+        try:
+            x = float(v)
+        except (TypeError, ValueError):
+            raise ConfigError(f"{where}.{k}", v, "a number") from None
+        if not math.isfinite(x) or (x <= 0 if positive else x < 0):
+            raise ConfigError(f"{where}.{k}", v, "a finite number > 0" if positive else "a finite number >= 0")
+        out[k] = x
+    return out
+
+
+def parse_scenario(raw: dict, rng: np.random.Generator | None = None, default_vin_v: float = 70.0) -> Scenario:
+    """Validate a scenario mapping and build a :class:`Scenario` (one clear error otherwise)."""
+    if not isinstance(raw, dict):
+        raise ConfigError("scenario", raw, "a YAML mapping (see the scenario schema in README)")
+    name = str(raw.get("name", "<unnamed>"))
+    unknown = set(raw) - SCENARIO_KEYS
+    if unknown:
+        raise ConfigError(f"scenario {name}", sorted(unknown)[0], f"one of the keys {sorted(SCENARIO_KEYS)}")
+    try:
+        duration = float(raw.get("duration_s"))
+    except (TypeError, ValueError):
+        raise ConfigError(f"scenario {name}: duration_s", raw.get("duration_s"), "a number > 0") from None
+    if not (math.isfinite(duration) and duration > 0):
+        raise ConfigError(f"scenario {name}: duration_s", duration, "a finite number > 0")
+    vref = _steps(raw.get("vref_v"), "vref_v", name, duration)
+    vin = _steps(raw.get("vin_v", [[0.0, default_vin_v]]), "vin_v", name, duration)
+    if "random_load" in raw:
+        if rng is None:
+            rng = np.random.default_rng(0)
+        load = _random_load(raw["random_load"], name, duration, vref, rng)
+    else:
+        load = _steps(raw.get("load_ohm"), "load_ohm", name, duration, positive_or_inf=True)
+    # A boost converter cannot step down: Vref must exceed Vin at every change of either.
+    for t in sorted(set(vref.time_s) | set(vin.time_s)):
+        if vref.at(t) <= vin.at(t):
+            raise ConfigError(
+                f"scenario {name}: vref_v", vref.at(t),
+                f"a reference above the input voltage ({vin.at(t)} V at t={t} s): a boost converter cannot step down",
+            )
+    plant = _float_map(raw.get("plant"), f"scenario {name}: plant", PLANT_OVERRIDE_KEYS, positive=False)
+    for k in ("l_h", "c_f"):
+        if k in plant and plant[k] <= 0:
+            raise ConfigError(f"scenario {name}: plant.{k}", plant[k], "a finite number > 0")
+    initial = _float_map(raw.get("initial"), f"scenario {name}: initial", {"vc_v", "il_a"}, positive=False)
+    noise = _float_map(raw.get("noise"), f"scenario {name}: noise", {"vc_v", "il_a"}, positive=False)
+    delay = raw.get("delay_periods", 0)
+    if not isinstance(delay, int) or isinstance(delay, bool) or delay not in (0, 1):
+        raise ConfigError(f"scenario {name}: delay_periods", delay, "0 or 1")
+    return Scenario(
+        name=name, duration_s=duration, vref_v=vref, load_ohm=load, vin_v=vin, plant=plant,
+        initial=initial, noise=noise, delay_periods=delay, description=str(raw.get("description", "")),
+    )
+
+
+def shipped_names(scenario_dir: Path) -> list[str]:
+    return sorted(p.stem for p in Path(scenario_dir).glob("*.yaml"))
+
+
+def resolve_scenario_path(ref: str, scenario_dir: Path, root: Path | None = None) -> Path:
+    """A scenario reference is a shipped name (conf/scenario/<name>.yaml) or a path to a YAML file."""
+    ref = str(ref)
+    if ref.endswith((".yaml", ".yml")) or "/" in ref:
+        path = Path(ref)
+        if not path.is_absolute() and root is not None:
+            path = Path(root) / path
+        if not path.is_file():
+            raise ConfigError("scenario", ref, "an existing YAML file, or a shipped scenario name")
+        return path
+    path = Path(scenario_dir) / f"{ref}.yaml"
+    if not path.is_file():
+        raise ConfigError("scenario", ref, f"one of {shipped_names(scenario_dir)} or a path to a YAML file")
+    return path
+
+
+def load_scenario(ref: str, scenario_dir: Path, root: Path | None = None, rng=None,
+                  default_vin_v: float = 70.0) -> Scenario:
+    path = resolve_scenario_path(ref, scenario_dir, root)
+    try:
+        raw = yaml.safe_load(path.read_text())
+    except yaml.YAMLError as exc:
+        raise ConfigError("scenario", str(path), f"valid YAML ({str(exc).splitlines()[0]})") from None
+    return parse_scenario(raw, rng=rng, default_vin_v=default_vin_v)

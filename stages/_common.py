@@ -1,0 +1,72 @@
+"""Shared glue of the stage entry points: project paths, config helpers, one-line errors."""
+
+from __future__ import annotations
+
+import functools
+import sys
+from pathlib import Path
+
+import numpy as np
+from omegaconf import DictConfig, OmegaConf
+
+from boostnet.errors import ConfigError, MissingArtifactError, SimulationError
+from boostnet.plant import validate_params
+
+ROOT = Path(__file__).resolve().parents[1]
+CONF_DIR = ROOT / "conf"
+SCENARIO_DIR = CONF_DIR / "scenario"
+
+
+def project_path(p) -> Path:
+    """Relative config paths resolve against the project root, never Hydra's run directory."""
+    p = Path(str(p))
+    return p if p.is_absolute() else ROOT / p
+
+
+def data_dir(cfg: DictConfig) -> Path:
+    return project_path(cfg.paths.data_dir)
+
+
+def reports_dir(cfg: DictConfig) -> Path:
+    return project_path(cfg.paths.reports_dir)
+
+
+def to_dict(node) -> dict:
+    return OmegaConf.to_container(node, resolve=True) if isinstance(node, DictConfig) else dict(node)
+
+
+def experiment_config(cfg: DictConfig) -> dict:
+    """The resolved config without ``paths``: where artifacts go is not what they contain."""
+    d = to_dict(cfg)
+    d.pop("paths", None)
+    return d
+
+
+def plant_model(cfg: DictConfig) -> dict:
+    """The controllers' plant model from the ``plant`` group, validated."""
+    p = to_dict(cfg.plant)
+    validate_params(p["l_h"], p["c_f"], p["rl_ohm"], p["fs_hz"])
+    if not np.isfinite(p["vin_v"]) or p["vin_v"] <= 0:
+        raise ConfigError("plant.vin_v", p["vin_v"], "a finite number > 0")
+    return p
+
+
+def check_seed(cfg: DictConfig) -> int:
+    seed = cfg.seed
+    if not isinstance(seed, int) or isinstance(seed, bool) or seed < 0:
+        raise ConfigError("seed", seed, "an integer >= 0")
+    return seed
+
+
+def one_line_errors(fn):
+    """Bad input ends with one line on stderr and exit status 2 (no traceback, nothing written)."""
+
+    @functools.wraps(fn)
+    def wrapper(cfg):
+        try:
+            return fn(cfg)
+        except (ConfigError, MissingArtifactError, SimulationError) as exc:
+            print(f"error: {exc}", file=sys.stderr)
+            sys.exit(2)
+
+    return wrapper

@@ -1,0 +1,407 @@
+"""Tests for boostnet.metrics against hand-computed signals."""
+
+from __future__ import annotations
+
+import math
+import time
+import warnings
+
+import numpy as np
+import pandas as pd
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from boostnet.metrics import (
+    METRICS,
+    batch_metrics,
+    metrics_frame,
+    run_metrics,
+    sample_period,
+    segment_bounds,
+)
+
+T = 50e-6
+
+
+def tgrid(n_samples: int) -> np.ndarray:
+    return np.arange(n_samples) * T
+
+
+def as_dict(rows):
+    """{(segment, metric): value}"""
+    return {(r["segment"], r["metric"]): r["value"] for r in rows}
+
+
+def metrics_of(v, vref, *, il=None, s=None, events=(), **kw):
+    v = np.asarray(v, float)
+    t = tgrid(v.size)
+    il = np.zeros_like(v) if il is None else il
+    s = np.zeros_like(v) if s is None else s
+    return as_dict(run_metrics(t, v, il, s, vref, list(events), **kw))
+
+
+# ---------------------------------------------------------------------------
+# segments
+# ---------------------------------------------------------------------------
+
+
+def test_sample_period():
+    assert sample_period(tgrid(1001)) == pytest.approx(T, rel=1e-12)
+    with pytest.raises(ValueError):
+        sample_period([0.0])
+
+
+def test_segment_bounds_several_events():
+    t = tgrid(1000)  # 0 .. 49.95 ms
+    # unsorted; 0, negative, beyond the end, at the end, nan are ignored;
+    # 0.020001 (off grid, nearest sample 400) and 0.030030 (-> 601)
+    events = [0.030030, 0.01, 0.0, -1.0, 0.020001, 0.06, t[-1], float("nan")]
+    assert segment_bounds(t, events) == [(0, 200), (200, 400), (400, 601), (601, 1000)]
+
+
+def test_segment_bounds_no_events_and_merging():
+    t = tgrid(100)
+    assert segment_bounds(t, []) == [(0, 100)]
+    assert segment_bounds(t, None) == [(0, 100)]
+    # two events on the same sample merge; an event at T/4 maps to sample 0
+    assert segment_bounds(t, [10 * T, 10 * T + T / 4, T / 4]) == [(0, 10), (10, 100)]
+    # tie at half a sample goes to the later sample, event near the end
+    assert segment_bounds(t, [10.5 * T, 98.8 * T]) == [(0, 11), (11, 99), (99, 100)]
+
+
+def test_segment_bounds_cover_all_samples():
+    t = tgrid(537)
+    rng = np.random.default_rng(0)
+    b = segment_bounds(t, rng.uniform(-0.01, 0.04, size=20))
+    assert b[0][0] == 0 and b[-1][1] == 537
+    for (a0, b0), (a1, b1) in zip(b[:-1], b[1:]):
+        assert b0 == a1 and a0 < b0 and a1 < b1
+
+
+# ---------------------------------------------------------------------------
+# first-order step response
+# ---------------------------------------------------------------------------
+
+
+def test_first_order_step():
+    vref, v0, tau = 95.0, 70.0, 1e-3
+    t = tgrid(401)  # 20 ms
+    v = vref - (vref - v0) * np.exp(-t / tau)
+    m = metrics_of(v, vref)
+
+    ts = tau * math.log((vref - v0) / (0.02 * vref))
+    assert -1e-12 <= m[0, "settling_time_s"] - ts <= T + 1e-12
+    assert abs(m[0, "rise_time_s"] - tau * math.log(9.0)) <= T + 1e-12
+    assert m[0, "overshoot_pct"] == 0.0
+    # a monotone approach from below is not an undershoot beyond the band
+    assert 0.0 <= m[0, "undershoot_pct"] <= 2.0 + 1e-9
+    # steady window = last 10 ms = last 200 samples
+    e = -(vref - v0) * np.exp(-t[-200:] / tau)
+    assert m[0, "steady_state_error_v"] == pytest.approx(e.mean(), rel=1e-9)
+    assert m[0, "ripple_pp_v"] == pytest.approx(e.max() - e.min(), rel=1e-9)
+    assert m[0, "iae_vs"] == pytest.approx(np.sum(np.abs(v - vref)) * T, rel=1e-12)
+    assert m[0, "rmse_v"] == pytest.approx(np.sqrt(np.mean((v - vref) ** 2)), rel=1e-12)
+    assert m[0, "diverged"] == 0.0
+    assert (0, "mpc_agreement") not in m
+
+
+def test_step_down_rise_time_and_small_step():
+    vref, v0, tau = 48.0, 60.0, 0.5e-3
+    t = tgrid(401)
+    v = vref - (vref - v0) * np.exp(-t / tau)
+    m = metrics_of(v, vref)
+    assert abs(m[0, "rise_time_s"] - tau * math.log(9.0)) <= T + 1e-12
+    assert m[0, "overshoot_pct"] == pytest.approx(100 * 12 / 48)  # starts above
+    # step smaller than 1 % of vref -> no rise time
+    v_small = vref - 0.3 * np.exp(-t / tau)
+    m = metrics_of(v_small, vref)
+    assert math.isnan(m[0, "rise_time_s"])
+    assert m[0, "settling_time_s"] == 0.0  # inside the band throughout
+
+
+# ---------------------------------------------------------------------------
+# ripple, switching frequency, duty
+# ---------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("phase", [0, 3, 7])
+def test_square_wave_ripple_and_frequency(phase):
+    n = 400  # 20 ms, steady window = last 200 samples
+    k = np.arange(n) + phase
+    s = ((k % 10) < 5).astype(float)  # period 10 samples = 500 us -> 2 kHz
+    v = 48.0 + 0.5 * (2 * s - 1)
+    m = metrics_of(v, 48.0, s=s)
+    assert m[0, "ripple_pp_v"] == pytest.approx(1.0, abs=1e-12)
+    assert m[0, "switching_freq_hz"] == pytest.approx(2000.0, rel=1e-9)
+    assert m[0, "duty_mean"] == pytest.approx(0.5)
+    assert m[0, "steady_state_error_v"] == pytest.approx(0.0, abs=1e-12)
+    assert m[0, "settling_time_s"] == 0.0
+
+
+def test_switching_frequency_window_duration():
+    # 5 ms window = 100 samples; period 20 samples -> 1 kHz
+    n = 300
+    s = ((np.arange(n) % 20) < 4).astype(float)
+    m = metrics_of(np.full(n, 24.0), 24.0, s=s, steady_window_s=0.005)
+    assert m[0, "switching_freq_hz"] == pytest.approx(1000.0, rel=1e-9)
+    assert m[0, "duty_mean"] == pytest.approx(0.2)
+
+
+def test_pwm_switching_frequency():
+    n = 400
+    duty = np.full(n, 0.4)
+    m = metrics_of(np.full(n, 48.0), 48.0, s=duty, pwm=True)
+    assert m[0, "switching_freq_hz"] == pytest.approx(1 / T, rel=1e-9)
+    assert m[0, "duty_mean"] == pytest.approx(0.4)
+    # saturated periods (duty 0 or 1) have no turn-on inside the period
+    duty[1::2] = 1.0
+    duty[::4] = 0.0
+    m = metrics_of(np.full(n, 48.0), 48.0, s=duty, pwm=True)
+    assert m[0, "switching_freq_hz"] == pytest.approx(0.25 / T, rel=1e-9)
+    # same signal read as a switching controller: ON = s >= 0.5
+    m = metrics_of(np.full(n, 48.0), 48.0, s=duty, pwm=False)
+    # pattern 0, 1, 0.4, 1 -> OFF ON OFF ON: two OFF->ON per 4 samples
+    assert m[0, "switching_freq_hz"] == pytest.approx(0.5 / T, rel=1e-9)
+
+
+# ---------------------------------------------------------------------------
+# overshoot, undershoot, settling
+# ---------------------------------------------------------------------------
+
+
+def test_known_overshoot():
+    n = 400
+    vref = 50.0
+    v = np.full(n, vref)
+    v[40:61] = vref + 5.0 * (1 - np.abs(np.arange(40, 61) - 50) / 10)  # peak +5 V at k=50
+    m = metrics_of(v, vref)
+    assert m[0, "overshoot_pct"] == pytest.approx(10.0)
+    assert m[0, "undershoot_pct"] == 0.0
+    # band +-1 V: last outside sample is k=57 (v = 51.5) -> settles at k=58
+    assert m[0, "settling_time_s"] == pytest.approx(58 * T)
+
+
+def test_never_settles():
+    t = tgrid(400)
+    vref = 48.0
+    v = vref + 5.0 * np.sin(2 * np.pi * 1000 * t)  # +-10 %, outside at the end
+    v[-1] = vref + 3.0
+    m = metrics_of(v, vref)
+    assert math.isnan(m[0, "settling_time_s"])
+    ramp = vref * (1 + 0.05 * t / t[-1])
+    m = metrics_of(ramp, vref)
+    assert math.isnan(m[0, "settling_time_s"])
+    assert m[0, "undershoot_pct"] == 0.0
+
+
+def test_undershoot_after_load_step():
+    n = 800  # 40 ms, load step at 20 ms
+    t = tgrid(n)
+    vref, D, tau = 48.0, 3.0, 1e-3  # dip of 3 V peaking tau after the step
+    te = 0.02
+    v = np.full(n, vref)
+    tp = t - te
+    after = tp >= -T / 2
+    tp = np.where(after, np.maximum(tp, 0.0), 0.0)
+    v = vref - np.where(after, D * (tp / tau) * np.exp(1 - tp / tau), 0.0)
+    m = metrics_of(v, vref, events=[te])
+    assert m[0, "undershoot_pct"] == 0.0 and m[0, "settling_time_s"] == 0.0
+    assert m[1, "undershoot_pct"] == pytest.approx(100 * D / vref, rel=1e-9)
+    assert m[1, "overshoot_pct"] == 0.0
+    assert 0 < m[1, "settling_time_s"] < 0.02
+    assert math.isnan(m[1, "rise_time_s"])
+
+
+def test_startup_is_not_an_undershoot_but_later_dip_is():
+    vref, v0, tau = 95.0, 70.0, 1e-3
+    t = tgrid(400)
+    v = vref - (vref - v0) * np.exp(-t / tau)
+    v[300:310] -= 10.0  # a dip after settling: 10 V + residual
+    m = metrics_of(v, vref)
+    expected = 100 * np.max(vref - v[300:310]) / vref
+    assert m[0, "undershoot_pct"] == pytest.approx(expected)
+    # start-up ramp alone is not counted
+    assert expected < 100 * (vref - v0) / vref
+
+
+def test_reference_step_segment_uses_new_reference():
+    n = 600
+    t = tgrid(n)
+    te = 0.01  # sample 200
+    vref = np.where(t >= te - T / 2, 60.0, 48.0)
+    tau = 1e-3
+    v = np.where(t >= te - T / 2, 60.0 - 12.0 * np.exp(-(t - te) / tau), 48.0)
+    m = metrics_of(v, vref, events=[te])
+    assert m[0, "settling_time_s"] == 0.0
+    ts = tau * math.log(12.0 / (0.02 * 60.0))
+    assert -1e-12 <= m[1, "settling_time_s"] - ts <= T + 1e-12
+    assert abs(m[1, "rise_time_s"] - tau * math.log(9)) <= T + 1e-12
+
+
+# ---------------------------------------------------------------------------
+# integral errors, peak current, agreement, divergence
+# ---------------------------------------------------------------------------
+
+
+def test_iae_constant_error():
+    n = 300
+    m = metrics_of(np.full(n, 48.5), 48.0, il=np.linspace(0, 7, n), events=[100 * T])
+    assert m[0, "iae_vs"] == pytest.approx(0.5 * 100 * T)
+    assert m[1, "iae_vs"] == pytest.approx(0.5 * 200 * T)
+    assert m[1, "rmse_v"] == pytest.approx(0.5)
+    assert m[1, "steady_state_error_v"] == pytest.approx(0.5)
+    assert m[0, "peak_il_a"] == pytest.approx(7 * 99 / 299)
+    assert m[1, "peak_il_a"] == pytest.approx(7.0)
+
+
+def test_mpc_agreement():
+    n = 400
+    agree = np.zeros(n, bool)
+    agree[:200:2] = True  # segment 0: 50 %
+    agree[200:350] = True  # segment 1: 75 %
+    m = metrics_of(np.full(n, 48.0), 48.0, events=[200 * T], agree=agree)
+    assert m[0, "mpc_agreement"] == pytest.approx(0.5)
+    assert m[1, "mpc_agreement"] == pytest.approx(0.75)
+
+
+@pytest.mark.parametrize("bad", [np.nan, np.inf, -np.inf, 1e6])
+def test_diverged(bad):
+    n = 400
+    v = np.full(n, 48.0)
+    v[250:] = bad
+    il = np.ones(n)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        m = metrics_of(v, 48.0, il=il, events=[200 * T])
+    assert m[0, "diverged"] == 0.0
+    assert m[1, "diverged"] == 1.0
+    assert m[0, "settling_time_s"] == 0.0
+    assert math.isnan(m[1, "settling_time_s"])
+    assert all(isinstance(val, float) for val in m.values())
+
+
+def test_diverged_all_nan_and_current():
+    n = 100
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        m = metrics_of(np.full(n, np.nan), 48.0, il=np.full(n, np.nan), s=np.full(n, np.nan))
+    assert m[0, "diverged"] == 1.0
+    for k in ("settling_time_s", "overshoot_pct", "ripple_pp_v", "iae_vs", "rmse_v", "peak_il_a"):
+        assert math.isnan(m[0, k]), k
+    assert m[0, "switching_freq_hz"] == 0.0
+    il = np.ones(n)
+    il[5] = np.inf
+    m = metrics_of(np.full(n, 48.0), 48.0, il=il)
+    assert m[0, "diverged"] == 1.0
+    assert m[0, "peak_il_a"] == 1.0
+    m = metrics_of(np.full(n, 48.0), 48.0, diverge_v=40.0)
+    assert m[0, "diverged"] == 1.0
+
+
+# ---------------------------------------------------------------------------
+# frames and batches
+# ---------------------------------------------------------------------------
+
+
+def test_metrics_frame_layout():
+    n = 300
+    t = tgrid(n)
+    df = metrics_frame(t, np.full(n, 48.0), np.ones(n), np.zeros(n), 48.0, [100 * T, 200 * T])
+    assert list(df.columns) == ["segment", "metric", "value"]
+    names = [k for k in METRICS if k != "mpc_agreement"]
+    assert len(df) == 3 * len(names)
+    assert list(df.metric[: len(names)]) == names
+    assert df.segment.dtype == np.int64 and df.value.dtype == np.float64
+
+
+def _random_runs(n, B, seed=1):
+    rng = np.random.default_rng(seed)
+    t = tgrid(n)
+    tau = rng.uniform(2e-4, 3e-3, B)
+    vref = np.where(t[:, None] >= 0.4 * t[-1], 60.0, 48.0) * np.ones((1, B))
+    v = vref - 20 * np.exp(-t[:, None] / tau) + rng.normal(0, 0.2, (n, B))
+    il = rng.uniform(0, 10, (n, B))
+    s = (rng.uniform(size=(n, B)) < 0.4).astype(float)
+    agree = rng.uniform(size=(n, B)) < 0.9
+    v[n // 2:, 3] = np.nan  # one diverging run
+    return t, v, il, s, vref, agree
+
+
+def test_batch_matches_run_metrics():
+    n, B = 2000, 6
+    t, v, il, s, vref, agree = _random_runs(n, B)
+    events = [0.4 * t[-1], 0.7 * t[-1]]
+    df = batch_metrics(t, v, il, s, vref, events, agree=agree)
+    assert list(df.columns) == ["run", "segment", "metric", "value"]
+    for b in range(B):
+        one = metrics_frame(t, v[:, b], il[:, b], s[:, b], vref[:, b], events, agree=agree[:, b])
+        got = df[df.run == b].drop(columns="run").reset_index(drop=True)
+        pd.testing.assert_frame_equal(got, one)
+    # shared 1-D inputs broadcast over runs
+    df2 = batch_metrics(t, v, il, s, vref[:, 0], events, agree=agree)
+    pd.testing.assert_frame_equal(df, df2)
+
+
+def test_batch_speed():
+    n, B = 16_001, 50
+    t, v, il, s, vref, agree = _random_runs(n, B)
+    events = [0.2 * t[-1], 0.4 * t[-1], 0.6 * t[-1], 0.8 * t[-1]]
+    t0 = time.perf_counter()
+    df = batch_metrics(t, v, il, s, vref, events, agree=agree)
+    elapsed = time.perf_counter() - t0
+    assert len(df) == B * 5 * len(METRICS)
+    assert elapsed < 1.0, elapsed
+
+
+def test_bad_shapes_raise():
+    t = tgrid(10)
+    with pytest.raises(ValueError):
+        run_metrics(t, np.zeros(9), np.zeros(10), np.zeros(10), 1.0, [])
+    with pytest.raises(ValueError):
+        batch_metrics(t, np.zeros(10), np.zeros(10), np.zeros(10), 1.0, [])
+
+
+# ---------------------------------------------------------------------------
+# property: never raises, sane ranges
+# ---------------------------------------------------------------------------
+
+_any_float = st.floats(allow_nan=True, allow_infinity=True, width=64)
+
+
+@st.composite
+def _runs(draw):
+    n = draw(st.integers(2, 60))
+    arr = lambda: np.array(draw(st.lists(_any_float, min_size=n, max_size=n)))  # noqa: E731
+    events = draw(st.lists(st.one_of(_any_float, st.floats(0, n * T)), max_size=5))
+    vref = arr() if draw(st.booleans()) else draw(st.floats(1.0, 200.0))
+    agree = np.array(draw(st.lists(st.booleans(), min_size=n, max_size=n))) if draw(st.booleans()) else None
+    return dict(
+        t=tgrid(n), v=arr(), il=arr(), s=arr(), vref=vref, events=events, agree=agree,
+        pwm=draw(st.booleans()), steady=draw(st.floats(0.0, 0.01)),
+    )
+
+
+@settings(max_examples=200, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(_runs())
+def test_property_never_raises(r):
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        rows = run_metrics(
+            r["t"], r["v"], r["il"], r["s"], r["vref"], r["events"],
+            pwm=r["pwm"], agree=r["agree"], steady_window_s=r["steady"],
+        )
+    m = as_dict(rows)
+    bounds = segment_bounds(r["t"], r["events"])
+    n_met = len(METRICS) - (r["agree"] is None)
+    assert len(rows) == len(bounds) * n_met
+    for i, (a, b) in enumerate(bounds):
+        rp = m[i, "ripple_pp_v"]
+        assert math.isnan(rp) or rp >= 0
+        assert m[i, "diverged"] in (0.0, 1.0)
+        if not np.all(np.isfinite(r["v"][a:b])):
+            assert m[i, "diverged"] == 1.0
+        st_ = m[i, "settling_time_s"]
+        assert math.isnan(st_) or 0 <= st_ <= (b - a) * T
+        for k in ("overshoot_pct", "undershoot_pct", "switching_freq_hz", "iae_vs", "rmse_v"):
+            assert math.isnan(m[i, k]) or m[i, k] >= 0, k

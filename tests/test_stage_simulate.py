@@ -1,0 +1,58 @@
+"""The simulate stage: artifacts per CONTRACT.md, determinism, one-line errors that write nothing."""
+
+import json
+
+import pandas as pd
+import pytest
+
+from stages import simulate as stage
+
+from .stagehelp import files_under, make_cfg, run_stage
+
+
+def test_simulate_ci_scale_writes_contract_artifacts(tmp_path):
+    cfg = make_cfg(f"paths.data_dir={tmp_path}", "scale=ci", "simulate.progress=false")
+    meta = stage.run(cfg)
+    df = pd.read_parquet(tmp_path / "simulate" / "samples.parquet")
+    assert list(df.columns[:5]) == ["t_s", "vref_v", "vc_v", "il_a", "s_opt"]
+    assert len(df) == 6001 and set(df["s_opt"]) == {0, 1}
+    for c in ("t_s", "vref_v", "vc_v", "il_a"):
+        assert df[c].dtype == "float64"
+    assert pd.api.types.is_integer_dtype(df["s_opt"])
+    on = json.loads((tmp_path / "simulate" / "meta.json").read_text())
+    assert on["rows"] == 6001 and on["rows_per_class"]["1"] == int(df["s_opt"].sum())
+    assert on["seed"] == 0 and meta["scenario"]["name"] == "train"
+
+
+def test_same_seed_same_bytes_other_seed_other_samples(tmp_path):
+    outs = []
+    for j, seed in enumerate((0, 0, 1)):
+        d = tmp_path / str(j)
+        stage.run(make_cfg(f"paths.data_dir={d}", "scale=ci", "simulate.progress=false", f"seed={seed}"))
+        outs.append({p.name: p.read_bytes() for p in (d / "simulate").glob("*") if p.name != "timing.json"})
+    assert outs[0] == outs[1]
+    assert outs[0]["samples.parquet"] != outs[2]["samples.parquet"]
+
+
+@pytest.mark.parametrize("override,needle", [
+    ("plant.l_h=-0.01", "plant.l_h"),
+    ("simulate.scenario=nonexistent", "paper_normal"),
+    ("plant.vin_v=120", "cannot step down"),
+    ("expert.horizon=12", "expert.horizon"),
+    ("seed=-3", "seed"),
+])
+def test_bad_input_one_line_nonzero_exit_nothing_written(tmp_path, override, needle):
+    out = tmp_path / "data"
+    r = run_stage("simulate", f"paths.data_dir={out}", override, cwd=tmp_path)
+    assert r.returncode == 2, r.stderr
+    lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
+    assert len(lines) == 1 and lines[0].startswith("error: ") and needle in lines[0], r.stderr
+    assert files_under(out) == []
+
+
+def test_unsorted_scenario_file_by_path(tmp_path):
+    sc = tmp_path / "bad.yaml"
+    sc.write_text("name: bad\nduration_s: 0.1\nvref_v: [[0.0, 95.0]]\nload_ohm: [[0.0, 20.0], [0.05, 10.0], [0.02, 5.0]]\n")
+    out = tmp_path / "data"
+    r = run_stage("simulate", f"paths.data_dir={out}", f"simulate.scenario={sc}", cwd=tmp_path)
+    assert r.returncode == 2 and "sorted" in r.stderr and files_under(out) == []
