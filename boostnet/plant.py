@@ -81,15 +81,22 @@ def _cosh_sinhc(q2: Array, t: Array) -> tuple[Array, Array]:
     """cosh(sqrt(q2) t) and sinh(sqrt(q2) t)/sqrt(q2), real for either sign of q2."""
     r = np.sqrt(np.abs(q2))
     rt = r * t
-    small = rt < 1e-4
-    safe_r = np.where(r > 0, r, 1.0)
     pos = q2 > 0
-    ch = np.where(pos, np.cosh(rt), np.cos(rt))
-    sh = np.where(pos, np.sinh(rt), np.sin(rt)) / safe_r
-    # Series where rt is tiny: cancellation-free and correct at q2 = 0 (critical damping).
-    q2t2 = q2 * t * t
-    ch = np.where(small, 1.0 + q2t2 / 2.0 + q2t2 * q2t2 / 24.0, ch)
-    sh = np.where(small, t * (1.0 + q2t2 / 6.0 + q2t2 * q2t2 / 120.0), sh)
+    # Only the branches present in the batch are evaluated (this sits on the PWM hot path).
+    if pos.all():
+        ch, sh = np.cosh(rt), np.sinh(rt)
+    elif not pos.any():
+        ch, sh = np.cos(rt), np.sin(rt)
+    else:
+        ch = np.where(pos, np.cosh(rt), np.cos(rt))
+        sh = np.where(pos, np.sinh(rt), np.sin(rt))
+    sh = sh / np.where(r > 0, r, 1.0)
+    small = rt < 1e-4
+    if small.any():
+        # Series where rt is tiny: cancellation-free and correct at q2 = 0 (critical damping).
+        q2t2 = q2 * t * t
+        ch = np.where(small, 1.0 + q2t2 / 2.0 + q2t2 * q2t2 / 24.0, ch)
+        sh = np.where(small, t * (1.0 + q2t2 / 6.0 + q2t2 * q2t2 / 120.0), sh)
     return ch, sh
 
 
@@ -187,8 +194,10 @@ def _dcm_finish(i0, v0, tau, vin, p: PlantParams, g):
         didt = (vin - p.rl_ohm * it - vt) / p.l_h
         step = np.where(didt < 0, it / np.where(didt < 0, didt, -1.0), 0.0)
         t_new = t - step
-        bad = (t_new <= t_lo) | (t_new >= t_hi) | (didt >= 0)
+        bad = (t_new < t_lo) | (t_new > t_hi) | (didt >= 0)
         t = np.where(blocked, 0.0, np.where(bad, 0.5 * (t_lo + t_hi), t_new))
+        if not bad.any() and np.all(np.abs(step) <= 1e-13 * tau):
+            break  # Newton has converged to rounding everywhere
     _, _, p21, p22, _, e2 = off_coeffs(t, p, g)
     v_star = np.where(blocked, v0, p21 * i0 + p22 * v0 + vin * e2)
     v_end = v_star * np.exp(-g * (tau - t) / p.c_f)
@@ -243,8 +252,12 @@ def step_pwm(i, v, duty, vin, maps: ModeMaps, p: PlantParams, g, t_s: float):
     d = np.clip(duty, 0.0, 1.0)
     full_on = d >= 1.0
     full_off = d <= 0.0
-    i_new, v_new = step_switch(i, v, full_on.astype(np.float64), vin, maps, p, g, t_s)
     frac = ~(full_on | full_off)
+    if frac.all():
+        tau_on = d * t_s
+        i_m, v_m = flow_on(i, v, tau_on, vin, p, g)
+        return flow_off(i_m, v_m, t_s - tau_on, vin, p, g)
+    i_new, v_new = step_switch(i, v, full_on.astype(np.float64), vin, maps, p, g, t_s)
     if frac.any():
         idx = np.flatnonzero(frac)
         ps, gs, vs = p.take(idx), g[idx], vin[idx]
