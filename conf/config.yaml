@@ -40,7 +40,8 @@ search:
   models: [br, mlp]
   hidden: [1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 28, 29, 30]
   seeds: 3                  # restarts per size (seed, seed+1, ...)
-  epochs: null              # BR epoch budget in the search; null = models.br.epochs
+  epochs: 300               # per-fit budget in the search, both models (BR LM epochs, MLP max_iter); null = models.*.
+                            # Measured: full grid 235 s on 2 idle cores; 1000 would take > 12 min
   select_by: br             # whose validation curve picks the hidden size
   rule: one_se              # one_se: smallest size within one standard error of the best mean; best: argmax
   n_jobs: 2
@@ -60,6 +61,23 @@ evaluate:
   diverge_v: 1000.0         # |v| above this (or non-finite) marks a run diverged
   literal_check: true       # also run eq. (6) as printed on paper_normal (errata evidence)
   progress: true
+
+report:
+  clip_v_factor: 1.3        # trace plots: y-range capped at 1.3 x Vref (off-scale runs are named)
+  clip_i_factor: 1.5        # ... and 1.5 x the median controller's peak current
+  zoom_pre_s: 0.02          # zoom panels: 20 ms before each event
+  zoom_post_s: 0.1          # ... to 100 ms after it
+  zoom_clip: 0.02           # zoom y-range +/- 2 % of Vref
+  dpi: 100
+  max_html_bytes: 2000000   # report.html must stay under 2 MB
+  decision_load_ohm: 20.0   # decision map: load assumed by the MPC
+  decision_grid: 240        # decision map: grid points per axis
+  tolerances: {}            # overrides of boostnet.report.claims.TOLERANCES
+
+export:
+  cc: null                  # C compiler for the verification build (null = $CC, else cc)
+  max_listed: 1000          # disagreements listed in verification.json (all are counted)
+  closed_loop: [paper_normal, paper_load_disconnect, paper_load_double]  # C vs numpy ANN; [] = skip
 
 hydra:
   job:

@@ -1,0 +1,232 @@
+"""Grid search over the hidden size (x restarts) for the BR and MLP nets, and the selection rule.
+
+Every fit runs on one thread (torch and BLAS), in-process or in a joblib worker, so results do not
+depend on ``n_jobs``; only ``fit_time_s`` differs between runs.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import math
+import numbers
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import torch
+from joblib import Parallel, delayed
+from threadpoolctl import threadpool_limits
+from tqdm import tqdm
+
+from boostnet import io
+from boostnet.errors import ConfigError
+from boostnet.learning import network
+from boostnet.learning.mlp import MLPNetwork
+from boostnet.learning.trainbr import BRNetwork
+
+MODELS = ("br", "mlp")
+RULES = ("one_se", "best")
+PAPER_HIDDEN = 15
+RESULT_COLUMNS = ("model", "hidden", "seed", "val_accuracy", "train_accuracy", "fit_time_s", "gamma",
+                  "n_params", "epochs", "stop_reason", "log_evidence")
+
+
+# ---------------------------------------------------------------------------------------------
+# Config checks (plain values in, ConfigError naming the key out)
+# ---------------------------------------------------------------------------------------------
+def is_int(v) -> bool:
+    return isinstance(v, numbers.Integral) and not isinstance(v, bool)
+
+
+def check_hidden_list(key: str, value) -> list[int]:
+    if (not isinstance(value, (list, tuple)) or not value or not all(is_int(h) and h >= 1 for h in value)
+            or len(set(value)) != len(value)):
+        raise ConfigError(key, value, "a non-empty list of distinct integers >= 1")
+    return [int(h) for h in value]
+
+
+def check_models(key: str, value) -> list[str]:
+    if (not isinstance(value, (list, tuple)) or not value or any(m not in MODELS for m in value)
+            or len(set(value)) != len(value)):
+        raise ConfigError(key, value, f"a non-empty list of distinct names from {list(MODELS)}")
+    return list(value)
+
+
+def check_int(key: str, value, minimum: int, allow_none: bool = False):
+    if value is None and allow_none:
+        return None
+    if not is_int(value) or value < minimum:
+        raise ConfigError(key, value, ("null or " if allow_none else "") + f"an integer >= {minimum}")
+    return int(value)
+
+
+def check_n_jobs(key: str, value) -> int:
+    if not is_int(value) or value == 0:
+        raise ConfigError(key, value, "an integer != 0 (-1 = all cores)")
+    return int(value)
+
+
+def check_bool(key: str, value) -> bool:
+    if not isinstance(value, bool):
+        raise ConfigError(key, value, "true or false")
+    return value
+
+
+def check_features(features) -> list[str]:
+    if (not isinstance(features, (list, tuple)) or not features or not all(isinstance(f, str) for f in features)
+            or len(set(features)) != len(features)):
+        raise ConfigError("features", features, "a non-empty list of distinct column names")
+    return list(features)
+
+
+def model_params(models_cfg: dict, model: str, epochs: int | None = None) -> dict:
+    """Estimator hyperparameters (all but hidden/random_state) from ``models.<model>``, validated.
+
+    ``epochs`` overrides the iteration budget: BR ``epochs``, MLP ``max_iter``.
+    """
+    p = dict(models_cfg.get(model) or {})
+    if epochs is not None:
+        p["epochs" if model == "br" else "max_iter"] = int(epochs)
+    cls = BRNetwork if model == "br" else MLPNetwork
+    allowed = set(cls().get_params()) - {"hidden", "random_state"}
+    unknown = sorted(set(p) - allowed)
+    if unknown:
+        raise ConfigError(f"models.{model}.{unknown[0]}", p[unknown[0]], f"one of the keys {sorted(allowed)}")
+    try:
+        cls(hidden=1, random_state=0, **p)._validate_params()
+    except ConfigError as exc:  # the estimators name their own parameter; say where it came from
+        raise ConfigError(f"models.{model}.{exc.key}", exc.value, exc.allowed) from None
+    return p
+
+
+def make_estimator(model: str, hidden: int, seed: int, params: dict):
+    cls = BRNetwork if model == "br" else MLPNetwork
+    return cls(hidden=int(hidden), random_state=int(seed), **params)
+
+
+# ---------------------------------------------------------------------------------------------
+# Data
+# ---------------------------------------------------------------------------------------------
+def load_split(split_dir: Path, features: list[str], parts=("train", "val")) -> dict:
+    """{part: (X float64 (n, d), y int64 (n,))} from the split stage's files."""
+    out = {}
+    for part in parts:
+        path = Path(split_dir) / f"{part}.parquet"
+        df = io.read_parquet(path, "split", io.SAMPLE_COLUMNS)
+        missing = [f for f in features if f not in df.columns]
+        if missing:
+            raise ConfigError("features", features, f"columns of {path.name}: {list(df.columns)}")
+        if not all(pd.api.types.is_numeric_dtype(df[f]) for f in features):
+            raise ConfigError("features", features, "numeric columns")
+        out[part] = (df[list(features)].to_numpy(dtype=np.float64), df["s_opt"].to_numpy(dtype=np.int64))
+    return out
+
+
+# ---------------------------------------------------------------------------------------------
+# Fitting
+# ---------------------------------------------------------------------------------------------
+@contextlib.contextmanager
+def single_thread():
+    """One thread for torch and BLAS: deterministic sums, and no oversubscription in workers."""
+    n = torch.get_num_threads()
+    torch.set_num_threads(1)
+    try:
+        with threadpool_limits(limits=1):
+            yield
+    finally:
+        torch.set_num_threads(n)
+
+
+def fit_one(model: str, hidden: int, seed: int, params: dict, data: dict, keep: bool = False) -> dict:
+    """Fit one net on data['train'], score its exported arrays on train/val; a results row.
+
+    ``keep``: also return the common-format arrays, the estimator metadata and (BR) the history.
+    """
+    (Xtr, ytr), (Xva, yva) = data["train"], data["val"]
+    with single_thread():
+        est = make_estimator(model, hidden, seed, params).fit(Xtr, ytr)
+    arrays = network.br_to_network(est) if model == "br" else est.to_arrays()
+    meta = est.metadata()
+    row = {
+        "model": model, "hidden": int(hidden), "seed": int(seed),
+        "val_accuracy": network.accuracy(arrays, Xva, yva),
+        "train_accuracy": network.accuracy(arrays, Xtr, ytr),
+        "fit_time_s": float(est.fit_time_s_),
+        "gamma": float(est.gamma_) if model == "br" else math.nan,
+        "n_params": int(est.n_params_),
+        "epochs": int(est.n_epochs_ if model == "br" else est.n_iter_),
+        "stop_reason": est.stop_reason_ if model == "br" else meta["stop_reason"],
+        "log_evidence": float(est.log_evidence_) if model == "br" else math.nan,
+    }
+    if keep:
+        meta.pop("fit_time_s", None)  # timing lives in metrics.json; model.json stays deterministic
+        row["_arrays"], row["_meta"] = arrays, meta
+        row["_history"] = dict(est.history_) if model == "br" else None
+    return row
+
+
+def _cost(model: str, hidden: int) -> float:
+    """Relative fit cost (measured: BR epoch ~0.7 ms x h, MLP iteration ~0.25 ms x h + 0.7 ms)."""
+    return hidden * (3.0 if model == "br" else 1.0) + 1.0
+
+
+def run_fits(tasks: list[tuple[str, int, int]], params: dict[str, dict], data: dict, n_jobs: int = 1,
+             progress: bool = False, keep: bool = False, desc: str = "fits") -> list[dict]:
+    """Fit every (model, hidden, seed) task; rows come back in task order."""
+    order = sorted(range(len(tasks)), key=lambda i: -_cost(tasks[i][0], tasks[i][1]))  # longest first
+    jobs = (delayed(fit_one)(*tasks[i], params[tasks[i][0]], data, keep) for i in order)
+    rows: list[dict | None] = [None] * len(tasks)
+    with tqdm(total=len(tasks), desc=desc, disable=not progress, leave=False) as bar:
+        if n_jobs == 1:
+            results = (fit_one(*tasks[i], params[tasks[i][0]], data, keep) for i in order)
+        else:
+            results = Parallel(n_jobs=n_jobs, return_as="generator")(jobs)
+        for i, row in zip(order, results):
+            rows[i] = row
+            bar.update(1)
+    return rows
+
+
+def results_frame(rows: list[dict]) -> pd.DataFrame:
+    df = pd.DataFrame([{k: r[k] for k in RESULT_COLUMNS} for r in rows], columns=list(RESULT_COLUMNS))
+    df = df.astype({"model": "string", "hidden": "int64", "seed": "int64", "n_params": "int64",
+                    "epochs": "int64", "stop_reason": "string"})
+    rank = {m: j for j, m in enumerate(MODELS)}
+    df = df.sort_values(["model", "hidden", "seed"], key=lambda s: s.map(rank) if s.name == "model" else s)
+    return df.reset_index(drop=True)
+
+
+# ---------------------------------------------------------------------------------------------
+# Selection
+# ---------------------------------------------------------------------------------------------
+def size_stats(results: pd.DataFrame, model: str) -> pd.DataFrame:
+    """Per hidden size: mean, std (ddof 1), n and standard error of the validation accuracy."""
+    r = results[results["model"] == model]
+    g = r.groupby("hidden")["val_accuracy"]
+    st = pd.DataFrame({"mean": g.mean(), "std": g.std(ddof=1), "n": g.size()}).sort_index()
+    st["std"] = st["std"].fillna(0.0)
+    st["se"] = st["std"] / np.sqrt(st["n"])
+    return st
+
+
+def select_hidden(results: pd.DataFrame, select_by: str, rule: str) -> dict:
+    """``best``: the size with the highest mean val accuracy (ties: the smaller);
+    ``one_se``: the smallest size whose mean is within one standard error of that best mean."""
+    if rule not in RULES:
+        raise ConfigError("search.rule", rule, f"one of {list(RULES)}")
+    st = size_stats(results, select_by)
+    if st.empty:
+        raise ConfigError("search.select_by", select_by, "a model present in the search results")
+    best = int(st["mean"].idxmax())  # first maximum = smallest size
+    threshold = float(st.loc[best, "mean"] - st.loc[best, "se"])
+    hidden = best if rule == "best" else int(st.index[st["mean"] >= threshold][0])
+    per_size = {}
+    for m in results["model"].drop_duplicates():
+        s = size_stats(results, m)
+        per_size[str(m)] = {str(h): {"mean": float(r["mean"]), "std": float(r["std"]), "se": float(r["se"]),
+                                     "n": int(r["n"])} for h, r in s.iterrows()}
+    return {"hidden": hidden, "rule": rule, "select_by": select_by, "best_hidden": best,
+            "best_mean_val_accuracy": float(st.loc[best, "mean"]), "threshold": threshold,
+            "paper_hidden": PAPER_HIDDEN,
+            "mean_val_accuracy": {m: {h: v["mean"] for h, v in d.items()} for m, d in per_size.items()},
+            "per_size": per_size}

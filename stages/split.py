@@ -1,0 +1,57 @@
+"""split: random train/val/test parts of ``simulate/samples.parquet`` (seeded, optionally stratified).
+
+Writes ``split/{train,val,test}.parquet`` (the samples' columns, rows in time order) and
+``split/meta.json`` (deterministic).
+"""
+
+from __future__ import annotations
+
+import hydra
+from omegaconf import DictConfig
+
+import boostnet
+from boostnet import io
+from boostnet.errors import ConfigError
+from boostnet.learning.split import PARTS, check_fractions, split_indices
+
+from ._common import check_seed, data_dir, experiment_config, one_line_errors
+
+
+def run(cfg: DictConfig) -> dict:
+    seed = check_seed(cfg)
+    fractions = check_fractions({p: cfg.split[p] for p in PARTS})
+    stratify = cfg.split.stratify
+    if not isinstance(stratify, bool):
+        raise ConfigError("split.stratify", stratify, "true or false")
+    src = data_dir(cfg) / "simulate" / "samples.parquet"
+    df = io.read_parquet(src, "simulate", io.SAMPLE_COLUMNS)
+    idx = split_indices(len(df), fractions, seed, df["s_opt"].to_numpy() if stratify else None)
+    parts = {p: df.iloc[i].reset_index(drop=True) for p, i in idx.items()}
+    meta = {
+        "stage": "split",
+        "boostnet_version": boostnet.__version__,
+        "seed": seed,
+        "config": experiment_config(cfg),
+        "fractions": fractions,
+        "stratify": stratify,
+        "source_sha256": io.file_sha256(src),
+        "rows": {p: len(d) for p, d in parts.items()},
+        "switch_on_share": {p: float(d["s_opt"].mean()) for p, d in parts.items()},
+        "order": "each part keeps the samples' row (time) order",
+    }
+    out = data_dir(cfg) / "split"
+    for p, d in parts.items():
+        io.write_parquet(d, out / f"{p}.parquet")
+    io.write_json(meta, out / "meta.json")
+    print("split: " + ", ".join(f"{p} {n}" for p, n in meta["rows"].items()) + f" rows -> {out}")
+    return meta
+
+
+@hydra.main(version_base="1.3", config_path="../conf", config_name="config")
+@one_line_errors
+def main(cfg: DictConfig) -> None:
+    run(cfg)
+
+
+if __name__ == "__main__":
+    main()

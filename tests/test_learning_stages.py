@@ -1,0 +1,190 @@
+"""split -> search -> train: contract artifacts, determinism, the selection rule, one-line errors."""
+
+from __future__ import annotations
+
+import json
+import shutil
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from boostnet.learning import network
+from boostnet.learning.search import RESULT_COLUMNS, select_hidden
+from boostnet.learning.split import split_indices
+from stages import search, simulate, split, train
+
+from .stagehelp import files_under, make_cfg, run_stage
+
+CI = ("scale=ci", "simulate.progress=false")
+
+
+@pytest.fixture(scope="module")
+def samples_dir(tmp_path_factory):
+    d = tmp_path_factory.mktemp("samples")
+    simulate.run(make_cfg(f"paths.data_dir={d}", *CI))
+    return d
+
+
+def data_with_samples(samples_dir, dest):
+    shutil.copytree(samples_dir / "simulate", dest / "simulate")
+    return dest
+
+
+def cfg(d, *extra):
+    return make_cfg(f"paths.data_dir={d}", *CI, *extra)
+
+
+# ------------------------------------------------------------------------------------------------
+# split
+# ------------------------------------------------------------------------------------------------
+def test_split_fractions_disjoint_cover_and_deterministic(samples_dir, tmp_path):
+    outs = []
+    for j, extra in enumerate([(), (), ("seed=1",), ("split.train=0.5", "split.val=0.3", "split.test=0.2")]):
+        d = data_with_samples(samples_dir, tmp_path / str(j))
+        split.run(cfg(d, *extra))
+        outs.append({f.name: f.read_bytes() for f in (d / "split").iterdir()})
+        if j == 0:
+            src = pd.read_parquet(d / "simulate" / "samples.parquet")
+            parts = {p: pd.read_parquet(d / "split" / f"{p}.parquet") for p in ("train", "val", "test")}
+            assert [len(parts[p]) for p in ("train", "val", "test")] == [3601, 1200, 1200]
+            assert all(list(df.columns) == list(src.columns) for df in parts.values())
+            t = np.concatenate([df["t_s"].to_numpy() for df in parts.values()])
+            assert np.array_equal(np.sort(t), src["t_s"].to_numpy())  # disjoint, cover everything
+            assert all(df["t_s"].is_monotonic_increasing for df in parts.values())  # time order
+            assert pd.api.types.is_integer_dtype(parts["train"]["s_opt"])
+        if j == 3:
+            assert json.loads(outs[-1]["meta.json"])["rows"] == {"train": 3001, "val": 1800, "test": 1200}
+    assert sorted(outs[0]) == ["meta.json", "test.parquet", "train.parquet", "val.parquet"]
+    assert outs[0] == outs[1]
+    assert outs[0]["train.parquet"] != outs[2]["train.parquet"]
+
+
+def test_stratified_split_keeps_the_class_balance():
+    rng = np.random.default_rng(5)
+    labels = (rng.random(1001) < 0.26).astype(int)
+    fr = {"train": 0.6, "val": 0.2, "test": 0.2}
+    for strat in (None, labels):
+        idx = split_indices(len(labels), fr, seed=3, labels=strat)
+        assert [len(idx[p]) for p in ("train", "val", "test")] == [601, 200, 200]
+        assert np.array_equal(np.sort(np.concatenate(list(idx.values()))), np.arange(1001))
+    idx = split_indices(len(labels), fr, seed=3, labels=labels)
+    n1 = labels.sum()
+    for p, f in fr.items():
+        assert abs(labels[idx[p]].sum() - f * n1) <= 1.0, p
+    again = split_indices(len(labels), fr, seed=3, labels=labels)
+    assert all(np.array_equal(idx[p], again[p]) for p in idx)
+
+
+# ------------------------------------------------------------------------------------------------
+# selection rule
+# ------------------------------------------------------------------------------------------------
+def synthetic_results():
+    acc = {2: [0.90, 0.92, 0.94], 5: [0.96, 0.97, 0.98], 8: [0.975, 0.98, 0.985], 12: [0.97, 0.99, 0.98]}
+    rows = [{"model": "br", "hidden": h, "seed": s, "val_accuracy": a} for h, v in acc.items()
+            for s, a in enumerate(v)]
+    rows += [{"model": "mlp", "hidden": h, "seed": 0, "val_accuracy": 0.5} for h in acc]
+    return pd.DataFrame(rows)
+
+
+def test_selection_rule_on_a_synthetic_table():
+    r = synthetic_results()
+    # means: 2 -> .92, 5 -> .97, 8 -> .98, 12 -> .98 (tie: the smaller is best); se(8) = .005/sqrt(3)
+    best = select_hidden(r, "br", "best")
+    assert best["hidden"] == 8 and best["best_hidden"] == 8
+    one = select_hidden(r, "br", "one_se")
+    assert one["best_hidden"] == 8 and one["hidden"] == 8  # 5 is .01 below, outside .0029
+    r.loc[(r.model == "br") & (r.hidden == 8), "val_accuracy"] = [0.95, 0.98, 1.01]  # se .0173
+    one = select_hidden(r, "br", "one_se")
+    assert one["best_hidden"] == 8 and one["hidden"] == 5
+    assert one["threshold"] == pytest.approx(0.98 - 0.03 / np.sqrt(3))
+    assert one["mean_val_accuracy"]["br"]["5"] == pytest.approx(0.97)
+    assert one["per_size"]["mlp"]["2"]["n"] == 1 and one["per_size"]["mlp"]["2"]["se"] == 0.0
+    assert select_hidden(r, "mlp", "one_se")["hidden"] == 2  # all equal: the smallest
+    assert one["paper_hidden"] == 15
+
+
+# ------------------------------------------------------------------------------------------------
+# end to end at ci scale
+# ------------------------------------------------------------------------------------------------
+def test_simulate_split_search_train_end_to_end(samples_dir, tmp_path):
+    d = data_with_samples(samples_dir, tmp_path / "data")
+    split.run(cfg(d))
+    sel = search.run(cfg(d, "search.n_jobs=2"))
+    res = pd.read_parquet(d / "search" / "results.parquet")
+    assert set(RESULT_COLUMNS) <= set(res.columns) and len(res) == 2 * 3 * 2
+    assert res[["model", "hidden", "seed"]].drop_duplicates().shape[0] == 12
+    assert res.loc[res.model == "br", "gamma"].between(0, res.loc[res.model == "br", "n_params"]).all()
+    on_disk = json.loads((d / "search" / "selected.json").read_text())
+    assert isinstance(on_disk["hidden"], int) and on_disk["hidden"] in (2, 5, 8) and on_disk == json.loads(
+        json.dumps(sel))
+    # the same search in-process: identical except for the timings
+    d2 = data_with_samples(samples_dir, tmp_path / "data2")
+    split.run(cfg(d2))
+    search.run(cfg(d2, "search.n_jobs=1"))
+    res2 = pd.read_parquet(d2 / "search" / "results.parquet")
+    pd.testing.assert_frame_equal(res.drop(columns="fit_time_s"), res2.drop(columns="fit_time_s"))
+    assert (d / "search" / "selected.json").read_bytes() != b"" and json.loads(
+        (d / "search" / "selected.json").read_text())["per_size"] == json.loads(
+        (d2 / "search" / "selected.json").read_text())["per_size"]
+
+    summary = train.run(cfg(d))
+    test = pd.read_parquet(d / "split" / "test.parquet")
+    X, y = test[["vref_v", "vc_v", "il_a"]].to_numpy(), test["s_opt"].to_numpy()
+    for m in ("br", "mlp"):
+        md = d / "train" / m
+        assert {"weights.npz", "model.json", "metrics.json"} <= {p.name for p in md.iterdir()}
+        met = json.loads((md / "metrics.json").read_text())
+        for k in ("test_accuracy", "val_accuracy", "train_accuracy", "confusion_matrix", "hidden", "fit_time_s"):
+            assert k in met, k
+        (tn, fp), (fn, tp) = met["confusion_matrix"]
+        assert tn + fp + fn + tp == len(test) and tp + fn == int(y.sum())
+        assert met["test_accuracy"] == pytest.approx((tn + tp) / len(test))
+        arrays, meta = network.load_network(md)
+        assert meta["hidden"] == met["hidden"] == on_disk["hidden"] and meta["model"] == m
+        assert network.accuracy(arrays, X, y) == met["test_accuracy"] == summary[m]["test_accuracy"]
+    br_met = json.loads((d / "train" / "br" / "metrics.json").read_text())
+    for k in ("gamma", "n_params", "epochs", "stop_reason"):
+        assert k in br_met, k
+    hist = pd.read_parquet(d / "train" / "br" / "history.parquet")
+    assert len(hist) == br_met["epochs"] + 1 and {"epoch", "mse", "gamma", "mu"} <= set(hist.columns)
+    # ci budgets are tiny (one restart, few epochs): only "no worse than the majority class" here;
+    # that the nets learn the data is tested in test_mlp.py and by the full-scale run
+    base = max(y.mean(), 1 - y.mean())
+    assert min(summary["mlp"]["test_accuracy"], summary["br"]["test_accuracy"]) >= base - 0.02
+    # train.hidden overrides selected.json
+    d3 = tmp_path / "data3"
+    shutil.copytree(d / "split", d3 / "split")
+    train.run(cfg(d3, "train.hidden=3", "train.models=[mlp]"))
+    assert network.load_network(d3 / "train" / "mlp")[1]["hidden"] == 3 and not (d3 / "train" / "br").exists()
+
+
+# ------------------------------------------------------------------------------------------------
+# bad input: one line on stderr, exit 2, nothing written
+# ------------------------------------------------------------------------------------------------
+@pytest.mark.parametrize("stage,overrides,needle,inputs", [
+    ("split", ["split.train=0.7"], "split.train+split.val+split.test", "simulate"),
+    ("split", ["split.val=0", "split.train=0.8"], "split.val=0", "simulate"),
+    ("split", [], "run the 'simulate' stage first", None),
+    ("search", ["search.hidden=[0,5]"], "search.hidden", "split"),
+    ("search", [], "run the 'split' stage first", None),
+    ("train", ["train.hidden=0"], "train.hidden", "split"),
+    ("train", ["train.hidden=3"], "run the 'split' stage first", "simulate"),
+    ("train", [], "run the 'search' stage first", "split"),
+])
+def test_bad_input_one_line_exit_2_nothing_written(samples_dir, tmp_path, stage, overrides, needle, inputs):
+    d = tmp_path / "data"
+    d.mkdir()
+    if inputs == "simulate":
+        data_with_samples(samples_dir, d)
+    elif inputs == "split":
+        src = tmp_path / "src"
+        data_with_samples(samples_dir, src)
+        split.run(cfg(src))
+        shutil.copytree(src / "split", d / "split")
+    before = {p: p.read_bytes() for p in files_under(d)}
+    r = run_stage(stage, f"paths.data_dir={d}", "scale=ci", *overrides, cwd=tmp_path)
+    assert r.returncode == 2, r.stderr
+    lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
+    assert len(lines) == 1 and lines[0].startswith("error: ") and needle in lines[0], r.stderr
+    assert {p: p.read_bytes() for p in files_under(d)} == before
