@@ -44,6 +44,7 @@ class RunResult:
     diverged: np.ndarray
     diverged_at_s: np.ndarray
     agree: np.ndarray | None = None
+    shadow_decision: np.ndarray | None = None
     final: dict = field(default_factory=dict)
 
     def column(self, b: int, name: str) -> np.ndarray:
@@ -96,7 +97,8 @@ def simulate(
 
     model: the controllers' plant parameters (``l_h``, ``c_f``, ``rl_ohm``, ``fs_hz``).
     shadow: a second controller asked at every step at the same measured state (its decision
-    is never applied); ``agree`` records where both decisions match (ANN vs MPC agreement).
+    is never applied): ``shadow_decision`` holds its answers (the MPC's labels of the states an
+    ANN visits, for DAgger) and ``agree`` where both decisions match (ANN vs MPC agreement).
     on_diverge: ``raise`` a :class:`SimulationError` naming scenario, controller and time, or
     ``record`` the run as diverged (NaN from then on) and carry on with the others.
     record: keep full traces; with False only the final state is kept (benchmarks).
@@ -133,6 +135,7 @@ def simulate(
     names = ("vref_v", "vc_v", "il_a", "s", "decision", "load_ohm", "vin_v", "vc_meas_v", "il_meas_a")
     tr = {k: np.full((rows, batch), np.nan) for k in names}
     agree = np.zeros((rows, batch), dtype=bool) if shadow is not None else None
+    shadow_d = np.full((rows, batch), np.nan) if shadow is not None else None
     diverged = np.zeros(batch, dtype=bool)
     diverged_at = np.full(batch, np.nan)
     pending = np.zeros(batch)  # decision waiting one period (computation delay)
@@ -169,7 +172,8 @@ def simulate(
                 tr["s"][r], tr["decision"][r], tr["load_ohm"][r], tr["vin_v"][r] = u, d, load, vin
                 tr["vc_meas_v"][r], tr["il_meas_a"][r] = vm, im
             if shadow is not None:
-                agree[r] = shadow.decide(vm, im, vref, ctx) == d
+                shadow_d[r] = shadow.decide(vm, im, vref, ctx)
+                agree[r] = shadow_d[r] == d
             if k == n:
                 break
             if any_delay:
@@ -207,6 +211,6 @@ def simulate(
         t = np.array([n * t_s])
     return RunResult(
         scenarios=scenarios, controller=controller.name, t_s=t, n_steps=n_each,
-        diverged=diverged, diverged_at_s=diverged_at, agree=agree,
+        diverged=diverged, diverged_at_s=diverged_at, agree=agree, shadow_decision=shadow_d,
         final={"vc_v": vc, "il_a": il}, **tr,
     )

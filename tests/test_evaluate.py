@@ -1,0 +1,82 @@
+"""The evaluate stage: long-form artifacts, scenario files by path, recorded failures."""
+
+import json
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from stages import evaluate as stage
+
+from .stagehelp import files_under, make_cfg, run_stage
+
+SHORT = """name: short_step
+duration_s: 0.25
+vref_v: [[0.0, 95.0]]
+load_ohm: [[0.0, 20.0], [0.15, 10.0]]
+"""
+
+
+def test_evaluate_scenario_by_path_and_literal_failure(tmp_path):
+    sc = tmp_path / "short.yaml"
+    sc.write_text(SHORT)
+    cfg = make_cfg(f"paths.data_dir={tmp_path}", "evaluate.controllers=[mpc,fixed_duty]",
+                   f"evaluate.scenarios=[{sc},paper_normal]", "evaluate.progress=false")
+    stage.run(cfg)
+    tr = pd.read_parquet(tmp_path / "evaluate" / "traces.parquet")
+    me = pd.read_parquet(tmp_path / "evaluate" / "metrics.parquet")
+    for c in ("controller", "scenario", "t_s", "vref_v", "vc_v", "il_a", "s", "load_ohm"):
+        assert c in tr.columns
+    assert list(me.columns) == ["controller", "scenario", "segment", "metric", "value"]
+    assert set(tr["scenario"]) == {"short_step", "paper_normal"}
+    assert (tr.query("scenario == 'short_step'").groupby("controller").size() == 5001).all()
+    m = me.set_index(["controller", "scenario", "segment", "metric"])["value"]
+    assert set(me.query("controller == 'mpc' and scenario == 'short_step'")["segment"]) == {0, 1}
+    for name in ("settling_time_s", "overshoot_pct", "undershoot_pct", "steady_state_error_v", "ripple_pp_v",
+                 "iae_vs", "switching_freq_hz", "peak_il_a"):
+        assert np.isfinite(m[("mpc", "paper_normal", 0, name)])
+    assert abs(m[("mpc", "paper_normal", 0, "steady_state_error_v")]) <= 0.1
+    assert m[("mpc", "paper_normal", 0, "settling_time_s")] <= 0.1
+    assert m[("mpc", "paper_normal", 0, "failed_to_boost")] == 0.0
+    lit = json.loads((tmp_path / "evaluate" / "paper_literal.json").read_text())
+    assert lit["boosted"] is False and lit["switch_on_share"] == 0.0 and lit["vc_final_v"] < lit["vin_v"]
+
+
+def test_paper_literal_expert_recorded_as_failing(tmp_path):
+    cfg = make_cfg(f"paths.data_dir={tmp_path}", "expert=paper_literal", "evaluate.controllers=[mpc]",
+                   "evaluate.scenarios=[paper_normal]", "evaluate.progress=false", "evaluate.literal_check=false")
+    stage.run(cfg)
+    me = pd.read_parquet(tmp_path / "evaluate" / "metrics.parquet").set_index(["segment", "metric"])["value"]
+    assert me[(0, "failed_to_boost")] == 1.0
+    assert np.isnan(me[(0, "settling_time_s")])
+
+
+def test_divergence_is_recorded_not_raised(tmp_path):
+    sc = tmp_path / "s.yaml"
+    sc.write_text(SHORT.replace("0.25", "0.1").replace("[[0.0, 20.0], [0.15, 10.0]]", "[[0.0, .inf]]"))
+    # Open loop on a lossless, unloaded 100 uF plant: every period pumps energy into the output
+    # (it passes 200 V within 20 ms), so a 200 V bound marks the run diverged.
+    cfg = make_cfg(f"paths.data_dir={tmp_path}", "plant=paper_100uF", "plant.rl_ohm=0.0",
+                   "evaluate.controllers=[fixed_duty]", "controllers.fixed_duty.duty=0.5",
+                   f"evaluate.scenarios=[{sc}]", "evaluate.progress=false", "evaluate.literal_check=false",
+                   "evaluate.diverge_v=200")
+    meta = stage.run(cfg)
+    assert meta["diverged"]["fixed_duty"]["short_step"] is True
+    me = pd.read_parquet(tmp_path / "evaluate" / "metrics.parquet").set_index(["segment", "metric"])["value"]
+    assert me[(0, "diverged")] == 1.0
+
+
+@pytest.mark.parametrize("override,needle", [
+    ("evaluate.controllers=[mpc,bogus]", "ann_br"),
+    ("evaluate.scenarios=[nope]", "paper_normal"),
+])
+def test_bad_evaluate_input(tmp_path, override, needle):
+    out = tmp_path / "data"
+    r = run_stage("evaluate", f"paths.data_dir={out}", override, cwd=tmp_path)
+    assert r.returncode == 2 and needle in r.stderr and files_under(out) == []
+
+
+def test_missing_network_names_train_stage(tmp_path):
+    out = tmp_path / "data"
+    r = run_stage("evaluate", f"paths.data_dir={out}", "evaluate.controllers=[ann_br]", cwd=tmp_path)
+    assert r.returncode == 2 and "train" in r.stderr and files_under(out) == []
