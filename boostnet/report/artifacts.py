@@ -1,0 +1,123 @@
+"""Loading the pipeline's artifacts for the report: every read goes through ``boostnet.io``.
+
+A missing or malformed artifact raises ``MissingArtifactError`` naming the stage that makes it.
+Optional inputs (``evaluate/paper_literal.json``, ``<reports_dir>/bench.json``, ``bench.md`` and
+``mpc_decision_cost*.png``) are ``None`` / empty when absent.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from .. import io
+from ..errors import MissingArtifactError
+
+SAMPLES = {"t_s": "float", "vref_v": "float", "vc_v": "float", "il_a": "float", "s_opt": "int"}
+RESULTS = {"model": "str", "hidden": "int", "seed": "int", "val_accuracy": "float",
+           "train_accuracy": "float", "fit_time_s": "float"}
+HISTORY = {"epoch": "int", "mse": "float", "gamma": "float"}
+TRACES = {"controller": "str", "scenario": "str", "t_s": "float", "vref_v": "float", "vc_v": "float",
+          "il_a": "float", "s": "float", "load_ohm": "float"}
+METRICS = {"controller": "str", "scenario": "str", "segment": "int", "metric": "str", "value": "float"}
+TRAIN_KEYS = ("test_accuracy", "val_accuracy", "confusion_matrix")
+BR_KEYS = ("gamma", "n_params", "epochs", "stop_reason")
+SPLITS = ("train", "val", "test")
+
+
+@dataclass
+class Network:
+    """A trained network as the closed loop uses it (``boostnet.learning.network`` format)."""
+
+    model: str
+    arrays: dict
+    meta: dict
+
+    @property
+    def features(self) -> list[str]:
+        return list(self.meta["features"])
+
+    def decide(self, X) -> np.ndarray:
+        from ..learning.network import decide
+
+        return decide(self.arrays, X)
+
+
+@dataclass
+class Artifacts:
+    samples: pd.DataFrame
+    simulate_meta: dict
+    splits: dict[str, pd.DataFrame]
+    search: pd.DataFrame
+    selected: dict
+    train: dict[str, dict]
+    history: pd.DataFrame | None
+    networks: dict[str, Network]
+    traces: pd.DataFrame
+    metrics: pd.DataFrame
+    evaluate_meta: dict
+    literal: dict | None = None
+    bench: dict | None = None
+    bench_md: str | None = None
+    extra_figures: list[Path] = field(default_factory=list)
+    reports_dir: Path | None = None
+
+
+def _require_keys(d: dict, keys, path: Path, stage: str) -> dict:
+    for k in keys:
+        if k not in d:
+            raise MissingArtifactError(path, stage, f"missing key '{k}'")
+    return d
+
+
+def _read_optional_json(path: Path, stage: str):
+    return io.read_json(path, stage) if path.is_file() else None
+
+
+def load_artifacts(data_dir, reports_dir, models=("br", "mlp")) -> Artifacts:
+    """Everything the report needs, read and schema-checked (errors name the producing stage)."""
+    data_dir, reports_dir = Path(data_dir), Path(reports_dir)
+    sim = data_dir / "simulate"
+    samples = io.read_parquet(sim / "samples.parquet", "simulate", SAMPLES)
+    simulate_meta = _require_keys(io.read_json(sim / "meta.json", "simulate"), ("rows", "rows_per_class"),
+                                  sim / "meta.json", "simulate")
+    splits = {k: io.read_parquet(data_dir / "split" / f"{k}.parquet", "split", SAMPLES) for k in SPLITS}
+
+    search = io.read_parquet(data_dir / "search" / "results.parquet", "search", RESULTS)
+    sel_path = data_dir / "search" / "selected.json"
+    selected = _require_keys(io.read_json(sel_path, "search"), ("hidden",), sel_path, "search")
+
+    train, history = {}, None
+    for m in models:
+        path = data_dir / "train" / m / "metrics.json"
+        keys = TRAIN_KEYS + (BR_KEYS if m == "br" else ())
+        train[m] = _require_keys(io.read_json(path, "train"), keys, path, "train")
+        if m == "br":
+            history = io.read_parquet(data_dir / "train" / "br" / "history.parquet", "train", HISTORY)
+
+    ev = data_dir / "evaluate"
+    traces = io.read_parquet(ev / "traces.parquet", "evaluate", TRACES)
+    metrics = io.read_parquet(ev / "metrics.parquet", "evaluate", METRICS)
+    evaluate_meta = _require_keys(io.read_json(ev / "meta.json", "evaluate"), ("scenarios",),
+                                  ev / "meta.json", "evaluate")
+    literal = _read_optional_json(ev / "paper_literal.json", "evaluate")
+
+    # the networks last: their loader pulls in the learning package (torch)
+    for m in models:
+        if not (data_dir / "train" / m / "weights.npz").is_file():
+            raise MissingArtifactError(data_dir / "train" / m / "weights.npz", "train")
+    from ..learning.network import load_network
+
+    networks = {m: Network(m, *load_network(data_dir / "train" / m, stage="train")) for m in models}
+
+    bench = _read_optional_json(reports_dir / "bench.json", "bench")
+    bench_md = (reports_dir / "bench.md").read_text() if (reports_dir / "bench.md").is_file() else None
+    extra = sorted({p for d in (reports_dir, reports_dir / "figures") if d.is_dir()
+                    for p in d.glob("*decision_cost*.png")})
+    return Artifacts(samples=samples, simulate_meta=simulate_meta, splits=splits, search=search,
+                     selected=selected, train=train, history=history, networks=networks, traces=traces,
+                     metrics=metrics, evaluate_meta=evaluate_meta, literal=literal, bench=bench,
+                     bench_md=bench_md, extra_figures=extra, reports_dir=reports_dir)

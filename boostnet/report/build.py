@@ -1,0 +1,357 @@
+"""Assemble the report from loaded artifacts: blocks -> Markdown, HTML, figure PNGs, flat metrics."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..errors import ConfigError
+from . import figures as F
+from . import tables as T
+from .claims import ANN, ERRATA, PAPER, TOLERANCES, VERDICTS, Context, evaluate_claims, f
+from .decision import decision_map
+from .render import Bullets, Fig, Heading, Para, Raw, Tab, to_html, to_markdown
+from .view import PAPER_FIGURE, PAPER_SCENARIOS, EvalView
+
+TITLE = "Reproduction report: ANN-based voltage control of a DC/DC boost converter"
+
+DEFAULTS = {
+    "clip_v_factor": 1.3,      # voltage axes end at this x Vref (runaway runs are marked off scale)
+    "clip_i_factor": 1.5,      # current axes end at this x the median peak current of the controllers
+    "zoom_pre_s": 0.02,        # zoom window before each event (s)
+    "zoom_post_s": 0.1,        # ... and after it (s)
+    "zoom_clip": 0.02,         # zoomed voltage panels (at events) show at most Vref +- this fraction
+    "dpi": 100,
+    "max_html_bytes": 2_000_000,
+    "decision_load_ohm": 20.0,  # the load of the decision map (paper Fig. 7)
+    "decision_grid": 240,       # grid points per axis of the decision map
+    "tolerances": {},           # overrides of claims.TOLERANCES
+}
+#: boostnet.metrics' defaults, used only where evaluate/meta.json does not record the evaluate config
+FALLBACK_EVALUATE = {"band": 0.02, "steady_window_s": 0.01}
+
+
+@dataclass
+class Report:
+    markdown: str
+    html: str
+    figures: dict[str, bytes]
+    metrics: dict[str, float]
+    claims: list = field(default_factory=list)
+
+
+POSITIVE = ("clip_v_factor", "clip_i_factor", "zoom_post_s", "zoom_clip", "dpi", "max_html_bytes",
+            "decision_load_ohm", "decision_grid")
+
+
+def options(user: dict | None) -> dict:
+    """DEFAULTS updated by the ``report`` config; unknown keys and bad values are ConfigErrors."""
+    opts = dict(DEFAULTS)
+    user = {k: v for k, v in (user or {}).items() if v is not None}
+    for k, v in user.items():
+        if k not in DEFAULTS:
+            raise ConfigError(f"report.{k}", v, f"one of the keys {sorted(DEFAULTS)}")
+        if k == "tolerances":
+            if not isinstance(v, dict):
+                raise ConfigError("report.tolerances", v, f"a mapping with keys from {sorted(TOLERANCES)}")
+            continue
+        ok = isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+        if not ok or (k in POSITIVE and v <= 0) or v < 0:
+            raise ConfigError(f"report.{k}", v, "a finite number " + ("> 0" if k in POSITIVE else ">= 0"))
+    opts.update(user)
+    tol = {k: (dict(v) if isinstance(v, dict) else v) for k, v in TOLERANCES.items()}
+    for k, v in (opts.get("tolerances") or {}).items():
+        if k not in TOLERANCES:
+            raise ConfigError(f"report.tolerances.{k}", v, f"one of {sorted(TOLERANCES)}")
+        if isinstance(v, dict) and isinstance(tol.get(k), dict):
+            tol[k].update(v)
+        else:
+            tol[k] = v
+    opts["tolerances"] = tol
+    return opts
+
+
+# ---------------------------------------------------------------------------------------------
+# flat metrics for DVC
+# ---------------------------------------------------------------------------------------------
+def _put(out: dict, key: str, v):
+    if isinstance(v, bool):
+        v = float(v)
+    if isinstance(v, (int, float, np.integer, np.floating)) and math.isfinite(float(v)):
+        out[key] = float(v) if not isinstance(v, (int, np.integer)) else int(v)
+
+
+def flat_metrics(art, ev: EvalView, claims) -> dict:
+    out: dict = {}
+    m = art.simulate_meta
+    _put(out, "dataset.rows", int(m["rows"]))
+    _put(out, "dataset.switch_on_share", int(m["rows_per_class"].get("1", 0)) / max(int(m["rows"]), 1))
+    for k, d in art.splits.items():
+        _put(out, f"dataset.split.{k}.rows", len(d))
+    for k in ("hidden", "best_hidden", "paper_hidden"):
+        if k in art.selected:
+            _put(out, f"search.{k}", art.selected[k])
+    for mname, t in art.train.items():
+        for k, v in t.items():
+            if k != "confusion_matrix":
+                _put(out, f"train.{mname}.{k}", v)
+        (tn, fp), (fn, tp) = t["confusion_matrix"]
+        for k, v in (("tn", tn), ("fp", fp), ("fn", fn), ("tp", tp)):
+            _put(out, f"train.{mname}.confusion.{k}", int(v))
+    for c, s, g, k, v in ev.df[["controller", "scenario", "segment", "metric", "value"]].itertuples(index=False):
+        _put(out, f"evaluate.{c}.{s}.{int(g)}.{k}", float(v))
+    for k, v in (art.literal or {}).items():
+        _put(out, f"paper_literal.{k}", v)
+    counts = {v: 0 for v in VERDICTS}
+    for c in claims:
+        counts[c.verdict] += 1
+        _put(out, f"claims.{c.key}.reproduced", c.verdict == "reproduced")
+        for k, v in c.numbers.items():
+            _put(out, f"claims.{c.key}.{k}", v)
+    for v, n in counts.items():
+        out[f"claims.count.{v.replace(' ', '_')}"] = n
+
+    def walk(prefix, obj):
+        if isinstance(obj, dict):
+            for k, v in obj.items():
+                walk(f"{prefix}.{k}", v)
+        else:
+            _put(out, prefix, obj)
+    if isinstance(art.bench, dict):
+        walk("bench", art.bench)
+    return dict(sorted(out.items()))
+
+
+# ---------------------------------------------------------------------------------------------
+# consistency checks of the artifacts themselves
+# ---------------------------------------------------------------------------------------------
+def artifact_checks(art, ev: EvalView) -> list[str]:
+    notes = []
+    s = art.samples
+    rpc = art.simulate_meta["rows_per_class"]
+    if int(art.simulate_meta["rows"]) != len(s):
+        notes.append(f"simulate/meta.json says {art.simulate_meta['rows']} rows, samples.parquet has {len(s)}.")
+    if int(rpc.get("1", 0)) != int(s["s_opt"].sum()):
+        notes.append("simulate/meta.json rows_per_class does not match samples.parquet.")
+    n_split = sum(len(d) for d in art.splits.values())
+    if n_split != len(s):
+        notes.append(f"The splits hold {n_split} rows, the samples {len(s)}.")
+    for m, t in art.train.items():
+        cm = np.asarray(t["confusion_matrix"], dtype=float)
+        if cm.sum() and abs(np.trace(cm) / cm.sum() - float(t["test_accuracy"])) > 1e-9:
+            notes.append(f"train/{m}: accuracy of the confusion matrix ({f(100 * np.trace(cm) / cm.sum(), 3)} %) "
+                         f"≠ test_accuracy ({f(100 * float(t['test_accuracy']), 3)} %).")
+        if len(art.splits.get("test", [])) and cm.sum() != len(art.splits["test"]):
+            notes.append(f"train/{m}: confusion matrix counts {int(cm.sum())} samples, the test split has "
+                         f"{len(art.splits['test'])}.")
+        if "hidden" in t and int(t["hidden"]) != int(art.selected["hidden"]):
+            src = f" (source: {t['hidden_source']})" if "hidden_source" in t else ""
+            notes.append(f"train/{m} has {t['hidden']} hidden neurons{src}, search selected {art.selected['hidden']}.")
+    if int(art.selected["hidden"]) not in set(art.search["hidden"]):
+        notes.append(f"search/selected.json picks {art.selected['hidden']}, which is not in results.parquet.")
+    for c in ev.controllers:
+        if c.startswith("ann") and not np.isfinite(ev.get(c, ev.scenarios[0], 0, "mpc_agreement")):
+            notes.append(f"evaluate: no mpc_agreement recorded for {c}.")
+        for sname in ev.scenarios:
+            meta_div = ((ev.meta.get("diverged") or {}).get(c) or {}).get(sname)
+            met_div = any(v == 1.0 for v in ev.seg_values(c, sname, "diverged"))
+            if meta_div is not None and bool(meta_div) != met_div:
+                notes.append(f"evaluate: diverged flag of {c}/{sname} differs between meta.json and metrics.parquet.")
+    missing_meta = [sname for sname in ev.scenarios if not ev.scenario[sname].d]
+    if missing_meta:
+        notes.append("evaluate/meta.json lacks the scenarios " + ", ".join(missing_meta) + ".")
+    return notes
+
+
+# ---------------------------------------------------------------------------------------------
+# the document
+# ---------------------------------------------------------------------------------------------
+def decision_maps(art, opts, expert_cfg, plant, band) -> list:
+    """[(label, DecisionMap)]: the whole range of the training samples, and a zoom on the samples
+    inside the settling band (the operating region), both at the most common Vref of the data."""
+    s = art.samples
+    vref = float(s["vref_v"].mode().iloc[0])
+    vin = float(np.median(s["vin_v"])) if "vin_v" in s else float(plant["vin_v"])
+    v_lo, v_hi = float(s["vc_v"].min()), max(float(s["vc_v"].max()), vref)
+    span = v_hi - v_lo
+    ranges = [("full range", (v_lo - 0.03 * span, v_hi + 0.03 * span),
+               (min(0.0, float(s["il_a"].min())), 1.05 * float(s["il_a"].max())))]
+    near = s[np.isclose(s["vref_v"], vref) & (np.abs(s["vc_v"] - vref) <= band * abs(vref))]
+    if len(near) > 1:
+        vmin, vmax = float(near["vc_v"].min()), float(near["vc_v"].max())
+        imin, imax = float(near["il_a"].min()), float(near["il_a"].max())
+        dv, di = max(vmax - vmin, 0.01 * band * vref), max(imax - imin, 1.0)
+        ranges.append(("operating region", (vmin - 0.15 * dv, vmax + 0.15 * dv),
+                       (max(min(0.0, imin), imin - 0.15 * di), imax + 0.15 * di)))
+    load, n = float(opts["decision_load_ohm"]), int(opts["decision_grid"])
+    return [(lab, decision_map(expert_cfg, plant, art.networks, vref, load, vin, vr, ir, n)) for lab, vr, ir in ranges]
+
+
+def build_report(art, user_opts: dict | None, env: dict, expert_cfg: dict, plant: dict) -> Report:
+    opts = options(user_opts)
+    ev = EvalView(art.metrics, art.evaluate_meta)
+    ecfg = ((art.evaluate_meta.get("config") or {}).get("evaluate") or {})
+    band = float(ecfg.get("band", FALLBACK_EVALUATE["band"]))
+    window = float(ecfg.get("steady_window_s", FALLBACK_EVALUATE["steady_window_s"]))
+    opts["steady_window_s"] = window
+    cx = Context(art=art, ev=ev, expert=expert_cfg, plant=plant, tol=opts["tolerances"], band=band,
+                 steady_window_s=window)
+    claims = evaluate_claims(cx)
+
+    # decision map: computed once, drawn at whatever dpi the size budget allows
+    dms = decision_maps(art, opts, expert_cfg, plant, band)
+    traj = None
+    mp = art.traces[(art.traces["controller"] == "mpc") & (art.traces["scenario"] == "paper_normal")]
+    if len(mp):
+        traj = (mp["vc_v"].to_numpy(), mp["il_a"].to_numpy())
+
+    dpi = int(opts["dpi"])
+    for _ in range(5):
+        o = dict(opts, dpi=dpi)
+        blocks = _blocks(art, ev, claims, cx, o, dms, traj, env)
+        md = to_markdown(blocks, TITLE)
+        html = to_html(blocks, TITLE)
+        if len(html.encode()) <= int(opts["max_html_bytes"]):
+            break
+        dpi = max(40, int(dpi * 0.8))
+    figs = {b.name: b.png for b in blocks if isinstance(b, Fig) and not b.external}
+    return Report(md, html, figs, flat_metrics(art, ev, claims), claims)
+
+
+def _blocks(art, ev, claims, cx, opts, dms, traj, env):
+    B = []
+    fig_no = [0]
+
+    def fig(name, png, caption):
+        fig_no[0] += 1
+        B.append(Fig(name, png, caption, fig_no[0]))
+
+    counts = {v: sum(c.verdict == v for c in claims) for v in VERDICTS}
+    sim_cfg = art.simulate_meta.get("config") or {}
+    B.append(Para(
+        "Every number below is read from the pipeline's artifacts (simulate → split → search → train → evaluate"
+        + (", bench" if art.bench is not None else "") + "); the only typed-in numbers are the paper's own values "
+        "(column *paper*, constant `boostnet.report.claims.PAPER`) and the stated tolerances "
+        "(`TOLERANCES`, overridable as `report.tolerances`). "
+        f"Plant preset `{(sim_cfg.get('plant') or {}).get('name', '?')}`, expert `{cx.expert.get('name', '?')}` "
+        f"(cost `{cx.expert.get('cost', '?')}`, N = {cx.expert.get('horizon', '?')})."))
+    B.append(Para("**Verdicts:** " + ", ".join(f"{n} {v}" for v, n in counts.items() if n) + "."))
+    findings = []
+    for c in ev.controllers:
+        scs = [s for s in ev.scenarios if ev.has(c, s)]
+        bad = [s for s in scs if not ev.regulates(c, s, cx.band)[0]]
+        good = len(scs) - len(bad)
+        tail = "" if not bad or not good else f" (not in {', '.join(bad)})"
+        findings.append(f"`{c}`: {good if good else 'none'} of {len(scs)}{tail}")
+    if findings:
+        B.append(Para(f"**Regulation** (every segment ends within ±{f(100 * cx.band, 0)} % of Vref; section 7), "
+                      "scenarios per controller:"))
+        B.append(Bullets(findings))
+
+    B.append(Heading(2, "1. The paper's claims, reproduced or not", "claims"))
+    B.append(Tab(T.claims_table(claims)))
+
+    B.append(Heading(2, "2. Errata: what cannot be implemented as printed", "errata"))
+    B.append(Bullets(list(ERRATA)))
+    lit = art.literal
+    if lit:
+        verdict = "boosts" if lit.get("boosted") else "**never boosts**"
+        B.append(Para(
+            f"Measured with eq. (6) read as printed (voltage-only cost, N = {lit.get('horizon', 1)}) on "
+            f"`{lit.get('scenario', 'paper_normal')}`: the switch is ON in {f(100 * float(lit['switch_on_share']), 1)} % "
+            f"of the periods, the output peaks at {f(float(lit['vc_max_v']), 2, 'V')} and ends at "
+            f"{f(float(lit['vc_final_v']), 2, 'V')} with Vin = {f(float(lit['vin_v']), 0, 'V')} and Vref = "
+            f"{f(float(lit['vref_v']), 0, 'V')}: the formulation {verdict}. Turning the switch on first lowers "
+            "v(k+1) (the boost converter is non-minimum phase), so a one-step voltage cost always prefers OFF. "
+            "The expert used for the data therefore tracks a current reference (PAPER-NOTES section 3)."))
+    else:
+        B.append(Para("The paper-literal check was not run (`evaluate.literal_check=false`): no measurement."))
+
+    B.append(Heading(2, "3. Data set", "dataset"))
+    B.append(Tab(T.dataset_table(art)))
+    if (art.simulate_meta.get("scenario") or {}).get("load_ohm"):
+        B.append(Tab(T.load_schedule_table(art)))
+
+    B.append(Heading(2, "4. Network size: grid search", "search"))
+    B.append(Tab(T.search_table(art)))
+    fig("grid_search.png", F.search_figure(art.search, art.selected, PAPER["hidden"], opts),
+        "Grid search over the hidden size. (a) Validation accuracy, mean ± sd over seeds (dots: single seeds; "
+        "triangles: seeds below the axis); the green line is the selected size, the dotted one the paper's. "
+        + ("(b) Effective number of parameters γ of the BR fits against all parameters. " if "gamma" in art.search else "")
+        + "Last panel: wall time of one fit.")
+
+    B.append(Heading(2, "5. Trained networks", "models"))
+    B.append(Tab(T.models_table(art)))
+    fig("confusion.png", F.confusion_figure(art.train, opts),
+        "Confusion matrices on the test split in the paper's style (Fig. 6): rows are the network's output, "
+        "columns the MPC's decision; each cell gives the count and its share of all samples; the grey margins "
+        "give the share correct (green) and wrong (red) per class; the bottom-right cell is the accuracy.")
+    if art.history is not None and len(art.history):
+        br = art.train.get("br", {})
+        h = art.history
+        fig("br_history.png", F.history_figure(h, br.get("n_params"), opts),
+            f"Training history of the BR network ({len(h)} epochs recorded, stop: {br.get('stop_reason', '?')}): "
+            f"(a) data mean squared error, final {f(float(h['mse'].iloc[-1]), 4)}; (b) effective number of "
+            f"parameters γ, final {f(float(h['gamma'].iloc[-1]), 1)} of {br.get('n_params', '?')}.")
+
+    B.append(Heading(2, "6. Decision map: where the networks and the MPC disagree", "decision"))
+    png, note = F.decision_figure(dms, art.samples, traj, opts)
+    dm = dms[0][1]
+    fig("decision_map.png", png,
+        f"Switch decisions on {len(dm.v)} × {len(dm.i)} grids of (v, i) at Vref = {dm.vref_v:g} V, "
+        f"load {dm.load_ohm:g} Ω, Vin = {dm.vin_v:g} V: the MPC called as in closed loop, the networks through "
+        "the closed-loop ANN controller. Top: the range of the training data; bottom: the operating region "
+        f"(the range of the training samples within ±{f(100 * cx.band, 0)} % of Vref). Red/orange cells are "
+        "disagreements (shares are of the grid area); grey dots are the "
+        "training samples at this Vref (all load levels), the green line the MPC's closed-loop start-up. "
+        + note + ".")
+
+    B.append(Heading(2, "7. Closed loop", "closed-loop"))
+    B.append(Para(f"Controllers evaluated: {', '.join(f'`{c}`' for c in ev.controllers)}. Metrics follow "
+                  f"`boostnet.metrics` (settling in a ±{f(100 * cx.band, 0)} % band, steady state = the last "
+                  f"{f(1e3 * cx.steady_window_s, 0)} ms of each segment). ⚠ marks diverged runs and runs that "
+                  "fail to boost."))
+    B.append(Tab(T.controller_legend_table(ev, art)))
+    B.append(Tab(T.regulation_table(ev, cx.band)))
+    for s in [s for s in PAPER_SCENARIOS if s in ev.scenarios]:
+        B.append(Heading(3, f"{s} (paper {PAPER_FIGURE[s]})", f"sc-{s}"))
+        if (art.traces["scenario"] == s).any():
+            png, note = F.trace_figure(art.traces, ev, s, opts)
+            fig(f"traces_{s}.png", png,
+                f"{s}: output voltage and inductor current of every controller (top: whole run; below: zooms "
+                "(a), (b), … on the shaded windows). " + note)
+        B.append(Tab(T.scenario_metrics_table(ev, s)))
+    others = [s for s in ev.scenarios if s not in PAPER_SCENARIOS]
+    if others:
+        B.append(Heading(3, "Further scenarios", "further"))
+        for s in others:
+            B.append(Tab(T.scenario_metrics_table(ev, s)))
+
+    if art.bench_md or art.extra_figures:
+        B.append(Heading(2, "8. Benchmarks", "bench"))
+        if art.bench_md:
+            lines = art.bench_md.splitlines()
+            if lines and lines[0].startswith("# "):  # its own title: this section's heading replaces it
+                lines = lines[1:]
+            B.append(Raw("\n".join(lines), art.reports_dir, demote=1))
+        referenced = art.bench_md or ""
+        for p in art.extra_figures:
+            rel = p.relative_to(art.reports_dir).as_posix()
+            if rel in referenced:
+                continue
+            fig_no[0] += 1
+            B.append(Fig(p.name, p.read_bytes(), f"Decision cost of the MPC (from the benchmarks, `{rel}`).",
+                         fig_no[0], path=rel, external=True))
+
+    checks = artifact_checks(art, ev)
+    B.append(Heading(2, "9. Artifact checks", "checks"))
+    B.append(Bullets(checks) if checks else Para("All cross-checks between the artifacts agree."))
+
+    B.append(Heading(2, "10. Environment", "env"))
+    B.append(Tab(T.environment_table(env)))
+    return B
+
+
+__all__ = ["ANN", "DEFAULTS", "TITLE", "Report", "build_report", "flat_metrics", "options"]

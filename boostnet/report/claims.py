@@ -1,0 +1,565 @@
+"""The paper's claims beside the measured values, with verdicts computed from the numbers.
+
+``PAPER`` holds the only hand-typed numbers of the report: quotes of the paper (the "paper"
+column). ``TOLERANCES`` holds the stated acceptance margins (overridable from the config,
+``report.tolerances``). Every measured number comes from the artifacts.
+
+Verdicts:
+* ``reproduced`` - the measured value meets the claim within the stated tolerance;
+* ``differs`` - the claim's qualitative statement holds or the setting was chosen differently,
+  but the number does not match (the reason says why);
+* ``not reproduced`` - the measurement contradicts the claim;
+* ``not measured`` - the artifacts needed for the check are absent.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .view import PAPER_SCENARIOS, EvalView, fmt_ohm
+
+REPRODUCED, DIFFERS, NOT_REPRODUCED, NOT_MEASURED = "reproduced", "differs", "not reproduced", "not measured"
+VERDICTS = (REPRODUCED, DIFFERS, NOT_REPRODUCED, NOT_MEASURED)
+
+#: Quotes of the paper (Khan et al., eGrid 2021) - the "paper" column, nothing else.
+PAPER = {
+    "confusion_matrix": [[6342, 825], [0, 22834]],  # Fig. 6 as printed, [[tn, fp], [fn, tp]]
+    "accuracy_pct": 97.0,            # abstract and Sec. III: "about 97 %"
+    "accuracy_fig_pct": 97.3,        # Fig. 6, overall confusion matrix
+    "hidden": 15,                    # Sec. III: grid search -> 15 neurons
+    "split_pct": {"train": 60.0, "test": 20.0, "val": 20.0},  # Sec. III / Fig. 5
+    "settle_ms": 20.0,               # Sec. IV, Fig. 7: "around 20 ms to reach the reference value"
+    "reconnect_current_a": 4.9,      # Sec. IV, Fig. 8: current after reconnecting the load
+}
+
+#: Stated acceptance margins of the verdicts.
+TOLERANCES = {
+    "accuracy_pt": 0.5,          # reproduced if test accuracy >= PAPER accuracy - this (points)
+    "class_share_pt": 3.0,       # minority-class share within this many points
+    "split_pt": 0.5,             # each split share within this many points
+    "settle_ms": 10.0,           # |settling time - PAPER settle_ms| <= this
+    "transient_pct": 1.0,        # "no transient": peak deviation <= this % of Vref
+    "current_rel": 0.05,         # reconnect current within 5 %
+    "overshoot_margin_pt": 1.0,  # PI overshoot exceeds the ANN's by at least this (points of Vref)
+    "agreement_min": 0.95,       # "ANN like MPC": decision agreement along the closed loop
+    "fsw_spread_rel": 0.10,      # "constant switching frequency": (max - min) / max <= this
+    # "ANN like MPC", per metric: |ann - mpc| <= max(rel * |mpc|, abs)
+    "like_mpc": {"settling_time_s": [0.10, 0.005], "steady_state_error_v": [0.0, 0.1],
+                 "overshoot_pct": [0.0, 0.5], "undershoot_pct": [0.0, 0.5], "peak_il_a": [0.10, 1.0]},
+}
+
+ANN = "ann_br"  # the paper's network (Bayesian regularisation)
+
+
+@dataclass
+class Claim:
+    key: str
+    claim: str
+    source: str
+    paper: str
+    measured: str
+    criterion: str
+    verdict: str
+    reason: str = ""
+    numbers: dict = field(default_factory=dict)
+
+
+def f(x, nd=1, unit="") -> str:
+    """A number for prose: NaN/inf shown as such, units appended."""
+    if x is None or (isinstance(x, float) and math.isnan(x)):
+        return "n/a"
+    if isinstance(x, float) and math.isinf(x):
+        return "∞"
+    s = f"{x:,.{nd}f}".replace(",", " ")
+    return f"{s} {unit}".rstrip() if unit else s
+
+
+def paper_cm_numbers() -> dict:
+    (tn, fp), (fn, tp) = PAPER["confusion_matrix"]
+    n = tn + fp + fn + tp
+    return {"total": n, "class0_pct": 100.0 * (tn + fp) / n, "class1_pct": 100.0 * (fn + tp) / n,
+            "accuracy_pct": 100.0 * (tn + tp) / n}
+
+
+@dataclass
+class Context:
+    """What the checks read: artifacts, the evaluate view, and the configs the data was made with."""
+
+    art: object
+    ev: EvalView
+    expert: dict
+    plant: dict
+    tol: dict
+    band: float = 0.02
+    steady_window_s: float = 0.01
+
+
+def _missing(key, claim, source, paper, criterion, why) -> Claim:
+    return Claim(key, claim, source, paper, "—", criterion, NOT_MEASURED, why)
+
+
+# ---------------------------------------------------------------------------------------------
+# the checks
+# ---------------------------------------------------------------------------------------------
+def c_rows(cx: Context) -> Claim:
+    p = paper_cm_numbers()
+    rows = int(cx.art.simulate_meta["rows"])
+    ok = rows == p["total"]
+    dur = (cx.art.simulate_meta.get("scenario") or {}).get("duration_s")
+    reason = "" if ok else (f"the training episode is {f(dur, 3, 's')} at {f(cx.plant.get('fs_hz', float('nan')) / 1e3, 0, 'kHz')}"
+                            if dur is not None else "different episode length")
+    return Claim("dataset_rows", f"Data set of {f(p['total'], 0)} MPC decisions", "Fig. 6 (sum of the matrix)",
+                 f(p["total"], 0), f(rows, 0), "equal", REPRODUCED if ok else DIFFERS,
+                 reason, {"measured": rows})
+
+
+def c_balance(cx: Context) -> Claim:
+    p = paper_cm_numbers()
+    rpc = cx.art.simulate_meta["rows_per_class"]
+    n0, n1 = int(rpc.get("0", 0)), int(rpc.get("1", 0))
+    on = 100.0 * n1 / max(n0 + n1, 1)
+    minority_paper = min(p["class0_pct"], p["class1_pct"])
+    minority = min(on, 100.0 - on)
+    tol = cx.tol["class_share_pt"]
+    ok = abs(minority - minority_paper) <= tol
+    vref = float(np.median(cx.art.samples["vref_v"]))
+    vin = float(np.median(cx.art.samples["vin_v"])) if "vin_v" in cx.art.samples else float(cx.plant.get("vin_v", np.nan))
+    duty = 100.0 * (1.0 - vin / vref)
+    reason = (f"the paper's classes are unnamed; here the minority class is switch "
+              f"{'ON' if on <= 50 else 'OFF'} ({f(minority)} %), as the steady-state duty "
+              f"1 − Vin/Vref = {f(duty)} % predicts")
+    return Claim("class_balance", "Class imbalance of the data set", "Fig. 6",
+                 f"{f(p['class0_pct'])} % / {f(p['class1_pct'])} %", f"switch ON {f(on)} %, OFF {f(100 - on)} %",
+                 f"minority share within ±{f(tol)} pt", REPRODUCED if ok else DIFFERS, reason,
+                 {"measured": on})
+
+
+def c_split(cx: Context) -> Claim:
+    sizes = {k: len(v) for k, v in cx.art.splits.items()}
+    n = sum(sizes.values())
+    pct = {k: 100.0 * v / max(n, 1) for k, v in sizes.items()}
+    tol = cx.tol["split_pt"]
+    dev = max(abs(pct[k] - PAPER["split_pct"][k]) for k in PAPER["split_pct"])
+    ok = dev <= tol
+    paper = " / ".join(f"{f(PAPER['split_pct'][k], 0)}" for k in ("train", "test", "val")) + " %"
+    meas = " / ".join(f"{f(pct[k])}" for k in ("train", "test", "val")) + " %"
+    return Claim("split", "Random split train / test / validation", "Sec. III, Fig. 5", paper, meas,
+                 f"each within ±{f(tol)} pt", REPRODUCED if ok else DIFFERS, "" if ok else "different split fractions",
+                 {"measured": pct["train"]})
+
+
+def c_hidden(cx: Context) -> Claim:
+    sel = cx.art.selected
+    h = int(sel["hidden"])
+    ok = h == PAPER["hidden"]
+    res = cx.art.search
+    by = sel.get("select_by", "br")
+    sub = res[res["model"] == by]
+    means = sub.groupby("hidden")["val_accuracy"].mean()
+    bits = [f"rule '{sel.get('rule', '?')}' on the {by} validation curve"]
+    if "best_hidden" in sel:
+        bits.append(f"best mean at {sel['best_hidden']} neurons")
+    if h in means.index:
+        bits.append(f"{f(100 * means[h], 2)} % at {h}")
+    if PAPER["hidden"] in means.index:
+        bits.append(f"{f(100 * means[PAPER['hidden']], 2)} % at {PAPER['hidden']}")
+    else:
+        bits.append(f"{PAPER['hidden']} neurons not in the grid")
+    return Claim("hidden", f"Grid search selects {PAPER['hidden']} hidden neurons", "Sec. III", str(PAPER["hidden"]), str(h),
+                 "equal", REPRODUCED if ok else DIFFERS, "; ".join(bits) if not ok else "",
+                 {"measured": h})
+
+
+def c_accuracy(cx: Context) -> Claim:
+    br = cx.art.train.get("br")
+    tol = cx.tol["accuracy_pt"]
+    crit = f"test accuracy ≥ {f(PAPER['accuracy_pct'] - tol)} %"
+    paper = f"≈ {f(PAPER['accuracy_pct'], 0)} % ({f(PAPER['accuracy_fig_pct'])} % in Fig. 6)"
+    if br is None:
+        return _missing("accuracy", "Accuracy of the BR network", "abstract, Sec. III", paper, crit,
+                        "train/br was not produced")
+    acc = 100.0 * float(br["test_accuracy"])
+    ok = acc >= PAPER["accuracy_pct"] - tol
+    extra = []
+    mlp = cx.art.train.get("mlp")
+    if mlp is not None:
+        extra.append(f"MLP baseline: {f(100 * float(mlp['test_accuracy']), 2)} %")
+    extra.append("paper's figure is over all data, this is the held-out test split")
+    return Claim("accuracy", f"Accuracy of the BR network ≈ {f(PAPER['accuracy_pct'], 0)} %", "abstract, Sec. III, Fig. 6", paper,
+                 f"{f(acc, 2)} % (hidden {br.get('hidden', '?')})", crit,
+                 REPRODUCED if ok else NOT_REPRODUCED, "; ".join(extra), {"measured": acc})
+
+
+def c_settle(cx: Context) -> Claim:
+    sc = "paper_normal"
+    tol = cx.tol["settle_ms"]
+    crit = f"|t − {f(PAPER['settle_ms'], 0)} ms| ≤ {f(tol, 0)} ms ({f(100 * cx.band, 0)} % band)"
+    claim, src = f"Reaches Vref in ≈ {f(PAPER['settle_ms'], 0)} ms at start-up", "Sec. IV, Fig. 7"
+    paper = f"≈ {f(PAPER['settle_ms'], 0)} ms"
+    if not cx.ev.has(ANN, sc):
+        return _missing("settle", claim, src, paper, crit, f"{ANN} was not evaluated on {sc}")
+    t = 1e3 * cx.ev.get(ANN, sc, 0, "settling_time_s")
+    t_mpc = 1e3 * cx.ev.get("mpc", sc, 0, "settling_time_s")
+    rise = 1e3 * cx.ev.get(ANN, sc, 0, "rise_time_s")
+    def ms(x):
+        return f"{f(x)} ms" if np.isfinite(x) else "never settles"
+    meas = f"{ms(t)} ({ANN}); MPC {ms(t_mpc)}; 10–90 % rise " + (f"{f(rise)} ms" if np.isfinite(rise) else "n/a")
+    if not np.isfinite(t):
+        return Claim("settle", claim, src, paper, meas, crit, NOT_REPRODUCED, "never settles", {"measured": t})
+    if abs(t - PAPER["settle_ms"]) <= tol:
+        return Claim("settle", claim, src, paper, meas, crit, REPRODUCED, "", {"measured": t})
+    s = cx.ev.scenario[sc]
+    v0 = float((s.d.get("initial") or {}).get("vc_v", s.value_at("vin_v", 0.0)))
+    vref, vin = s.value_at("vref_v", 0.0), s.value_at("vin_v", 0.0)
+    energy = 0.5 * float(cx.plant["c_f"]) * (vref ** 2 - v0 ** 2)
+    power = energy / (1e-3 * PAPER["settle_ms"])
+    reason = (f"charging C = {f(1e3 * float(cx.plant['c_f']), 0)} mF from {f(v0, 0)} to {f(vref, 0)} V stores "
+              f"{f(energy, 0)} J: in {f(PAPER['settle_ms'], 0)} ms that is {f(power / 1e3)} kW, "
+              f"≈ {f(power / vin, 0)} A from {f(vin, 0)} V")
+    if cx.expert.get("cost") == "current_reference" and "i_max_a" in cx.expert:
+        reason += f"; the expert limits its current reference to {f(float(cx.expert['i_max_a']), 0)} A"
+    return Claim("settle", claim, src, paper, meas, crit, DIFFERS, reason, {"measured": t})
+
+
+def _segment_where(sc, pred) -> int | None:
+    for g in range(1, len(sc.event_times()) + 1):
+        t = sc.segment_start(g)
+        if pred(sc.value_at("load_ohm", t - 1e-9), sc.value_at("load_ohm", t)):
+            return g
+    return None
+
+
+def _deviation_pct(ev: EvalView, c: str, sc: str, g: int) -> float:
+    return max(ev.get(c, sc, g, "overshoot_pct"), ev.get(c, sc, g, "undershoot_pct"))
+
+
+def _deviation_text(ev: EvalView, c: str, sc: str, g: int) -> str:
+    o, u = ev.get(c, sc, g, "overshoot_pct"), ev.get(c, sc, g, "undershoot_pct")
+    vref = ev.vref(sc, g)
+    return (f"{c}: +{f(o, 2)} % / −{f(u, 2)} % ({f(vref * (1 + o / 100), 2)} … "
+            f"{f(vref * (1 - u / 100), 2)} V)")
+
+
+def _startup_note(cx: Context, sc: str) -> str:
+    """Why an event test is moot: the ANN never reached the band at start-up in this scenario."""
+    if cx.ev.has(ANN, sc) and not np.isfinite(cx.ev.get(ANN, sc, 0, "settling_time_s")):
+        return f"{ANN} never reaches the ±{f(100 * cx.band, 0)} % band at start-up, so the event finds it already off"
+    return ""
+
+
+def c_disconnect(cx: Context) -> Claim:
+    sc = "paper_load_disconnect"
+    tol = cx.tol["transient_pct"]
+    crit = f"peak |v − Vref| ≤ {f(tol)} % of Vref"
+    claim, src, paper = "No transient when the load is disconnected", "Sec. IV, Fig. 8", "no transient"
+    if not cx.ev.has(ANN, sc) or sc not in cx.ev.scenario:
+        return _missing("disconnect", claim, src, paper, crit, f"{ANN} was not evaluated on {sc}")
+    s = cx.ev.scenario[sc]
+    g = _segment_where(s, lambda a, b: math.isfinite(a) and math.isinf(b))
+    if g is None:
+        return _missing("disconnect", claim, src, paper, crit, f"{sc} has no load disconnection")
+    dev = _deviation_pct(cx.ev, ANN, sc, g)
+    meas = f"{f(dev, 2)} %; " + _deviation_text(cx.ev, ANN, sc, g) + (
+        f"; MPC {f(_deviation_pct(cx.ev, 'mpc', sc, g), 2)} %" if cx.ev.has("mpc", sc) else "")
+    ok = np.isfinite(dev) and dev <= tol and not cx.ev.diverged(ANN, sc)
+    reason = ("with no load nothing discharges the output: the inductor's energy at the disconnection "
+              "stays on the capacitor" if ok else _startup_note(cx, sc))
+    return Claim("disconnect", claim, src, paper, meas, crit, REPRODUCED if ok else NOT_REPRODUCED, reason,
+                 {"measured": dev})
+
+
+def _steady_mean(traces, controller, scenario, t0, t1, window, fn):
+    d = traces[(traces["controller"] == controller) & (traces["scenario"] == scenario)]
+    d = d[(d["t_s"] >= max(t0, t1 - window) - 1e-12) & (d["t_s"] < t1 - 1e-12)]
+    vals = fn(d)
+    vals = vals[np.isfinite(vals)]
+    return float(np.mean(vals)) if len(vals) else float("nan")
+
+
+def c_reconnect(cx: Context) -> Claim:
+    sc = "paper_load_disconnect"
+    tol = cx.tol["current_rel"]
+    crit = f"within ±{f(100 * tol, 0)} % (load or inductor current)"
+    claim, src = "Current after the load is reconnected", "Sec. IV, Fig. 8"
+    paper = f"{f(PAPER['reconnect_current_a'], 1, 'A')}"
+    if not cx.ev.has(ANN, sc) or sc not in cx.ev.scenario:
+        return _missing("reconnect", claim, src, paper, crit, f"{ANN} was not evaluated on {sc}")
+    s = cx.ev.scenario[sc]
+    g = _segment_where(s, lambda a, b: math.isinf(a) and math.isfinite(b))
+    if g is None:
+        return _missing("reconnect", claim, src, paper, crit, f"{sc} has no load reconnection")
+    t0, t1 = s.segment_start(g), s.segment_end(g)
+    r = s.value_at("load_ohm", t0)
+    i_out = _steady_mean(cx.art.traces, ANN, sc, t0, t1, cx.steady_window_s, lambda d: (d["vc_v"] / d["load_ohm"]).to_numpy())
+    i_l = _steady_mean(cx.art.traces, ANN, sc, t0, t1, cx.steady_window_s, lambda d: d["il_a"].to_numpy())
+    target = PAPER["reconnect_current_a"]
+    meas = f"load {f(i_out, 2, 'A')}, inductor {f(i_l, 2, 'A')} (mean, {fmt_ohm(r)})"
+    ok_out = np.isfinite(i_out) and abs(i_out - target) <= tol * target
+    ok_l = np.isfinite(i_l) and abs(i_l - target) <= tol * target
+    if ok_out or ok_l:
+        which = "load (output) current" if ok_out else "inductor current"
+        return Claim("reconnect", claim, src, paper, meas, crit, REPRODUCED, f"matches the {which}",
+                     {"measured": i_out if ok_out else i_l})
+    note = _startup_note(cx, sc)
+    return Claim("reconnect", claim, src, paper, meas, crit, DIFFERS,
+                 f"Vref/R = {f(cx.ev.vref(sc, g) / r, 2, 'A')} at the output; neither current matches"
+                 + (f"; {note}" if note else ""),
+                 {"measured": i_out})
+
+
+def c_double(cx: Context) -> Claim:
+    sc = "paper_load_double"
+    tol = cx.tol["transient_pct"]
+    crit = f"peak |v − Vref| ≤ {f(tol)} % of Vref"
+    claim, src, paper = "Voltage stable without distortion when the load doubles", "Sec. IV, Fig. 9", "no distortion"
+    if not cx.ev.has(ANN, sc) or sc not in cx.ev.scenario:
+        return _missing("double", claim, src, paper, crit, f"{ANN} was not evaluated on {sc}")
+    s = cx.ev.scenario[sc]
+    g = _segment_where(s, lambda a, b: b < a)
+    if g is None:
+        return _missing("double", claim, src, paper, crit, f"{sc} has no load increase")
+    dev = _deviation_pct(cx.ev, ANN, sc, g)
+    sse = cx.ev.get(ANN, sc, g, "steady_state_error_v")
+    meas = f"{f(dev, 2)} %; " + _deviation_text(cx.ev, ANN, sc, g) + f", steady-state error {f(sse, 2, 'V')}" + (
+        f"; MPC {f(_deviation_pct(cx.ev, 'mpc', sc, g), 2)} %" if cx.ev.has("mpc", sc) else "")
+    ok = np.isfinite(dev) and dev <= tol and not cx.ev.diverged(ANN, sc)
+    reason = "" if ok else _startup_note(cx, sc)
+    if ok and np.isfinite(sse) and abs(sse) > 1e-3 * abs(cx.ev.vref(sc, g)):
+        reason = "the small offset is the expert's: a constant current bias without load feed-forward"
+    return Claim("double", claim, src, paper, meas, crit, REPRODUCED if ok else NOT_REPRODUCED, reason,
+                 {"measured": dev})
+
+
+def c_pi_overshoot(cx: Context, pi: str) -> Claim:
+    sc = "paper_load_double"
+    m = cx.tol["overshoot_margin_pt"]
+    crit = f"PI overshoot ≥ ANN overshoot + {f(m)} pt, and PI regulates"
+    claim = f"PI overshoots in voltage and current ({pi})"
+    src, paper = "Sec. IV, Fig. 9", "PI overshoots, ANN does not"
+    if not (cx.ev.has(ANN, sc) and cx.ev.has(pi, sc)):
+        return _missing(f"pi_overshoot_{pi}", claim, src, paper, crit, f"{ANN} or {pi} was not evaluated on {sc}")
+    os_pi, os_ann = (cx.ev.max_over_segments(c, sc, "overshoot_pct") for c in (pi, ANN))
+    il_pi, il_ann = (cx.ev.max_over_segments(c, sc, "peak_il_a") for c in (pi, ANN))
+    vref = cx.ev.vref(sc, 0)
+    meas = (f"{pi} {f(os_pi)} % (peak {f(vref * (1 + os_pi / 100), 1, 'V')}, {f(il_pi, 0, 'A')}); "
+            f"{ANN} {f(os_ann, 2)} % ({f(il_ann, 0, 'A')})")
+    last = cx.ev.segments(sc)[-1] if cx.ev.segments(sc) else 0
+    settles = np.isfinite(cx.ev.get(pi, sc, last, "settling_time_s")) and not cx.ev.diverged(pi, sc)
+    nums = {"measured": os_pi}
+    if not (np.isfinite(os_pi) and np.isfinite(os_ann) and os_pi >= os_ann + m):
+        return Claim(f"pi_overshoot_{pi}", claim, src, paper, meas, crit, NOT_REPRODUCED,
+                     "the PI does not overshoot more than the ANN", nums)
+    if settles:
+        return Claim(f"pi_overshoot_{pi}", claim, src, paper, meas, crit, REPRODUCED, "", nums)
+    why = "diverges" if cx.ev.diverged(pi, sc) else (
+        f"never settles (steady-state error {f(cx.ev.get(pi, sc, last, 'steady_state_error_v'), 1, 'V')} at the end)")
+    return Claim(f"pi_overshoot_{pi}", claim, src, paper, meas, crit, DIFFERS,
+                 f"it overshoots, but does not regulate this plant: it {why}", nums)
+
+
+def c_better_than_pi(cx: Context, pis: list[str]) -> Claim:
+    claim, src, paper = "ANN performs better than PI under the load tests", "abstract, Sec. IV", "ANN better"
+    crit = "lower IAE than every PI on every paper scenario"
+    scs = [s for s in PAPER_SCENARIOS if cx.ev.has(ANN, s)]
+    pairs = [(p, s) for p in pis for s in scs if cx.ev.has(p, s)]
+    if not pairs:
+        return _missing("better_than_pi", claim, src, paper, crit, f"no PI controller evaluated beside {ANN}")
+    worse, parts = [], []
+    for p, s in pairs:
+        a, b = cx.ev.sum_over_segments(ANN, s, "iae_vs"), cx.ev.sum_over_segments(p, s, "iae_vs")
+        if not (np.isfinite(a) and (not np.isfinite(b) or a < b)):
+            worse.append(f"{p} on {s}")
+    for p in pis:
+        vals = [cx.ev.sum_over_segments(p, s, "iae_vs") for s in scs if cx.ev.has(p, s)]
+        if vals:
+            parts.append(f"{p} {f(max(vals), 2)}")
+    ann = max(cx.ev.sum_over_segments(ANN, s, "iae_vs") for s in scs)
+    meas = f"worst IAE: {ANN} {f(ann, 2)} V·s; " + ", ".join(parts) + " V·s"
+    ok = not worse
+    return Claim("better_than_pi", claim, src, paper, meas, crit, REPRODUCED if ok else NOT_REPRODUCED,
+                 "" if ok else "PI better: " + ", ".join(worse), {"measured": ann})
+
+
+def c_like_mpc(cx: Context) -> Claim:
+    claim, src, paper = "ANN performs like the MPC it imitates", "Sec. V", "similar"
+    amin = cx.tol["agreement_min"]
+    crit = f"agreement ≥ {f(100 * amin, 0)} % and key metrics within tolerance"
+    scs = [s for s in PAPER_SCENARIOS if cx.ev.has(ANN, s) and cx.ev.has("mpc", s)]
+    if not scs:
+        return _missing("like_mpc", claim, src, paper, crit, f"{ANN} and mpc not both evaluated")
+    num = den = 0.0
+    fails = []
+    for s in scs:
+        sc = cx.ev.scenario[s]
+        for g in cx.ev.segments(s):
+            a = cx.ev.get(ANN, s, g, "mpc_agreement")
+            w = sc.segment_end(g) - sc.segment_start(g)
+            if np.isfinite(a) and np.isfinite(w):
+                num, den = num + a * w, den + w
+            for metric, (rel, ab) in cx.tol["like_mpc"].items():
+                x, y = cx.ev.get(ANN, s, g, metric), cx.ev.get("mpc", s, g, metric)
+                if np.isnan(x) and np.isnan(y):
+                    continue
+                if not (np.isfinite(x) and np.isfinite(y) and abs(x - y) <= max(rel * abs(y), ab)):
+                    fails.append(f"{metric} on {s} seg {g} ({f(x, 3)} vs {f(y, 3)})")
+    agree = num / den if den else float("nan")
+    meas = f"decision agreement {f(100 * agree, 2)} %; {len(fails)} metric(s) outside tolerance"
+    ok = np.isfinite(agree) and agree >= amin and not fails
+    tol_txt = ", ".join(f"{k} ±max({f(100 * r, 0)} %, {ab:g})" for k, (r, ab) in cx.tol["like_mpc"].items())
+    reason = ("; ".join(fails[:3]) + (" …" if len(fails) > 3 else "")) if fails else ""
+    if not np.isfinite(agree):
+        reason = "no mpc_agreement recorded; " + reason
+    elif agree < amin:
+        reason = f"agreement below {f(100 * amin, 0)} %; " + reason
+    reason = (reason + "; " if reason else "") + f"tolerances: {tol_txt}"
+    return Claim("like_mpc", claim, src, paper, meas, crit, REPRODUCED if ok else NOT_REPRODUCED, reason,
+                 {"measured": 100 * agree if np.isfinite(agree) else float("nan")})
+
+
+def _fsw(cx: Context, c: str) -> tuple[list[tuple[float, str]], int]:
+    """Steady-state switching frequencies of ``c`` where it regulates: loaded segments of nominal-plant
+    scenarios with |steady-state error| within the settling band. Returns ([(f, 'scenario/seg')], n_skipped)."""
+    vals, skipped = [], 0
+    for s in cx.ev.scenarios:
+        sc = cx.ev.scenario[s]
+        if not sc.nominal or not cx.ev.has(c, s) or cx.ev.diverged(c, s):
+            continue
+        for g in cx.ev.segments(s):
+            r = sc.value_at("load_ohm", sc.segment_end(g) - 1e-9)
+            v = cx.ev.get(c, s, g, "switching_freq_hz")
+            e = cx.ev.get(c, s, g, "steady_state_error_v")
+            if not (math.isfinite(r) and np.isfinite(v)):
+                continue
+            if not (np.isfinite(e) and abs(e) <= cx.band * abs(cx.ev.vref(s, g))):
+                skipped += 1
+                continue
+            vals.append((float(v), f"{s} seg {g}"))
+    return vals, skipped
+
+
+def c_fsw(cx: Context) -> Claim:
+    claim, src, paper = "ANN switches at a constant frequency (unlike the MPC)", "Sec. V", "constant"
+    tol = cx.tol["fsw_spread_rel"]
+    crit = (f"(max − min) / max ≤ {f(100 * tol, 0)} % over the loaded segments of the nominal-plant scenarios "
+            f"where it regulates (|steady-state error| ≤ {f(100 * cx.band, 0)} % of Vref)")
+    vals, skipped = _fsw(cx, ANN)
+    if not vals:
+        return _missing("fsw", claim, src, paper, crit, f"no regulating loaded segment of {ANN} recorded")
+    lo, hi = min(vals), max(vals)
+    spread = (hi[0] - lo[0]) / hi[0] if hi[0] > 0 else 0.0
+    mv, _ = _fsw(cx, "mpc")
+    mpc = f"; MPC {f(min(mv)[0] / 1e3, 2)}–{f(max(mv)[0] / 1e3, 2)} kHz" if mv else ""
+    meas = f"{f(lo[0] / 1e3, 2)}–{f(hi[0] / 1e3, 2)} kHz (spread {f(100 * spread)} %, {len(vals)} segments){mpc}"
+    ok = spread <= tol and hi[0] > 0
+    reason = "" if ok else (f"min at {lo[1]}, max at {hi[1]}: the network imitates a variable-frequency "
+                            "FCS-MPC, so its frequency follows the operating point")
+    if skipped:
+        reason = (reason + "; " if reason else "") + f"{skipped} segment(s) left out where {ANN} does not regulate"
+    return Claim("fsw", claim, src, paper, meas, crit, REPRODUCED if ok else NOT_REPRODUCED, reason,
+                 {"measured": 100 * spread})
+
+
+def _num_or_none(x):
+    return float(x) if isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x) else None
+
+
+def bench_decision_cost(bench, horizon: int) -> dict | None:
+    """MPC (horizon N) vs ANN cost from ``bench.json`` (section ``decision_cost`` of ``make bench``):
+    analytic operations and compiled-C time per decision, plus the side-by-side time ratios MPC/ANN."""
+    dc = bench.get("decision_cost") if isinstance(bench, dict) else None
+    if not isinstance(dc, dict):
+        return None
+    n, h = str(horizon), dc.get("hidden")
+    by_h = (dc.get("ann_by_hidden") or {}).get(str(h)) or {}
+    out = {
+        "hidden": h,
+        "ops_mpc": _num_or_none((dc.get("mpc_flops") or {}).get(n)),
+        "ops_ann": _num_or_none(dc.get("ann_flops")),
+        "c_mpc_us": _num_or_none((dc.get("mpc_c_us") or {}).get(n)),
+        "c_ann_us": _num_or_none(by_h.get("c", dc.get("ann_c_us"))),
+        "ratios": {k: _num_or_none(v.get("median")) for k, v in
+                   (dc.get(f"mpc_over_ann_time_ratio_at_N{n}") or {}).items() if isinstance(v, dict)},
+        "crossover_ops": dc.get("crossover_horizon_flops"),
+        "crossover_time": dc.get("crossover_horizon_time_by_impl") or {},
+        "by_hidden": dc.get("ann_by_hidden") or {},
+    }
+    return out if out["c_mpc_us"] is not None and out["c_ann_us"] is not None else None
+
+
+def c_computation(cx: Context) -> Claim:
+    claim, src, paper = "ANN has less computational burden than MPC", "abstract, Sec. V", "less"
+    horizon = int(cx.expert.get("horizon", 1))
+    crit = f"ANN cheaper than the N = {horizon} MPC in operations and in compiled time (bench.json)"
+    br = cx.art.train.get("br") or {}
+    b = bench_decision_cost(cx.art.bench, horizon)
+    if b is None:
+        why = "no reports/bench.json (run make bench)" if cx.art.bench is None else \
+              "bench.json has no decision_cost section"
+        n_par, h = br.get("n_params"), br.get("hidden")
+        ops = (f"; per decision the {h}-neuron net needs ≈ {n_par} multiply-adds and {h} tanh, the N = {horizon} "
+               f"MPC evaluates {2 ** horizon} switch sequence(s)") if n_par else ""
+        return Claim("computation", claim, src, paper, "—", crit, NOT_MEASURED, why + ops)
+    cheaper_ops = b["ops_ann"] is not None and b["ops_mpc"] is not None and b["ops_ann"] < b["ops_mpc"]
+    cheaper_c = b["c_ann_us"] < b["c_mpc_us"]
+    h = b["hidden"]
+    meas = (f"N = {horizon} MPC vs {h}-neuron ANN: ops {f(b['ops_mpc'], 0)} vs {f(b['ops_ann'], 0)}, "
+            f"C {f(1e3 * b['c_mpc_us'], 0)} vs {f(1e3 * b['c_ann_us'], 0)} ns")
+    if b["ratios"]:
+        meas += "; time MPC/ANN " + ", ".join(f"{k} ×{f(v, 2)}" for k, v in b["ratios"].items() if v is not None)
+    verdict = REPRODUCED if cheaper_ops and cheaper_c else NOT_REPRODUCED if not (cheaper_ops or cheaper_c) else DIFFERS
+    bits = []
+    if b["crossover_ops"] is not None:
+        bits.append(f"the ANN is cheaper in operations from N = {b['crossover_ops']}")
+    c_cross = {k: v for k, v in b["crossover_time"].items() if "C" in k.split()}
+    if c_cross:
+        bits.append("in C time from N = " + ", ".join(str(v) for v in c_cross.values()))
+    own = br.get("hidden")
+    if own is not None and str(own) != str(h) and str(own) in b["by_hidden"]:
+        bits.append(f"the trained {own}-neuron net: C {f(1e3 * b['by_hidden'][str(own)].get('c', float('nan')), 0)} ns")
+    return Claim("computation", claim, src, paper, meas, crit, verdict, "; ".join(bits),
+                 {"measured": b["c_mpc_us"] / b["c_ann_us"]})
+
+
+def c_literal(cx: Context) -> Claim:
+    claim = "MPC with the cost of eq. (6), N = 1, boosts Vin to Vref"
+    src, paper, crit = "Sec. II, eq. (6)", "regulates", "output ends above Vin + 1 V"
+    lit = cx.art.literal
+    if not lit:
+        return _missing("literal", claim, src, paper, crit, "evaluate/paper_literal.json absent (evaluate.literal_check=false)")
+    ok = bool(lit.get("boosted"))
+    meas = (f"switch ON {f(100 * float(lit['switch_on_share']))} % of periods, max {f(float(lit['vc_max_v']), 2, 'V')}, "
+            f"final {f(float(lit['vc_final_v']), 2, 'V')} (Vref {f(float(lit['vref_v']), 0, 'V')})")
+    reason = "" if ok else ("turning the switch on lowers v(k+1) (non-minimum phase), so a one-step voltage "
+                            "cost always prefers OFF; the expert here uses a current-reference cost")
+    return Claim("literal", claim, src, paper, meas, crit, REPRODUCED if ok else NOT_REPRODUCED, reason,
+                 {"measured": float(lit["vc_final_v"])})
+
+
+def evaluate_claims(cx: Context) -> list[Claim]:
+    pis = [c for c in cx.ev.controllers if c.startswith("pi_")]
+    out = [c_rows(cx), c_balance(cx), c_split(cx), c_hidden(cx), c_accuracy(cx), c_literal(cx), c_settle(cx),
+           c_disconnect(cx), c_reconnect(cx), c_double(cx)]
+    out += [c_pi_overshoot(cx, p) for p in pis] or [c_pi_overshoot(cx, "pi_paper")]
+    out += [c_better_than_pi(cx, pis), c_like_mpc(cx), c_fsw(cx), c_computation(cx)]
+    return out
+
+
+#: PAPER-NOTES.md section 2 - where the printed equations must not be implemented as printed.
+ERRATA = [
+    ("Eqs. (1)–(2) use one symbol R for both the inductor's series resistance and the load; "
+    "the model here keeps two: `rl_ohm` (series) and the scenario's load resistance."),
+    ("The switched model needs the diode: switch OFF with i_L = 0 and Vin < v is the discontinuous mode "
+    "(di/dt = 0, C dv/dt = −v/R_load); the inductor current never goes negative."),
+    ("Eq. (4) has the wrong sign on the T·R/L term and drops the T·Vin/L input term; forward Euler of the "
+    "model gives i(k+1) = (1 − T rL/L) i(k) + (u(k) − 1)(T/L) v(k) + (T/L) Vin."),
+    ("Eq. (6), J = (V*c(k+1)² − Vc(k+1))², is dimensionally inconsistent; the text calls it the squared "
+    "distance between controlled and reference signals."),
+    "\"J represents the number of hidden layers\" means the number of hidden neurons.",
+    ("Each piecewise-affine mode is discretised exactly here (zero-order hold via the matrix exponential); "
+    "forward Euler is an approximation whose error must be measured."),
+    ("Table II prints C = 100 mF; the paper's \"no transient\" observations fit 100 mF, not 100 µF "
+    "(both are plant presets: `plant=paper`, `plant=paper_100uF`)."),
+]

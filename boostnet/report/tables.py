@@ -1,0 +1,273 @@
+"""Report tables as plain data (header + rows of strings); render.py turns them into Markdown/HTML."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+import pandas as pd
+
+from .claims import PAPER, Claim
+from .view import PAPER_FIGURE, EvalView, fmt_ohm, label
+
+
+@dataclass
+class Table:
+    columns: list[str]
+    rows: list[list[str]]
+    align: list[str] = field(default_factory=list)  # "l" / "r" per column; default: first l, rest r
+    caption: str = ""
+    marks: list[str] = field(default_factory=list)   # per row: "" or a CSS class (e.g. "bad")
+
+    def __post_init__(self):
+        if not self.align:
+            self.align = ["l"] + ["r"] * (len(self.columns) - 1)
+        if not self.marks:
+            self.marks = [""] * len(self.rows)
+
+
+def num(x, nd=2, scale=1.0) -> str:
+    """A table cell: NaN -> '–', inf -> '∞'."""
+    if x is None:
+        return "–"
+    try:
+        x = float(x) * scale
+    except (TypeError, ValueError):
+        return str(x)
+    if math.isnan(x):
+        return "–"
+    if math.isinf(x):
+        return "∞" if x > 0 else "−∞"
+    return f"{x:.{nd}f}"
+
+
+def pm(mean, sd, nd=2, scale=1.0) -> str:
+    if not np.isfinite(mean):
+        return "–"
+    return f"{num(mean, nd, scale)} ± {num(sd, nd, scale)}" if np.isfinite(sd) else num(mean, nd, scale)
+
+
+# ---------------------------------------------------------------------------------------------
+# data set
+# ---------------------------------------------------------------------------------------------
+def dataset_table(art) -> Table:
+    m = art.simulate_meta
+    s = art.samples
+    rows, rpc = int(m["rows"]), m["rows_per_class"]
+    n0, n1 = int(rpc.get("0", 0)), int(rpc.get("1", 0))
+    sc = m.get("scenario") or {}
+    T = float(np.median(np.diff(s["t_s"].to_numpy()))) if len(s) > 1 else float("nan")
+    out = [
+        ["samples", f"{rows}"],
+        ["switch ON (class 1)", f"{n1} ({num(100 * n1 / max(rows, 1), 1)} %)"],
+        ["switch OFF (class 0)", f"{n0} ({num(100 * n0 / max(rows, 1), 1)} %)"],
+        ["episode", f"{sc.get('name', '?')}, {num(sc.get('duration_s'), 3)} s at T = {num(1e6 * T, 1)} µs"],
+        ["Vref (V)", ", ".join(f"{v:g}" for v in sorted(s["vref_v"].unique()))],
+        ["Vc range (V)", f"{num(s['vc_v'].min())} … {num(s['vc_v'].max())}"],
+        ["iL range (A)", f"{num(s['il_a'].min())} … {num(s['il_a'].max())}"],
+        ["seed", str(m.get("seed", "?"))],
+    ]
+    for k, d in art.splits.items():
+        share = 100 * float(d["s_opt"].mean()) if len(d) else float("nan")
+        out.append([f"split: {k}", f"{len(d)} rows ({num(100 * len(d) / max(rows, 1), 1)} %), switch ON {num(share, 1)} %"])
+    return Table(["quantity", "value"], out, ["l", "l"], "The MPC's logged decisions (simulate, split).")
+
+
+def load_schedule_table(art) -> Table:
+    sc = art.simulate_meta.get("scenario") or {}
+    loads = sc.get("load_ohm") or []
+    s = art.samples
+    dur = float(sc.get("duration_s", s["t_s"].iloc[-1]))
+    vref = float(np.median(s["vref_v"]))
+    rows = []
+    for j, (t, r) in enumerate(loads):
+        r = math.inf if r is None else float(r)
+        t1 = float(loads[j + 1][0]) if j + 1 < len(loads) else dur
+        seg = s[(s["t_s"] >= t - 1e-12) & (s["t_s"] < t1 - 1e-12)]
+        on = 100 * float(seg["s_opt"].mean()) if len(seg) else float("nan")
+        p = 0.0 if math.isinf(r) else vref ** 2 / r
+        rows.append([f"{t:g} – {t1:g}", fmt_ohm(r), num(p, 0), str(len(seg)), num(on, 1)])
+    return Table(["time (s)", "load", "P at Vref (W)", "samples", "switch ON (%)"], rows,
+                 caption="Load levels of the training episode.")
+
+
+# ---------------------------------------------------------------------------------------------
+# grid search and models
+# ---------------------------------------------------------------------------------------------
+def search_summary(res: pd.DataFrame) -> pd.DataFrame:
+    cols = {"val_accuracy": ["mean", "std", "count"], "train_accuracy": ["mean"], "fit_time_s": ["mean"]}
+    if "gamma" in res:
+        cols["gamma"] = ["mean"]
+    if "n_params" in res:
+        cols["n_params"] = ["max"]
+    g = res.groupby(["model", "hidden"]).agg(cols)
+    g.columns = ["_".join(c) for c in g.columns]
+    return g.reset_index()
+
+
+def search_table(art) -> Table:
+    res, sel = art.search, art.selected
+    summ = search_summary(res)
+    models = [m for m in ("br", "mlp") if m in set(summ["model"])] + sorted(set(summ["model"]) - {"br", "mlp"})
+    hs = sorted(summ["hidden"].unique())
+    cols = ["hidden"]
+    for m in models:
+        cols += [f"{m} val acc (%)", f"{m} train acc (%)"]
+        if m == "br" and "gamma_mean" in summ:
+            cols += ["br γ / params"]
+        cols += [f"{m} fit (s)"]
+    rows, marks = [], []
+    idx = summ.set_index(["model", "hidden"])
+    for h in hs:
+        tag = []
+        if h == int(sel["hidden"]):
+            tag.append("selected")
+        if h == sel.get("best_hidden") and h != int(sel["hidden"]):
+            tag.append("best")
+        if h == PAPER["hidden"]:
+            tag.append("paper")
+        row = [f"{h}" + (f" ({', '.join(tag)})" if tag else "")]
+        for m in models:
+            if (m, h) not in idx.index:
+                row += ["–", "–"] + (["–"] if m == "br" and "gamma_mean" in summ else []) + ["–"]
+                continue
+            r = idx.loc[(m, h)]
+            row += [pm(r["val_accuracy_mean"], r["val_accuracy_std"], 2, 100), num(r["train_accuracy_mean"], 2, 100)]
+            if m == "br" and "gamma_mean" in summ:
+                npar = r.get("n_params_max", float("nan"))
+                row += [f"{num(r['gamma_mean'], 1)} / {num(npar, 0)}"]
+            row += [num(r["fit_time_s_mean"], 2)]
+        rows.append(row)
+        marks.append("hl" if "selected" in tag else "")
+    n_seeds = int(summ["val_accuracy_count"].max()) if len(summ) else 0
+    budget = sel.get("budget") if isinstance(sel.get("budget"), dict) else {}
+    bud = ("; iteration budget per fit: " + ", ".join(f"{k} {v}" for k, v in sorted(budget.items()))) if budget else ""
+    cap = (f"Validation accuracy per hidden size, mean ± sd over {n_seeds} seed(s); selection rule "
+           f"'{sel.get('rule', '?')}' on the {sel.get('select_by', '?')} curve picked {sel['hidden']}{bud}.")
+    return Table(cols, rows, caption=cap, marks=marks)
+
+
+def n_params_of(art, model: str) -> float:
+    t = art.train.get(model, {})
+    if "n_params" in t:
+        return float(t["n_params"])
+    net = art.networks.get(model)
+    if net is not None:
+        return float(sum(np.asarray(net.arrays[k]).size for k in ("W1", "b1", "W2", "b2")))
+    return float("nan")
+
+
+def models_table(art) -> Table:
+    rows = []
+    for m, t in art.train.items():
+        cm = np.asarray(t["confusion_matrix"], dtype=float)
+        acc_cm = float(np.trace(cm) / cm.sum()) if cm.sum() else float("nan")
+        rows.append([m, str(t.get("hidden", "–")), num(n_params_of(art, m), 0),
+                     num(t.get("gamma"), 1) if "gamma" in t else "–",
+                     str(t.get("epochs", "–")), str(t.get("stop_reason", "–")),
+                     num(t.get("train_accuracy"), 2, 100), num(t.get("val_accuracy"), 2, 100),
+                     num(t.get("test_accuracy"), 2, 100), num(acc_cm, 2, 100), num(t.get("fit_time_s"), 2)])
+    return Table(["model", "hidden", "params", "γ (eff. params)", "epochs", "stop", "train acc (%)",
+                  "val acc (%)", "test acc (%)", "acc. of matrix (%)", "fit (s)"], rows,
+                 caption="Trained networks (train stage). 'acc. of matrix' is recomputed from the confusion matrix.")
+
+
+# ---------------------------------------------------------------------------------------------
+# closed loop
+# ---------------------------------------------------------------------------------------------
+KEY_METRICS = [  # (metric, header, scale, digits)
+    ("settling_time_s", "settle (ms)", 1e3, 1),
+    ("overshoot_pct", "over (%)", 1, 2),
+    ("undershoot_pct", "under (%)", 1, 2),
+    ("steady_state_error_v", "ss err (V)", 1, 3),
+    ("ripple_pp_v", "ripple (V)", 1, 3),
+    ("iae_vs", "IAE (V·s)", 1, 3),
+    ("peak_il_a", "peak iL (A)", 1, 1),
+    ("switching_freq_hz", "f_sw (kHz)", 1e-3, 2),
+    ("mpc_agreement", "agree (%)", 100, 1),
+]
+
+
+def regulation_table(ev: EvalView, band: float) -> Table:
+    """Scenario x controller: does it regulate (every segment ends inside the band, no divergence)?
+    Cell: ✓/✗ and the worst |steady-state error| over the segments."""
+    rows, marks = [], []
+    for s in ev.scenarios:
+        row = [s]
+        for c in ev.controllers:
+            if not ev.has(c, s):
+                row.append("–")
+                continue
+            ok, worst = ev.regulates(c, s, band)
+            tag = "diverged" if ev.diverged(c, s) else f"{num(worst, 2)} V"
+            row.append(("✓ " if ok else "✗ ") + tag)
+        rows.append(row)
+        marks.append("")
+    return Table(["scenario"] + list(ev.controllers), rows, ["l"] + ["r"] * len(ev.controllers),
+                 f"Regulation over all scenarios: ✓ = every segment ends within ±{100 * band:g} % of Vref; "
+                 "the value is the worst |steady-state error| over the segments.", marks)
+
+
+def scenario_metrics_table(ev: EvalView, scenario: str) -> Table:
+    sc = ev.scenario[scenario]
+    cols = ["controller", "segment"] + [h for _, h, _, _ in KEY_METRICS]
+    rows, marks = [], []
+    for c in ev.controllers:
+        if not ev.has(c, scenario):
+            continue
+        flags = []
+        if ev.diverged(c, scenario):
+            flags.append("⚠ diverged")
+        if ev.failed_to_boost(c, scenario):
+            flags.append("⚠ no boost")
+        for g in ev.segments(scenario):
+            name = c + (" " + " ".join(flags) if flags and g == 0 else "")
+            rows.append([name, sc.segment_label(g)] + [num(ev.get(c, scenario, g, k), d, s) for k, _, s, d in KEY_METRICS])
+            marks.append("bad" if flags else "")
+    fig = PAPER_FIGURE.get(scenario)
+    cap = f"{scenario}" + (f" (paper {fig})" if fig else "") + ": metrics per segment (boostnet.metrics definitions)."
+    return Table(cols, rows, ["l", "l"] + ["r"] * len(KEY_METRICS), cap, marks)
+
+
+# ---------------------------------------------------------------------------------------------
+# claims, environment
+# ---------------------------------------------------------------------------------------------
+def claims_table(claims: list[Claim]) -> Table:
+    rows = [[c.claim, c.source, c.paper, c.measured, c.criterion, c.verdict, c.reason] for c in claims]
+    marks = [{"reproduced": "ok", "differs": "warn", "not reproduced": "bad"}.get(c.verdict, "") for c in claims]
+    return Table(["claim", "where", "paper", "measured", "criterion", "verdict", "reason"], rows,
+                 ["l"] * 7, "Each claim of the paper beside the measured value; the verdict is computed from the numbers.",
+                 marks)
+
+
+def environment_table(env: dict) -> Table:
+    return Table(["item", "value"], [[k, str(v)] for k, v in env.items()], ["l", "l"], "Software and run settings.")
+
+
+def _settings(d: dict) -> str:
+    return ", ".join(f"{k} = {v:g}" if isinstance(v, float) else f"{k} = {v}" for k, v in sorted(d.items())
+                     if k != "name" and not isinstance(v, (dict, list)))
+
+
+def controller_legend_table(ev: EvalView, art=None) -> Table:
+    """The controllers with the settings they ran with (from evaluate/meta.json and train/)."""
+    conf = (ev.meta.get("config") or {})
+    ctrl_cfg = conf.get("controllers") or {}
+    rows = []
+    for c in ev.controllers:
+        if c == "mpc":
+            st = _settings(conf.get("expert") or {})
+        elif c.startswith("ann_") and art is not None and c[4:] in art.train:
+            t = art.train[c[4:]]
+            st = f"hidden = {t.get('hidden', '?')}, test accuracy = {num(t.get('test_accuracy'), 2, 100)} %"
+            mcfg = (conf.get("models") or {}).get(c[4:]) or {}
+            extra = {k: mcfg[k] for k in ("solver",) if k in mcfg}
+            if "epochs" in t:
+                extra["epochs"] = t["epochs"]
+            if extra:
+                st += ", " + _settings(extra)
+        else:
+            st = _settings(ctrl_cfg.get(c) or {})
+        rows.append([c, label(c), st or "–"])
+    return Table(["controller", "description", "settings"], rows, ["l", "l", "l"])

@@ -1,0 +1,147 @@
+"""Read-only views of the evaluate artifacts: metric lookup, scenario events, segment labels."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pandas as pd
+
+CONTROLLER_ORDER = ("mpc", "ann_br", "ann_mlp", "pi_paper", "pi_tuned", "fixed_duty")
+CONTROLLER_LABELS = {
+    "mpc": "MPC (expert)",
+    "ann_br": "ANN, Bayesian reg. (ann_br)",
+    "ann_mlp": "ANN, scikit-learn MLP baseline (ann_mlp)",
+    "pi_paper": "PI, paper gains (pi_paper)",
+    "pi_tuned": "PI, tuned cascade (pi_tuned)",
+    "fixed_duty": "open-loop duty (fixed_duty)",
+}
+PAPER_SCENARIOS = ("paper_normal", "paper_load_disconnect", "paper_load_double")
+PAPER_FIGURE = {"paper_normal": "Fig. 7", "paper_load_disconnect": "Fig. 8", "paper_load_double": "Fig. 9"}
+
+
+def label(controller: str) -> str:
+    return CONTROLLER_LABELS.get(controller, controller)
+
+
+def ordered(names, order) -> list[str]:
+    names, order = list(dict.fromkeys(names)), list(dict.fromkeys(order))
+    return [n for n in order if n in names] + sorted(n for n in names if n not in order)
+
+
+def _num(x) -> float:
+    """JSON scenario value -> float (JSON null is the open circuit, .inf)."""
+    return math.inf if x is None else float(x)
+
+
+def fmt_ohm(r: float) -> str:
+    return "open" if not math.isfinite(r) else f"{r:.4g} Ω"
+
+
+class Scenario:
+    """A scenario as recorded in ``evaluate/meta.json`` (the YAML schema, open circuit as null)."""
+
+    def __init__(self, name: str, d: dict):
+        self.name, self.d = name, d
+        self.duration_s = float(d.get("duration_s", float("nan")))
+        self.steps = {k: [(float(t), _num(v)) for t, v in d.get(k) or []] for k in ("vref_v", "load_ohm", "vin_v")}
+
+    def value_at(self, key: str, t: float) -> float:
+        val = float("nan")
+        for ts, v in self.steps.get(key, []):
+            if ts <= t + 1e-12:
+                val = v
+        return val
+
+    def event_times(self) -> list[float]:
+        return sorted({t for s in self.steps.values() for t, _ in s if t > 0})
+
+    def segment_start(self, seg: int) -> float:
+        ev = self.event_times()
+        return 0.0 if seg == 0 else ev[seg - 1]
+
+    def segment_end(self, seg: int) -> float:
+        ev = self.event_times()
+        return ev[seg] if seg < len(ev) else self.duration_s
+
+    @property
+    def nominal(self) -> bool:
+        """True where the controllers' model is the true plant: no mismatch, noise or delay."""
+        return not self.d.get("plant") and not self.d.get("noise") and not self.d.get("delay_periods")
+
+    def event_label(self, t: float) -> str:
+        parts = []
+        for key, unit in (("load_ohm", None), ("vref_v", "V"), ("vin_v", "V")):
+            before, after = self.value_at(key, t - 1e-9), self.value_at(key, t)
+            if any(abs(ts - t) < 1e-12 for ts, _ in self.steps.get(key, [])) and not (
+                    before == after or (math.isinf(before) and math.isinf(after))):
+                if key == "load_ohm":
+                    parts.append(f"load {fmt_ohm(before)} → {fmt_ohm(after)}")
+                else:
+                    name = "Vref" if key == "vref_v" else "Vin"
+                    parts.append(f"{name} {before:g} → {after:g} {unit}")
+        return ", ".join(parts) or "event"
+
+    def segment_label(self, seg: int) -> str:
+        if seg == 0:
+            return f"0: start-up, load {fmt_ohm(self.value_at('load_ohm', 0.0))}"
+        t = self.segment_start(seg)
+        return f"{seg}: {t:g} s, {self.event_label(t)}"
+
+
+class EvalView:
+    """Lookups into ``evaluate/metrics.parquet`` plus the scenarios of ``evaluate/meta.json``."""
+
+    def __init__(self, metrics: pd.DataFrame, evaluate_meta: dict):
+        self.df = metrics
+        self._v = {(c, s, int(g), k): float(v) for c, s, g, k, v in
+                   metrics[["controller", "scenario", "segment", "metric", "value"]].itertuples(index=False)}
+        self.meta = evaluate_meta
+        self.scenario = {n: Scenario(n, d) for n, d in (evaluate_meta.get("scenarios") or {}).items()}
+        self.controllers = ordered(metrics["controller"], CONTROLLER_ORDER)
+        present = list(dict.fromkeys(metrics["scenario"]))
+        configured = ((evaluate_meta.get("config") or {}).get("evaluate") or {}).get("scenarios") or []
+        self.scenarios = ordered(present, PAPER_SCENARIOS + tuple(str(x) for x in configured) + tuple(self.scenario))
+        for s in self.scenarios:  # a scenario without meta still gets a (load-less) description
+            self.scenario.setdefault(s, Scenario(s, {}))
+
+    def has(self, controller: str, scenario: str | None = None) -> bool:
+        if scenario is None:
+            return controller in self.controllers
+        return any(k[0] == controller and k[1] == scenario for k in self._v)
+
+    def get(self, controller: str, scenario: str, segment: int, metric: str) -> float:
+        return self._v.get((controller, scenario, int(segment), metric), float("nan"))
+
+    def segments(self, scenario: str) -> list[int]:
+        return sorted({k[2] for k in self._v if k[1] == scenario})
+
+    def seg_values(self, controller: str, scenario: str, metric: str) -> list[float]:
+        return [self.get(controller, scenario, g, metric) for g in self.segments(scenario)]
+
+    def max_over_segments(self, controller: str, scenario: str, metric: str) -> float:
+        vals = [v for v in self.seg_values(controller, scenario, metric) if np.isfinite(v)]
+        return max(vals) if vals else float("nan")
+
+    def sum_over_segments(self, controller: str, scenario: str, metric: str) -> float:
+        vals = [v for v in self.seg_values(controller, scenario, metric) if np.isfinite(v)]
+        return float(sum(vals)) if vals else float("nan")
+
+    def diverged(self, controller: str, scenario: str) -> bool:
+        by_meta = bool(((self.meta.get("diverged") or {}).get(controller) or {}).get(scenario, False))
+        return by_meta or any(v == 1.0 for v in self.seg_values(controller, scenario, "diverged"))
+
+    def failed_to_boost(self, controller: str, scenario: str) -> bool:
+        return self.get(controller, scenario, 0, "failed_to_boost") == 1.0
+
+    def regulates(self, controller: str, scenario: str, band: float) -> tuple[bool, float]:
+        """(every segment ends within +-band of its Vref and no divergence, worst |steady-state error|)."""
+        errs = [abs(e) for e in self.seg_values(controller, scenario, "steady_state_error_v")]
+        lims = [band * abs(self.vref(scenario, g)) for g in self.segments(scenario)]
+        ok = (bool(errs) and not self.diverged(controller, scenario) and all(np.isfinite(e) for e in errs)
+              and all(e <= lim for e, lim in zip(errs, lims)))
+        return ok, max((e for e in errs if np.isfinite(e)), default=float("nan"))
+
+    def vref(self, scenario: str, segment: int = 0) -> float:
+        sc = self.scenario[scenario]
+        return sc.value_at("vref_v", sc.segment_end(segment) - 1e-9)
