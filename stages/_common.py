@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 from omegaconf import DictConfig, OmegaConf
 
+from boostnet import io
 from boostnet.errors import ConfigError, MissingArtifactError, SimulationError
 from boostnet.plant import validate_params
 
@@ -70,3 +71,43 @@ def one_line_errors(fn):
             sys.exit(2)
 
     return wrapper
+
+
+# --- Lineage: every stage's meta.json records the hashes of its inputs and outputs. -----------
+def lineage(cfg: DictConfig, inputs: list[Path], outputs: list[Path]) -> dict:
+    """``meta.json`` fields tying a stage's outputs to its exact inputs and config."""
+    root = data_dir(cfg)
+
+    def rel(p: Path) -> str:
+        return Path(p).resolve().relative_to(root.resolve()).as_posix()
+
+    return {
+        "config_sha256": io.config_hash(experiment_config(cfg)),
+        "inputs": {rel(p): io.file_sha256(p) for p in inputs},
+        "outputs": {rel(p): io.file_sha256(p) for p in outputs},
+    }
+
+
+def verified_inputs(cfg: DictConfig, producer: str, files: list[str]) -> list[Path]:
+    """Refuse inputs that are missing, modified since ``producer`` wrote them, or stale.
+
+    Stale: ``producer`` itself was made from upstream files that have changed since (a stage
+    upstream of it re-ran). Either way the message names the stage to re-run.
+    """
+    root = data_dir(cfg)
+    meta_path = root / producer / "meta.json"
+    paths = [root / f for f in files]
+    for p in paths:
+        if not p.is_file():
+            raise MissingArtifactError(p, producer)
+    meta = io.read_json(meta_path, producer)
+    recorded = meta.get("outputs", {})
+    for f, p in zip(files, paths):
+        if f in recorded and recorded[f] != io.file_sha256(p):
+            raise MissingArtifactError(p, producer, f"modified since the '{producer}' stage wrote it")
+    for f, sha in meta.get("inputs", {}).items():
+        up = root / f
+        if not up.is_file() or io.file_sha256(up) != sha:
+            raise MissingArtifactError(
+                root / producer, producer, f"stale ({f} changed after '{producer}' ran)")
+    return paths
