@@ -20,7 +20,7 @@ from boostnet.errors import ConfigError
 from boostnet.scenario import load_scenario
 from boostnet.simulation import simulate
 
-from ._common import ROOT, SCENARIO_DIR, check_seed, data_dir, experiment_config, one_line_errors, plant_model, to_dict
+from ._common import ROOT, SCENARIO_DIR, check_seed, data_dir, experiment_config, lineage, one_line_errors, plant_model, to_dict
 
 
 def samples_frame(res) -> pd.DataFrame:
@@ -66,7 +66,8 @@ def run(cfg: DictConfig) -> dict:
     }
     out = data_dir(cfg) / "simulate"
     io.write_parquet(df, out / "samples.parquet")
-    io.write_json(meta, out / "meta.json")
+    meta.update(lineage(cfg, inputs=[], outputs=[out / "samples.parquet"]))
+    io.write_json(meta, out / "meta.json")  # last: it vouches for the files above
     io.write_json({"wall_time_s": wall, "periods": int(res.n_steps[0])}, out / "timing.json")
     print(f"simulate: {len(df)} samples ({meta['rows_per_class']['1']} switch-ON) -> {out} in {wall:.2f} s")
     return meta
