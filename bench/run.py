@@ -1,0 +1,213 @@
+"""Run every benchmark and write ``reports/bench.json`` and ``reports/bench.md`` (issue 7).
+
+    python -m bench.run                   # all sections, pipeline at scale=ci (~15 min on 2 cores)
+    python -m bench.run --quick           # tiny sizes, pipeline skipped (smoke run, < 20 s)
+    python -m bench.run --full            # + the full-scale `make all` (slow)
+    python -m bench.run --skip-pipeline   # no `make all` at all
+    python -m bench.run --only decision,sim   # a subset, merged into an existing bench.json
+
+Sections: sim (simulator throughput vs the scalar loop), accuracy (exact plant vs Euler),
+trainer (BR epoch time, sklearn MLP beside it), decision (MPC horizon vs ANN decision cost, with
+``reports/figures/decision_cost.png``), pipeline (make all wall time and memory), scaling
+(simulate and BR epoch time vs data size). Each figure is the median of repeated runs with its
+min-max spread; each ratio is taken between measurements made side by side in this process.
+The machine's load average is recorded before and after each section: timings on shared cores
+are inflated and noisy.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import sys
+import time
+import traceback
+from pathlib import Path
+
+from boostnet import io
+
+from . import check_table, fmt, load
+
+ROOT = Path(__file__).resolve().parents[1]
+SECTIONS = ("sim", "accuracy", "trainer", "decision", "pipeline", "scaling")
+
+
+def environment() -> dict:
+    import numpy
+    import scipy
+    import sklearn
+    import torch
+
+    cpu = "?"
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    return {
+        "python": platform.python_version(),
+        "platform": platform.platform(),
+        "cpu": cpu,
+        "cpu_count": os.cpu_count(),
+        "numpy": numpy.__version__,
+        "scipy": scipy.__version__,
+        "torch": torch.__version__,
+        "sklearn": sklearn.__version__,
+    }
+
+
+def run_section(name: str, args, out_dir: Path) -> dict:
+    if name == "sim":
+        from . import bench_sim
+
+        return bench_sim.run(args.quick, args.repeats)
+    if name == "accuracy":
+        from . import bench_accuracy
+
+        return bench_accuracy.run(args.quick, args.repeats)
+    if name == "trainer":
+        from . import bench_scaling
+
+        return bench_scaling.trainer(args.quick, args.repeats, threads=args.threads)
+    if name == "decision":
+        from . import bench_decision
+
+        return bench_decision.run(
+            args.quick, args.repeats, figure_path=out_dir / "figures" / "decision_cost.png"
+        )
+    if name == "pipeline":
+        from . import bench_pipeline
+
+        return bench_pipeline.run(quick=args.quick, full=args.full, skip=args.skip_pipeline)
+    if name == "scaling":
+        from . import bench_scaling
+
+        return bench_scaling.scaling(
+            args.quick, args.repeats, threads=args.threads, max_samples=args.max_samples
+        )
+    raise ValueError(name)
+
+
+def markdown(doc: dict) -> str:
+    env = doc["environment"]
+    lines = [
+        "# Benchmarks",
+        "",
+        f"`{doc['command']}` ({doc['mode']} mode), {doc['finished']}, {doc['wall_s']:.0f} s.",
+        (
+            f"Machine: {env['cpu']}, {env['cpu_count']} CPUs; Python {env['python']}, numpy {env['numpy']}, "
+            f"torch {env['torch']}, scikit-learn {env['sklearn']}."
+        ),
+        (
+            f"Load average (1/5/15 min) at start {doc['load_start']}, at end {doc['load_end']}. Timings on "
+            "shared "
+            "cores are inflated and noisy: compare ratios (measured side by side) rather than absolute "
+            "numbers."
+        ),
+        "",
+        "Cells: median [min-max] over the repeats stated in each note.",
+        "",
+    ]
+    for key in SECTIONS:
+        t = doc["sections"].get(key)
+        if t is None:
+            continue
+        if "error" in t:
+            lines += [f"## {key}", "", f"**failed**: `{t['error']}`", ""]
+            continue
+        lines += [
+            f"## {t['title']}",
+            "",
+            f"Load average before {t.get('load_before')}, after {t.get('load_after')}.",
+        ]
+        if t.get("targets"):
+            lines.append("Targets: " + ", ".join(f"{k} = {v}" for k, v in t["targets"].items()) + ".")
+        lines.append("")
+        if t["rows"]:
+            lines.append("| " + " | ".join(t["columns"]) + " |")
+            lines.append("|" + "---|" * len(t["columns"]))
+            for r in t["rows"]:
+                lines.append("| " + " | ".join(fmt(c).replace("|", "/") for c in r) + " |")
+            lines.append("")
+        lines += [f"*What limits it:* {t['note']}", ""]
+        if t.get("figure"):
+            rel = os.path.relpath(t["figure"], doc["out_dir"])
+            lines += [f"![{t['title']}]({rel})", ""]
+        if key == "decision" and t.get("summary", {}).get("verdict"):
+            lines += [
+                f"**Claim 'the ANN has less computation than the MPC':** {t['summary']['verdict']}.",
+                "",
+            ]
+    return "\n".join(lines) + "\n"
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(
+        prog="python -m bench.run", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    ap.add_argument("--quick", action="store_true", help="tiny sizes (smoke run); pipeline skipped")
+    ap.add_argument("--full", action="store_true", help="also time the full-scale `make all`")
+    ap.add_argument("--skip-pipeline", action="store_true", help="do not run `make all`")
+    ap.add_argument("--only", default="", help=f"comma-separated subset of {','.join(SECTIONS)}")
+    ap.add_argument("--repeats", type=int, default=None, help="repeats per measurement (default per section)")
+    ap.add_argument("--threads", type=int, default=1, help="torch/BLAS threads for training (default 1)")
+    ap.add_argument(
+        "--max-samples", type=int, default=None, help="scaling: largest sample count (default 3M)"
+    )
+    ap.add_argument("--out", default=str(ROOT / "reports"), help="output folder (default reports/)")
+    args = ap.parse_args(argv)
+    names = [s.strip() for s in args.only.split(",") if s.strip()] or list(SECTIONS)
+    bad = [n for n in names if n not in SECTIONS]
+    if bad:
+        ap.error(f"unknown section(s) {bad}; choose from {list(SECTIONS)}")
+    out_dir = Path(args.out).resolve()
+    json_path = out_dir / "bench.json"
+    doc = {"sections": {}}
+    if args.only and json_path.is_file():  # a subset updates an existing file
+        try:
+            doc = json.loads(json_path.read_text())
+        except (OSError, json.JSONDecodeError):
+            doc = {"sections": {}}
+    t0 = time.perf_counter()
+    start_load = load()
+    failed = []
+    for name in names:
+        print(f"[bench] {name} (load {load()})", flush=True)
+        ts = time.perf_counter()
+        try:
+            t = run_section(name, args, out_dir)
+            check_table(t)
+            t["wall_s"] = time.perf_counter() - ts
+        except Exception as exc:  # noqa: BLE001 - one failing section must not lose the others
+            traceback.print_exc()
+            t = {"key": name, "error": f"{type(exc).__name__}: {exc}"}
+            failed.append(name)
+        doc["sections"][name] = t
+        print(f"[bench] {name} done in {time.perf_counter() - ts:.1f} s", flush=True)
+    doc.update(
+        {
+            "command": "python -m bench.run " + " ".join(argv if argv is not None else sys.argv[1:]),
+            "mode": "quick" if args.quick else ("full" if args.full else "default"),
+            "finished": time.strftime("%Y-%m-%d %H:%M:%S"),
+            "wall_s": time.perf_counter() - t0,
+            "load_start": start_load,
+            "load_end": load(),
+            "environment": environment(),
+            "out_dir": str(out_dir),
+        }
+    )
+    dec = doc["sections"].get("decision", {})
+    if "summary" in dec:
+        doc["decision_cost"] = dec["summary"]  # read by the report stage (claim: ANN cheaper than MPC)
+    io.write_json(doc, json_path)
+    io.write_text(markdown(doc), out_dir / "bench.md")
+    print(f"[bench] wrote {json_path} and {out_dir / 'bench.md'}" + (f"; failed: {failed}" if failed else ""))
+    return 1 if failed else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
