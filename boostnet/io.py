@@ -12,6 +12,8 @@ import json
 import math
 import os
 import tempfile
+import zipfile
+import io as io_module
 from pathlib import Path
 
 import numpy as np
@@ -83,9 +85,18 @@ def write_bytes(data: bytes, path) -> Path:
 
 
 def write_npz(arrays: dict, path) -> Path:
+    """An ``.npz`` that ``np.load(allow_pickle=False)`` reads, with fixed zip timestamps.
+
+    ``np.savez`` stamps every member with the current time, so equal arrays would give
+    different bytes; here members are written in sorted order with a constant date.
+    """
     def _w(tmp):
-        with open(tmp, "wb") as fh:
-            np.savez(fh, **arrays)
+        with zipfile.ZipFile(tmp, "w", compression=zipfile.ZIP_STORED) as zf:
+            for name in sorted(arrays):
+                info = zipfile.ZipInfo(f"{name}.npy", date_time=(1980, 1, 1, 0, 0, 0))
+                buf = io_module.BytesIO()
+                np.lib.format.write_array(buf, np.asarray(arrays[name]), allow_pickle=False)
+                zf.writestr(info, buf.getvalue())
     return _atomic(path, _w)
 
 

@@ -100,6 +100,8 @@ def verified_inputs(cfg: DictConfig, producer: str, files: list[str]) -> list[Pa
     for p in paths:
         if not p.is_file():
             raise MissingArtifactError(p, producer)
+    if not meta_path.is_file():
+        return paths  # nothing recorded (artifacts from elsewhere): nothing to contradict
     meta = io.read_json(meta_path, producer)
     recorded = meta.get("outputs", {})
     for f, p in zip(files, paths):
@@ -107,7 +109,9 @@ def verified_inputs(cfg: DictConfig, producer: str, files: list[str]) -> list[Pa
             raise MissingArtifactError(p, producer, f"modified since the '{producer}' stage wrote it")
     for f, sha in meta.get("inputs", {}).items():
         up = root / f
-        if not up.is_file() or io.file_sha256(up) != sha:
+        # An upstream file that is gone cannot be checked (e.g. a copied stage folder); one
+        # that is there but differs means the producer must re-run.
+        if up.is_file() and io.file_sha256(up) != sha:
             raise MissingArtifactError(
                 root / producer, producer, f"stale ({f} changed after '{producer}' ran)")
     return paths

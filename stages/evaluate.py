@@ -22,7 +22,8 @@ from boostnet.scenario import load_scenario
 from boostnet.simulation import simulate
 
 from ._common import (
-    ROOT, SCENARIO_DIR, check_seed, data_dir, experiment_config, one_line_errors, plant_model, to_dict,
+    ROOT, SCENARIO_DIR, check_seed, data_dir, experiment_config, lineage, one_line_errors, plant_model, to_dict,
+    verified_inputs,
 )
 
 CONTROLLERS = ("mpc", "ann_br", "ann_mlp", "pi_paper", "pi_tuned", "fixed_duty")
@@ -83,6 +84,10 @@ def run(cfg: DictConfig) -> dict:
                  for s in ev.scenarios]
     if len({s.name for s in scenarios}) != len(scenarios):
         raise ConfigError("evaluate.scenarios", list(ev.scenarios), "scenarios with distinct names")
+    inputs = []
+    for name in names:
+        if name in ANN:
+            inputs += verified_inputs(cfg, "train", [f"train/{ANN[name]}/{f}" for f in ("weights.npz", "model.json")])
     controllers = [make_controller(n, cfg) for n in names]  # load every input before any work
     traces, metrics, summary = [], [], {}
     for ctrl in controllers:
@@ -115,6 +120,8 @@ def run(cfg: DictConfig) -> dict:
     meta = {"stage": "evaluate", "boostnet_version": boostnet.__version__, "seed": seed,
             "config": experiment_config(cfg), "diverged": summary,
             "scenarios": {s.name: s.to_dict() for s in scenarios}}
+    written = [out / "traces.parquet", out / "metrics.parquet"] + ([out / "paper_literal.json"] if literal else [])
+    meta.update(lineage(cfg, inputs=inputs, outputs=written))
     io.write_json(meta, out / "meta.json")
     n_div = sum(v for d in summary.values() for v in d.values())
     print(f"evaluate: {len(controllers)} controllers x {len(scenarios)} scenarios ({n_div} diverged) -> {out}")

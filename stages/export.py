@@ -27,7 +27,7 @@ from boostnet.errors import ConfigError, MissingArtifactError
 from boostnet.export import require
 from boostnet.scenario import load_scenario
 
-from ._common import ROOT, SCENARIO_DIR, check_seed, data_dir, one_line_errors, plant_model
+from ._common import ROOT, SCENARIO_DIR, check_seed, data_dir, one_line_errors, plant_model, verified_inputs
 
 MODELS = ("br", "mlp")
 DEFAULTS = {"cc": None, "max_listed": 1000,
@@ -60,7 +60,9 @@ def run(cfg: DictConfig) -> dict:
     loop_names = list(_opt(cfg, "closed_loop") or [])
     base = data_dir(cfg)
 
-    # Every input first: nothing is written unless all of them are there.
+    # Every input first: nothing is written unless all of them are there (and current).
+    verified_inputs(cfg, "train", [f"train/{m}/{f}" for m in models for f in ("weights.npz", "model.json")])
+    verified_inputs(cfg, "split", ["split/test.parquet"])
     nets = {m: load_network(base / "train" / m, stage="train") for m in models}
     test_path = base / "split" / "test.parquet"
     test = io.read_parquet(test_path, "split", io.SAMPLE_COLUMNS)

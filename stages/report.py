@@ -13,13 +13,19 @@ from omegaconf import DictConfig, OmegaConf
 
 from boostnet.report import build_report, environment, load_artifacts, options, write_report
 
-from ._common import ROOT, data_dir, one_line_errors, plant_model, reports_dir, to_dict
+from ._common import ROOT, data_dir, one_line_errors, plant_model, reports_dir, to_dict, verified_inputs
 
 
 def run(cfg: DictConfig):
     rcfg = to_dict(cfg.report) if OmegaConf.select(cfg, "report") is not None else {}
     models = rcfg.pop("models", None) or list(OmegaConf.select(cfg, "train.models", default=["br", "mlp"]))
     options(rcfg)  # bad report.* settings fail before anything is read
+    # Refuse modified or stale artifacts (each producer's meta.json vouches for its files).
+    verified_inputs(cfg, "simulate", ["simulate/samples.parquet"])
+    verified_inputs(cfg, "split", [f"split/{p}.parquet" for p in ("train", "val", "test")])
+    verified_inputs(cfg, "search", ["search/selected.json"])
+    verified_inputs(cfg, "train", [f"train/{m}/{f}" for m in models for f in ("weights.npz", "model.json")])
+    verified_inputs(cfg, "evaluate", ["evaluate/traces.parquet", "evaluate/metrics.parquet"])
     art = load_artifacts(data_dir(cfg), reports_dir(cfg), models)
     made_with = art.simulate_meta.get("config") or {}  # the configuration that produced the data
     expert = made_with.get("expert") or to_dict(cfg.expert)

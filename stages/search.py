@@ -21,7 +21,7 @@ from boostnet import io
 from boostnet.errors import ConfigError
 from boostnet.learning import search as S
 
-from ._common import check_seed, data_dir, experiment_config, one_line_errors, to_dict
+from ._common import check_seed, data_dir, experiment_config, lineage, one_line_errors, to_dict, verified_inputs
 
 
 def features_list(cfg: DictConfig):
@@ -55,6 +55,7 @@ def check_config(cfg: DictConfig) -> dict:
 
 def run(cfg: DictConfig) -> dict:
     c = check_config(cfg)
+    inputs = verified_inputs(cfg, "split", ["split/train.parquet", "split/val.parquet"])
     data = S.load_split(data_dir(cfg) / "split", c["features"], ("train", "val"))
     tasks = [(m, h, c["seed"] + j) for m in c["models"] for h in c["hidden"] for j in range(c["seeds"])]
     t0 = time.perf_counter()
@@ -70,6 +71,9 @@ def run(cfg: DictConfig) -> dict:
     out = data_dir(cfg) / "search"
     io.write_parquet(results, out / "results.parquet")
     io.write_json(sel, out / "selected.json")
+    # results.parquet carries measured fit times, so only selected.json is vouched for by hash.
+    io.write_json({"stage": "search", **lineage(cfg, inputs=inputs, outputs=[out / "selected.json"])},
+                  out / "meta.json")
     io.write_json({"wall_time_s": wall, "fits": len(tasks), "n_jobs": c["n_jobs"],
                    "fit_time_s_total": float(results["fit_time_s"].sum())}, out / "timing.json")
     print(f"search: {len(tasks)} fits in {wall:.1f} s; selected hidden={sel['hidden']} ({c['rule']} on "

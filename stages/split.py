@@ -14,7 +14,7 @@ from boostnet import io
 from boostnet.errors import ConfigError
 from boostnet.learning.split import PARTS, check_fractions, split_indices
 
-from ._common import check_seed, data_dir, experiment_config, one_line_errors
+from ._common import check_seed, data_dir, experiment_config, lineage, one_line_errors, verified_inputs
 
 
 def run(cfg: DictConfig) -> dict:
@@ -23,7 +23,7 @@ def run(cfg: DictConfig) -> dict:
     stratify = cfg.split.stratify
     if not isinstance(stratify, bool):
         raise ConfigError("split.stratify", stratify, "true or false")
-    src = data_dir(cfg) / "simulate" / "samples.parquet"
+    (src,) = verified_inputs(cfg, "simulate", ["simulate/samples.parquet"])
     df = io.read_parquet(src, "simulate", io.SAMPLE_COLUMNS)
     idx = split_indices(len(df), fractions, seed, df["s_opt"].to_numpy() if stratify else None)
     parts = {p: df.iloc[i].reset_index(drop=True) for p, i in idx.items()}
@@ -42,7 +42,8 @@ def run(cfg: DictConfig) -> dict:
     out = data_dir(cfg) / "split"
     for p, d in parts.items():
         io.write_parquet(d, out / f"{p}.parquet")
-    io.write_json(meta, out / "meta.json")
+    meta.update(lineage(cfg, inputs=[src], outputs=[out / f"{p}.parquet" for p in parts]))
+    io.write_json(meta, out / "meta.json")  # last: it vouches for the files above
     print("split: " + ", ".join(f"{p} {n}" for p, n in meta["rows"].items()) + f" rows -> {out}")
     return meta
 

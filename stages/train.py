@@ -20,7 +20,7 @@ from boostnet.errors import MissingArtifactError
 from boostnet.learning import network
 from boostnet.learning import search as S
 
-from ._common import check_seed, data_dir, experiment_config, one_line_errors, to_dict
+from ._common import check_seed, data_dir, experiment_config, lineage, one_line_errors, to_dict, verified_inputs
 from .search import features_list
 
 
@@ -52,9 +52,11 @@ def selected_hidden(cfg: DictConfig) -> tuple[int, str]:
 
 def run(cfg: DictConfig) -> dict:
     c = check_config(cfg)
+    inputs = verified_inputs(cfg, "split", [f"split/{p}.parquet" for p in ("train", "val", "test")])
     if c["hidden"] is not None:
         hidden, source = c["hidden"], "train.hidden"
     else:
+        inputs += verified_inputs(cfg, "search", ["search/selected.json"])
         hidden, source = selected_hidden(cfg)
     data = S.load_split(data_dir(cfg) / "split", c["features"], ("train", "val", "test"))
     tasks = [(m, hidden, c["seed"] + j) for m in c["models"] for j in range(c["restarts"])]
@@ -96,6 +98,10 @@ def run(cfg: DictConfig) -> dict:
         if history is not None:
             io.write_parquet(pd.DataFrame(history), d / "history.parquet")
     io.write_json({"wall_time_s": wall, "fits": len(tasks), "n_jobs": c["n_jobs"]}, out / "timing.json")
+    # metrics.json carries measured fit times, so the networks themselves are what is hashed.
+    vouched = [out / m / f for m in c["models"] for f in ("weights.npz", "model.json")]
+    vouched += [out / m / "history.parquet" for m in c["models"] if (out / m / "history.parquet").is_file()]
+    io.write_json({"stage": "train", **lineage(cfg, inputs=inputs, outputs=vouched)}, out / "meta.json")
     print(f"train: hidden={hidden} ({source}) in {wall:.1f} s; " + ", ".join(
         f"{m} test {s['test_accuracy']:.4f}" for m, s in summary.items()) + f" -> {out}")
     return summary
