@@ -8,7 +8,9 @@ class ConfigError(ValueError):
 
     def __init__(self, key: str, value, allowed: str):
         self.key, self.value, self.allowed = key, value, allowed
-        super().__init__(f"{key}={value!r} is not allowed: expected {allowed}")
+        msg = f"{key}={value!r} is not allowed: expected {allowed}"
+        # One line whatever the input holds (names from files may contain line breaks).
+        super().__init__(msg.replace("\r", "\\r").replace("\n", "\\n"))
 
 
 class MissingArtifactError(FileNotFoundError):
@@ -21,3 +23,15 @@ class MissingArtifactError(FileNotFoundError):
 
 class SimulationError(RuntimeError):
     """Non-finite or runaway state in a run that was not allowed to diverge."""
+
+
+def check_number(key: str, value, ok, allowed: str) -> float:
+    """``value`` as a finite float satisfying ``ok``, else a ConfigError naming ``key``."""
+    import math
+
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ConfigError(key, value, allowed)
+    x = float(value)
+    if not math.isfinite(x) or not ok(x):
+        raise ConfigError(key, value, allowed)
+    return x

@@ -61,8 +61,11 @@ def validate_params(l_h, c_f, rl_ohm, fs_hz, prefix: str = "plant") -> None:
         ("rl_ohm", rl_ohm, lambda x: x >= 0, ">= 0"),
         ("fs_hz", fs_hz, lambda x: x > 0, "> 0"),
     ):
-        a = np.asarray(val, dtype=np.float64)
-        if not np.all(np.isfinite(a)) or not np.all(ok(a)):
+        try:
+            a = np.asarray(val, dtype=np.float64)
+        except (TypeError, ValueError):
+            raise ConfigError(f"{prefix}.{key}", val, f"a finite number {allowed}") from None
+        if isinstance(val, bool) or not np.all(np.isfinite(a)) or not np.all(ok(a)):
             raise ConfigError(f"{prefix}.{key}", val, f"a finite number {allowed}")
 
 

@@ -47,7 +47,8 @@ def plant_model(cfg: DictConfig) -> dict:
     """The controllers' plant model from the ``plant`` group, validated."""
     p = to_dict(cfg.plant)
     validate_params(p["l_h"], p["c_f"], p["rl_ohm"], p["fs_hz"])
-    if not np.isfinite(p["vin_v"]) or p["vin_v"] <= 0:
+    vin = p["vin_v"]
+    if isinstance(vin, bool) or not isinstance(vin, (int, float)) or not np.isfinite(vin) or vin <= 0:
         raise ConfigError("plant.vin_v", p["vin_v"], "a finite number > 0")
     return p
 
@@ -65,6 +66,9 @@ def one_line_errors(fn):
     @functools.wraps(fn)
     def wrapper(cfg):
         try:
+            from ._validate import validate_config  # late: it imports the stage modules
+
+            validate_config(cfg)
             return fn(cfg)
         except (ConfigError, MissingArtifactError, SimulationError) as exc:
             print(f"error: {exc}", file=sys.stderr)

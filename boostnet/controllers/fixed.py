@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..errors import ConfigError
+from ..errors import check_number
 from .base import ControlContext, Controller
 
 
@@ -13,9 +13,8 @@ class FixedDuty(Controller):
     pwm = True
 
     def __init__(self, duty: float = 0.3):
-        if not (0.0 <= float(duty) <= 1.0):
-            raise ConfigError("controllers.fixed_duty.duty", duty, "a number in [0, 1]")
-        self.duty = float(duty)
+        self.duty = check_number("controllers.fixed_duty.duty", duty, lambda x: 0.0 <= x <= 1.0,
+                                 "a number in [0, 1]")
 
     def decide(self, vc_v, il_a, vref_v, ctx: ControlContext) -> np.ndarray:
         return np.full(ctx.batch, self.duty)

@@ -26,8 +26,11 @@ from .base import ControlContext, Controller
 
 def _gain(x, key: str, positive: bool = False):
     """A gain: a finite scalar or array (>= 0, or > 0 with ``positive``); floats kept as-is."""
-    a = np.asarray(x, dtype=np.float64)
-    ok = np.all(np.isfinite(a)) and (np.all(a > 0) if positive else np.all(a >= 0))
+    try:
+        a = np.asarray(x, dtype=np.float64)
+    except (TypeError, ValueError):
+        a = np.asarray(np.nan)
+    ok = not isinstance(x, (bool, str)) and np.all(np.isfinite(a)) and (np.all(a > 0) if positive else np.all(a >= 0))
     if not ok or a.ndim > 1:
         raise ConfigError(key, x, "a finite number " + ("> 0" if positive else ">= 0")
                           + " (or a 1-D array of them, one per scenario)")

@@ -1,0 +1,177 @@
+"""Hardening: bad inputs, killed stages, truncated and stale artifacts, properties, determinism."""
+
+import hashlib
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pandas as pd
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from boostnet.errors import ConfigError, MissingArtifactError
+from boostnet.scenario import parse_scenario
+
+from .bad_inputs import CASES, materialise
+from .stagehelp import ROOT, files_under, make_cfg, run_stage
+
+
+# Subprocess (the real command line: exit status, stderr) for one case per stage; in-process for
+# the rest (same code path below the Hydra entry point, ~3 s of imports cheaper per case).
+SUBPROCESS = {0, 5, 6, 11, 13, 15, 16, 19}
+
+
+@pytest.mark.parametrize("j", sorted(SUBPROCESS), ids=[f"{CASES[j][0]}:{CASES[j][3]}" for j in sorted(SUBPROCESS)])
+def test_bad_input_command_line(tmp_path, j):
+    stage, overrides, needle, what = CASES[j]
+    out = tmp_path / "data"
+    r = run_stage(stage, f"paths.data_dir={out}", *materialise(overrides, tmp_path), cwd=tmp_path)
+    lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
+    assert r.returncode == 2, r.stderr
+    assert len(lines) == 1 and lines[0].startswith("error: ") and needle in lines[0], r.stderr
+    assert "Traceback" not in r.stderr and files_under(out) == []
+
+
+@pytest.mark.parametrize("j", [j for j in range(len(CASES)) if j not in SUBPROCESS],
+                         ids=[f"{c[0]}:{c[3]}" for j, c in enumerate(CASES) if j not in SUBPROCESS])
+def test_bad_input_in_process(tmp_path, j):
+    stage, overrides, needle, what = CASES[j]
+    out = tmp_path / "data"
+    cfg = make_cfg(f"paths.data_dir={out}", *materialise(overrides, tmp_path))
+    with pytest.raises((ConfigError, MissingArtifactError)) as err:
+        _run(stage, cfg)
+    assert needle in str(err.value) and "\n" not in str(err.value)
+    assert files_under(out) == []
+
+
+def _ci(d, *extra):
+    return make_cfg(f"paths.data_dir={d}", f"paths.reports_dir={d}/reports", "scale=ci",
+                    "simulate.progress=false", *extra)
+
+
+def _run(stage_name, cfg):
+    import importlib
+    from stages._validate import validate_config
+
+    validate_config(cfg)
+    return importlib.import_module(f"stages.{stage_name}").run(cfg)
+
+
+def test_truncated_parquet_gives_clear_error(tmp_path):
+    _run("simulate", _ci(tmp_path))
+    p = tmp_path / "simulate" / "samples.parquet"
+    p.write_bytes(p.read_bytes()[: p.stat().st_size // 2])
+    with pytest.raises(MissingArtifactError, match="modified since the 'simulate' stage"):
+        _run("split", _ci(tmp_path))
+    (tmp_path / "simulate" / "meta.json").unlink()  # no record left: the reader itself must refuse
+    with pytest.raises(MissingArtifactError, match="unreadable or truncated.*simulate"):
+        _run("split", _ci(tmp_path))
+
+
+def test_stale_inputs_are_refused(tmp_path):
+    _run("simulate", _ci(tmp_path))
+    _run("split", _ci(tmp_path))
+    _run("simulate", _ci(tmp_path, "seed=1"))  # upstream re-ran: split/ no longer matches it
+    with pytest.raises(MissingArtifactError, match=r"stale \(simulate/samples.parquet changed"):
+        _run("search", _ci(tmp_path, "search.hidden=[2]", "search.seeds=1"))
+    _run("split", _ci(tmp_path, "seed=1"))
+    _run("search", _ci(tmp_path, "seed=1", "search.hidden=[2]", "search.seeds=1", "search.epochs=5"))
+
+
+def test_sigkill_mid_stage_leaves_no_corrupt_artifact(tmp_path):
+    _run("simulate", _ci(tmp_path))
+    _run("split", _ci(tmp_path))
+    args = [sys.executable, "-m", "stages.search", f"paths.data_dir={tmp_path}", "scale=ci",
+            "search.n_jobs=1", f"hydra.run.dir={tmp_path}/h"]
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    for delay in (2.0, 4.0):
+        proc = subprocess.Popen(args, cwd=tmp_path, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        time.sleep(delay)
+        proc.send_signal(signal.SIGKILL)
+        proc.wait()
+        for f in (tmp_path / "search").glob("*") if (tmp_path / "search").exists() else []:
+            if f.suffix == ".parquet" and not f.name.startswith("."):
+                pd.read_parquet(f)  # whatever is there is complete
+    r = subprocess.run(args, cwd=tmp_path, env=env, capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    assert len(pd.read_parquet(tmp_path / "search" / "results.parquet")) == 12
+    _run("train", _ci(tmp_path))  # the re-run's outputs are accepted downstream
+
+
+scalar = st.one_of(st.floats(allow_nan=True, allow_infinity=True), st.integers(-10, 10**6),
+                   st.text(max_size=4), st.none(), st.booleans())
+pairs = st.lists(st.one_of(st.lists(scalar, min_size=0, max_size=3), scalar), max_size=4)
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.fixed_dictionaries({}, optional={
+    "name": st.text(max_size=5), "duration_s": scalar, "vref_v": pairs, "load_ohm": pairs, "vin_v": pairs,
+    "plant": st.one_of(scalar, st.dictionaries(st.sampled_from(["l_h", "c_f", "rl_ohm", "x"]), scalar, max_size=3)),
+    "initial": st.one_of(scalar, st.dictionaries(st.sampled_from(["vc_v", "il_a"]), scalar, max_size=2)),
+    "noise": st.dictionaries(st.sampled_from(["vc_v", "il_a"]), scalar, max_size=2),
+    "delay_periods": scalar,
+    "random_load": st.one_of(scalar, st.dictionaries(st.sampled_from(["levels", "p_min_w", "p_max_w"]), scalar)),
+}))
+def test_scenario_files_never_traceback(raw):
+    try:
+        parse_scenario(raw)
+    except ConfigError as exc:
+        assert "\n" not in str(exc)
+
+
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(key=st.sampled_from(["plant.l_h", "plant.c_f", "plant.rl_ohm", "plant.fs_hz", "plant.vin_v", "split.train",
+                            "split.test", "expert.horizon", "expert.k_a_per_v", "search.seeds", "train.restarts",
+                            "controllers.fixed_duty.duty", "controllers.pi_tuned.kp_v", "evaluate.band", "seed"]),
+       value=st.one_of(st.floats(allow_nan=True, allow_infinity=True), st.integers(-5, 50), st.booleans(),
+                       st.sampled_from(["abc", "null"])))
+def test_config_values_never_traceback(key, value):
+    from stages._validate import validate_config
+
+    try:
+        cfg = make_cfg(f"{key}={value}")
+    except Exception:  # noqa: BLE001 - Hydra itself refused the override's syntax (its own message)
+        return
+    try:
+        validate_config(cfg)
+    except ConfigError as exc:
+        assert "\n" not in str(exc) and key.split(".")[-1] in str(exc) or "split" in key or "scenario" in str(exc)
+
+
+VOLATILE = {"timing.json"}  # wall times: measured, so they differ by nature
+
+
+def _digest(root):
+    out = {}
+    for f in files_under(root):
+        rel = f.relative_to(root).as_posix()
+        if f.name in VOLATILE or rel.startswith("reports/"):
+            continue
+        if rel == "search/results.parquet":
+            out[rel] = hashlib.sha256(pd.read_parquet(f).drop(columns="fit_time_s").to_csv().encode()).hexdigest()
+        elif rel.startswith("train/") and f.name == "metrics.json":
+            import json
+            d = json.loads(f.read_text())
+            d.pop("fit_time_s", None)
+            out[rel] = hashlib.sha256(json.dumps(d, sort_keys=True).encode()).hexdigest()
+        else:
+            out[rel] = hashlib.sha256(f.read_bytes()).hexdigest()
+    return out
+
+
+def test_two_ci_runs_give_identical_artifacts(tmp_path):
+    digests = []
+    for j in range(2):
+        d = tmp_path / f"run{j}"
+        for stage in ("simulate", "split", "search", "train", "evaluate"):
+            _run(stage, _ci(d, "search.progress=false", "evaluate.progress=false"))
+        digests.append(_digest(d))
+    assert digests[0] == digests[1]
+    assert {"simulate/samples.parquet", "split/train.parquet", "search/selected.json", "train/br/weights.npz",
+            "evaluate/traces.parquet", "evaluate/metrics.parquet"} <= set(digests[0])
+    shutil.rmtree(tmp_path)
