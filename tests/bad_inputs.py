@@ -6,6 +6,7 @@ prints the README table "bad inputs tried -> what happens" from the stages' actu
 
 from __future__ import annotations
 
+import re
 import sys
 import tempfile
 from pathlib import Path
@@ -66,6 +67,8 @@ def main() -> int:
             r = run_stage(stage, f"paths.data_dir={tmp}/data", *ov, cwd=tmp)
             msg = r.stderr.strip().splitlines()[-1] if r.stderr.strip() else ""
             msg = msg.replace(tmp, "<tmp>").replace("|", "\\|")
+            # The list of shipped scenario names is long: shown shortened in the table.
+            msg = re.sub(r"\['delay', [^\]]*\]", "[...shipped scenario names...]", msg)
             shown = " ".join(o for o in overrides) or "(none)"
             print(f"| {stage} | {what} | `{shown}` | {r.returncode} | `{msg}` |")
     return 0
