@@ -3,20 +3,120 @@ SHELL := /bin/bash
 PYTHON ?= python3
 VENV := .venv
 PY := $(VENV)/bin/python
+DVC := $(or $(wildcard $(VENV)/bin/dvc),dvc)
 STAMP := $(VENV)/.installed
 # Extra Hydra overrides for every stage, e.g. `make all ARGS="scale=ci"`.
 ARGS ?=
-DATA := data
-REPORTS := reports
+# Artifact folders. Every stage gets paths.data_dir=$(DATA) paths.reports_dir=$(REPORTS);
+# a paths.data_dir=... (paths.reports_dir=...) in ARGS sets DATA (REPORTS) the same way.
+_arg = $(lastword $(patsubst $(1)=%,%,$(filter $(1)=%,$(ARGS))))
+DATA := $(or $(call _arg,paths.data_dir),data)
+REPORTS := $(or $(call _arg,paths.reports_dir),reports)
+ifneq ($(filter-out $(DATA),$(call _arg,paths.data_dir)),)
+$(error DATA=$(DATA) but ARGS has paths.data_dir=$(call _arg,paths.data_dir): give one of them)
+endif
+ifneq ($(filter-out $(REPORTS),$(call _arg,paths.reports_dir)),)
+$(error REPORTS=$(REPORTS) but ARGS has paths.reports_dir=$(call _arg,paths.reports_dir): give one of them)
+endif
+OVERRIDES := $(filter-out paths.data_dir=% paths.reports_dir=%,$(ARGS))
+RUN_ARGS = paths.data_dir=$(DATA) paths.reports_dir=$(REPORTS) $(OVERRIDES)
+# Sweeps (make sweep / collect / pipeline-sweep): Hydra launcher and sweep folders.
+LAUNCHER ?= joblib
+SWEEP_DIR ?= multirun/mismatch
+PIPELINE_SWEEP_DIR ?= multirun/pipeline
+SWEEP ?=
+BENCH_ARGS ?=
 
-SRC := $(shell find boostnet stages -name '*.py' 2>/dev/null)
-CONF := $(shell find conf -name '*.yaml' 2>/dev/null)
+# --- What each stage reads ----------------------------------------------------------------------
+# A stage re-runs when one of these is newer than its output: its upstream artifacts, the config
+# files it reads, the package sources it imports (tests/test_engines.py checks these lists against
+# the imports), or the overrides in ARGS of the config keys it reads (KEYS_<stage>). Not counted:
+# stages/_validate.py (whole-config checks every stage runs first: they can refuse a config, never
+# change an artifact) and the install (order-only, below).
+STAGES := simulate split search train evaluate export report plots
+SRC_core := boostnet/__init__.py boostnet/errors.py boostnet/io.py boostnet/plant.py \
+            stages/__init__.py stages/_common.py
+SRC_ctrl := boostnet/controllers/__init__.py boostnet/controllers/base.py \
+            boostnet/controllers/fixed.py boostnet/controllers/mpc.py
+SRC_sim := boostnet/scenario.py boostnet/simulation.py $(SRC_ctrl)
+SRC_learn := boostnet/learning/__init__.py boostnet/learning/scaling.py boostnet/learning/trainbr.py
+SRC_fit := boostnet/learning/mlp.py boostnet/learning/network.py boostnet/learning/search.py stages/search.py
+SRC_ann := boostnet/controllers/ann.py boostnet/learning/network.py
+SRC_simulate := $(SRC_core) $(SRC_sim) boostnet/dataset.py stages/simulate.py
+SRC_split := $(SRC_core) $(SRC_learn) boostnet/learning/split.py stages/split.py
+SRC_search := $(SRC_core) $(SRC_learn) $(SRC_fit)
+SRC_train := $(SRC_search) stages/train.py
+SRC_evaluate := $(SRC_core) $(SRC_sim) $(SRC_learn) $(SRC_ann) boostnet/controllers/pi.py \
+                boostnet/metrics.py stages/evaluate.py
+SRC_export := $(SRC_core) $(SRC_sim) $(SRC_learn) $(SRC_ann) boostnet/metrics.py \
+              $(wildcard boostnet/export/*.py) stages/export.py
+SRC_report := $(SRC_core) $(SRC_sim) $(SRC_learn) $(SRC_ann) boostnet/learning/mlp.py boostnet/learning/search.py \
+              boostnet/learning/dagger.py boostnet/dataset.py boostnet/metrics.py $(wildcard boostnet/report/*.py) \
+              stages/report.py
+SRC_plots := $(SRC_core) boostnet/sweep.py stages/collect.py
+# Only files that exist (a module being added or removed must not break make; the test catches gaps).
+$(foreach s,$(STAGES),$(eval SRC_$(s) := $(sort $(wildcard $(SRC_$(s))))))
+
+# Config files: a group chosen in ARGS (plant=paper_100uF) is one file, else every file of it.
+_group = $(if $(call _arg,$(1)),$(wildcard conf/$(1)/$(call _arg,$(1)).yaml),$(wildcard conf/$(1)/*.yaml))
+_scenario = $(wildcard $(if $(findstring /,$(1))$(filter %.yaml %.yml,$(1)),$(1),conf/scenario/$(1).yaml))
+CONF_base := conf/config.yaml $(call _group,scale) $(call _group,dataset)
+CONF_simulate := $(CONF_base) $(call _group,plant) $(call _group,expert) \
+                 $(call _scenario,$(or $(call _arg,simulate.scenario),train))
+CONF_split := $(CONF_base)
+CONF_search := $(CONF_base)
+CONF_train := $(CONF_base)
+CONF_evaluate := $(CONF_base) $(call _group,plant) $(call _group,expert) $(call _group,controllers) \
+                 $(wildcard conf/scenario/*.yaml)
+CONF_export := $(CONF_base) $(call _group,plant) $(wildcard conf/scenario/*.yaml)
+CONF_report := $(CONF_base) $(call _group,plant) $(call _group,expert)
+CONF_plots :=
+
+# Top-level config keys each stage reads (the same lists are the stages' params in dvc.yaml).
+KEYS_simulate := seed plant expert simulate scale
+KEYS_split := seed split scale
+KEYS_search := seed features models search scale
+KEYS_train := seed features models train search scale
+KEYS_evaluate := seed plant expert controllers evaluate scale
+KEYS_export := seed plant train export evaluate scale
+KEYS_report := seed report train plant expert scale
+KEYS_plots :=
+KNOWN_KEYS := $(sort $(foreach s,$(STAGES),$(KEYS_$(s)))) hydra paths
+# An override's top-level key: +a.b=1 -> a, hydra/launcher=joblib -> hydra. Unknown keys count for every stage.
+_root = $(firstword $(subst /, ,$(subst ., ,$(subst =, ,$(subst ~, ,$(subst +, ,$(subst ',,$(subst ",,$(1)))))))))
+_mine = $(strip $(foreach o,$(OVERRIDES),$(if $(filter $(call _root,$(o)),$(KEYS_$(1)) \
+          $(filter-out $(KNOWN_KEYS),$(call _root,$(o)))),$(o))))
+# $(DATA)/.make/<stage>.args holds the stage's overrides of the last make; rewritten (newer) only
+# when they change, so a stage re-runs when its overrides change and not otherwise. make -n / -q
+# write nothing: a changed one counts as out of date (phony) instead.
+ARGSTAMP = $(DATA)/.make/$(1).args
+_sq = '$(subst ','\'',$(1))'
+_dry := $(findstring n,$(firstword -$(MAKEFLAGS)))$(findstring q,$(firstword -$(MAKEFLAGS)))
+ifneq ($(filter all $(STAGES) sweep $(DATA)/% $(REPORTS)/%,$(MAKECMDGOALS)),)
+_changed := $(foreach s,$(STAGES),$(shell f=$(call ARGSTAMP,$(s)) a=$(call _sq,$(call _mine,$(s))); \
+              if [ -f "$$f" ] && [ "$$(cat "$$f")" = "$$a" ]; then :; elif [ -n "$(_dry)" ]; then echo "$$f"; \
+              else mkdir -p "$${f%/*}" && printf '%s\n' "$$a" > "$$f"; fi))
+.PHONY: $(_changed)
+endif
+
+SIMULATE := $(DATA)/simulate/samples.parquet
+SPLIT := $(DATA)/split/train.parquet
+SEARCH := $(DATA)/search/selected.json
+TRAIN := $(DATA)/train/timing.json
+EVALUATE := $(DATA)/evaluate/metrics.parquet
+EXPORT := $(DATA)/export/br/verification.json
+REPORT := $(REPORTS)/report.html
+PLOTS := $(REPORTS)/plots/evaluate.csv
+# The report includes the benchmark results when they exist.
+BENCH_OUT := $(wildcard $(REPORTS)/bench.json $(REPORTS)/bench.md)
 
 .DEFAULT_GOAL := help
-.PHONY: help install all test simulate split search train evaluate report clean
+.DELETE_ON_ERROR:
+.PHONY: help install all test simulate split search train evaluate export report plots bench sweep \
+        collect pipeline-sweep params dvc-repro clean
 
 help: ## List the targets
-	@awk 'BEGIN {FS = ":.*## "} /^[a-zA-Z_-]+:.*## / {printf "  %-12s %s\n", $$1, $$2}' $(MAKEFILE_LIST)
+	@awk 'BEGIN {FS = ":.*## "} /^[a-zA-Z_-]+:.*## / {printf "  %-16s %s\n", $$1, $$2}' $(MAKEFILE_LIST)
 
 $(STAMP): pyproject.toml
 	@test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -30,34 +130,86 @@ install: $(STAMP) ## Create .venv and install (skipped when nothing changed)
 test: $(STAMP) ## Run the test suite
 	$(PY) -m pytest -q
 
-# Each stage's target depends on its real inputs: upstream artifacts, configs, package sources.
-$(DATA)/simulate/samples.parquet: $(STAMP) $(SRC) $(CONF)
-	$(PY) -m stages.simulate $(ARGS)
+$(DATA)/.make/%.args:
+	@mkdir -p $(@D) && touch $@
 
-$(DATA)/split/train.parquet: $(DATA)/simulate/samples.parquet
-	$(PY) -m stages.split $(ARGS)
+# The install is order-only (|): installing does not make the artifacts out of date.
+$(SIMULATE): $(SRC_simulate) $(CONF_simulate) $(call ARGSTAMP,simulate) | $(STAMP)
+	$(PY) -m stages.simulate $(RUN_ARGS)
 
-$(DATA)/search/selected.json: $(DATA)/split/train.parquet
-	$(PY) -m stages.search $(ARGS)
+$(SPLIT): $(SIMULATE) $(SRC_split) $(CONF_split) $(call ARGSTAMP,split) | $(STAMP)
+	$(PY) -m stages.split $(RUN_ARGS)
 
-$(DATA)/train/br/metrics.json: $(DATA)/search/selected.json
-	$(PY) -m stages.train $(ARGS)
+$(SEARCH): $(SPLIT) $(SRC_search) $(CONF_search) $(call ARGSTAMP,search) | $(STAMP)
+	$(PY) -m stages.search $(RUN_ARGS)
 
-$(DATA)/evaluate/metrics.parquet: $(DATA)/train/br/metrics.json
-	$(PY) -m stages.evaluate $(ARGS)
+$(TRAIN): $(SEARCH) $(SPLIT) $(SRC_train) $(CONF_train) $(call ARGSTAMP,train) | $(STAMP)
+	$(PY) -m stages.train $(RUN_ARGS)
 
-$(REPORTS)/report.html: $(DATA)/evaluate/metrics.parquet
-	$(PY) -m stages.report $(ARGS)
+$(EVALUATE): $(TRAIN) $(SRC_evaluate) $(CONF_evaluate) $(call ARGSTAMP,evaluate) | $(STAMP)
+	$(PY) -m stages.evaluate $(RUN_ARGS)
 
-simulate: $(DATA)/simulate/samples.parquet ## Simulate the expert MPC on the training scenario
-split: $(DATA)/split/train.parquet ## Split the samples 60/20/20
-search: $(DATA)/search/selected.json ## Grid-search the hidden size (both models)
-train: $(DATA)/train/br/metrics.json ## Train the BR network and the MLP baseline
-evaluate: $(DATA)/evaluate/metrics.parquet ## Run every controller on every scenario
-report: $(REPORTS)/report.html ## Write reports/report.{md,html}, figures, metrics.json
+# A failed verification keeps verification.json (the evidence) but dates it 1970: the next make re-runs.
+.PRECIOUS: $(EXPORT)
+$(EXPORT): $(TRAIN) $(SPLIT) $(SRC_export) $(CONF_export) $(call ARGSTAMP,export) | $(STAMP)
+	$(PY) -m stages.export $(RUN_ARGS) || { [ ! -f $@ ] || touch -d @0 $@; exit 1; }
 
-all: report ## Every stage, from a fresh clone to the report
+$(REPORT): $(EVALUATE) $(TRAIN) $(SEARCH) $(SPLIT) $(SIMULATE) $(BENCH_OUT) $(SRC_report) $(CONF_report) \
+           $(call ARGSTAMP,report) | $(STAMP)
+	$(PY) -m stages.report $(RUN_ARGS)
+
+$(PLOTS): $(EVALUATE) $(TRAIN) $(SEARCH) $(SRC_plots) $(call ARGSTAMP,plots) | $(STAMP)
+	$(PY) -m stages.collect data_dir=$(DATA) out=$(REPORTS)/plots
+
+simulate: $(SIMULATE) ## Simulate the expert MPC on the training scenario
+split: $(SPLIT) ## Split the samples 60/20/20
+search: $(SEARCH) ## Grid-search the hidden size (both models)
+train: $(TRAIN) ## Train the BR network and the MLP baseline
+evaluate: $(EVALUATE) ## Run every controller on every scenario
+export: $(EXPORT) ## Export the networks to ONNX and C99, verified (data/export/<model>/)
+report: $(REPORT) ## Write reports/report.{md,html}, figures, metrics.json
+plots: $(PLOTS) ## CSV plot data for `dvc plots` (reports/plots/*.csv)
+
+all: report export plots ## Every stage, from a fresh clone to the report
+
+bench: | $(STAMP) ## Run the benchmarks -> reports/bench.{json,md}, bench_export.json (BENCH_ARGS=--quick)
+	$(PY) -m bench.run --out $(REPORTS) $(BENCH_ARGS)
+	$(PY) bench/bench_export.py --out $(REPORTS)/bench_export.json --data-dir $(DATA)
+
+# --- Sweeps (Hydra multirun; each point in its own folder, data/ untouched) -----------------------
+SWEEP_OVERRIDES := $(filter-out hydra.run.dir=%,$(OVERRIDES))
+sweep: $(SWEEP_DIR)/collect/summary.md ## Example sweep: ANN/MPC/PI vs true L, C at 0.8-1.2 x model -> multirun/mismatch/collect/
+
+$(SWEEP_DIR)/collect/summary.md: $(TRAIN) $(SRC_evaluate) $(SRC_plots) $(CONF_evaluate) conf/sweep/mismatch.yaml \
+                                 conf/paths/sweep.yaml | $(STAMP)
+	@if [ -f $(SWEEP_DIR)/multirun.yaml ]; then echo "rm -rf $(SWEEP_DIR)  # the previous sweep"; rm -rf $(SWEEP_DIR); fi
+	$(PY) -m stages.evaluate -m +sweep=mismatch hydra/launcher=$(LAUNCHER) hydra.sweep.dir=$(SWEEP_DIR) \
+	  paths.seed_from=$(DATA) $(SWEEP_OVERRIDES)
+	$(PY) -m stages.collect sweep_dir=$(SWEEP_DIR)
+
+collect: | $(STAMP) ## Gather a sweep folder: SWEEP_DIR=<hydra.sweep.dir> -> <SWEEP_DIR>/collect/
+	$(PY) -m stages.collect sweep_dir=$(SWEEP_DIR)
+
+pipeline-sweep: | $(STAMP) ## Every stage per point: SWEEP="plant.c_f=0.08,0.1,0.12" -> multirun/pipeline/
+	@test -n "$(SWEEP)" || { echo 'error: give SWEEP="key=v1,v2 ...", e.g. SWEEP="plant.c_f=0.08,0.1,0.12"' >&2; exit 2; }
+	set -e; for s in simulate split search train evaluate report; do \
+	  $(PY) -m stages.$$s -m paths=sweep hydra/launcher=$(LAUNCHER) hydra.sweep.dir=$(PIPELINE_SWEEP_DIR) \
+	    $(SWEEP_OVERRIDES) $(SWEEP); done
+	$(PY) -m stages.collect sweep_dir=$(PIPELINE_SWEEP_DIR)
+
+# --- DVC (optional: pip install -e '.[dvc]') -------------------------------------------------------
+params: | $(STAMP) ## Compose conf/ + ARGS into params.yaml (what the DVC stages read)
+	@test "$(DATA)" = data -a "$(REPORTS)" = reports || { echo "error: dvc.yaml's paths are data/ and reports/" >&2; exit 2; }
+	$(PY) -m stages.simulate --cfg job --resolve $(filter-out hydra%,$(OVERRIDES)) > params.yaml.tmp
+	@if cmp -s params.yaml.tmp params.yaml; then rm params.yaml.tmp; else mv params.yaml.tmp params.yaml; fi
+
+dvc-repro: params ## Reproduce the pipeline with DVC (dvc.yaml; params.yaml from conf/ + ARGS)
+	@command -v $(DVC) >/dev/null || { echo "error: no dvc: $(PY) -m pip install -e '.[dvc]'" >&2; exit 2; }
+	@test -d .dvc || $(DVC) init -q $(if $(wildcard .git),,--no-scm)
+	@$(DVC) config hydra.enabled true
+	PATH="$(abspath $(VENV))/bin:$$PATH" $(DVC) repro
 
 clean: ## Remove generated artifacts (data/, reports/ outputs, Hydra outputs)
-	rm -rf $(DATA)/simulate $(DATA)/split $(DATA)/search $(DATA)/train $(DATA)/evaluate outputs multirun
+	rm -rf $(DATA)/simulate $(DATA)/split $(DATA)/search $(DATA)/train $(DATA)/evaluate $(DATA)/export \
+	  $(DATA)/.make outputs multirun
 	find $(REPORTS) -mindepth 1 ! -name README.md -delete

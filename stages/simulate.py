@@ -2,6 +2,12 @@
 
 Writes ``simulate/samples.parquet`` (t_s, vref_v, vc_v, il_a, s_opt + load_ohm, vin_v),
 ``simulate/meta.json`` (deterministic) and ``simulate/timing.json`` (wall time; varies by run).
+
+``dataset=paper`` (default): the one ``simulate.scenario`` episode, as the paper. ``dataset=general``:
+``dataset.episodes`` randomised episodes (boostnet.dataset) in one batched call, labelled by the
+expert with each episode's true plant; samples.parquet then also has ``io_a`` (load current,
+v / R_load), ``iff_a`` (v io / Vin, the expert's feed-forward current) and ``episode``, every
+``dataset.stride``-th sample of each episode.
 """
 
 from __future__ import annotations
@@ -11,9 +17,10 @@ import time
 import hydra
 import numpy as np
 import pandas as pd
-from omegaconf import DictConfig
+from omegaconf import DictConfig, OmegaConf
 
 import boostnet
+from boostnet import dataset as D
 from boostnet import io
 from boostnet.controllers import make_expert
 from boostnet.errors import ConfigError
@@ -38,6 +45,11 @@ def samples_frame(res) -> pd.DataFrame:
 
 
 def run(cfg: DictConfig) -> dict:
+    name = OmegaConf.select(cfg, "dataset.name", default="paper")
+    if name == "general":
+        return run_general(cfg)
+    if name != "paper":
+        raise ConfigError("dataset.name", name, "paper or general (conf/dataset/)")
     seed = check_seed(cfg)
     model = plant_model(cfg)
     expert = make_expert(to_dict(cfg.expert))
@@ -70,6 +82,61 @@ def run(cfg: DictConfig) -> dict:
     io.write_json(meta, out / "meta.json")  # last: it vouches for the files above
     io.write_json({"wall_time_s": wall, "periods": int(res.n_steps[0])}, out / "timing.json")
     print(f"simulate: {len(df)} samples ({meta['rows_per_class']['1']} switch-ON) -> {out} in {wall:.2f} s")
+    return meta
+
+
+def general_spec(cfg: DictConfig) -> dict:
+    """The general dataset's settings; ``simulate.duration_s`` (if set) overrides the episode length."""
+    spec = to_dict(cfg.dataset)
+    if cfg.simulate.duration_s is not None:
+        dur = cfg.simulate.duration_s
+        if isinstance(dur, bool) or not isinstance(dur, (int, float)) or not dur > 0:
+            raise ConfigError("simulate.duration_s", dur, "null or a number > 0")
+        spec["duration_s"] = float(dur)
+    return D.check_spec(spec)
+
+
+def run_general(cfg: DictConfig) -> dict:
+    """dataset=general: many seeded episodes, one batched simulate call (boostnet.dataset)."""
+    seed = check_seed(cfg)
+    model = plant_model(cfg)
+    spec = general_spec(cfg)
+    expert = make_expert(to_dict(cfg.expert))
+    episodes = D.draw_episodes(spec, model, np.random.default_rng(seed))
+    t0 = time.perf_counter()
+    df, res = D.expert_rollouts(episodes, expert, model, stride=spec["stride"], label_model=spec["label_model"],
+                                seed=seed, progress=bool(cfg.simulate.progress))
+    wall = time.perf_counter() - t0
+    disagreement = D.label_disagreement(episodes, expert, model, seed=seed)
+    counts = df["s_opt"].value_counts().to_dict()
+    table = D.episodes_table(episodes, model)
+    meta = {
+        "stage": "simulate",
+        "boostnet_version": boostnet.__version__,
+        "seed": seed,
+        "config": experiment_config(cfg),
+        "dataset": spec,
+        "scenario": {"name": f"general: {spec['episodes']} episodes", "duration_s": spec["duration_s"]},
+        "episodes": [sc.to_dict() for sc in episodes],
+        "episode_ranges": {c: [float(table[c].min()), float(table[c].max())] for c in table.columns
+                           if c not in ("episode", "name")},
+        "label_model": spec["label_model"],
+        "label_disagreement_true_vs_nominal": disagreement,
+        "rows": len(df),
+        "rows_per_class": {"0": int(counts.get(0, 0)), "1": int(counts.get(1, 0))},
+        "units": {"t_s": "s (from the episode's start)", "vref_v": "V", "vc_v": "V", "il_a": "A",
+                  "s_opt": "1 = switch ON", "load_ohm": "ohm", "vin_v": "V", "io_a": "A (v / R_load)",
+                  "iff_a": "A (v io / Vin: input current of a lossless converter at the load)",
+                  "episode": "index into 'episodes'"},
+    }
+    out = data_dir(cfg) / "simulate"
+    io.write_parquet(df, out / "samples.parquet")
+    meta.update(lineage(cfg, inputs=[], outputs=[out / "samples.parquet"]))
+    io.write_json(meta, out / "meta.json")  # last: it vouches for the files above
+    io.write_json({"wall_time_s": wall, "periods": int(res.n_steps.max()), "episodes": len(episodes)},
+                  out / "timing.json")
+    print(f"simulate: {len(df)} samples ({meta['rows_per_class']['1']} switch-ON) from {len(episodes)} episodes "
+          f"-> {out} in {wall:.2f} s")
     return meta
 
 

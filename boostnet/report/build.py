@@ -345,6 +345,13 @@ def _blocks(art, ev, claims, cx, opts, dms, traj, env):
             B.append(Fig(p.name, p.read_bytes(), f"Decision cost of the MPC (from the benchmarks, `{rel}`).",
                          fig_no[0], path=rel, external=True))
 
+    from .general import general_blocks  # issue 9: only when <data_dir>/dagger/ exists (make general)
+    for blk in general_blocks(art, opts):
+        if isinstance(blk, Fig):
+            fig(blk.name, blk.png, blk.caption)
+        else:
+            B.append(blk)
+
     checks = artifact_checks(art, ev)
     B.append(Heading(2, "9. Artifact checks", "checks"))
     B.append(Bullets(checks) if checks else Para("All cross-checks between the artifacts agree."))

@@ -1,0 +1,580 @@
+"""Sweeps: prepare a Hydra job's inputs, gather a sweep folder's metrics, write plot data.
+
+The library half of ``python -m stages.collect`` and of the sweep callbacks in ``stages.collect``
+(no Hydra here: plain paths, dicts and data frames).
+
+A *sweep folder* is what ``python -m stages.<stage> -m paths=sweep ...`` leaves under
+``hydra.sweep.dir``: one folder per job, holding ``.hydra/overrides.yaml`` (the job's overrides)
+and the job's own ``data/`` and ``reports/`` (``paths=sweep``). :func:`collect` reads every job's
+metrics into one long table, one column per override key:
+
+    job, <override keys...>, stage, controller, scenario, segment, metric, value
+
+``stage`` is the stage whose artifact holds the number: ``simulate`` (``simulate/meta.json``
+``rows`` and ``switch_on_share``), ``evaluate`` (``evaluate/metrics.parquet``,
+every row), ``train`` (``train/<model>/metrics.json`` scalars, controller ``ann_<model>``),
+``search`` (``search/selected.json`` ``hidden``) and ``report`` (``<reports>/metrics.json``).
+``segment`` is null where a number is not per segment. Stages that a job copied from elsewhere
+(``paths.seed_from``, listed in ``data/.seeded.json``) are not that job's results and are skipped.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import shutil
+from pathlib import Path
+
+import yaml
+
+from .errors import ConfigError
+
+# What each stage reads (transitively): the folders a single-stage sweep job needs before it runs.
+UPSTREAM = {
+    "simulate": (),
+    "split": ("simulate",),
+    "search": ("simulate", "split"),
+    "train": ("simulate", "split", "search"),
+    "evaluate": ("simulate", "split", "search", "train"),
+    "export": ("simulate", "split", "search", "train"),
+    "report": ("simulate", "split", "search", "train", "evaluate"),
+}
+SEEDED_FILE = ".seeded.json"
+
+# Headline numbers of the summary: (metric, how segments of one scenario combine, label).
+# Scenarios then combine by their mean (``diverged``: max, i.e. "in any scenario").
+HEADLINE = (
+    ("iae_vs", "sum", "IAE (V s), summed over the segments"),
+    ("overshoot_pct", "max", "overshoot (%), worst segment"),
+    ("settling_time_s", "max", "settling time (s), worst segment (blank: did not settle)"),
+    ("mpc_agreement", "mean", "agreement with the MPC, mean over the segments"),
+    ("diverged", "max", "diverged (1 = in at least one scenario)"),
+)
+TRAIN_SCALARS = ("test_accuracy", "val_accuracy", "train_accuracy", "gamma", "n_params", "epochs", "hidden")
+TABLE_COLUMNS = ("job", "stage", "controller", "scenario", "segment", "metric", "value")
+
+
+# --- Preparing a job's inputs ---------------------------------------------------------------
+def _link_tree(src: Path, dst: Path) -> None:
+    """Copy ``src`` to ``dst`` as hard links (a copy across file systems).
+
+    Safe because every artifact write is atomic (a new file replaces the link): a job never writes
+    through a link into the folder it was seeded from.
+    """
+
+    def link(s, d):
+        try:
+            os.link(s, d)
+        except OSError:
+            shutil.copy2(s, d)
+
+    shutil.copytree(src, dst, copy_function=link)
+
+
+def seed_inputs(stage: str, source: Path, dest: Path) -> list[str]:
+    """Give a job's empty data folder the upstream stage folders its ``stage`` reads.
+
+    Each folder of ``UPSTREAM[stage]`` that ``dest`` lacks and ``source`` has is copied (hard
+    links); the copied ones are listed in ``dest/.seeded.json`` (so :func:`collect` skips them).
+    Folders ``dest`` already has (a stage of this job ran earlier) are kept. Returns the copied
+    names. A stage not in the pipeline (an unknown job name) gets nothing.
+    """
+    source, dest = Path(source).resolve(), Path(dest).resolve()
+    if source == dest:
+        return []
+    if not source.is_dir():
+        raise ConfigError("paths.seed_from", str(source), "an existing data folder (run the pipeline first)")
+    copied = []
+    for up in UPSTREAM.get(stage, ()):
+        if (dest / up).exists() or not (source / up).is_dir():
+            continue
+        dest.mkdir(parents=True, exist_ok=True)
+        _link_tree(source / up, dest / up)
+        copied.append(up)
+    if copied:
+        record = dest / SEEDED_FILE
+        old = json.loads(record.read_text()) if record.is_file() else {"stages": []}
+        old["stages"] = sorted(set(old["stages"]) | set(copied))
+        old["source"] = str(source)
+        record.write_text(json.dumps(old, indent=2, sort_keys=True) + "\n")
+    return copied
+
+
+def write_mismatch_scenarios(
+    targets: list[Path], scenario_dir: Path, model: dict, l_scale: float, c_scale: float
+) -> list[Path]:
+    """Write each ``targets[i]`` as the shipped scenario of the same stem, true L and C scaled.
+
+    The true plant of the written scenario is the shipped one's (its ``plant:`` entries, else the
+    controllers' model ``model``) with ``l_h`` times ``l_scale`` and ``c_f`` times ``c_scale``. The
+    name stays the shipped one, so the jobs of a sweep compare like with like.
+    """
+    for key, v in (("mismatch.l_scale", l_scale), ("mismatch.c_scale", c_scale)):
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v <= 0:
+            raise ConfigError(key, v, "a finite number > 0")
+    written = []
+    for target in targets:
+        target = Path(target)
+        base = Path(scenario_dir) / f"{target.stem}.yaml"
+        if not base.is_file():
+            raise ConfigError(
+                "evaluate.scenarios",
+                str(target),
+                f"a file named after a shipped scenario (no {base.name} in {scenario_dir})",
+            )
+        raw = yaml.safe_load(base.read_text())
+        plant = dict(raw.get("plant") or {})
+        plant["l_h"] = float(plant.get("l_h", model["l_h"])) * float(l_scale)
+        plant["c_f"] = float(plant.get("c_f", model["c_f"])) * float(c_scale)
+        raw["plant"] = plant
+        raw["description"] = (
+            f"{raw.get('description', raw.get('name', ''))} - true L x {l_scale:g}, "
+            f"C x {c_scale:g} of {base.name}"
+        )
+        target.parent.mkdir(parents=True, exist_ok=True)
+        target.write_text(yaml.safe_dump(raw, sort_keys=False))
+        written.append(target)
+    return written
+
+
+# --- Gathering a sweep ----------------------------------------------------------------------
+def find_jobs(sweep_dir: Path) -> list[Path]:
+    """Every job folder under ``sweep_dir`` (a folder holding ``.hydra/overrides.yaml``)."""
+    return sorted(
+        {p.parent.parent for p in Path(sweep_dir).rglob("overrides.yaml") if p.parent.name == ".hydra"}
+    )
+
+
+def _value(text: str):
+    try:
+        v = yaml.safe_load(text)
+    except yaml.YAMLError:
+        return text
+    return v if isinstance(v, (int, float, str, bool)) and v is not None else text
+
+
+def parse_overrides(lines: list[str]) -> dict:
+    """``["plant.c_f=0.1", "+sweep=mismatch", "~x"]`` -> ``{"plant.c_f": 0.1, "sweep": "mismatch"}``."""
+    out = {}
+    for line in lines:
+        line = str(line)
+        if "=" not in line:  # a deletion (~key) carries no value
+            continue
+        key, _, val = line.partition("=")
+        out[key.lstrip("+~")] = _value(val)
+    return out
+
+
+def _job_dir(job: Path, kind: str) -> Path:
+    """A job's data (``kind`` = data_dir) or reports folder: ``paths=sweep`` puts them in the job."""
+    default = job / ("data" if kind == "data_dir" else "reports")
+    if default.is_dir():
+        return default
+    cfg_file = job / ".hydra" / "config.yaml"
+    if cfg_file.is_file():
+        p = ((yaml.safe_load(cfg_file.read_text()) or {}).get("paths") or {}).get(kind)
+        if isinstance(p, str) and "${" not in p and Path(p).is_absolute():
+            return Path(p)
+    return default
+
+
+def _job_rows(job: Path) -> list[dict]:
+    import pandas as pd
+
+    data, reports = _job_dir(job, "data_dir"), _job_dir(job, "reports_dir")
+    seeded_file = data / SEEDED_FILE
+    seeded = set(json.loads(seeded_file.read_text()).get("stages", [])) if seeded_file.is_file() else set()
+    rows = []
+    sim = data / "simulate" / "meta.json"
+    if "simulate" not in seeded and sim.is_file():
+        meta = json.loads(sim.read_text())
+        n, on = meta.get("rows"), (meta.get("rows_per_class") or {}).get("1")
+        if isinstance(n, int) and isinstance(on, int) and n > 0:
+            scenario = str((meta.get("scenario") or {}).get("name", ""))
+            rows += [
+                {
+                    "stage": "simulate",
+                    "controller": "mpc",
+                    "scenario": scenario,
+                    "segment": None,
+                    "metric": k,
+                    "value": float(v),
+                }
+                for k, v in (("rows", n), ("switch_on_share", on / n))
+            ]
+    ev = data / "evaluate" / "metrics.parquet"
+    if "evaluate" not in seeded and ev.is_file():
+        df = pd.read_parquet(ev)
+        rows += [
+            {
+                "stage": "evaluate",
+                "controller": str(r.controller),
+                "scenario": str(r.scenario),
+                "segment": int(r.segment),
+                "metric": str(r.metric),
+                "value": float(r.value),
+            }
+            for r in df.itertuples(index=False)
+        ]
+    if "train" not in seeded:
+        for f in sorted((data / "train").glob("*/metrics.json")):
+            met = json.loads(f.read_text())
+            rows += [
+                {
+                    "stage": "train",
+                    "controller": f"ann_{f.parent.name}",
+                    "scenario": "",
+                    "segment": None,
+                    "metric": k,
+                    "value": float(met[k]),
+                }
+                for k in TRAIN_SCALARS
+                if isinstance(met.get(k), (int, float)) and not isinstance(met[k], bool)
+            ]
+    sel = data / "search" / "selected.json"
+    if "search" not in seeded and sel.is_file():
+        h = json.loads(sel.read_text()).get("hidden")
+        if isinstance(h, int):
+            rows.append(
+                {
+                    "stage": "search",
+                    "controller": "",
+                    "scenario": "",
+                    "segment": None,
+                    "metric": "hidden",
+                    "value": float(h),
+                }
+            )
+    rep = reports / "metrics.json"
+    if rep.is_file():
+        for k, v in sorted(json.loads(rep.read_text()).items()):
+            if isinstance(v, (int, float)) and not isinstance(v, bool):
+                rows.append(
+                    {
+                        "stage": "report",
+                        "controller": "",
+                        "scenario": "",
+                        "segment": None,
+                        "metric": k,
+                        "value": float(v),
+                    }
+                )
+    return rows
+
+
+def collect(sweep_dir: Path):
+    """The long table of every job's metrics under ``sweep_dir`` and what was swept.
+
+    Returns ``(table, info)``; ``info`` has ``jobs`` (relative names), ``overrides`` (column
+    names, in order), ``swept`` (overrides with more than one value, with their sorted values),
+    ``fixed`` (overrides with one value) and ``empty`` (jobs without any metric: failed or not run).
+    """
+    import pandas as pd
+
+    sweep_dir = Path(sweep_dir)
+    jobs = find_jobs(sweep_dir)
+    if not jobs:
+        raise ConfigError(
+            "sweep_dir", str(sweep_dir), "a Hydra sweep folder (job folders with .hydra/overrides.yaml)"
+        )
+    frames, over, empty = [], {}, []
+    for job in jobs:
+        name = job.relative_to(sweep_dir).as_posix() if job != sweep_dir else "."
+        ov = parse_overrides(yaml.safe_load((job / ".hydra" / "overrides.yaml").read_text()) or [])
+        ov = {k: v for k, v in ov.items() if not k.startswith("paths")}
+        over[name] = ov
+        rows = _job_rows(job)
+        if not rows:
+            empty.append(name)
+            continue
+        frames.append(pd.DataFrame(rows).assign(job=name))
+    keys = sorted({k for ov in over.values() for k in ov})
+    table = (
+        pd.concat(frames, ignore_index=True)
+        if frames
+        else pd.DataFrame(
+            {c: pd.Series(dtype="float64" if c == "value" else "object") for c in TABLE_COLUMNS}
+        )
+    )
+    for k in keys:
+        vals = [over[j].get(k) for j in table["job"]]
+        col = pd.Series(vals, dtype="object")
+        if (
+            all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in vals if v is not None)
+            and vals
+        ):
+            col = pd.to_numeric(col)
+        else:
+            col = col.map(lambda v: None if v is None else str(v))
+        table[k] = col.values
+    table["segment"] = pd.array(table["segment"], dtype="Int64")
+    table = table[["job", *keys, *TABLE_COLUMNS[1:]]]
+    distinct = {
+        k: sorted(
+            {over[j].get(k) for j in over}, key=lambda v: (v is None, str(type(v)), v if v is not None else 0)
+        )
+        for k in keys
+    }
+    info = {
+        "sweep_dir": str(sweep_dir),
+        "jobs": sorted(over),
+        "overrides": keys,
+        "swept": {k: v for k, v in distinct.items() if len(v) > 1},
+        "fixed": {k: v[0] for k, v in distinct.items() if len(v) == 1},
+        "empty": empty,
+    }
+    return table, info
+
+
+def headline(table, info):
+    """Per job and controller: the HEADLINE numbers (evaluate) and test accuracy (train), wide.
+
+    One row per (swept values..., controller); columns = metric names present.
+    """
+    import numpy as np
+    import pandas as pd
+
+    swept = list(info["swept"])
+    ev = table[table["stage"] == "evaluate"]
+    parts = []
+    for metric, how, _ in HEADLINE:
+        m = ev[ev["metric"] == metric]
+        if m.empty:
+            continue
+        per_scenario = m.groupby(["job", "controller", "scenario"])["value"].agg(
+            lambda s, how=how: (
+                s.sum(min_count=1) if how == "sum" else (s.max(skipna=False) if how == "max" else s.mean())
+            )
+        )
+        agg = per_scenario.groupby(["job", "controller"]).agg("max" if metric == "diverged" else "mean")
+        parts.append(agg.rename(metric))
+    tr = table[(table["stage"] == "train") & (table["metric"] == "test_accuracy")]
+    if not tr.empty:
+        parts.append(tr.set_index(["job", "controller"])["value"].rename("test_accuracy"))
+    se = table[(table["stage"] == "search") & (table["metric"] == "hidden")]
+    if not se.empty:
+        parts.append(se.assign(controller="ann").set_index(["job", "controller"])["value"].rename("hidden"))
+    if not parts:
+        return pd.DataFrame(columns=["job", *swept, "controller"])
+    wide = pd.concat(parts, axis=1).reset_index()
+    keys = table.drop_duplicates("job").set_index("job")[swept] if swept else None
+    if keys is not None:
+        wide = wide.join(keys, on="job")
+    wide = wide.replace([np.inf, -np.inf], np.nan)
+    return wide[
+        ["job", *swept, "controller", *[c for c in wide.columns if c not in ("job", "controller", *swept)]]
+    ]
+
+
+def _fmt(v) -> str:
+    if v is None or (isinstance(v, float) and not math.isfinite(v)):
+        return ""
+    if isinstance(v, float):
+        return f"{v:.4g}"
+    return str(v)
+
+
+def summary_markdown(table, info, plot_name: str | None = "sweep.png") -> str:
+    """A report section: what was swept, the headline numbers per point and controller, the plot."""
+    wide = headline(table, info)
+    swept = list(info["swept"])
+    name = Path(info["sweep_dir"]).name
+    lines = [f"## Sweep `{name}`", ""]
+    what = (
+        ", ".join(f"`{k}` ({', '.join(_fmt(v) for v in vals)})" for k, vals in info["swept"].items())
+        or "nothing"
+    )
+    lines.append(f"{len(info['jobs'])} jobs in `{info['sweep_dir']}`; swept: {what}.")
+    if info["fixed"]:
+        lines.append(
+            "Same in every job: " + ", ".join(f"`{k}={_fmt(v)}`" for k, v in info["fixed"].items()) + "."
+        )
+    if info["empty"]:
+        lines.append(f"**No metrics (failed or not run): {', '.join(f'`{j}`' for j in info['empty'])}.**")
+    scen = sorted(set(table.loc[table["stage"] == "evaluate", "scenario"]))
+    lines += [
+        "",
+        f"Every number: `collect/sweep.parquet` ({len(table)} rows; columns "
+        f"{', '.join(f'`{c}`' for c in table.columns)}). Scenarios combine by their mean"
+        + (f" ({', '.join(scen)})." if scen else "."),
+    ]
+    if plot_name:
+        lines += ["", f"![{name}]({plot_name})"]
+    labels = {m: label for m, _, label in HEADLINE}
+    labels["test_accuracy"] = "test accuracy of the trained network"
+    labels["hidden"] = "hidden size selected by the search"
+    for metric in [c for c in wide.columns if c not in ("job", "controller", *swept)]:
+        sub = wide[["job", *swept, "controller", metric]]
+        if sub[metric].isna().all():
+            continue
+        piv = sub.pivot_table(
+            index=swept or ["job"], columns="controller", values=metric, aggfunc="first", dropna=False
+        )
+        lines += ["", f"### {labels.get(metric, metric)}", ""]
+        head = [*(swept or ["job"]), *piv.columns]
+        lines.append("| " + " | ".join(f"`{h}`" if h in swept else str(h) for h in head) + " |")
+        lines.append("|" + " --- |" * len(head))
+        for idx, row in piv.iterrows():
+            idx = idx if isinstance(idx, tuple) else (idx,)
+            lines.append("| " + " | ".join([*(_fmt(i) for i in idx), *(_fmt(v) for v in row.values)]) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def plot_sweep(table, info, path: Path, dpi: int = 100) -> Path:
+    """``sweep.png``: the headline numbers against the swept values.
+
+    Two numeric swept keys: one heat map per controller and metric (IAE, overshoot). Otherwise one
+    panel per metric against the first swept key, a line per controller (and per value of the
+    other swept keys).
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    wide = headline(table, info)
+    swept = list(info["swept"])
+    metrics = [
+        m
+        for m in ("iae_vs", "overshoot_pct", "settling_time_s", "mpc_agreement", "test_accuracy")
+        if m in wide.columns and not wide[m].isna().all()
+    ]
+    controllers = sorted(wide["controller"].unique()) if len(wide) else []
+    numeric = all(
+        isinstance(v, (int, float)) and not isinstance(v, bool) for k in swept for v in info["swept"][k]
+    )
+    if len(swept) == 2 and numeric and metrics and controllers:
+        kx, ky = swept
+        xs, ys = info["swept"][kx], info["swept"][ky]
+        shown = [m for m in metrics if m in ("iae_vs", "overshoot_pct")] or metrics[:1]
+        fig, axes = plt.subplots(
+            len(shown),
+            len(controllers),
+            figsize=(2.6 * len(controllers) + 1, 2.5 * len(shown)),
+            squeeze=False,
+            constrained_layout=True,
+        )
+        for i, m in enumerate(shown):
+            vals = wide[m].to_numpy(dtype=float)
+            vmin, vmax = (np.nanmin(vals), np.nanmax(vals)) if np.isfinite(vals).any() else (0.0, 1.0)
+            for j, c in enumerate(controllers):
+                ax = axes[i][j]
+                grid = np.full((len(ys), len(xs)), np.nan)
+                for d in wide[wide["controller"] == c].to_dict("records"):
+                    grid[ys.index(d[ky]), xs.index(d[kx])] = d[m]
+                im = ax.imshow(grid, origin="lower", cmap="viridis", vmin=vmin, vmax=vmax, aspect="auto")
+                for (yy, xx), v in np.ndenumerate(grid):
+                    ax.text(
+                        xx,
+                        yy,
+                        _fmt(float(v)) or "n/a",
+                        ha="center",
+                        va="center",
+                        fontsize=7,
+                        color="white" if not np.isfinite(v) or v < (vmin + vmax) / 2 else "black",
+                    )
+                ax.set_xticks(range(len(xs)), [_fmt(x) for x in xs])
+                ax.set_yticks(range(len(ys)), [_fmt(y) for y in ys])
+                ax.set_title(f"{c}: {m}", fontsize=8)
+                if i == len(shown) - 1:
+                    ax.set_xlabel(kx, fontsize=8)
+                if j == 0:
+                    ax.set_ylabel(ky, fontsize=8)
+            fig.colorbar(im, ax=list(axes[i]), shrink=0.8)
+    else:
+        n = max(len(metrics), 1)
+        fig, axes = plt.subplots(1, n, figsize=(4 * n, 3.2), squeeze=False, constrained_layout=True)
+        kx = swept[0] if swept else "job"
+        others = swept[1:]
+        for ax, m in zip(axes[0], metrics):
+            for c in controllers:
+                sub = wide[(wide["controller"] == c) & wide[m].notna()]
+                groups = sub.groupby(others, dropna=False) if others else [((), sub)]
+                for key, g in groups:
+                    g = g.sort_values(kx)
+                    x = g[kx].to_numpy()
+                    if not numeric or not swept:
+                        x = [str(v) for v in x]
+                    key = key if isinstance(key, tuple) else (key,)
+                    label = c + "".join(f", {o}={_fmt(v)}" for o, v in zip(others, key))
+                    ax.plot(x, g[m].to_numpy(dtype=float), marker="o", label=label)
+            ax.set_xlabel(kx)
+            ax.set_title(m, fontsize=9)
+            ax.grid(alpha=0.3)
+        if metrics and controllers:
+            axes[0][0].legend(fontsize=7)
+    fig.suptitle(f"sweep {Path(info['sweep_dir']).name}", fontsize=10)
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=dpi)
+    plt.close(fig)
+    return path
+
+
+# --- DVC plot data ----------------------------------------------------------------------------
+TRACE_SCENARIOS = ("paper_normal", "paper_load_disconnect", "paper_load_double")
+TRACE_CONTROLLERS = ("mpc", "ann_br", "ann_mlp", "pi_paper", "pi_tuned", "fixed_duty")
+
+
+def plot_data(data_dir: Path, out_dir: Path, max_rows: int = 2000) -> list[Path]:
+    """CSV files for ``dvc plots`` (DVC reads CSV/JSON, not Parquet) from a pipeline's artifacts.
+
+    ``search.csv`` (hidden, ``<model>_val_accuracy``/``_train_accuracy``, means over the seeds),
+    ``br_history.csv`` (trainbr per epoch), ``evaluate.csv`` (controller, scenario, IAE summed over
+    the segments, worst overshoot and settling time) and ``traces_<scenario>.csv`` for the paper's
+    scenarios (t_s and one ``vc_v`` column per controller, every k-th sample, at most ``max_rows``
+    rows; columns of controllers that were not run are empty). Missing inputs are skipped.
+    """
+    import pandas as pd
+
+    data_dir, out_dir = Path(data_dir), Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    written = []
+
+    def write(df, name):
+        p = out_dir / name
+        tmp = p.with_name(f".{p.name}.tmp")
+        df.to_csv(tmp, index=False, float_format="%.9g")
+        os.replace(tmp, p)
+        written.append(p)
+
+    res = data_dir / "search" / "results.parquet"
+    if res.is_file():
+        r = pd.read_parquet(res)
+        g = r.groupby(["hidden", "model"])[["val_accuracy", "train_accuracy"]].mean().unstack("model")
+        g.columns = [f"{model}_{col}" for col, model in g.columns]
+        write(g.reset_index(), "search.csv")
+    hist = data_dir / "train" / "br" / "history.parquet"
+    if hist.is_file():
+        write(pd.read_parquet(hist), "br_history.csv")
+    met = data_dir / "evaluate" / "metrics.parquet"
+    if met.is_file():
+        m = pd.read_parquet(met)
+        keep = {"iae_vs": "sum", "overshoot_pct": "max", "settling_time_s": "max"}
+        cols = []
+        for metric, how in keep.items():
+            g = m[m["metric"] == metric].groupby(["controller", "scenario"])["value"]
+            cols.append(
+                (g.sum(min_count=1) if how == "sum" else g.agg(lambda v: v.max(skipna=False))).rename(metric)
+            )
+        e = pd.concat(cols, axis=1).reset_index()
+        e.insert(0, "label", e["controller"] + " / " + e["scenario"])
+        write(e, "evaluate.csv")
+    tr = data_dir / "evaluate" / "traces.parquet"
+    if tr.is_file():
+        import pyarrow.parquet as pq
+
+        t = pq.read_table(tr, columns=["controller", "scenario", "t_s", "vc_v"]).to_pandas()
+        for sc in TRACE_SCENARIOS:
+            s = t[t["scenario"] == sc]
+            if s.empty:
+                continue
+            w = s.pivot_table(index="t_s", columns="controller", values="vc_v", aggfunc="first")
+            w = w.reindex(
+                columns=[c for c in TRACE_CONTROLLERS] + [c for c in w.columns if c not in TRACE_CONTROLLERS]
+            )
+            step = max(1, math.ceil(len(w) / max_rows))
+            write(w.iloc[::step].reset_index(), f"traces_{sc}.csv")
+    return written

@@ -1,0 +1,151 @@
+paths:
+  data_dir: data
+  reports_dir: reports
+plant:
+  name: paper
+  vin_v: 70.0
+  l_h: 0.01
+  rl_ohm: 0.08
+  c_f: 0.1
+  fs_hz: 20000.0
+expert:
+  name: mpc
+  horizon: 1
+  cost: current_reference
+  k_a_per_v: 10.0
+  i_bias_a: 6.5
+  i_max_a: 40.0
+  load_feedforward: false
+controllers:
+  pi_paper:
+    kp: 0.054
+    ki: 8.86
+    d_max: 0.95
+  pi_tuned:
+    kp_v: 31.25
+    ki_v: 2631.0
+    kp_i: 1.0
+    ki_i: 390.8
+    i_max_a: 40.0
+    d_max: 0.95
+  fixed_duty:
+    duty: 0.3
+seed: 0
+simulate:
+  scenario: train
+  duration_s: null
+  progress: true
+split:
+  train: 0.6
+  val: 0.2
+  test: 0.2
+  stratify: false
+features:
+- vref_v
+- vc_v
+- il_a
+models:
+  br:
+    epochs: 1000
+    mu: 0.005
+    mu_dec: 0.1
+    mu_inc: 10.0
+    mu_max: 10000000000.0
+    min_grad: 1.0e-07
+  mlp:
+    solver: lbfgs
+    max_iter: 2000
+    alpha: 0.0001
+    tol: 1.0e-06
+search:
+  models:
+  - br
+  - mlp
+  hidden:
+  - 1
+  - 2
+  - 3
+  - 4
+  - 5
+  - 6
+  - 7
+  - 8
+  - 9
+  - 10
+  - 11
+  - 12
+  - 13
+  - 14
+  - 15
+  - 16
+  - 17
+  - 18
+  - 19
+  - 20
+  - 21
+  - 22
+  - 23
+  - 24
+  - 25
+  - 26
+  - 27
+  - 28
+  - 29
+  - 30
+  seeds: 3
+  epochs: 300
+  select_by: br
+  rule: one_se
+  n_jobs: 2
+  progress: true
+train:
+  models:
+  - br
+  - mlp
+  hidden: null
+  restarts: 3
+evaluate:
+  controllers:
+  - mpc
+  - ann_br
+  - ann_mlp
+  - pi_paper
+  - pi_tuned
+  - fixed_duty
+  scenarios:
+  - paper_normal
+  - paper_load_disconnect
+  - paper_load_double
+  - light_load_dcm
+  - full_load
+  - vin_sag
+  - vref_step
+  - noise
+  - mismatch_plus20
+  - mismatch_minus20
+  - delay
+  band: 0.02
+  steady_window_s: 0.01
+  diverge_v: 1000.0
+  literal_check: true
+  progress: true
+report:
+  clip_v_factor: 1.3
+  clip_i_factor: 1.5
+  zoom_pre_s: 0.02
+  zoom_post_s: 0.1
+  zoom_clip: 0.02
+  dpi: 100
+  max_html_bytes: 2000000
+  decision_load_ohm: 20.0
+  decision_grid: 240
+  tolerances: {}
+export:
+  cc: null
+  max_listed: 1000
+  closed_loop:
+  - paper_normal
+  - paper_load_disconnect
+  - paper_load_double
+scale:
+  name: full

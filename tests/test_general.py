@@ -1,0 +1,230 @@
+"""Issue 9: the generalising dataset, DAgger end to end, and dataset=paper unchanged (all fast)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from boostnet import dataset as D
+from boostnet import io
+from boostnet.controllers import make_expert
+from boostnet.controllers.ann import ANNController
+from boostnet.errors import ConfigError
+from boostnet.learning import network
+from boostnet.scenario import load_scenario, parse_scenario
+from boostnet.simulation import simulate
+
+from .conftest import PAPER, SCENARIO_DIR
+from .stagehelp import ROOT, make_cfg
+
+EXPERT = dict(horizon=1, cost="current_reference", k_a_per_v=3.0, i_bias_a=6.5, i_max_a=40.0, load_feedforward=True)
+
+
+def cfg_with(*overrides: str):
+    """Compose with the dataset/dagger groups whether or not conf/config.yaml lists them yet."""
+    base = make_cfg()
+    extra = [] if "dataset" in base else ["+dataset=general"]
+    extra += [] if "dagger" in base else ["+dagger=default"]
+    ov = list(overrides)
+    if extra and "dataset=general" in ov:
+        ov.remove("dataset=general")
+    elif not extra and "dataset=general" not in ov:
+        extra = ["dataset=general"]
+    return make_cfg(*extra, *ov)
+
+
+# ---------------------------------------------------------------------------------------------
+# the generator
+# ---------------------------------------------------------------------------------------------
+def test_generator_ranges_and_seeding():
+    spec = dict(D.DEFAULTS, episodes=200)
+    eps = D.draw_episode_dicts(spec, PAPER, np.random.default_rng(7))
+    assert len(eps) == 200 and len({e["name"] for e in eps}) == 200
+    starts = 0
+    for e in eps:
+        vin = e["vin_v"][0][1]
+        assert 60.0 <= vin <= 80.0
+        assert len(e["vref_v"]) == spec["vref_levels"] and len(e["load_ohm"]) == spec["load_levels"]
+        for _, v in e["vref_v"]:
+            assert 80.0 <= v <= 120.0 and v >= vin + spec["min_boost_v"]
+        sc = parse_scenario(e)  # the schema accepts every draw (Vref above Vin, sorted steps, ...)
+        for t, r in e["load_ohm"]:
+            p = 0.0 if math.isinf(r) else sc.vref_v.at(t) ** 2 / r
+            assert 0.0 <= p <= 1500.0 + 1e-9
+        assert 0.8 * PAPER["l_h"] <= e["plant"]["l_h"] <= 1.2 * PAPER["l_h"]
+        assert 0.8 * PAPER["c_f"] <= e["plant"]["c_f"] <= 1.2 * PAPER["c_f"]
+        vc0, il0 = e["initial"]["vc_v"], e["initial"]["il_a"]
+        if vc0 == vin and il0 == 0.0:
+            starts += 1
+        else:
+            assert vin <= vc0 <= 1.02 * e["vref_v"][0][1] and 0.0 <= il0 <= spec["i0_max_a"]
+    assert 0.1 < starts / len(eps) < 0.4  # startup_share 0.25
+    # spread: the draws cover the ranges, not one corner
+    vins = [e["vin_v"][0][1] for e in eps]
+    assert min(vins) < 62 and max(vins) > 78
+    # seeding
+    assert D.draw_episode_dicts(spec, PAPER, np.random.default_rng(7)) == eps
+    assert D.draw_episode_dicts(spec, PAPER, np.random.default_rng(8)) != eps
+
+
+@pytest.mark.parametrize("bad", [{"episodes": 0}, {"vref_v": [120.0, 80.0]}, {"lc_spread": 1.0},
+                                 {"label_model": True}, {"typo": 1}, {"vref_v": [50.0, 55.0]}])
+def test_check_spec_rejects(bad):
+    with pytest.raises(ConfigError):
+        D.check_spec(dict(D.DEFAULTS, **bad) if "typo" not in bad else bad)
+
+
+def test_batched_run_equals_one_episode_at_a_time():
+    spec = dict(D.DEFAULTS, episodes=4, duration_s=0.02, stride=3)
+    eps = D.draw_episodes(spec, PAPER, np.random.default_rng(3))
+    mpc = make_expert(EXPERT)
+    batched, _ = D.expert_rollouts(eps, mpc, PAPER, stride=3)
+    singles = [D.expert_rollouts([sc], mpc, PAPER, stride=3, episode_offset=b)[0] for b, sc in enumerate(eps)]
+    pd.testing.assert_frame_equal(batched, pd.concat(singles, ignore_index=True))
+    assert list(batched.columns) == list(D.COLUMNS)
+    assert sorted(batched["episode"].unique()) == [0, 1, 2, 3]
+    assert np.allclose(batched["io_a"], batched["vc_v"] / batched["load_ohm"])
+    assert np.allclose(batched["iff_a"], batched["vc_v"] * batched["io_a"] / batched["vin_v"])
+
+
+def test_general_expert_regulates_at_the_corners_of_the_range():
+    """conf/dataset/general.yaml's expert (K = 3 A/V, load feed-forward): start-up from (Vin, 0 A) at the
+    corners of Vref x Vin x load x (L, C), true plant off the model by 20 %: within 0.5 % after 1 s,
+    and no start-up overshoot above 0.5 % (K = 10 overshoots ~10 % at Vref 80 V / Vin 70 V / 20 W)."""
+    from boostnet.metrics import run_metrics
+
+    scs = []
+    for vref, vin in ((80.0, 75.0), (120.0, 60.0), (100.0, 80.0)):
+        for p in (20.0, 1500.0):
+            for f in (0.8, 1.2):
+                scs.append(parse_scenario({
+                    "name": f"c{vref:g}_{vin:g}_{p:g}_{f}", "duration_s": 1.0, "vref_v": [[0.0, vref]],
+                    "load_ohm": [[0.0, vref ** 2 / p]], "vin_v": [[0.0, vin]],
+                    "plant": {"l_h": PAPER["l_h"] * f, "c_f": PAPER["c_f"] * (2.0 - f)},
+                    "initial": {"vc_v": vin, "il_a": 0.0}}))
+    res = simulate(scs, make_expert(EXPERT), PAPER)
+    for b, sc in enumerate(scs):
+        m = {r["metric"]: r["value"] for r in run_metrics(res.t_s, res.vc_v[:, b], res.il_a[:, b], res.s[:, b],
+                                                           res.vref_v[:, b], [])}
+        vref = sc.vref_v.value[0]
+        assert abs(m["steady_state_error_v"]) <= 0.005 * vref, sc.name
+        assert m["overshoot_pct"] <= 0.5, sc.name
+
+
+def test_true_model_expert_equals_mpc_on_the_nominal_plant_and_differs_off_it():
+    sc = load_scenario("paper_load_double", SCENARIO_DIR).truncated(0.05)
+    mpc = make_expert(EXPERT)
+    plain = simulate([sc], mpc, PAPER)
+    wrapped = simulate([sc], D.labelling_expert(mpc, [sc], PAPER, "true_plant"), PAPER)
+    assert np.array_equal(plain.decision, wrapped.decision)
+    # on a mismatched plant the labeller predicts with the true L: a few decisions change
+    raw = dict(sc.to_dict(), plant={"l_h": 0.008, "c_f": 0.12})
+    sc2 = parse_scenario(raw)
+    rate = D.label_disagreement([sc2], mpc, PAPER)
+    assert 0.0 < rate < 0.1
+
+
+# ---------------------------------------------------------------------------------------------
+# dataset=paper: simulate's output unchanged
+# ---------------------------------------------------------------------------------------------
+def _old_samples(cfg) -> pd.DataFrame:
+    """The pre-issue-9 simulate stage's samples, rebuilt from the library (its code, verbatim)."""
+    from stages._common import SCENARIO_DIR as SD, plant_model, to_dict
+
+    model = plant_model(cfg)
+    sc = load_scenario(cfg.simulate.scenario, SD, ROOT, rng=np.random.default_rng(cfg.seed),
+                       default_vin_v=model["vin_v"])
+    if cfg.simulate.duration_s is not None:
+        sc = sc.truncated(float(cfg.simulate.duration_s))
+    res = simulate([sc], make_expert(to_dict(cfg.expert)), model, seed=cfg.seed)
+    n = res.n_steps[0] + 1
+    return pd.DataFrame({
+        "t_s": res.t_s[:n], "vref_v": res.vref_v[:n, 0], "vc_v": res.vc_meas_v[:n, 0], "il_a": res.il_meas_a[:n, 0],
+        "s_opt": res.decision[:n, 0].astype(np.int64), "load_ohm": res.load_ohm[:n, 0], "vin_v": res.vin_v[:n, 0],
+    })
+
+
+def test_dataset_paper_leaves_simulate_output_byte_identical(tmp_path):
+    from stages import simulate as stage
+
+    base = make_cfg()
+    ov = [f"paths.data_dir={tmp_path / 'new'}", "scale=ci", "simulate.duration_s=0.05", "simulate.progress=false"]
+    cfg = make_cfg(*ov, *([] if "dataset" in base else ["+dataset=paper"]))
+    assert cfg.dataset.name == "paper"
+    stage.run(cfg)
+    io.write_parquet(_old_samples(cfg), tmp_path / "old.parquet")
+    new = (tmp_path / "new" / "simulate" / "samples.parquet").read_bytes()
+    assert new == (tmp_path / "old.parquet").read_bytes()
+    # without the dataset group (conf/config.yaml before issue 9) the bytes are the same too
+    if "dataset" not in base:
+        stage.run(make_cfg(f"paths.data_dir={tmp_path / 'nogroup'}", *ov[1:]))
+        assert (tmp_path / "nogroup" / "simulate" / "samples.parquet").read_bytes() == new
+
+
+# ---------------------------------------------------------------------------------------------
+# one tiny DAgger round, end to end through the stages
+# ---------------------------------------------------------------------------------------------
+def test_one_tiny_dagger_round_end_to_end(tmp_path):
+    from stages import dagger as dstage
+    from stages import simulate as sstage
+    from stages import split as pstage
+
+    held = tmp_path / "held.yaml"
+    held.write_text("name: tiny_heldout\nduration_s: 0.03\nvref_v: [[0.0, 100.0]]\n"
+                    "load_ohm: [[0.0, 20.0], [0.015, 10.0]]\nvin_v: [[0.0, 70.0]]\nplant: {l_h: 0.012}\n"
+                    "initial: {vc_v: 99.0, il_a: 8.0}\n")
+    cfg = cfg_with(
+        "dataset=general", f"paths.data_dir={tmp_path}", "simulate.progress=false",
+        "dataset.episodes=4", "dataset.duration_s=0.03", "dataset.stride=2",
+        "dagger.rounds=1", "dagger.episodes=2", "dagger.eval_episodes=2", "dagger.replicates=1",
+        "dagger.eval_overrides={duration_s: 0.03, vref_levels: 1, load_levels: 2}",
+        "dagger.hidden=3", "dagger.epochs=5", "dagger.n_jobs=1", "dagger.progress=false",
+        "dagger.ablation=[[vref_v,vc_v,il_a],[vref_v,vc_v,il_a,vin_v,io_a]]",
+        f"dagger.heldout=[{held}]", "dagger.baseline_network=null")
+    meta = sstage.run(cfg)
+    samples = pd.read_parquet(tmp_path / "simulate" / "samples.parquet")
+    assert list(samples.columns) == list(D.COLUMNS) and len(samples) == meta["rows"] == 4 * 301
+    pstage.run(cfg)
+    dmeta = dstage.run(cfg)
+    out = tmp_path / "dagger"
+    r = pd.read_parquet(out / "rounds.parquet")
+    assert set(r["method"]) == {"dagger", "bc"} and sorted(r["round"].unique()) == [0, 1]
+    for k in ("labels", "val_accuracy", "test_accuracy", "mpc_agreement", "cl_ss_err_mean_pct", "cl_match_share"):
+        assert k in r.columns
+    lab = r.set_index(["method", "round"])["labels"]
+    assert lab[("dagger", 1)] == lab[("bc", 1)] > lab[("dagger", 0)] == lab[("bc", 0)]
+    assert r["mpc_agreement"].between(0, 1).all()
+    labels = pd.read_parquet(out / "labels.parquet")
+    assert labels.groupby("method").size()["dagger"] == labels.groupby("method").size()["bc"]
+    for m in ("dagger", "bc"):
+        arrays, nmeta = network.load_network(out / m, stage="dagger")
+        assert nmeta["features"] == list(cfg.features) and nmeta["round"] == 1
+        ANNController(arrays, nmeta["features"])  # usable in closed loop
+        assert (out / m / "round_0" / "weights.npz").is_file()
+    held_m = pd.read_parquet(out / "heldout_metrics.parquet")
+    assert set(held_m["controller"]) == {"mpc", "dagger", "bc"} and set(held_m["scenario"]) == {"tiny_heldout"}
+    assert len(pd.read_parquet(out / "ablation.parquet")) == 2
+    assert dmeta["heldout_verdicts"] and "outputs" in dmeta
+    # the report section renders from these artifacts
+    from boostnet.report.general import general_blocks
+    from boostnet.report.render import Fig, to_markdown
+
+    class Art:
+        data_dir = tmp_path
+
+    blocks = general_blocks(Art(), {"dpi": 40})
+    assert any(isinstance(b, Fig) for b in blocks)
+    md = to_markdown([b for b in blocks if not isinstance(b, Fig)], "t")
+    assert "DAgger" in md and "tiny_heldout" in md
+
+
+def test_dagger_refuses_paper_data(tmp_path):
+    from stages import dagger as dstage
+
+    base = make_cfg()
+    cfg = make_cfg(f"paths.data_dir={tmp_path}", *([] if "dagger" in base else ["+dagger=default"]))
+    with pytest.raises(ConfigError, match="dataset.name"):
+        dstage.run(cfg)
