@@ -142,7 +142,45 @@ def markdown(doc: dict) -> str:
                 f"**Claim 'the ANN has less computation than the MPC':** {t['summary']['verdict']}.",
                 "",
             ]
+    lines += export_latency_lines(doc)
     return "\n".join(lines) + "\n"
+
+
+def export_latency_lines(doc: dict) -> list[str]:
+    """Table of the exported controller's latency (bench/bench_export.py's bench_export.json)."""
+    path = Path(doc["out_dir"]) / "bench_export.json"
+    if not path.is_file():
+        return []
+    ex = json.loads(path.read_text())
+    dc = doc.get("decision_cost") or {}
+    mpc_c = (dc.get("mpc_c_us") or {}).get("1") or (dc.get("mpc_c_us") or {}).get(1)
+    mpc_np = (dc.get("mpc_us") or {}).get("1") or (dc.get("mpc_us") or {}).get(1)
+    keys = [("c_float64", "per_call_ns_median", "C float64, per call (timed in a C harness)"),
+            ("c_float32", "per_call_ns_median", "C float32, per call"),
+            ("ctypes_float64", "per_call_ns_median", "C through ctypes, per call"),
+            ("ctypes_float64", "batch_ns_per_decision_median", "C through ctypes, batched"),
+            ("onnxruntime_float64", "batch1_ns_median", "onnxruntime float64, batch 1"),
+            ("onnxruntime_float64", "batch_ns_per_decision_median", "onnxruntime float64, batched"),
+            ("numpy_float64", "per_call_ns_median", "numpy, 1 row"),
+            ("numpy_float64", "batch_ns_per_decision_median", "numpy, batched")]
+    nets = ex.get("networks", {})
+    names = sorted(nets)
+    lines = ["## Deployed controller: decision latency (bench/bench_export.py)", "",
+             f"ns per decision, medians; budget {ex.get('budget_ns', 50000):.0f} ns ({ex.get('budget', '')}); "
+             f"load average at the time {ex.get('machine', {}).get('load_avg')}.", "",
+             "| path | " + " | ".join(f"{n} (h={nets[n].get('hidden')})" for n in names) + " |",
+             "|---|" + "---|" * len(names)]
+    for sec, field, label in keys:
+        cells = [nets[n].get(sec, {}).get(field) for n in names]
+        if any(c is not None for c in cells):
+            lines.append(f"| {label} | " + " | ".join("" if c is None else f"{c:,.0f}" for c in cells) + " |")
+    if mpc_c is not None or mpc_np is not None:
+        lines.append(f"| MPC N = 1 for comparison (C / numpy batch 1, from the decision-cost section) | "
+                     + " | ".join(f"{(mpc_c or float('nan')) * 1e3:,.0f} / {(mpc_np or float('nan')) * 1e3:,.0f}"
+                                  for _ in names) + " |")
+    lines += ["", "*What limits it:* in C, the h tanh evaluations; through Python (ctypes per call, onnxruntime "
+              "and numpy at batch 1), the interpreter's call overhead, not arithmetic.", ""]
+    return lines
 
 
 def main(argv: list[str] | None = None) -> int:
