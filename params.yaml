@@ -30,6 +30,48 @@ controllers:
     d_max: 0.95
   fixed_duty:
     duty: 0.3
+dagger:
+  rounds: 3
+  episodes: 16
+  eval_episodes: 32
+  eval_overrides:
+    duration_s: 0.6
+    vref_levels: 1
+    load_levels: 2
+  hidden: 10
+  epochs: 400
+  restarts: 1
+  replicates: 3
+  n_jobs: 2
+  ablation:
+  - - vref_v
+    - vc_v
+    - il_a
+  - - vref_v
+    - vc_v
+    - il_a
+    - vin_v
+  - - vref_v
+    - vc_v
+    - il_a
+    - io_a
+  - - vref_v
+    - vc_v
+    - il_a
+    - vin_v
+    - io_a
+  - - vref_v
+    - vc_v
+    - il_a
+    - iff_a
+  heldout:
+  - heldout_vref85
+  - heldout_vref100
+  - heldout_vref110
+  - heldout_vref115
+  - heldout_vref_steps
+  baseline_network: data/train/br
+  progress: true
 seed: 0
 simulate:
   scenario: train
@@ -147,5 +189,7 @@ export:
   - paper_normal
   - paper_load_disconnect
   - paper_load_double
+dataset:
+  name: paper
 scale:
   name: full

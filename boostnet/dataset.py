@@ -147,11 +147,8 @@ def draw_episode_dicts(spec: dict, model: dict, rng: np.random.Generator, prefix
         vr_t = [dur * j / spec["vref_levels"] for j in range(spec["vref_levels"])]
         ld_t = [dur * j / spec["load_levels"] for j in range(spec["load_levels"])]
 
-        def vref_at(t):
-            j = max(k for k, tk in enumerate(vr_t) if tk <= t)
-            return vrefs[j]
-
-        ohms = [vref_at(t) ** 2 / p if p > 0 else math.inf for t, p in zip(ld_t, powers)]
+        at_load = [vrefs[max(k for k, tk in enumerate(vr_t) if tk <= t)] for t in ld_t]  # Vref at each load step
+        ohms = [v ** 2 / p if p > 0 else math.inf for v, p in zip(at_load, powers)]
         vc0 = vin if startup else vin + u_v * (1.02 * vrefs[0] - vin)
         il0 = 0.0 if startup else u_i * spec["i0_max_a"]
         out.append({

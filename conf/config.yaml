@@ -4,7 +4,9 @@ defaults:
   - plant: paper            # plant=paper_100uF for the 100 uF variant
   - expert: mpc             # expert=paper_literal for eq. (6) as printed (never boosts)
   - controllers: default    # gains of pi_paper, pi_tuned and fixed_duty
+  - dagger: default         # stages/dagger.py (only with dataset=general)
   - _self_
+  - dataset: paper          # dataset=general (make general): many randomised episodes; sets expert/features/...
   - scale: full             # scale=ci: small and fast (CI)
 
 seed: 0                     # one integer drives every random choice

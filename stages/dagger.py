@@ -19,7 +19,6 @@ from __future__ import annotations
 import time
 
 import hydra
-import numpy as np
 import pandas as pd
 from omegaconf import DictConfig, ListConfig, OmegaConf
 
@@ -35,8 +34,17 @@ from boostnet.learning import search as S
 from boostnet.scenario import load_scenario
 
 from ._common import (
-    ROOT, SCENARIO_DIR, check_seed, data_dir, experiment_config, lineage, one_line_errors, plant_model,
-    project_path, to_dict, verified_inputs,
+    ROOT,
+    SCENARIO_DIR,
+    check_seed,
+    data_dir,
+    experiment_config,
+    lineage,
+    one_line_errors,
+    plant_model,
+    project_path,
+    to_dict,
+    verified_inputs,
 )
 from .search import features_list
 
@@ -183,7 +191,7 @@ def run(cfg: DictConfig) -> dict:
     t_dagger = time.perf_counter() - t0
 
     t0 = time.perf_counter()
-    abl, abl_nets = G.ablation(base, c["ablation"], mpc=mpc, model=model, spec=c["spec"], hidden=hidden,
+    abl, _ = G.ablation(base, c["ablation"], mpc=mpc, model=model, spec=c["spec"], hidden=hidden,
                                br_params=c["br_params"], seed=c["seed"], eval_episodes=c["eval_episodes"],
                                eval_overrides=c["eval_overrides"], restarts=c["restarts"], n_jobs=c["n_jobs"],
                                band=c["band"], steady_window_s=c["steady_window_s"]) \

@@ -11,7 +11,7 @@ from __future__ import annotations
 import hydra
 import numpy as np
 import pandas as pd
-from omegaconf import DictConfig
+from omegaconf import DictConfig, OmegaConf
 
 import boostnet
 from boostnet import io
@@ -30,6 +30,16 @@ CONTROLLERS = ("mpc", "ann_br", "ann_mlp", "pi_paper", "pi_tuned", "fixed_duty")
 ANN = {"ann_br": "br", "ann_mlp": "mlp"}
 
 
+def network_source(name: str, cfg: DictConfig) -> tuple[str, str]:
+    """(folder under data_dir, producing stage) of an ANN controller's network.
+
+    ``general.controller_source: dagger`` (dataset=general) makes ``ann_br`` the DAgger network.
+    """
+    if name == "ann_br" and OmegaConf.select(cfg, "general.controller_source", default="train") == "dagger":
+        return "dagger/dagger", "dagger"
+    return f"train/{ANN[name]}", "train"
+
+
 def make_controller(name: str, cfg: DictConfig):
     """Controller objects from their config (ANN weights from the train stage's artifacts)."""
     if name == "mpc":
@@ -38,7 +48,8 @@ def make_controller(name: str, cfg: DictConfig):
         from boostnet.controllers.ann import ANNController
         from boostnet.learning.network import load_network
 
-        arrays, meta = load_network(data_dir(cfg) / "train" / ANN[name], stage="train")
+        folder, stage = network_source(name, cfg)
+        arrays, meta = load_network(data_dir(cfg) / folder, stage=stage)
         return ANNController(arrays, meta["features"], name=name)
     if name == "pi_paper":
         from boostnet.controllers.pi import PIPaper
@@ -87,7 +98,8 @@ def run(cfg: DictConfig) -> dict:
     inputs = []
     for name in names:
         if name in ANN:
-            inputs += verified_inputs(cfg, "train", [f"train/{ANN[name]}/{f}" for f in ("weights.npz", "model.json")])
+            folder, stage = network_source(name, cfg)
+            inputs += verified_inputs(cfg, stage, [f"{folder}/{f}" for f in ("weights.npz", "model.json")])
     controllers = [make_controller(n, cfg) for n in names]  # load every input before any work
     traces, metrics, summary = [], [], {}
     for ctrl in controllers:

@@ -20,7 +20,8 @@ from boostnet.simulation import simulate
 from .conftest import PAPER, SCENARIO_DIR
 from .stagehelp import ROOT, make_cfg
 
-EXPERT = dict(horizon=1, cost="current_reference", k_a_per_v=3.0, i_bias_a=6.5, i_max_a=40.0, load_feedforward=True)
+EXPERT = {"horizon": 1, "cost": "current_reference", "k_a_per_v": 3.0, "i_bias_a": 6.5, "i_max_a": 40.0,
+          "load_feedforward": True}
 
 
 def cfg_with(*overrides: str):
@@ -132,7 +133,8 @@ def test_true_model_expert_equals_mpc_on_the_nominal_plant_and_differs_off_it():
 # ---------------------------------------------------------------------------------------------
 def _old_samples(cfg) -> pd.DataFrame:
     """The pre-issue-9 simulate stage's samples, rebuilt from the library (its code, verbatim)."""
-    from stages._common import SCENARIO_DIR as SD, plant_model, to_dict
+    from stages._common import SCENARIO_DIR as SD
+    from stages._common import plant_model, to_dict
 
     model = plant_model(cfg)
     sc = load_scenario(cfg.simulate.scenario, SD, ROOT, rng=np.random.default_rng(cfg.seed),

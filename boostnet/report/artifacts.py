@@ -64,6 +64,7 @@ class Artifacts:
     bench_md: str | None = None
     extra_figures: list[Path] = field(default_factory=list)
     reports_dir: Path | None = None
+    data_dir: Path | None = None
 
 
 def _require_keys(d: dict, keys, path: Path, stage: str) -> dict:
@@ -120,4 +121,4 @@ def load_artifacts(data_dir, reports_dir, models=("br", "mlp")) -> Artifacts:
     return Artifacts(samples=samples, simulate_meta=simulate_meta, splits=splits, search=search,
                      selected=selected, train=train, history=history, networks=networks, traces=traces,
                      metrics=metrics, evaluate_meta=evaluate_meta, literal=literal, bench=bench,
-                     bench_md=bench_md, extra_figures=extra, reports_dir=reports_dir)
+                     bench_md=bench_md, extra_figures=extra, reports_dir=reports_dir, data_dir=data_dir)

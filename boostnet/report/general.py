@@ -90,17 +90,19 @@ def dataset_table(g: dict) -> Table:
         return f"{num(v[0], nd, scale)} … {num(v[1], nd, scale)}" if v else "–"
 
     rows = [
-        ["episodes × length", f"{spec.get('episodes', '?')} × {num(spec.get('duration_s'), 3)} s, every "
-                              f"{spec.get('stride', '?')}th sample kept, one batched simulate call"],
+        ["episodes × length", (f"{spec.get('episodes', '?')} × {num(spec.get('duration_s'), 3)} s, every "
+                               f"{spec.get('stride', '?')}th sample kept, one batched simulate call")],
         ["samples (labels)", f"{sm.get('rows', '?')} (switch ON {num(100 * int(sm.get('rows_per_class', {}).get('1', 0)) / max(int(sm.get('rows', 1)), 1), 1)} %)"],
-        ["Vref (V) drawn / realised", f"{spec.get('vref_v')} in {spec.get('vref_levels')} steps per episode / {span('vref_min_v')} – {span('vref_max_v')}"],
+        ["Vref (V)", (f"{spec.get('vref_v')} in {spec.get('vref_levels')} steps per episode; realised "
+                      + (f"{num(rng['vref_min_v'][0], 1)} … {num(rng['vref_max_v'][1], 1)}" if 'vref_min_v' in rng else "–"))],
         ["Vin (V)", f"{spec.get('vin_v')} / {span('vin_v')}"],
         ["load (W)", f"{spec.get('load_w')} in {spec.get('load_levels')} steps per episode; largest realised {span('power_max_w', 0)}"],
         ["L, C (true, per episode)", f"±{num(100 * float(spec.get('lc_spread', 0)), 0)} % of nominal: L {span('l_h', 2, 1e3)} mH, C {span('c_f', 0, 1e3)} mF"],
-        ["labels", f"expert with the episode's {'true plant' if spec.get('label_model') == 'true_plant' else 'nominal model'}; "
-                   f"true vs nominal labels differ on {num(100 * float(sm.get('label_disagreement_true_vs_nominal', math.nan)), 2)} % of the states"],
-        ["expert", f"{ex.get('cost', '?')}, N = {ex.get('horizon', '?')}, K = {ex.get('k_a_per_v', '?')} A/V, "
-                   f"I_max = {ex.get('i_max_a', '?')} A, load feed-forward {ex.get('load_feedforward', '?')}"],
+        ["labels", (f"expert with the episode's {'true plant' if spec.get('label_model') == 'true_plant' else 'nominal model'}; "
+                    f"true vs nominal labels differ on "
+                    f"{num(100 * float(sm.get('label_disagreement_true_vs_nominal', math.nan)), 2)} % of the states")],
+        ["expert", (f"{ex.get('cost', '?')}, N = {ex.get('horizon', '?')}, K = {ex.get('k_a_per_v', '?')} A/V, "
+                    f"I_max = {ex.get('i_max_a', '?')} A, load feed-forward {ex.get('load_feedforward', '?')}")],
         ["network inputs", ", ".join(f"`{f}`" for f in g["meta"].get("features", []))
          + f"; hidden {g['meta'].get('hidden')} ({g['meta'].get('hidden_source')})"],
     ]
