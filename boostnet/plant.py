@@ -183,7 +183,6 @@ def _dcm_finish(i0, v0, tau, vin, p: PlantParams, g):
     t_lo = np.zeros_like(tau)
     t_hi = tau.copy()
     blocked = (i0 <= 0.0) & (v0 >= vin)
-    t = np.where(blocked, 0.0, tau * 0.5)
     i_hi = _off_current(tau, i0, v0, vin, p, g)
     # Secant first guess, then bracketed Newton (the current is smooth and nearly linear).
     denom = i0 - i_hi
