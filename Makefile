@@ -173,8 +173,9 @@ plots: $(PLOTS) ## CSV plot data for `dvc plots` (reports/plots/*.csv)
 all: report export plots ## Every stage, from a fresh clone to the report
 
 bench: | $(STAMP) ## Run the benchmarks -> reports/bench.{json,md}, bench_export.json (BENCH_ARGS=--quick)
-	$(PY) -m bench.run --out $(REPORTS) $(BENCH_ARGS)
+	@# The export latencies first: bench.md includes bench_export.json's table when it is written.
 	$(PY) bench/bench_export.py --out $(REPORTS)/bench_export.json --data-dir $(DATA)
+	$(PY) -m bench.run --out $(REPORTS) $(BENCH_ARGS)
 
 # --- Sweeps (Hydra multirun; each point in its own folder, data/ untouched) -----------------------
 SWEEP_OVERRIDES := $(filter-out hydra.run.dir=%,$(OVERRIDES))

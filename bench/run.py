@@ -5,6 +5,7 @@
     python -m bench.run --full            # + the full-scale `make all` (slow)
     python -m bench.run --skip-pipeline   # no `make all` at all
     python -m bench.run --only decision,sim   # a subset, merged into an existing bench.json
+    python -m bench.run --render          # rewrite bench.md from bench.json (+ bench_export.json)
 
 Sections: sim (simulator throughput vs the scalar loop), accuracy (exact plant vs Euler),
 trainer (BR epoch time, sklearn MLP beside it), decision (MPC horizon vs ANN decision cost, with
@@ -60,6 +61,20 @@ def environment() -> dict:
     }
 
 
+def git_commit() -> str:
+    """The commit measured, with ``+dirty`` when tracked files differ from it ("?" outside git)."""
+    import subprocess
+
+    try:
+        head = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True,
+                              text=True, check=True).stdout.strip()
+        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=ROOT,
+                               capture_output=True, text=True, check=True).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return "?"
+    return head + ("+dirty" if dirty else "")
+
+
 def run_section(name: str, args, out_dir: Path) -> dict:
     if name == "sim":
         from . import bench_sim
@@ -97,7 +112,10 @@ def markdown(doc: dict) -> str:
     lines = [
         "# Benchmarks",
         "",
-        f"`{doc['command']}` ({doc['mode']} mode), {doc['finished']}, {doc['wall_s']:.0f} s.",
+        (
+            f"`{doc['command']}` ({doc['mode']} mode), {doc['finished']}, {doc['wall_s']:.0f} s, "
+            f"commit {doc.get('commit', 'not recorded')}."
+        ),
         (
             f"Machine: {env['cpu']}, {env['cpu_count']} CPUs; Python {env['python']}, numpy {env['numpy']}, "
             f"torch {env['torch']}, scikit-learn {env['sklearn']}."
@@ -125,7 +143,7 @@ def markdown(doc: dict) -> str:
             f"Load average before {t.get('load_before')}, after {t.get('load_after')}.",
         ]
         if t.get("targets"):
-            lines.append("Targets: " + ", ".join(f"{k} = {v}" for k, v in t["targets"].items()) + ".")
+            lines.append("Targets: " + ", ".join(f"{k} = {v}" for k, v in sorted(t["targets"].items())) + ".")
         lines.append("")
         if t["rows"]:
             lines.append("| " + " | ".join(t["columns"]) + " |")
@@ -197,7 +215,20 @@ def main(argv: list[str] | None = None) -> int:
         "--max-samples", type=int, default=None, help="scaling: largest sample count (default 3M)"
     )
     ap.add_argument("--out", default=str(ROOT / "reports"), help="output folder (default reports/)")
+    ap.add_argument("--render", action="store_true",
+                    help="only rewrite bench.md from bench.json and bench_export.json (no measuring)")
     args = ap.parse_args(argv)
+    if args.render:
+        out_dir = Path(args.out).resolve()
+        try:
+            doc = json.loads((out_dir / "bench.json").read_text())
+        except (OSError, json.JSONDecodeError) as exc:
+            print(f"error: --render needs a readable {out_dir / 'bench.json'} ({exc}); run make bench first")
+            return 2
+        doc["out_dir"] = str(out_dir)
+        io.write_text(markdown(doc), out_dir / "bench.md")
+        print(f"[bench] rewrote {out_dir / 'bench.md'} from {out_dir / 'bench.json'}")
+        return 0
     names = [s.strip() for s in args.only.split(",") if s.strip()] or list(SECTIONS)
     bad = [n for n in names if n not in SECTIONS]
     if bad:
@@ -235,6 +266,7 @@ def main(argv: list[str] | None = None) -> int:
             "load_start": start_load,
             "load_end": load(),
             "environment": environment(),
+            "commit": git_commit(),
             "out_dir": str(out_dir),
         }
     )

@@ -129,3 +129,18 @@ def test_scalar_agreement_reported(quick_run):
     _, out = quick_run
     agree = json.loads((out / "bench.json").read_text())["sections"]["sim"]["summary"]["agreement"]
     assert agree["max_abs_dv_v"] < 1e-8 and agree["max_abs_di_a"] < 1e-8
+
+
+def test_render_rewrites_markdown_from_json(quick_run, tmp_path):
+    from bench.run import main
+
+    _, out = quick_run
+    doc = json.loads((out / "bench.json").read_text())
+    assert doc["commit"]  # the measured commit is recorded ("?" outside git)
+    before = (out / "bench.md").read_text()
+    (out / "bench.md").unlink()
+    assert main(["--render", "--out", str(out)]) == 0
+    md = (out / "bench.md").read_text()
+    assert md == before and f"commit {doc['commit']}" in md
+    assert main(["--render", "--out", str(tmp_path / "missing")]) == 2
+    assert not (tmp_path / "missing" / "bench.md").exists()
