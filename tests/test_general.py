@@ -230,3 +230,19 @@ def test_dagger_refuses_paper_data(tmp_path):
     cfg = make_cfg(f"paths.data_dir={tmp_path}", *([] if "dagger" in base else ["+dagger=default"]))
     with pytest.raises(ConfigError, match="dataset.name"):
         dstage.run(cfg)
+
+
+def test_closed_loop_features_equal_the_dataset_columns():
+    """What ANNController measures in closed loop is what the network was trained on, column by column."""
+    from boostnet.controllers.ann import FEATURES
+    from boostnet.controllers.base import ControlContext
+
+    spec = dict(D.DEFAULTS, episodes=3, duration_s=0.01, stride=5)
+    eps = D.draw_episodes(spec, PAPER, np.random.default_rng(7))
+    df, _ = D.expert_rollouts(eps, make_expert(EXPERT), PAPER, stride=5)
+    g = 1.0 / df["load_ohm"].to_numpy()
+    ctx = ControlContext(t_s=1.0 / PAPER["fs_hz"], model=None, maps=None, g_s=g, vin_v=df["vin_v"].to_numpy())
+    v, i, vref = df["vc_v"].to_numpy(), df["il_a"].to_numpy(), df["vref_v"].to_numpy()
+    assert set(FEATURES) <= set(df.columns)
+    for name, f in FEATURES.items():
+        np.testing.assert_allclose(f(v, i, vref, ctx), df[name].to_numpy(), rtol=1e-12, err_msg=name)

@@ -24,10 +24,11 @@ dataset:
 expert:
   k_a_per_v: 3.0
   load_feedforward: true
-# Network inputs: the expert's law needs the load and Vin (feature ablation, dagger stage). Once
-# boostnet.controllers.ann.FEATURES offers iff_a (= v io / Vin, the feed-forward current; samples
-# carry the column), [vref_v, vc_v, il_a, iff_a] is far more robust (measured: see the ablation).
-features: [vref_v, vc_v, il_a, vin_v, io_a]
+# Network inputs: the expert's law needs the load and Vin (feature ablation, dagger stage). Given
+# (Vin, io) a small net has to build the product v io / Vin itself and leaves 0.8-2 % offsets at
+# high load; iff_a (= v io / Vin, the expert's feed-forward current, measured from v, io and Vin)
+# hands it over directly. The ablation (dagger stage) keeps the (Vin, io) variant for comparison.
+features: [vref_v, vc_v, il_a, iff_a]
 search:
   hidden: [2, 4, 6, 8, 10, 12, 15, 20]
   seeds: 2
