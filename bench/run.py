@@ -107,7 +107,9 @@ def run_section(name: str, args, out_dir: Path) -> dict:
     raise ValueError(name)
 
 
-def markdown(doc: dict) -> str:
+def markdown(doc: dict, out_dir: Path | None = None) -> str:
+    """bench.md from a bench.json document; ``out_dir`` (default: where it was measured) holds
+    bench_export.json. Figure links stay relative to the measured output folder's layout."""
     env = doc["environment"]
     lines = [
         "# Benchmarks",
@@ -160,13 +162,13 @@ def markdown(doc: dict) -> str:
                 f"**Claim 'the ANN has less computation than the MPC':** {t['summary']['verdict']}.",
                 "",
             ]
-    lines += export_latency_lines(doc)
+    lines += export_latency_lines(doc, Path(out_dir or doc["out_dir"]))
     return "\n".join(lines) + "\n"
 
 
-def export_latency_lines(doc: dict) -> list[str]:
+def export_latency_lines(doc: dict, out_dir: Path) -> list[str]:
     """Table of the exported controller's latency (bench/bench_export.py's bench_export.json)."""
-    path = Path(doc["out_dir"]) / "bench_export.json"
+    path = out_dir / "bench_export.json"
     if not path.is_file():
         return []
     ex = json.loads(path.read_text())
@@ -225,8 +227,7 @@ def main(argv: list[str] | None = None) -> int:
         except (OSError, json.JSONDecodeError) as exc:
             print(f"error: --render needs a readable {out_dir / 'bench.json'} ({exc}); run make bench first")
             return 2
-        doc["out_dir"] = str(out_dir)
-        io.write_text(markdown(doc), out_dir / "bench.md")
+        io.write_text(markdown(doc, out_dir), out_dir / "bench.md")
         print(f"[bench] rewrote {out_dir / 'bench.md'} from {out_dir / 'bench.json'}")
         return 0
     names = [s.strip() for s in args.only.split(",") if s.strip()] or list(SECTIONS)

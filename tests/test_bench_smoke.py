@@ -137,10 +137,10 @@ def test_render_rewrites_markdown_from_json(quick_run, tmp_path):
     _, out = quick_run
     doc = json.loads((out / "bench.json").read_text())
     assert doc["commit"]  # the measured commit is recorded ("?" outside git)
-    before = (out / "bench.md").read_text()
-    (out / "bench.md").unlink()
-    assert main(["--render", "--out", str(out)]) == 0
-    md = (out / "bench.md").read_text()
-    assert md == before and f"commit {doc['commit']}" in md
+    (tmp_path / "copy").mkdir()
+    (tmp_path / "copy" / "bench.json").write_text((out / "bench.json").read_text())
+    assert main(["--render", "--out", str(tmp_path / "copy")]) == 0  # e.g. bench/results/
+    md = (tmp_path / "copy" / "bench.md").read_text()
+    assert md == (out / "bench.md").read_text() and f"commit {doc['commit']}" in md
     assert main(["--render", "--out", str(tmp_path / "missing")]) == 2
     assert not (tmp_path / "missing" / "bench.md").exists()
