@@ -165,7 +165,41 @@ def preflight() -> str | None:
     return None
 
 
-def run(quick: bool = False, full: bool = False, skip: bool = False) -> dict:
+def repeated(name: str, scale: str | None, timeout: float, repeats: int) -> tuple[list[dict], list[dict]]:
+    """``repeats`` x (a fresh ``make all`` into its own temporary folder, then the no-op re-run there)."""
+    firsts, noops = [], []
+    for _ in range(repeats):
+        tmp = Path(tempfile.mkdtemp(prefix=f"boostnet_pipeline_{name}_"))
+        try:
+            first = run_make(tmp, scale, timeout)
+            firsts.append(first)
+            if first["rc"] == 0:
+                reasons = why_rebuild(tmp, scale)
+                noop = run_make(tmp, scale, 600.0)
+                noop["why_rebuilt"] = reasons
+                noops.append(noop)
+        finally:
+            shutil.rmtree(tmp, ignore_errors=True)
+        if first["rc"] != 0:
+            break  # a failing pipeline is reported once, not re-run
+    return firsts, noops
+
+
+def row(label: str, runs: list[dict], target: str, ok: bool, none: str = "-") -> list:
+    """One table row over repeated runs: worst exit status, median [min-max] wall time, largest memory."""
+    return [
+        label,
+        max(r["rc"] if r["rc"] is not None else -1 for r in runs),
+        " ".join(runs[0]["stages_run"]) or none,
+        stats([r["wall_s"] for r in runs], "s"),
+        max((r["max_rss_mb"] or 0.0) for r in runs),
+        max(r["tree_rss_peak_mb"] for r in runs),
+        target,
+        ok,
+    ]
+
+
+def run(quick: bool = False, full: bool = False, skip: bool = False, repeats: int = 3) -> dict:
     before = load()
     cols = [
         "run",
@@ -190,59 +224,36 @@ def run(quick: bool = False, full: bool = False, skip: bool = False) -> dict:
             summary={"skipped": why},
             load_before=before,
         )
+    if repeats < 1:
+        raise ValueError(f"pipeline repeats must be >= 1, got {repeats}")
     rows, summary = [], {}
     plan = [("ci", "ci", 600.0, f"<= {targets['ci_wall_s']:g} s")]
     if full:
         plan.append(("full", None, 3600.0, f"<= {targets['full_wall_s']:g} s, <= 2 GB"))
     for name, scale, timeout, target in plan:
-        tmp = Path(tempfile.mkdtemp(prefix=f"boostnet_pipeline_{name}_"))
-        try:
-            first = run_make(tmp, scale, timeout)
-            noop = None
-            if first["rc"] == 0:
-                reasons = why_rebuild(tmp, scale)
-                noop = run_make(tmp, scale, 600.0)
-                noop["why_rebuilt"] = reasons
-        finally:
-            shutil.rmtree(tmp, ignore_errors=True)
+        firsts, noops = repeated(name, scale, timeout, repeats)
         limit = targets["ci_wall_s"] if name == "ci" else targets["full_wall_s"]
+        wall = stats([r["wall_s"] for r in firsts], "s")["median"]
         ok = (
-            first["rc"] == 0
-            and first["wall_s"] <= limit
-            and (name == "ci" or first["tree_rss_peak_mb"] <= 2048)
+            all(r["rc"] == 0 for r in firsts)
+            and wall <= limit
+            and (name == "ci" or max(r["tree_rss_peak_mb"] for r in firsts) <= 2048)
         )
-        rows.append(
-            [
-                f"make all (scale={name})",
-                first["rc"],
-                " ".join(first["stages_run"]) or "-",
-                stats([first["wall_s"]], "s"),
-                first["max_rss_mb"],
-                first["tree_rss_peak_mb"],
-                target,
-                ok,
-            ]
-        )
-        summary[name] = first
-        if noop is not None:
-            rows.append(
-                [
-                    f"no-op re-run (scale={name})",
-                    noop["rc"],
-                    " ".join(noop["stages_run"]) or "none",
-                    stats([noop["wall_s"]], "s"),
-                    noop["max_rss_mb"],
-                    noop["tree_rss_peak_mb"],
-                    f"<= {targets['noop_wall_s']:g} s",
-                    noop["rc"] == 0 and noop["wall_s"] <= 3.0,
-                ]
-            )
-            summary[f"{name}_noop"] = noop
+        rows.append(row(f"make all (scale={name})", firsts, target, ok))
+        summary[name] = firsts[0]
+        summary[f"{name}_runs"] = firsts
+        if noops:
+            noop_wall = stats([r["wall_s"] for r in noops], "s")["median"]
+            noop_ok = all(r["rc"] == 0 for r in noops) and noop_wall <= targets["noop_wall_s"]
+            rows.append(row(f"no-op re-run (scale={name})", noops, f"<= {targets['noop_wall_s']:g} s", noop_ok,
+                            none="none"))
+            summary[f"{name}_noop"] = noops[0]
+            summary[f"{name}_noop_runs"] = noops
     imp = import_cost_s()
     imp_txt = f"{imp:.2g} s" if imp is not None else "not"
     stage_txt = (
         "; ".join(
-            f"{name}: "
+            f"{name} (first run): "
             + ", ".join(f"{k} {v:.1f} s" for k, v in summary[name].get("stage_wall_s", {}).items())
             for name, *_ in plan
             if name in summary
@@ -251,11 +262,10 @@ def run(quick: bool = False, full: bool = False, skip: bool = False) -> dict:
     )
     summary["import_cost_s"] = imp
     note = (
-        "One run each (the pipeline is deterministic; its wall time is not): artifacts in a temporary "
-        "folder, "
-        "deleted afterwards; make -o .venv/.installed (no reinstall). Max RSS one process = ru_maxrss of the "
-        "largest stage (what /usr/bin/time -v "
-        "reports); "
+        f"Median [min-max] of {repeats} run(s) each, every run a fresh make all into its own temporary folder "
+        "(deleted afterwards; make -o .venv/.installed, no reinstall), then the no-op re-run in that folder; "
+        "exit = the worst, memory = the largest over the runs; the target is met by the median. Max RSS one "
+        "process = ru_maxrss of the largest stage (what /usr/bin/time -v reports); "
         "process tree = summed RSS sampled every 0.2 s (parallel search workers add up; short spikes can be "
         "missed). What limits it: each stage is a fresh Python process that pays the imports (numpy, scipy, "
         f"pandas, pyarrow, sklearn, torch, hydra, matplotlib: {imp_txt} measured), then its own work; "
@@ -264,8 +274,9 @@ def run(quick: bool = False, full: bool = False, skip: bool = False) -> dict:
         "source or config changed in between. " + ("" if full else "Full scale not run (pass --full).")
     )
     for name in ("ci", "full"):
-        nz = summary.get(f"{name}_noop")
-        if nz and nz["stages_run"]:
+        redone = [r for r in summary.get(f"{name}_noop_runs", []) if r["stages_run"]]
+        nz = redone[0] if redone else None
+        if nz:
             note += (
                 f" The scale={name} no-op re-run redid {len(nz['stages_run'])} stage(s); make's reasons: "
                 + ("; ".join(nz["why_rebuilt"][:3]) or "none printed")

@@ -2,7 +2,7 @@
 
     python -m bench.run                   # all sections, pipeline at scale=ci (~15 min on 2 cores)
     python -m bench.run --quick           # tiny sizes, pipeline skipped (smoke run, < 20 s)
-    python -m bench.run --full            # + the full-scale `make all` (slow)
+    python -m bench.run --full            # + the full-scale `make all`, 3 runs (about 25 min in all)
     python -m bench.run --skip-pipeline   # no `make all` at all
     python -m bench.run --only decision,sim   # a subset, merged into an existing bench.json
     python -m bench.run --render          # rewrite bench.md from bench.json (+ bench_export.json)
@@ -97,7 +97,8 @@ def run_section(name: str, args, out_dir: Path) -> dict:
     if name == "pipeline":
         from . import bench_pipeline
 
-        return bench_pipeline.run(quick=args.quick, full=args.full, skip=args.skip_pipeline)
+        return bench_pipeline.run(quick=args.quick, full=args.full, skip=args.skip_pipeline,
+                                  repeats=args.pipeline_repeats)
     if name == "scaling":
         from . import bench_scaling
 
@@ -142,7 +143,8 @@ def markdown(doc: dict, out_dir: Path | None = None) -> str:
         lines += [
             f"## {t['title']}",
             "",
-            f"Load average before {t.get('load_before')}, after {t.get('load_after')}.",
+            f"Load average before {t.get('load_before')}, after {t.get('load_after')}"
+            + (f"; commit {t['commit']}." if t.get("commit") else "."),
         ]
         if t.get("targets"):
             lines.append("Targets: " + ", ".join(f"{k} = {v}" for k, v in sorted(t["targets"].items())) + ".")
@@ -212,6 +214,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--skip-pipeline", action="store_true", help="do not run `make all`")
     ap.add_argument("--only", default="", help=f"comma-separated subset of {','.join(SECTIONS)}")
     ap.add_argument("--repeats", type=int, default=None, help="repeats per measurement (default per section)")
+    ap.add_argument("--pipeline-repeats", type=int, default=3,
+                    help="fresh `make all` runs per scale in the pipeline section (default 3)")
     ap.add_argument("--threads", type=int, default=1, help="torch/BLAS threads for training (default 1)")
     ap.add_argument(
         "--max-samples", type=int, default=None, help="scaling: largest sample count (default 3M)"
@@ -242,6 +246,9 @@ def main(argv: list[str] | None = None) -> int:
             doc = json.loads(json_path.read_text())
         except (OSError, json.JSONDecodeError):
             doc = {"sections": {}}
+        for t in doc.get("sections", {}).values():  # kept sections keep the commit they were measured at
+            if doc.get("commit"):
+                t.setdefault("commit", doc["commit"])
     t0 = time.perf_counter()
     start_load = load()
     failed = []
@@ -252,6 +259,7 @@ def main(argv: list[str] | None = None) -> int:
             t = run_section(name, args, out_dir)
             check_table(t)
             t["wall_s"] = time.perf_counter() - ts
+            t["commit"] = git_commit()  # per section: --only merges sections measured at other commits
         except Exception as exc:  # noqa: BLE001 - one failing section must not lose the others
             traceback.print_exc()
             t = {"key": name, "error": f"{type(exc).__name__}: {exc}"}

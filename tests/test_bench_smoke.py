@@ -144,3 +144,31 @@ def test_render_rewrites_markdown_from_json(quick_run, tmp_path):
     assert md == (out / "bench.md").read_text() and f"commit {doc['commit']}" in md
     assert main(["--render", "--out", str(tmp_path / "missing")]) == 2
     assert not (tmp_path / "missing" / "bench.md").exists()
+
+
+def test_only_keeps_the_commit_of_the_sections_it_does_not_rerun(quick_run, tmp_path):
+    from bench.run import main
+
+    _, out = quick_run
+    doc = json.loads((out / "bench.json").read_text())
+    doc["commit"] = "0000000"
+    for t in doc["sections"].values():
+        t.pop("commit", None)
+    (tmp_path / "bench.json").write_text(json.dumps(doc))
+    assert main(["--quick", "--only", "sim", "--out", str(tmp_path)]) == 0
+    merged = json.loads((tmp_path / "bench.json").read_text())
+    assert merged["sections"]["accuracy"]["commit"] == "0000000"
+    assert merged["sections"]["sim"]["commit"] == merged["commit"] != "0000000"
+    assert "commit 0000000." in (tmp_path / "bench.md").read_text()
+
+
+def test_pipeline_rows_aggregate_repeats():
+    from bench.bench_pipeline import row
+
+    runs = [{"rc": 0, "stages_run": ["simulate"], "wall_s": w, "max_rss_mb": m, "tree_rss_peak_mb": 2 * m}
+            for w, m in ((3.0, 100.0), (1.0, 300.0), (2.0, 200.0))]
+    r = row("make all", runs, "<= 60 s", True)
+    assert r[1] == 0 and r[2] == "simulate"
+    assert (r[3]["median"], r[3]["min"], r[3]["max"], r[3]["n"]) == (2.0, 1.0, 3.0, 3)
+    assert r[4] == 300.0 and r[5] == 600.0
+    assert row("x", [dict(runs[0], rc=2), runs[1]], "", False)[1] == 2  # the worst exit status
