@@ -1,6 +1,6 @@
 """Run every benchmark and write ``reports/bench.json`` and ``reports/bench.md`` (issue 7).
 
-    python -m bench.run                   # all sections, pipeline at scale=ci (~15 min on 2 cores)
+    python -m bench.run                   # all sections, pipeline at scale=ci, 3 runs (~8 min on 2 cores)
     python -m bench.run --quick           # tiny sizes, pipeline skipped (smoke run, < 20 s)
     python -m bench.run --full            # + the full-scale `make all`, 3 runs (about 25 min in all)
     python -m bench.run --skip-pipeline   # no `make all` at all
@@ -131,6 +131,12 @@ def markdown(doc: dict, out_dir: Path | None = None) -> str:
         ),
         "",
         "Cells: median [min-max] over the repeats stated in each note.",
+    ]
+    commits = sorted({t["commit"] for t in doc["sections"].values() if t.get("commit")})
+    if len(commits) > 1:
+        lines[-1] += (f" Sections come from more than one run (`--only` merges; commits {', '.join(commits)}): "
+                      "each states its own commit and load.")
+    lines += [
         "",
     ]
     for key in SECTIONS:
