@@ -240,6 +240,8 @@ def main(argv: list[str] | None = None) -> int:
         io.write_text(markdown(doc, out_dir), out_dir / "bench.md")
         print(f"[bench] rewrote {out_dir / 'bench.md'} from {out_dir / 'bench.json'}")
         return 0
+    if args.pipeline_repeats < 1:
+        ap.error(f"--pipeline-repeats {args.pipeline_repeats}: must be an integer >= 1")
     names = [s.strip() for s in args.only.split(",") if s.strip()] or list(SECTIONS)
     bad = [n for n in names if n not in SECTIONS]
     if bad:
