@@ -343,13 +343,12 @@ def scaling(
     sizes = (2_001,) if quick else (30_001, 300_001, 3_000_001)
     if max_samples:
         sizes = tuple(s for s in sizes if s <= max_samples) or sizes[:1]
-    reps_small = repeats or (1 if quick else 3)
+    reps = repeats or (1 if quick else 3)
     ep = 2 if quick else epochs
     rows, summary = [], {"threads": threads, "hidden": hidden, "epochs": ep}
     sim_per, tr_per = {}, {}
     with tempfile.TemporaryDirectory(prefix="bench_scaling_") as tmp:
         for n in sizes:
-            reps = reps_small if n <= 300_001 else 1
             data = str(Path(tmp) / f"samples_{n}.npz")
             sims, sim_mem, err = [], [], ""
             for _ in range(reps):
@@ -464,7 +463,7 @@ def scaling(
 
     gb = train_bytes(1, hidden)
     note = (
-        f"Median [min-max] of {reps_small} runs for <= 300k samples, one run at 3M; each run a fresh child "
+        f"Median [min-max] of {reps} runs at every size; each run a fresh child "
         "process (peak RSS of that process from wait4 in a small launcher, interpreter and libraries "
         f"included). BR: {ep} epochs per run on {threads} thread(s), median [min-max] over all epochs of all "
         "runs. Per-sample cost between sizes (x1 = flat): simulate "

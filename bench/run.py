@@ -263,11 +263,12 @@ def main(argv: list[str] | None = None) -> int:
     for name in names:
         print(f"[bench] {name} (load {load()})", flush=True)
         ts = time.perf_counter()
+        commit = git_commit()  # the code measured: taken before the section runs its child processes
         try:
             t = run_section(name, args, out_dir)
             check_table(t)
             t["wall_s"] = time.perf_counter() - ts
-            t["commit"] = git_commit()  # per section: --only merges sections measured at other commits
+            t["commit"] = commit  # per section: --only merges sections measured at other commits
         except Exception as exc:  # noqa: BLE001 - one failing section must not lose the others
             traceback.print_exc()
             t = {"key": name, "error": f"{type(exc).__name__}: {exc}"}
