@@ -220,6 +220,6 @@ clean: ## Remove generated artifacts (data/, reports/ outputs, Hydra outputs)
 
 GENERAL_ARGS = dataset=general paths.data_dir=data/general paths.reports_dir=reports/general $(OVERRIDES)
 .PHONY: general
-general: $(DATA)/train/br/metrics.json ## Generalising network (DAgger vs BC, held-out) -> data/general, reports/general
+general: $(TRAIN) | $(STAMP) ## Generalising network (DAgger vs BC, held-out) -> data/general, reports/general
 	@set -e; for s in simulate split search train dagger evaluate report; do \
 	  echo "== general: $$s"; $(PY) -m stages.$$s $(GENERAL_ARGS); done
