@@ -23,7 +23,7 @@ import boostnet
 from boostnet import dataset as D
 from boostnet import io
 from boostnet.controllers import make_expert
-from boostnet.errors import ConfigError
+from boostnet.errors import ConfigError, check_number
 from boostnet.scenario import load_scenario
 from boostnet.simulation import simulate
 
@@ -56,10 +56,7 @@ def run(cfg: DictConfig) -> dict:
     sc = load_scenario(cfg.simulate.scenario, SCENARIO_DIR, ROOT, rng=np.random.default_rng(seed),
                        default_vin_v=model["vin_v"])
     if cfg.simulate.duration_s is not None:
-        dur = float(cfg.simulate.duration_s)
-        if not dur > 0:
-            raise ConfigError("simulate.duration_s", cfg.simulate.duration_s, "null or a number > 0")
-        sc = sc.truncated(dur)
+        sc = sc.truncated(duration_s(cfg))
     t0 = time.perf_counter()
     res = simulate([sc], expert, model, seed=seed, progress=bool(cfg.simulate.progress))
     wall = time.perf_counter() - t0
@@ -89,11 +86,13 @@ def general_spec(cfg: DictConfig) -> dict:
     """The general dataset's settings; ``simulate.duration_s`` (if set) overrides the episode length."""
     spec = to_dict(cfg.dataset)
     if cfg.simulate.duration_s is not None:
-        dur = cfg.simulate.duration_s
-        if isinstance(dur, bool) or not isinstance(dur, (int, float)) or not dur > 0:
-            raise ConfigError("simulate.duration_s", dur, "null or a number > 0")
-        spec["duration_s"] = float(dur)
+        spec["duration_s"] = duration_s(cfg)
     return D.check_spec(spec)
+
+
+def duration_s(cfg: DictConfig) -> float:
+    """``simulate.duration_s`` (set, not null) as a finite number > 0, else one ConfigError line."""
+    return check_number("simulate.duration_s", cfg.simulate.duration_s, lambda x: x > 0, "null or a finite number > 0")
 
 
 def run_general(cfg: DictConfig) -> dict:

@@ -40,6 +40,9 @@ def test_same_seed_same_bytes_other_seed_other_samples(tmp_path):
     ("plant.vin_v=120", "cannot step down"),
     ("expert.horizon=12", "expert.horizon"),
     ("seed=-3", "seed"),
+    ("simulate.duration_s=abc", "simulate.duration_s"),
+    ("simulate.duration_s=true", "simulate.duration_s"),
+    ("simulate.duration_s=inf", "simulate.duration_s"),
 ])
 def test_bad_input_one_line_nonzero_exit_nothing_written(tmp_path, override, needle):
     out = tmp_path / "data"
