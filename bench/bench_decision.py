@@ -559,14 +559,21 @@ def _run(quick: bool, repeats: int | None, figure_path) -> dict:
         "agreement_with_project_controllers": agree,
         "torch_threads": 1,
     }
+    # The verdict follows the measured comparisons (either way), not a fixed sentence.
+    def side(ann_cheaper: bool) -> str:
+        return "the ANN is cheaper than the MPC" if ann_cheaper else "the MPC is cheaper than the ANN"
+
     verdict = (
-        "at the paper's horizon N = 1 the MPC is cheaper than the 3-15-1 ANN in operations "
-        f"({mpc_ops(1)} vs {ann_ops(h0):.0f} with tanh = {W_TANH} ops)"
+        f"at the paper's horizon N = 1, in operations {side(summary['ann_cheaper_than_mpc_N1_flops'])} "
+        f"(3-{h0}-1 ANN {ann_ops(h0):.0f} vs MPC {mpc_ops(1)}, tanh = {W_TANH} ops)"
     )
-    if "c" in ann[h0]:
-        verdict += f" and in compiled C ({med(mpc_c[1]) * 1e3:.0f} vs {med(ann[h0]['c']) * 1e3:.0f} ns)"
+    if summary["ann_cheaper_than_mpc_N1_time_c"] is not None:
+        verdict += (
+            f"; in compiled C {side(summary['ann_cheaper_than_mpc_N1_time_c'])} "
+            f"(ANN {med(ann[h0]['c']) * 1e3:.0f} vs MPC {med(mpc_c[1]) * 1e3:.0f} ns)"
+        )
     summary["verdict"] = verdict + (
-        f"; the ANN is cheaper from N = {summary['crossover_horizon_flops']} in operations"
+        f"; the ANN needs fewer operations from N = {summary['crossover_horizon_flops']}"
         if summary["crossover_horizon_flops"]
         else ""
     )
@@ -586,8 +593,7 @@ def _run(quick: bool, repeats: int | None, figure_path) -> dict:
         "closest to an embedded controller. The MPC also needs the load and Vin to update its one-period "
         "maps "
         "(done at load changes, not counted); the 3-input ANN needs neither. Budget: 50 us per period at 20 "
-        "kHz. "
-        f"{summary['verdict']}."
+        "kHz."
     )
     cols = (
         ["controller", "sequences", "ops (analytic)"]

@@ -121,6 +121,9 @@ def test_quick_run_decision_summary(quick_run):
     ):
         assert k in dc, k
     assert dc["mpc_flops"]["1"] == 29
+    # the verdict states the measured side, whichever it is
+    ann_first = "at the paper's horizon N = 1, in operations the ANN is cheaper"
+    assert dc["verdict"].startswith(ann_first) == dc["ann_cheaper_than_mpc_N1_flops"]
     assert dc["ann_flops"] > dc["mpc_flops"]["1"]  # at N = 1 the MPC needs fewer operations
     assert all(v == 1.0 for v in dc["agreement_with_project_controllers"].values())
 
