@@ -179,14 +179,18 @@ def bench_network(arrays: dict, features: list[str], X: np.ndarray, reps: int, c
     with tempfile.TemporaryDirectory(prefix="bench_export_") as tmp:
         tmp = Path(tmp)
         deploy.write_export(arrays, features, tmp)
-        if c_export.find_compiler() is not None and features == synthetic.FEATURES:
+        have_cc = c_export.find_compiler() is not None
+        if have_cc and features == synthetic.FEATURES:
             res["c_float64"] = bench_c(tmp, X, reps, float32=False)
             res["c_float32"] = bench_c(tmp, X, reps, float32=True)
-        lib = CompiledANN.build(tmp, len(features))
-        cols = [np.ascontiguousarray(X[:, j]) for j in range(X.shape[1])]
-        out = np.empty(len(X), dtype=np.intc)
-        res["ctypes_float64"] = {**per_call_ns(lib.decide, rows, reps),
-                                 **batch_ns(lambda: lib.decide_columns(cols, out), len(X), reps)}
+        if have_cc:
+            lib = CompiledANN.build(tmp, len(features))
+            cols = [np.ascontiguousarray(X[:, j]) for j in range(X.shape[1])]
+            out = np.empty(len(X), dtype=np.intc)
+            res["ctypes_float64"] = {**per_call_ns(lib.decide, rows, reps),
+                                     **batch_ns(lambda: lib.decide_columns(cols, out), len(X), reps)}
+        else:  # no C compiler: the Python paths below are still timed
+            res["ctypes_float64"] = {"status": "skipped", "reason": "no C compiler ($CC or cc)"}
         try:
             from boostnet.export.onnx_export import OnnxRunner
 
@@ -235,8 +239,9 @@ def main() -> None:
         report["networks"][name] = {"source": source, "inputs": xsrc, **r}
         c64 = r.get("c_float64", {}).get("per_call_ns_median", float("nan"))
         o1 = r.get("onnxruntime_float64", {}).get("batch1_ns_median", float("nan"))
+        ct = r["ctypes_float64"].get("per_call_ns_median", float("nan"))
         print(f"{name} (3-{r['hidden']}-1): C {c64:.1f} ns/decision, ctypes "
-              f"{r['ctypes_float64']['per_call_ns_median']:.0f} ns, onnxruntime batch 1 {o1:.0f} ns, "
+              f"{ct:.0f} ns, onnxruntime batch 1 {o1:.0f} ns, "
               f"numpy 1 row {r['numpy_float64']['per_call_ns_median']:.0f} ns (budget {BUDGET_NS:.0f} ns)")
     io.write_json(report, args.out)
     print(f"-> {args.out}")

@@ -161,7 +161,7 @@ def markdown(doc: dict, out_dir: Path | None = None) -> str:
             for r in t["rows"]:
                 lines.append("| " + " | ".join(fmt(c).replace("|", "/") for c in r) + " |")
             lines.append("")
-        lines += [f"*What limits it:* {t['note']}", ""]
+        lines += [f"*Notes:* {t['note']}", ""]
         if t.get("figure"):
             rel = os.path.relpath(t["figure"], doc["out_dir"])
             lines += [f"![{t['title']}]({rel})", ""]
