@@ -36,9 +36,12 @@ UPSTREAM = {
     "split": ("simulate",),
     "search": ("simulate", "split"),
     "train": ("simulate", "split", "search"),
-    "evaluate": ("simulate", "split", "search", "train"),
+    "dagger": ("simulate", "split", "search", "train"),
+    # dataset=general: evaluate's ann_br and the report's general section read dagger/ (skipped
+    # where the source has none, as in the default pipeline).
+    "evaluate": ("simulate", "split", "search", "train", "dagger"),
     "export": ("simulate", "split", "search", "train"),
-    "report": ("simulate", "split", "search", "train", "evaluate"),
+    "report": ("simulate", "split", "search", "train", "dagger", "evaluate"),
 }
 SEEDED_FILE = ".seeded.json"
 

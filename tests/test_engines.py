@@ -367,3 +367,19 @@ def test_dvc_repro_then_nothing_then_only_the_changed_stage(tmp_path):
     (project / "params.yaml").write_text(params.replace("duty: 0.3\n", "duty: 0.35\n", 1))
     status = run("status", "--json")
     assert list(json.loads(status)) == ["evaluate"], status
+
+
+def test_seeding_copies_what_the_stage_reads_dagger_included(tmp_path):
+    """A seeded job gets its stage's upstream folders from the source; dagger/ only where it exists."""
+    from boostnet import sweep
+
+    src = tmp_path / "src"
+    for up in ("simulate", "split", "search", "train", "evaluate", "dagger"):
+        (src / up).mkdir(parents=True)
+        (src / up / "meta.json").write_text("{}")
+    assert sweep.seed_inputs("evaluate", src, tmp_path / "job") == ["simulate", "split", "search", "train", "dagger"]
+    assert (tmp_path / "job" / "dagger" / "meta.json").is_file() and not (tmp_path / "job" / "evaluate").exists()
+    (src / "dagger" / "meta.json").unlink()
+    (src / "dagger").rmdir()
+    assert "dagger" not in sweep.seed_inputs("report", src, tmp_path / "job2")
+    assert sweep.seed_inputs("export", src, tmp_path / "job3") == ["simulate", "split", "search", "train"]
