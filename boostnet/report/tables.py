@@ -57,12 +57,13 @@ def dataset_table(art) -> Table:
     rows, rpc = int(m["rows"]), m["rows_per_class"]
     n0, n1 = int(rpc.get("0", 0)), int(rpc.get("1", 0))
     sc = m.get("scenario") or {}
+    # Spacing of the logged samples (the switching period, or a multiple of it with dataset.stride).
     T = float(np.median(np.diff(s["t_s"].to_numpy()))) if len(s) > 1 else float("nan")
     out = [
         ["samples", f"{rows}"],
         ["switch ON (class 1)", f"{n1} ({num(100 * n1 / max(rows, 1), 1)} %)"],
         ["switch OFF (class 0)", f"{n0} ({num(100 * n0 / max(rows, 1), 1)} %)"],
-        ["episode", f"{sc.get('name', '?')}, {num(sc.get('duration_s'), 3)} s at T = {num(1e6 * T, 1)} µs"],
+        ["episode", f"{sc.get('name', '?')}, {num(sc.get('duration_s'), 3)} s, a sample every {num(1e6 * T, 1)} µs"],
         ["Vref (V)", ", ".join(f"{v:g}" for v in sorted(s["vref_v"].unique()))],
         ["Vc range (V)", f"{num(s['vc_v'].min())} … {num(s['vc_v'].max())}"],
         ["iL range (A)", f"{num(s['il_a'].min())} … {num(s['il_a'].max())}"],
