@@ -48,10 +48,6 @@ def is_stat(x) -> bool:
     return isinstance(x, dict) and "median" in x and "n" in x
 
 
-def median(x) -> float | None:
-    return x["median"] if is_stat(x) else x
-
-
 def ratio_stats(num, den, unit: str = "x") -> dict:
     """Per-repeat ratios of two series measured side by side (same repeat index)."""
     return stats([a / b for a, b in zip(num, den) if b], unit)

@@ -237,7 +237,7 @@ def run(quick: bool = False, full: bool = False, skip: bool = False, repeats: in
         ok = (
             all(r["rc"] == 0 for r in firsts)
             and wall <= limit
-            and (name == "ci" or max(r["tree_rss_peak_mb"] for r in firsts) <= 2048)
+            and (name == "ci" or max(r["tree_rss_peak_mb"] for r in firsts) <= targets["full_peak_mb"])
         )
         rows.append(row(f"make all (scale={name})", firsts, target, ok))
         summary[name] = firsts[0]

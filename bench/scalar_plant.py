@@ -113,19 +113,6 @@ def step_switch(i: float, v: float, u: int, vin: float, m: tuple, l_h, c_f, rl, 
     return i_new, p21 * i + p22 * v + vin * e2
 
 
-def mpc_decide(
-    v: float, i: float, vref: float, vin: float, m: tuple, k_a_per_v=10.0, i_bias_a=6.5, i_max_a=40.0
-) -> int:
-    """N = 1 current-reference MPC (the model's predicted current clamped at 0; ties to OFF)."""
-    a_i, b_i, a_v, p11, p12, p21, p22, e1, e2 = m
-    i_on = a_i * i + vin * b_i
-    i_off = p11 * i + p12 * v + vin * e1
-    if i_off < 0.0:
-        i_off = 0.0
-    i_ref = min(max(k_a_per_v * (vref - v) + i_bias_a, 0.0), i_max_a)
-    return 1 if (i_ref - i_on) ** 2 < (i_ref - i_off) ** 2 else 0
-
-
 def run_mpc(
     l_h: float,
     c_f: float,

@@ -20,7 +20,7 @@ import time
 
 import hydra
 import pandas as pd
-from omegaconf import DictConfig, ListConfig, OmegaConf
+from omegaconf import DictConfig, OmegaConf
 
 import boostnet
 from boostnet import dataset as D
@@ -49,10 +49,6 @@ from ._common import (
 from .search import features_list
 
 SPLIT_FILES = ["split/train.parquet", "split/val.parquet", "split/test.parquet"]
-
-
-def _plain(v):
-    return OmegaConf.to_container(v, resolve=True) if isinstance(v, (DictConfig, ListConfig)) else v
 
 
 def check_config(cfg: DictConfig) -> dict:

@@ -10,7 +10,6 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import numpy as np
 import pandas as pd
 
 from .. import io
@@ -39,11 +38,6 @@ class Network:
     @property
     def features(self) -> list[str]:
         return list(self.meta["features"])
-
-    def decide(self, X) -> np.ndarray:
-        from ..learning.network import decide
-
-        return decide(self.arrays, X)
 
 
 @dataclass

@@ -375,8 +375,8 @@ def c_better_than_pi(cx: Context, pis: list[str]) -> Claim:
     for p in pis:
         vals = [cx.ev.sum_over_segments(p, s, "iae_vs") for s in scs if cx.ev.has(p, s)]
         if vals:
-            parts.append(f"{p} {f(max(vals), 2)}")
-    ann = max(cx.ev.sum_over_segments(ANN, s, "iae_vs") for s in scs)
+            parts.append(f"{p} {f(float(np.max(vals)), 2)}")  # np.max: a NaN (diverged) shows, in any order
+    ann = float(np.max([cx.ev.sum_over_segments(ANN, s, "iae_vs") for s in scs]))
     meas = f"worst IAE: {ANN} {f(ann, 2)} V·s; " + ", ".join(parts) + " V·s"
     ok = not worse
     return Claim("better_than_pi", claim, src, paper, meas, crit, REPRODUCED if ok else NOT_REPRODUCED,
