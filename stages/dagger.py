@@ -47,6 +47,7 @@ from ._common import (
     verified_inputs,
 )
 from .search import features_list
+from .train import selected_hidden
 
 SPLIT_FILES = ["split/train.parquet", "split/val.parquet", "split/test.parquet"]
 
@@ -108,10 +109,8 @@ def _hidden(cfg, c) -> tuple[int, str, list]:
     if c["hidden"] is not None:
         return c["hidden"], "dagger.hidden", []
     path = verified_inputs(cfg, "search", ["search/selected.json"])[0]
-    h = io.read_json(path, "search").get("hidden")
-    if not S.is_int(h) or h < 1:
-        raise MissingArtifactError(path, "search", f"invalid ('hidden' = {h!r})")
-    return int(h), "search/selected.json", [path]
+    h, source = selected_hidden(cfg)
+    return h, source, [path]
 
 
 def _check_made_with_general(cfg, expert_cfg) -> None:

@@ -15,7 +15,7 @@ import pandas as pd
 from .. import io
 from ..errors import MissingArtifactError
 
-SAMPLES = {"t_s": "float", "vref_v": "float", "vc_v": "float", "il_a": "float", "s_opt": "int"}
+SAMPLES = io.SAMPLE_COLUMNS  # the columns every sample table carries
 RESULTS = {"model": "str", "hidden": "int", "seed": "int", "val_accuracy": "float",
            "train_accuracy": "float", "fit_time_s": "float"}
 HISTORY = {"epoch": "int", "mse": "float", "gamma": "float"}
