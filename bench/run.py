@@ -259,6 +259,7 @@ def main(argv: list[str] | None = None) -> int:
                 t.setdefault("commit", doc["commit"])
     t0 = time.perf_counter()
     start_load = load()
+    start_commit = git_commit()  # before anything runs (the tree may change while it measures)
     failed = []
     for name in names:
         print(f"[bench] {name} (load {load()})", flush=True)
@@ -284,7 +285,7 @@ def main(argv: list[str] | None = None) -> int:
             "load_start": start_load,
             "load_end": load(),
             "environment": environment(),
-            "commit": git_commit(),
+            "commit": start_commit,
             "out_dir": str(out_dir),
         }
     )
