@@ -34,7 +34,7 @@ BENCH_ARGS ?=
 # stages/_validate.py (whole-config checks every stage runs first: they can refuse a config, never
 # change an artifact) and the install (order-only, below).
 STAGES := simulate split search train evaluate export report plots
-SRC_core := boostnet/__init__.py boostnet/errors.py boostnet/io.py boostnet/plant.py \
+SRC_core := boostnet/__init__.py boostnet/errors.py boostnet/artifact_io.py boostnet/plant.py \
             stages/__init__.py stages/_common.py
 SRC_ctrl := boostnet/controllers/__init__.py boostnet/controllers/base.py \
             boostnet/controllers/fixed.py boostnet/controllers/mpc.py

@@ -19,7 +19,7 @@ stages:
       - boostnet/controllers/mpc.py
       - boostnet/dataset.py
       - boostnet/errors.py
-      - boostnet/io.py
+      - boostnet/artifact_io.py
       - boostnet/plant.py
       - boostnet/scenario.py
       - boostnet/simulation.py
@@ -35,7 +35,7 @@ stages:
       - data/simulate
       - boostnet/__init__.py
       - boostnet/errors.py
-      - boostnet/io.py
+      - boostnet/artifact_io.py
       - boostnet/learning/__init__.py
       - boostnet/learning/scaling.py
       - boostnet/learning/split.py
@@ -53,7 +53,7 @@ stages:
       - data/split
       - boostnet/__init__.py
       - boostnet/errors.py
-      - boostnet/io.py
+      - boostnet/artifact_io.py
       - boostnet/learning/__init__.py
       - boostnet/learning/mlp.py
       - boostnet/learning/network.py
@@ -74,7 +74,7 @@ stages:
       - data/search
       - boostnet/__init__.py
       - boostnet/errors.py
-      - boostnet/io.py
+      - boostnet/artifact_io.py
       - boostnet/learning/__init__.py
       - boostnet/learning/mlp.py
       - boostnet/learning/network.py
@@ -102,7 +102,7 @@ stages:
       - boostnet/controllers/mpc.py
       - boostnet/controllers/pi.py
       - boostnet/errors.py
-      - boostnet/io.py
+      - boostnet/artifact_io.py
       - boostnet/learning/__init__.py
       - boostnet/learning/network.py
       - boostnet/learning/scaling.py
@@ -131,7 +131,7 @@ stages:
       - boostnet/controllers/mpc.py
       - boostnet/errors.py
       - boostnet/export
-      - boostnet/io.py
+      - boostnet/artifact_io.py
       - boostnet/learning/__init__.py
       - boostnet/learning/network.py
       - boostnet/learning/scaling.py
@@ -162,7 +162,7 @@ stages:
       - boostnet/controllers/mpc.py
       - boostnet/dataset.py
       - boostnet/errors.py
-      - boostnet/io.py
+      - boostnet/artifact_io.py
       - boostnet/learning/__init__.py
       - boostnet/learning/dagger.py
       - boostnet/learning/mlp.py
@@ -194,7 +194,7 @@ stages:
       - data/evaluate
       - boostnet/__init__.py
       - boostnet/errors.py
-      - boostnet/io.py
+      - boostnet/artifact_io.py
       - boostnet/plant.py
       - boostnet/sweep.py
       - stages/__init__.py

@@ -623,7 +623,7 @@ def _figure(path, horizons, impls, ann, h0, batch) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from boostnet import io
+    from boostnet import artifact_io
 
     fig, (ax, bx) = plt.subplots(1, 2, figsize=(11, 6.0))
     colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
@@ -651,7 +651,7 @@ def _figure(path, horizons, impls, ann, h0, batch) -> None:
     buf = _io.BytesIO()
     fig.savefig(buf, format="png", dpi=120)
     plt.close(fig)
-    io.write_bytes(buf.getvalue(), path)
+    artifact_io.write_bytes(buf.getvalue(), path)
 
 
 if __name__ == "__main__":

@@ -36,7 +36,7 @@ sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."
 import numpy as np
 
 import boostnet
-from boostnet import io
+from boostnet import artifact_io
 from boostnet.export import c_export, deploy, synthetic
 from boostnet.export.ctypes_controller import CompiledANN
 from boostnet.learning.network import decide, load_network
@@ -120,7 +120,7 @@ def networks(data_dir: Path, hidden: int) -> dict[str, tuple[dict, list[str], st
 def inputs(data_dir: Path, features: list[str], n_max: int) -> tuple[np.ndarray, str]:
     p = data_dir / "split" / "test.parquet"
     if p.is_file():
-        df = io.read_parquet(p, "split")
+        df = artifact_io.read_parquet(p, "split")
         if all(f in df.columns for f in features):
             return df[features].to_numpy(dtype=np.float64)[:n_max], "split/test.parquet"
     return synthetic.uniform_samples(n_max, seed=0)[features].to_numpy(), "synthetic.uniform_samples"
@@ -243,7 +243,7 @@ def main() -> None:
         print(f"{name} (3-{r['hidden']}-1): C {c64:.1f} ns/decision, ctypes "
               f"{ct:.0f} ns, onnxruntime batch 1 {o1:.0f} ns, "
               f"numpy 1 row {r['numpy_float64']['per_call_ns_median']:.0f} ns (budget {BUDGET_NS:.0f} ns)")
-    io.write_json(report, args.out)
+    artifact_io.write_json(report, args.out)
     print(f"-> {args.out}")
 
 

@@ -27,7 +27,7 @@ import time
 import traceback
 from pathlib import Path
 
-from boostnet import io
+from boostnet import artifact_io
 
 from . import check_table, fmt, load
 
@@ -237,7 +237,7 @@ def main(argv: list[str] | None = None) -> int:
         except (OSError, json.JSONDecodeError) as exc:
             print(f"error: --render needs a readable {out_dir / 'bench.json'} ({exc}); run make bench first")
             return 2
-        io.write_text(markdown(doc, out_dir), out_dir / "bench.md")
+        artifact_io.write_text(markdown(doc, out_dir), out_dir / "bench.md")
         print(f"[bench] rewrote {out_dir / 'bench.md'} from {out_dir / 'bench.json'}")
         return 0
     if args.pipeline_repeats < 1:
@@ -292,8 +292,8 @@ def main(argv: list[str] | None = None) -> int:
     dec = doc["sections"].get("decision", {})
     if "summary" in dec:
         doc["decision_cost"] = dec["summary"]  # read by the report stage (claim: ANN cheaper than MPC)
-    io.write_json(doc, json_path)
-    io.write_text(markdown(doc), out_dir / "bench.md")
+    artifact_io.write_json(doc, json_path)
+    artifact_io.write_text(markdown(doc), out_dir / "bench.md")
     print(f"[bench] wrote {json_path} and {out_dir / 'bench.md'}" + (f"; failed: {failed}" if failed else ""))
     return 1 if failed else 0
 

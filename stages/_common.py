@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 from omegaconf import DictConfig, OmegaConf
 
-from boostnet import io
+from boostnet import artifact_io
 from boostnet.errors import ConfigError, MissingArtifactError, SimulationError
 from boostnet.plant import validate_params
 
@@ -86,9 +86,9 @@ def lineage(cfg: DictConfig, inputs: list[Path], outputs: list[Path]) -> dict:
         return Path(p).resolve().relative_to(root.resolve()).as_posix()
 
     return {
-        "config_sha256": io.config_hash(experiment_config(cfg)),
-        "inputs": {rel(p): io.file_sha256(p) for p in inputs},
-        "outputs": {rel(p): io.file_sha256(p) for p in outputs},
+        "config_sha256": artifact_io.config_hash(experiment_config(cfg)),
+        "inputs": {rel(p): artifact_io.file_sha256(p) for p in inputs},
+        "outputs": {rel(p): artifact_io.file_sha256(p) for p in outputs},
     }
 
 
@@ -106,16 +106,16 @@ def verified_inputs(cfg: DictConfig, producer: str, files: list[str]) -> list[Pa
             raise MissingArtifactError(p, producer)
     if not meta_path.is_file():
         return paths  # nothing recorded (artifacts from elsewhere): nothing to contradict
-    meta = io.read_json(meta_path, producer)
+    meta = artifact_io.read_json(meta_path, producer)
     recorded = meta.get("outputs", {})
     for f, p in zip(files, paths):
-        if f in recorded and recorded[f] != io.file_sha256(p):
+        if f in recorded and recorded[f] != artifact_io.file_sha256(p):
             raise MissingArtifactError(p, producer, f"modified since the '{producer}' stage wrote it")
     for f, sha in meta.get("inputs", {}).items():
         up = root / f
         # An upstream file that is gone cannot be checked (e.g. a copied stage folder); one
         # that is there but differs means the producer must re-run.
-        if up.is_file() and io.file_sha256(up) != sha:
+        if up.is_file() and artifact_io.file_sha256(up) != sha:
             raise MissingArtifactError(
                 root / producer, producer, f"stale ({f} changed after '{producer}' ran)")
     return paths

@@ -91,7 +91,7 @@ def parse_args(argv: list[str]) -> dict:
 
 
 def run(args: dict) -> dict:
-    from boostnet import io, sweep
+    from boostnet import artifact_io, sweep
 
     if args["data_dir"] is not None:
         out = Path(args["out"] or "reports/plots")
@@ -101,11 +101,11 @@ def run(args: dict) -> dict:
     sweep_dir = Path(args["sweep_dir"])
     out = Path(args["out"]) if args["out"] else sweep_dir / "collect"
     table, info = sweep.collect(sweep_dir)
-    io.write_parquet(table, out / "sweep.parquet")
-    io.write_text(table.to_csv(index=False), out / "sweep.csv")
+    artifact_io.write_parquet(table, out / "sweep.parquet")
+    artifact_io.write_text(table.to_csv(index=False), out / "sweep.csv")
     sweep.plot_sweep(table, info, out / "sweep.png", dpi=args["dpi"])
-    io.write_text(sweep.summary_markdown(table, info, "sweep.png"), out / "summary.md")
-    io.write_json(info, out / "info.json")
+    artifact_io.write_text(sweep.summary_markdown(table, info, "sweep.png"), out / "summary.md")
+    artifact_io.write_json(info, out / "info.json")
     swept = ", ".join(f"{k} x{len(v)}" for k, v in info["swept"].items()) or "nothing swept"
     bad = f", {len(info['empty'])} without metrics" if info["empty"] else ""
     print(f"collect: {len(info['jobs'])} jobs ({swept}{bad}), {len(table)} rows -> {out}")

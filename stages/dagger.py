@@ -24,7 +24,7 @@ from omegaconf import DictConfig, OmegaConf
 
 import boostnet
 from boostnet import dataset as D
-from boostnet import io
+from boostnet import artifact_io
 from boostnet.controllers import make_expert
 from boostnet.controllers.ann import FEATURES
 from boostnet.errors import ConfigError, MissingArtifactError
@@ -116,7 +116,7 @@ def _hidden(cfg, c) -> tuple[int, str, list]:
 def _check_made_with_general(cfg, expert_cfg) -> None:
     """The simulate stage's data must come from this dataset and expert configuration."""
     meta_path = data_dir(cfg) / "simulate" / "meta.json"
-    meta = io.read_json(meta_path, "simulate")
+    meta = artifact_io.read_json(meta_path, "simulate")
     made = meta.get("config") or {}
     if (made.get("dataset") or {}).get("name") != "general":
         raise MissingArtifactError(meta_path, "simulate", "not made with dataset=general")
@@ -128,7 +128,7 @@ def _load_base(cfg, features_all: list[str]) -> dict:
     paths = verified_inputs(cfg, "split", SPLIT_FILES)
     out = {}
     for part, p in zip(("train", "val", "test"), paths):
-        df = io.read_parquet(p, "split", io.SAMPLE_COLUMNS)
+        df = artifact_io.read_parquet(p, "split", artifact_io.SAMPLE_COLUMNS)
         missing = [f for f in features_all if f not in df.columns]
         if missing:
             raise ConfigError("features", missing[0], f"columns of {p.name}: {list(df.columns)}")
@@ -144,12 +144,12 @@ def _baseline(c) -> tuple[dict | None, dict]:
     if not (d / network.WEIGHTS_FILE).is_file():
         return None, {"skipped": f"{c['baseline_network']} has no network (run the default pipeline: make train)"}
     arrays, meta = network.load_network(d, stage="train")
-    info = {"path": str(c["baseline_network"]), "weights_sha256": io.file_sha256(d / network.WEIGHTS_FILE),
+    info = {"path": str(c["baseline_network"]), "weights_sha256": artifact_io.file_sha256(d / network.WEIGHTS_FILE),
             "features": meta["features"], "hidden": meta["hidden"]}
     made = meta.get("config") or {}
     metrics_path = d / "metrics.json"
     if metrics_path.is_file():
-        info["test_accuracy"] = io.read_json(metrics_path, "train").get("test_accuracy")
+        info["test_accuracy"] = artifact_io.read_json(metrics_path, "train").get("test_accuracy")
     return {"arrays": arrays, "features": list(meta["features"]), "expert": made.get("expert")}, info
 
 
@@ -223,7 +223,7 @@ def run(cfg: DictConfig) -> dict:
     outputs = []
 
     def put(df, name):
-        outputs.append(io.write_parquet(df, out / name))
+        outputs.append(artifact_io.write_parquet(df, out / name))
 
     put(rounds, "rounds.parquet")
     put(segs, "eval_segments.parquet")
@@ -252,7 +252,7 @@ def run(cfg: DictConfig) -> dict:
                        "n_params": fit["n_params"], "epochs": fit["epochs"], "stop_reason": fit["stop_reason"]}
             for d in dirs:
                 network.save_network(d, arrays, meta)
-                io.write_json(metrics, d / "metrics.json")
+                artifact_io.write_json(metrics, d / "metrics.json")
                 outputs += [d / network.WEIGHTS_FILE, d / network.MODEL_FILE, d / "metrics.json"]
     meta = {
         "stage": "dagger", "boostnet_version": boostnet.__version__, "seed": c["seed"],
@@ -265,8 +265,8 @@ def run(cfg: DictConfig) -> dict:
         "ablation_sets": ["+".join(f) for f in c["ablation"]], "ablation_skipped": c["ablation_skipped"],
     }
     meta.update(lineage(cfg, inputs=split_paths + hidden_inputs, outputs=outputs))
-    io.write_json(meta, out / "meta.json")  # last: it vouches for the files above
-    io.write_json({"dagger_s": t_dagger, "ablation_s": t_ablation, "heldout_s": t_heldout,
+    artifact_io.write_json(meta, out / "meta.json")  # last: it vouches for the files above
+    artifact_io.write_json({"dagger_s": t_dagger, "ablation_s": t_ablation, "heldout_s": t_heldout,
                    "per_replicate": [r.timing for r in results]}, out / "timing.json")
     fin = rounds[rounds["round"] == last].groupby("method")[["mpc_agreement", "cl_match_share"]].mean()
     print(f"dagger: {c['replicates']} x {c['rounds']} rounds (hidden {hidden}) in {t_dagger:.1f} s; final agreement "

@@ -14,7 +14,7 @@ import pandas as pd
 from omegaconf import DictConfig, OmegaConf
 
 import boostnet
-from boostnet import io
+from boostnet import artifact_io
 from boostnet.controllers import FixedDuty, make_expert
 from boostnet.errors import ConfigError
 from boostnet.metrics import run_metrics
@@ -125,16 +125,16 @@ def run(cfg: DictConfig) -> dict:
             "vc_final_v": float(np.mean(v[-200:])), "vin_v": sc.vin_v.value[0], "vref_v": sc.vref_v.value[0],
             "boosted": bool(np.mean(v[-200:]) > sc.vin_v.value[0] + 1.0),
         }
-    io.write_parquet(traces_df, out / "traces.parquet")
-    io.write_parquet(metrics_df, out / "metrics.parquet")
+    artifact_io.write_parquet(traces_df, out / "traces.parquet")
+    artifact_io.write_parquet(metrics_df, out / "metrics.parquet")
     if literal is not None:
-        io.write_json(literal, out / "paper_literal.json")
+        artifact_io.write_json(literal, out / "paper_literal.json")
     meta = {"stage": "evaluate", "boostnet_version": boostnet.__version__, "seed": seed,
             "config": experiment_config(cfg), "diverged": summary,
             "scenarios": {s.name: s.to_dict() for s in scenarios}}
     written = [out / "traces.parquet", out / "metrics.parquet"] + ([out / "paper_literal.json"] if literal else [])
     meta.update(lineage(cfg, inputs=inputs, outputs=written))
-    io.write_json(meta, out / "meta.json")
+    artifact_io.write_json(meta, out / "meta.json")
     n_div = sum(v for d in summary.values() for v in d.values())
     print(f"evaluate: {len(controllers)} controllers x {len(scenarios)} scenarios ({n_div} diverged) -> {out}")
     return meta

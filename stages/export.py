@@ -22,7 +22,7 @@ import numpy as np
 from omegaconf import DictConfig, OmegaConf
 
 import boostnet
-from boostnet import io
+from boostnet import artifact_io
 from boostnet.errors import ConfigError, MissingArtifactError
 from boostnet.export import require
 from boostnet.scenario import load_scenario
@@ -65,7 +65,7 @@ def run(cfg: DictConfig) -> dict:
     verified_inputs(cfg, "split", ["split/test.parquet"])
     nets = {m: load_network(base / "train" / m, stage="train") for m in models}
     test_path = base / "split" / "test.parquet"
-    test = io.read_parquet(test_path, "split", io.SAMPLE_COLUMNS)
+    test = artifact_io.read_parquet(test_path, "split", artifact_io.SAMPLE_COLUMNS)
     for m, (_, meta) in nets.items():
         for f in meta["features"]:
             if f not in test.columns:

@@ -17,7 +17,7 @@ import hydra
 from omegaconf import DictConfig, ListConfig
 
 import boostnet
-from boostnet import io
+from boostnet import artifact_io
 from boostnet.errors import ConfigError
 from boostnet.learning import search as S
 
@@ -69,12 +69,12 @@ def run(cfg: DictConfig) -> dict:
         "rows": {p: len(y) for p, (_, y) in data.items()},
     })
     out = data_dir(cfg) / "search"
-    io.write_parquet(results, out / "results.parquet")
-    io.write_json(sel, out / "selected.json")
+    artifact_io.write_parquet(results, out / "results.parquet")
+    artifact_io.write_json(sel, out / "selected.json")
     # results.parquet carries measured fit times, so only selected.json is vouched for by hash.
-    io.write_json({"stage": "search", **lineage(cfg, inputs=inputs, outputs=[out / "selected.json"])},
+    artifact_io.write_json({"stage": "search", **lineage(cfg, inputs=inputs, outputs=[out / "selected.json"])},
                   out / "meta.json")
-    io.write_json({"wall_time_s": wall, "fits": len(tasks), "n_jobs": c["n_jobs"],
+    artifact_io.write_json({"wall_time_s": wall, "fits": len(tasks), "n_jobs": c["n_jobs"],
                    "fit_time_s_total": float(results["fit_time_s"].sum())}, out / "timing.json")
     print(f"search: {len(tasks)} fits in {wall:.1f} s; selected hidden={sel['hidden']} ({c['rule']} on "
           f"{c['select_by']}, best {sel['best_hidden']}, paper {S.PAPER_HIDDEN}) -> {out}")

@@ -21,7 +21,7 @@ from omegaconf import DictConfig, OmegaConf
 
 import boostnet
 from boostnet import dataset as D
-from boostnet import io
+from boostnet import artifact_io
 from boostnet.controllers import make_expert
 from boostnet.errors import ConfigError, check_number
 from boostnet.scenario import load_scenario
@@ -74,10 +74,10 @@ def run(cfg: DictConfig) -> dict:
                   "load_ohm": "ohm", "vin_v": "V"},
     }
     out = data_dir(cfg) / "simulate"
-    io.write_parquet(df, out / "samples.parquet")
+    artifact_io.write_parquet(df, out / "samples.parquet")
     meta.update(lineage(cfg, inputs=[], outputs=[out / "samples.parquet"]))
-    io.write_json(meta, out / "meta.json")  # last: it vouches for the files above
-    io.write_json({"wall_time_s": wall, "periods": int(res.n_steps[0])}, out / "timing.json")
+    artifact_io.write_json(meta, out / "meta.json")  # last: it vouches for the files above
+    artifact_io.write_json({"wall_time_s": wall, "periods": int(res.n_steps[0])}, out / "timing.json")
     print(f"simulate: {len(df)} samples ({meta['rows_per_class']['1']} switch-ON) -> {out} in {wall:.2f} s")
     return meta
 
@@ -129,10 +129,10 @@ def run_general(cfg: DictConfig) -> dict:
                   "episode": "index into 'episodes'"},
     }
     out = data_dir(cfg) / "simulate"
-    io.write_parquet(df, out / "samples.parquet")
+    artifact_io.write_parquet(df, out / "samples.parquet")
     meta.update(lineage(cfg, inputs=[], outputs=[out / "samples.parquet"]))
-    io.write_json(meta, out / "meta.json")  # last: it vouches for the files above
-    io.write_json({"wall_time_s": wall, "periods": int(res.n_steps.max()), "episodes": len(episodes)},
+    artifact_io.write_json(meta, out / "meta.json")  # last: it vouches for the files above
+    artifact_io.write_json({"wall_time_s": wall, "periods": int(res.n_steps.max()), "episodes": len(episodes)},
                   out / "timing.json")
     print(f"simulate: {len(df)} samples ({meta['rows_per_class']['1']} switch-ON) from {len(episodes)} episodes "
           f"-> {out} in {wall:.2f} s")

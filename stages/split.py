@@ -10,7 +10,7 @@ import hydra
 from omegaconf import DictConfig
 
 import boostnet
-from boostnet import io
+from boostnet import artifact_io
 from boostnet.errors import ConfigError
 from boostnet.learning.split import PARTS, check_fractions, split_indices
 
@@ -24,7 +24,7 @@ def run(cfg: DictConfig) -> dict:
     if not isinstance(stratify, bool):
         raise ConfigError("split.stratify", stratify, "true or false")
     (src,) = verified_inputs(cfg, "simulate", ["simulate/samples.parquet"])
-    df = io.read_parquet(src, "simulate", io.SAMPLE_COLUMNS)
+    df = artifact_io.read_parquet(src, "simulate", artifact_io.SAMPLE_COLUMNS)
     idx = split_indices(len(df), fractions, seed, df["s_opt"].to_numpy() if stratify else None)
     parts = {p: df.iloc[i].reset_index(drop=True) for p, i in idx.items()}
     meta = {
@@ -34,16 +34,16 @@ def run(cfg: DictConfig) -> dict:
         "config": experiment_config(cfg),
         "fractions": fractions,
         "stratify": stratify,
-        "source_sha256": io.file_sha256(src),
+        "source_sha256": artifact_io.file_sha256(src),
         "rows": {p: len(d) for p, d in parts.items()},
         "switch_on_share": {p: float(d["s_opt"].mean()) for p, d in parts.items()},
         "order": "each part keeps the samples' row (time) order",
     }
     out = data_dir(cfg) / "split"
     for p, d in parts.items():
-        io.write_parquet(d, out / f"{p}.parquet")
+        artifact_io.write_parquet(d, out / f"{p}.parquet")
     meta.update(lineage(cfg, inputs=[src], outputs=[out / f"{p}.parquet" for p in parts]))
-    io.write_json(meta, out / "meta.json")  # last: it vouches for the files above
+    artifact_io.write_json(meta, out / "meta.json")  # last: it vouches for the files above
     print("split: " + ", ".join(f"{p} {n}" for p, n in meta["rows"].items()) + f" rows -> {out}")
     return meta
 

@@ -15,7 +15,7 @@ import pandas as pd
 from omegaconf import DictConfig
 
 import boostnet
-from boostnet import io
+from boostnet import artifact_io
 from boostnet.errors import MissingArtifactError
 from boostnet.learning import network
 from boostnet.learning import search as S
@@ -43,7 +43,7 @@ def check_config(cfg: DictConfig) -> dict:
 
 def selected_hidden(cfg: DictConfig) -> tuple[int, str]:
     path = data_dir(cfg) / "search" / "selected.json"
-    sel = io.read_json(path, "search")
+    sel = artifact_io.read_json(path, "search")
     h = sel.get("hidden")
     if not S.is_int(h) or h < 1:
         raise MissingArtifactError(path, "search", f"invalid ('hidden' = {h!r})")
@@ -94,14 +94,14 @@ def run(cfg: DictConfig) -> dict:
     for m, arrays, meta, metrics, history in outputs:  # write only after every fit succeeded
         d = out / m
         network.save_network(d, arrays, meta)
-        io.write_json(metrics, d / "metrics.json")
+        artifact_io.write_json(metrics, d / "metrics.json")
         if history is not None:
-            io.write_parquet(pd.DataFrame(history), d / "history.parquet")
-    io.write_json({"wall_time_s": wall, "fits": len(tasks), "n_jobs": c["n_jobs"]}, out / "timing.json")
+            artifact_io.write_parquet(pd.DataFrame(history), d / "history.parquet")
+    artifact_io.write_json({"wall_time_s": wall, "fits": len(tasks), "n_jobs": c["n_jobs"]}, out / "timing.json")
     # metrics.json carries measured fit times, so the networks themselves are what is hashed.
     vouched = [out / m / f for m in c["models"] for f in ("weights.npz", "model.json")]
     vouched += [out / m / "history.parquet" for m in c["models"] if (out / m / "history.parquet").is_file()]
-    io.write_json({"stage": "train", **lineage(cfg, inputs=inputs, outputs=vouched)}, out / "meta.json")
+    artifact_io.write_json({"stage": "train", **lineage(cfg, inputs=inputs, outputs=vouched)}, out / "meta.json")
     print(f"train: hidden={hidden} ({source}) in {wall:.1f} s; " + ", ".join(
         f"{m} test {s['test_accuracy']:.4f}" for m, s in summary.items()) + f" -> {out}")
     return summary

@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from boostnet import io
+from boostnet import artifact_io
 from boostnet.controllers.ann import ANNController
 from boostnet.export import c_export, deploy, reference, synthetic
 from boostnet.export.ctypes_controller import CompiledANN, CtypesANNController
@@ -248,7 +248,7 @@ def _inputs(root: Path, net):
     save_network(root / "train" / "br", net, {"model": "br", "features": FEATS})
     mlp = dict(net, y_gain=np.array(4.0), y_offset=np.array(-2.0), threshold=np.array(0.0))  # a logit net
     save_network(root / "train" / "mlp", mlp, {"model": "mlp", "features": FEATS})
-    io.write_parquet(synthetic.uniform_samples(1500, seed=5), root / "split" / "test.parquet")
+    artifact_io.write_parquet(synthetic.uniform_samples(1500, seed=5), root / "split" / "test.parquet")
 
 
 def test_stage_writes_verified_deterministic_exports(tmp_path, net):
@@ -278,12 +278,12 @@ def test_stage_writes_verified_deterministic_exports(tmp_path, net):
             assert ver["checks"]["c_float64"]["n_disagree"] == 0
             assert ver["checks"]["c_float64"]["per_call_equals_batch"] is True
             assert ver["closed_loop"]["short_step"]["decisions_equal"] is True
-        assert ver["files"]["controller.onnx"] == io.file_sha256(tmp_path / "d0" / "export" / m / "controller.onnx")
+        assert ver["files"]["controller.onnx"] == artifact_io.file_sha256(tmp_path / "d0" / "export" / m / "controller.onnx")
 
 
 def test_stage_missing_network_names_train_and_writes_nothing(tmp_path):
     out = tmp_path / "data"
-    io.write_parquet(synthetic.uniform_samples(10), out / "split" / "test.parquet")
+    artifact_io.write_parquet(synthetic.uniform_samples(10), out / "split" / "test.parquet")
     before = files_under(out)
     r = run_stage("export", f"paths.data_dir={out}", cwd=tmp_path)
     assert r.returncode == 2, r.stderr

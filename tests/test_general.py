@@ -9,7 +9,7 @@ import pandas as pd
 import pytest
 
 from boostnet import dataset as D
-from boostnet import io
+from boostnet import artifact_io
 from boostnet.controllers import make_expert
 from boostnet.controllers.ann import ANNController
 from boostnet.errors import ConfigError
@@ -157,7 +157,7 @@ def test_dataset_paper_leaves_simulate_output_byte_identical(tmp_path):
     cfg = make_cfg(*ov, *([] if "dataset" in base else ["+dataset=paper"]))
     assert cfg.dataset.name == "paper"
     stage.run(cfg)
-    io.write_parquet(_old_samples(cfg), tmp_path / "old.parquet")
+    artifact_io.write_parquet(_old_samples(cfg), tmp_path / "old.parquet")
     new = (tmp_path / "new" / "simulate" / "samples.parquet").read_bytes()
     assert new == (tmp_path / "old.parquet").read_bytes()
     # without the dataset group (conf/config.yaml before issue 9) the bytes are the same too

@@ -11,7 +11,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from boostnet import io
+from boostnet import artifact_io
 from boostnet.errors import MissingArtifactError
 from boostnet.learning.network import save_network
 from boostnet.metrics import run_metrics
@@ -83,8 +83,8 @@ def _trace(controller, sc, T=1e-3):
 def write_fixtures(d, test_accuracy=0.98, hidden=5):
     rng = np.random.default_rng(0)
     s = _samples()
-    io.write_parquet(s, d / "simulate" / "samples.parquet")
-    io.write_json({"stage": "simulate", "rows": len(s), "seed": 0, "boostnet_version": "0.1.0",
+    artifact_io.write_parquet(s, d / "simulate" / "samples.parquet")
+    artifact_io.write_json({"stage": "simulate", "rows": len(s), "seed": 0, "boostnet_version": "0.1.0",
                    "rows_per_class": {"0": int((s.s_opt == 0).sum()), "1": int(s.s_opt.sum())},
                    "config": {"expert": EXPERT, "plant": PLANT, "scale": {"name": "ci"}, "seed": 0},
                    "scenario": {"name": "train", "duration_s": 0.1, "load_ohm": [[0.0, 20.0], [0.05, 10.0]],
@@ -92,7 +92,7 @@ def write_fixtures(d, test_accuracy=0.98, hidden=5):
     perm = rng.permutation(len(s))
     a, b = int(0.6 * len(s)), int(0.8 * len(s))
     for name, idx in (("train", perm[:a]), ("val", perm[a:b]), ("test", perm[b:])):
-        io.write_parquet(s.iloc[np.sort(idx)].reset_index(drop=True), d / "split" / f"{name}.parquet")
+        artifact_io.write_parquet(s.iloc[np.sort(idx)].reset_index(drop=True), d / "split" / f"{name}.parquet")
     n_test = len(s) - b
 
     rows = []
@@ -105,8 +105,8 @@ def write_fixtures(d, test_accuracy=0.98, hidden=5):
                     row.update(gamma=3.0 * h, n_params=5 * h + 1, epochs=50)
                 rows.append(row)
     res = pd.DataFrame(rows)
-    io.write_parquet(res, d / "search" / "results.parquet")
-    io.write_json({"hidden": hidden, "rule": "one_se", "select_by": "br", "best_hidden": 8, "paper_hidden": 15},
+    artifact_io.write_parquet(res, d / "search" / "results.parquet")
+    artifact_io.write_json({"hidden": hidden, "rule": "one_se", "select_by": "br", "best_hidden": 8, "paper_hidden": 15},
                   d / "search" / "selected.json")
 
     x_min = s[FEATURES].min().to_numpy().copy()
@@ -119,11 +119,11 @@ def write_fixtures(d, test_accuracy=0.98, hidden=5):
         if m == "br":
             met.update(gamma=17.3, n_params=5 * hidden + 1, epochs=50, stop_reason="epochs")
             e = np.arange(51)
-            io.write_parquet(pd.DataFrame({"epoch": e, "mse": 0.2 * np.exp(-e / 10) + 0.02, "ssx": 5 + 0.1 * e,
+            artifact_io.write_parquet(pd.DataFrame({"epoch": e, "mse": 0.2 * np.exp(-e / 10) + 0.02, "ssx": 5 + 0.1 * e,
                                            "gamma": 17.3 * (1 - np.exp(-e / 8)), "alpha": np.full(51, 0.01),
                                            "beta": np.full(51, 50.0), "mu": np.full(51, 0.005),
                                            "gradient": np.exp(-e / 5)}), d / "train" / "br" / "history.parquet")
-        io.write_json(met, d / "train" / m / "metrics.json")
+        artifact_io.write_json(met, d / "train" / m / "metrics.json")
         save_network(d / "train" / m, _network(m, hidden, rng, x_min, x_max),
                      {"model": m, "features": FEATURES, "hidden": hidden})
 
@@ -139,12 +139,12 @@ def write_fixtures(d, test_accuracy=0.98, hidden=5):
             rows.append({"segment": 0, "metric": "failed_to_boost", "value": 0.0})
             metrics.append(pd.DataFrame(rows).assign(controller=c, scenario=sc.name))
             div[c][sc.name] = False
-    io.write_parquet(pd.concat(traces, ignore_index=True), d / "evaluate" / "traces.parquet")
+    artifact_io.write_parquet(pd.concat(traces, ignore_index=True), d / "evaluate" / "traces.parquet")
     me = pd.concat(metrics, ignore_index=True)[["controller", "scenario", "segment", "metric", "value"]]
-    io.write_parquet(me, d / "evaluate" / "metrics.parquet")
-    io.write_json({"stage": "evaluate", "diverged": div, "scenarios": {sc.name: sc.to_dict() for sc in scs},
+    artifact_io.write_parquet(me, d / "evaluate" / "metrics.parquet")
+    artifact_io.write_json({"stage": "evaluate", "diverged": div, "scenarios": {sc.name: sc.to_dict() for sc in scs},
                    "config": {"evaluate": {"band": 0.02, "steady_window_s": 0.01}}}, d / "evaluate" / "meta.json")
-    io.write_json({"scenario": "paper_normal", "cost": "paper_literal", "horizon": 1, "switch_on_share": 0.0,
+    artifact_io.write_json({"scenario": "paper_normal", "cost": "paper_literal", "horizon": 1, "switch_on_share": 0.0,
                    "vc_max_v": 70.29, "vc_final_v": 69.74, "vin_v": 70.0, "vref_v": 95.0, "boosted": False},
                   d / "evaluate" / "paper_literal.json")
     return d
@@ -232,8 +232,8 @@ def test_verdicts_follow_the_numbers(arts, rendered, tmp_path):
     p = d / "train" / "br" / "metrics.json"
     m = json.loads(p.read_text())
     m["test_accuracy"] = 0.90
-    io.write_json(m, p)
-    io.write_json({"hidden": 15, "rule": "best", "select_by": "br", "best_hidden": 15, "paper_hidden": 15},
+    artifact_io.write_json(m, p)
+    artifact_io.write_json({"hidden": 15, "rule": "best", "select_by": "br", "best_hidden": 15, "paper_hidden": 15},
                   d / "search" / "selected.json")
     out = tmp_path / "reports"
     rep = stage.run(_cfg(d, out))
@@ -301,18 +301,18 @@ def test_missing_artifact_one_line_exit_2(arts, tmp_path, path, stage_name):
 def test_bench_section_and_computation_claim(arts, tmp_path):
     out = tmp_path / "reports"
     out.mkdir()
-    io.write_json({"decision_cost": {  # the schema of `make bench` (a subset)
+    artifact_io.write_json({"decision_cost": {  # the schema of `make bench` (a subset)
         "hidden": 15, "ann_flops": 282, "mpc_flops": {"1": 29, "2": 87}, "mpc_c_us": {"1": 0.012, "2": 0.023},
         "ann_by_hidden": {"5": {"c": 0.07}, "15": {"c": 0.215}}, "crossover_horizon_flops": 4,
         "crossover_horizon_time_by_impl": {"C -O2 scalar": 6},
         "mpc_over_ann_time_ratio_at_N1": {"C -O2 scalar": {"median": 0.055, "unit": "x"}}}}, out / "bench.json")
-    io.write_text("# Benchmarks\n\n## Decision cost\n\n| case | µs |\n|---|---:|\n| mpc | 4.0 |\n\nSee `bench/`.\n\n"
+    artifact_io.write_text("# Benchmarks\n\n## Decision cost\n\n| case | µs |\n|---|---:|\n| mpc | 4.0 |\n\nSee `bench/`.\n\n"
                   "![cost](figures/mpc_decision_cost.png)\n", out / "bench.md")
     from boostnet.report.figures import Figure, png
     tiny = Figure(figsize=(1, 1))
     tiny.add_subplot().plot([0, 1])
-    io.write_bytes(png(tiny, 20), out / "figures" / "mpc_decision_cost.png")   # referenced by bench.md
-    io.write_bytes(png(tiny, 21), out / "mpc_decision_cost_batch.png")         # not referenced: own figure
+    artifact_io.write_bytes(png(tiny, 20), out / "figures" / "mpc_decision_cost.png")   # referenced by bench.md
+    artifact_io.write_bytes(png(tiny, 21), out / "mpc_decision_cost_batch.png")         # not referenced: own figure
     rep = stage.run(_cfg(arts, out))
     c = _claim(rep, "computation")
     assert c.verdict == "not reproduced" and "ops 29 vs 282" in c.measured and "C 12 vs 215 ns" in c.measured

@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import io
+from .. import artifact_io
 from . import c_export, onnx_export
 from .ctypes_controller import CompiledANN, CtypesANNController
 from .reference import analyze, network_arrays, reference_score
@@ -54,8 +54,8 @@ def write_export(arrays: dict, features: list[str], out_dir, *, model: str | Non
     out_dir = Path(out_dir)
     hashes = {}
     for name, data in sorted(export_files(arrays, features, model=model, onnx=onnx).items()):
-        io.write_bytes(data, out_dir / name)
-        hashes[name] = io.file_sha256(out_dir / name)
+        artifact_io.write_bytes(data, out_dir / name)
+        hashes[name] = artifact_io.file_sha256(out_dir / name)
     return hashes
 
 
@@ -159,4 +159,4 @@ def closed_loop_check(reference, compiled: CtypesANNController, scenarios, model
 
 
 def write_verification(report: dict, out_dir) -> Path:
-    return io.write_json(report, Path(out_dir) / VERIFICATION_FILE)
+    return artifact_io.write_json(report, Path(out_dir) / VERIFICATION_FILE)

@@ -23,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from boostnet import io
+from boostnet import artifact_io
 from boostnet.errors import ConfigError, MissingArtifactError
 from boostnet.learning.scaling import mapminmax_gain
 
@@ -147,8 +147,8 @@ def save_network(directory, arrays: dict, metadata: dict) -> Path:
                  "output": OUTPUT_KINDS[model], "input_scaling": "mapminmax[-1,1]",
                  "array_keys": list(ARRAY_KEYS)})
     directory = Path(directory)
-    io.write_npz(a, directory / WEIGHTS_FILE)
-    io.write_json(meta, directory / MODEL_FILE)
+    artifact_io.write_npz(a, directory / WEIGHTS_FILE)
+    artifact_io.write_json(meta, directory / MODEL_FILE)
     return directory
 
 
@@ -156,8 +156,8 @@ def load_network(directory, stage: str = "train") -> tuple[dict[str, np.ndarray]
     """(arrays, metadata) from ``save_network``; anything missing or inconsistent is one clear line."""
     directory = Path(directory)
     meta_path = directory / MODEL_FILE
-    meta = io.read_json(meta_path, stage)
-    arrays = io.read_npz(directory / WEIGHTS_FILE, stage)
+    meta = artifact_io.read_json(meta_path, stage)
+    arrays = artifact_io.read_npz(directory / WEIGHTS_FILE, stage)
     if meta.get("format") != FORMAT_NAME:
         raise MissingArtifactError(meta_path, stage, f"not a {FORMAT_NAME} model (format={meta.get('format')!r})")
     if meta.get("format_version") != FORMAT_VERSION:

@@ -18,7 +18,7 @@ from joblib import Parallel, delayed
 from threadpoolctl import threadpool_limits
 from tqdm import tqdm
 
-from boostnet import io
+from boostnet import artifact_io
 from boostnet.errors import ConfigError
 from boostnet.learning import network
 from boostnet.learning.mlp import MLPNetwork
@@ -112,7 +112,7 @@ def load_split(split_dir: Path, features: list[str], parts=("train", "val")) -> 
     out = {}
     for part in parts:
         path = Path(split_dir) / f"{part}.parquet"
-        df = io.read_parquet(path, "split", io.SAMPLE_COLUMNS)
+        df = artifact_io.read_parquet(path, "split", artifact_io.SAMPLE_COLUMNS)
         missing = [f for f in features if f not in df.columns]
         if missing:
             raise ConfigError("features", features, f"columns of {path.name}: {list(df.columns)}")

@@ -12,7 +12,7 @@ import re
 from importlib import metadata
 from pathlib import Path
 
-from .. import io
+from .. import artifact_io
 from .artifacts import Artifacts, load_artifacts
 from .build import DEFAULTS, Report, build_report, options
 from .claims import ERRATA, PAPER, TOLERANCES
@@ -66,10 +66,10 @@ def environment(root, seed, scale, extra: dict | None = None) -> dict:
 
 def write_report(rep: Report, reports_dir) -> list[Path]:
     reports_dir = Path(reports_dir)
-    written = [io.write_bytes(data, reports_dir / "figures" / name) for name, data in sorted(rep.figures.items())]
-    written.append(io.write_text(rep.markdown, reports_dir / "report.md"))
-    written.append(io.write_text(rep.html, reports_dir / "report.html"))
-    written.append(io.write_json(rep.metrics, reports_dir / "metrics.json"))
+    written = [artifact_io.write_bytes(data, reports_dir / "figures" / name) for name, data in sorted(rep.figures.items())]
+    written.append(artifact_io.write_text(rep.markdown, reports_dir / "report.md"))
+    written.append(artifact_io.write_text(rep.html, reports_dir / "report.html"))
+    written.append(artifact_io.write_json(rep.metrics, reports_dir / "metrics.json"))
     return written
 
 

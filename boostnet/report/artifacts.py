@@ -1,4 +1,4 @@
-"""Loading the pipeline's artifacts for the report: every read goes through ``boostnet.io``.
+"""Loading the pipeline's artifacts for the report: every read goes through ``boostnet.artifact_io``.
 
 A missing or malformed artifact raises ``MissingArtifactError`` naming the stage that makes it.
 Optional inputs (``evaluate/paper_literal.json``, ``<reports_dir>/bench.json``, ``bench.md`` and
@@ -12,10 +12,10 @@ from pathlib import Path
 
 import pandas as pd
 
-from .. import io
+from .. import artifact_io
 from ..errors import MissingArtifactError
 
-SAMPLES = io.SAMPLE_COLUMNS  # the columns every sample table carries
+SAMPLES = artifact_io.SAMPLE_COLUMNS  # the columns every sample table carries
 RESULTS = {"model": "str", "hidden": "int", "seed": "int", "val_accuracy": "float",
            "train_accuracy": "float", "fit_time_s": "float"}
 HISTORY = {"epoch": "int", "mse": "float", "gamma": "float"}
@@ -69,34 +69,34 @@ def _require_keys(d: dict, keys, path: Path, stage: str) -> dict:
 
 
 def _read_optional_json(path: Path, stage: str):
-    return io.read_json(path, stage) if path.is_file() else None
+    return artifact_io.read_json(path, stage) if path.is_file() else None
 
 
 def load_artifacts(data_dir, reports_dir, models=("br", "mlp")) -> Artifacts:
     """Everything the report needs, read and schema-checked (errors name the producing stage)."""
     data_dir, reports_dir = Path(data_dir), Path(reports_dir)
     sim = data_dir / "simulate"
-    samples = io.read_parquet(sim / "samples.parquet", "simulate", SAMPLES)
-    simulate_meta = _require_keys(io.read_json(sim / "meta.json", "simulate"), ("rows", "rows_per_class"),
+    samples = artifact_io.read_parquet(sim / "samples.parquet", "simulate", SAMPLES)
+    simulate_meta = _require_keys(artifact_io.read_json(sim / "meta.json", "simulate"), ("rows", "rows_per_class"),
                                   sim / "meta.json", "simulate")
-    splits = {k: io.read_parquet(data_dir / "split" / f"{k}.parquet", "split", SAMPLES) for k in SPLITS}
+    splits = {k: artifact_io.read_parquet(data_dir / "split" / f"{k}.parquet", "split", SAMPLES) for k in SPLITS}
 
-    search = io.read_parquet(data_dir / "search" / "results.parquet", "search", RESULTS)
+    search = artifact_io.read_parquet(data_dir / "search" / "results.parquet", "search", RESULTS)
     sel_path = data_dir / "search" / "selected.json"
-    selected = _require_keys(io.read_json(sel_path, "search"), ("hidden",), sel_path, "search")
+    selected = _require_keys(artifact_io.read_json(sel_path, "search"), ("hidden",), sel_path, "search")
 
     train, history = {}, None
     for m in models:
         path = data_dir / "train" / m / "metrics.json"
         keys = TRAIN_KEYS + (BR_KEYS if m == "br" else ())
-        train[m] = _require_keys(io.read_json(path, "train"), keys, path, "train")
+        train[m] = _require_keys(artifact_io.read_json(path, "train"), keys, path, "train")
         if m == "br":
-            history = io.read_parquet(data_dir / "train" / "br" / "history.parquet", "train", HISTORY)
+            history = artifact_io.read_parquet(data_dir / "train" / "br" / "history.parquet", "train", HISTORY)
 
     ev = data_dir / "evaluate"
-    traces = io.read_parquet(ev / "traces.parquet", "evaluate", TRACES)
-    metrics = io.read_parquet(ev / "metrics.parquet", "evaluate", METRICS)
-    evaluate_meta = _require_keys(io.read_json(ev / "meta.json", "evaluate"), ("scenarios",),
+    traces = artifact_io.read_parquet(ev / "traces.parquet", "evaluate", TRACES)
+    metrics = artifact_io.read_parquet(ev / "metrics.parquet", "evaluate", METRICS)
+    evaluate_meta = _require_keys(artifact_io.read_json(ev / "meta.json", "evaluate"), ("scenarios",),
                                   ev / "meta.json", "evaluate")
     literal = _read_optional_json(ev / "paper_literal.json", "evaluate")
 

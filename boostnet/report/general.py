@@ -1,7 +1,7 @@
 """Report section: the generalising network (issue 9), from the ``dagger`` stage's artifacts.
 
 Shown only when ``<data_dir>/dagger/meta.json`` exists (``make general``). Reads everything through
-``boostnet.io``; computes nothing that the stage did not record, except the verdicts, which use
+``boostnet.artifact_io``; computes nothing that the stage did not record, except the verdicts, which use
 ``boostnet.learning.dagger.heldout_verdicts`` on ``dagger/heldout_metrics.parquet``.
 
 Blocks: the data set and expert; held-out scenarios (steady-state error and settling time against
@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from .. import io
+from .. import artifact_io
 from .figures import RC, png
 from .render import Bullets, Fig, Heading, Para, Tab
 from .tables import Table, num
@@ -42,13 +42,13 @@ def load_general(data_dir) -> dict | None:
     d = Path(data_dir) / "dagger"
     if not (d / "meta.json").is_file():
         return None
-    out = {"meta": io.read_json(d / "meta.json", "dagger"),
-           "rounds": io.read_parquet(d / "rounds.parquet", "dagger", ROUND_COLS)}
+    out = {"meta": artifact_io.read_json(d / "meta.json", "dagger"),
+           "rounds": artifact_io.read_parquet(d / "rounds.parquet", "dagger", ROUND_COLS)}
     for key, name in (("ablation", "ablation.parquet"), ("heldout", "heldout_metrics.parquet"),
                       ("traces", "heldout_traces.parquet")):
-        out[key] = io.read_parquet(d / name, "dagger") if (d / name).is_file() else None
+        out[key] = artifact_io.read_parquet(d / name, "dagger") if (d / name).is_file() else None
     sim = Path(data_dir) / "simulate" / "meta.json"
-    out["simulate_meta"] = io.read_json(sim, "simulate") if sim.is_file() else {}
+    out["simulate_meta"] = artifact_io.read_json(sim, "simulate") if sim.is_file() else {}
     return out
 
 
