@@ -27,69 +27,32 @@ PIPELINE_SWEEP_DIR ?= multirun/pipeline
 SWEEP ?=
 BENCH_ARGS ?=
 
-# --- What each stage reads ----------------------------------------------------------------------
-# A stage re-runs when one of these is newer than its output: its upstream artifacts, the config
-# files it reads, the package sources it imports (tests/test_engines.py checks these lists against
-# the imports), or the overrides in ARGS of the config keys it reads (KEYS_<stage>). Not counted:
-# stages/_validate.py (whole-config checks every stage runs first: they can refuse a config, never
-# change an artifact) and the install (order-only, below).
-STAGES := simulate split search train evaluate export report plots
-SRC_core := boostnet/__init__.py boostnet/errors.py boostnet/artifact_io.py boostnet/plant.py \
-            stages/__init__.py stages/_common.py
-SRC_ctrl := boostnet/controllers/__init__.py boostnet/controllers/base.py \
-            boostnet/controllers/fixed.py boostnet/controllers/mpc.py
-SRC_sim := boostnet/scenario.py boostnet/simulation.py $(SRC_ctrl)
-SRC_learn := boostnet/learning/__init__.py boostnet/learning/scaling.py boostnet/learning/trainbr.py
-SRC_fit := boostnet/learning/mlp.py boostnet/learning/network.py boostnet/learning/search.py stages/search.py
-SRC_ann := boostnet/controllers/ann.py boostnet/learning/network.py
-SRC_simulate := $(SRC_core) $(SRC_sim) boostnet/dataset.py stages/simulate.py
-SRC_split := $(SRC_core) $(SRC_learn) boostnet/learning/split.py stages/split.py
-SRC_search := $(SRC_core) $(SRC_learn) $(SRC_fit)
-SRC_train := $(SRC_search) stages/train.py
-SRC_evaluate := $(SRC_core) $(SRC_sim) $(SRC_learn) $(SRC_ann) boostnet/controllers/pi.py \
-                boostnet/metrics.py stages/evaluate.py
-SRC_export := $(SRC_core) $(SRC_sim) $(SRC_learn) $(SRC_ann) boostnet/metrics.py \
-              $(wildcard boostnet/export/*.py) stages/export.py
-SRC_report := $(SRC_core) $(SRC_sim) $(SRC_learn) $(SRC_ann) boostnet/learning/mlp.py boostnet/learning/search.py \
-              boostnet/learning/dagger.py boostnet/dataset.py boostnet/metrics.py $(wildcard boostnet/report/*.py) \
-              stages/report.py
-SRC_plots := $(SRC_core) boostnet/sweep.py stages/collect.py
-# Only files that exist (a module being added or removed must not break make; the test catches gaps).
-$(foreach s,$(STAGES),$(eval SRC_$(s) := $(sort $(wildcard $(SRC_$(s))))))
-
+# --- The stages: boostnet/pipeline/graph.py declares them; stages.mk is generated from it --------
+# A stage re-runs when one of its inputs is newer than its output: its upstream artifacts, the
+# config files it reads (CONF_<stage>), the package sources its body imports (SRC_<stage>), or the
+# overrides in ARGS of the config keys it reads (KEYS_<stage>). Not counted: the runner's
+# whole-config checks (they can refuse a config, never change an artifact) and the install
+# (order-only). `python -m boostnet.pipeline.graph` rewrites the generated stages.mk and dvc.yaml.
 # Config files: a group chosen in ARGS (plant=paper_100uF) is one file, else every file of it.
 _group = $(if $(call _arg,$(1)),$(wildcard conf/$(1)/$(call _arg,$(1)).yaml),$(wildcard conf/$(1)/*.yaml))
 _scenario = $(wildcard $(if $(findstring /,$(1))$(filter %.yaml %.yml,$(1)),$(1),conf/scenario/$(1).yaml))
-CONF_base := conf/config.yaml $(call _group,scale) $(call _group,dataset)
-CONF_simulate := $(CONF_base) $(call _group,plant) $(call _group,expert) \
-                 $(call _scenario,$(or $(call _arg,simulate.scenario),train))
-CONF_split := $(CONF_base)
-CONF_search := $(CONF_base)
-CONF_train := $(CONF_base)
-CONF_evaluate := $(CONF_base) $(call _group,plant) $(call _group,expert) $(call _group,controllers) \
-                 $(wildcard conf/scenario/*.yaml)
-CONF_export := $(CONF_base) $(call _group,plant) $(wildcard conf/scenario/*.yaml)
-CONF_report := $(CONF_base) $(call _group,plant) $(call _group,expert)
-CONF_plots :=
+# $(DATA)/.make/<stage>.args holds the stage's overrides of the last make; rewritten (newer) only
+# when they change, so a stage re-runs when its overrides change and not otherwise. make -n / -q
+# write nothing: a changed one counts as out of date (phony) instead.
+ARGSTAMP = $(DATA)/.make/$(1).args
+# The report includes the benchmark results when they exist.
+BENCH_OUT := $(wildcard $(REPORTS)/bench.json $(REPORTS)/bench.md)
 
-# Top-level config keys each stage reads (the same lists are the stages' params in dvc.yaml).
-KEYS_simulate := seed plant expert simulate scale
-KEYS_split := seed split scale
-KEYS_search := seed features models search scale
-KEYS_train := seed features models train search scale
-KEYS_evaluate := seed plant expert controllers evaluate scale
-KEYS_export := seed plant train export evaluate scale
-KEYS_report := seed report train plant expert scale
-KEYS_plots :=
+include stages.mk
+# Only files that exist (a module being added or removed must not break make; the test catches gaps).
+$(foreach s,$(STAGES),$(eval SRC_$(s) := $(sort $(wildcard $(SRC_$(s))))))
+EXTRA_report := $(BENCH_OUT)
+
 KNOWN_KEYS := $(sort $(foreach s,$(STAGES),$(KEYS_$(s)))) hydra paths
 # An override's top-level key: +a.b=1 -> a, hydra/launcher=joblib -> hydra. Unknown keys count for every stage.
 _root = $(firstword $(subst /, ,$(subst ., ,$(subst =, ,$(subst ~, ,$(subst +, ,$(subst ',,$(subst ",,$(1)))))))))
 _mine = $(strip $(foreach o,$(OVERRIDES),$(if $(filter $(call _root,$(o)),$(KEYS_$(1)) \
           $(filter-out $(KNOWN_KEYS),$(call _root,$(o)))),$(o))))
-# $(DATA)/.make/<stage>.args holds the stage's overrides of the last make; rewritten (newer) only
-# when they change, so a stage re-runs when its overrides change and not otherwise. make -n / -q
-# write nothing: a changed one counts as out of date (phony) instead.
-ARGSTAMP = $(DATA)/.make/$(1).args
 _sq = '$(subst ','\'',$(1))'
 _dry := $(findstring n,$(firstword -$(MAKEFLAGS)))$(findstring q,$(firstword -$(MAKEFLAGS)))
 ifneq ($(filter all $(STAGES) sweep $(DATA)/% $(REPORTS)/%,$(MAKECMDGOALS)),)
@@ -99,21 +62,9 @@ _changed := $(foreach s,$(STAGES),$(shell f=$(call ARGSTAMP,$(s)) a=$(call _sq,$
 .PHONY: $(_changed)
 endif
 
-SIMULATE := $(DATA)/simulate/samples.parquet
-SPLIT := $(DATA)/split/train.parquet
-SEARCH := $(DATA)/search/selected.json
-TRAIN := $(DATA)/train/timing.json
-EVALUATE := $(DATA)/evaluate/metrics.parquet
-EXPORT := $(DATA)/export/br/verification.json
-REPORT := $(REPORTS)/report.html
-PLOTS := $(REPORTS)/plots/evaluate.csv
-# The report includes the benchmark results when they exist.
-BENCH_OUT := $(wildcard $(REPORTS)/bench.json $(REPORTS)/bench.md)
-
 .DEFAULT_GOAL := help
 .DELETE_ON_ERROR:
-.PHONY: help install all test simulate split search train evaluate export report plots bench sweep \
-        collect pipeline-sweep params dvc-repro clean
+.PHONY: help install all test bench sweep collect pipeline-sweep params dvc-repro clean
 
 help: ## List the targets
 	@awk 'BEGIN {FS = ":.*## "} /^[a-zA-Z_-]+:.*## / {printf "  %-16s %s\n", $$1, $$2}' $(MAKEFILE_LIST)
@@ -136,42 +87,16 @@ test: $(STAMP) ## Run the test suite (TEST_WORKERS=auto|N|0; TEST_ARGS="-k plant
 $(DATA)/.make/%.args:
 	@mkdir -p $(@D) && touch $@
 
-# The install is order-only (|): installing does not make the artifacts out of date.
-$(SIMULATE): $(SRC_simulate) $(CONF_simulate) $(call ARGSTAMP,simulate) | $(STAMP)
-	$(PY) -m stages.simulate $(RUN_ARGS)
-
-$(SPLIT): $(SIMULATE) $(SRC_split) $(CONF_split) $(call ARGSTAMP,split) | $(STAMP)
-	$(PY) -m stages.split $(RUN_ARGS)
-
-$(SEARCH): $(SPLIT) $(SRC_search) $(CONF_search) $(call ARGSTAMP,search) | $(STAMP)
-	$(PY) -m stages.search $(RUN_ARGS)
-
-$(TRAIN): $(SEARCH) $(SPLIT) $(SRC_train) $(CONF_train) $(call ARGSTAMP,train) | $(STAMP)
-	$(PY) -m stages.train $(RUN_ARGS)
-
-$(EVALUATE): $(TRAIN) $(SRC_evaluate) $(CONF_evaluate) $(call ARGSTAMP,evaluate) | $(STAMP)
-	$(PY) -m stages.evaluate $(RUN_ARGS)
-
-# A failed verification keeps verification.json (the evidence) but dates it 1970: the next make re-runs.
-.PRECIOUS: $(EXPORT)
-$(EXPORT): $(TRAIN) $(SPLIT) $(SRC_export) $(CONF_export) $(call ARGSTAMP,export) | $(STAMP)
-	$(PY) -m stages.export $(RUN_ARGS) || { [ ! -f $@ ] || touch -d @0 $@; exit 1; }
-
-$(REPORT): $(EVALUATE) $(TRAIN) $(SEARCH) $(SPLIT) $(SIMULATE) $(BENCH_OUT) $(SRC_report) $(CONF_report) \
-           $(call ARGSTAMP,report) | $(STAMP)
-	$(PY) -m stages.report $(RUN_ARGS)
-
-$(PLOTS): $(EVALUATE) $(TRAIN) $(SEARCH) $(SRC_plots) $(call ARGSTAMP,plots) | $(STAMP)
-	$(PY) -m stages.collect data_dir=$(DATA) out=$(REPORTS)/plots
-
-simulate: $(SIMULATE) ## Simulate the expert MPC on the training scenario
-split: $(SPLIT) ## Split the samples 60/20/20
-search: $(SEARCH) ## Grid-search the hidden size (both models)
-train: $(TRAIN) ## Train the BR network and the MLP baseline
-evaluate: $(EVALUATE) ## Run every controller on every scenario
-export: $(EXPORT) ## Export the networks to ONNX and C99, verified (data/export/<model>/)
-report: $(REPORT) ## Write reports/report.{md,html}, figures, metrics.json
-plots: $(PLOTS) ## CSV plot data for `dvc plots` (reports/plots/*.csv)
+# One rule per stage from the variables of stages.mk. KEEP_FAILED_<stage>: a failed run keeps its
+# output (the evidence, e.g. verification.json) but dates it 1970, so the next make re-runs it.
+define stage_rule
+$(TARGET_$(1)): $(foreach u,$(READS_$(1)),$(TARGET_$(u))) $(EXTRA_$(1)) $(SRC_$(1)) $(CONF_$(1)) \
+                $(call ARGSTAMP,$(1)) | $(STAMP)
+	$(PY) -m stages.$(1) $(RUN_ARGS)$(if $(KEEP_FAILED_$(1)), || { [ ! -f $$@ ] || touch -d @0 $$@; exit 1; })
+$(if $(KEEP_FAILED_$(1)),.PRECIOUS: $(TARGET_$(1)))
+.PHONY: $(1)
+endef
+$(foreach s,$(STAGES),$(eval $(call stage_rule,$(s))))
 
 all: report export plots ## Every stage, from a fresh clone to the report
 
@@ -184,7 +109,7 @@ bench: | $(STAMP) ## Run the benchmarks -> reports/bench.{json,md}, bench_export
 SWEEP_OVERRIDES := $(filter-out hydra.run.dir=%,$(OVERRIDES))
 sweep: $(SWEEP_DIR)/collect/summary.md ## Example sweep: ANN/MPC/PI vs true L, C at 0.8-1.2 x model -> multirun/mismatch/collect/
 
-$(SWEEP_DIR)/collect/summary.md: $(TRAIN) $(SRC_evaluate) $(SRC_plots) $(CONF_evaluate) conf/sweep/mismatch.yaml \
+$(SWEEP_DIR)/collect/summary.md: $(TARGET_train) $(SRC_evaluate) $(SRC_plots) $(CONF_evaluate) conf/sweep/mismatch.yaml \
                                  conf/paths/sweep.yaml | $(STAMP)
 	@if [ -f $(SWEEP_DIR)/multirun.yaml ]; then echo "rm -rf $(SWEEP_DIR)  # the previous sweep"; rm -rf $(SWEEP_DIR); fi
 	$(PY) -m stages.evaluate -m +sweep=mismatch hydra/launcher=$(LAUNCHER) hydra.sweep.dir=$(SWEEP_DIR) \
@@ -220,6 +145,6 @@ clean: ## Remove generated artifacts (data/, reports/ outputs, Hydra outputs)
 
 GENERAL_ARGS = dataset=general paths.data_dir=data/general paths.reports_dir=reports/general $(OVERRIDES)
 .PHONY: general
-general: $(TRAIN) | $(STAMP) ## Generalising network (DAgger vs BC, held-out) -> data/general, reports/general
+general: $(TARGET_train) | $(STAMP) ## Generalising network (DAgger vs BC, held-out) -> data/general, reports/general
 	@set -e; for s in simulate split search train dagger evaluate report; do \
 	  echo "== general: $$s"; $(PY) -m stages.$$s $(GENERAL_ARGS); done

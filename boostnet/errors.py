@@ -21,6 +21,10 @@ class MissingArtifactError(FileNotFoundError):
         super().__init__(f"{path} is {why}: run the '{stage}' stage first (make {stage})")
 
 
+class CheckFailed(RuntimeError):
+    """A stage finished and wrote its evidence, but a check it ran did not pass (exit status 1)."""
+
+
 class SimulationError(RuntimeError):
     """Non-finite or runaway state in a run that was not allowed to diverge."""
 

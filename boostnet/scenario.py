@@ -32,6 +32,8 @@ import yaml
 
 from .errors import ConfigError
 
+#: The paper's three scenarios (Figs. 7-9), shipped in conf/scenario/.
+PAPER_SCENARIOS = ("paper_normal", "paper_load_disconnect", "paper_load_double")
 SCENARIO_KEYS = {
     "name", "duration_s", "vref_v", "load_ohm", "vin_v", "plant", "initial", "noise",
     "delay_periods", "random_load", "description",

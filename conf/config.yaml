@@ -82,6 +82,9 @@ export:
   closed_loop: [paper_normal, paper_load_disconnect, paper_load_double]  # C vs numpy ANN; [] = skip
 
 hydra:
+  callbacks:
+    isolated_jobs:          # a multirun whose jobs would share data/ or reports/ is refused (use paths=sweep)
+      _target_: boostnet.pipeline.callbacks.IsolatedJobs
   job:
     chdir: false
   run:

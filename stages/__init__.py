@@ -1,1 +1,1 @@
-"""Thin Hydra entry points, one per pipeline stage: compose config -> call library -> write artifacts."""
+"""Thin Hydra entry points, one per pipeline stage: each calls boostnet.pipeline.runner.main."""

@@ -1,57 +1,14 @@
-"""split: random train/val/test parts of ``simulate/samples.parquet`` (seeded, optionally stratified).
-
-Writes ``split/{train,val,test}.parquet`` (the samples' columns, rows in time order) and
-``split/meta.json`` (deterministic).
-"""
-
-from __future__ import annotations
+"""Split the samples 60/20/20 -> split/ (body: boostnet.pipeline.graph.STAGES["split"])."""
 
 import hydra
 from omegaconf import DictConfig
 
-import boostnet
-from boostnet import artifact_io
-from boostnet.errors import ConfigError
-from boostnet.learning.split import PARTS, check_fractions, split_indices
-
-from ._common import check_seed, data_dir, experiment_config, lineage, one_line_errors, verified_inputs
-
-
-def run(cfg: DictConfig) -> dict:
-    seed = check_seed(cfg)
-    fractions = check_fractions({p: cfg.split[p] for p in PARTS})
-    stratify = cfg.split.stratify
-    if not isinstance(stratify, bool):
-        raise ConfigError("split.stratify", stratify, "true or false")
-    (src,) = verified_inputs(cfg, "simulate", ["simulate/samples.parquet"])
-    df = artifact_io.read_parquet(src, "simulate", artifact_io.SAMPLE_COLUMNS)
-    idx = split_indices(len(df), fractions, seed, df["s_opt"].to_numpy() if stratify else None)
-    parts = {p: df.iloc[i].reset_index(drop=True) for p, i in idx.items()}
-    meta = {
-        "stage": "split",
-        "boostnet_version": boostnet.__version__,
-        "seed": seed,
-        "config": experiment_config(cfg),
-        "fractions": fractions,
-        "stratify": stratify,
-        "source_sha256": artifact_io.file_sha256(src),
-        "rows": {p: len(d) for p, d in parts.items()},
-        "switch_on_share": {p: float(d["s_opt"].mean()) for p, d in parts.items()},
-        "order": "each part keeps the samples' row (time) order",
-    }
-    out = data_dir(cfg) / "split"
-    for p, d in parts.items():
-        artifact_io.write_parquet(d, out / f"{p}.parquet")
-    meta.update(lineage(cfg, inputs=[src], outputs=[out / f"{p}.parquet" for p in parts]))
-    artifact_io.write_json(meta, out / "meta.json")  # last: it vouches for the files above
-    print("split: " + ", ".join(f"{p} {n}" for p, n in meta["rows"].items()) + f" rows -> {out}")
-    return meta
+from boostnet.pipeline.runner import main as run_stage
 
 
 @hydra.main(version_base="1.3", config_path="../conf", config_name="config")
-@one_line_errors
 def main(cfg: DictConfig) -> None:
-    run(cfg)
+    run_stage("split", cfg)
 
 
 if __name__ == "__main__":

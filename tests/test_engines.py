@@ -25,10 +25,15 @@ import yaml
 from .stagehelp import ROOT, make_cfg
 
 STAGES = ("simulate", "split", "search", "train", "evaluate", "export", "report", "plots")
-MODULE = {s: f"stages.{s}" for s in STAGES} | {"plots": "stages.collect"}
+# Each stage's body (boostnet.pipeline.graph declares it); the entry stages/<stage>.py calls it.
+BODY = {
+    "simulate": "boostnet.pipeline.simulate", "split": "boostnet.pipeline.split", "search": "boostnet.pipeline.search",
+    "train": "boostnet.pipeline.train", "evaluate": "boostnet.pipeline.evaluate", "export": "boostnet.export.stage",
+    "report": "boostnet.report.stage", "plots": "boostnet.report.plots",
+}
 # Whole-config checks every stage runs first: they can refuse a config, never change an artifact.
-VALIDATION_ONLY = ("stages._validate",)
-COPIED = ("boostnet", "stages", "conf", "Makefile", "dvc.yaml", "params.yaml", ".dvcignore", "pyproject.toml")
+VALIDATION_ONLY = ("boostnet.pipeline.runner",)
+COPIED = ("boostnet", "stages", "conf", "Makefile", "stages.mk", "dvc.yaml", "params.yaml", ".dvcignore", "pyproject.toml")
 CI = ["scale=ci", "search.hidden=[2,4]", "search.seeds=1", "export.closed_loop=[paper_normal]"]
 ENV = dict(os.environ, PYTHONDONTWRITEBYTECODE="1")
 
@@ -119,9 +124,9 @@ def test_make_and_dvc_deps_cover_every_import():
     listed = make_vars(*(f"SRC_{s}" for s in STAGES))
     dvc = yaml.safe_load((ROOT / "dvc.yaml").read_text())["stages"]
     for s in STAGES:
-        need = import_closure(MODULE[s])
+        need = import_closure(BODY[s]) | {f"stages/{s}.py"}
         missing = need - set(listed[f"SRC_{s}"])
-        assert not missing, f"Makefile SRC_{s} lacks {sorted(missing)} (imported by {MODULE[s]})"
+        assert not missing, f"Makefile SRC_{s} lacks {sorted(missing)} (imported by {BODY[s]})"
         deps = [d for d in dvc[s]["deps"] if isinstance(d, str)]
         missing = {f for f in need if not any(f == d or f.startswith(d.rstrip("/") + "/") for d in deps)}
         assert not missing, f"dvc.yaml stage {s} deps lack {sorted(missing)}"
@@ -176,7 +181,7 @@ def test_make_all_runs_every_stage_then_nothing(pipeline):
     project, args, out, _ = pipeline
     assert stages_run(out) == [
         f"stages.{s}"
-        for s in ("simulate", "split", "search", "train", "evaluate", "report", "export", "collect")
+        for s in ("simulate", "split", "search", "train", "evaluate", "report", "export", "plots")
     ]
     for f in (
         "data/simulate/samples.parquet",
@@ -198,18 +203,18 @@ def test_make_all_runs_every_stage_then_nothing(pipeline):
 def test_make_reruns_only_what_depends_on_a_change(pipeline):
     project, args, _, _ = pipeline
     after = {
-        "conf/controllers/default.yaml": ["stages.evaluate", "stages.report", "stages.collect"],
+        "conf/controllers/default.yaml": ["stages.evaluate", "stages.report", "stages.plots"],
         "boostnet/report/figures.py": ["stages.report"],
         "conf/scenario/train.yaml": [
             f"stages.{s}" for s in ("simulate", "split", "search", "train", "evaluate", "report", "export")
         ]
-        + ["stages.collect"],
+        + ["stages.plots"],
         "stages/train.py": [
             "stages.train",
             "stages.evaluate",
             "stages.report",
             "stages.export",
-            "stages.collect",
+            "stages.plots",
         ],
     }
     for changed, expected in after.items():
@@ -219,7 +224,7 @@ def test_make_reruns_only_what_depends_on_a_change(pipeline):
     assert stages_run(make(project, "-n", "all", *more).stdout) == [
         "stages.evaluate",
         "stages.report",
-        "stages.collect",
+        "stages.plots",
     ]
     assert make(project, "-q", "all", *args, check=False).returncode == 0
 
@@ -371,7 +376,7 @@ def test_dvc_repro_then_nothing_then_only_the_changed_stage(tmp_path):
 
 def test_seeding_copies_what_the_stage_reads_dagger_included(tmp_path):
     """A seeded job gets its stage's upstream folders from the source; dagger/ only where it exists."""
-    from boostnet import sweep
+    from boostnet.pipeline import seeding as sweep
 
     src = tmp_path / "src"
     for up in ("simulate", "split", "search", "train", "evaluate", "dagger"):

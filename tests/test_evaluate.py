@@ -6,7 +6,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from stages import evaluate as stage
+from boostnet.pipeline import evaluate as stage
 
 from .stagehelp import files_under, make_cfg, run_stage
 

@@ -18,7 +18,7 @@ from boostnet.export import c_export, deploy, reference, synthetic
 from boostnet.export.ctypes_controller import CompiledANN, CtypesANNController
 from boostnet.learning.network import forward, save_network
 from boostnet.scenario import load_scenario, parse_scenario
-from stages import export as stage
+from boostnet.export import stage
 
 from .conftest import PAPER, SCENARIO_DIR
 from .stagehelp import files_under, make_cfg, run_stage

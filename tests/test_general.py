@@ -133,10 +133,10 @@ def test_true_model_expert_equals_mpc_on_the_nominal_plant_and_differs_off_it():
 # ---------------------------------------------------------------------------------------------
 def _old_samples(cfg) -> pd.DataFrame:
     """The pre-issue-9 simulate stage's samples, rebuilt from the library (its code, verbatim)."""
-    from stages._common import SCENARIO_DIR as SD
-    from stages._common import plant_model, to_dict
+    from boostnet.pipeline.config import to_dict
+    from boostnet.pipeline.paths import SCENARIO_DIR as SD
 
-    model = plant_model(cfg)
+    model = to_dict(cfg.plant)
     sc = load_scenario(cfg.simulate.scenario, SD, ROOT, rng=np.random.default_rng(cfg.seed),
                        default_vin_v=model["vin_v"])
     if cfg.simulate.duration_s is not None:
@@ -150,7 +150,7 @@ def _old_samples(cfg) -> pd.DataFrame:
 
 
 def test_dataset_paper_leaves_simulate_output_byte_identical(tmp_path):
-    from stages import simulate as stage
+    from boostnet.pipeline import simulate as stage
 
     base = make_cfg()
     ov = [f"paths.data_dir={tmp_path / 'new'}", "scale=ci", "simulate.duration_s=0.05", "simulate.progress=false"]
@@ -170,9 +170,9 @@ def test_dataset_paper_leaves_simulate_output_byte_identical(tmp_path):
 # one tiny DAgger round, end to end through the stages
 # ---------------------------------------------------------------------------------------------
 def test_one_tiny_dagger_round_end_to_end(tmp_path):
-    from stages import dagger as dstage
-    from stages import simulate as sstage
-    from stages import split as pstage
+    from boostnet.pipeline import dagger as dstage
+    from boostnet.pipeline import simulate as sstage
+    from boostnet.pipeline import split as pstage
 
     held = tmp_path / "held.yaml"
     held.write_text("name: tiny_heldout\nduration_s: 0.03\nvref_v: [[0.0, 100.0]]\n"
@@ -224,7 +224,7 @@ def test_one_tiny_dagger_round_end_to_end(tmp_path):
 
 
 def test_dagger_refuses_paper_data(tmp_path):
-    from stages import dagger as dstage
+    from boostnet.pipeline import dagger as dstage
 
     base = make_cfg()
     cfg = make_cfg(f"paths.data_dir={tmp_path}", *([] if "dagger" in base else ["+dagger=default"]))

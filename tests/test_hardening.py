@@ -1,6 +1,7 @@
 """Hardening: bad inputs, killed stages, truncated and stale artifacts, properties, determinism."""
 
 import hashlib
+import math
 import os
 import shutil
 import signal
@@ -55,11 +56,9 @@ def _ci(d, *extra):
 
 
 def _run(stage_name, cfg):
-    import importlib
-    from stages._validate import validate_config
+    from boostnet.pipeline.runner import run
 
-    validate_config(cfg)
-    return importlib.import_module(f"stages.{stage_name}").run(cfg)
+    return run(stage_name, cfg)
 
 
 def test_truncated_parquet_gives_clear_error(tmp_path):
@@ -118,29 +117,78 @@ pairs = st.lists(st.one_of(st.lists(scalar, min_size=0, max_size=3), scalar), ma
     "random_load": st.one_of(scalar, st.dictionaries(st.sampled_from(["levels", "p_min_w", "p_max_w"]), scalar)),
 }))
 def test_scenario_files_never_traceback(raw):
+    """A random scenario file is refused with one line, or what it parsed to is a valid scenario."""
     try:
-        parse_scenario(raw)
+        sc = parse_scenario(raw)
     except ConfigError as exc:
         assert "\n" not in str(exc)
+        return
+    # Accepted: then it must really be valid (no silent acceptance of a bad value).
+    assert math.isfinite(sc.duration_s) and sc.duration_s > 0
+    for steps in (sc.vref_v, sc.load_ohm, sc.vin_v):
+        t = np.asarray(steps.time_s, dtype=float)
+        v = np.asarray(steps.value, dtype=float)
+        assert t[0] == 0.0 and np.all(np.diff(t) > 0) and np.all(t < sc.duration_s)
+        assert np.all(v > 0) and not np.any(np.isnan(v))
+    assert np.all(np.isfinite(sc.vref_v.value)) and np.all(np.isfinite(sc.vin_v.value))
+    for k, x in sc.plant.items():
+        assert k in ("l_h", "c_f", "rl_ohm") and math.isfinite(x) and (x >= 0 if k == "rl_ohm" else x > 0)
+    assert all(math.isfinite(x) and x >= 0 for x in sc.noise.values())
+    assert isinstance(sc.delay_periods, int) and sc.delay_periods >= 0
 
 
-@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
-@given(key=st.sampled_from(["plant.l_h", "plant.c_f", "plant.rl_ohm", "plant.fs_hz", "plant.vin_v", "split.train",
-                            "split.test", "expert.horizon", "expert.k_a_per_v", "search.seeds", "train.restarts",
-                            "controllers.fixed_duty.duty", "controllers.pi_tuned.kp_v", "evaluate.band", "seed"]),
+def _real(v):
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+
+
+def _integer(v):
+    return isinstance(v, int) and not isinstance(v, bool)
+
+
+# What each key accepts, written independently of the schema (the paper scenarios have Vref 95 V).
+ORACLE = {
+    "plant.l_h": lambda v: _real(v) and v > 0,
+    "plant.c_f": lambda v: _real(v) and v > 0,
+    "plant.fs_hz": lambda v: _real(v) and v > 0,
+    "plant.rl_ohm": lambda v: _real(v) and v >= 0,
+    "plant.vin_v": lambda v: _real(v) and 0 < v < 95,
+    "split.train": lambda v: _real(v) and abs(v - 0.6) < 1e-9,
+    "split.test": lambda v: _real(v) and abs(v - 0.2) < 1e-9,
+    "expert.horizon": lambda v: _integer(v) and 1 <= v <= 10,
+    "expert.k_a_per_v": lambda v: _real(v) and v > 0,
+    "search.seeds": lambda v: _integer(v) and v >= 1,
+    "train.restarts": lambda v: _integer(v) and v >= 1,
+    "controllers.fixed_duty.duty": lambda v: _real(v) and 0 <= v <= 1,
+    "controllers.pi_tuned.kp_v": lambda v: _real(v) and v > 0,
+    "evaluate.band": lambda v: _real(v) and v > 0,
+    "seed": lambda v: _integer(v) and v >= 0,
+}
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(key=st.sampled_from(sorted(ORACLE)),
        value=st.one_of(st.floats(allow_nan=True, allow_infinity=True), st.integers(-5, 50), st.booleans(),
-                       st.sampled_from(["abc", "null"])))
-def test_config_values_never_traceback(key, value):
-    from stages._validate import validate_config
+                       st.sampled_from(["abc", "null", "0.6", "0.2", "1"])))
+def test_config_values_are_accepted_exactly_when_valid(key, value):
+    """Every value is either accepted (and valid by the oracle) or refused with one line naming its key."""
+    from omegaconf import OmegaConf
+
+    from boostnet.pipeline.runner import validate
 
     try:
         cfg = make_cfg(f"{key}={value}")
     except Exception:  # noqa: BLE001 - Hydra itself refused the override's syntax (its own message)
         return
-    try:
-        validate_config(cfg)
-    except ConfigError as exc:
-        assert "\n" not in str(exc) and key.split(".")[-1] in str(exc) or "split" in key or "scenario" in str(exc)
+    parsed = OmegaConf.select(cfg, key)
+    if ORACLE[key](parsed):
+        validate(cfg)  # a valid value must not be refused
+        return
+    with pytest.raises(ConfigError) as err:
+        validate(cfg)  # an invalid one must not be accepted
+    msg = str(err.value)
+    assert "\n" not in msg
+    named = key in msg or (key.startswith("split.") and "split.train+split.val+split.test" in msg)
+    assert named or (key == "plant.vin_v" and "cannot step down" in msg), msg
 
 
 VOLATILE = {"timing.json"}  # wall times: measured, so they differ by nature

@@ -12,7 +12,7 @@ import pytest
 from boostnet.learning import network
 from boostnet.learning.search import RESULT_COLUMNS, select_hidden
 from boostnet.learning.split import split_indices
-from stages import search, simulate, split, train
+from boostnet.pipeline import search, simulate, split, train
 
 from .stagehelp import files_under, make_cfg, run_stage
 

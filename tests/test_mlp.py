@@ -11,7 +11,7 @@ import pytest
 from boostnet.errors import ConfigError, MissingArtifactError
 from boostnet.learning import BRNetwork, forward_numpy, network
 from boostnet.learning.mlp import MLPNetwork
-from stages import simulate
+from boostnet.pipeline import simulate
 
 from .stagehelp import make_cfg
 

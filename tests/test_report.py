@@ -15,9 +15,9 @@ from boostnet import artifact_io
 from boostnet.errors import MissingArtifactError
 from boostnet.learning.network import save_network
 from boostnet.metrics import run_metrics
-from boostnet.report import load_artifacts
+from boostnet.report.artifacts import load_artifacts
 from boostnet.scenario import load_scenario
-from stages import report as stage
+from boostnet.report import stage
 
 from .conftest import PAPER, SCENARIO_DIR
 from .stagehelp import make_cfg, run_stage
@@ -333,7 +333,7 @@ def test_bench_section_and_computation_claim(arts, tmp_path):
                                       ({"tolerances": {"accuracy": 1}}, "report.tolerances.accuracy")])
 def test_bad_report_options(opts, key):
     from boostnet.errors import ConfigError
-    from boostnet.report import options
+    from boostnet.report.build import options
 
     with pytest.raises(ConfigError, match=key.replace(".", r"\.")):
         options(opts)

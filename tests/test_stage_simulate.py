@@ -5,7 +5,7 @@ import json
 import pandas as pd
 import pytest
 
-from stages import simulate as stage
+from boostnet.pipeline import simulate as stage
 
 from .stagehelp import files_under, make_cfg, run_stage
 

@@ -1,89 +1,9 @@
 """The report: reproduction table, errata, figures and tables from the pipeline's artifacts.
 
-Knows nothing of Hydra: ``stages/report.py`` loads the artifacts (``load_artifacts``), calls
-``build_report`` and ``write_report``. Output under the reports folder: ``report.md``,
-``report.html`` (self-contained), ``figures/*.png`` and ``metrics.json`` (flat key -> number).
+Knows nothing of Hydra. ``boostnet.report.stage`` (the report stage's body) loads the artifacts
+(``artifacts.load_artifacts``), calls ``build.build_report`` and ``output.write_report``. Output
+under the reports folder: ``report.md``, ``report.html`` (self-contained), ``figures/*.png`` and
+``metrics.json`` (flat key -> number). ``sweep``, ``collect`` and ``plots`` report on sweeps and
+write plot data. This package's ``__init__`` imports nothing, so each of these loads only what it
+uses.
 """
-
-from __future__ import annotations
-
-import platform
-import re
-from importlib import metadata
-from pathlib import Path
-
-from .. import artifact_io
-from .artifacts import Artifacts, load_artifacts
-from .build import DEFAULTS, Report, build_report, options
-from .claims import ERRATA, PAPER, TOLERANCES
-
-PACKAGES = ("numpy", "torch", "scikit-learn", "scipy", "pandas", "matplotlib", "hydra-core")
-
-
-def git_revision(root) -> str:
-    """Short hash of HEAD, read from the .git folder (no subprocess); 'unknown' if unavailable."""
-    try:
-        git = Path(root) / ".git"
-        if git.is_file():  # worktree / submodule: "gitdir: <path>"
-            m = re.match(r"gitdir:\s*(.+)", git.read_text().strip())
-            git = (Path(root) / m.group(1)).resolve() if m else git
-        common = git
-        if (git / "commondir").is_file():
-            common = (git / (git / "commondir").read_text().strip()).resolve()
-        head = (git / "HEAD").read_text().strip()
-        sha = head
-        if head.startswith("ref:"):
-            ref = head[4:].strip()
-            sha = ""
-            for base in (git, common):
-                if (base / ref).is_file():
-                    sha = (base / ref).read_text().strip()
-                    break
-            if not sha and (common / "packed-refs").is_file():
-                for line in (common / "packed-refs").read_text().splitlines():
-                    parts = line.split()
-                    if len(parts) == 2 and parts[1] == ref:
-                        sha = parts[0]
-        return sha[:7] if re.fullmatch(r"[0-9a-f]{40}", sha) else "unknown"
-    except OSError:
-        return "unknown"
-
-
-def _version(pkg: str) -> str:
-    try:
-        return metadata.version(pkg)
-    except metadata.PackageNotFoundError:
-        return "not installed"
-
-
-def environment(root, seed, scale, extra: dict | None = None) -> dict:
-    env = {"python": platform.python_version()}
-    env.update({p: _version(p) for p in PACKAGES})
-    env.update({"boostnet": _version("boostnet"), "seed": seed, "scale": scale, "git revision": git_revision(root)})
-    env.update(extra or {})
-    return env
-
-
-def write_report(rep: Report, reports_dir) -> list[Path]:
-    reports_dir = Path(reports_dir)
-    written = [artifact_io.write_bytes(data, reports_dir / "figures" / name) for name, data in sorted(rep.figures.items())]
-    written.append(artifact_io.write_text(rep.markdown, reports_dir / "report.md"))
-    written.append(artifact_io.write_text(rep.html, reports_dir / "report.html"))
-    written.append(artifact_io.write_json(rep.metrics, reports_dir / "metrics.json"))
-    return written
-
-
-__all__ = [
-    "DEFAULTS",
-    "ERRATA",
-    "PAPER",
-    "TOLERANCES",
-    "Artifacts",
-    "Report",
-    "build_report",
-    "environment",
-    "git_revision",
-    "load_artifacts",
-    "options",
-    "write_report",
-]

@@ -7,7 +7,10 @@ import math
 import numpy as np
 import pandas as pd
 
-CONTROLLER_ORDER = ("mpc", "ann_br", "ann_mlp", "pi_paper", "pi_tuned", "fixed_duty")
+from boostnet.pipeline.registry import CONTROLLERS
+from boostnet.scenario import PAPER_SCENARIOS
+
+CONTROLLER_ORDER = tuple(CONTROLLERS)
 CONTROLLER_LABELS = {
     "mpc": "MPC (expert)",
     "ann_br": "ANN, Bayesian reg. (ann_br)",
@@ -16,7 +19,6 @@ CONTROLLER_LABELS = {
     "pi_tuned": "PI, tuned cascade (pi_tuned)",
     "fixed_duty": "open-loop duty (fixed_duty)",
 }
-PAPER_SCENARIOS = ("paper_normal", "paper_load_disconnect", "paper_load_double")
 PAPER_FIGURE = {"paper_normal": "Fig. 7", "paper_load_disconnect": "Fig. 8", "paper_load_double": "Fig. 9"}
 
 

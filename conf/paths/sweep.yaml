@@ -18,4 +18,4 @@ hydra:
         exclude_keys: [paths, paths.seed_from, sweep]
   callbacks:
     seed_inputs:
-      _target_: stages.collect.SeedInputs
+      _target_: boostnet.pipeline.callbacks.SeedInputs

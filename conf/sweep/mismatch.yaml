@@ -35,4 +35,4 @@ hydra:
       mismatch.c_scale: 0.8,1.0,1.2
   callbacks:
     mismatch_scenarios:
-      _target_: stages.collect.MismatchScenarios
+      _target_: boostnet.pipeline.callbacks.MismatchScenarios

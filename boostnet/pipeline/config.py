@@ -1,0 +1,21 @@
+"""Small helpers on the composed Hydra config (an OmegaConf DictConfig)."""
+
+from __future__ import annotations
+
+from omegaconf import DictConfig, ListConfig, OmegaConf
+
+
+def to_dict(node) -> dict:
+    return OmegaConf.to_container(node, resolve=True) if isinstance(node, DictConfig) else dict(node)
+
+
+def to_plain(node):
+    """A config node (or value) as plain Python containers."""
+    return OmegaConf.to_container(node, resolve=True) if isinstance(node, (DictConfig, ListConfig)) else node
+
+
+def experiment_config(cfg: DictConfig) -> dict:
+    """The resolved config without ``paths``: where artifacts go is not what they contain."""
+    d = to_dict(cfg)
+    d.pop("paths", None)
+    return d

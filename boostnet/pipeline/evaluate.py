@@ -1,0 +1,103 @@
+"""evaluate: every controller of ``evaluate.controllers`` on every scenario of ``evaluate.scenarios``.
+
+Writes ``evaluate/traces.parquet`` (long form, full resolution), ``evaluate/metrics.parquet``
+(long form: controller, scenario, segment, metric, value), ``evaluate/meta.json`` and, with
+``evaluate.literal_check``, ``evaluate/paper_literal.json`` (eq. (6) as printed on paper_normal).
+Runs that diverge are recorded (metric ``diverged`` = 1), not raised.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict
+
+import numpy as np
+import pandas as pd
+
+import boostnet
+from boostnet import artifact_io
+from boostnet.controllers import make_expert
+from boostnet.errors import ConfigError
+from boostnet.metrics import run_metrics
+from boostnet.scenario import PAPER_SCENARIOS, load_scenario
+from boostnet.simulation import simulate
+
+from . import settings
+from .config import experiment_config
+from .lineage import lineage, verified_inputs
+from .paths import ROOT, SCENARIO_DIR, data_dir
+from .registry import ANN_CONTROLLERS, make_controller, network_folder
+
+
+def run_frames(res, pwm: bool, band: float, window: float, diverge_v: float):
+    """Tidy traces and metrics of one batched run (one controller, many scenarios)."""
+    traces, metrics = [], []
+    for b, sc in enumerate(res.scenarios):
+        n = res.n_steps[b] + 1
+        col = {k: getattr(res, k)[:n, b] for k in ("vref_v", "vc_v", "il_a", "s", "load_ohm")}
+        traces.append(pd.DataFrame({"controller": res.controller, "scenario": sc.name, "t_s": res.t_s[:n], **col}))
+        agree = res.agree[:n, b] if res.agree is not None else None
+        rows = run_metrics(res.t_s[:n], col["vc_v"], col["il_a"], col["s"], col["vref_v"], sc.event_times(),
+                           pwm=pwm, agree=agree, band=band, steady_window_s=window, diverge_v=diverge_v)
+        # Boosting failure (eq. (6) as printed): segment 0 ends below Vin + 1 V (or diverged).
+        seg0 = {r["metric"]: r["value"] for r in rows if r["segment"] == 0}
+        k_end = int(round(sc.event_times()[0] / res.t_s[1])) if sc.event_times() else n
+        v_ss = col["vref_v"][k_end - 1] + seg0["steady_state_error_v"]
+        rows.append({"segment": 0, "metric": "failed_to_boost", "value": float(not v_ss > sc.vin_v.value[0] + 1.0)})
+        metrics.append(pd.DataFrame(rows).assign(controller=res.controller, scenario=sc.name))
+    return traces, metrics
+
+
+def run(cfg) -> dict:
+    st = settings.load(cfg)
+    seed, ev = st.seed, st.evaluate
+    plant = asdict(st.plant)
+    names = list(ev.controllers)
+    scenarios = [load_scenario(s, SCENARIO_DIR, ROOT, rng=np.random.default_rng(seed), default_vin_v=plant["vin_v"])
+                 for s in ev.scenarios]
+    if len({s.name for s in scenarios}) != len(scenarios):
+        raise ConfigError("evaluate.scenarios", list(ev.scenarios), "scenarios with distinct names")
+    inputs = []
+    for name in names:
+        if name in ANN_CONTROLLERS:
+            folder, stage = network_folder(name, st)
+            inputs += verified_inputs(cfg, stage, [f"{folder}/{f}" for f in ("weights.npz", "model.json")])
+            if folder.startswith("dagger/"):
+                print(f"evaluate: {name} is the DAgger network ({folder}; general.controller_source=dagger)")
+    controllers = [make_controller(n, st, data_dir(cfg)) for n in names]  # load every input before any work
+    traces, metrics, summary = [], [], {}
+    for ctrl in controllers:
+        shadow = make_expert(asdict(st.expert)) if ctrl.name in ANN_CONTROLLERS else None
+        res = simulate(scenarios, ctrl, plant, shadow=shadow, seed=seed, on_diverge="record",
+                       diverge_v=float(ev.diverge_v), progress=bool(ev.progress))
+        tr, me = run_frames(res, ctrl.pwm, float(ev.band), float(ev.steady_window_s), float(ev.diverge_v))
+        traces += tr
+        metrics += me
+        summary[ctrl.name] = {sc.name: bool(res.diverged[b]) for b, sc in enumerate(scenarios)}
+    traces_df = pd.concat(traces, ignore_index=True)
+    metrics_df = pd.concat(metrics, ignore_index=True)[["controller", "scenario", "segment", "metric", "value"]]
+    out = data_dir(cfg) / "evaluate"
+    literal = None
+    if ev.literal_check:
+        lit_cfg = dict(asdict(st.expert), cost="paper_literal", horizon=1)
+        sc = load_scenario(PAPER_SCENARIOS[0], SCENARIO_DIR, ROOT, default_vin_v=plant["vin_v"])
+        res = simulate([sc], make_expert(lit_cfg), plant, on_diverge="record")
+        v = res.vc_v[:, 0]
+        literal = {
+            "scenario": "paper_normal", "cost": "paper_literal", "horizon": 1,
+            "switch_on_share": float(np.mean(res.s[:, 0])), "vc_max_v": float(np.max(v)),
+            "vc_final_v": float(np.mean(v[-200:])), "vin_v": sc.vin_v.value[0], "vref_v": sc.vref_v.value[0],
+            "boosted": bool(np.mean(v[-200:]) > sc.vin_v.value[0] + 1.0),
+        }
+    artifact_io.write_parquet(traces_df, out / "traces.parquet")
+    artifact_io.write_parquet(metrics_df, out / "metrics.parquet")
+    if literal is not None:
+        artifact_io.write_json(literal, out / "paper_literal.json")
+    meta = {"stage": "evaluate", "boostnet_version": boostnet.__version__, "seed": seed,
+            "config": experiment_config(cfg), "diverged": summary,
+            "scenarios": {s.name: s.to_dict() for s in scenarios}}
+    written = [out / "traces.parquet", out / "metrics.parquet"] + ([out / "paper_literal.json"] if literal else [])
+    meta.update(lineage(cfg, inputs=inputs, outputs=written))
+    artifact_io.write_json(meta, out / "meta.json")
+    n_div = sum(v for d in summary.values() for v in d.values())
+    print(f"evaluate: {len(controllers)} controllers x {len(scenarios)} scenarios ({n_div} diverged) -> {out}")
+    return meta

@@ -1,0 +1,76 @@
+"""Registries: the controllers a stage can run (name -> factory) and the network models it trains.
+
+One list each, read by the settings (allowed names), the stages and the report.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+
+@dataclass(frozen=True)
+class ModelKind:
+    """A network model: its estimator (``module:Class``) and the controller that runs it."""
+
+    estimator: str
+    controller: str
+    label: str
+
+
+MODELS = {
+    "br": ModelKind("boostnet.learning.trainbr:BRNetwork", "ann_br", "Bayesian-regularised (trainbr)"),
+    "mlp": ModelKind("boostnet.learning.mlp:MLPNetwork", "ann_mlp", "scikit-learn MLP"),
+}
+
+
+def network_folder(name: str, settings) -> tuple[str, str]:
+    """(folder under the data folder, producing stage) of an ANN controller's network.
+
+    ``general.controller_source: dagger`` (dataset=general) makes ``ann_br`` the DAgger network.
+    """
+    model = next(m for m, k in MODELS.items() if k.controller == name)
+    if name == "ann_br" and settings.general is not None and settings.general.controller_source == "dagger":
+        return "dagger/dagger", "dagger"
+    return f"train/{model}", "train"
+
+
+def _mpc(settings, data: Path):
+    from boostnet.controllers import make_expert
+
+    return make_expert(asdict(settings.expert))
+
+
+def _ann(name):
+    def make(settings, data: Path):
+        from boostnet.controllers.ann import ANNController
+        from boostnet.learning.network import load_network
+
+        folder, stage = network_folder(name, settings)
+        arrays, meta = load_network(data / folder, stage=stage)
+        return ANNController(arrays, meta["features"], name=name)
+    return make
+
+
+def _gains(cls_path: str, section: str):
+    def make(settings, data: Path):
+        import importlib
+
+        module, _, cls = cls_path.partition(":")
+        return getattr(importlib.import_module(module), cls)(**asdict(getattr(settings.controllers, section)))
+    return make
+
+
+#: name -> factory(settings, data folder) -> Controller. ANN controllers read their network.
+CONTROLLERS = {
+    "mpc": _mpc,
+    **{k.controller: _ann(k.controller) for k in MODELS.values()},
+    "pi_paper": _gains("boostnet.controllers.pi:PIPaper", "pi_paper"),
+    "pi_tuned": _gains("boostnet.controllers.pi:PICascade", "pi_tuned"),
+    "fixed_duty": _gains("boostnet.controllers.fixed:FixedDuty", "fixed_duty"),
+}
+ANN_CONTROLLERS = {k.controller: m for m, k in MODELS.items()}
+
+
+def make_controller(name: str, settings, data: Path):
+    return CONTROLLERS[name](settings, data)

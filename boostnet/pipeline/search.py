@@ -1,0 +1,60 @@
+"""search: hidden size x restarts grid for each model, validation accuracy, selection rule.
+
+``search.epochs`` is the per-fit budget in the search for both models (BR: LM epochs, MLP: solver
+iterations, i.e. max_iter); null = ``models.br.epochs`` / ``models.mlp.max_iter``. The final nets
+(train stage) always get the full ``models.*`` budgets.
+
+Writes ``search/results.parquet`` (one row per fit), ``search/selected.json`` (``{"hidden": int, ...}``;
+deterministic) and ``search/timing.json`` (wall time; varies by run). In results.parquet every
+column but ``fit_time_s`` is deterministic for a given config.
+"""
+
+from __future__ import annotations
+
+import time
+
+from dataclasses import asdict
+
+import boostnet
+from boostnet import artifact_io
+from boostnet.learning import search as grid
+
+from . import settings
+from .config import experiment_config
+from .lineage import lineage, verified_inputs
+from .paths import data_dir
+
+
+def search_settings(st: settings.Settings) -> dict:
+    """What the search needs from the settings, with each model's hyperparameters at the search budget."""
+    c = {"seed": st.seed, "features": list(st.features), **asdict(st.search)}
+    c["params"] = {m: grid.model_params(asdict(st.models), m, c["epochs"]) for m in c["models"]}
+    return c
+
+
+def run(cfg) -> dict:
+    c = search_settings(settings.load(cfg))
+    inputs = verified_inputs(cfg, "split", ["split/train.parquet", "split/val.parquet"])
+    data = grid.load_split(data_dir(cfg) / "split", c["features"], ("train", "val"))
+    tasks = [(m, h, c["seed"] + j) for m in c["models"] for h in c["hidden"] for j in range(c["seeds"])]
+    t0 = time.perf_counter()
+    rows = grid.run_fits(tasks, c["params"], data, n_jobs=c["n_jobs"], progress=c["progress"], desc="search")
+    wall = time.perf_counter() - t0
+    results = grid.results_frame(rows)
+    sel = grid.select_hidden(results, c["select_by"], c["rule"])
+    sel.update({
+        "stage": "search", "boostnet_version": boostnet.__version__, "config": experiment_config(cfg),
+        "budget": {m: (p["epochs"] if m == "br" else p["max_iter"]) for m, p in c["params"].items()},
+        "rows": {p: len(y) for p, (_, y) in data.items()},
+    })
+    out = data_dir(cfg) / "search"
+    artifact_io.write_parquet(results, out / "results.parquet")
+    artifact_io.write_json(sel, out / "selected.json")
+    # results.parquet carries measured fit times, so only selected.json is vouched for by hash.
+    artifact_io.write_json({"stage": "search", **lineage(cfg, inputs=inputs, outputs=[out / "selected.json"])},
+                  out / "meta.json")
+    artifact_io.write_json({"wall_time_s": wall, "fits": len(tasks), "n_jobs": c["n_jobs"],
+                   "fit_time_s_total": float(results["fit_time_s"].sum())}, out / "timing.json")
+    print(f"search: {len(tasks)} fits in {wall:.1f} s; selected hidden={sel['hidden']} ({c['rule']} on "
+          f"{c['select_by']}, best {sel['best_hidden']}, paper {grid.PAPER_HIDDEN}) -> {out}")
+    return sel

@@ -1,0 +1,415 @@
+"""Typed settings: the schema of every config section, checked once before any stage works.
+
+The defaults live in ``conf/`` only; this module declares what each key is (its type and the
+values allowed) as dataclasses, one per section. :func:`load` checks the whole composed config
+against them: an unknown key (in a config file, an override or a ``+key=``) or a bad value ends
+in one :class:`~boostnet.errors.ConfigError` naming the key, the value and what is allowed (for
+an unknown key: the known keys). It returns the typed :class:`Settings` that the stage bodies
+read. Cross-field and model checks (scenario files, controller gains, the MPC) are the runner's.
+"""
+
+from __future__ import annotations
+
+import math
+import numbers
+from dataclasses import dataclass, field, fields, is_dataclass
+from typing import get_args, get_type_hints
+
+from boostnet.errors import ConfigError
+
+
+# --- Value kinds: field(metadata=...) says what a value may be ------------------------------------
+def _num(ok=lambda x: True, allowed="a finite number"):
+    def check(key, v):
+        if isinstance(v, bool) or not isinstance(v, numbers.Real) or not math.isfinite(float(v)) or not ok(v):
+            raise ConfigError(key, v, allowed)
+        return v
+    return check
+
+
+def _int(minimum=None, maximum=None, allow_none=False):
+    allowed = "an integer" + (f" >= {minimum}" if minimum is not None else "") + (
+        f" <= {maximum}" if maximum is not None else "") + (" or null" if allow_none else "")
+
+    def check(key, v):
+        if v is None and allow_none:
+            return None
+        if isinstance(v, bool) or not isinstance(v, numbers.Integral) or (
+                minimum is not None and v < minimum) or (maximum is not None and v > maximum):
+            raise ConfigError(key, v, allowed)
+        return int(v)
+    return check
+
+
+def _bool(key, v):
+    if not isinstance(v, bool):
+        raise ConfigError(key, v, "true or false")
+    return v
+
+
+def _str(choices=None, allow_none=False):
+    def check(key, v):
+        if v is None and allow_none:
+            return None
+        if not isinstance(v, str) or not v.strip() or (choices is not None and v not in choices):
+            raise ConfigError(key, v, f"one of {list(choices)}" if choices else
+                              "a non-empty string" + (" or null" if allow_none else ""))
+        return v
+    return check
+
+
+def _list(item, allowed, nonempty=True, unique=False):
+    """A list whose every item passes ``item``; any problem names the whole list and ``allowed``."""
+    def check(key, v):
+        if not isinstance(v, (list, tuple)) or (nonempty and not v) or (unique and len(set(map(str, v))) != len(v)):
+            raise ConfigError(key, v, allowed)
+        try:
+            return [item(key, x) for x in v]
+        except ConfigError:
+            raise ConfigError(key, v, allowed) from None
+    return check
+
+
+def _n_jobs(key, v):
+    if isinstance(v, bool) or not isinstance(v, numbers.Integral) or v == 0:
+        raise ConfigError(key, v, "an integer != 0 (-1 = all cores)")
+    return int(v)
+
+
+def kind(check, doc: str = ""):
+    return field(metadata={"check": check, "doc": doc})
+
+
+POSITIVE = _num(lambda x: x > 0, "a finite number > 0")
+NONNEG = _num(lambda x: x >= 0, "a finite number >= 0")
+FRACTION = _num(lambda x: 0 < x < 1, "a fraction in (0, 1)")
+NAME = _str()
+ANY = lambda key, v: v  # noqa: E731 - checked where it is used (a scenario reference, a mapping)
+
+
+def _scenario_ref(key, v):
+    if not isinstance(v, str) or not v.strip():
+        raise ConfigError(key, v, "a shipped scenario name (conf/scenario/) or a path to a YAML file")
+    return v
+
+
+def _features(key, v):
+    from boostnet.controllers.ann import FEATURES  # what a closed-loop network can measure
+
+    return _list(_str(tuple(FEATURES)), f"a non-empty list of distinct names from {sorted(FEATURES)}",
+                 unique=True)(key, v)
+
+
+def _models(key, v):
+    from .registry import MODELS
+
+    return _list(_str(tuple(MODELS)), f"a non-empty list of distinct names from {list(MODELS)}", unique=True)(key, v)
+
+
+def _hidden_list(key, v):
+    return _list(_int(1), "a non-empty list of distinct integers >= 1", unique=True)(key, v)
+
+
+def _controllers(key, v):
+    from .registry import CONTROLLERS
+
+    return _list(_str(tuple(CONTROLLERS)), f"a non-empty list of distinct names from {list(CONTROLLERS)}",
+                 unique=True)(key, v)
+
+
+def _scenarios(key, v):
+    return _list(_scenario_ref, "a non-empty list of scenario names or paths", unique=True)(key, v)
+
+
+# --- The sections ---------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class Paths:
+    data_dir: str = kind(NAME)
+    reports_dir: str = kind(NAME)
+    seed_from: str | None = kind(_str(allow_none=True))  # paths=sweep only
+
+
+@dataclass(frozen=True)
+class Plant:
+    name: str = kind(NAME)
+    vin_v: float = kind(POSITIVE)
+    l_h: float = kind(POSITIVE)
+    rl_ohm: float = kind(NONNEG)
+    c_f: float = kind(POSITIVE)
+    fs_hz: float = kind(POSITIVE)
+
+
+@dataclass(frozen=True)
+class Expert:
+    name: str = kind(NAME)
+    horizon: int = kind(_int(1, 10))
+    cost: str = kind(_str(("current_reference", "paper_literal")))
+    k_a_per_v: float = kind(POSITIVE)
+    i_bias_a: float = kind(_num())
+    i_max_a: float = kind(POSITIVE)
+    load_feedforward: bool = kind(_bool)
+
+
+@dataclass(frozen=True)
+class PIPaperGains:
+    kp: float = kind(_num())
+    ki: float = kind(_num())
+    d_max: float = kind(_num())
+
+
+@dataclass(frozen=True)
+class PITunedGains:
+    kp_v: float = kind(_num())
+    ki_v: float = kind(_num())
+    kp_i: float = kind(_num())
+    ki_i: float = kind(_num())
+    i_max_a: float = kind(_num())
+    d_max: float = kind(_num())
+
+
+@dataclass(frozen=True)
+class FixedDutySetting:
+    duty: float = kind(_num())
+
+
+@dataclass(frozen=True)
+class Controllers:
+    pi_paper: PIPaperGains
+    pi_tuned: PITunedGains
+    fixed_duty: FixedDutySetting
+
+
+@dataclass(frozen=True)
+class Simulate:
+    scenario: str = kind(_scenario_ref)
+    duration_s: float | None = kind(lambda k, v: None if v is None else _num(
+        lambda x: x > 0, "null or a finite number > 0")(k, v))
+    progress: bool = kind(_bool)
+
+
+@dataclass(frozen=True)
+class Split:
+    train: float = kind(FRACTION)
+    val: float = kind(FRACTION)
+    test: float = kind(FRACTION)
+    stratify: bool = kind(_bool)
+
+
+@dataclass(frozen=True)
+class BRParams:
+    epochs: int = kind(_int(1))
+    mu: float = kind(POSITIVE)
+    mu_dec: float = kind(_num(lambda x: 0 < x < 1, "a number in (0, 1)"))
+    mu_inc: float = kind(_num(lambda x: x > 1, "a number > 1"))
+    mu_max: float = kind(POSITIVE)
+    min_grad: float = kind(NONNEG)
+
+
+@dataclass(frozen=True)
+class MLPParams:
+    solver: str = kind(_str(("lbfgs", "adam", "sgd")))
+    max_iter: int = kind(_int(1))
+    alpha: float = kind(NONNEG)
+    tol: float = kind(POSITIVE)
+
+
+@dataclass(frozen=True)
+class Models:
+    br: BRParams
+    mlp: MLPParams
+
+
+@dataclass(frozen=True)
+class Search:
+    models: list = kind(_models)
+    hidden: list = kind(_hidden_list)
+    seeds: int = kind(_int(1))
+    epochs: int | None = kind(_int(1, allow_none=True))
+    select_by: str = kind(_str(("br", "mlp")))
+    rule: str = kind(_str(("one_se", "best")))
+    n_jobs: int = kind(_n_jobs)
+    progress: bool = kind(_bool)
+
+
+@dataclass(frozen=True)
+class Train:
+    models: list = kind(_models)
+    hidden: int | None = kind(_int(1, allow_none=True))
+    restarts: int = kind(_int(1))
+
+
+@dataclass(frozen=True)
+class Evaluate:
+    controllers: list = kind(_controllers)
+    scenarios: list = kind(_scenarios)
+    band: float = kind(POSITIVE)
+    steady_window_s: float = kind(POSITIVE)
+    diverge_v: float = kind(POSITIVE)
+    literal_check: bool = kind(_bool)
+    progress: bool = kind(_bool)
+
+
+@dataclass(frozen=True)
+class Report:
+    clip_v_factor: float = kind(POSITIVE)
+    clip_i_factor: float = kind(POSITIVE)
+    zoom_pre_s: float = kind(NONNEG)
+    zoom_post_s: float = kind(POSITIVE)
+    zoom_clip: float = kind(POSITIVE)
+    dpi: int = kind(_int(1))
+    max_html_bytes: int = kind(_int(1))
+    decision_load_ohm: float = kind(POSITIVE)
+    decision_grid: int = kind(_int(1))
+    tolerances: dict = kind(ANY)  # boostnet.report.claims checks its own keys
+
+
+@dataclass(frozen=True)
+class Export:
+    cc: str | None = kind(_str(allow_none=True))
+    max_listed: int = kind(_int(0))
+    closed_loop: list = kind(_list(_scenario_ref, "a list of scenario names or paths", nonempty=False))
+
+
+@dataclass(frozen=True)
+class Dagger:
+    rounds: int = kind(_int(0))
+    episodes: int = kind(_int(1))
+    eval_episodes: int = kind(_int(1))
+    eval_overrides: dict | None = kind(lambda k, v: v if v is None or isinstance(v, dict) else _fail(
+        k, v, "null or a mapping of dataset.* keys"))
+    hidden: int | None = kind(_int(1, allow_none=True))
+    epochs: int = kind(_int(1))
+    restarts: int = kind(_int(1))
+    replicates: int = kind(_int(1))
+    n_jobs: int = kind(_n_jobs)
+    ablation: list = kind(_list(_features, "a list of feature lists", nonempty=False))
+    heldout: list = kind(_list(_scenario_ref, "a list of scenario names or paths", nonempty=False))
+    baseline_network: str | None = kind(_str(allow_none=True))
+    progress: bool = kind(_bool)
+
+
+@dataclass(frozen=True)
+class Scale:
+    name: str = kind(NAME)
+
+
+@dataclass(frozen=True)
+class General:
+    controller_source: str = kind(_str(("dagger", "train")))
+
+
+@dataclass(frozen=True)
+class Mismatch:
+    l_scale: float = kind(POSITIVE)
+    c_scale: float = kind(POSITIVE)
+
+
+def _fail(key, v, allowed):
+    raise ConfigError(key, v, allowed)
+
+
+def _dataset(key, v):
+    """``dataset=paper`` has only its name; ``dataset=general`` is checked by boostnet.dataset."""
+    if not isinstance(v, dict) or v.get("name") not in ("paper", "general"):
+        raise ConfigError(f"{key}.name", v.get("name") if isinstance(v, dict) else v, "paper or general (conf/dataset/)")
+    if v["name"] == "paper":
+        extra = sorted(set(v) - {"name"})
+        if extra:
+            raise ConfigError(f"{key}.{extra[0]}", v[extra[0]], "no other key with dataset=paper (known keys: ['name'])")
+        return dict(v)
+    from boostnet.dataset import check_spec
+
+    return check_spec(v)
+
+
+@dataclass(frozen=True)
+class Settings:
+    """The whole composed config, typed. ``general`` and ``mismatch`` exist only in their variants."""
+
+    paths: Paths
+    plant: Plant
+    expert: Expert
+    controllers: Controllers
+    dagger: Dagger
+    seed: int = kind(_int(0))
+    simulate: Simulate = field()
+    split: Split = field()
+    features: list = kind(_features)
+    models: Models = field()
+    search: Search = field()
+    train: Train = field()
+    evaluate: Evaluate = field()
+    report: Report = field()
+    export: Export = field()
+    dataset: dict = kind(_dataset)
+    scale: Scale = field()
+    general: General | None = field()
+    mismatch: Mismatch | None = field()
+
+
+OPTIONAL_SECTIONS = {"general", "mismatch"}
+OPTIONAL_KEYS = {(Paths, "seed_from")}
+
+
+def _section_type(tp):
+    """The dataclass a field holds (``X | None`` -> X), else None."""
+    if is_dataclass(tp):
+        return tp
+    for a in get_args(tp):
+        if is_dataclass(a):
+            return a
+    return None
+
+
+def _build(cls, raw, prefix: str):
+    if not isinstance(raw, dict):
+        raise ConfigError(prefix, raw, f"a mapping with the keys {[f.name for f in fields(cls)]}")
+    hints = get_type_hints(cls)
+    known = [f.name for f in fields(cls)]
+    unknown = sorted(set(raw) - set(known), key=str)
+    if unknown:
+        k = unknown[0]
+        raise ConfigError(f"{prefix}{k}", raw[k], f"a known key of {prefix.rstrip('.') or 'the config'}: {known}")
+    values = {}
+    for f in fields(cls):
+        key = f"{prefix}{f.name}"
+        if f.name not in raw:
+            if (cls, f.name) in OPTIONAL_KEYS or (cls is Settings and f.name in OPTIONAL_SECTIONS):
+                values[f.name] = None
+                continue
+            raise ConfigError(key, "<missing>", "a value (the key is missing from the config)")
+        sub = _section_type(hints[f.name])
+        if sub is not None and "check" not in f.metadata:
+            values[f.name] = _build(sub, raw[f.name], f"{key}.")
+        else:
+            values[f.name] = f.metadata["check"](key, raw[f.name])
+    return cls(**values)
+
+
+def load(cfg) -> Settings:
+    """The composed config (DictConfig or dict), checked against the schema, as :class:`Settings`."""
+    from .config import to_plain
+
+    raw = to_plain(cfg)
+    s = _build(Settings, raw, "")
+    total = s.split.train + s.split.val + s.split.test
+    if abs(total - 1.0) > 1e-9:
+        raise ConfigError("split.train+split.val+split.test", float(f"{total:.12g}"),
+                          "fractions summing to 1 (within 1e-9)")
+    if s.search.select_by not in s.search.models:
+        raise ConfigError("search.select_by", s.search.select_by, f"one of search.models {s.search.models}")
+    return s
+
+
+def describe(cls=Settings, prefix: str = "") -> list[tuple[str, str]]:
+    """(key, type) rows of the schema, for documentation and tests."""
+    rows = []
+    hints = get_type_hints(cls)
+    for f in fields(cls):
+        sub = _section_type(hints[f.name])
+        if sub is not None and "check" not in f.metadata:
+            rows += describe(sub, f"{prefix}{f.name}.")
+        else:
+            rows.append((f"{prefix}{f.name}", str(hints[f.name])))
+    return rows
+

@@ -1,0 +1,133 @@
+"""simulate: run the expert MPC in closed loop on the training scenario and log its decisions.
+
+Writes ``simulate/samples.parquet`` (t_s, vref_v, vc_v, il_a, s_opt + load_ohm, vin_v),
+``simulate/meta.json`` (deterministic) and ``simulate/timing.json`` (wall time; varies by run).
+
+``dataset=paper`` (default): the one ``simulate.scenario`` episode, as the paper. ``dataset=general``:
+``dataset.episodes`` randomised episodes (boostnet.dataset) in one batched call, labelled by the
+expert with each episode's true plant; samples.parquet then also has ``io_a`` (load current,
+v / R_load), ``iff_a`` (v io / Vin, the expert's feed-forward current) and ``episode``, every
+``dataset.stride``-th sample of each episode.
+"""
+
+from __future__ import annotations
+
+import time
+
+from dataclasses import asdict
+
+import numpy as np
+import pandas as pd
+
+import boostnet
+from boostnet import artifact_io, dataset
+from boostnet.controllers import make_expert
+from boostnet.scenario import load_scenario
+from boostnet.simulation import simulate
+
+from . import settings
+from .config import experiment_config
+from .lineage import lineage
+from .paths import ROOT, SCENARIO_DIR, data_dir
+
+
+def samples_frame(res) -> pd.DataFrame:
+    """The logged (reference, measured state) -> decision pairs of scenario 0 of a run."""
+    n = res.n_steps[0] + 1
+    return pd.DataFrame({
+        "t_s": res.t_s[:n],
+        "vref_v": res.vref_v[:n, 0],
+        "vc_v": res.vc_meas_v[:n, 0],
+        "il_a": res.il_meas_a[:n, 0],
+        "s_opt": res.decision[:n, 0].astype(np.int64),
+        "load_ohm": res.load_ohm[:n, 0],
+        "vin_v": res.vin_v[:n, 0],
+    })
+
+
+def run(cfg) -> dict:
+    st = settings.load(cfg)
+    if st.dataset["name"] == "general":
+        return run_general(cfg, st)
+    seed = st.seed
+    plant = asdict(st.plant)
+    expert = make_expert(asdict(st.expert))
+    sc = load_scenario(st.simulate.scenario, SCENARIO_DIR, ROOT, rng=np.random.default_rng(seed),
+                       default_vin_v=plant["vin_v"])
+    if st.simulate.duration_s is not None:
+        sc = sc.truncated(st.simulate.duration_s)
+    t0 = time.perf_counter()
+    res = simulate([sc], expert, plant, seed=seed, progress=st.simulate.progress)
+    wall = time.perf_counter() - t0
+    df = samples_frame(res)
+    counts = df["s_opt"].value_counts().to_dict()
+    meta = {
+        "stage": "simulate",
+        "boostnet_version": boostnet.__version__,
+        "seed": seed,
+        "config": experiment_config(cfg),
+        "scenario": sc.to_dict(),
+        "rows": len(df),
+        "rows_per_class": {"0": int(counts.get(0, 0)), "1": int(counts.get(1, 0))},
+        "units": {"t_s": "s", "vref_v": "V", "vc_v": "V", "il_a": "A", "s_opt": "1 = switch ON",
+                  "load_ohm": "ohm", "vin_v": "V"},
+    }
+    out = data_dir(cfg) / "simulate"
+    artifact_io.write_parquet(df, out / "samples.parquet")
+    meta.update(lineage(cfg, inputs=[], outputs=[out / "samples.parquet"]))
+    artifact_io.write_json(meta, out / "meta.json")  # last: it vouches for the files above
+    artifact_io.write_json({"wall_time_s": wall, "periods": int(res.n_steps[0])}, out / "timing.json")
+    print(f"simulate: {len(df)} samples ({meta['rows_per_class']['1']} switch-ON) -> {out} in {wall:.2f} s")
+    return meta
+
+
+def general_spec(st: settings.Settings) -> dict:
+    """The general dataset's settings; ``simulate.duration_s`` (if set) overrides the episode length."""
+    spec = dict(st.dataset)
+    if st.simulate.duration_s is not None:
+        spec["duration_s"] = st.simulate.duration_s
+    return dataset.check_spec(spec)
+
+
+def run_general(cfg, st: settings.Settings) -> dict:
+    """dataset=general: many seeded episodes, one batched simulate call (boostnet.dataset)."""
+    seed = st.seed
+    plant = asdict(st.plant)
+    spec = general_spec(st)
+    expert = make_expert(asdict(st.expert))
+    episodes = dataset.draw_episodes(spec, plant, np.random.default_rng(seed))
+    t0 = time.perf_counter()
+    df, res = dataset.expert_rollouts(episodes, expert, plant, stride=spec["stride"],
+                                      label_model=spec["label_model"], seed=seed, progress=st.simulate.progress)
+    wall = time.perf_counter() - t0
+    disagreement = dataset.label_disagreement(episodes, expert, plant, seed=seed)
+    counts = df["s_opt"].value_counts().to_dict()
+    table = dataset.episodes_table(episodes, plant)
+    meta = {
+        "stage": "simulate",
+        "boostnet_version": boostnet.__version__,
+        "seed": seed,
+        "config": experiment_config(cfg),
+        "dataset": spec,
+        "scenario": {"name": f"general: {spec['episodes']} episodes", "duration_s": spec["duration_s"]},
+        "episodes": [sc.to_dict() for sc in episodes],
+        "episode_ranges": {c: [float(table[c].min()), float(table[c].max())] for c in table.columns
+                           if c not in ("episode", "name")},
+        "label_model": spec["label_model"],
+        "label_disagreement_true_vs_nominal": disagreement,
+        "rows": len(df),
+        "rows_per_class": {"0": int(counts.get(0, 0)), "1": int(counts.get(1, 0))},
+        "units": {"t_s": "s (from the episode's start)", "vref_v": "V", "vc_v": "V", "il_a": "A",
+                  "s_opt": "1 = switch ON", "load_ohm": "ohm", "vin_v": "V", "io_a": "A (v / R_load)",
+                  "iff_a": "A (v io / Vin: input current of a lossless converter at the load)",
+                  "episode": "index into 'episodes'"},
+    }
+    out = data_dir(cfg) / "simulate"
+    artifact_io.write_parquet(df, out / "samples.parquet")
+    meta.update(lineage(cfg, inputs=[], outputs=[out / "samples.parquet"]))
+    artifact_io.write_json(meta, out / "meta.json")  # last: it vouches for the files above
+    artifact_io.write_json({"wall_time_s": wall, "periods": int(res.n_steps.max()), "episodes": len(episodes)},
+                  out / "timing.json")
+    print(f"simulate: {len(df)} samples ({meta['rows_per_class']['1']} switch-ON) from {len(episodes)} episodes "
+          f"-> {out} in {wall:.2f} s")
+    return meta

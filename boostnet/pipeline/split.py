@@ -1,0 +1,48 @@
+"""split: random train/val/test parts of ``simulate/samples.parquet`` (seeded, optionally stratified).
+
+Writes ``split/{train,val,test}.parquet`` (the samples' columns, rows in time order) and
+``split/meta.json`` (deterministic).
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict
+
+import boostnet
+from boostnet import artifact_io
+from boostnet.learning.split import check_fractions, split_indices
+
+from . import settings
+from .config import experiment_config
+from .lineage import lineage, verified_inputs
+from .paths import data_dir
+
+
+def run(cfg) -> dict:
+    st = settings.load(cfg)
+    seed = st.seed
+    fractions = check_fractions(asdict(st.split))
+    stratify = st.split.stratify
+    (src,) = verified_inputs(cfg, "simulate", ["simulate/samples.parquet"])
+    df = artifact_io.read_parquet(src, "simulate", artifact_io.SAMPLE_COLUMNS)
+    idx = split_indices(len(df), fractions, seed, df["s_opt"].to_numpy() if stratify else None)
+    parts = {p: df.iloc[i].reset_index(drop=True) for p, i in idx.items()}
+    meta = {
+        "stage": "split",
+        "boostnet_version": boostnet.__version__,
+        "seed": seed,
+        "config": experiment_config(cfg),
+        "fractions": fractions,
+        "stratify": stratify,
+        "source_sha256": artifact_io.file_sha256(src),
+        "rows": {p: len(d) for p, d in parts.items()},
+        "switch_on_share": {p: float(d["s_opt"].mean()) for p, d in parts.items()},
+        "order": "each part keeps the samples' row (time) order",
+    }
+    out = data_dir(cfg) / "split"
+    for p, d in parts.items():
+        artifact_io.write_parquet(d, out / f"{p}.parquet")
+    meta.update(lineage(cfg, inputs=[src], outputs=[out / f"{p}.parquet" for p in parts]))
+    artifact_io.write_json(meta, out / "meta.json")  # last: it vouches for the files above
+    print("split: " + ", ".join(f"{p} {n}" for p, n in meta["rows"].items()) + f" rows -> {out}")
+    return meta

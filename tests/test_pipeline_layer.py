@@ -1,0 +1,261 @@
+"""The pipeline layer's structure: no import cycles, thin stage entries, light imports, layers that
+only look down, the generated files current, unknown keys refused, multirun jobs isolated."""
+
+from __future__ import annotations
+
+import ast
+import hashlib
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from .stagehelp import ROOT, make_cfg
+
+ENV = dict(os.environ, PYTHONDONTWRITEBYTECODE="1", PYTHONPATH=str(ROOT))
+
+
+# --- Import graph (parsed, never executed; function-level imports included) ------------------------
+def module_files(root: Path, packages=("boostnet", "stages")) -> dict[str, Path]:
+    mods = {}
+    for pkg in packages:
+        for f in (root / pkg).rglob("*.py"):
+            rel = f.relative_to(root).with_suffix("")
+            mods[".".join(rel.parts[:-1] if rel.name == "__init__" else rel.parts)] = f
+    return mods
+
+
+def import_graph(root: Path, packages=("boostnet", "stages")) -> dict[str, set[str]]:
+    """module -> the project modules it imports anywhere in its body (a package's __init__ included)."""
+    mods = module_files(root, packages)
+    graph = {}
+    for name, f in mods.items():
+        is_pkg = f.name == "__init__.py"
+        deps = set()
+        for node in ast.walk(ast.parse(f.read_text())):
+            targets = []
+            if isinstance(node, ast.Import):
+                targets = [a.name for a in node.names]
+            elif isinstance(node, ast.ImportFrom):
+                base = name.split(".") if is_pkg else name.split(".")[:-1]
+                if node.level:
+                    base = base[: len(base) - (node.level - 1)]
+                    mod = ".".join(base + ([node.module] if node.module else []))
+                else:
+                    mod = node.module or ""
+                targets = [mod] + [f"{mod}.{a.name}" for a in node.names]
+            for t in targets:
+                while t and t not in mods:
+                    t = t.rpartition(".")[0]
+                if t:
+                    deps.add(t)
+                    parts = t.split(".")  # importing a.b.c runs a/__init__ and a/b/__init__ first
+                    deps.update(".".join(parts[:k]) for k in range(1, len(parts)) if ".".join(parts[:k]) in mods)
+        graph[name] = {d for d in deps if d != name and not d.startswith(name + ".") and not name.startswith(d + ".")}
+    return graph
+
+
+def cycles(graph: dict[str, set[str]]) -> list[list[str]]:
+    """Strongly connected groups of more than one module (iterative Tarjan)."""
+    index, low, on, stack, out, counter = {}, {}, set(), [], [], 0
+    for root in graph:
+        if root in index:
+            continue
+        work = [(root, iter(sorted(graph[root])))]
+        index[root] = low[root] = counter
+        counter += 1
+        stack.append(root)
+        on.add(root)
+        while work:
+            v, it = work[-1]
+            w = next(it, None)
+            if w is None:
+                work.pop()
+                if work:
+                    low[work[-1][0]] = min(low[work[-1][0]], low[v])
+                if low[v] == index[v]:
+                    comp = []
+                    while True:
+                        x = stack.pop()
+                        on.discard(x)
+                        comp.append(x)
+                        if x == v:
+                            break
+                    if len(comp) > 1:
+                        out.append(sorted(comp))
+            elif w not in index:
+                index[w] = low[w] = counter
+                counter += 1
+                stack.append(w)
+                on.add(w)
+                work.append((w, iter(sorted(graph.get(w, ())))))
+            elif w in on:
+                low[v] = min(low[v], index[w])
+    return out
+
+
+def test_the_cycle_finder_finds_a_function_level_cycle(tmp_path):
+    pkg = tmp_path / "boostnet"
+    pkg.mkdir()
+    (pkg / "__init__.py").write_text("")
+    (pkg / "a.py").write_text("from . import b\n")
+    (pkg / "b.py").write_text("def late():\n    from boostnet.a import x\n")
+    (pkg / "c.py").write_text("import boostnet.a\n")
+    assert cycles(import_graph(tmp_path, ("boostnet",))) == [["boostnet.a", "boostnet.b"]]
+
+
+def test_no_import_cycles_among_project_modules():
+    assert cycles(import_graph(ROOT)) == []
+
+
+# Layers that only look down: core <- learning <- pipeline <- report / export <- stages.
+CORE = ("boostnet.plant", "boostnet.scenario", "boostnet.controllers", "boostnet.simulation", "boostnet.metrics",
+        "boostnet.errors", "boostnet.artifact_io", "boostnet.dataset", "boostnet.tuning")
+ABOVE = {
+    "core": ("boostnet.learning", "boostnet.pipeline", "boostnet.report", "boostnet.export", "stages"),
+    "boostnet.learning": ("boostnet.pipeline", "boostnet.report", "boostnet.export", "stages"),
+    "boostnet.pipeline": ("boostnet.report", "boostnet.export", "stages"),
+    "boostnet.report": ("stages",),
+    "boostnet.export": ("stages",),
+}
+
+
+def _layer(mod: str) -> str | None:
+    if mod.startswith(CORE):
+        return "core"
+    return next((p for p in ABOVE if p != "core" and (mod == p or mod.startswith(p + "."))), None)
+
+
+def test_layers_only_look_down():
+    bad = []
+    for mod, deps in import_graph(ROOT).items():
+        layer = _layer(mod)
+        if layer is None:
+            continue
+        bad += [f"{mod} -> {d}" for d in deps if d.startswith(ABOVE[layer])]
+    assert bad == []
+
+
+# --- Stage entries -------------------------------------------------------------------------------
+def _code_lines(f: Path) -> int:
+    return sum(1 for ln in f.read_text().splitlines() if ln.strip() and not ln.strip().startswith("#"))
+
+
+def test_stage_entries_are_thin_and_import_no_other_stage():
+    entries = sorted(p for p in (ROOT / "stages").glob("*.py") if p.name != "__init__.py")
+    assert len(entries) >= 9
+    graph = import_graph(ROOT)
+    for f in entries:
+        assert _code_lines(f) <= 30, f
+        mod = f"stages.{f.stem}"
+        assert not [d for d in graph[mod] if d.startswith("stages")], f"{mod} imports {graph[mod]}"
+
+
+def test_every_declared_stage_has_an_entry_and_a_body():
+    from boostnet.pipeline.graph import STAGES
+    from boostnet.pipeline.runner import body
+
+    for name in STAGES:
+        assert (ROOT / "stages" / f"{name}.py").is_file(), name
+        assert callable(body(name)), name
+
+
+def test_importing_the_split_entry_imports_no_torch_or_sklearn():
+    code = ("import sys, stages.split, boostnet.pipeline.split, boostnet.pipeline.runner; "
+            "heavy = [m for m in ('torch', 'sklearn') if m in sys.modules]; print(heavy); sys.exit(1 if heavy else 0)")
+    r = subprocess.run([sys.executable, "-c", code], cwd=ROOT, env=ENV, capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stdout + r.stderr
+
+
+# --- Generated files -------------------------------------------------------------------------------
+def test_generated_files_equal_the_committed_ones():
+    from boostnet.pipeline.graph import GENERATED
+
+    for name, make_text in GENERATED.items():
+        assert (ROOT / name).read_text() == make_text(), f"{name} is stale: run python -m boostnet.pipeline.graph"
+
+
+def test_sweep_seeding_follows_the_graph():
+    from boostnet.pipeline.seeding import UPSTREAM
+
+    assert UPSTREAM["split"] == ("simulate",)
+    assert UPSTREAM["train"] == ("simulate", "split", "search")
+    assert UPSTREAM["evaluate"] == ("simulate", "split", "search", "train", "dagger")
+    assert UPSTREAM["export"] == ("simulate", "split", "search", "train")
+    assert set(UPSTREAM["report"]) == {"simulate", "split", "search", "train", "dagger", "evaluate"}
+
+
+# --- Settings --------------------------------------------------------------------------------------
+@pytest.mark.parametrize("override, key", [
+    ("+bogus=1", "bogus"),
+    ("+plant.x_h=1", "plant.x_h"),
+    ("+evaluate.controler=[mpc]", "evaluate.controler"),
+    ("+controllers.pi_tuned.kd=1.0", "controllers.pi_tuned.kd"),
+    ("+report.colour=red", "report.colour"),
+    ("+dagger.round=2", "dagger.round"),
+])
+def test_unknown_keys_are_refused_with_the_known_ones(override, key):
+    from boostnet.errors import ConfigError
+    from boostnet.pipeline.settings import load
+
+    with pytest.raises(ConfigError) as err:
+        load(make_cfg(override))
+    msg = str(err.value)
+    assert msg.startswith(f"{key}=") and "known key" in msg and "\n" not in msg
+
+
+def test_the_shipped_configs_pass_the_schema():
+    from boostnet.pipeline.settings import load
+
+    for ov in ([], ["scale=ci"], ["plant=paper_100uF"], ["expert=paper_literal"], ["dataset=general"],
+               ["+sweep=mismatch"]):
+        s = load(make_cfg(*ov) if "+sweep=mismatch" not in ov else _sweep_cfg())
+        assert s.plant.vin_v > 0
+
+
+def _sweep_cfg():
+    """``+sweep=mismatch`` composed, with the job folder (a Hydra runtime value) filled in."""
+    import json
+
+    from omegaconf import OmegaConf
+
+    raw = json.dumps(OmegaConf.to_container(make_cfg("+sweep=mismatch"), resolve=False))
+    return OmegaConf.create(json.loads(raw.replace("${hydra:runtime.output_dir}", "/tmp/job")))
+
+
+# --- Multirun isolation ----------------------------------------------------------------------------
+def _tree_digest(path: Path) -> dict:
+    return {p.relative_to(path).as_posix(): hashlib.sha256(p.read_bytes()).hexdigest()
+            for p in sorted(path.rglob("*")) if p.is_file()}
+
+
+def test_a_two_job_multirun_without_sweep_paths_is_refused_and_writes_nothing(tmp_path):
+    data = tmp_path / "data"
+    (data / "simulate").mkdir(parents=True)
+    (data / "simulate" / "samples.parquet").write_bytes(b"a user's results")
+    before = _tree_digest(tmp_path)
+    r = subprocess.run(
+        [sys.executable, "-m", "stages.split", "-m", "seed=1,2", "hydra/launcher=joblib",
+         f"paths.data_dir={data}", f"paths.reports_dir={tmp_path / 'reports'}", f"hydra.sweep.dir={tmp_path / 'ms'}"],
+        cwd=ROOT, env=ENV, capture_output=True, text=True, timeout=300)
+    lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
+    assert r.returncode == 2, r.stdout + r.stderr
+    assert len(lines) == 1 and lines[0].startswith("error: paths.data_dir=") and "paths=sweep" in lines[0], r.stderr
+    assert _tree_digest(tmp_path) == before  # no job ran: the folder it was pointed at is untouched
+
+
+def test_per_job_folders_are_not_refused():
+    from omegaconf import OmegaConf
+
+    from boostnet.pipeline.callbacks import shared_folders
+
+    base = {"paths": {"data_dir": "data", "reports_dir": "reports"}, "hydra": {"overrides": {"task": []}}}
+    assert shared_folders(OmegaConf.create(base)) == ["paths.data_dir=data", "paths.reports_dir=reports"]
+    per_job = {"paths": {"data_dir": "${hydra:runtime.output_dir}/data", "reports_dir": "${hydra:runtime.output_dir}/r"},
+               "hydra": {"overrides": {"task": ["seed=1,2"]}}}
+    assert shared_folders(OmegaConf.create(per_job)) == []
+    swept = {"paths": {"data_dir": "d", "reports_dir": "r"},
+             "hydra": {"overrides": {"task": ["paths.data_dir=a,b", "paths.reports_dir=x,y"]}}}
+    assert shared_folders(OmegaConf.create(swept)) == []
