@@ -32,6 +32,8 @@ CASES = [
     ("evaluate", ["evaluate.controllers=[mpc,bogus]"], "ann_br", "unknown controller name"),
     ("evaluate", ["evaluate.scenarios=[nope]"], "paper_normal", "unknown scenario in the evaluation"),
     ("evaluate", ["controllers.fixed_duty.duty=1.5"], "controllers.fixed_duty.duty", "duty outside [0, 1]"),
+    ("simulate", ["+plant.x_h=0.01"], "plant.x_h", "unknown key in a config section (names the known keys)"),
+    ("evaluate", ["+evaluate.controler=[mpc]"], "evaluate.controler", "misspelt key added with +"),
     ("split", [], "simulate", "missing input (samples.parquet): names the stage to run"),
     ("search", [], "split", "missing input (split files): names the stage to run"),
     ("evaluate", ["evaluate.controllers=[ann_br]"], "train", "missing trained network: names the stage"),

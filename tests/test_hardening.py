@@ -24,7 +24,7 @@ from .stagehelp import ROOT, files_under, make_cfg, run_stage
 
 # Subprocess (the real command line: exit status, stderr) for one case per stage; in-process for
 # the rest (same code path below the Hydra entry point, ~3 s of imports cheaper per case).
-SUBPROCESS = {0, 5, 6, 11, 13, 15, 16, 19}
+SUBPROCESS = {0, 5, 6, 11, 13, 15, 16, 19, 21}
 
 
 @pytest.mark.parametrize("j", sorted(SUBPROCESS), ids=[f"{CASES[j][0]}:{CASES[j][3]}" for j in sorted(SUBPROCESS)])

@@ -28,8 +28,11 @@ def _num(ok=lambda x: True, allowed="a finite number"):
 
 
 def _int(minimum=None, maximum=None, allow_none=False):
-    allowed = "an integer" + (f" >= {minimum}" if minimum is not None else "") + (
-        f" <= {maximum}" if maximum is not None else "") + (" or null" if allow_none else "")
+    if minimum is not None and maximum is not None:
+        allowed = f"an integer in {minimum}..{maximum}"
+    else:
+        allowed = "an integer" + (f" >= {minimum}" if minimum is not None else "")
+    allowed += " or null" if allow_none else ""
 
     def check(key, v):
         if v is None and allow_none:
