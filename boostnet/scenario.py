@@ -129,8 +129,12 @@ def _random_load(spec, name, duration, vref: Steps, rng: np.random.Generator) ->
     if not isinstance(spec, dict) or set(spec) - {"levels", "p_min_w", "p_max_w"}:
         raise ConfigError(where, spec, "a mapping with keys levels, p_min_w, p_max_w")
     levels = spec.get("levels", 10)
-    lo, hi = float(spec.get("p_min_w", 0.0)), float(spec.get("p_max_w", 1500.0))
-    if not isinstance(levels, int) or levels < 1:
+    lo, hi = spec.get("p_min_w", 0.0), spec.get("p_max_w", 1500.0)
+    for key, v in (("p_min_w", lo), ("p_max_w", hi)):
+        if isinstance(v, bool) or not isinstance(v, (int, float)):
+            raise ConfigError(f"{where}.{key}", v, "a number of watts")
+    lo, hi = float(lo), float(hi)
+    if isinstance(levels, bool) or not isinstance(levels, int) or levels < 1:
         raise ConfigError(f"{where}.levels", levels, "an integer >= 1")
     if not (0.0 <= lo < hi and math.isfinite(hi)):
         raise ConfigError(where, spec, "0 <= p_min_w < p_max_w < inf")

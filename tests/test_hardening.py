@@ -102,20 +102,36 @@ def test_sigkill_mid_stage_leaves_no_corrupt_artifact(tmp_path):
     _run("train", _ci(tmp_path))  # the re-run's outputs are accepted downstream
 
 
-scalar = st.one_of(st.floats(allow_nan=True, allow_infinity=True), st.integers(-10, 10**6),
-                   st.text(max_size=4), st.none(), st.booleans())
+# Small signed numbers often (the boundary cases), then anything a YAML scalar can be.
+scalar = st.one_of(st.floats(-100, 100), st.integers(-10, 10), st.floats(allow_nan=True, allow_infinity=True),
+                   st.integers(-10, 10**6), st.text(max_size=4), st.none(), st.booleans())
 pairs = st.lists(st.one_of(st.lists(scalar, min_size=0, max_size=3), scalar), max_size=4)
 
 
-@settings(max_examples=300, deadline=None)
-@given(st.fixed_dictionaries({}, optional={
+SCENARIO_FIELDS = {
     "name": st.text(max_size=5), "duration_s": scalar, "vref_v": pairs, "load_ohm": pairs, "vin_v": pairs,
     "plant": st.one_of(scalar, st.dictionaries(st.sampled_from(["l_h", "c_f", "rl_ohm", "x"]), scalar, max_size=3)),
     "initial": st.one_of(scalar, st.dictionaries(st.sampled_from(["vc_v", "il_a"]), scalar, max_size=2)),
     "noise": st.dictionaries(st.sampled_from(["vc_v", "il_a"]), scalar, max_size=2),
     "delay_periods": scalar,
     "random_load": st.one_of(scalar, st.dictionaries(st.sampled_from(["levels", "p_min_w", "p_max_w"]), scalar)),
-}))
+}
+VALID_SCENARIO = {"name": "ok", "duration_s": 0.1, "vref_v": [[0.0, 95.0]], "load_ohm": [[0.0, 20.0], [0.05, 10.0]],
+                  "vin_v": [[0.0, 70.0]], "plant": {"l_h": 0.012}, "initial": {"vc_v": 70.0, "il_a": 0.0},
+                  "noise": {"vc_v": 0.1}, "delay_periods": 1}
+
+
+# Random files, and a valid file with one key replaced by a random value (so that a bad value that
+# slips through is seen: the rest of the file is valid, and the file is then accepted).
+scenario_files = st.one_of(
+    st.fixed_dictionaries({}, optional=SCENARIO_FIELDS),
+    st.sampled_from(sorted(SCENARIO_FIELDS)).flatmap(
+        lambda k: SCENARIO_FIELDS[k].map(lambda v, k=k: {**VALID_SCENARIO, k: v})),
+)
+
+
+@settings(max_examples=400, deadline=None)
+@given(scenario_files)
 def test_scenario_files_never_traceback(raw):
     """A random scenario file is refused with one line, or what it parsed to is a valid scenario."""
     try:
@@ -151,7 +167,7 @@ ORACLE = {
     "plant.c_f": lambda v: _real(v) and v > 0,
     "plant.fs_hz": lambda v: _real(v) and v > 0,
     "plant.rl_ohm": lambda v: _real(v) and v >= 0,
-    "plant.vin_v": lambda v: _real(v) and 0 < v < 95,
+    "plant.vin_v": lambda v: _real(v) and 0 < v < 95,  # the training scenario: Vref 95 V above Vin
     "split.train": lambda v: _real(v) and abs(v - 0.6) < 1e-9,
     "split.test": lambda v: _real(v) and abs(v - 0.2) < 1e-9,
     "expert.horizon": lambda v: _integer(v) and 1 <= v <= 10,

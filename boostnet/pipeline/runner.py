@@ -33,7 +33,9 @@ def validate(cfg) -> settings_schema.Settings:
 
     for name in ("pi_paper", "pi_tuned", "fixed_duty"):
         CONTROLLERS[name](s, None)  # the controllers check their own gains (ranges, shapes)
-    for ref in s.evaluate.scenarios:
+    # Every scenario a stage may load (each with its own generator: validating draws nothing the stage uses).
+    refs = [s.simulate.scenario, *s.evaluate.scenarios, *s.export.closed_loop, *s.dagger.heldout]
+    for ref in dict.fromkeys(refs):
         load_scenario(ref, SCENARIO_DIR, ROOT, rng=np.random.default_rng(s.seed), default_vin_v=s.plant.vin_v)
     return s
 
