@@ -270,7 +270,7 @@ def train_bytes(n: int, hidden: int, d: int = 3) -> int:
 
 
 def child_train(data: str, hidden: int, epochs: int, threads: int) -> dict:
-    from boostnet.learning import BRNetwork
+    from boostnet.learning.trainbr import BRNetwork
 
     z = np.load(data)
     X, y = z["X"], z["y"]

@@ -9,8 +9,9 @@ import numpy as np
 import pytest
 
 from boostnet.errors import ConfigError, MissingArtifactError
-from boostnet.learning import BRNetwork, forward_numpy, network
+from boostnet.learning import network
 from boostnet.learning.mlp import MLPNetwork
+from boostnet.learning.trainbr import BRNetwork
 from stages import simulate
 
 from .stagehelp import make_cfg
@@ -71,18 +72,20 @@ def test_forward_equals_each_models_own_output(which, br, mlp, mpc_data):
     assert network.decide(arrays, Xva).dtype == np.int64
     assert network.forward(arrays, Xva[0]).shape == (1,)  # one row
     if which == "br":
-        np.testing.assert_allclose(out, forward_numpy(est.to_arrays(), Xva), rtol=1e-12, atol=1e-12)
         assert float(arrays["threshold"]) == 0.5
     else:
         assert (float(arrays["y_gain"]), float(arrays["y_offset"]), float(arrays["threshold"])) == (1.0, 0.0, 0.0)
 
 
-def test_estimators_rebuild_from_the_common_format(br, mlp, mpc_data):
+@pytest.mark.parametrize("which", ["br", "mlp"])
+def test_saved_common_format_reproduces_each_model(which, br, mlp, mpc_data, tmp_path):
     _, _, Xva, _ = mpc_data
-    m2 = MLPNetwork.from_arrays(mlp.to_arrays(), mlp.metadata())
-    np.testing.assert_allclose(m2.decision_function(Xva), mlp.decision_function(Xva), rtol=1e-13)
-    b2 = BRNetwork.from_arrays(network.network_to_br_arrays(network.br_to_network(br)), br.metadata())
-    np.testing.assert_allclose(b2.decision_function(Xva), br.decision_function(Xva), rtol=1e-12, atol=1e-12)
+    est = br if which == "br" else mlp
+    arrays = network.br_to_network(est) if which == "br" else est.to_arrays()
+    network.save_network(tmp_path / which, arrays, {"model": which, "features": FEATURES})
+    got, _ = network.load_network(tmp_path / which)
+    np.testing.assert_allclose(network.forward(got, Xva), est.decision_function(Xva), rtol=1e-12, atol=1e-12)
+    assert np.array_equal(network.decide(got, Xva), est.predict(Xva))
 
 
 def test_save_load_round_trip(tmp_path, mlp, mpc_data):

@@ -11,8 +11,17 @@ from sklearn.base import clone
 from sklearn.linear_model import BayesianRidge
 from sklearn.model_selection import GridSearchCV
 
-from boostnet.learning import BRNetwork, MapMinMax, evidence_fixed_point, forward_numpy
-from boostnet.learning.trainbr import forward, jacobian, n_params, pack_params, unpack_params
+from boostnet.learning import network
+from boostnet.learning.scaling import MapMinMax
+from boostnet.learning.trainbr import (
+    BRNetwork,
+    evidence_fixed_point,
+    forward,
+    jacobian,
+    n_params,
+    pack_params,
+    unpack_params,
+)
 
 
 @pytest.fixture(autouse=True, scope="module")
@@ -179,17 +188,13 @@ def test_stop_reasons():
 def test_round_trip_and_numpy_forward(tmp_path):
     X, y = converter_like(500, seed=3)
     m = BRNetwork(hidden=5, epochs=30, random_state=2).fit(X, y)
-    arrays, meta = m.to_arrays(), m.metadata()
-    np.savez(tmp_path / "w.npz", **arrays)
-    (tmp_path / "w.json").write_text(json.dumps(meta))
-    with np.load(tmp_path / "w.npz", allow_pickle=False) as z:
-        loaded = {k: z[k] for k in z.files}
-    m2 = BRNetwork.from_arrays(loaded, json.loads((tmp_path / "w.json").read_text()))
+    meta = json.loads(json.dumps(m.metadata()))  # JSON-serialisable
+    assert meta["hyperparameters"] == m.get_params() and meta["gamma"] == m.gamma_
+    network.save_network(tmp_path / "w", network.br_to_network(m), {"model": "br", "features": ["a", "b", "c"]})
+    loaded, _ = network.load_network(tmp_path / "w")
     Xq, _ = converter_like(300, seed=9)
-    np.testing.assert_array_equal(m2.predict(Xq), m.predict(Xq))
-    np.testing.assert_array_equal(m2.decision_function(Xq), m.decision_function(Xq))
-    assert m2.get_params() == m.get_params() and m2.gamma_ == m.gamma_
-    assert np.max(np.abs(forward_numpy(arrays, Xq) - m.decision_function(Xq))) < 1e-12
+    np.testing.assert_array_equal(network.decide(loaded, Xq), m.predict(Xq))
+    assert np.max(np.abs(network.forward(loaded, Xq) - m.decision_function(Xq))) < 1e-12
 
 
 def test_clone_and_params():

@@ -28,8 +28,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..learning.network import ARRAY_KEYS
-from .reference import input_gain, network_arrays
+from ..learning.network import ARRAY_KEYS, as_arrays
+from .reference import input_gain
 
 CFLAGS = ("-std=c99", "-Wall", "-Wextra", "-Werror", "-O2")
 SHARED_FLAGS = ("-shared", "-fPIC")
@@ -43,7 +43,7 @@ class CompileError(RuntimeError):
 
 def weights_sha256(arrays: dict) -> str:
     """Digest of the float64 weights (key order of the common format): names the exported network."""
-    a = network_arrays(arrays)
+    a = as_arrays(arrays)
     h = hashlib.sha256()
     for k in ARRAY_KEYS:
         h.update(k.encode() + b"\0" + repr(a[k].shape).encode() + b"\0")
@@ -82,7 +82,7 @@ def _tables(a: dict, precision: str) -> str:
 
 def generate(arrays: dict, features: list[str], *, prefix: str = "boostnet_ann", source_note: str = "") -> tuple[str, str]:
     """(C source, header) of the network; ``prefix`` names the functions and the header."""
-    a = network_arrays(arrays)
+    a = as_arrays(arrays)
     h, d = a["W1"].shape
     features = list(features)
     if len(features) != d:

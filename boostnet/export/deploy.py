@@ -19,9 +19,10 @@ from pathlib import Path
 import numpy as np
 
 from .. import artifact_io
+from ..learning.network import as_arrays
 from . import c_export, onnx_export
 from .ctypes_controller import CompiledANN, CtypesANNController
-from .reference import analyze, network_arrays, reference_score
+from .reference import analyze, reference_score
 
 ONNX_FILE = "controller.onnx"
 ONNX_F32_FILE = "controller_f32.onnx"
@@ -37,7 +38,7 @@ def export_files(arrays: dict, features: list[str], *, model: str | None = None,
 
     ``onnx=False`` leaves out the ONNX models (the C files need no optional package).
     """
-    a = network_arrays(arrays)
+    a = as_arrays(arrays)
     digest = c_export.weights_sha256(a)
     meta = {"weights_sha256": digest, **({"model": model} if model else {})}
     src, hdr = c_export.generate(a, features, source_note=f"Model: {model}." if model else "")
@@ -73,7 +74,7 @@ def verify(arrays: dict, features: list[str], out_dir, X, *, cc: str | None = No
     """
     from . import require
 
-    a = network_arrays(arrays)
+    a = as_arrays(arrays)
     out_dir = Path(out_dir)
     X = np.atleast_2d(np.asarray(X, dtype=np.float64))
     ref = reference_score(a, X)

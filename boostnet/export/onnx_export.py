@@ -21,7 +21,8 @@ import json
 
 import numpy as np
 
-from .reference import input_gain, network_arrays
+from ..learning.network import as_arrays
+from .reference import input_gain
 
 OPSET = 17
 IR_VERSION = 8  # the IR of opset 17 (onnx 1.12); onnxruntime >= 1.13 reads it
@@ -42,7 +43,7 @@ def build_model(arrays: dict, features: list[str], *, precision: str = "float64"
 
     if precision not in ("float64", "float32"):
         raise ValueError(f"precision must be float64 or float32, got {precision!r}")
-    a = network_arrays(arrays)
+    a = as_arrays(arrays)
     h, d = a["W1"].shape
     if len(features) != d:
         raise ValueError(f"{len(features)} features for a network with {d} inputs")

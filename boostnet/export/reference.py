@@ -29,18 +29,13 @@ TANH_ULPS = 16.0
 SAFETY = 2.0  # the bound is first order in the rounding unit; doubled to stay a bound
 
 
-def network_arrays(arrays: dict) -> dict[str, np.ndarray]:
-    """The arrays of the common format as float64 (ConfigError naming the problem otherwise)."""
-    return as_arrays(arrays)
-
-
 def input_gain(a: dict) -> np.ndarray:
     return mapminmax_gain(a["x_min"], a["x_max"])
 
 
 def score_numpy(arrays: dict, X, dtype=np.float64) -> np.ndarray:
     """The formula of the module docstring, every operation in ``dtype`` (the C code's op order)."""
-    a = network_arrays(arrays)
+    a = as_arrays(arrays)
     t = np.dtype(dtype).type
     X = np.atleast_2d(np.asarray(X, dtype=np.float64)).astype(dtype)
     c = {k: v.astype(dtype) for k, v in a.items()}
@@ -53,7 +48,7 @@ def score_numpy(arrays: dict, X, dtype=np.float64) -> np.ndarray:
 
 def reference_score(arrays: dict, X) -> np.ndarray:
     """Float64 score of the project's numpy forward pass (shape (N,))."""
-    return np.asarray(forward(network_arrays(arrays), np.atleast_2d(np.asarray(X, dtype=np.float64))),
+    return np.asarray(forward(as_arrays(arrays), np.atleast_2d(np.asarray(X, dtype=np.float64))),
                       dtype=np.float64).ravel()
 
 
@@ -71,7 +66,7 @@ def rounding_bound(arrays: dict, X, precision: str = "float32") -> np.ndarray:
     rounding. Doubled (SAFETY) because it is first order.
     """
     u = UNIT_ROUNDOFF[precision]
-    a = network_arrays(arrays)
+    a = as_arrays(arrays)
     X = np.atleast_2d(np.asarray(X, dtype=np.float64))
     h, d = a["W1"].shape
 

@@ -1,12 +1,7 @@
-"""Learning: MATLAB-style mapminmax scaling and the trainbr (Bayesian-regularised LM) network."""
+"""Learning: the network format (``network``), mapminmax scaling (``scaling``), the trainbr and MLP
+estimators (``trainbr``, ``mlp``), the search/fit fan-out (``search``) and DAgger (``dagger``).
 
-from boostnet.learning.scaling import MapMinMax
-from boostnet.learning.trainbr import (
-    BRNetwork,
-    evidence_fixed_point,
-    evidence_update,
-    forward_numpy,
-    log_evidence,
-)
-
-__all__ = ["BRNetwork", "MapMinMax", "evidence_fixed_point", "evidence_update", "forward_numpy", "log_evidence"]
+Nothing is re-exported here: importing a submodule (``boostnet.learning.network``, the torch-free
+format and numpy forward pass the ANN controller uses) must not import torch or scikit-learn.
+Import from the submodule itself, e.g. ``from boostnet.learning.trainbr import BRNetwork``.
+"""

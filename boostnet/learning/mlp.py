@@ -93,7 +93,7 @@ class MLPNetwork(ClassifierMixin, BaseEstimator):
     # -- inference ---------------------------------------------------------------------------
     def _check_fitted(self):
         if not hasattr(self, "coefs_"):
-            raise RuntimeError("MLPNetwork is not fitted: call fit() or from_arrays() first")
+            raise RuntimeError("MLPNetwork is not fitted: call fit() first")
 
     def decision_function(self, X) -> np.ndarray:
         """Logit of P(s = 1), shape (n,), from sklearn's own weight layout."""
@@ -124,21 +124,3 @@ class MLPNetwork(ClassifierMixin, BaseEstimator):
                 "hyperparameters": params, "n_params": self.n_params_, "epochs": self.n_iter_,
                 "converged": bool(self.converged_), "loss": self.loss_,
                 "stop_reason": self.stop_reason_}
-
-    @classmethod
-    def from_arrays(cls, arrays: dict, metadata: dict) -> MLPNetwork:
-        a = network.as_arrays(arrays)
-        if a["y_gain"] != 1.0 or a["y_offset"] != 0.0 or a["threshold"] != 0.0:
-            raise ConfigError("arrays", "y_gain/y_offset/threshold", "1, 0, 0 for an MLP (logit output)")
-        est = cls(**metadata.get("hyperparameters", {}))
-        est.coefs_ = [a["W1"].T.copy(), a["W2"][:, None].copy()]
-        est.intercepts_ = [a["b1"].copy(), a["b2"].reshape(1)]
-        est.x_scaler_ = MapMinMax.from_bounds(a["x_min"], a["x_max"])
-        est.classes_ = np.array([0, 1])
-        est.n_features_in_ = a["W1"].shape[1]
-        est.n_params_ = int(a["W1"].size + 2 * a["b1"].size + 1)
-        est.n_iter_ = int(metadata.get("epochs", 0))
-        est.converged_ = bool(metadata.get("converged", True))
-        est.stop_reason_ = metadata.get("stop_reason", "converged")
-        est.loss_ = float(metadata.get("loss", np.nan))
-        return est

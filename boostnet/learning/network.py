@@ -118,14 +118,6 @@ def br_to_network(est) -> dict[str, np.ndarray]:
                       "y_offset": y_min + 1.0 / g, "threshold": float(est.threshold)})
 
 
-def network_to_br_arrays(arrays: dict) -> dict[str, np.ndarray]:
-    """The inverse of ``br_to_network`` (for ``BRNetwork.from_arrays``): y range from gain/offset."""
-    a = as_arrays(arrays)
-    lo, hi = a["y_offset"] - a["y_gain"], a["y_offset"] + a["y_gain"]
-    return {"W1": a["W1"], "b1": a["b1"], "W2": a["W2"], "b2": a["b2"].reshape(1),
-            "x_min": a["x_min"], "x_max": a["x_max"], "y_min": lo.reshape(1), "y_max": hi.reshape(1)}
-
-
 # ---------------------------------------------------------------------------------------------
 # Files
 # ---------------------------------------------------------------------------------------------

@@ -36,16 +36,6 @@ class MapMinMax:
         self.x_max_ = x2.max(axis=0)
         return self
 
-    @classmethod
-    def from_bounds(cls, x_min, x_max, ymin: float = -1.0, ymax: float = 1.0) -> "MapMinMax":
-        """Rebuild a fitted scaler from stored bounds (used when loading saved weights)."""
-        obj = cls(ymin, ymax)
-        obj.x_min_ = np.atleast_1d(np.asarray(x_min, dtype=np.float64)).copy()
-        obj.x_max_ = np.atleast_1d(np.asarray(x_max, dtype=np.float64)).copy()
-        if obj.x_min_.shape != obj.x_max_.shape:
-            raise ConfigError("x_min/x_max", (obj.x_min_.shape, obj.x_max_.shape), "equal shapes")
-        return obj
-
     @property
     def gain_(self) -> np.ndarray:
         return mapminmax_gain(self.x_min_, self.x_max_, self.ymin, self.ymax)

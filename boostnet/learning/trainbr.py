@@ -52,7 +52,7 @@ import torch
 from sklearn.base import BaseEstimator, ClassifierMixin
 
 from boostnet.errors import ConfigError
-from boostnet.learning.scaling import MapMinMax, mapminmax_gain
+from boostnet.learning.scaling import MapMinMax
 
 DTYPE = torch.float64
 MU_FLOOR = 1e-20  # MATLAB: mu = max(mu * mu_dec, 1e-20)
@@ -315,23 +315,6 @@ def initial_theta(n_inputs: int, hidden: int, rng: np.random.Generator,
 
 
 # ---------------------------------------------------------------------------------------------
-# Pure-numpy inference from exported arrays
-# ---------------------------------------------------------------------------------------------
-def forward_numpy(arrays: dict, X) -> np.ndarray:
-    """Output in original target units from ``BRNetwork.to_arrays()``; no torch needed."""
-    X = np.asarray(X, dtype=np.float64)
-    if X.ndim == 1:
-        X = X.reshape(1, -1)
-    x_min, x_max = np.asarray(arrays["x_min"], np.float64), np.asarray(arrays["x_max"], np.float64)
-    y_min, y_max = np.asarray(arrays["y_min"], np.float64), np.asarray(arrays["y_max"], np.float64)
-    Xs = (X - x_min) * mapminmax_gain(x_min, x_max) - 1.0
-    W1, b1 = np.asarray(arrays["W1"], np.float64), np.asarray(arrays["b1"], np.float64)
-    W2, b2 = np.asarray(arrays["W2"], np.float64), np.asarray(arrays["b2"], np.float64)
-    ys = np.tanh(Xs @ W1.T + b1) @ W2 + b2[0]
-    return (ys + 1.0) / mapminmax_gain(y_min, y_max)[0] + y_min[0]
-
-
-# ---------------------------------------------------------------------------------------------
 # Estimator
 # ---------------------------------------------------------------------------------------------
 def _check_int(name, value, minimum):
@@ -510,7 +493,7 @@ class BRNetwork(ClassifierMixin, BaseEstimator):
 
     def _check_fitted(self):
         if not hasattr(self, "W1_"):
-            raise RuntimeError("BRNetwork is not fitted: call fit() or from_arrays() first")
+            raise RuntimeError("BRNetwork is not fitted: call fit() first")
 
     def decision_function(self, X) -> np.ndarray:
         """Network output in original target units (inverse mapminmax), float64, shape (n,)."""
@@ -524,7 +507,7 @@ class BRNetwork(ClassifierMixin, BaseEstimator):
     def predict(self, X) -> np.ndarray:
         return (self.decision_function(X) >= self.threshold).astype(int)
 
-    # -- export / import (npz/safetensors + JSON, never pickle) --------------------------------
+    # -- export (arrays + JSON metadata; boostnet.learning.network holds the common format) ----
     def to_arrays(self) -> dict[str, np.ndarray]:
         self._check_fitted()
         return {
@@ -535,7 +518,7 @@ class BRNetwork(ClassifierMixin, BaseEstimator):
         }
 
     def metadata(self) -> dict:
-        """JSON-serialisable description; with to_arrays() it rebuilds the fitted estimator."""
+        """JSON-serialisable description of the fit (hyperparameters, evidence, stop reason)."""
         self._check_fitted()
         params = self.get_params()
         rs = params["random_state"]
@@ -554,30 +537,3 @@ class BRNetwork(ClassifierMixin, BaseEstimator):
             "classes": np.asarray(self.classes_).tolist(), "fit_time_s": float(self.fit_time_s_),
             "array_keys": list(ARRAY_KEYS),
         }
-
-    @classmethod
-    def from_arrays(cls, arrays: dict, metadata: dict) -> "BRNetwork":
-        if metadata.get("format") != FORMAT_NAME:
-            raise ConfigError("metadata.format", metadata.get("format"), repr(FORMAT_NAME))
-        missing = [k for k in ARRAY_KEYS if k not in arrays]
-        if missing:
-            raise ConfigError("arrays", sorted(arrays), f"keys {list(ARRAY_KEYS)} (missing {missing})")
-        est = cls(**metadata["hyperparameters"])
-        W1 = np.array(arrays["W1"], dtype=np.float64)
-        arch = metadata["architecture"]
-        if W1.shape != (arch["hidden"], arch["n_inputs"]):
-            raise ConfigError("arrays.W1", W1.shape, f"shape {(arch['hidden'], arch['n_inputs'])}")
-        est.W1_ = W1
-        est.b1_ = np.array(arrays["b1"], dtype=np.float64)
-        est.W2_ = np.array(arrays["W2"], dtype=np.float64)
-        est.b2_ = float(np.asarray(arrays["b2"], dtype=np.float64).ravel()[0])
-        est.x_scaler_ = MapMinMax.from_bounds(arrays["x_min"], arrays["x_max"])
-        est.y_scaler_ = MapMinMax.from_bounds(arrays["y_min"], arrays["y_max"])
-        est.n_params_ = int(metadata["n_params"])
-        est.gamma_, est.alpha_, est.beta_, est.log_evidence_ = (
-            float(metadata[k]) for k in ("gamma", "alpha", "beta", "log_evidence"))
-        est.n_epochs_, est.stop_reason_ = int(metadata["n_epochs"]), metadata["stop_reason"]
-        est.classes_ = np.asarray(metadata["classes"])
-        est.fit_time_s_ = float(metadata["fit_time_s"])
-        est.n_features_in_ = int(arch["n_inputs"])
-        return est
