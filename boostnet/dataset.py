@@ -225,21 +225,18 @@ def samples_frame(res: RunResult, stride: int = 1, labels: str = "decision", epi
     (the shadow controller's: the expert's labels of the states a network visited, DAgger).
     Diverged samples (NaN) are dropped.
     """
-    src = res.decision if labels == "decision" else res.shadow_decision
-    if src is None:
+    src = "decision" if labels == "decision" else "shadow_decision"
+    if getattr(res, src) is None:
         raise ConfigError("labels", labels, "'decision', or 'shadow' for a run with a shadow controller")
     parts = []
     for b in range(len(res.scenarios)):
-        n = res.n_steps[b] + 1
-        k = np.arange(0, n, stride)
-        vc, load, vin = res.vc_meas_v[k, b], res.load_ohm[k, b], res.vin_v[k, b]
+        df = res.trace(b, ("vref_v", "vc_meas_v", "il_meas_a", src, "load_ohm", "vin_v"), every=stride, ids=False)
+        df = df.rename(columns={"vc_meas_v": "vc_v", "il_meas_a": "il_a", src: "s_opt"})
+        vc, load, vin = (df[c].to_numpy() for c in ("vc_v", "load_ohm", "vin_v"))
         with np.errstate(divide="ignore"):
             g = np.where(np.isinf(load), 0.0, 1.0 / load)
-        df = pd.DataFrame({
-            "t_s": res.t_s[k], "vref_v": res.vref_v[k, b], "vc_v": vc, "il_a": res.il_meas_a[k, b],
-            "s_opt": src[k, b], "load_ohm": load, "vin_v": vin, "io_a": vc * g, "iff_a": vc * vc * g / vin,
-            "episode": np.full(len(k), b + episode_offset, dtype=np.int64),
-        })
+        df["io_a"], df["iff_a"] = vc * g, vc * vc * g / vin
+        df["episode"] = np.full(len(df), b + episode_offset, dtype=np.int64)
         parts.append(df[np.isfinite(df[["vc_v", "il_a", "s_opt"]]).all(axis=1)])
     out = pd.concat(parts, ignore_index=True)
     out["s_opt"] = out["s_opt"].astype(np.int64)

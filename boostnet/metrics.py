@@ -69,8 +69,9 @@ __all__ = [
     "sample_period",
     "segment_bounds",
     "run_metrics",
-    "metrics_frame",
     "batch_metrics",
+    "result_metrics",
+    "RESULT_COLUMNS",
 ]
 
 #: Metric names in the order they are reported.
@@ -90,7 +91,8 @@ METRICS: tuple[str, ...] = (
     "diverged",
 )
 
-_COLUMNS = ["segment", "metric", "value"]
+#: Columns of :func:`result_metrics` (the evaluate stage's ``metrics.parquet``).
+RESULT_COLUMNS: tuple[str, ...] = ("controller", "scenario", "segment", "metric", "value")
 
 
 # ---------------------------------------------------------------------------
@@ -368,12 +370,6 @@ def run_metrics(
     ]
 
 
-def metrics_frame(*args, **kwargs) -> pd.DataFrame:
-    """:func:`run_metrics` as a DataFrame with columns segment, metric, value."""
-    df = pd.DataFrame(run_metrics(*args, **kwargs), columns=_COLUMNS)
-    return df.astype({"segment": "int64", "value": "float64"})
-
-
 def batch_metrics(
     t_s,
     vc_v,
@@ -409,3 +405,66 @@ def batch_metrics(
             "value": vals.transpose(2, 0, 1).ravel(),
         }
     )
+
+
+def _scenario_rows(res, b: int, *, agree_until_diverged: bool, failed_to_boost: bool, segment_vref: bool,
+                   **options) -> list[dict]:
+    sc = res.scenarios[b]
+    n = res.samples(b)
+    t, vc, vref = res.t_s[:n], res.vc_v[:n, b], res.vref_v[:n, b]
+    agree = res.agree[:n, b] if res.agree is not None else None
+    if agree_until_diverged and agree is not None:
+        agree = agree.astype(float)
+        if res.diverged[b]:
+            agree = np.where(np.isfinite(vc), agree, np.nan)
+    events = sc.event_times()
+    rows = run_metrics(t, vc, res.il_a[:n, b], res.s[:n, b], vref, events, agree=agree, **options)
+    if failed_to_boost:
+        # Boosting failure (eq. (6) as printed): segment 0 ends below Vin + 1 V (or diverged).
+        seg0 = {r["metric"]: r["value"] for r in rows if r["segment"] == 0}
+        k_end = round(events[0] / res.t_s[1]) if events else n
+        v_ss = vref[k_end - 1] + seg0["steady_state_error_v"]
+        rows.append({"segment": 0, "metric": "failed_to_boost", "value": float(not v_ss > sc.vin_v.value[0] + 1.0)})
+    if segment_vref:
+        rows += [{"segment": g, "metric": "vref_v", "value": float(sc.vref_v.at(t[a]))}
+                 for g, (a, _) in enumerate(segment_bounds(t, events))]
+    return rows
+
+
+def result_metrics(
+    res,
+    b: int | None = None,
+    *,
+    pwm: bool = False,
+    band: float = 0.02,
+    steady_window_s: float = 0.01,
+    diverge_v: float = 1000.0,
+    controller: str | None = None,
+    agree_until_diverged: bool = False,
+    failed_to_boost: bool = False,
+    segment_vref: bool = False,
+) -> pd.DataFrame:
+    """:func:`run_metrics` of every scenario of a batched run (or of scenario ``b`` only), long form.
+
+    ``res`` is a :class:`boostnet.simulation.RunResult` recorded with full traces; each scenario is
+    measured on its own samples (``0..n_steps[b]``) and events, with ``mpc_agreement`` from the
+    run's shadow controller when it had one. Returns the columns of :data:`RESULT_COLUMNS`
+    (controller, scenario, segment, metric, value), scenario-major, each scenario's rows in the
+    order of :func:`run_metrics`, then its extra rows:
+
+    * ``failed_to_boost`` (segment 0): 1.0 where segment 0 ends below Vin + 1 V: its last sample's
+      reference plus its ``steady_state_error_v`` is not above the scenario's initial input
+      voltage + 1 V (NaN, i.e. diverged, counts as failed); else 0.0.
+    * ``segment_vref``: one ``vref_v`` row per segment, the reference at the segment's first sample.
+
+    ``controller`` names the rows (default: the run's controller). ``agree_until_diverged``: in a
+    diverged scenario, ``mpc_agreement`` counts only the samples before the divergence (where the
+    traces are finite); by default it counts every sample of the scenario.
+    """
+    cols = range(len(res.scenarios)) if b is None else [b]
+    name = res.controller if controller is None else controller
+    frames = [pd.DataFrame(_scenario_rows(
+        res, j, pwm=pwm, band=band, steady_window_s=steady_window_s, diverge_v=diverge_v,
+        agree_until_diverged=agree_until_diverged, failed_to_boost=failed_to_boost, segment_vref=segment_vref,
+    )).assign(controller=name, scenario=res.scenarios[j].name) for j in cols]
+    return pd.concat(frames, ignore_index=True)[list(RESULT_COLUMNS)]

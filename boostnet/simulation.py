@@ -11,12 +11,16 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+import pandas as pd
 from tqdm.auto import tqdm
 
 from .controllers.base import ControlContext, Controller
 from .errors import SimulationError
 from .plant import ModeMaps, PlantParams, check_resolvable, step_pwm, step_switch
 from .scenario import Scenario
+
+#: The columns of the evaluate stage's ``traces.parquet`` (after controller, scenario, t_s).
+TRACE_COLUMNS = ("vref_v", "vc_v", "il_a", "s", "load_ohm")
 
 
 @dataclass
@@ -47,8 +51,28 @@ class RunResult:
     shadow_decision: np.ndarray | None = None
     final: dict = field(default_factory=dict)
 
-    def column(self, b: int, name: str) -> np.ndarray:
-        return getattr(self, name)[: self.n_steps[b] + 1, b]
+    def samples(self, b: int) -> int:
+        """Number of samples of scenario ``b`` (``n_steps[b] + 1``; the batch's longer rows are NaN)."""
+        return int(self.n_steps[b]) + 1
+
+    def trace(self, b: int, columns=TRACE_COLUMNS, *, every: int = 1, controller: str | None = None,
+              ids: bool = True) -> pd.DataFrame:
+        """Scenario ``b``'s traces as a frame: ``controller, scenario, t_s, *columns``.
+
+        Every ``every``-th sample from sample 0 up to the scenario's own end. ``columns``: any of
+        the (n+1, B) fields (``agree``, ``shadow_decision`` too when recorded). ``controller``
+        names the rows (default: the run's controller); ``ids=False`` leaves out controller and
+        scenario (``t_s`` and the columns only).
+        """
+        k = np.arange(0, self.samples(b), int(every))
+        head = {"controller": self.controller if controller is None else controller,
+                "scenario": self.scenarios[b].name} if ids else {}
+        return pd.DataFrame({**head, "t_s": self.t_s[k], **{c: getattr(self, c)[k, b] for c in columns}})
+
+    def traces(self, columns=TRACE_COLUMNS, *, every: int = 1, controller: str | None = None) -> pd.DataFrame:
+        """:meth:`trace` of every scenario, scenario-major (long form, a fresh RangeIndex)."""
+        return pd.concat([self.trace(b, columns, every=every, controller=controller)
+                          for b in range(len(self.scenarios))], ignore_index=True)
 
 
 def _schedule(scenarios: list[Scenario], t_s: float):

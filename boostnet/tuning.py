@@ -48,7 +48,7 @@ for conf/controllers/default.yaml):
 
 4. The best gains are rounded to 4 significant digits (what the config ships), their cost is
    re-evaluated, and they are **verified** on the full scenarios with traces and
-   :func:`boostnet.metrics.batch_metrics` (settling time, overshoot, steady-state error).
+   :func:`boostnet.metrics.result_metrics` (settling time, overshoot, steady-state error).
 
 Paper plant, defaults: ~15 s on 2 otherwise idle cores (25-40 s when they are shared).
 """
@@ -67,7 +67,7 @@ import yaml
 
 from .controllers.base import ControlContext, Controller
 from .controllers.pi import PICascade
-from .metrics import batch_metrics, segment_bounds
+from .metrics import result_metrics, segment_bounds
 from .scenario import Scenario, Steps, load_scenario
 from .simulation import simulate
 
@@ -227,14 +227,12 @@ def verify_gains(gains: dict, scenarios: list[Scenario], model: dict, *, i_max_a
     res = simulate(list(scenarios), ctrl, model, on_diverge="record", record=True)
     out = {}
     for b, sc in enumerate(scenarios):
-        n = sc.n_steps(1.0 / float(model["fs_hz"])) + 1
-        df = batch_metrics(res.t_s[:n], res.vc_v[:n, b:b + 1], res.il_a[:n, b:b + 1], res.s[:n, b:b + 1],
-                           res.vref_v[:n, b:b + 1], sc.event_times(), pwm=True)
+        df = result_metrics(res, b, pwm=True)
         rows = {m: df[df.metric == m].value.tolist()
                 for m in ("settling_time_s", "overshoot_pct", "undershoot_pct", "steady_state_error_v",
                           "peak_il_a")}
         rows["diverged"] = bool(res.diverged[b])
-        rows["peak_v"] = float(np.nanmax(res.vc_v[:n, b]))
+        rows["peak_v"] = float(np.nanmax(res.vc_v[:res.samples(b), b]))
         out[sc.name] = rows
     return out
 

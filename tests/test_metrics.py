@@ -12,14 +12,18 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from boostnet.controllers import MPC, FixedDuty
 from boostnet.metrics import (
     METRICS,
+    RESULT_COLUMNS,
     batch_metrics,
-    metrics_frame,
+    result_metrics,
     run_metrics,
     sample_period,
     segment_bounds,
 )
+from boostnet.scenario import parse_scenario
+from boostnet.simulation import TRACE_COLUMNS, simulate
 
 T = 50e-6
 
@@ -304,15 +308,82 @@ def test_diverged_all_nan_and_current():
 # ---------------------------------------------------------------------------
 
 
-def test_metrics_frame_layout():
-    n = 300
-    t = tgrid(n)
-    df = metrics_frame(t, np.full(n, 48.0), np.ones(n), np.zeros(n), 48.0, [100 * T, 200 * T])
-    assert list(df.columns) == ["segment", "metric", "value"]
-    names = [k for k in METRICS if k != "mpc_agreement"]
-    assert len(df) == 3 * len(names)
-    assert list(df.metric[: len(names)]) == names
-    assert df.segment.dtype == np.int64 and df.value.dtype == np.float64
+PLANT = {"l_h": 0.01, "c_f": 0.1, "rl_ohm": 0.08, "fs_hz": 20000.0}
+
+
+def _scenario(name, duration_s, vref, load, **extra):
+    return parse_scenario({"name": name, "duration_s": duration_s, "vref_v": vref, "load_ohm": load, **extra})
+
+
+@pytest.fixture(scope="module")
+def mpc_run():
+    """Two scenarios of different lengths (one without events), MPC acting, a horizon-2 MPC as shadow."""
+    scs = [_scenario("load_step", 0.04, [[0.0, 95.0]], [[0.0, 20.0], [0.02, 10.0]]),
+           _scenario("plain", 0.025, [[0.0, 90.0]], [[0.0, 20.0]])]
+    return simulate(scs, MPC(), PLANT, shadow=MPC(horizon=2), on_diverge="record")
+
+
+def _stage_frames(res, pwm, band, window, diverge_v):
+    """The evaluate stage's run_frames as it was written (the reference of result_metrics/traces)."""
+    traces, metrics = [], []
+    for b, sc in enumerate(res.scenarios):
+        n = res.n_steps[b] + 1
+        col = {k: getattr(res, k)[:n, b] for k in ("vref_v", "vc_v", "il_a", "s", "load_ohm")}
+        traces.append(pd.DataFrame({"controller": res.controller, "scenario": sc.name, "t_s": res.t_s[:n], **col}))
+        agree = res.agree[:n, b] if res.agree is not None else None
+        rows = run_metrics(res.t_s[:n], col["vc_v"], col["il_a"], col["s"], col["vref_v"], sc.event_times(),
+                           pwm=pwm, agree=agree, band=band, steady_window_s=window, diverge_v=diverge_v)
+        seg0 = {r["metric"]: r["value"] for r in rows if r["segment"] == 0}
+        k_end = round(sc.event_times()[0] / res.t_s[1]) if sc.event_times() else n
+        v_ss = col["vref_v"][k_end - 1] + seg0["steady_state_error_v"]
+        rows.append({"segment": 0, "metric": "failed_to_boost", "value": float(not v_ss > sc.vin_v.value[0] + 1.0)})
+        metrics.append(pd.DataFrame(rows).assign(controller=res.controller, scenario=sc.name))
+    return (pd.concat(traces, ignore_index=True),
+            pd.concat(metrics, ignore_index=True)[["controller", "scenario", "segment", "metric", "value"]])
+
+
+def test_run_result_traces_and_metrics_equal_the_evaluate_stage(mpc_run):
+    res = mpc_run
+    traces, metrics = _stage_frames(res, False, 0.03, 0.005, 500.0)
+    pd.testing.assert_frame_equal(res.traces(), traces)
+    got = result_metrics(res, band=0.03, steady_window_s=0.005, diverge_v=500.0, failed_to_boost=True)
+    pd.testing.assert_frame_equal(got, metrics)
+    assert tuple(got.columns) == RESULT_COLUMNS and got.segment.dtype == np.int64 and got.value.dtype == np.float64
+    assert list(res.trace(0).columns) == ["controller", "scenario", "t_s", *TRACE_COLUMNS]
+    assert len(res.trace(1)) == res.samples(1) == 501 and len(res.trace(0)) == 801
+
+
+def test_run_result_one_scenario_options(mpc_run):
+    res = mpc_run
+    one = result_metrics(res, 0, controller="x", segment_vref=True)
+    assert set(one.controller) == {"x"} and set(one.scenario) == {"load_step"}
+    names = list(METRICS)
+    assert list(one.metric) == names + names + ["vref_v", "vref_v"]  # two segments, then their references
+    assert list(one.value[-2:]) == [95.0, 95.0]
+    n = res.samples(0)
+    rows = run_metrics(res.t_s[:n], res.vc_v[:n, 0], res.il_a[:n, 0], res.s[:n, 0], res.vref_v[:n, 0],
+                       res.scenarios[0].event_times(), agree=res.agree[:n, 0])
+    np.testing.assert_array_equal(one.value[:-2], [r["value"] for r in rows])
+    tr = res.trace(0, ("vc_v", "agree"), every=10, ids=False)
+    assert list(tr.columns) == ["t_s", "vc_v", "agree"] and len(tr) == 81
+    np.testing.assert_array_equal(tr.vc_v, res.vc_v[:n:10, 0])
+    assert res.traces(every=10, controller="y").controller.eq("y").all()
+
+
+def test_agreement_until_divergence():
+    """Open loop on a lossless unloaded plant diverges; agreement then counts the finite samples or all."""
+    sc = _scenario("open", 0.1, [[0.0, 95.0]], [[0.0, float("inf")]])
+    model = dict(PLANT, c_f=100e-6, rl_ohm=0.0)
+    res = simulate([sc], FixedDuty(0.5), model, shadow=MPC(), on_diverge="record", diverge_v=200.0)
+    assert res.diverged[0]
+    n, fin = res.samples(0), np.isfinite(res.vc_v[: res.samples(0), 0])
+    assert 0 < fin.sum() < n
+    ag = res.agree[:n, 0]
+    get = lambda df: float(df.set_index("metric").value["mpc_agreement"])
+    assert get(result_metrics(res, pwm=True)) == pytest.approx(ag.mean(), abs=1e-15)
+    assert get(result_metrics(res, pwm=True, agree_until_diverged=True)) == pytest.approx(ag[fin].mean(), abs=1e-15)
+    ftb = result_metrics(res, pwm=True, failed_to_boost=True).set_index("metric").value["failed_to_boost"]
+    assert ftb == 1.0
 
 
 def _random_runs(n, B, seed=1):
@@ -335,7 +406,7 @@ def test_batch_matches_run_metrics():
     df = batch_metrics(t, v, il, s, vref, events, agree=agree)
     assert list(df.columns) == ["run", "segment", "metric", "value"]
     for b in range(B):
-        one = metrics_frame(t, v[:, b], il[:, b], s[:, b], vref[:, b], events, agree=agree[:, b])
+        one = pd.DataFrame(run_metrics(t, v[:, b], il[:, b], s[:, b], vref[:, b], events, agree=agree[:, b]))
         got = df[df.run == b].drop(columns="run").reset_index(drop=True)
         pd.testing.assert_frame_equal(got, one)
     # shared 1-D inputs broadcast over runs

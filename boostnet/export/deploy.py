@@ -113,15 +113,10 @@ def verify(arrays: dict, features: list[str], out_dir, X, *, cc: str | None = No
 
 
 def _metric_table(res, b, *, band, steady_window_s, diverge_v):
-    from ..metrics import run_metrics
+    from ..metrics import result_metrics
 
-    n = res.n_steps[b] + 1
-    sc = res.scenarios[b]
-    agree = res.agree[:n, b] if res.agree is not None else None
-    rows = run_metrics(res.t_s[:n], res.vc_v[:n, b], res.il_a[:n, b], res.s[:n, b], res.vref_v[:n, b],
-                       sc.event_times(), agree=agree, band=band, steady_window_s=steady_window_s,
-                       diverge_v=diverge_v)
-    return {(r["segment"], r["metric"]): r["value"] for r in rows}
+    m = result_metrics(res, b, band=band, steady_window_s=steady_window_s, diverge_v=diverge_v)
+    return {(int(g), k): float(v) for g, k, v in zip(m["segment"], m["metric"], m["value"])}
 
 
 def closed_loop_check(reference, compiled: CtypesANNController, scenarios, model: dict, *, seed: int = 0,
@@ -134,7 +129,7 @@ def closed_loop_check(reference, compiled: CtypesANNController, scenarios, model
     rb = simulate(scenarios, compiled, model, **kw)
     out = {}
     for b, sc in enumerate(scenarios):
-        n = ra.n_steps[b] + 1
+        n = ra.samples(b)
         da, db = ra.decision[:n, b], rb.decision[:n, b]
         diff = np.flatnonzero(~((da == db) | (np.isnan(da) & np.isnan(db))))
         ma = _metric_table(ra, b, band=band, steady_window_s=steady_window_s, diverge_v=diverge_v)

@@ -38,7 +38,7 @@ from joblib import Parallel, delayed
 from .. import dataset as D
 from ..controllers.ann import ANNController
 from ..controllers.base import Controller
-from ..metrics import run_metrics, segment_bounds
+from ..metrics import result_metrics
 from ..simulation import simulate
 from . import network
 from . import search as S
@@ -96,16 +96,10 @@ def segment_table(res, band: float = 0.02, steady_window_s: float = 0.01) -> pd.
     """Per scenario and segment: |steady-state error| in % of Vref, IAE, settling time, diverged."""
     rows = []
     for b, sc in enumerate(res.scenarios):
-        n = res.n_steps[b] + 1
-        col = {k: getattr(res, k)[:n, b] for k in ("vc_v", "il_a", "s", "vref_v")}
-        agree = res.agree[:n, b].astype(float) if res.agree is not None else None
-        if res.diverged[b] and agree is not None:
-            agree = np.where(np.isfinite(col["vc_v"]), agree, np.nan)
-        m = run_metrics(res.t_s[:n], col["vc_v"], col["il_a"], col["s"], col["vref_v"], sc.event_times(),
-                        agree=agree, band=band, steady_window_s=steady_window_s)
+        m = result_metrics(res, b, band=band, steady_window_s=steady_window_s, agree_until_diverged=True)
         segs = {}
-        for r in m:
-            segs.setdefault(r["segment"], {})[r["metric"]] = r["value"]
+        for g, metric, value in zip(m["segment"], m["metric"], m["value"]):
+            segs.setdefault(int(g), {})[metric] = float(value)
         bounds = [0.0] + [t for t in sc.event_times()]
         for g, d in sorted(segs.items()):
             vref = sc.vref_v.at(bounds[g]) if g < len(bounds) else sc.vref_v.value[-1]
@@ -345,19 +339,10 @@ def heldout_metrics(controllers: dict, scenarios, mpc: Controller, model: dict, 
             res = simulate(scenarios, c, model, seed=seed, on_diverge="record", diverge_v=1000.0)
         else:
             res = rollout(c[0], c[1], scenarios, model, mpc, name=name, seed=seed)
-        for b, sc in enumerate(scenarios):
-            n = res.n_steps[b] + 1
-            col = {k: getattr(res, k)[:n, b] for k in ("vref_v", "vc_v", "il_a", "s", "load_ohm")}
-            agree = res.agree[:n, b] if res.agree is not None else None
-            m = pd.DataFrame(run_metrics(res.t_s[:n], col["vc_v"], col["il_a"], col["s"], col["vref_v"],
-                                         sc.event_times(), agree=agree, band=band, steady_window_s=steady_window_s))
-            vr = [{"segment": g, "metric": "vref_v", "value": float(sc.vref_v.at(res.t_s[a]))}
-                  for g, (a, _) in enumerate(segment_bounds(res.t_s[:n], sc.event_times()))]
-            mets.append(pd.concat([m, pd.DataFrame(vr)], ignore_index=True).assign(controller=name, scenario=sc.name))
-            k = np.arange(0, n, trace_every)
-            traces.append(pd.DataFrame({"controller": name, "scenario": sc.name, "t_s": res.t_s[k],
-                                        **{c2: v[k] for c2, v in col.items()}}))
-    metrics = pd.concat(mets, ignore_index=True)[["controller", "scenario", "segment", "metric", "value"]]
+        mets.append(result_metrics(res, band=band, steady_window_s=steady_window_s, controller=name,
+                                   segment_vref=True))
+        traces.append(res.traces(every=trace_every, controller=name))
+    metrics = pd.concat(mets, ignore_index=True)
     return metrics.astype({"segment": "int64"}), pd.concat(traces, ignore_index=True)
 
 
