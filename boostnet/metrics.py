@@ -370,32 +370,18 @@ def run_metrics(
     ]
 
 
-def batch_metrics(
-    t_s,
-    vc_v,
-    il_a,
-    s,
-    vref_v,
-    event_times_s: Sequence[float] | None,
-    *,
-    pwm: bool = False,
-    agree=None,
-    band: float = 0.02,
-    steady_window_s: float = 0.01,
-    diverge_v: float = 1000.0,
-) -> pd.DataFrame:
+def batch_metrics(t_s, vc_v, il_a, s, vref_v, event_times_s: Sequence[float] | None, **options) -> pd.DataFrame:
     """Metrics of B runs sharing ``t_s`` and the event times.
 
     ``vc_v`` has shape ``(n+1, B)``; ``il_a``, ``s``, ``vref_v``, ``agree``
-    have shape ``(n+1, B)`` or ``(n+1,)`` (shared by all runs). Returns a
-    DataFrame with columns run, segment, metric, value (run-major order; for
-    each run the rows equal :func:`run_metrics` of that column).
+    have shape ``(n+1, B)`` or ``(n+1,)`` (shared by all runs); ``options``
+    are the keyword arguments of :func:`run_metrics` (``pwm``, ``agree``,
+    ``band``, ``steady_window_s``, ``diverge_v``). Returns a DataFrame with
+    columns run, segment, metric, value (run-major order; for each run the
+    rows equal :func:`run_metrics` of that column).
     """
-    names, vals = _compute(
-        t_s, vc_v, il_a, s, vref_v, event_times_s,
-        pwm=pwm, agree=agree, band=band, steady_window_s=steady_window_s,
-        diverge_v=diverge_v, batch=True,
-    )
+    options = {**run_metrics.__kwdefaults__, **options}  # run_metrics's defaults, one place
+    names, vals = _compute(t_s, vc_v, il_a, s, vref_v, event_times_s, **options, batch=True)
     n_seg, n_met, B = vals.shape
     return pd.DataFrame(
         {

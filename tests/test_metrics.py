@@ -414,6 +414,18 @@ def test_batch_matches_run_metrics():
     pd.testing.assert_frame_equal(df, df2)
 
 
+def test_batch_takes_run_metrics_options():
+    n, B = 600, 4
+    t, v, il, s, vref, _ = _random_runs(n, B)
+    kw = {"pwm": True, "band": 0.05, "steady_window_s": 0.002, "diverge_v": 50.0}
+    df = batch_metrics(t, v, il, s, vref, [0.5 * t[-1]], **kw)
+    for b in range(B):
+        one = pd.DataFrame(run_metrics(t, v[:, b], il[:, b], s[:, b], vref[:, b], [0.5 * t[-1]], **kw))
+        np.testing.assert_allclose(df[df.run == b].value, one.value, rtol=1e-12, atol=1e-15)
+    with pytest.raises(TypeError):
+        batch_metrics(t, v, il, s, vref, [], bands=0.05)
+
+
 def test_batch_speed():
     n, B = 16_001, 50
     t, v, il, s, vref, agree = _random_runs(n, B)
