@@ -10,6 +10,8 @@ import pandas as pd
 import pytest
 
 from boostnet.learning import network
+from boostnet.learning import search as fits
+from boostnet.learning.dagger import fit_br
 from boostnet.learning.search import RESULT_COLUMNS, select_hidden
 from boostnet.learning.split import split_indices
 from stages import search, simulate, split, train
@@ -102,6 +104,28 @@ def test_selection_rule_on_a_synthetic_table():
     assert one["per_size"]["mlp"]["2"]["n"] == 1 and one["per_size"]["mlp"]["2"]["se"] == 0.0
     assert select_hidden(r, "mlp", "one_se")["hidden"] == 2  # all equal: the smallest
     assert one["paper_hidden"] == 15
+
+
+def test_one_fit_fan_out_for_search_train_and_dagger():
+    """fan_out returns call order whatever the cost order or n_jobs; restarts keep the first best."""
+    rng = np.random.default_rng(0)
+    X = rng.uniform(-1.0, 1.0, (400, 3))
+    y = (X[:, 0] + 0.3 * X[:, 1] ** 2 > 0.1).astype(np.int64)
+    data = {"train": (X[:300], y[:300]), "val": (X[300:], y[300:])}
+    params = fits.model_params({}, "br", epochs=4)
+    calls = [("br", h, 7, params, data) for h in (1, 3, 2)]
+    one = fits.fan_out(fits.fit_one, calls, 1, cost=[1.0, 3.0, 2.0])
+    two = fits.fan_out(fits.fit_one, calls, 2, cost=[1.0, 3.0, 2.0])
+    assert [r["hidden"] for r in one] == [1, 3, 2]
+    strip = lambda rows: [{k: v for k, v in r.items() if k != "fit_time_s"} for r in rows]
+    assert strip(one) == strip(two)
+    restarts = [fits.fit_one("br", 3, 5 + j, params, data) for j in range(3)]
+    best = fits.fit_restarts("br", 3, 5, params, data, restarts=3)
+    assert best["seed"] == max(restarts, key=lambda r: r["val_accuracy"])["seed"]
+    br = fit_br(*data["train"], 3, params, 5, *data["val"], restarts=3)
+    assert br["seed"] == best["seed"] and br["val_accuracy"] == best["val_accuracy"]
+    assert np.array_equal(network.forward(br["arrays"], X), network.forward(
+        fits.fit_restarts("br", 3, 5, params, data, restarts=3, keep=True)["_arrays"], X))
 
 
 # ------------------------------------------------------------------------------------------------

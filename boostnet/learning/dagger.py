@@ -33,15 +33,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import pandas as pd
-from joblib import Parallel, delayed
 
 from .. import dataset as D
 from ..controllers.ann import ANNController
 from ..controllers.base import Controller
 from ..metrics import result_metrics
 from ..simulation import simulate
-from . import network
-from . import search as S
+from . import network, search
 
 METHODS = ("dagger", "bc")
 #: Seed streams (SeedSequence entropy [seed, stream, ...]); the simulate stage's general dataset
@@ -52,6 +50,8 @@ ROUND_COLUMNS = ("round", "method", "labels", "new_labels", "val_accuracy", "tes
                  "cl_ss_err_max_pct", "cl_within_0p5_share", "cl_match_share", "cl_ss_gap_mean_pct",
                  "cl_ss_gap_max_pct", "cl_iae_vs", "cl_iae_ratio", "cl_diverged",
                  "gamma", "epochs", "fit_time_s")
+#: What a fit reports besides its arrays (:func:`fit_br`).
+FIT_KEYS = ("val_accuracy", "gamma", "epochs", "seed", "fit_time_s", "stop_reason", "n_params")
 
 
 def rng_for(seed: int, stream: int, *extra: int) -> np.random.Generator:
@@ -62,31 +62,11 @@ def rng_for(seed: int, stream: int, *extra: int) -> np.random.Generator:
 # Fitting
 # ---------------------------------------------------------------------------------------------
 def fit_br(X, y, hidden: int, params: dict, seed: int, Xval=None, yval=None, restarts: int = 1) -> dict:
-    """Best of ``restarts`` BR fits (seed, seed+1, ...) by validation accuracy; one thread each."""
-    best = None
-    for j in range(int(restarts)):
-        t0 = time.perf_counter()
-        with S.single_thread():
-            est = S.make_estimator("br", hidden, seed + j, params).fit(X, y)
-        arrays = network.br_to_network(est)
-        acc = network.accuracy(arrays, Xval, yval) if Xval is not None else network.accuracy(arrays, X, y)
-        row = {"arrays": arrays, "val_accuracy": acc, "gamma": float(est.gamma_), "epochs": int(est.n_epochs_),
-               "seed": seed + j, "fit_time_s": time.perf_counter() - t0, "stop_reason": est.stop_reason_,
-               "n_params": int(est.n_params_)}
-        if best is None or acc > best["val_accuracy"]:
-            best = row
-    return best
-
-
-def _fit_task(args):
-    X, y, hidden, params, seed, Xval, yval, restarts = args
-    return fit_br(X, y, hidden, params, seed, Xval, yval, restarts)
-
-
-def fit_many(tasks: list[tuple], n_jobs: int = 1) -> list[dict]:
-    if n_jobs == 1 or len(tasks) == 1:
-        return [_fit_task(t) for t in tasks]
-    return list(Parallel(n_jobs=min(n_jobs, len(tasks)))(delayed(_fit_task)(t) for t in tasks))
+    """Best of ``restarts`` BR fits (seed, seed+1, ...) by validation accuracy (on X, y without a
+    validation set); one thread each (:func:`boostnet.learning.search.fit_restarts`)."""
+    data = {"train": (X, y), "val": (X, y) if Xval is None else (Xval, yval)}
+    row = search.fit_restarts("br", hidden, seed, params, data, restarts, keep=True)
+    return {"arrays": row["_arrays"], **{k: row[k] for k in FIT_KEYS}}
 
 
 # ---------------------------------------------------------------------------------------------
@@ -267,7 +247,7 @@ def run_dagger(base: dict, *, mpc: Controller, model: dict, spec: dict, features
             agg[m] = pd.concat([agg[m], df[list(features) + ["s_opt"]]], ignore_index=True)
         t1 = time.perf_counter()
         tasks = [(*_xy(agg[m], features), hidden, br_params, seed, Xva, yva, restarts) for m in METHODS]
-        fits = dict(zip(METHODS, fit_many(tasks, n_jobs)))
+        fits = dict(zip(METHODS, search.fan_out(fit_br, tasks, n_jobs)))
         timing["fit_s"] += time.perf_counter() - t1
         for m in METHODS:
             fit = fits[m]
@@ -309,7 +289,7 @@ def ablation(base: dict, feature_sets: list[list[str]], *, mpc, model, spec, hid
         Xtr, ytr = _xy(base["train"], feats)
         Xva, yva = _xy(base["val"], feats)
         tasks.append((Xtr, ytr, hidden, br_params, seed, Xva, yva, restarts))
-    fits = fit_many(tasks, n_jobs)
+    fits = search.fan_out(fit_br, tasks, n_jobs)
     rows, nets, ref = [], {}, None
     for feats, fit in zip(feature_sets, fits):
         label = "+".join(feats)

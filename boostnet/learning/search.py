@@ -170,21 +170,50 @@ def _cost(model: str, hidden: int) -> float:
     return hidden * (3.0 if model == "br" else 1.0) + 1.0
 
 
+def best_fit(rows: list[dict]) -> dict:
+    """The row with the highest ``val_accuracy``; the first such row on ties (lowest seed of restarts)."""
+    best = None
+    for row in rows:
+        if best is None or row["val_accuracy"] > best["val_accuracy"]:
+            best = row
+    return best
+
+
+def fit_restarts(model: str, hidden: int, seed: int, params: dict, data: dict, restarts: int = 1,
+                 keep: bool = False) -> dict:
+    """Best of ``restarts`` fits (seeds seed, seed+1, ...; :func:`fit_one` rows) by validation accuracy."""
+    return best_fit([fit_one(model, hidden, seed + j, params, data, keep) for j in range(int(restarts))])
+
+
+def fan_out(fn, calls: list[tuple], n_jobs: int = 1, *, cost: list[float] | None = None, progress: bool = False,
+            desc: str = "fits") -> list:
+    """``fn(*args)`` for every ``args`` of ``calls``; the results come back in call order.
+
+    Calls start in decreasing ``cost`` (longest first; ties and ``cost=None`` in call order), in this
+    process when ``n_jobs == 1`` or there is one call, else in ``n_jobs`` joblib workers (-1: all
+    cores). ``fn`` must not depend on where it runs (the fits here use one thread each).
+    """
+    order = list(range(len(calls)))
+    if cost is not None:
+        order.sort(key=lambda i: -cost[i])
+    out: list = [None] * len(calls)
+    with tqdm(total=len(calls), desc=desc, disable=not progress, leave=False) as bar:
+        if n_jobs == 1 or len(calls) == 1:
+            results = (fn(*calls[i]) for i in order)
+        else:
+            workers = min(n_jobs, len(calls)) if n_jobs > 0 else n_jobs
+            results = Parallel(n_jobs=workers, return_as="generator")(delayed(fn)(*calls[i]) for i in order)
+        for i, result in zip(order, results):
+            out[i] = result
+            bar.update(1)
+    return out
+
+
 def run_fits(tasks: list[tuple[str, int, int]], params: dict[str, dict], data: dict, n_jobs: int = 1,
              progress: bool = False, keep: bool = False, desc: str = "fits") -> list[dict]:
-    """Fit every (model, hidden, seed) task; rows come back in task order."""
-    order = sorted(range(len(tasks)), key=lambda i: -_cost(tasks[i][0], tasks[i][1]))  # longest first
-    jobs = (delayed(fit_one)(*tasks[i], params[tasks[i][0]], data, keep) for i in order)
-    rows: list[dict | None] = [None] * len(tasks)
-    with tqdm(total=len(tasks), desc=desc, disable=not progress, leave=False) as bar:
-        if n_jobs == 1:
-            results = (fit_one(*tasks[i], params[tasks[i][0]], data, keep) for i in order)
-        else:
-            results = Parallel(n_jobs=n_jobs, return_as="generator")(jobs)
-        for i, row in zip(order, results):
-            rows[i] = row
-            bar.update(1)
-    return rows
+    """Fit every (model, hidden, seed) task (:func:`fit_one`); rows come back in task order."""
+    return fan_out(fit_one, [(*t, params[t[0]], data, keep) for t in tasks], n_jobs,
+                   cost=[_cost(t[0], t[1]) for t in tasks], progress=progress, desc=desc)
 
 
 def results_frame(rows: list[dict]) -> pd.DataFrame:
