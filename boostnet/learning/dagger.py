@@ -34,7 +34,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import pandas as pd
 
-from .. import dataset as D
+from .. import dataset
 from ..controllers.ann import ANNController
 from ..controllers.base import Controller
 from ..metrics import result_metrics
@@ -153,7 +153,7 @@ EVAL_OVERRIDES = {"duration_s": 0.6, "vref_levels": 1, "load_levels": 2}
 def eval_episode_spec(spec: dict, episodes: int, overrides: dict | None = None) -> dict:
     out = dict(spec, **(EVAL_OVERRIDES if overrides is None else overrides))
     out["episodes"] = int(episodes)
-    return D.check_spec(out)
+    return dataset.check_spec(out)
 
 
 def _xy(df: pd.DataFrame, features: list[str]):
@@ -171,7 +171,7 @@ def run_dagger(base: dict, *, mpc: Controller, model: dict, spec: dict, features
     spec: the general dataset's settings (``dataset.*``); each round draws ``episodes`` episodes.
     eval_seed: the validation episodes' seed (default ``seed``; replicates share one set).
     """
-    spec = D.check_spec(spec)
+    spec = dataset.check_spec(spec)
     label_model = spec["label_model"]
     stride = spec["stride"]
     round_spec = dict(spec, episodes=int(episodes))
@@ -181,9 +181,9 @@ def run_dagger(base: dict, *, mpc: Controller, model: dict, spec: dict, features
     Xtr0, ytr0 = _xy(base["train"], features)
     timing = {"fit_s": 0.0, "rollout_s": 0.0, "eval_s": 0.0}
 
-    eval_scs = D.draw_episodes(eval_spec, model, rng_for(seed if eval_seed is None else eval_seed, STREAM_EVAL),
-                               prefix="eval")
-    eval_shadow = D.labelling_expert(mpc, eval_scs, model, label_model)
+    eval_rng = rng_for(seed if eval_seed is None else eval_seed, STREAM_EVAL)
+    eval_scs = dataset.draw_episodes(eval_spec, model, eval_rng, prefix="eval")
+    eval_shadow = dataset.labelling_expert(mpc, eval_scs, model, label_model)
     t0 = time.perf_counter()
     ref_res = simulate(eval_scs, eval_shadow, model, seed=seed)
     ref_seg = segment_table(ref_res, band, steady_window_s)
@@ -193,8 +193,8 @@ def run_dagger(base: dict, *, mpc: Controller, model: dict, spec: dict, features
     def score(method, r, fit, n_labels, n_new, new_label_acc):
         arrays = fit["arrays"]
         t1 = time.perf_counter()
-        res = rollout(arrays, features, eval_scs, model, D.labelling_expert(mpc, eval_scs, model, label_model),
-                      name=method, seed=seed)
+        res = rollout(arrays, features, eval_scs, model,
+                      dataset.labelling_expert(mpc, eval_scs, model, label_model), name=method, seed=seed)
         seg = segment_table(res, band, steady_window_s)
         timing["eval_s"] += time.perf_counter() - t1
         cl = closed_loop_summary(seg, res, ref_seg)
@@ -227,15 +227,15 @@ def run_dagger(base: dict, *, mpc: Controller, model: dict, spec: dict, features
         f"within 0.5 %: {rows[0]['cl_within_0p5_share']:.3f} (expert {expert_ref['cl_within_0p5_share']:.3f})")
 
     for r in range(1, int(rounds) + 1):
-        scs = D.draw_episodes(round_spec, model, rng_for(seed, STREAM_ROUND, r), prefix=f"round{r}")
-        labeller = D.labelling_expert(mpc, scs, model, label_model)
+        scs = dataset.draw_episodes(round_spec, model, rng_for(seed, STREAM_ROUND, r), prefix=f"round{r}")
+        labeller = dataset.labelling_expert(mpc, scs, model, label_model)
         t1 = time.perf_counter()
         res = rollout(current["dagger"]["arrays"], features, scs, model, labeller, name="dagger", seed=seed)
-        d_new = D.samples_frame(res, stride, labels="shadow", episode_offset=r * 10_000)
+        d_new = dataset.samples_frame(res, stride, labels="shadow", episode_offset=r * 10_000)
         # what the network did at the states it visited, against the expert's label there
         Xn, yn = _xy(d_new, features)
         prior_acc = {"dagger": network.accuracy(current["dagger"]["arrays"], Xn, yn)}
-        b_all, _ = D.expert_rollouts(scs, mpc, model, stride=stride, label_model=label_model, seed=seed,
+        b_all, _ = dataset.expert_rollouts(scs, mpc, model, stride=stride, label_model=label_model, seed=seed,
                                      episode_offset=r * 10_000)
         timing["rollout_s"] += time.perf_counter() - t1
         pick = rng_for(seed, STREAM_SUBSAMPLE, r).choice(len(b_all), size=min(len(d_new), len(b_all)), replace=False)
@@ -281,9 +281,9 @@ def ablation(base: dict, feature_sets: list[list[str]], *, mpc, model, spec, hid
     Returns (table, {label: (arrays, features)}); the closed loop runs on the validation episodes of
     :func:`run_dagger` (same seed stream), so the rows are comparable with its round 0.
     """
-    spec = D.check_spec(spec)
+    spec = dataset.check_spec(spec)
     eval_spec = eval_episode_spec(spec, eval_episodes, eval_overrides)
-    eval_scs = D.draw_episodes(eval_spec, model, rng_for(seed, STREAM_EVAL), prefix="eval")
+    eval_scs = dataset.draw_episodes(eval_spec, model, rng_for(seed, STREAM_EVAL), prefix="eval")
     tasks = []
     for feats in feature_sets:
         Xtr, ytr = _xy(base["train"], feats)
@@ -293,10 +293,11 @@ def ablation(base: dict, feature_sets: list[list[str]], *, mpc, model, spec, hid
     rows, nets, ref = [], {}, None
     for feats, fit in zip(feature_sets, fits):
         label = "+".join(feats)
-        res = rollout(fit["arrays"], feats, eval_scs, model, D.labelling_expert(mpc, eval_scs, model, spec["label_model"]),
-                      name=label, seed=seed)
-        ref = segment_table(simulate(eval_scs, D.labelling_expert(mpc, eval_scs, model, spec["label_model"]), model,
-                                     seed=seed), band, steady_window_s) if not rows else ref
+        expert = dataset.labelling_expert(mpc, eval_scs, model, spec["label_model"])
+        res = rollout(fit["arrays"], feats, eval_scs, model, expert, name=label, seed=seed)
+        if not rows:  # the expert's own closed loop on the same episodes, once
+            ref_expert = dataset.labelling_expert(mpc, eval_scs, model, spec["label_model"])
+            ref = segment_table(simulate(eval_scs, ref_expert, model, seed=seed), band, steady_window_s)
         cl = closed_loop_summary(segment_table(res, band, steady_window_s), res, ref)
         rows.append({"features": label, "n_inputs": len(feats), "val_accuracy": fit["val_accuracy"],
                      "test_accuracy": network.accuracy(fit["arrays"], *_xy(base["test"], feats)),

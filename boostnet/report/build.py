@@ -8,9 +8,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import ConfigError
-from . import figures as F
-from . import tables as T
-from .claims import ANN, ERRATA, PAPER, TOLERANCES, VERDICTS, Context, evaluate_claims, f
+from . import figures, tables
+from .claims import ANN, ERRATA, PAPER, TOLERANCES, VERDICTS, Context, evaluate_claims, fmt_num
 from .decision import decision_map
 from .render import Bullets, Fig, Heading, Para, Raw, Tab, to_html, to_markdown
 from .view import PAPER_FIGURE, PAPER_SCENARIOS, EvalView
@@ -141,8 +140,8 @@ def artifact_checks(art, ev: EvalView) -> list[str]:
     for m, t in art.train.items():
         cm = np.asarray(t["confusion_matrix"], dtype=float)
         if cm.sum() and abs(np.trace(cm) / cm.sum() - float(t["test_accuracy"])) > 1e-9:
-            notes.append(f"train/{m}: accuracy of the confusion matrix ({f(100 * np.trace(cm) / cm.sum(), 3)} %) "
-                         f"≠ test_accuracy ({f(100 * float(t['test_accuracy']), 3)} %).")
+            notes.append(f"train/{m}: accuracy of the confusion matrix ({fmt_num(100 * np.trace(cm) / cm.sum(), 3)} %) "
+                         f"≠ test_accuracy ({fmt_num(100 * float(t['test_accuracy']), 3)} %).")
         if len(art.splits.get("test", [])) and cm.sum() != len(art.splits["test"]):
             notes.append(f"train/{m}: confusion matrix counts {int(cm.sum())} samples, the test split has "
                          f"{len(art.splits['test'])}.")
@@ -246,12 +245,12 @@ def _blocks(art, ev, claims, cx, opts, dms, traj, env):
         tail = "" if not bad or not good else f" (not in {', '.join(bad)})"
         findings.append(f"`{c}`: {good if good else 'none'} of {len(scs)}{tail}")
     if findings:
-        B.append(Para(f"**Regulation** (every segment ends within ±{f(100 * cx.band, 0)} % of Vref; section 7), "
+        B.append(Para(f"**Regulation** (every segment ends within ±{fmt_num(100 * cx.band, 0)} % of Vref; section 7), "
                       "scenarios per controller:"))
         B.append(Bullets(findings))
 
     B.append(Heading(2, "1. The paper's claims, reproduced or not", "claims"))
-    B.append(Tab(T.claims_table(claims)))
+    B.append(Tab(tables.claims_table(claims)))
 
     B.append(Heading(2, "2. Errata: what cannot be implemented as printed", "errata"))
     B.append(Bullets(list(ERRATA)))
@@ -260,74 +259,74 @@ def _blocks(art, ev, claims, cx, opts, dms, traj, env):
         verdict = "boosts" if lit.get("boosted") else "**never boosts**"
         B.append(Para(
             f"Measured with eq. (6) read as printed (voltage-only cost, N = {lit.get('horizon', 1)}) on "
-            f"`{lit.get('scenario', 'paper_normal')}`: the switch is ON in {f(100 * float(lit['switch_on_share']), 1)} % "
-            f"of the periods, the output peaks at {f(float(lit['vc_max_v']), 2, 'V')} and ends at "
-            f"{f(float(lit['vc_final_v']), 2, 'V')} with Vin = {f(float(lit['vin_v']), 0, 'V')} and Vref = "
-            f"{f(float(lit['vref_v']), 0, 'V')}: the formulation {verdict}. Turning the switch on first lowers "
+            f"`{lit.get('scenario', 'paper_normal')}`: the switch is ON in {fmt_num(100 * float(lit['switch_on_share']), 1)} % "
+            f"of the periods, the output peaks at {fmt_num(float(lit['vc_max_v']), 2, 'V')} and ends at "
+            f"{fmt_num(float(lit['vc_final_v']), 2, 'V')} with Vin = {fmt_num(float(lit['vin_v']), 0, 'V')} and Vref = "
+            f"{fmt_num(float(lit['vref_v']), 0, 'V')}: the formulation {verdict}. Turning the switch on first lowers "
             "v(k+1) (the boost converter is non-minimum phase), so a one-step voltage cost always prefers OFF. "
             "The expert used for the data therefore tracks a current reference (PAPER-NOTES section 3)."))
     else:
         B.append(Para("The paper-literal check was not run (`evaluate.literal_check=false`): no measurement."))
 
     B.append(Heading(2, "3. Data set", "dataset"))
-    B.append(Tab(T.dataset_table(art)))
+    B.append(Tab(tables.dataset_table(art)))
     if (art.simulate_meta.get("scenario") or {}).get("load_ohm"):
-        B.append(Tab(T.load_schedule_table(art)))
+        B.append(Tab(tables.load_schedule_table(art)))
 
     B.append(Heading(2, "4. Network size: grid search", "search"))
-    B.append(Tab(T.search_table(art)))
-    fig("grid_search.png", F.search_figure(art.search, art.selected, PAPER["hidden"], opts),
+    B.append(Tab(tables.search_table(art)))
+    fig("grid_search.png", figures.search_figure(art.search, art.selected, PAPER["hidden"], opts),
         "Grid search over the hidden size. (a) Validation accuracy, mean ± sd over seeds (dots: single seeds; "
         "triangles: seeds below the axis); the green line is the selected size, the dotted one the paper's. "
         + ("(b) Effective number of parameters γ of the BR fits against all parameters. " if "gamma" in art.search else "")
         + "Last panel: wall time of one fit.")
 
     B.append(Heading(2, "5. Trained networks", "models"))
-    B.append(Tab(T.models_table(art)))
-    fig("confusion.png", F.confusion_figure(art.train, opts),
+    B.append(Tab(tables.models_table(art)))
+    fig("confusion.png", figures.confusion_figure(art.train, opts),
         "Confusion matrices on the test split in the paper's style (Fig. 6): rows are the network's output, "
         "columns the MPC's decision; each cell gives the count and its share of all samples; the grey margins "
         "give the share correct (green) and wrong (red) per class; the bottom-right cell is the accuracy.")
     if art.history is not None and len(art.history):
         br = art.train.get("br", {})
         h = art.history
-        fig("br_history.png", F.history_figure(h, br.get("n_params"), opts),
+        fig("br_history.png", figures.history_figure(h, br.get("n_params"), opts),
             f"Training history of the BR network ({len(h)} epochs recorded, stop: {br.get('stop_reason', '?')}): "
-            f"(a) data mean squared error, final {f(float(h['mse'].iloc[-1]), 4)}; (b) effective number of "
-            f"parameters γ, final {f(float(h['gamma'].iloc[-1]), 1)} of {br.get('n_params', '?')}.")
+            f"(a) data mean squared error, final {fmt_num(float(h['mse'].iloc[-1]), 4)}; (b) effective number of "
+            f"parameters γ, final {fmt_num(float(h['gamma'].iloc[-1]), 1)} of {br.get('n_params', '?')}.")
 
     B.append(Heading(2, "6. Decision map: where the networks and the MPC disagree", "decision"))
-    png, note = F.decision_figure(dms, art.samples, traj, opts)
+    png, note = figures.decision_figure(dms, art.samples, traj, opts)
     dm = dms[0][1]
     fig("decision_map.png", png,
         f"Switch decisions on {len(dm.v)} × {len(dm.i)} grids of (v, i) at Vref = {dm.vref_v:g} V, "
         f"load {dm.load_ohm:g} Ω, Vin = {dm.vin_v:g} V: the MPC called as in closed loop, the networks through "
         "the closed-loop ANN controller. Top: the range of the training data; bottom: the operating region "
-        f"(the range of the training samples within ±{f(100 * cx.band, 0)} % of Vref). Red/orange cells are "
+        f"(the range of the training samples within ±{fmt_num(100 * cx.band, 0)} % of Vref). Red/orange cells are "
         "disagreements (shares are of the grid area); grey dots are the "
         "training samples at this Vref (all load levels), the green line the MPC's closed-loop start-up. "
         + note + ".")
 
     B.append(Heading(2, "7. Closed loop", "closed-loop"))
     B.append(Para(f"Controllers evaluated: {', '.join(f'`{c}`' for c in ev.controllers)}. Metrics follow "
-                  f"`boostnet.metrics` (settling in a ±{f(100 * cx.band, 0)} % band, steady state = the last "
-                  f"{f(1e3 * cx.steady_window_s, 0)} ms of each segment). ⚠ marks diverged runs and runs that "
+                  f"`boostnet.metrics` (settling in a ±{fmt_num(100 * cx.band, 0)} % band, steady state = the last "
+                  f"{fmt_num(1e3 * cx.steady_window_s, 0)} ms of each segment). ⚠ marks diverged runs and runs that "
                   "fail to boost."))
-    B.append(Tab(T.controller_legend_table(ev, art)))
-    B.append(Tab(T.regulation_table(ev, cx.band)))
+    B.append(Tab(tables.controller_legend_table(ev, art)))
+    B.append(Tab(tables.regulation_table(ev, cx.band)))
     for s in [s for s in PAPER_SCENARIOS if s in ev.scenarios]:
         B.append(Heading(3, f"{s} (paper {PAPER_FIGURE[s]})", f"sc-{s}"))
         if (art.traces["scenario"] == s).any():
-            png, note = F.trace_figure(art.traces, ev, s, opts)
+            png, note = figures.trace_figure(art.traces, ev, s, opts)
             fig(f"traces_{s}.png", png,
                 f"{s}: output voltage and inductor current of every controller (top: whole run; below: zooms "
                 "(a), (b), … on the shaded windows). " + note)
-        B.append(Tab(T.scenario_metrics_table(ev, s)))
+        B.append(Tab(tables.scenario_metrics_table(ev, s)))
     others = [s for s in ev.scenarios if s not in PAPER_SCENARIOS]
     if others:
         B.append(Heading(3, "Further scenarios", "further"))
         for s in others:
-            B.append(Tab(T.scenario_metrics_table(ev, s)))
+            B.append(Tab(tables.scenario_metrics_table(ev, s)))
 
     if art.bench_md or art.extra_figures:
         B.append(Heading(2, "8. Benchmarks", "bench"))
@@ -357,7 +356,7 @@ def _blocks(art, ev, claims, cx, opts, dms, traj, env):
     B.append(Bullets(checks) if checks else Para("All cross-checks between the artifacts agree."))
 
     B.append(Heading(2, "10. Environment", "env"))
-    B.append(Tab(T.environment_table(env)))
+    B.append(Tab(tables.environment_table(env)))
     return B
 
 

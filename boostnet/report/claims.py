@@ -67,7 +67,7 @@ class Claim:
     numbers: dict = field(default_factory=dict)
 
 
-def f(x, nd=1, unit="") -> str:
+def fmt_num(x, nd=1, unit="") -> str:
     """A number for prose: NaN/inf shown as such, units appended."""
     if x is None or (isinstance(x, float) and math.isnan(x)):
         return "n/a"
@@ -109,10 +109,10 @@ def c_rows(cx: Context) -> Claim:
     rows = int(cx.art.simulate_meta["rows"])
     ok = rows == p["total"]
     dur = (cx.art.simulate_meta.get("scenario") or {}).get("duration_s")
-    reason = "" if ok else (f"the training episode is {f(dur, 3, 's')} at {f(cx.plant.get('fs_hz', float('nan')) / 1e3, 0, 'kHz')}"
+    reason = "" if ok else (f"the training episode is {fmt_num(dur, 3, 's')} at {fmt_num(cx.plant.get('fs_hz', float('nan')) / 1e3, 0, 'kHz')}"
                             if dur is not None else "different episode length")
-    return Claim("dataset_rows", f"Data set of {f(p['total'], 0)} MPC decisions", "Fig. 6 (sum of the matrix)",
-                 f(p["total"], 0), f(rows, 0), "equal", REPRODUCED if ok else DIFFERS,
+    return Claim("dataset_rows", f"Data set of {fmt_num(p['total'], 0)} MPC decisions", "Fig. 6 (sum of the matrix)",
+                 fmt_num(p["total"], 0), fmt_num(rows, 0), "equal", REPRODUCED if ok else DIFFERS,
                  reason, {"measured": rows})
 
 
@@ -129,11 +129,11 @@ def c_balance(cx: Context) -> Claim:
     vin = float(np.median(cx.art.samples["vin_v"])) if "vin_v" in cx.art.samples else float(cx.plant.get("vin_v", np.nan))
     duty = 100.0 * (1.0 - vin / vref)
     reason = (f"the paper's classes are unnamed; here the minority class is switch "
-              f"{'ON' if on <= 50 else 'OFF'} ({f(minority)} %), as the steady-state duty "
-              f"1 − Vin/Vref = {f(duty)} % predicts")
+              f"{'ON' if on <= 50 else 'OFF'} ({fmt_num(minority)} %), as the steady-state duty "
+              f"1 − Vin/Vref = {fmt_num(duty)} % predicts")
     return Claim("class_balance", "Class imbalance of the data set", "Fig. 6",
-                 f"{f(p['class0_pct'])} % / {f(p['class1_pct'])} %", f"switch ON {f(on)} %, OFF {f(100 - on)} %",
-                 f"minority share within ±{f(tol)} pt", REPRODUCED if ok else DIFFERS, reason,
+                 f"{fmt_num(p['class0_pct'])} % / {fmt_num(p['class1_pct'])} %", f"switch ON {fmt_num(on)} %, OFF {fmt_num(100 - on)} %",
+                 f"minority share within ±{fmt_num(tol)} pt", REPRODUCED if ok else DIFFERS, reason,
                  {"measured": on})
 
 
@@ -144,10 +144,10 @@ def c_split(cx: Context) -> Claim:
     tol = cx.tol["split_pt"]
     dev = max(abs(pct[k] - PAPER["split_pct"][k]) for k in PAPER["split_pct"])
     ok = dev <= tol
-    paper = " / ".join(f"{f(PAPER['split_pct'][k], 0)}" for k in ("train", "test", "val")) + " %"
-    meas = " / ".join(f"{f(pct[k])}" for k in ("train", "test", "val")) + " %"
+    paper = " / ".join(f"{fmt_num(PAPER['split_pct'][k], 0)}" for k in ("train", "test", "val")) + " %"
+    meas = " / ".join(f"{fmt_num(pct[k])}" for k in ("train", "test", "val")) + " %"
     return Claim("split", "Random split train / test / validation", "Sec. III, Fig. 5", paper, meas,
-                 f"each within ±{f(tol)} pt", REPRODUCED if ok else DIFFERS, "" if ok else "different split fractions",
+                 f"each within ±{fmt_num(tol)} pt", REPRODUCED if ok else DIFFERS, "" if ok else "different split fractions",
                  {"measured": pct["train"]})
 
 
@@ -163,9 +163,9 @@ def c_hidden(cx: Context) -> Claim:
     if "best_hidden" in sel:
         bits.append(f"best mean at {sel['best_hidden']} neurons")
     if h in means.index:
-        bits.append(f"{f(100 * means[h], 2)} % at {h}")
+        bits.append(f"{fmt_num(100 * means[h], 2)} % at {h}")
     if PAPER["hidden"] in means.index:
-        bits.append(f"{f(100 * means[PAPER['hidden']], 2)} % at {PAPER['hidden']}")
+        bits.append(f"{fmt_num(100 * means[PAPER['hidden']], 2)} % at {PAPER['hidden']}")
     else:
         bits.append(f"{PAPER['hidden']} neurons not in the grid")
     return Claim("hidden", f"Grid search selects {PAPER['hidden']} hidden neurons", "Sec. III", str(PAPER["hidden"]), str(h),
@@ -176,8 +176,8 @@ def c_hidden(cx: Context) -> Claim:
 def c_accuracy(cx: Context) -> Claim:
     br = cx.art.train.get("br")
     tol = cx.tol["accuracy_pt"]
-    crit = f"test accuracy ≥ {f(PAPER['accuracy_pct'] - tol)} %"
-    paper = f"≈ {f(PAPER['accuracy_pct'], 0)} % ({f(PAPER['accuracy_fig_pct'])} % in Fig. 6)"
+    crit = f"test accuracy ≥ {fmt_num(PAPER['accuracy_pct'] - tol)} %"
+    paper = f"≈ {fmt_num(PAPER['accuracy_pct'], 0)} % ({fmt_num(PAPER['accuracy_fig_pct'])} % in Fig. 6)"
     if br is None:
         return _missing("accuracy", "Accuracy of the BR network", "abstract, Sec. III", paper, crit,
                         "train/br was not produced")
@@ -186,27 +186,27 @@ def c_accuracy(cx: Context) -> Claim:
     extra = []
     mlp = cx.art.train.get("mlp")
     if mlp is not None:
-        extra.append(f"MLP baseline: {f(100 * float(mlp['test_accuracy']), 2)} %")
+        extra.append(f"MLP baseline: {fmt_num(100 * float(mlp['test_accuracy']), 2)} %")
     extra.append("paper's figure is over all data, this is the held-out test split")
-    return Claim("accuracy", f"Accuracy of the BR network ≈ {f(PAPER['accuracy_pct'], 0)} %", "abstract, Sec. III, Fig. 6", paper,
-                 f"{f(acc, 2)} % (hidden {br.get('hidden', '?')})", crit,
+    return Claim("accuracy", f"Accuracy of the BR network ≈ {fmt_num(PAPER['accuracy_pct'], 0)} %", "abstract, Sec. III, Fig. 6", paper,
+                 f"{fmt_num(acc, 2)} % (hidden {br.get('hidden', '?')})", crit,
                  REPRODUCED if ok else NOT_REPRODUCED, "; ".join(extra), {"measured": acc})
 
 
 def c_settle(cx: Context) -> Claim:
     sc = "paper_normal"
     tol = cx.tol["settle_ms"]
-    crit = f"|t − {f(PAPER['settle_ms'], 0)} ms| ≤ {f(tol, 0)} ms ({f(100 * cx.band, 0)} % band)"
-    claim, src = f"Reaches Vref in ≈ {f(PAPER['settle_ms'], 0)} ms at start-up", "Sec. IV, Fig. 7"
-    paper = f"≈ {f(PAPER['settle_ms'], 0)} ms"
+    crit = f"|t − {fmt_num(PAPER['settle_ms'], 0)} ms| ≤ {fmt_num(tol, 0)} ms ({fmt_num(100 * cx.band, 0)} % band)"
+    claim, src = f"Reaches Vref in ≈ {fmt_num(PAPER['settle_ms'], 0)} ms at start-up", "Sec. IV, Fig. 7"
+    paper = f"≈ {fmt_num(PAPER['settle_ms'], 0)} ms"
     if not cx.ev.has(ANN, sc):
         return _missing("settle", claim, src, paper, crit, f"{ANN} was not evaluated on {sc}")
     t = 1e3 * cx.ev.get(ANN, sc, 0, "settling_time_s")
     t_mpc = 1e3 * cx.ev.get("mpc", sc, 0, "settling_time_s")
     rise = 1e3 * cx.ev.get(ANN, sc, 0, "rise_time_s")
     def ms(x):
-        return f"{f(x)} ms" if np.isfinite(x) else "never settles"
-    meas = f"{ms(t)} ({ANN}); MPC {ms(t_mpc)}; 10–90 % rise " + (f"{f(rise)} ms" if np.isfinite(rise) else "n/a")
+        return f"{fmt_num(x)} ms" if np.isfinite(x) else "never settles"
+    meas = f"{ms(t)} ({ANN}); MPC {ms(t_mpc)}; 10–90 % rise " + (f"{fmt_num(rise)} ms" if np.isfinite(rise) else "n/a")
     if not np.isfinite(t):
         return Claim("settle", claim, src, paper, meas, crit, NOT_REPRODUCED, "never settles", {"measured": t})
     if abs(t - PAPER["settle_ms"]) <= tol:
@@ -216,11 +216,11 @@ def c_settle(cx: Context) -> Claim:
     vref, vin = s.value_at("vref_v", 0.0), s.value_at("vin_v", 0.0)
     energy = 0.5 * float(cx.plant["c_f"]) * (vref ** 2 - v0 ** 2)
     power = energy / (1e-3 * PAPER["settle_ms"])
-    reason = (f"charging C = {f(1e3 * float(cx.plant['c_f']), 0)} mF from {f(v0, 0)} to {f(vref, 0)} V stores "
-              f"{f(energy, 0)} J: in {f(PAPER['settle_ms'], 0)} ms that is {f(power / 1e3)} kW, "
-              f"≈ {f(power / vin, 0)} A from {f(vin, 0)} V")
+    reason = (f"charging C = {fmt_num(1e3 * float(cx.plant['c_f']), 0)} mF from {fmt_num(v0, 0)} to {fmt_num(vref, 0)} V stores "
+              f"{fmt_num(energy, 0)} J: in {fmt_num(PAPER['settle_ms'], 0)} ms that is {fmt_num(power / 1e3)} kW, "
+              f"≈ {fmt_num(power / vin, 0)} A from {fmt_num(vin, 0)} V")
     if cx.expert.get("cost") == "current_reference" and "i_max_a" in cx.expert:
-        reason += f"; the expert limits its current reference to {f(float(cx.expert['i_max_a']), 0)} A"
+        reason += f"; the expert limits its current reference to {fmt_num(float(cx.expert['i_max_a']), 0)} A"
     return Claim("settle", claim, src, paper, meas, crit, DIFFERS, reason, {"measured": t})
 
 
@@ -239,21 +239,21 @@ def _deviation_pct(ev: EvalView, c: str, sc: str, g: int) -> float:
 def _deviation_text(ev: EvalView, c: str, sc: str, g: int) -> str:
     o, u = ev.get(c, sc, g, "overshoot_pct"), ev.get(c, sc, g, "undershoot_pct")
     vref = ev.vref(sc, g)
-    return (f"{c}: +{f(o, 2)} % / −{f(u, 2)} % ({f(vref * (1 + o / 100), 2)} … "
-            f"{f(vref * (1 - u / 100), 2)} V)")
+    return (f"{c}: +{fmt_num(o, 2)} % / −{fmt_num(u, 2)} % ({fmt_num(vref * (1 + o / 100), 2)} … "
+            f"{fmt_num(vref * (1 - u / 100), 2)} V)")
 
 
 def _startup_note(cx: Context, sc: str) -> str:
     """Why an event test is moot: the ANN never reached the band at start-up in this scenario."""
     if cx.ev.has(ANN, sc) and not np.isfinite(cx.ev.get(ANN, sc, 0, "settling_time_s")):
-        return f"{ANN} never reaches the ±{f(100 * cx.band, 0)} % band at start-up, so the event finds it already off"
+        return f"{ANN} never reaches the ±{fmt_num(100 * cx.band, 0)} % band at start-up, so the event finds it already off"
     return ""
 
 
 def c_disconnect(cx: Context) -> Claim:
     sc = "paper_load_disconnect"
     tol = cx.tol["transient_pct"]
-    crit = f"peak |v − Vref| ≤ {f(tol)} % of Vref"
+    crit = f"peak |v − Vref| ≤ {fmt_num(tol)} % of Vref"
     claim, src, paper = "No transient when the load is disconnected", "Sec. IV, Fig. 8", "no transient"
     if not cx.ev.has(ANN, sc) or sc not in cx.ev.scenario:
         return _missing("disconnect", claim, src, paper, crit, f"{ANN} was not evaluated on {sc}")
@@ -262,8 +262,8 @@ def c_disconnect(cx: Context) -> Claim:
     if g is None:
         return _missing("disconnect", claim, src, paper, crit, f"{sc} has no load disconnection")
     dev = _deviation_pct(cx.ev, ANN, sc, g)
-    meas = f"{f(dev, 2)} %; " + _deviation_text(cx.ev, ANN, sc, g) + (
-        f"; MPC {f(_deviation_pct(cx.ev, 'mpc', sc, g), 2)} %" if cx.ev.has("mpc", sc) else "")
+    meas = f"{fmt_num(dev, 2)} %; " + _deviation_text(cx.ev, ANN, sc, g) + (
+        f"; MPC {fmt_num(_deviation_pct(cx.ev, 'mpc', sc, g), 2)} %" if cx.ev.has("mpc", sc) else "")
     ok = np.isfinite(dev) and dev <= tol and not cx.ev.diverged(ANN, sc)
     reason = ("with no load nothing discharges the output: the inductor's energy at the disconnection "
               "stays on the capacitor" if ok else _startup_note(cx, sc))
@@ -282,9 +282,9 @@ def _steady_mean(traces, controller, scenario, t0, t1, window, fn):
 def c_reconnect(cx: Context) -> Claim:
     sc = "paper_load_disconnect"
     tol = cx.tol["current_rel"]
-    crit = f"within ±{f(100 * tol, 0)} % (load or inductor current)"
+    crit = f"within ±{fmt_num(100 * tol, 0)} % (load or inductor current)"
     claim, src = "Current after the load is reconnected", "Sec. IV, Fig. 8"
-    paper = f"{f(PAPER['reconnect_current_a'], 1, 'A')}"
+    paper = f"{fmt_num(PAPER['reconnect_current_a'], 1, 'A')}"
     if not cx.ev.has(ANN, sc) or sc not in cx.ev.scenario:
         return _missing("reconnect", claim, src, paper, crit, f"{ANN} was not evaluated on {sc}")
     s = cx.ev.scenario[sc]
@@ -296,7 +296,7 @@ def c_reconnect(cx: Context) -> Claim:
     i_out = _steady_mean(cx.art.traces, ANN, sc, t0, t1, cx.steady_window_s, lambda d: (d["vc_v"] / d["load_ohm"]).to_numpy())
     i_l = _steady_mean(cx.art.traces, ANN, sc, t0, t1, cx.steady_window_s, lambda d: d["il_a"].to_numpy())
     target = PAPER["reconnect_current_a"]
-    meas = f"load {f(i_out, 2, 'A')}, inductor {f(i_l, 2, 'A')} (mean, {fmt_ohm(r)})"
+    meas = f"load {fmt_num(i_out, 2, 'A')}, inductor {fmt_num(i_l, 2, 'A')} (mean, {fmt_ohm(r)})"
     ok_out = np.isfinite(i_out) and abs(i_out - target) <= tol * target
     ok_l = np.isfinite(i_l) and abs(i_l - target) <= tol * target
     if ok_out or ok_l:
@@ -305,7 +305,7 @@ def c_reconnect(cx: Context) -> Claim:
                      {"measured": i_out if ok_out else i_l})
     note = _startup_note(cx, sc)
     return Claim("reconnect", claim, src, paper, meas, crit, DIFFERS,
-                 f"Vref/R = {f(cx.ev.vref(sc, g) / r, 2, 'A')} at the output; neither current matches"
+                 f"Vref/R = {fmt_num(cx.ev.vref(sc, g) / r, 2, 'A')} at the output; neither current matches"
                  + (f"; {note}" if note else ""),
                  {"measured": i_out})
 
@@ -313,7 +313,7 @@ def c_reconnect(cx: Context) -> Claim:
 def c_double(cx: Context) -> Claim:
     sc = "paper_load_double"
     tol = cx.tol["transient_pct"]
-    crit = f"peak |v − Vref| ≤ {f(tol)} % of Vref"
+    crit = f"peak |v − Vref| ≤ {fmt_num(tol)} % of Vref"
     claim, src, paper = "Voltage stable without distortion when the load doubles", "Sec. IV, Fig. 9", "no distortion"
     if not cx.ev.has(ANN, sc) or sc not in cx.ev.scenario:
         return _missing("double", claim, src, paper, crit, f"{ANN} was not evaluated on {sc}")
@@ -323,8 +323,8 @@ def c_double(cx: Context) -> Claim:
         return _missing("double", claim, src, paper, crit, f"{sc} has no load increase")
     dev = _deviation_pct(cx.ev, ANN, sc, g)
     sse = cx.ev.get(ANN, sc, g, "steady_state_error_v")
-    meas = f"{f(dev, 2)} %; " + _deviation_text(cx.ev, ANN, sc, g) + f", steady-state error {f(sse, 2, 'V')}" + (
-        f"; MPC {f(_deviation_pct(cx.ev, 'mpc', sc, g), 2)} %" if cx.ev.has("mpc", sc) else "")
+    meas = f"{fmt_num(dev, 2)} %; " + _deviation_text(cx.ev, ANN, sc, g) + f", steady-state error {fmt_num(sse, 2, 'V')}" + (
+        f"; MPC {fmt_num(_deviation_pct(cx.ev, 'mpc', sc, g), 2)} %" if cx.ev.has("mpc", sc) else "")
     ok = np.isfinite(dev) and dev <= tol and not cx.ev.diverged(ANN, sc)
     reason = "" if ok else _startup_note(cx, sc)
     if ok and np.isfinite(sse) and abs(sse) > 1e-3 * abs(cx.ev.vref(sc, g)):
@@ -336,7 +336,7 @@ def c_double(cx: Context) -> Claim:
 def c_pi_overshoot(cx: Context, pi: str) -> Claim:
     sc = "paper_load_double"
     m = cx.tol["overshoot_margin_pt"]
-    crit = f"PI overshoot ≥ ANN overshoot + {f(m)} pt, and PI regulates"
+    crit = f"PI overshoot ≥ ANN overshoot + {fmt_num(m)} pt, and PI regulates"
     claim = f"PI overshoots in voltage and current ({pi})"
     src, paper = "Sec. IV, Fig. 9", "PI overshoots, ANN does not"
     if not (cx.ev.has(ANN, sc) and cx.ev.has(pi, sc)):
@@ -344,8 +344,8 @@ def c_pi_overshoot(cx: Context, pi: str) -> Claim:
     os_pi, os_ann = (cx.ev.max_over_segments(c, sc, "overshoot_pct") for c in (pi, ANN))
     il_pi, il_ann = (cx.ev.max_over_segments(c, sc, "peak_il_a") for c in (pi, ANN))
     vref = cx.ev.vref(sc, 0)
-    meas = (f"{pi} {f(os_pi)} % (peak {f(vref * (1 + os_pi / 100), 1, 'V')}, {f(il_pi, 0, 'A')}); "
-            f"{ANN} {f(os_ann, 2)} % ({f(il_ann, 0, 'A')})")
+    meas = (f"{pi} {fmt_num(os_pi)} % (peak {fmt_num(vref * (1 + os_pi / 100), 1, 'V')}, {fmt_num(il_pi, 0, 'A')}); "
+            f"{ANN} {fmt_num(os_ann, 2)} % ({fmt_num(il_ann, 0, 'A')})")
     last = cx.ev.segments(sc)[-1] if cx.ev.segments(sc) else 0
     settles = np.isfinite(cx.ev.get(pi, sc, last, "settling_time_s")) and not cx.ev.diverged(pi, sc)
     nums = {"measured": os_pi}
@@ -355,7 +355,7 @@ def c_pi_overshoot(cx: Context, pi: str) -> Claim:
     if settles:
         return Claim(f"pi_overshoot_{pi}", claim, src, paper, meas, crit, REPRODUCED, "", nums)
     why = "diverges" if cx.ev.diverged(pi, sc) else (
-        f"never settles (steady-state error {f(cx.ev.get(pi, sc, last, 'steady_state_error_v'), 1, 'V')} at the end)")
+        f"never settles (steady-state error {fmt_num(cx.ev.get(pi, sc, last, 'steady_state_error_v'), 1, 'V')} at the end)")
     return Claim(f"pi_overshoot_{pi}", claim, src, paper, meas, crit, DIFFERS,
                  f"it overshoots, but does not regulate this plant: it {why}", nums)
 
@@ -375,9 +375,9 @@ def c_better_than_pi(cx: Context, pis: list[str]) -> Claim:
     for p in pis:
         vals = [cx.ev.sum_over_segments(p, s, "iae_vs") for s in scs if cx.ev.has(p, s)]
         if vals:
-            parts.append(f"{p} {f(float(np.max(vals)), 2)}")  # np.max: a NaN (diverged) shows, in any order
+            parts.append(f"{p} {fmt_num(float(np.max(vals)), 2)}")  # np.max: a NaN (diverged) shows, in any order
     ann = float(np.max([cx.ev.sum_over_segments(ANN, s, "iae_vs") for s in scs]))
-    meas = f"worst IAE: {ANN} {f(ann, 2)} V·s; " + ", ".join(parts) + " V·s"
+    meas = f"worst IAE: {ANN} {fmt_num(ann, 2)} V·s; " + ", ".join(parts) + " V·s"
     ok = not worse
     return Claim("better_than_pi", claim, src, paper, meas, crit, REPRODUCED if ok else NOT_REPRODUCED,
                  "" if ok else "PI better: " + ", ".join(worse), {"measured": ann})
@@ -386,7 +386,7 @@ def c_better_than_pi(cx: Context, pis: list[str]) -> Claim:
 def c_like_mpc(cx: Context) -> Claim:
     claim, src, paper = "ANN performs like the MPC it imitates", "Sec. V", "similar"
     amin = cx.tol["agreement_min"]
-    crit = f"agreement ≥ {f(100 * amin, 0)} % and key metrics within tolerance"
+    crit = f"agreement ≥ {fmt_num(100 * amin, 0)} % and key metrics within tolerance"
     scs = [s for s in PAPER_SCENARIOS if cx.ev.has(ANN, s) and cx.ev.has("mpc", s)]
     if not scs:
         return _missing("like_mpc", claim, src, paper, crit, f"{ANN} and mpc not both evaluated")
@@ -404,16 +404,16 @@ def c_like_mpc(cx: Context) -> Claim:
                 if np.isnan(x) and np.isnan(y):
                     continue
                 if not (np.isfinite(x) and np.isfinite(y) and abs(x - y) <= max(rel * abs(y), ab)):
-                    fails.append(f"{metric} on {s} seg {g} ({f(x, 3)} vs {f(y, 3)})")
+                    fails.append(f"{metric} on {s} seg {g} ({fmt_num(x, 3)} vs {fmt_num(y, 3)})")
     agree = num / den if den else float("nan")
-    meas = f"decision agreement {f(100 * agree, 2)} %; {len(fails)} metric(s) outside tolerance"
+    meas = f"decision agreement {fmt_num(100 * agree, 2)} %; {len(fails)} metric(s) outside tolerance"
     ok = np.isfinite(agree) and agree >= amin and not fails
-    tol_txt = ", ".join(f"{k} ±max({f(100 * r, 0)} %, {ab:g})" for k, (r, ab) in cx.tol["like_mpc"].items())
+    tol_txt = ", ".join(f"{k} ±max({fmt_num(100 * r, 0)} %, {ab:g})" for k, (r, ab) in cx.tol["like_mpc"].items())
     reason = ("; ".join(fails[:3]) + (" …" if len(fails) > 3 else "")) if fails else ""
     if not np.isfinite(agree):
         reason = "no mpc_agreement recorded; " + reason
     elif agree < amin:
-        reason = f"agreement below {f(100 * amin, 0)} %; " + reason
+        reason = f"agreement below {fmt_num(100 * amin, 0)} %; " + reason
     reason = (reason + "; " if reason else "") + f"tolerances: {tol_txt}"
     return Claim("like_mpc", claim, src, paper, meas, crit, REPRODUCED if ok else NOT_REPRODUCED, reason,
                  {"measured": 100 * agree if np.isfinite(agree) else float("nan")})
@@ -443,16 +443,16 @@ def _fsw(cx: Context, c: str) -> tuple[list[tuple[float, str]], int]:
 def c_fsw(cx: Context) -> Claim:
     claim, src, paper = "ANN switches at a constant frequency (unlike the MPC)", "Sec. V", "constant"
     tol = cx.tol["fsw_spread_rel"]
-    crit = (f"(max − min) / max ≤ {f(100 * tol, 0)} % over the loaded segments of the nominal-plant scenarios "
-            f"where it regulates (|steady-state error| ≤ {f(100 * cx.band, 0)} % of Vref)")
+    crit = (f"(max − min) / max ≤ {fmt_num(100 * tol, 0)} % over the loaded segments of the nominal-plant scenarios "
+            f"where it regulates (|steady-state error| ≤ {fmt_num(100 * cx.band, 0)} % of Vref)")
     vals, skipped = _fsw(cx, ANN)
     if not vals:
         return _missing("fsw", claim, src, paper, crit, f"no regulating loaded segment of {ANN} recorded")
     lo, hi = min(vals), max(vals)
     spread = (hi[0] - lo[0]) / hi[0] if hi[0] > 0 else 0.0
     mv, _ = _fsw(cx, "mpc")
-    mpc = f"; MPC {f(min(mv)[0] / 1e3, 2)}–{f(max(mv)[0] / 1e3, 2)} kHz" if mv else ""
-    meas = f"{f(lo[0] / 1e3, 2)}–{f(hi[0] / 1e3, 2)} kHz (spread {f(100 * spread)} %, {len(vals)} segments){mpc}"
+    mpc = f"; MPC {fmt_num(min(mv)[0] / 1e3, 2)}–{fmt_num(max(mv)[0] / 1e3, 2)} kHz" if mv else ""
+    meas = f"{fmt_num(lo[0] / 1e3, 2)}–{fmt_num(hi[0] / 1e3, 2)} kHz (spread {fmt_num(100 * spread)} %, {len(vals)} segments){mpc}"
     ok = spread <= tol and hi[0] > 0
     reason = "" if ok else (f"min at {lo[1]}, max at {hi[1]}: the network imitates a variable-frequency "
                             "FCS-MPC, so its frequency follows the operating point")
@@ -505,10 +505,10 @@ def c_computation(cx: Context) -> Claim:
     cheaper_ops = b["ops_ann"] is not None and b["ops_mpc"] is not None and b["ops_ann"] < b["ops_mpc"]
     cheaper_c = b["c_ann_us"] < b["c_mpc_us"]
     h = b["hidden"]
-    meas = (f"N = {horizon} MPC vs {h}-neuron ANN: ops {f(b['ops_mpc'], 0)} vs {f(b['ops_ann'], 0)}, "
-            f"C {f(1e3 * b['c_mpc_us'], 0)} vs {f(1e3 * b['c_ann_us'], 0)} ns")
+    meas = (f"N = {horizon} MPC vs {h}-neuron ANN: ops {fmt_num(b['ops_mpc'], 0)} vs {fmt_num(b['ops_ann'], 0)}, "
+            f"C {fmt_num(1e3 * b['c_mpc_us'], 0)} vs {fmt_num(1e3 * b['c_ann_us'], 0)} ns")
     if b["ratios"]:
-        meas += "; time MPC/ANN " + ", ".join(f"{k} ×{f(v, 2)}" for k, v in b["ratios"].items() if v is not None)
+        meas += "; time MPC/ANN " + ", ".join(f"{k} ×{fmt_num(v, 2)}" for k, v in b["ratios"].items() if v is not None)
     verdict = REPRODUCED if cheaper_ops and cheaper_c else NOT_REPRODUCED if not (cheaper_ops or cheaper_c) else DIFFERS
     bits = []
     if b["crossover_ops"] is not None:
@@ -518,7 +518,7 @@ def c_computation(cx: Context) -> Claim:
         bits.append("in C time from N = " + ", ".join(str(v) for v in c_cross.values()))
     own = br.get("hidden")
     if own is not None and str(own) != str(h) and str(own) in b["by_hidden"]:
-        bits.append(f"the trained {own}-neuron net: C {f(1e3 * b['by_hidden'][str(own)].get('c', float('nan')), 0)} ns")
+        bits.append(f"the trained {own}-neuron net: C {fmt_num(1e3 * b['by_hidden'][str(own)].get('c', float('nan')), 0)} ns")
     return Claim("computation", claim, src, paper, meas, crit, verdict, "; ".join(bits),
                  {"measured": b["c_mpc_us"] / b["c_ann_us"]})
 
@@ -530,8 +530,8 @@ def c_literal(cx: Context) -> Claim:
     if not lit:
         return _missing("literal", claim, src, paper, crit, "evaluate/paper_literal.json absent (evaluate.literal_check=false)")
     ok = bool(lit.get("boosted"))
-    meas = (f"switch ON {f(100 * float(lit['switch_on_share']))} % of periods, max {f(float(lit['vc_max_v']), 2, 'V')}, "
-            f"final {f(float(lit['vc_final_v']), 2, 'V')} (Vref {f(float(lit['vref_v']), 0, 'V')})")
+    meas = (f"switch ON {fmt_num(100 * float(lit['switch_on_share']))} % of periods, max {fmt_num(float(lit['vc_max_v']), 2, 'V')}, "
+            f"final {fmt_num(float(lit['vc_final_v']), 2, 'V')} (Vref {fmt_num(float(lit['vref_v']), 0, 'V')})")
     reason = "" if ok else ("turning the switch on lowers v(k+1) (non-minimum phase), so a one-step voltage "
                             "cost always prefers OFF; the expert here uses a current-reference cost")
     return Claim("literal", claim, src, paper, meas, crit, REPRODUCED if ok else NOT_REPRODUCED, reason,
