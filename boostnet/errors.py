@@ -25,13 +25,32 @@ class SimulationError(RuntimeError):
     """Non-finite or runaway state in a run that was not allowed to diverge."""
 
 
-def check_number(key: str, value, ok, allowed: str) -> float:
-    """``value`` as a finite float satisfying ``ok``, else a ConfigError naming ``key``."""
+def check_number(key: str, value, ok, allowed: str, kind=(int, float)) -> float:
+    """``value`` as a finite float satisfying ``ok``, else a ConfigError naming ``key``.
+
+    ``kind``: the accepted types (``isinstance``; bool never), e.g. ``numbers.Real`` to accept numpy
+    scalars too, ``numbers.Integral`` for integer parameters.
+    """
     import math
 
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
+    if isinstance(value, bool) or not isinstance(value, kind):
         raise ConfigError(key, value, allowed)
     x = float(value)
     if not math.isfinite(x) or not ok(x):
         raise ConfigError(key, value, allowed)
     return x
+
+
+def check_random_state(value, generators: bool = False):
+    """An estimator's ``random_state``: None or an integer >= 0 (with ``generators``, also a numpy
+    Generator or SeedSequence); else a ConfigError naming ``random_state``."""
+    import numbers
+
+    import numpy as np
+
+    if generators and isinstance(value, (np.random.Generator, np.random.SeedSequence)):
+        return value
+    if not (value is None or (isinstance(value, numbers.Integral) and not isinstance(value, bool) and value >= 0)):
+        raise ConfigError("random_state", value,
+                          "None, an integer >= 0 or a numpy Generator" if generators else "None or an integer >= 0")
+    return value

@@ -144,3 +144,17 @@ def test_forward_is_fast_for_controller_batches(mlp):
         network.decide(arrays, X)
     per_call = (time.perf_counter() - t0) / n
     assert per_call < 5e-4, per_call  # ~20 us measured; generous for loaded CI machines
+
+
+def test_both_estimators_check_their_hyperparameters_alike():
+    """The shared checks (errors.check_number / check_random_state): numpy scalars pass, bools do not,
+    and only the BR net takes a numpy Generator as random_state."""
+    X = np.random.default_rng(0).uniform(size=(40, 3))
+    y = (X[:, 0] > 0.5).astype(np.int64)
+    BRNetwork(hidden=np.int64(2), epochs=2, mu=np.float64(0.01), random_state=np.random.default_rng(1)).fit(X, y)
+    MLPNetwork(hidden=np.int64(2), max_iter=5, alpha=np.float64(1e-4), random_state=np.int64(1)).fit(X, y)
+    with pytest.raises(ConfigError, match="random_state=Generator.*None or an integer >= 0"):
+        MLPNetwork(hidden=2, random_state=np.random.default_rng(1)).fit(X, y)
+    for est in (BRNetwork(hidden=True), MLPNetwork(hidden=True)):
+        with pytest.raises(ConfigError, match="hidden=True"):
+            est.fit(X, y)

@@ -22,17 +22,12 @@ from sklearn.exceptions import ConvergenceWarning
 from sklearn.neural_network import MLPClassifier
 from threadpoolctl import threadpool_limits
 
-from boostnet.errors import ConfigError
+from boostnet.errors import ConfigError, check_number, check_random_state
 from boostnet.learning import network
 from boostnet.learning.scaling import MapMinMax
 
 SOLVERS = ("lbfgs", "adam", "sgd")
 FORMAT_NAME = "boostnet.MLPNetwork"
-
-
-def _check(name, value, ok, allowed, kind=numbers.Real):
-    if isinstance(value, bool) or not isinstance(value, kind) or not np.isfinite(value) or not ok(value):
-        raise ConfigError(name, value, allowed)
 
 
 class MLPNetwork(ClassifierMixin, BaseEstimator):
@@ -47,15 +42,13 @@ class MLPNetwork(ClassifierMixin, BaseEstimator):
         self.random_state = random_state
 
     def _validate_params(self):
-        _check("hidden", self.hidden, lambda v: v >= 1, "an integer >= 1", numbers.Integral)
-        _check("max_iter", self.max_iter, lambda v: v >= 1, "an integer >= 1", numbers.Integral)
-        _check("alpha", self.alpha, lambda v: v >= 0, "a finite number >= 0")
-        _check("tol", self.tol, lambda v: v > 0, "a finite number > 0")
+        check_number("hidden", self.hidden, lambda v: v >= 1, "an integer >= 1", numbers.Integral)
+        check_number("max_iter", self.max_iter, lambda v: v >= 1, "an integer >= 1", numbers.Integral)
+        check_number("alpha", self.alpha, lambda v: v >= 0, "a finite number >= 0", numbers.Real)
+        check_number("tol", self.tol, lambda v: v > 0, "a finite number > 0", numbers.Real)
         if self.solver not in SOLVERS:
             raise ConfigError("solver", self.solver, f"one of {list(SOLVERS)}")
-        rs = self.random_state
-        if not (rs is None or (isinstance(rs, numbers.Integral) and not isinstance(rs, bool) and rs >= 0)):
-            raise ConfigError("random_state", rs, "None or an integer >= 0")
+        check_random_state(self.random_state)
 
     def fit(self, X, y):
         self._validate_params()

@@ -51,7 +51,7 @@ import numpy as np
 import torch
 from sklearn.base import BaseEstimator, ClassifierMixin
 
-from boostnet.errors import ConfigError
+from boostnet.errors import ConfigError, check_number, check_random_state
 from boostnet.learning.scaling import MapMinMax
 
 DTYPE = torch.float64
@@ -317,16 +317,6 @@ def initial_theta(n_inputs: int, hidden: int, rng: np.random.Generator,
 # ---------------------------------------------------------------------------------------------
 # Estimator
 # ---------------------------------------------------------------------------------------------
-def _check_int(name, value, minimum):
-    if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < minimum:
-        raise ConfigError(name, value, f"an integer >= {minimum}")
-
-
-def _check_float(name, value, ok, allowed):
-    if isinstance(value, bool) or not isinstance(value, numbers.Real) or not np.isfinite(value) or not ok(value):
-        raise ConfigError(name, value, allowed)
-
-
 class BRNetwork(ClassifierMixin, BaseEstimator):
     """d -> tanh(hidden) -> linear network trained like MATLAB ``trainbr``; predicts 0/1 switch states.
 
@@ -358,20 +348,17 @@ class BRNetwork(ClassifierMixin, BaseEstimator):
 
     # -- validation ------------------------------------------------------------------------------
     def _validate_params(self):
-        _check_int("hidden", self.hidden, 1)
-        _check_int("epochs", self.epochs, 1)
-        _check_float("mu", self.mu, lambda v: v > 0, "a finite number > 0")
-        _check_float("mu_dec", self.mu_dec, lambda v: 0 < v < 1, "a number in (0, 1)")
-        _check_float("mu_inc", self.mu_inc, lambda v: v > 1, "a finite number > 1")
-        _check_float("mu_max", self.mu_max, lambda v: v > 0, "a finite number > 0")
-        _check_float("min_grad", self.min_grad, lambda v: v >= 0, "a finite number >= 0")
-        _check_float("threshold", self.threshold, lambda v: True, "a finite number")
-        rs = self.random_state
-        if not (rs is None or isinstance(rs, (np.random.Generator, np.random.SeedSequence))
-                or (isinstance(rs, numbers.Integral) and not isinstance(rs, bool) and rs >= 0)):
-            raise ConfigError("random_state", rs, "None, an integer >= 0 or a numpy Generator")
+        check_number("hidden", self.hidden, lambda v: v >= 1, "an integer >= 1", numbers.Integral)
+        check_number("epochs", self.epochs, lambda v: v >= 1, "an integer >= 1", numbers.Integral)
+        check_number("mu", self.mu, lambda v: v > 0, "a finite number > 0", numbers.Real)
+        check_number("mu_dec", self.mu_dec, lambda v: 0 < v < 1, "a number in (0, 1)", numbers.Real)
+        check_number("mu_inc", self.mu_inc, lambda v: v > 1, "a finite number > 1", numbers.Real)
+        check_number("mu_max", self.mu_max, lambda v: v > 0, "a finite number > 0", numbers.Real)
+        check_number("min_grad", self.min_grad, lambda v: v >= 0, "a finite number >= 0", numbers.Real)
+        check_number("threshold", self.threshold, lambda v: True, "a finite number", numbers.Real)
+        check_random_state(self.random_state, generators=True)
         if self.n_threads is not None:
-            _check_int("n_threads", self.n_threads, 1)
+            check_number("n_threads", self.n_threads, lambda v: v >= 1, "an integer >= 1", numbers.Integral)
 
     @staticmethod
     def _check_X(X, n_features=None) -> np.ndarray:
