@@ -250,20 +250,34 @@ def _startup_note(cx: Context, sc: str) -> str:
     return ""
 
 
+def _load_event(cx: Context, key, claim, source, paper, criterion, sc: str, pred, what: str):
+    """(scenario view, segment) of the first load change ``pred(before, after)`` in ``sc`` as the ANN
+    ran it, or the missing-evidence Claim saying why there is none."""
+    if not cx.ev.has(ANN, sc) or sc not in cx.ev.scenario:
+        return _missing(key, claim, source, paper, criterion, f"{ANN} was not evaluated on {sc}")
+    s = cx.ev.scenario[sc]
+    g = _segment_where(s, pred)
+    if g is None:
+        return _missing(key, claim, source, paper, criterion, f"{sc} has no {what}")
+    return s, g
+
+
+def _mpc_deviation_note(cx: Context, sc: str, g: int) -> str:
+    return f"; MPC {fmt_num(_deviation_pct(cx.ev, 'mpc', sc, g), 2)} %" if cx.ev.has("mpc", sc) else ""
+
+
 def c_disconnect(cx: Context) -> Claim:
     sc = "paper_load_disconnect"
     tol = cx.tol["transient_pct"]
     crit = f"peak |v − Vref| ≤ {fmt_num(tol)} % of Vref"
     claim, src, paper = "No transient when the load is disconnected", "Sec. IV, Fig. 8", "no transient"
-    if not cx.ev.has(ANN, sc) or sc not in cx.ev.scenario:
-        return _missing("disconnect", claim, src, paper, crit, f"{ANN} was not evaluated on {sc}")
-    s = cx.ev.scenario[sc]
-    g = _segment_where(s, lambda a, b: math.isfinite(a) and math.isinf(b))
-    if g is None:
-        return _missing("disconnect", claim, src, paper, crit, f"{sc} has no load disconnection")
+    event = _load_event(cx, "disconnect", claim, src, paper, crit, sc,
+                        lambda a, b: math.isfinite(a) and math.isinf(b), "load disconnection")
+    if isinstance(event, Claim):
+        return event
+    _, g = event
     dev = _deviation_pct(cx.ev, ANN, sc, g)
-    meas = f"{fmt_num(dev, 2)} %; " + _deviation_text(cx.ev, ANN, sc, g) + (
-        f"; MPC {fmt_num(_deviation_pct(cx.ev, 'mpc', sc, g), 2)} %" if cx.ev.has("mpc", sc) else "")
+    meas = f"{fmt_num(dev, 2)} %; " + _deviation_text(cx.ev, ANN, sc, g) + _mpc_deviation_note(cx, sc, g)
     ok = np.isfinite(dev) and dev <= tol and not cx.ev.diverged(ANN, sc)
     reason = ("with no load nothing discharges the output: the inductor's energy at the disconnection "
               "stays on the capacitor" if ok else _startup_note(cx, sc))
@@ -285,12 +299,11 @@ def c_reconnect(cx: Context) -> Claim:
     crit = f"within ±{fmt_num(100 * tol, 0)} % (load or inductor current)"
     claim, src = "Current after the load is reconnected", "Sec. IV, Fig. 8"
     paper = f"{fmt_num(PAPER['reconnect_current_a'], 1, 'A')}"
-    if not cx.ev.has(ANN, sc) or sc not in cx.ev.scenario:
-        return _missing("reconnect", claim, src, paper, crit, f"{ANN} was not evaluated on {sc}")
-    s = cx.ev.scenario[sc]
-    g = _segment_where(s, lambda a, b: math.isinf(a) and math.isfinite(b))
-    if g is None:
-        return _missing("reconnect", claim, src, paper, crit, f"{sc} has no load reconnection")
+    event = _load_event(cx, "reconnect", claim, src, paper, crit, sc,
+                        lambda a, b: math.isinf(a) and math.isfinite(b), "load reconnection")
+    if isinstance(event, Claim):
+        return event
+    s, g = event
     t0, t1 = s.segment_start(g), s.segment_end(g)
     r = s.value_at("load_ohm", t0)
     i_out = _steady_mean(cx.art.traces, ANN, sc, t0, t1, cx.steady_window_s, lambda d: (d["vc_v"] / d["load_ohm"]).to_numpy())
@@ -315,16 +328,14 @@ def c_double(cx: Context) -> Claim:
     tol = cx.tol["transient_pct"]
     crit = f"peak |v − Vref| ≤ {fmt_num(tol)} % of Vref"
     claim, src, paper = "Voltage stable without distortion when the load doubles", "Sec. IV, Fig. 9", "no distortion"
-    if not cx.ev.has(ANN, sc) or sc not in cx.ev.scenario:
-        return _missing("double", claim, src, paper, crit, f"{ANN} was not evaluated on {sc}")
-    s = cx.ev.scenario[sc]
-    g = _segment_where(s, lambda a, b: b < a)
-    if g is None:
-        return _missing("double", claim, src, paper, crit, f"{sc} has no load increase")
+    event = _load_event(cx, "double", claim, src, paper, crit, sc, lambda a, b: b < a, "load increase")
+    if isinstance(event, Claim):
+        return event
+    _, g = event
     dev = _deviation_pct(cx.ev, ANN, sc, g)
     sse = cx.ev.get(ANN, sc, g, "steady_state_error_v")
-    meas = f"{fmt_num(dev, 2)} %; " + _deviation_text(cx.ev, ANN, sc, g) + f", steady-state error {fmt_num(sse, 2, 'V')}" + (
-        f"; MPC {fmt_num(_deviation_pct(cx.ev, 'mpc', sc, g), 2)} %" if cx.ev.has("mpc", sc) else "")
+    meas = (f"{fmt_num(dev, 2)} %; " + _deviation_text(cx.ev, ANN, sc, g)
+            + f", steady-state error {fmt_num(sse, 2, 'V')}" + _mpc_deviation_note(cx, sc, g))
     ok = np.isfinite(dev) and dev <= tol and not cx.ev.diverged(ANN, sc)
     reason = "" if ok else _startup_note(cx, sc)
     if ok and np.isfinite(sse) and abs(sse) > 1e-3 * abs(cx.ev.vref(sc, g)):
