@@ -24,20 +24,31 @@ FEATURES = {
 }
 
 
-class ANNController(Controller):
+class FeatureController(Controller):
+    """A controller deciding from measured :data:`FEATURES` (in the network's input order)."""
+
     pwm = False
 
-    def __init__(self, arrays: dict, features: list[str], name: str = "ann"):
+    def __init__(self, features: list[str], name: str):
         unknown = [f for f in features if f not in FEATURES]
         if unknown:
             raise ConfigError("features", unknown[0], f"one of {sorted(FEATURES)}")
         self.name = name
         self.features = list(features)
+
+    def feature_values(self, vc_v, il_a, vref_v, ctx: ControlContext) -> list[np.ndarray]:
+        """One array per feature, in ``self.features`` order."""
+        return [FEATURES[f](vc_v, il_a, vref_v, ctx) for f in self.features]
+
+
+class ANNController(FeatureController):
+    def __init__(self, arrays: dict, features: list[str], name: str = "ann"):
+        super().__init__(features, name)
         from ..learning.network import forward  # the one numpy forward pass of the project
 
         self._forward = forward
         self.arrays = arrays
 
     def decide(self, vc_v, il_a, vref_v, ctx: ControlContext) -> np.ndarray:
-        x = np.column_stack([FEATURES[f](vc_v, il_a, vref_v, ctx) for f in self.features])
+        x = np.column_stack(self.feature_values(vc_v, il_a, vref_v, ctx))
         return (self._forward(self.arrays, x) >= self.arrays["threshold"]).astype(np.float64)

@@ -13,8 +13,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..controllers.ann import FEATURES
-from ..controllers.base import ControlContext, Controller
+from ..controllers.ann import FeatureController
+from ..controllers.base import ControlContext
 from ..errors import ConfigError
 from .c_export import compile_c
 
@@ -83,20 +83,14 @@ class CompiledANN:
         return float(self._score(*x))
 
 
-class CtypesANNController(Controller):
+class CtypesANNController(FeatureController):
     """The compiled C network in closed loop; same features and decisions as ANNController."""
 
-    pwm = False
-
     def __init__(self, compiled: CompiledANN, features: list[str], name: str = "ann_c"):
-        unknown = [f for f in features if f not in FEATURES]
-        if unknown:
-            raise ConfigError("features", unknown[0], f"one of {sorted(FEATURES)}")
+        super().__init__(features, name)
         if len(features) != compiled.n_inputs:
             raise ConfigError("features", list(features), f"{compiled.n_inputs} names (the network's inputs)")
         self.compiled = compiled
-        self.features = list(features)
-        self.name = name
 
     @classmethod
     def from_export(cls, export_dir, features: list[str], *, float32: bool = False, cc: str | None = None,
@@ -105,6 +99,6 @@ class CtypesANNController(Controller):
         return cls(CompiledANN.build(export_dir, len(features), float32=float32, cc=cc), features, name=name)
 
     def decide(self, vc_v, il_a, vref_v, ctx: ControlContext) -> np.ndarray:
-        cols = [np.ascontiguousarray(np.broadcast_to(FEATURES[f](vc_v, il_a, vref_v, ctx), np.shape(vc_v)),
-                                     dtype=np.float64) for f in self.features]
+        cols = [np.ascontiguousarray(np.broadcast_to(x, np.shape(vc_v)), dtype=np.float64)
+                for x in self.feature_values(vc_v, il_a, vref_v, ctx)]
         return self.compiled.decide_columns(cols).astype(np.float64)
