@@ -58,14 +58,17 @@ class MPC(Controller):
         v_off = np.where(blocked, m.on_av * v, v_off)
         return i_off, v_off, i_on, v_on
 
+    def _stage(self, i, v, vref, ctx):
+        """Both successors of each state and their stage costs: (i_off, v_off, i_on, v_on, c_off, c_on)."""
+        i_off, v_off, i_on, v_on = self._branches(i, v, ctx)
+        if self.cost == "current_reference":
+            i_ref = self._i_ref(v, vref, ctx)
+            return i_off, v_off, i_on, v_on, (i_ref - i_off) ** 2, (i_ref - i_on) ** 2
+        return i_off, v_off, i_on, v_on, (vref - v_off) ** 2, (vref - v_on) ** 2
+
     def decide(self, vc_v, il_a, vref_v, ctx: ControlContext) -> np.ndarray:
         if self.horizon == 1:
-            i_off, v_off, i_on, v_on = self._branches(il_a, vc_v, ctx)
-            if self.cost == "current_reference":
-                i_ref = self._i_ref(vc_v, vref_v, ctx)
-                j_off, j_on = (i_ref - i_off) ** 2, (i_ref - i_on) ** 2
-            else:
-                j_off, j_on = (vref_v - v_off) ** 2, (vref_v - v_on) ** 2
+            *_, j_off, j_on = self._stage(il_a, vc_v, vref_v, ctx)
             return (j_on < j_off).astype(np.float64)
         return self._enumerate(vc_v, il_a, vref_v, ctx)
 
@@ -75,12 +78,7 @@ class MPC(Controller):
         i, v = il_a[None, :], vc_v[None, :]
         cost = np.zeros_like(i)
         for _ in range(self.horizon):
-            i_off, v_off, i_on, v_on = self._branches(i, v, ctx)
-            if self.cost == "current_reference":
-                i_ref = self._i_ref(v, vref_v, ctx)
-                c_off, c_on = (i_ref - i_off) ** 2, (i_ref - i_on) ** 2
-            else:
-                c_off, c_on = (vref_v - v_off) ** 2, (vref_v - v_on) ** 2
+            i_off, v_off, i_on, v_on, c_off, c_on = self._stage(i, v, vref_v, ctx)
             cost = np.concatenate([cost + c_off, cost + c_on])
             i = np.concatenate([i_off, i_on])
             v = np.concatenate([v_off, v_on])
