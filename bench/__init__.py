@@ -12,7 +12,9 @@ A cell that is a measured figure is a dict ``{"median", "min", "max", "q1", "q3"
 
 from __future__ import annotations
 
+import argparse
 import gc
+import json
 import os
 import time
 
@@ -25,6 +27,14 @@ def load() -> list[float]:
         return [round(x, 2) for x in os.getloadavg()]
     except OSError:  # pragma: no cover - not on Linux
         return [float("nan")] * 3
+
+
+def quick_main(run, description: str | None) -> None:
+    """Command line of a single-section module: ``python -m bench.<module> [--quick]`` prints
+    ``run(quick)`` as JSON."""
+    ap = argparse.ArgumentParser(description=description)
+    ap.add_argument("--quick", action="store_true")
+    print(json.dumps(run(ap.parse_args().quick), indent=1, default=str))
 
 
 def stats(samples, unit: str = "", scale: float = 1.0) -> dict:

@@ -15,8 +15,6 @@ Cost: wall time per period at batch 1 (one scenario) and per scenario-period at 
 
 from __future__ import annotations
 
-import argparse
-import json
 import time
 
 import numpy as np
@@ -27,7 +25,7 @@ from boostnet.plant import ModeMaps, PlantParams, step_pwm, step_switch
 from boostnet.scenario import parse_scenario
 from boostnet.simulation import simulate
 
-from . import load, stats, table
+from . import load, quick_main, stats, table
 
 T_S = 50e-6
 VIN, VREF = 70.0, 95.0
@@ -280,7 +278,4 @@ def run(quick: bool = False, repeats: int | None = None) -> dict:
 
 
 if __name__ == "__main__":
-    ap = argparse.ArgumentParser(description=__doc__)
-    ap.add_argument("--quick", action="store_true")
-    args = ap.parse_args()
-    print(json.dumps(run(args.quick), indent=1, default=str))
+    quick_main(run, __doc__)

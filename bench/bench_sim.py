@@ -13,16 +13,13 @@ operating point (95 V, P/70 A), so the timed periods are regulation, not start-u
 
 from __future__ import annotations
 
-import argparse
-import json
-
 import numpy as np
 
 from boostnet.controllers import MPC
 from boostnet.scenario import parse_scenario
 from boostnet.simulation import simulate
 
-from . import load, ratio_stats, stats, table, wall
+from . import load, quick_main, ratio_stats, stats, table, wall
 from . import scalar_plant as sp
 
 MODEL = dict(l_h=10e-3, c_f=0.1, rl_ohm=0.08, fs_hz=20000.0, vin_v=70.0)
@@ -170,7 +167,4 @@ def run(quick: bool = False, repeats: int | None = None) -> dict:
 
 
 if __name__ == "__main__":
-    ap = argparse.ArgumentParser(description=__doc__)
-    ap.add_argument("--quick", action="store_true")
-    args = ap.parse_args()
-    print(json.dumps(run(args.quick), indent=1, default=str))
+    quick_main(run, __doc__)
