@@ -298,7 +298,7 @@ def child_train(data: str, hidden: int, epochs: int, threads: int) -> dict:
         trainbr._Workspace.fill_jacobian = original
     per_epoch = np.diff(stamps).tolist()
     return {
-        "samples": int(len(y)),
+        "samples": len(y),
         "fit_s": m.fit_time_s_,
         "epochs": m.n_epochs_,
         "epoch_s": per_epoch,

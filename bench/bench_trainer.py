@@ -22,10 +22,10 @@ import time
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
 
-import numpy as np  # noqa: E402
-import torch  # noqa: E402
+import numpy as np
+import torch
 
-from boostnet.learning.trainbr import BRNetwork, _one_thread, _Workspace, initial_theta, lm_step  # noqa: E402
+from boostnet.learning.trainbr import BRNetwork, _one_thread, _Workspace, initial_theta, lm_step
 
 
 def synthetic(n: int, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:

@@ -59,19 +59,19 @@ malformed inputs (shapes, fewer than two samples, non-increasing time).
 
 from __future__ import annotations
 
-from typing import Iterable, Sequence
+from collections.abc import Iterable, Sequence
 
 import numpy as np
 import pandas as pd
 
 __all__ = [
     "METRICS",
-    "sample_period",
-    "segment_bounds",
-    "run_metrics",
+    "RESULT_COLUMNS",
     "batch_metrics",
     "result_metrics",
-    "RESULT_COLUMNS",
+    "run_metrics",
+    "sample_period",
+    "segment_bounds",
 ]
 
 #: Metric names in the order they are reported.

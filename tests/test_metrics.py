@@ -455,7 +455,7 @@ _any_float = st.floats(allow_nan=True, allow_infinity=True, width=64)
 @st.composite
 def _runs(draw):
     n = draw(st.integers(2, 60))
-    arr = lambda: np.array(draw(st.lists(_any_float, min_size=n, max_size=n)))  # noqa: E731
+    arr = lambda: np.array(draw(st.lists(_any_float, min_size=n, max_size=n)))
     events = draw(st.lists(st.one_of(_any_float, st.floats(0, n * T)), max_size=5))
     vref = arr() if draw(st.booleans()) else draw(st.floats(1.0, 200.0))
     agree = np.array(draw(st.lists(st.booleans(), min_size=n, max_size=n))) if draw(st.booleans()) else None

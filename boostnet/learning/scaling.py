@@ -26,7 +26,7 @@ class MapMinMax:
         self.ymax = float(ymax)
 
     # -- fitting -----------------------------------------------------------------------------
-    def fit(self, x) -> "MapMinMax":
+    def fit(self, x) -> MapMinMax:
         x2 = self._as_2d(x)
         if x2.shape[0] == 0:
             raise ConfigError("x", f"array of shape {np.shape(x)}", "at least one row")
