@@ -382,8 +382,11 @@ def test_agreement_until_divergence():
     get = lambda df: float(df.set_index("metric").value["mpc_agreement"])
     assert get(result_metrics(res, pwm=True)) == pytest.approx(ag.mean(), abs=1e-15)
     assert get(result_metrics(res, pwm=True, agree_until_diverged=True)) == pytest.approx(ag[fin].mean(), abs=1e-15)
-    ftb = result_metrics(res, pwm=True, failed_to_boost=True).set_index("metric").value["failed_to_boost"]
-    assert ftb == 1.0
+    ftb = result_metrics(res, pwm=True, failed_to_boost=True)
+    assert ftb.set_index("metric").value["failed_to_boost"] == 1.0
+    traces, metrics = _stage_frames(res, True, 0.02, 0.01, 1000.0)
+    pd.testing.assert_frame_equal(ftb, metrics)
+    pd.testing.assert_frame_equal(res.traces(), traces)
 
 
 def _random_runs(n, B, seed=1):
