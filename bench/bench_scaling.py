@@ -270,7 +270,7 @@ def train_bytes(n: int, hidden: int, d: int = 3) -> int:
 
 
 def child_train(data: str, hidden: int, epochs: int, threads: int) -> dict:
-    from boostnet.learning import BRNetwork
+    from boostnet.learning.trainbr import BRNetwork
 
     z = np.load(data)
     X, y = z["X"], z["y"]
@@ -298,7 +298,7 @@ def child_train(data: str, hidden: int, epochs: int, threads: int) -> dict:
         trainbr._Workspace.fill_jacobian = original
     per_epoch = np.diff(stamps).tolist()
     return {
-        "samples": int(len(y)),
+        "samples": len(y),
         "fit_s": m.fit_time_s_,
         "epochs": m.n_epochs_,
         "epoch_s": per_epoch,

@@ -19,9 +19,10 @@ from pathlib import Path
 import numpy as np
 
 from .. import artifact_io
+from ..learning.network import as_arrays
 from . import c_export, onnx_export
 from .ctypes_controller import CompiledANN, CtypesANNController
-from .reference import analyze, network_arrays, reference_score
+from .reference import analyze, reference_score
 
 ONNX_FILE = "controller.onnx"
 ONNX_F32_FILE = "controller_f32.onnx"
@@ -37,7 +38,7 @@ def export_files(arrays: dict, features: list[str], *, model: str | None = None,
 
     ``onnx=False`` leaves out the ONNX models (the C files need no optional package).
     """
-    a = network_arrays(arrays)
+    a = as_arrays(arrays)
     digest = c_export.weights_sha256(a)
     meta = {"weights_sha256": digest, **({"model": model} if model else {})}
     src, hdr = c_export.generate(a, features, source_note=f"Model: {model}." if model else "")
@@ -73,7 +74,7 @@ def verify(arrays: dict, features: list[str], out_dir, X, *, cc: str | None = No
     """
     from . import require
 
-    a = network_arrays(arrays)
+    a = as_arrays(arrays)
     out_dir = Path(out_dir)
     X = np.atleast_2d(np.asarray(X, dtype=np.float64))
     ref = reference_score(a, X)
@@ -112,15 +113,10 @@ def verify(arrays: dict, features: list[str], out_dir, X, *, cc: str | None = No
 
 
 def _metric_table(res, b, *, band, steady_window_s, diverge_v):
-    from ..metrics import run_metrics
+    from ..metrics import result_metrics
 
-    n = res.n_steps[b] + 1
-    sc = res.scenarios[b]
-    agree = res.agree[:n, b] if res.agree is not None else None
-    rows = run_metrics(res.t_s[:n], res.vc_v[:n, b], res.il_a[:n, b], res.s[:n, b], res.vref_v[:n, b],
-                       sc.event_times(), agree=agree, band=band, steady_window_s=steady_window_s,
-                       diverge_v=diverge_v)
-    return {(r["segment"], r["metric"]): r["value"] for r in rows}
+    m = result_metrics(res, b, band=band, steady_window_s=steady_window_s, diverge_v=diverge_v)
+    return {(int(g), k): float(v) for g, k, v in zip(m["segment"], m["metric"], m["value"])}
 
 
 def closed_loop_check(reference, compiled: CtypesANNController, scenarios, model: dict, *, seed: int = 0,
@@ -133,7 +129,7 @@ def closed_loop_check(reference, compiled: CtypesANNController, scenarios, model
     rb = simulate(scenarios, compiled, model, **kw)
     out = {}
     for b, sc in enumerate(scenarios):
-        n = ra.n_steps[b] + 1
+        n = ra.samples(b)
         da, db = ra.decision[:n, b], rb.decision[:n, b]
         diff = np.flatnonzero(~((da == db) | (np.isnan(da) & np.isnan(db))))
         ma = _metric_table(ra, b, band=band, steady_window_s=steady_window_s, diverge_v=diverge_v)

@@ -33,15 +33,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import pandas as pd
-from joblib import Parallel, delayed
 
-from .. import dataset as D
+from .. import dataset
 from ..controllers.ann import ANNController
 from ..controllers.base import Controller
-from ..metrics import run_metrics, segment_bounds
+from ..metrics import result_metrics
 from ..simulation import simulate
-from . import network
-from . import search as S
+from . import network, search
 
 METHODS = ("dagger", "bc")
 #: Seed streams (SeedSequence entropy [seed, stream, ...]); the simulate stage's general dataset
@@ -52,6 +50,8 @@ ROUND_COLUMNS = ("round", "method", "labels", "new_labels", "val_accuracy", "tes
                  "cl_ss_err_max_pct", "cl_within_0p5_share", "cl_match_share", "cl_ss_gap_mean_pct",
                  "cl_ss_gap_max_pct", "cl_iae_vs", "cl_iae_ratio", "cl_diverged",
                  "gamma", "epochs", "fit_time_s")
+#: What a fit reports besides its arrays (:func:`fit_br`).
+FIT_KEYS = ("val_accuracy", "gamma", "epochs", "seed", "fit_time_s", "stop_reason", "n_params")
 
 
 def rng_for(seed: int, stream: int, *extra: int) -> np.random.Generator:
@@ -62,31 +62,11 @@ def rng_for(seed: int, stream: int, *extra: int) -> np.random.Generator:
 # Fitting
 # ---------------------------------------------------------------------------------------------
 def fit_br(X, y, hidden: int, params: dict, seed: int, Xval=None, yval=None, restarts: int = 1) -> dict:
-    """Best of ``restarts`` BR fits (seed, seed+1, ...) by validation accuracy; one thread each."""
-    best = None
-    for j in range(int(restarts)):
-        t0 = time.perf_counter()
-        with S.single_thread():
-            est = S.make_estimator("br", hidden, seed + j, params).fit(X, y)
-        arrays = network.br_to_network(est)
-        acc = network.accuracy(arrays, Xval, yval) if Xval is not None else network.accuracy(arrays, X, y)
-        row = {"arrays": arrays, "val_accuracy": acc, "gamma": float(est.gamma_), "epochs": int(est.n_epochs_),
-               "seed": seed + j, "fit_time_s": time.perf_counter() - t0, "stop_reason": est.stop_reason_,
-               "n_params": int(est.n_params_)}
-        if best is None or acc > best["val_accuracy"]:
-            best = row
-    return best
-
-
-def _fit_task(args):
-    X, y, hidden, params, seed, Xval, yval, restarts = args
-    return fit_br(X, y, hidden, params, seed, Xval, yval, restarts)
-
-
-def fit_many(tasks: list[tuple], n_jobs: int = 1) -> list[dict]:
-    if n_jobs == 1 or len(tasks) == 1:
-        return [_fit_task(t) for t in tasks]
-    return list(Parallel(n_jobs=min(n_jobs, len(tasks)))(delayed(_fit_task)(t) for t in tasks))
+    """Best of ``restarts`` BR fits (seed, seed+1, ...) by validation accuracy (on X, y without a
+    validation set); one thread each (:func:`boostnet.learning.search.fit_restarts`)."""
+    data = {"train": (X, y), "val": (X, y) if Xval is None else (Xval, yval)}
+    row = search.fit_restarts("br", hidden, seed, params, data, restarts, keep=True)
+    return {"arrays": row["_arrays"], **{k: row[k] for k in FIT_KEYS}}
 
 
 # ---------------------------------------------------------------------------------------------
@@ -96,16 +76,10 @@ def segment_table(res, band: float = 0.02, steady_window_s: float = 0.01) -> pd.
     """Per scenario and segment: |steady-state error| in % of Vref, IAE, settling time, diverged."""
     rows = []
     for b, sc in enumerate(res.scenarios):
-        n = res.n_steps[b] + 1
-        col = {k: getattr(res, k)[:n, b] for k in ("vc_v", "il_a", "s", "vref_v")}
-        agree = res.agree[:n, b].astype(float) if res.agree is not None else None
-        if res.diverged[b] and agree is not None:
-            agree = np.where(np.isfinite(col["vc_v"]), agree, np.nan)
-        m = run_metrics(res.t_s[:n], col["vc_v"], col["il_a"], col["s"], col["vref_v"], sc.event_times(),
-                        agree=agree, band=band, steady_window_s=steady_window_s)
+        m = result_metrics(res, b, band=band, steady_window_s=steady_window_s, agree_until_diverged=True)
         segs = {}
-        for r in m:
-            segs.setdefault(r["segment"], {})[r["metric"]] = r["value"]
+        for g, metric, value in zip(m["segment"], m["metric"], m["value"]):
+            segs.setdefault(int(g), {})[metric] = float(value)
         bounds = [0.0] + [t for t in sc.event_times()]
         for g, d in sorted(segs.items()):
             vref = sc.vref_v.at(bounds[g]) if g < len(bounds) else sc.vref_v.value[-1]
@@ -179,7 +153,7 @@ EVAL_OVERRIDES = {"duration_s": 0.6, "vref_levels": 1, "load_levels": 2}
 def eval_episode_spec(spec: dict, episodes: int, overrides: dict | None = None) -> dict:
     out = dict(spec, **(EVAL_OVERRIDES if overrides is None else overrides))
     out["episodes"] = int(episodes)
-    return D.check_spec(out)
+    return dataset.check_spec(out)
 
 
 def _xy(df: pd.DataFrame, features: list[str]):
@@ -197,7 +171,7 @@ def run_dagger(base: dict, *, mpc: Controller, model: dict, spec: dict, features
     spec: the general dataset's settings (``dataset.*``); each round draws ``episodes`` episodes.
     eval_seed: the validation episodes' seed (default ``seed``; replicates share one set).
     """
-    spec = D.check_spec(spec)
+    spec = dataset.check_spec(spec)
     label_model = spec["label_model"]
     stride = spec["stride"]
     round_spec = dict(spec, episodes=int(episodes))
@@ -207,9 +181,9 @@ def run_dagger(base: dict, *, mpc: Controller, model: dict, spec: dict, features
     Xtr0, ytr0 = _xy(base["train"], features)
     timing = {"fit_s": 0.0, "rollout_s": 0.0, "eval_s": 0.0}
 
-    eval_scs = D.draw_episodes(eval_spec, model, rng_for(seed if eval_seed is None else eval_seed, STREAM_EVAL),
-                               prefix="eval")
-    eval_shadow = D.labelling_expert(mpc, eval_scs, model, label_model)
+    eval_rng = rng_for(seed if eval_seed is None else eval_seed, STREAM_EVAL)
+    eval_scs = dataset.draw_episodes(eval_spec, model, eval_rng, prefix="eval")
+    eval_shadow = dataset.labelling_expert(mpc, eval_scs, model, label_model)
     t0 = time.perf_counter()
     ref_res = simulate(eval_scs, eval_shadow, model, seed=seed)
     ref_seg = segment_table(ref_res, band, steady_window_s)
@@ -219,8 +193,8 @@ def run_dagger(base: dict, *, mpc: Controller, model: dict, spec: dict, features
     def score(method, r, fit, n_labels, n_new, new_label_acc):
         arrays = fit["arrays"]
         t1 = time.perf_counter()
-        res = rollout(arrays, features, eval_scs, model, D.labelling_expert(mpc, eval_scs, model, label_model),
-                      name=method, seed=seed)
+        res = rollout(arrays, features, eval_scs, model,
+                      dataset.labelling_expert(mpc, eval_scs, model, label_model), name=method, seed=seed)
         seg = segment_table(res, band, steady_window_s)
         timing["eval_s"] += time.perf_counter() - t1
         cl = closed_loop_summary(seg, res, ref_seg)
@@ -253,15 +227,15 @@ def run_dagger(base: dict, *, mpc: Controller, model: dict, spec: dict, features
         f"within 0.5 %: {rows[0]['cl_within_0p5_share']:.3f} (expert {expert_ref['cl_within_0p5_share']:.3f})")
 
     for r in range(1, int(rounds) + 1):
-        scs = D.draw_episodes(round_spec, model, rng_for(seed, STREAM_ROUND, r), prefix=f"round{r}")
-        labeller = D.labelling_expert(mpc, scs, model, label_model)
+        scs = dataset.draw_episodes(round_spec, model, rng_for(seed, STREAM_ROUND, r), prefix=f"round{r}")
+        labeller = dataset.labelling_expert(mpc, scs, model, label_model)
         t1 = time.perf_counter()
         res = rollout(current["dagger"]["arrays"], features, scs, model, labeller, name="dagger", seed=seed)
-        d_new = D.samples_frame(res, stride, labels="shadow", episode_offset=r * 10_000)
+        d_new = dataset.samples_frame(res, stride, labels="shadow", episode_offset=r * 10_000)
         # what the network did at the states it visited, against the expert's label there
         Xn, yn = _xy(d_new, features)
         prior_acc = {"dagger": network.accuracy(current["dagger"]["arrays"], Xn, yn)}
-        b_all, _ = D.expert_rollouts(scs, mpc, model, stride=stride, label_model=label_model, seed=seed,
+        b_all, _ = dataset.expert_rollouts(scs, mpc, model, stride=stride, label_model=label_model, seed=seed,
                                      episode_offset=r * 10_000)
         timing["rollout_s"] += time.perf_counter() - t1
         pick = rng_for(seed, STREAM_SUBSAMPLE, r).choice(len(b_all), size=min(len(d_new), len(b_all)), replace=False)
@@ -273,7 +247,7 @@ def run_dagger(base: dict, *, mpc: Controller, model: dict, spec: dict, features
             agg[m] = pd.concat([agg[m], df[list(features) + ["s_opt"]]], ignore_index=True)
         t1 = time.perf_counter()
         tasks = [(*_xy(agg[m], features), hidden, br_params, seed, Xva, yva, restarts) for m in METHODS]
-        fits = dict(zip(METHODS, fit_many(tasks, n_jobs)))
+        fits = dict(zip(METHODS, search.fan_out(fit_br, tasks, n_jobs)))
         timing["fit_s"] += time.perf_counter() - t1
         for m in METHODS:
             fit = fits[m]
@@ -307,22 +281,23 @@ def ablation(base: dict, feature_sets: list[list[str]], *, mpc, model, spec, hid
     Returns (table, {label: (arrays, features)}); the closed loop runs on the validation episodes of
     :func:`run_dagger` (same seed stream), so the rows are comparable with its round 0.
     """
-    spec = D.check_spec(spec)
+    spec = dataset.check_spec(spec)
     eval_spec = eval_episode_spec(spec, eval_episodes, eval_overrides)
-    eval_scs = D.draw_episodes(eval_spec, model, rng_for(seed, STREAM_EVAL), prefix="eval")
+    eval_scs = dataset.draw_episodes(eval_spec, model, rng_for(seed, STREAM_EVAL), prefix="eval")
     tasks = []
     for feats in feature_sets:
         Xtr, ytr = _xy(base["train"], feats)
         Xva, yva = _xy(base["val"], feats)
         tasks.append((Xtr, ytr, hidden, br_params, seed, Xva, yva, restarts))
-    fits = fit_many(tasks, n_jobs)
+    fits = search.fan_out(fit_br, tasks, n_jobs)
     rows, nets, ref = [], {}, None
     for feats, fit in zip(feature_sets, fits):
         label = "+".join(feats)
-        res = rollout(fit["arrays"], feats, eval_scs, model, D.labelling_expert(mpc, eval_scs, model, spec["label_model"]),
-                      name=label, seed=seed)
-        ref = segment_table(simulate(eval_scs, D.labelling_expert(mpc, eval_scs, model, spec["label_model"]), model,
-                                     seed=seed), band, steady_window_s) if not rows else ref
+        expert = dataset.labelling_expert(mpc, eval_scs, model, spec["label_model"])
+        res = rollout(fit["arrays"], feats, eval_scs, model, expert, name=label, seed=seed)
+        if not rows:  # the expert's own closed loop on the same episodes, once
+            ref_expert = dataset.labelling_expert(mpc, eval_scs, model, spec["label_model"])
+            ref = segment_table(simulate(eval_scs, ref_expert, model, seed=seed), band, steady_window_s)
         cl = closed_loop_summary(segment_table(res, band, steady_window_s), res, ref)
         rows.append({"features": label, "n_inputs": len(feats), "val_accuracy": fit["val_accuracy"],
                      "test_accuracy": network.accuracy(fit["arrays"], *_xy(base["test"], feats)),
@@ -345,19 +320,10 @@ def heldout_metrics(controllers: dict, scenarios, mpc: Controller, model: dict, 
             res = simulate(scenarios, c, model, seed=seed, on_diverge="record", diverge_v=1000.0)
         else:
             res = rollout(c[0], c[1], scenarios, model, mpc, name=name, seed=seed)
-        for b, sc in enumerate(scenarios):
-            n = res.n_steps[b] + 1
-            col = {k: getattr(res, k)[:n, b] for k in ("vref_v", "vc_v", "il_a", "s", "load_ohm")}
-            agree = res.agree[:n, b] if res.agree is not None else None
-            m = pd.DataFrame(run_metrics(res.t_s[:n], col["vc_v"], col["il_a"], col["s"], col["vref_v"],
-                                         sc.event_times(), agree=agree, band=band, steady_window_s=steady_window_s))
-            vr = [{"segment": g, "metric": "vref_v", "value": float(sc.vref_v.at(res.t_s[a]))}
-                  for g, (a, _) in enumerate(segment_bounds(res.t_s[:n], sc.event_times()))]
-            mets.append(pd.concat([m, pd.DataFrame(vr)], ignore_index=True).assign(controller=name, scenario=sc.name))
-            k = np.arange(0, n, trace_every)
-            traces.append(pd.DataFrame({"controller": name, "scenario": sc.name, "t_s": res.t_s[k],
-                                        **{c2: v[k] for c2, v in col.items()}}))
-    metrics = pd.concat(mets, ignore_index=True)[["controller", "scenario", "segment", "metric", "value"]]
+        mets.append(result_metrics(res, band=band, steady_window_s=steady_window_s, controller=name,
+                                   segment_vref=True))
+        traces.append(res.traces(every=trace_every, controller=name))
+    metrics = pd.concat(mets, ignore_index=True)
     return metrics.astype({"segment": "int64"}), pd.concat(traces, ignore_index=True)
 
 

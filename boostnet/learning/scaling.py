@@ -26,7 +26,7 @@ class MapMinMax:
         self.ymax = float(ymax)
 
     # -- fitting -----------------------------------------------------------------------------
-    def fit(self, x) -> "MapMinMax":
+    def fit(self, x) -> MapMinMax:
         x2 = self._as_2d(x)
         if x2.shape[0] == 0:
             raise ConfigError("x", f"array of shape {np.shape(x)}", "at least one row")
@@ -35,16 +35,6 @@ class MapMinMax:
         self.x_min_ = x2.min(axis=0)
         self.x_max_ = x2.max(axis=0)
         return self
-
-    @classmethod
-    def from_bounds(cls, x_min, x_max, ymin: float = -1.0, ymax: float = 1.0) -> "MapMinMax":
-        """Rebuild a fitted scaler from stored bounds (used when loading saved weights)."""
-        obj = cls(ymin, ymax)
-        obj.x_min_ = np.atleast_1d(np.asarray(x_min, dtype=np.float64)).copy()
-        obj.x_max_ = np.atleast_1d(np.asarray(x_max, dtype=np.float64)).copy()
-        if obj.x_min_.shape != obj.x_max_.shape:
-            raise ConfigError("x_min/x_max", (obj.x_min_.shape, obj.x_max_.shape), "equal shapes")
-        return obj
 
     @property
     def gain_(self) -> np.ndarray:

@@ -51,8 +51,8 @@ import numpy as np
 import torch
 from sklearn.base import BaseEstimator, ClassifierMixin
 
-from boostnet.errors import ConfigError
-from boostnet.learning.scaling import MapMinMax, mapminmax_gain
+from boostnet.errors import ConfigError, check_number, check_random_state
+from boostnet.learning.scaling import MapMinMax
 
 DTYPE = torch.float64
 MU_FLOOR = 1e-20  # MATLAB: mu = max(mu * mu_dec, 1e-20)
@@ -315,35 +315,8 @@ def initial_theta(n_inputs: int, hidden: int, rng: np.random.Generator,
 
 
 # ---------------------------------------------------------------------------------------------
-# Pure-numpy inference from exported arrays
-# ---------------------------------------------------------------------------------------------
-def forward_numpy(arrays: dict, X) -> np.ndarray:
-    """Output in original target units from ``BRNetwork.to_arrays()``; no torch needed."""
-    X = np.asarray(X, dtype=np.float64)
-    if X.ndim == 1:
-        X = X.reshape(1, -1)
-    x_min, x_max = np.asarray(arrays["x_min"], np.float64), np.asarray(arrays["x_max"], np.float64)
-    y_min, y_max = np.asarray(arrays["y_min"], np.float64), np.asarray(arrays["y_max"], np.float64)
-    Xs = (X - x_min) * mapminmax_gain(x_min, x_max) - 1.0
-    W1, b1 = np.asarray(arrays["W1"], np.float64), np.asarray(arrays["b1"], np.float64)
-    W2, b2 = np.asarray(arrays["W2"], np.float64), np.asarray(arrays["b2"], np.float64)
-    ys = np.tanh(Xs @ W1.T + b1) @ W2 + b2[0]
-    return (ys + 1.0) / mapminmax_gain(y_min, y_max)[0] + y_min[0]
-
-
-# ---------------------------------------------------------------------------------------------
 # Estimator
 # ---------------------------------------------------------------------------------------------
-def _check_int(name, value, minimum):
-    if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < minimum:
-        raise ConfigError(name, value, f"an integer >= {minimum}")
-
-
-def _check_float(name, value, ok, allowed):
-    if isinstance(value, bool) or not isinstance(value, numbers.Real) or not np.isfinite(value) or not ok(value):
-        raise ConfigError(name, value, allowed)
-
-
 class BRNetwork(ClassifierMixin, BaseEstimator):
     """d -> tanh(hidden) -> linear network trained like MATLAB ``trainbr``; predicts 0/1 switch states.
 
@@ -375,20 +348,17 @@ class BRNetwork(ClassifierMixin, BaseEstimator):
 
     # -- validation ------------------------------------------------------------------------------
     def _validate_params(self):
-        _check_int("hidden", self.hidden, 1)
-        _check_int("epochs", self.epochs, 1)
-        _check_float("mu", self.mu, lambda v: v > 0, "a finite number > 0")
-        _check_float("mu_dec", self.mu_dec, lambda v: 0 < v < 1, "a number in (0, 1)")
-        _check_float("mu_inc", self.mu_inc, lambda v: v > 1, "a finite number > 1")
-        _check_float("mu_max", self.mu_max, lambda v: v > 0, "a finite number > 0")
-        _check_float("min_grad", self.min_grad, lambda v: v >= 0, "a finite number >= 0")
-        _check_float("threshold", self.threshold, lambda v: True, "a finite number")
-        rs = self.random_state
-        if not (rs is None or isinstance(rs, (np.random.Generator, np.random.SeedSequence))
-                or (isinstance(rs, numbers.Integral) and not isinstance(rs, bool) and rs >= 0)):
-            raise ConfigError("random_state", rs, "None, an integer >= 0 or a numpy Generator")
+        check_number("hidden", self.hidden, lambda v: v >= 1, "an integer >= 1", numbers.Integral)
+        check_number("epochs", self.epochs, lambda v: v >= 1, "an integer >= 1", numbers.Integral)
+        check_number("mu", self.mu, lambda v: v > 0, "a finite number > 0", numbers.Real)
+        check_number("mu_dec", self.mu_dec, lambda v: 0 < v < 1, "a number in (0, 1)", numbers.Real)
+        check_number("mu_inc", self.mu_inc, lambda v: v > 1, "a finite number > 1", numbers.Real)
+        check_number("mu_max", self.mu_max, lambda v: v > 0, "a finite number > 0", numbers.Real)
+        check_number("min_grad", self.min_grad, lambda v: v >= 0, "a finite number >= 0", numbers.Real)
+        check_number("threshold", self.threshold, lambda v: True, "a finite number", numbers.Real)
+        check_random_state(self.random_state, generators=True)
         if self.n_threads is not None:
-            _check_int("n_threads", self.n_threads, 1)
+            check_number("n_threads", self.n_threads, lambda v: v >= 1, "an integer >= 1", numbers.Integral)
 
     @staticmethod
     def _check_X(X, n_features=None) -> np.ndarray:
@@ -510,7 +480,7 @@ class BRNetwork(ClassifierMixin, BaseEstimator):
 
     def _check_fitted(self):
         if not hasattr(self, "W1_"):
-            raise RuntimeError("BRNetwork is not fitted: call fit() or from_arrays() first")
+            raise RuntimeError("BRNetwork is not fitted: call fit() first")
 
     def decision_function(self, X) -> np.ndarray:
         """Network output in original target units (inverse mapminmax), float64, shape (n,)."""
@@ -524,7 +494,7 @@ class BRNetwork(ClassifierMixin, BaseEstimator):
     def predict(self, X) -> np.ndarray:
         return (self.decision_function(X) >= self.threshold).astype(int)
 
-    # -- export / import (npz/safetensors + JSON, never pickle) --------------------------------
+    # -- export (arrays + JSON metadata; boostnet.learning.network holds the common format) ----
     def to_arrays(self) -> dict[str, np.ndarray]:
         self._check_fitted()
         return {
@@ -535,7 +505,7 @@ class BRNetwork(ClassifierMixin, BaseEstimator):
         }
 
     def metadata(self) -> dict:
-        """JSON-serialisable description; with to_arrays() it rebuilds the fitted estimator."""
+        """JSON-serialisable description of the fit (hyperparameters, evidence, stop reason)."""
         self._check_fitted()
         params = self.get_params()
         rs = params["random_state"]
@@ -554,30 +524,3 @@ class BRNetwork(ClassifierMixin, BaseEstimator):
             "classes": np.asarray(self.classes_).tolist(), "fit_time_s": float(self.fit_time_s_),
             "array_keys": list(ARRAY_KEYS),
         }
-
-    @classmethod
-    def from_arrays(cls, arrays: dict, metadata: dict) -> "BRNetwork":
-        if metadata.get("format") != FORMAT_NAME:
-            raise ConfigError("metadata.format", metadata.get("format"), repr(FORMAT_NAME))
-        missing = [k for k in ARRAY_KEYS if k not in arrays]
-        if missing:
-            raise ConfigError("arrays", sorted(arrays), f"keys {list(ARRAY_KEYS)} (missing {missing})")
-        est = cls(**metadata["hyperparameters"])
-        W1 = np.array(arrays["W1"], dtype=np.float64)
-        arch = metadata["architecture"]
-        if W1.shape != (arch["hidden"], arch["n_inputs"]):
-            raise ConfigError("arrays.W1", W1.shape, f"shape {(arch['hidden'], arch['n_inputs'])}")
-        est.W1_ = W1
-        est.b1_ = np.array(arrays["b1"], dtype=np.float64)
-        est.W2_ = np.array(arrays["W2"], dtype=np.float64)
-        est.b2_ = float(np.asarray(arrays["b2"], dtype=np.float64).ravel()[0])
-        est.x_scaler_ = MapMinMax.from_bounds(arrays["x_min"], arrays["x_max"])
-        est.y_scaler_ = MapMinMax.from_bounds(arrays["y_min"], arrays["y_max"])
-        est.n_params_ = int(metadata["n_params"])
-        est.gamma_, est.alpha_, est.beta_, est.log_evidence_ = (
-            float(metadata[k]) for k in ("gamma", "alpha", "beta", "log_evidence"))
-        est.n_epochs_, est.stop_reason_ = int(metadata["n_epochs"]), metadata["stop_reason"]
-        est.classes_ = np.asarray(metadata["classes"])
-        est.fit_time_s_ = float(metadata["fit_time_s"])
-        est.n_features_in_ = int(arch["n_inputs"])
-        return est
