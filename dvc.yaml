@@ -21,10 +21,7 @@ stages:
     - boostnet/controllers/mpc.py
     - boostnet/dataset.py
     - boostnet/errors.py
-    - boostnet/learning/__init__.py
-    - boostnet/learning/network.py
-    - boostnet/learning/scaling.py
-    - boostnet/learning/trainbr.py
+    - boostnet/network.py
     - boostnet/pipeline/__init__.py
     - boostnet/pipeline/config.py
     - boostnet/pipeline/lineage.py
@@ -57,10 +54,8 @@ stages:
     - boostnet/dataset.py
     - boostnet/errors.py
     - boostnet/learning/__init__.py
-    - boostnet/learning/network.py
-    - boostnet/learning/scaling.py
     - boostnet/learning/split.py
-    - boostnet/learning/trainbr.py
+    - boostnet/network.py
     - boostnet/pipeline/__init__.py
     - boostnet/pipeline/config.py
     - boostnet/pipeline/lineage.py
@@ -96,10 +91,10 @@ stages:
     - boostnet/errors.py
     - boostnet/learning/__init__.py
     - boostnet/learning/mlp.py
-    - boostnet/learning/network.py
     - boostnet/learning/scaling.py
     - boostnet/learning/search.py
     - boostnet/learning/trainbr.py
+    - boostnet/network.py
     - boostnet/pipeline/__init__.py
     - boostnet/pipeline/config.py
     - boostnet/pipeline/lineage.py
@@ -137,10 +132,10 @@ stages:
     - boostnet/errors.py
     - boostnet/learning/__init__.py
     - boostnet/learning/mlp.py
-    - boostnet/learning/network.py
     - boostnet/learning/scaling.py
     - boostnet/learning/search.py
     - boostnet/learning/trainbr.py
+    - boostnet/network.py
     - boostnet/pipeline/__init__.py
     - boostnet/pipeline/config.py
     - boostnet/pipeline/lineage.py
@@ -176,11 +171,8 @@ stages:
     - boostnet/controllers/mpc.py
     - boostnet/dataset.py
     - boostnet/errors.py
-    - boostnet/learning/__init__.py
-    - boostnet/learning/network.py
-    - boostnet/learning/scaling.py
-    - boostnet/learning/trainbr.py
     - boostnet/metrics.py
+    - boostnet/network.py
     - boostnet/pipeline/__init__.py
     - boostnet/pipeline/config.py
     - boostnet/pipeline/evaluate.py
@@ -224,11 +216,8 @@ stages:
     - boostnet/export/onnx_export.py
     - boostnet/export/reference.py
     - boostnet/export/stage.py
-    - boostnet/learning/__init__.py
-    - boostnet/learning/network.py
-    - boostnet/learning/scaling.py
-    - boostnet/learning/trainbr.py
     - boostnet/metrics.py
+    - boostnet/network.py
     - boostnet/pipeline/__init__.py
     - boostnet/pipeline/config.py
     - boostnet/pipeline/lineage.py
@@ -269,11 +258,11 @@ stages:
     - boostnet/learning/__init__.py
     - boostnet/learning/dagger.py
     - boostnet/learning/mlp.py
-    - boostnet/learning/network.py
     - boostnet/learning/scaling.py
     - boostnet/learning/search.py
     - boostnet/learning/trainbr.py
     - boostnet/metrics.py
+    - boostnet/network.py
     - boostnet/pipeline/__init__.py
     - boostnet/pipeline/config.py
     - boostnet/pipeline/lineage.py
@@ -319,10 +308,7 @@ stages:
     - boostnet/controllers/fixed.py
     - boostnet/controllers/mpc.py
     - boostnet/errors.py
-    - boostnet/learning/__init__.py
-    - boostnet/learning/network.py
-    - boostnet/learning/scaling.py
-    - boostnet/learning/trainbr.py
+    - boostnet/network.py
     - boostnet/pipeline/__init__.py
     - boostnet/pipeline/graph.py
     - boostnet/pipeline/paths.py

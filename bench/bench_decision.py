@@ -19,7 +19,7 @@ OFF): per expansion of one predicted state into its two successors (as implement
     two stage costs (i_ref - i)^2 (4)  two accumulations (2)                 = 28 ops
     2^N - 1 expansions, then an argmin over 2^N costs (2^N - 1 compares): 29 (2^N - 1) ops.
 
-ANN d -> h -> 1 as ``boostnet.learning.network.forward``/``decide``: input scaling 3d, hidden
+ANN d -> h -> 1 as ``boostnet.network.forward``/``decide``: input scaling 3d, hidden
 affine 2dh, h tanh, output 2h, output scaling 2, threshold 1.
 """
 
@@ -116,7 +116,7 @@ def network(hidden: int, seed: int = 0) -> dict:
         "threshold": np.float64(0.5),
     }
     try:
-        from boostnet.learning.network import as_arrays
+        from boostnet.network import as_arrays
 
         return as_arrays(arrays)
     except ImportError:  # pragma: no cover - the common format module not there yet

@@ -39,7 +39,7 @@ import boostnet
 from boostnet import artifact_io
 from boostnet.export import c_export, deploy, synthetic
 from boostnet.export.ctypes_controller import CompiledANN
-from boostnet.learning.network import decide, load_network
+from boostnet.network import decide, load_network
 
 ROOT = Path(__file__).resolve().parents[1]
 BUDGET_NS = 50_000.0  # one period at fs = 20 kHz

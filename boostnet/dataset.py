@@ -45,23 +45,9 @@ from .plant import ModeMaps, PlantParams
 from .scenario import Scenario, parse_scenario
 from .simulation import RunResult, plant_batch, simulate
 
-#: The general dataset's defaults (conf/dataset/general.yaml mirrors them).
-DEFAULTS = {
-    "name": "general",
-    "episodes": 64,
-    "duration_s": 0.25,
-    "stride": 4,
-    "vref_v": [80.0, 120.0],
-    "vref_levels": 2,
-    "vin_v": [60.0, 80.0],
-    "min_boost_v": 5.0,
-    "load_w": [0.0, 1500.0],
-    "load_levels": 3,
-    "lc_spread": 0.2,
-    "startup_share": 0.25,
-    "i0_max_a": 20.0,
-    "label_model": "true_plant",
-}
+#: The general dataset's keys (their values: conf/dataset/general.yaml).
+KEYS = ("name", "episodes", "duration_s", "stride", "vref_v", "vref_levels", "vin_v", "min_boost_v", "load_w",
+        "load_levels", "lc_spread", "startup_share", "i0_max_a", "label_model")
 LABEL_MODELS = ("true_plant", "nominal")
 #: Columns of a general samples.parquet (CONTRACT's five first, then the extras).
 #: ``io_a`` = v / R_load (load current), ``iff_a`` = v io / Vin (the input current a lossless converter
@@ -95,12 +81,13 @@ def _range(key, v, lo_ok):
 
 def check_spec(raw: dict) -> dict:
     """The general dataset's settings, validated (unknown keys and bad values: one ConfigError)."""
-    spec = dict(DEFAULTS)
-    raw = dict(raw or {})
-    unknown = sorted(set(raw) - set(DEFAULTS))
+    spec = dict(raw or {})
+    unknown = sorted(set(spec) - set(KEYS))
     if unknown:
-        raise ConfigError(f"dataset.{unknown[0]}", raw[unknown[0]], f"one of the keys {sorted(DEFAULTS)}")
-    spec.update({k: v for k, v in raw.items() if v is not None})
+        raise ConfigError(f"dataset.{unknown[0]}", spec[unknown[0]], f"one of the keys {sorted(KEYS)}")
+    missing = [k for k in KEYS if spec.get(k) is None]
+    if missing:
+        raise ConfigError(f"dataset.{missing[0]}", spec.get(missing[0]), "a value (conf/dataset/general.yaml has one)")
     out = {"name": str(spec["name"])}
     out["episodes"] = _int("episodes", spec["episodes"], 1)
     out["duration_s"] = _num("duration_s", spec["duration_s"], lambda x: x > 0, "a number > 0")
@@ -277,6 +264,6 @@ def episodes_table(scenarios: list[Scenario], model: dict) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-__all__ = ["COLUMNS", "DEFAULTS", "LABEL_MODELS", "TrueModelExpert", "check_spec", "draw_episode_dicts",
+__all__ = ["COLUMNS", "KEYS", "LABEL_MODELS", "TrueModelExpert", "check_spec", "draw_episode_dicts",
            "draw_episodes", "episodes_table", "expert_rollouts", "label_disagreement", "labelling_expert",
            "samples_frame"]

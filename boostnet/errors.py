@@ -18,7 +18,7 @@ class MissingArtifactError(FileNotFoundError):
 
     def __init__(self, path, stage: str, why: str = "missing"):
         self.path, self.stage = str(path), stage
-        super().__init__(f"{path} is {why}: run the '{stage}' stage first (make {stage})")
+        super().__init__(f"{path} is {why}: run the '{stage}' stage first")
 
 
 class CheckFailed(RuntimeError):

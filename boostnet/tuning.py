@@ -1,7 +1,7 @@
 """Reproducible tuning of the cascaded PI (:class:`boostnet.controllers.pi.PICascade`).
 
-Procedure (deterministic given ``seed``; ``python -m boostnet.tuning`` prints the config block
-for conf/controllers/default.yaml):
+Procedure (deterministic given ``seed``; ``python -m boostnet.pipeline.tune`` prints the config
+block for conf/controllers/default.yaml):
 
 1. **Analytic start** (:func:`analytic_design`) from the controller's plant model, at the worst
    operating point of the scenarios (highest Vref, lowest Vin, heaviest load R, i.e. the lowest
@@ -55,15 +55,12 @@ Paper plant, defaults: ~15 s on 2 otherwise idle cores (25-40 s when they are sh
 
 from __future__ import annotations
 
-import argparse
 import math
-import sys
 import time
 from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
-import yaml
 
 from .controllers.base import ControlContext, Controller
 from .controllers.pi import PICascade
@@ -72,8 +69,6 @@ from .scenario import Scenario, Steps, load_scenario
 from .simulation import simulate
 
 GAINS = ("kp_v", "ki_v", "kp_i", "ki_i")
-PAPER_SCENARIOS = ("paper_normal", "paper_load_disconnect", "paper_load_double")
-CONF_DIR = Path(__file__).resolve().parents[1] / "conf"
 
 
 def _round_sig(x: float, sig: int = 4) -> float:
@@ -324,8 +319,9 @@ def tune_cascade(model: dict, scenarios, seed: int = 0, *, n_candidates=(256, 12
     scenarios (``verified``: per scenario, per segment lists).
     """
     t0 = time.perf_counter()
-    sdir = Path(scenario_dir) if scenario_dir is not None else CONF_DIR / "scenario"
-    full = [load_scenario(s, sdir) if isinstance(s, str) else s for s in scenarios]
+    if scenario_dir is None and any(isinstance(s, str) for s in scenarios):
+        raise ValueError("tune_cascade: scenario names need scenario_dir (the folder of the shipped scenarios)")
+    full = [load_scenario(s, Path(scenario_dir)) if isinstance(s, str) else s for s in scenarios]
     if not full:
         raise ValueError("tune_cascade needs at least one scenario")
     if len(n_candidates) != len(spans_dec):
@@ -373,45 +369,3 @@ def tune_cascade(model: dict, scenarios, seed: int = 0, *, n_candidates=(256, 12
         result["verified"] = verify_gains(gains, full, model, **kw)
     result["time_s"] = time.perf_counter() - t0
     return result
-
-
-def config_block(result: dict) -> str:
-    """conf/controllers/default.yaml with the tuned gains (the file's whole content)."""
-    g = ", ".join(f"{k}: {float(result[k])!r}" for k in GAINS)
-    return (
-        "pi_paper: {kp: 0.054, ki: 8.86, d_max: 0.95}\n"
-        f"pi_tuned: {{{g}, i_max_a: {result['i_max_a']}, d_max: {result['d_max']}}}"
-        f"   # produced by: python -m boostnet.tuning (seed {result['seed']})\n"
-        "fixed_duty: {duty: 0.3}\n"
-    )
-
-
-def load_plant(name: str) -> dict:
-    path = CONF_DIR / "plant" / f"{name}.yaml"
-    raw = yaml.safe_load(path.read_text())
-    return {k: float(raw[k]) for k in ("l_h", "c_f", "rl_ohm", "fs_hz")}
-
-
-def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m boostnet.tuning", description=__doc__.splitlines()[0])
-    ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--plant", default="paper", help="conf/plant/<name>.yaml (default: paper)")
-    ap.add_argument("--scenarios", nargs="+", default=list(PAPER_SCENARIOS))
-    args = ap.parse_args(argv)
-    res = tune_cascade(load_plant(args.plant), args.scenarios, seed=args.seed)
-    sys.stdout.write(config_block(res))
-    sys.stdout.flush()
-    err = sys.stderr
-    print(f"# plant {args.plant}: tuned in {res['time_s']:.1f} s, {res['n_evaluated']} candidates; cost "
-          f"{res['cost_start']:.4f} (analytic start) -> {res['cost']:.4f}; ITAE {res['itae']:.6g} V s^2; "
-          f"outer phase margin {res['phase_margin_deg']:.1f} deg", file=err)
-    print("# analytic start: " + ", ".join(f"{k}={v:.4g}" for k, v in res["start"].items()), file=err)
-    for name, m in res.get("verified", {}).items():
-        print(f"# {name}: settling_s={[round(x, 5) for x in m['settling_time_s']]} overshoot_pct="
-              f"{[round(x, 3) for x in m['overshoot_pct']]} sse_v="
-              f"{[round(x, 4) for x in m['steady_state_error_v']]} peak_v={m['peak_v']:.3f}", file=err)
-    return 0
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())

@@ -16,7 +16,7 @@ from boostnet import artifact_io
 from boostnet.controllers.ann import ANNController
 from boostnet.export import c_export, deploy, reference, synthetic
 from boostnet.export.ctypes_controller import CompiledANN, CtypesANNController
-from boostnet.learning.network import forward, save_network
+from boostnet.network import forward, save_network
 from boostnet.scenario import load_scenario, parse_scenario
 from boostnet.export import stage
 

@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 import pandas as pd
+from omegaconf import OmegaConf
 import pytest
 
 from boostnet import dataset as D
@@ -13,12 +14,15 @@ from boostnet import artifact_io
 from boostnet.controllers import make_expert
 from boostnet.controllers.ann import ANNController
 from boostnet.errors import ConfigError
-from boostnet.learning import network
+from boostnet import network
 from boostnet.scenario import load_scenario, parse_scenario
 from boostnet.simulation import simulate
 
 from .conftest import PAPER, SCENARIO_DIR
 from .stagehelp import ROOT, make_cfg
+
+# The general dataset's settings as shipped (conf/dataset/general.yaml): the one place of its values.
+GENERAL = OmegaConf.to_container(make_cfg("dataset=general").dataset)
 
 EXPERT = {"horizon": 1, "cost": "current_reference", "k_a_per_v": 3.0, "i_bias_a": 6.5, "i_max_a": 40.0,
           "load_feedforward": True}
@@ -41,7 +45,7 @@ def cfg_with(*overrides: str):
 # the generator
 # ---------------------------------------------------------------------------------------------
 def test_generator_ranges_and_seeding():
-    spec = dict(D.DEFAULTS, episodes=200)
+    spec = dict(GENERAL, episodes=200)
     eps = D.draw_episode_dicts(spec, PAPER, np.random.default_rng(7))
     assert len(eps) == 200 and len({e["name"] for e in eps}) == 200
     starts = 0
@@ -75,11 +79,11 @@ def test_generator_ranges_and_seeding():
                                  {"label_model": True}, {"typo": 1}, {"vref_v": [50.0, 55.0]}])
 def test_check_spec_rejects(bad):
     with pytest.raises(ConfigError):
-        D.check_spec(dict(D.DEFAULTS, **bad) if "typo" not in bad else bad)
+        D.check_spec(dict(GENERAL, **bad) if "typo" not in bad else bad)
 
 
 def test_batched_run_equals_one_episode_at_a_time():
-    spec = dict(D.DEFAULTS, episodes=4, duration_s=0.02, stride=3)
+    spec = dict(GENERAL, episodes=4, duration_s=0.02, stride=3)
     eps = D.draw_episodes(spec, PAPER, np.random.default_rng(3))
     mpc = make_expert(EXPERT)
     batched, _ = D.expert_rollouts(eps, mpc, PAPER, stride=3)
@@ -237,7 +241,7 @@ def test_closed_loop_features_equal_the_dataset_columns():
     from boostnet.controllers.ann import FEATURES
     from boostnet.controllers.base import ControlContext
 
-    spec = dict(D.DEFAULTS, episodes=3, duration_s=0.01, stride=5)
+    spec = dict(GENERAL, episodes=3, duration_s=0.01, stride=5)
     eps = D.draw_episodes(spec, PAPER, np.random.default_rng(7))
     df, _ = D.expert_rollouts(eps, make_expert(EXPERT), PAPER, stride=5)
     g = 1.0 / df["load_ohm"].to_numpy()

@@ -9,7 +9,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from boostnet.learning import network
+from boostnet import network
 from boostnet.learning import search as fits
 from boostnet.learning.dagger import fit_br
 from boostnet.learning.search import RESULT_COLUMNS, select_hidden

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from boostnet.errors import ConfigError, MissingArtifactError
-from boostnet.learning import network
+from boostnet import network
 from boostnet.learning.mlp import MLPNetwork
 from boostnet.learning.trainbr import BRNetwork
 from boostnet.pipeline import simulate

@@ -20,6 +20,7 @@ import pytest
 import yaml
 
 from boostnet import tuning
+from boostnet.pipeline import tune
 from boostnet.controllers.base import ControlContext
 from boostnet.controllers.pi import PICascade, PIPaper
 from boostnet.errors import ConfigError
@@ -83,7 +84,7 @@ def test_config_file_keys_and_construction():
     assert cfg["pi_paper"] == {"kp": 0.054, "ki": 8.86, "d_max": 0.95}
     assert set(cfg["pi_tuned"]) == {"kp_v", "ki_v", "kp_i", "ki_i", "i_max_a", "d_max"}
     assert cfg["pi_tuned"]["i_max_a"] == 40.0  # the MPC's current limit: a fair comparison
-    assert "python -m boostnet.tuning" in CONTROLLERS_YAML.read_text()
+    assert "python -m boostnet.pipeline.tune" in CONTROLLERS_YAML.read_text()
     p = PIPaper(**cfg["pi_paper"])
     assert (p.name, p.pwm, p.kp, p.ki) == ("pi_paper", True, 0.054, 8.86)
     c = PICascade(**cfg["pi_tuned"])
@@ -147,19 +148,20 @@ def test_pi_tuned_load_steps_stay_in_band(tuned_runs):
 
 
 def test_shipped_gains_equal_full_tuning():
-    """The full procedure (python -m boostnet.tuning, seed 0; ~15 s) reproduces the shipped gains."""
-    res = tuning.tune_cascade(PAPER, list(NAMES), seed=0, verify=False)
+    """The full procedure (python -m boostnet.pipeline.tune, seed 0; ~15 s) reproduces the shipped gains."""
+    res = tuning.tune_cascade(PAPER, list(NAMES), seed=0, verify=False, scenario_dir=SCENARIO_DIR)
     cfg = shipped()["pi_tuned"]
     for k in tuning.GAINS:
         assert res[k] == cfg[k], k
     assert res["cost"] < res["cost_start"]          # 0.503 vs 1.0 (analytic start)
     assert res["phase_margin_deg"] >= 44.0           # on the 45 deg margin bound
     assert res["n_evaluated"] == 512
-    assert tuning.config_block(res) == CONTROLLERS_YAML.read_text()
+    assert tune.config_block(res) == CONTROLLERS_YAML.read_text()
 
 
 def test_tuning_reduced_budget_is_deterministic_and_improves():
-    kw = {"n_candidates": (12, 6), "spans_dec": (1.0, 0.3), "startup_s": 0.12, "tail_s": 0.08, "verify": False}
+    kw = {"n_candidates": (12, 6), "spans_dec": (1.0, 0.3), "startup_s": 0.12, "tail_s": 0.08, "verify": False,
+          "scenario_dir": SCENARIO_DIR}
     scs = ["paper_load_double"]
     a = tuning.tune_cascade(PAPER, scs, seed=3, **kw)
     b = tuning.tune_cascade(PAPER, scs, seed=3, **kw)

@@ -112,7 +112,7 @@ def test_no_import_cycles_among_project_modules():
 
 # Layers that only look down: core <- learning <- pipeline <- report / export <- stages.
 CORE = ("boostnet.plant", "boostnet.scenario", "boostnet.controllers", "boostnet.simulation", "boostnet.metrics",
-        "boostnet.errors", "boostnet.artifact_io", "boostnet.dataset", "boostnet.tuning")
+        "boostnet.errors", "boostnet.artifact_io", "boostnet.dataset", "boostnet.tuning", "boostnet.network")
 ABOVE = {
     "core": ("boostnet.learning", "boostnet.pipeline", "boostnet.report", "boostnet.export", "stages"),
     "boostnet.learning": ("boostnet.pipeline", "boostnet.report", "boostnet.export", "stages"),

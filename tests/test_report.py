@@ -13,7 +13,7 @@ import pytest
 
 from boostnet import artifact_io
 from boostnet.errors import MissingArtifactError
-from boostnet.learning.network import save_network
+from boostnet.network import save_network
 from boostnet.metrics import run_metrics
 from boostnet.report.artifacts import load_artifacts
 from boostnet.scenario import load_scenario

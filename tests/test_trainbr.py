@@ -11,7 +11,7 @@ from sklearn.base import clone
 from sklearn.linear_model import BayesianRidge
 from sklearn.model_selection import GridSearchCV
 
-from boostnet.learning import network
+from boostnet import network
 from boostnet.learning.scaling import MapMinMax
 from boostnet.learning.trainbr import (
     BRNetwork,

@@ -1,6 +1,6 @@
 """A trained network as a closed-loop controller: measured features -> switch state, in numpy.
 
-The network is the common format of ``boostnet.learning.network`` (a d-h-1 tanh net on
+The network is the common format of ``boostnet.network`` (a d-h-1 tanh net on
 mapminmax-scaled inputs; switch ON where the output in target units reaches the threshold).
 """
 
@@ -44,7 +44,7 @@ class FeatureController(Controller):
 class ANNController(FeatureController):
     def __init__(self, arrays: dict, features: list[str], name: str = "ann"):
         super().__init__(features, name)
-        from ..learning.network import forward  # the one numpy forward pass of the project
+        from ..network import forward  # the one numpy forward pass of the project
 
         self._forward = forward
         self.arrays = arrays

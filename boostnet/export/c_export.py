@@ -28,7 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..learning.network import ARRAY_KEYS, as_arrays
+from ..network import ARRAY_KEYS, as_arrays
 from .reference import input_gain
 
 CFLAGS = ("-std=c99", "-Wall", "-Wextra", "-Werror", "-O2")

@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from .. import artifact_io
-from ..learning.network import as_arrays
+from ..network import as_arrays
 from . import c_export, onnx_export
 from .ctypes_controller import CompiledANN, CtypesANNController
 from .reference import analyze, reference_score

@@ -21,7 +21,7 @@ import json
 
 import numpy as np
 
-from ..learning.network import as_arrays
+from ..network import as_arrays
 from .reference import input_gain
 
 OPSET = 17

@@ -1,12 +1,12 @@
 """The numpy reference of an exported network: checked arrays, float64 scores, rounding bounds.
 
-The network is the project's common format (``boostnet.learning.network``): a d-h-1 net,
+The network is the project's common format (``boostnet.network``): a d-h-1 net,
 
     xs    = (x - x_min) * g - 1,        g = 2 / (x_max - x_min)  (1 where the range is 0: mapminmax)
     score = (W2 . tanh(W1 xs + b1) + b2) * y_gain + y_offset
     switch ON  <=>  score >= threshold
 
-``reference_score`` is the project's own numpy forward pass (``boostnet.learning.network.forward``,
+``reference_score`` is the project's own numpy forward pass (``boostnet.network.forward``,
 the one the closed-loop ANN controller uses); ``score_numpy`` the same formula in any dtype.
 ``rounding_bound`` is a per-sample a-priori bound on |score computed in a given precision - exact
 score|: an exported model's decision can differ from the reference's only where the reference score
@@ -18,8 +18,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..learning.network import as_arrays, forward
-from ..learning.scaling import mapminmax_gain
+from ..network import as_arrays, forward, mapminmax_gain
 
 UNIT_ROUNDOFF = {"float32": 2.0 ** -24, "float64": 2.0 ** -53}
 # Accuracy of tanh in units of the rounding unit, absolute (|tanh| <= 1): glibc's tanh/tanhf are

@@ -34,7 +34,7 @@ def run(cfg) -> dict:
     from boostnet.controllers.ann import ANNController
     from boostnet.export import c_export, deploy
     from boostnet.export.ctypes_controller import CtypesANNController
-    from boostnet.learning.network import load_network
+    from boostnet.network import load_network
 
     st = settings.load(cfg)
     seed, plant, models = st.seed, asdict(st.plant), list(st.train.models)

@@ -39,7 +39,8 @@ from ..controllers.ann import ANNController
 from ..controllers.base import Controller
 from ..metrics import result_metrics
 from ..simulation import simulate
-from . import network, search
+from .. import network
+from . import search
 
 METHODS = ("dagger", "bc")
 #: Seed streams (SeedSequence entropy [seed, stream, ...]); the simulate stage's general dataset
@@ -145,13 +146,11 @@ class DaggerResult:
     timing: dict = field(default_factory=dict)
 
 
-#: Validation episodes: one reference and one load step each, long enough for the expert to settle
-#: (so "ends within 0.5 %" means something); reference steps are covered by the held-out scenarios.
-EVAL_OVERRIDES = {"duration_s": 0.6, "vref_levels": 1, "load_levels": 2}
-
-
 def eval_episode_spec(spec: dict, episodes: int, overrides: dict | None = None) -> dict:
-    out = dict(spec, **(EVAL_OVERRIDES if overrides is None else overrides))
+    """The validation episodes' spec: ``spec`` with ``overrides`` (``dagger.eval_overrides``: one
+    reference and one load step each, long enough for the expert to settle, so that "ends within
+    0.5 %" means something; reference steps are covered by the held-out scenarios)."""
+    out = dict(spec, **(overrides or {}))
     out["episodes"] = int(episodes)
     return dataset.check_spec(out)
 

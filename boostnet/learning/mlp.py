@@ -23,7 +23,7 @@ from sklearn.neural_network import MLPClassifier
 from threadpoolctl import threadpool_limits
 
 from boostnet.errors import ConfigError, check_number, check_random_state
-from boostnet.learning import network
+from boostnet import network
 from boostnet.learning.scaling import MapMinMax
 
 SOLVERS = ("lbfgs", "adam", "sgd")

@@ -14,6 +14,7 @@ from __future__ import annotations
 import numpy as np
 
 from boostnet.errors import ConfigError
+from boostnet.network import mapminmax_gain
 
 
 class MapMinMax:
@@ -71,12 +72,3 @@ class MapMinMax:
             raise RuntimeError("MapMinMax is not fitted: call fit() first")
         if x2.shape[1] != self.x_min_.shape[0]:
             raise ConfigError("x", f"{x2.shape[1]} columns", f"{self.x_min_.shape[0]} columns (as fitted)")
-
-
-def mapminmax_gain(x_min, x_max, ymin: float = -1.0, ymax: float = 1.0) -> np.ndarray:
-    """Per-column gain; 1 where the range is zero or not finite (MATLAB's rule)."""
-    x_min = np.asarray(x_min, dtype=np.float64)
-    x_max = np.asarray(x_max, dtype=np.float64)
-    rng = x_max - x_min
-    ok = np.isfinite(rng) & (rng != 0)
-    return np.where(ok, (ymax - ymin) / np.where(ok, rng, 1.0), 1.0)

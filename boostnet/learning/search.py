@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import contextlib
 import math
-import numbers
 from pathlib import Path
 
 import numpy as np
@@ -20,7 +19,7 @@ from tqdm import tqdm
 
 from boostnet import artifact_io
 from boostnet.errors import ConfigError
-from boostnet.learning import network
+from boostnet import network
 from boostnet.learning.mlp import MLPNetwork
 from boostnet.learning.trainbr import BRNetwork
 
@@ -29,54 +28,6 @@ RULES = ("one_se", "best")
 PAPER_HIDDEN = 15
 RESULT_COLUMNS = ("model", "hidden", "seed", "val_accuracy", "train_accuracy", "fit_time_s", "gamma",
                   "n_params", "epochs", "stop_reason", "log_evidence")
-
-
-# ---------------------------------------------------------------------------------------------
-# Config checks (plain values in, ConfigError naming the key out)
-# ---------------------------------------------------------------------------------------------
-def is_int(v) -> bool:
-    return isinstance(v, numbers.Integral) and not isinstance(v, bool)
-
-
-def check_hidden_list(key: str, value) -> list[int]:
-    if (not isinstance(value, (list, tuple)) or not value or not all(is_int(h) and h >= 1 for h in value)
-            or len(set(value)) != len(value)):
-        raise ConfigError(key, value, "a non-empty list of distinct integers >= 1")
-    return [int(h) for h in value]
-
-
-def check_models(key: str, value) -> list[str]:
-    if (not isinstance(value, (list, tuple)) or not value or any(m not in MODELS for m in value)
-            or len(set(value)) != len(value)):
-        raise ConfigError(key, value, f"a non-empty list of distinct names from {list(MODELS)}")
-    return list(value)
-
-
-def check_int(key: str, value, minimum: int, allow_none: bool = False):
-    if value is None and allow_none:
-        return None
-    if not is_int(value) or value < minimum:
-        raise ConfigError(key, value, ("null or " if allow_none else "") + f"an integer >= {minimum}")
-    return int(value)
-
-
-def check_n_jobs(key: str, value) -> int:
-    if not is_int(value) or value == 0:
-        raise ConfigError(key, value, "an integer != 0 (-1 = all cores)")
-    return int(value)
-
-
-def check_bool(key: str, value) -> bool:
-    if not isinstance(value, bool):
-        raise ConfigError(key, value, "true or false")
-    return value
-
-
-def check_features(features) -> list[str]:
-    if (not isinstance(features, (list, tuple)) or not features or not all(isinstance(f, str) for f in features)
-            or len(set(features)) != len(features)):
-        raise ConfigError("features", features, "a non-empty list of distinct column names")
-    return list(features)
 
 
 def model_params(models_cfg: dict, model: str, epochs: int | None = None) -> dict:

@@ -494,7 +494,7 @@ class BRNetwork(ClassifierMixin, BaseEstimator):
     def predict(self, X) -> np.ndarray:
         return (self.decision_function(X) >= self.threshold).astype(int)
 
-    # -- export (arrays + JSON metadata; boostnet.learning.network holds the common format) ----
+    # -- export (arrays + JSON metadata; boostnet.network holds the common format) ----
     def to_arrays(self) -> dict[str, np.ndarray]:
         self._check_fitted()
         return {

@@ -67,7 +67,7 @@ class MismatchScenarios(Callback):
 
     Every ``evaluate.scenarios`` entry inside the job's output folder is written from the shipped
     scenario of the same name, with the true L and C at ``mismatch.l_scale`` / ``mismatch.c_scale``
-    times the shipped ones (boostnet.sweep.write_mismatch_scenarios).
+    times the shipped ones (boostnet.pipeline.seeding.write_mismatch_scenarios).
     """
 
     def on_job_start(self, config: DictConfig, **kwargs) -> None:

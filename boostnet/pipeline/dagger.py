@@ -27,7 +27,7 @@ from boostnet import artifact_io, dataset
 from boostnet.controllers import make_expert
 from boostnet.errors import ConfigError, MissingArtifactError
 from boostnet.learning import dagger as imitation
-from boostnet.learning import network
+from boostnet import network
 from boostnet.learning import search as grid
 from boostnet.scenario import load_scenario
 

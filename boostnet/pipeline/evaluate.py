@@ -17,7 +17,7 @@ import boostnet
 from boostnet import artifact_io
 from boostnet.controllers import make_expert
 from boostnet.errors import ConfigError
-from boostnet.metrics import run_metrics
+from boostnet.metrics import result_metrics
 from boostnet.scenario import PAPER_SCENARIOS, load_scenario
 from boostnet.simulation import simulate
 
@@ -26,25 +26,6 @@ from .config import experiment_config
 from .lineage import lineage, verified_inputs
 from .paths import ROOT, SCENARIO_DIR, data_dir
 from .registry import ANN_CONTROLLERS, make_controller, network_folder
-
-
-def run_frames(res, pwm: bool, band: float, window: float, diverge_v: float):
-    """Tidy traces and metrics of one batched run (one controller, many scenarios)."""
-    traces, metrics = [], []
-    for b, sc in enumerate(res.scenarios):
-        n = res.n_steps[b] + 1
-        col = {k: getattr(res, k)[:n, b] for k in ("vref_v", "vc_v", "il_a", "s", "load_ohm")}
-        traces.append(pd.DataFrame({"controller": res.controller, "scenario": sc.name, "t_s": res.t_s[:n], **col}))
-        agree = res.agree[:n, b] if res.agree is not None else None
-        rows = run_metrics(res.t_s[:n], col["vc_v"], col["il_a"], col["s"], col["vref_v"], sc.event_times(),
-                           pwm=pwm, agree=agree, band=band, steady_window_s=window, diverge_v=diverge_v)
-        # Boosting failure (eq. (6) as printed): segment 0 ends below Vin + 1 V (or diverged).
-        seg0 = {r["metric"]: r["value"] for r in rows if r["segment"] == 0}
-        k_end = int(round(sc.event_times()[0] / res.t_s[1])) if sc.event_times() else n
-        v_ss = col["vref_v"][k_end - 1] + seg0["steady_state_error_v"]
-        rows.append({"segment": 0, "metric": "failed_to_boost", "value": float(not v_ss > sc.vin_v.value[0] + 1.0)})
-        metrics.append(pd.DataFrame(rows).assign(controller=res.controller, scenario=sc.name))
-    return traces, metrics
 
 
 def run(cfg) -> dict:
@@ -69,9 +50,10 @@ def run(cfg) -> dict:
         shadow = make_expert(asdict(st.expert)) if ctrl.name in ANN_CONTROLLERS else None
         res = simulate(scenarios, ctrl, plant, shadow=shadow, seed=seed, on_diverge="record",
                        diverge_v=float(ev.diverge_v), progress=bool(ev.progress))
-        tr, me = run_frames(res, ctrl.pwm, float(ev.band), float(ev.steady_window_s), float(ev.diverge_v))
-        traces += tr
-        metrics += me
+        traces.append(res.traces())
+        # failed_to_boost (eq. (6) as printed): segment 0 ends below Vin + 1 V (or diverged).
+        metrics.append(result_metrics(res, pwm=ctrl.pwm, band=float(ev.band), steady_window_s=float(ev.steady_window_s),
+                                      diverge_v=float(ev.diverge_v), failed_to_boost=True))
         summary[ctrl.name] = {sc.name: bool(res.diverged[b]) for b, sc in enumerate(scenarios)}
     traces_df = pd.concat(traces, ignore_index=True)
     metrics_df = pd.concat(metrics, ignore_index=True)[["controller", "scenario", "segment", "metric", "value"]]
@@ -83,7 +65,7 @@ def run(cfg) -> dict:
         res = simulate([sc], make_expert(lit_cfg), plant, on_diverge="record")
         v = res.vc_v[:, 0]
         literal = {
-            "scenario": "paper_normal", "cost": "paper_literal", "horizon": 1,
+            "scenario": sc.name, "cost": "paper_literal", "horizon": 1,
             "switch_on_share": float(np.mean(res.s[:, 0])), "vc_max_v": float(np.max(v)),
             "vc_final_v": float(np.mean(v[-200:])), "vin_v": sc.vin_v.value[0], "vref_v": sc.vref_v.value[0],
             "boosted": bool(np.mean(v[-200:]) > sc.vin_v.value[0] + 1.0),

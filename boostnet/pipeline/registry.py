@@ -44,7 +44,7 @@ def _mpc(settings, data: Path):
 def _ann(name):
     def make(settings, data: Path):
         from boostnet.controllers.ann import ANNController
-        from boostnet.learning.network import load_network
+        from boostnet.network import load_network
 
         folder, stage = network_folder(name, settings)
         arrays, meta = load_network(data / folder, stage=stage)

@@ -55,7 +55,10 @@ def main(stage: str, cfg) -> None:
     """The Hydra entry's whole work: :func:`run` with bad input turned into one line and exit 2."""
     try:
         run(stage, cfg)
-    except (ConfigError, MissingArtifactError, SimulationError) as exc:
+    except MissingArtifactError as exc:  # the library names the stage; how to run it is ours to say
+        print(f"error: {exc} (make {exc.stage})", file=sys.stderr)
+        sys.exit(2)
+    except (ConfigError, SimulationError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         sys.exit(2)
     except CheckFailed as exc:  # the stage wrote its evidence, but a check it ran did not pass

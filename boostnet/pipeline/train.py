@@ -1,7 +1,7 @@
 """train: the final nets at the selected hidden size, best of ``train.restarts`` by validation accuracy.
 
 Writes ``train/<model>/`` for each of ``train.models``: ``weights.npz`` + ``model.json`` (the common
-network format, boostnet.learning.network), ``metrics.json`` (test/val/train accuracy, test confusion
+network format, boostnet.network), ``metrics.json`` (test/val/train accuracy, test confusion
 matrix [[tn, fp], [fn, tp]], ...), and ``train/br/history.parquet`` (trainbr's per-epoch record).
 Everything but ``fit_time_s`` in metrics.json is deterministic for a given config.
 """
@@ -17,7 +17,7 @@ import pandas as pd
 import boostnet
 from boostnet import artifact_io
 from boostnet.errors import MissingArtifactError
-from boostnet.learning import network
+from boostnet import network
 from boostnet.learning import search as grid
 
 from . import settings
@@ -63,7 +63,7 @@ def run(cfg) -> dict:
     outputs = []
     for m in c["models"]:
         mine = [r for r in rows if r["model"] == m]
-        best = max(mine, key=lambda r: r["val_accuracy"])  # first maximum = lowest seed
+        best = grid.best_fit(mine)
         arrays = best["_arrays"]
         metrics = {
             "model": m, "hidden": hidden, "hidden_source": source, "seed": best["seed"],

@@ -29,7 +29,7 @@ SPLITS = ("train", "val", "test")
 
 @dataclass
 class Network:
-    """A trained network as the closed loop uses it (``boostnet.learning.network`` format)."""
+    """A trained network as the closed loop uses it (``boostnet.network`` format)."""
 
     model: str
     arrays: dict
@@ -104,7 +104,7 @@ def load_artifacts(data_dir, reports_dir, models=("br", "mlp")) -> Artifacts:
     for m in models:
         if not (data_dir / "train" / m / "weights.npz").is_file():
             raise MissingArtifactError(data_dir / "train" / m / "weights.npz", "train")
-    from ..learning.network import load_network
+    from ..network import load_network
 
     networks = {m: Network(m, *load_network(data_dir / "train" / m, stage="train")) for m in models}
 

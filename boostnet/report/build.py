@@ -16,18 +16,15 @@ from .view import PAPER_FIGURE, PAPER_SCENARIOS, EvalView
 
 TITLE = "Reproduction report: ANN-based voltage control of a DC/DC boost converter"
 
-DEFAULTS = {
-    "clip_v_factor": 1.3,      # voltage axes end at this x Vref (runaway runs are marked off scale)
-    "clip_i_factor": 1.5,      # current axes end at this x the median peak current of the controllers
-    "zoom_pre_s": 0.02,        # zoom window before each event (s)
-    "zoom_post_s": 0.1,        # ... and after it (s)
-    "zoom_clip": 0.02,         # zoomed voltage panels (at events) show at most Vref +- this fraction
-    "dpi": 100,
-    "max_html_bytes": 2_000_000,
-    "decision_load_ohm": 20.0,  # the load of the decision map (paper Fig. 7)
-    "decision_grid": 240,       # grid points per axis of the decision map
-    "tolerances": {},           # overrides of claims.TOLERANCES
-}
+def defaults() -> dict:
+    """The ``report`` section of conf/config.yaml: the report's options where a caller gives none."""
+    import yaml
+
+    from boostnet.pipeline.paths import CONF_DIR
+
+    return yaml.safe_load((CONF_DIR / "config.yaml").read_text())["report"]
+
+
 #: boostnet.metrics' defaults, used only where evaluate/meta.json does not record the evaluate config
 FALLBACK_EVALUATE = {"band": 0.02, "steady_window_s": 0.01}
 
@@ -46,12 +43,12 @@ POSITIVE = ("clip_v_factor", "clip_i_factor", "zoom_post_s", "zoom_clip", "dpi",
 
 
 def options(user: dict | None) -> dict:
-    """DEFAULTS updated by the ``report`` config; unknown keys and bad values are ConfigErrors."""
-    opts = dict(DEFAULTS)
+    """:func:`defaults` updated by ``user``; unknown keys and bad values are ConfigErrors."""
+    opts = defaults()
     user = {k: v for k, v in (user or {}).items() if v is not None}
     for k, v in user.items():
-        if k not in DEFAULTS:
-            raise ConfigError(f"report.{k}", v, f"one of the keys {sorted(DEFAULTS)}")
+        if k not in opts:
+            raise ConfigError(f"report.{k}", v, f"one of the keys {sorted(opts)}")
         if k == "tolerances":
             if not isinstance(v, dict):
                 raise ConfigError("report.tolerances", v, f"a mapping with keys from {sorted(TOLERANCES)}")
@@ -360,4 +357,4 @@ def _blocks(art, ev, claims, cx, opts, dms, traj, env):
     return B
 
 
-__all__ = ["ANN", "DEFAULTS", "TITLE", "Report", "build_report", "flat_metrics", "options"]
+__all__ = ["ANN", "TITLE", "Report", "build_report", "flat_metrics", "options"]

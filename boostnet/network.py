@@ -25,7 +25,16 @@ import numpy as np
 
 from boostnet import artifact_io
 from boostnet.errors import ConfigError, MissingArtifactError
-from boostnet.learning.scaling import mapminmax_gain
+
+
+def mapminmax_gain(x_min, x_max, ymin: float = -1.0, ymax: float = 1.0) -> np.ndarray:
+    """Per-column gain; 1 where the range is zero or not finite (MATLAB's rule)."""
+    x_min = np.asarray(x_min, dtype=np.float64)
+    x_max = np.asarray(x_max, dtype=np.float64)
+    rng = x_max - x_min
+    ok = np.isfinite(rng) & (rng != 0)
+    return np.where(ok, (ymax - ymin) / np.where(ok, rng, 1.0), 1.0)
+
 
 FORMAT_NAME = "boostnet.network"
 FORMAT_VERSION = 1
