@@ -123,7 +123,7 @@ def run(quick: bool = False, repeats: int | None = None) -> dict:
     summary["meets_100x_scalar"] = bool(not quick and summary[f"B={big}"]["ratio_vs_scalar"]["median"] >= 100)
     summary["agreement"] = agreement(5 if quick else 20, 100 if quick else 400)
     note = (
-        "Median [min-max] of %d interleaved repeats; rate = B x periods / wall time of "
+        "Median [min-max] of %d interleaved repeats; rate = B x periods / wall time of "  # noqa: UP031
         "simulate(record=False), "
         "setup included. Scalar: the plain-Python loop of bench/scalar_plant.py over %d scenarios x %d "
         "periods "

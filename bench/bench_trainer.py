@@ -52,7 +52,7 @@ def trials_per_epoch(m: BRNetwork) -> float:
 
 
 def load() -> str:
-    return "load avg %.2f %.2f %.2f" % os.getloadavg()
+    return "load avg {:.2f} {:.2f} {:.2f}".format(*os.getloadavg())
 
 
 def _small(f, *a):

@@ -203,7 +203,7 @@ def export_latency_lines(doc: dict, out_dir: Path) -> list[str]:
         if any(c is not None for c in cells):
             lines.append(f"| {label} | " + " | ".join("" if c is None else f"{c:,.0f}" for c in cells) + " |")
     if mpc_c is not None or mpc_np is not None:
-        lines.append(f"| MPC N = 1 for comparison (C / numpy batch 1, from the decision-cost section) | "
+        lines.append("| MPC N = 1 for comparison (C / numpy batch 1, from the decision-cost section) | "
                      + " | ".join(f"{(mpc_c or float('nan')) * 1e3:,.0f} / {(mpc_np or float('nan')) * 1e3:,.0f}"
                                   for _ in names) + " |")
     lines += ["", "*What limits it:* in C, the h tanh evaluations; through Python (ctypes per call, onnxruntime "

@@ -8,12 +8,12 @@ without timestamps, so the same data gives the same bytes.
 from __future__ import annotations
 
 import hashlib
+import io as io_module
 import json
 import math
 import os
 import tempfile
 import zipfile
-import io as io_module
 from pathlib import Path
 
 import numpy as np

@@ -39,13 +39,13 @@ class PlantParams:
     rl_ohm: Array
 
     @classmethod
-    def broadcast(cls, batch: int, l_h, c_f, rl_ohm) -> "PlantParams":
+    def broadcast(cls, batch: int, l_h, c_f, rl_ohm) -> PlantParams:
         def arr(x):
             return np.broadcast_to(np.asarray(x, dtype=np.float64), (batch,)).copy()
 
         return cls(arr(l_h), arr(c_f), arr(rl_ohm))
 
-    def take(self, idx) -> "PlantParams":
+    def take(self, idx) -> PlantParams:
         return PlantParams(self.l_h[idx], self.c_f[idx], self.rl_ohm[idx])
 
     @property
@@ -150,7 +150,7 @@ class ModeMaps:
     off: tuple
 
     @classmethod
-    def build(cls, p: PlantParams, g: Array, t_s: float) -> "ModeMaps":
+    def build(cls, p: PlantParams, g: Array, t_s: float) -> ModeMaps:
         tau = np.full(p.batch, t_s)
         return cls(*on_coeffs(tau, p, g), off=off_coeffs(tau, p, g))
 

@@ -76,7 +76,7 @@ class Scenario:
     def n_steps(self, t_s: float) -> int:
         return int(round(self.duration_s / t_s))
 
-    def truncated(self, duration_s: float) -> "Scenario":
+    def truncated(self, duration_s: float) -> Scenario:
         """The first ``duration_s`` seconds (e.g. a shorter training episode at scale=ci)."""
         def cut(s: Steps) -> Steps:
             keep = [j for j, t in enumerate(s.time_s) if t < duration_s]

@@ -14,11 +14,10 @@ import pytest
 
 from boostnet import artifact_io
 from boostnet.controllers.ann import ANNController
-from boostnet.export import c_export, deploy, reference, synthetic
+from boostnet.export import c_export, deploy, reference, stage, synthetic
 from boostnet.export.ctypes_controller import CompiledANN, CtypesANNController
 from boostnet.network import forward, save_network
 from boostnet.scenario import load_scenario, parse_scenario
-from boostnet.export import stage
 
 from .conftest import PAPER, SCENARIO_DIR
 from .stagehelp import files_under, make_cfg, run_stage

@@ -6,15 +6,14 @@ import math
 
 import numpy as np
 import pandas as pd
-from omegaconf import OmegaConf
 import pytest
+from omegaconf import OmegaConf
 
+from boostnet import artifact_io, network
 from boostnet import dataset as D
-from boostnet import artifact_io
 from boostnet.controllers import make_expert
 from boostnet.controllers.ann import ANNController
 from boostnet.errors import ConfigError
-from boostnet import network
 from boostnet.scenario import load_scenario, parse_scenario
 from boostnet.simulation import simulate
 

@@ -21,7 +21,6 @@ from boostnet.scenario import parse_scenario
 from .bad_inputs import CASES, materialise
 from .stagehelp import ROOT, files_under, make_cfg, run_stage
 
-
 # Subprocess (the real command line: exit status, stderr) for one case per stage; in-process for
 # the rest (same code path below the Hydra entry point, ~3 s of imports cheaper per case).
 SUBPROCESS = {0, 5, 6, 11, 13, 15, 16, 19, 21}

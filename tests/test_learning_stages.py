@@ -117,7 +117,8 @@ def test_one_fit_fan_out_for_search_train_and_dagger():
     one = fits.fan_out(fits.fit_one, calls, 1, cost=[1.0, 3.0, 2.0])
     two = fits.fan_out(fits.fit_one, calls, 2, cost=[1.0, 3.0, 2.0])
     assert [r["hidden"] for r in one] == [1, 3, 2]
-    strip = lambda rows: [{k: v for k, v in r.items() if k != "fit_time_s"} for r in rows]
+    def strip(rows):
+        return [{k: v for k, v in r.items() if k != "fit_time_s"} for r in rows]
     assert strip(one) == strip(two)
     restarts = [fits.fit_one("br", 3, 5 + j, params, data) for j in range(3)]
     best = fits.fit_restarts("br", 3, 5, params, data, restarts=3)

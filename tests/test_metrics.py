@@ -379,7 +379,8 @@ def test_agreement_until_divergence():
     n, fin = res.samples(0), np.isfinite(res.vc_v[: res.samples(0), 0])
     assert 0 < fin.sum() < n
     ag = res.agree[:n, 0]
-    get = lambda df: float(df.set_index("metric").value["mpc_agreement"])
+    def get(df):
+        return float(df.set_index("metric").value["mpc_agreement"])
     assert get(result_metrics(res, pwm=True)) == pytest.approx(ag.mean(), abs=1e-15)
     assert get(result_metrics(res, pwm=True, agree_until_diverged=True)) == pytest.approx(ag[fin].mean(), abs=1e-15)
     ftb = result_metrics(res, pwm=True, failed_to_boost=True)
@@ -458,7 +459,8 @@ _any_float = st.floats(allow_nan=True, allow_infinity=True, width=64)
 @st.composite
 def _runs(draw):
     n = draw(st.integers(2, 60))
-    arr = lambda: np.array(draw(st.lists(_any_float, min_size=n, max_size=n)))
+    def arr():
+        return np.array(draw(st.lists(_any_float, min_size=n, max_size=n)))
     events = draw(st.lists(st.one_of(_any_float, st.floats(0, n * T)), max_size=5))
     vref = arr() if draw(st.booleans()) else draw(st.floats(1.0, 200.0))
     agree = np.array(draw(st.lists(st.booleans(), min_size=n, max_size=n))) if draw(st.booleans()) else None

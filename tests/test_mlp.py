@@ -8,8 +8,8 @@ import time
 import numpy as np
 import pytest
 
-from boostnet.errors import ConfigError, MissingArtifactError
 from boostnet import network
+from boostnet.errors import ConfigError, MissingArtifactError
 from boostnet.learning.mlp import MLPNetwork
 from boostnet.learning.trainbr import BRNetwork
 from boostnet.pipeline import simulate

@@ -20,11 +20,11 @@ import pytest
 import yaml
 
 from boostnet import tuning
-from boostnet.pipeline import tune
 from boostnet.controllers.base import ControlContext
 from boostnet.controllers.pi import PICascade, PIPaper
 from boostnet.errors import ConfigError
 from boostnet.metrics import run_metrics
+from boostnet.pipeline import tune
 from boostnet.plant import ModeMaps, PlantParams
 from boostnet.scenario import load_scenario, parse_scenario
 from boostnet.simulation import simulate

@@ -6,7 +6,13 @@ from scipy.integrate import solve_ivp
 
 from boostnet.controllers import FixedDuty
 from boostnet.plant import (
-    ModeMaps, PlantParams, averaged_steady_state_v, flow_off, flow_on, step_pwm, step_switch,
+    ModeMaps,
+    PlantParams,
+    averaged_steady_state_v,
+    flow_off,
+    flow_on,
+    step_pwm,
+    step_switch,
 )
 from boostnet.scenario import parse_scenario
 from boostnet.simulation import simulate

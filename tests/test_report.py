@@ -13,11 +13,11 @@ import pytest
 
 from boostnet import artifact_io
 from boostnet.errors import MissingArtifactError
-from boostnet.network import save_network
 from boostnet.metrics import run_metrics
+from boostnet.network import save_network
+from boostnet.report import stage
 from boostnet.report.artifacts import load_artifacts
 from boostnet.scenario import load_scenario
-from boostnet.report import stage
 
 from .conftest import PAPER, SCENARIO_DIR
 from .stagehelp import make_cfg, run_stage

@@ -34,12 +34,11 @@ from dataclasses import dataclass, field
 import numpy as np
 import pandas as pd
 
-from .. import dataset
+from .. import dataset, network
 from ..controllers.ann import ANNController
 from ..controllers.base import Controller
 from ..metrics import result_metrics
 from ..simulation import simulate
-from .. import network
 from . import search
 
 METHODS = ("dagger", "bc")

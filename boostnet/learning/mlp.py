@@ -22,8 +22,8 @@ from sklearn.exceptions import ConvergenceWarning
 from sklearn.neural_network import MLPClassifier
 from threadpoolctl import threadpool_limits
 
-from boostnet.errors import ConfigError, check_number, check_random_state
 from boostnet import network
+from boostnet.errors import ConfigError, check_number, check_random_state
 from boostnet.learning.scaling import MapMinMax
 
 SOLVERS = ("lbfgs", "adam", "sgd")

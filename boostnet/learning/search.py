@@ -17,9 +17,8 @@ from joblib import Parallel, delayed
 from threadpoolctl import threadpool_limits
 from tqdm import tqdm
 
-from boostnet import artifact_io
+from boostnet import artifact_io, network
 from boostnet.errors import ConfigError
-from boostnet import network
 from boostnet.learning.mlp import MLPNetwork
 from boostnet.learning.trainbr import BRNetwork
 

@@ -257,7 +257,7 @@ def evidence_fixed_point(Phi, t, alpha: float | None = None, beta: float | None 
     eig = torch.linalg.eigvalsh(JJ).numpy()
     w = torch.zeros(p, dtype=DTYPE)
     gamma, converged, it = float(p), False, 0
-    for it in range(1, max_iter + 1):
+    for it in range(1, max_iter + 1):  # noqa: B007 - the count is read after the loop
         e = t_t - Phi_t @ w
         dX = lm_step(JJ, Phi_t.T @ e, w, alpha, beta, mu=0.0)
         if dX is None:

@@ -17,17 +17,15 @@ metrics.json; ``<method>/round_<r>/`` every round), ``meta.json`` (deterministic
 from __future__ import annotations
 
 import time
-
 from dataclasses import asdict
 
 import pandas as pd
 
 import boostnet
-from boostnet import artifact_io, dataset
+from boostnet import artifact_io, network
 from boostnet.controllers import make_expert
 from boostnet.errors import ConfigError, MissingArtifactError
 from boostnet.learning import dagger as imitation
-from boostnet import network
 from boostnet.learning import search as grid
 from boostnet.scenario import load_scenario
 

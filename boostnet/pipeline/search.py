@@ -12,7 +12,6 @@ column but ``fit_time_s`` is deterministic for a given config.
 from __future__ import annotations
 
 import time
-
 from dataclasses import asdict
 
 import boostnet

@@ -13,7 +13,6 @@ v / R_load), ``iff_a`` (v io / Vin, the expert's feed-forward current) and ``epi
 from __future__ import annotations
 
 import time
-
 from dataclasses import asdict
 
 import numpy as np

@@ -9,15 +9,13 @@ Everything but ``fit_time_s`` in metrics.json is deterministic for a given confi
 from __future__ import annotations
 
 import time
-
 from dataclasses import asdict
 
 import pandas as pd
 
 import boostnet
-from boostnet import artifact_io
+from boostnet import artifact_io, network
 from boostnet.errors import MissingArtifactError
-from boostnet import network
 from boostnet.learning import search as grid
 
 from . import settings

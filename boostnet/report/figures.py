@@ -152,11 +152,11 @@ def trace_figure(traces, ev: EvalView, scenario: str, opts: dict) -> tuple[bytes
         axi.set_ylabel("inductor current $i_L$ (A)")
         axi.set_xlabel("time t (s)")
         for ax in (axv, axi):
-            for j, (a, b, te, _) in enumerate(windows):
+            for a, b, te, _ in windows:
                 ax.axvspan(a, b, color="0.85", alpha=0.5, lw=0, zorder=0)
                 if te is not None:
                     ax.axvline(te, color="0.3", lw=0.8, ls=":", zorder=1)
-        for j, (a, b, te, lab) in enumerate(windows):
+        for j, (a, b, _, _) in enumerate(windows):
             axv.text(0.5 * (a + b), v_lim[1], letters[j], ha="center", va="bottom", fontsize=9, clip_on=False)
 
         # zoom limits: the data in the window, within +-zoom_clip of Vref (voltage) / the main limits
@@ -286,7 +286,7 @@ def search_figure(res, selected: dict, paper_hidden: int, opts: dict) -> bytes:
         ax = fig.add_subplot(1, ncol, 1)
         lows, highs = [], []
         stats = {}
-        for k, m in enumerate(models):
+        for m in models:
             g = res[res["model"] == m].groupby("hidden")["val_accuracy"]
             mean, sd = 100 * g.mean(), 100 * g.std().fillna(0.0)
             stats[m] = (mean, sd)
