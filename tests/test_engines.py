@@ -8,7 +8,6 @@ the two full pipeline runs (make, dvc repro).
 
 from __future__ import annotations
 
-import ast
 import importlib.util
 import json
 import os
@@ -23,6 +22,7 @@ import pytest
 import yaml
 
 from .stagehelp import ROOT, make_cfg
+from .test_pipeline_layer import import_graph, module_files
 
 STAGES = ("simulate", "split", "search", "train", "evaluate", "export", "report", "plots")
 # Each stage's body (boostnet.pipeline.graph declares it); the entry stages/<stage>.py calls it.
@@ -36,6 +36,11 @@ VALIDATION_ONLY = ("boostnet.pipeline.runner",)
 COPIED = ("boostnet", "stages", "conf", "Makefile", "stages.mk", "dvc.yaml", "params.yaml", ".dvcignore", "pyproject.toml")
 CI = ["scale=ci", "search.hidden=[2,4]", "search.seeds=1", "export.closed_loop=[paper_normal]"]
 ENV = dict(os.environ, PYTHONDONTWRITEBYTECODE="1")
+
+
+def mtimes(folder: Path) -> dict:
+    """Every file under ``folder`` with its modification time: equal snapshots = nothing written."""
+    return {p: p.stat().st_mtime_ns for p in folder.rglob("*") if p.is_file()}
 
 
 def copy_project(dest: Path) -> Path:
@@ -87,37 +92,21 @@ def make_vars(*names: str) -> dict[str, list[str]]:
 
 
 # --- The dependency lists: what each stage imports ---------------------------------------------
-def _module_file(name: str) -> Path | None:
-    p = ROOT / Path(*name.split("."))
-    if (p / "__init__.py").is_file():
-        return p / "__init__.py"
-    return p.with_suffix(".py") if p.with_suffix(".py").is_file() else None
-
-
 def import_closure(module: str) -> set[str]:
-    """Project files ``module`` imports, transitively, at any depth (lazy imports included)."""
-    seen: dict[str, Path] = {}
-    todo = [module]
+    """Project files ``module`` imports, transitively, at any depth (lazy imports included).
+
+    From the test's own import parser (tests/test_pipeline_layer.py), not the stage graph's.
+    """
+    graph = import_graph(ROOT)
+    seen, todo = set(), [module]
     while todo:
-        name = todo.pop()
-        if name.split(".")[0] not in ("boostnet", "stages") or name.startswith(VALIDATION_ONLY):
+        mod = todo.pop()
+        if mod in seen or mod.startswith(VALIDATION_ONLY):
             continue
-        parts = name.split(".")
-        for i in range(1, len(parts) + 1):
-            mod = ".".join(parts[:i])
-            f = _module_file(mod)
-            if f is None or mod in seen:
-                continue
-            seen[mod] = f
-            pkg = mod if f.name == "__init__.py" else mod.rpartition(".")[0]
-            for node in ast.walk(ast.parse(f.read_text())):
-                if isinstance(node, ast.Import):
-                    todo += [a.name for a in node.names]
-                elif isinstance(node, ast.ImportFrom):
-                    base = pkg.split(".")[: len(pkg.split(".")) - node.level + 1] if node.level else []
-                    m = ".".join([*base, *([node.module] if node.module else [])])
-                    todo += [m, *(f"{m}.{a.name}" for a in node.names)]
-    return {f.relative_to(ROOT).as_posix() for f in seen.values()}
+        seen.add(mod)
+        todo += sorted(graph.get(mod, ()))
+    files = module_files(ROOT)
+    return {files[m].relative_to(ROOT).as_posix() for m in seen}
 
 
 def test_make_and_dvc_deps_cover_every_import():
@@ -248,7 +237,7 @@ def test_joblib_sweep_of_one_stage_into_its_own_folders(pipeline, tmp_path):
     """The shipped example sweep (make sweep), 2 of its points, then collect."""
     project, _, _, _ = pipeline
     data = project / "data"
-    before = {p: p.stat().st_mtime_ns for p in data.rglob("*") if p.is_file()}
+    before = mtimes(data)
     sweep = tmp_path / "sweep"
     hydra(
         project,
@@ -270,9 +259,7 @@ def test_joblib_sweep_of_one_stage_into_its_own_folders(pipeline, tmp_path):
         assert (job / "data" / "evaluate" / "metrics.parquet").is_file()
         meta = json.loads((job / "data" / "evaluate" / "meta.json").read_text())
         assert meta["scenarios"]["paper_load_double"]["plant"]["l_h"] == pytest.approx(0.01 * l_scale)
-    assert {
-        p: p.stat().st_mtime_ns for p in data.rglob("*") if p.is_file()
-    } == before  # seed source untouched
+    assert mtimes(data) == before  # seed source untouched
 
     r = subprocess.run(
         [sys.executable, "-m", "stages.collect", f"sweep_dir={sweep}"],
@@ -314,7 +301,7 @@ def test_submitit_local_sweep_of_the_first_stage(project, tmp_path):
     if importlib.util.find_spec("hydra_plugins.hydra_submitit_launcher") is None:
         pytest.skip("hydra-submitit-launcher is not installed")
     data = project / "data"
-    before = {p: p.stat().st_mtime_ns for p in data.rglob("*") if p.is_file()}
+    before = mtimes(data)
     sweep = tmp_path / "sweep"
     hydra(
         project,
@@ -334,7 +321,7 @@ def test_submitit_local_sweep_of_the_first_stage(project, tmp_path):
     ]
     assert [len(df) for df in samples] == [401, 401]  # 20 ms at 20 kHz
     assert (sweep / ".submitit").is_dir()  # the jobs ran through submitit
-    assert {p: p.stat().st_mtime_ns for p in data.rglob("*") if p.is_file()} == before
+    assert mtimes(data) == before
 
 
 # --- DVC -------------------------------------------------------------------------------------------
