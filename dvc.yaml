@@ -21,6 +21,7 @@ stages:
     - boostnet/controllers/mpc.py
     - boostnet/dataset.py
     - boostnet/errors.py
+    - boostnet/metrics.py
     - boostnet/network.py
     - boostnet/pipeline/__init__.py
     - boostnet/pipeline/config.py
@@ -55,6 +56,7 @@ stages:
     - boostnet/errors.py
     - boostnet/learning/__init__.py
     - boostnet/learning/split.py
+    - boostnet/metrics.py
     - boostnet/network.py
     - boostnet/pipeline/__init__.py
     - boostnet/pipeline/config.py
@@ -94,6 +96,7 @@ stages:
     - boostnet/learning/scaling.py
     - boostnet/learning/search.py
     - boostnet/learning/trainbr.py
+    - boostnet/metrics.py
     - boostnet/network.py
     - boostnet/pipeline/__init__.py
     - boostnet/pipeline/config.py
@@ -135,6 +138,7 @@ stages:
     - boostnet/learning/scaling.py
     - boostnet/learning/search.py
     - boostnet/learning/trainbr.py
+    - boostnet/metrics.py
     - boostnet/network.py
     - boostnet/pipeline/__init__.py
     - boostnet/pipeline/config.py

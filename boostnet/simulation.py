@@ -74,6 +74,13 @@ class RunResult:
         return pd.concat([self.trace(b, columns, every=every, controller=controller)
                           for b in range(len(self.scenarios))], ignore_index=True)
 
+    def metrics(self, b: int | None = None, **options) -> pd.DataFrame:
+        """Long-form metrics (controller, scenario, segment, metric, value) of scenario ``b`` or of
+        all; ``options`` as :func:`boostnet.metrics.result_metrics` (pwm, band, steady window, ...)."""
+        from .metrics import result_metrics
+
+        return result_metrics(self, b, **options)
+
 
 def _schedule(scenarios: list[Scenario], t_s: float):
     """Per-step changes: {k: [(signal, scenario index array, values array)]}."""

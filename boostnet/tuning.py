@@ -64,7 +64,7 @@ import numpy as np
 
 from .controllers.base import ControlContext, Controller
 from .controllers.pi import PICascade
-from .metrics import result_metrics, segment_bounds
+from .metrics import segment_bounds
 from .scenario import Scenario, Steps, load_scenario
 from .simulation import simulate
 
@@ -222,7 +222,7 @@ def verify_gains(gains: dict, scenarios: list[Scenario], model: dict, *, i_max_a
     res = simulate(list(scenarios), ctrl, model, on_diverge="record", record=True)
     out = {}
     for b, sc in enumerate(scenarios):
-        df = result_metrics(res, b, pwm=True)
+        df = res.metrics(b, pwm=True)
         rows = {m: df[df.metric == m].value.tolist()
                 for m in ("settling_time_s", "overshoot_pct", "undershoot_pct", "steady_state_error_v",
                           "peak_il_a")}

@@ -113,9 +113,8 @@ def verify(arrays: dict, features: list[str], out_dir, X, *, cc: str | None = No
 
 
 def _metric_table(res, b, *, band, steady_window_s, diverge_v):
-    from ..metrics import result_metrics
 
-    m = result_metrics(res, b, band=band, steady_window_s=steady_window_s, diverge_v=diverge_v)
+    m = res.metrics(b, band=band, steady_window_s=steady_window_s, diverge_v=diverge_v)
     return {(int(g), k): float(v) for g, k, v in zip(m["segment"], m["metric"], m["value"])}
 
 

@@ -37,7 +37,6 @@ import pandas as pd
 from .. import dataset, network
 from ..controllers.ann import ANNController
 from ..controllers.base import Controller
-from ..metrics import result_metrics
 from ..simulation import simulate
 from . import search
 
@@ -76,7 +75,7 @@ def segment_table(res, band: float = 0.02, steady_window_s: float = 0.01) -> pd.
     """Per scenario and segment: |steady-state error| in % of Vref, IAE, settling time, diverged."""
     rows = []
     for b, sc in enumerate(res.scenarios):
-        m = result_metrics(res, b, band=band, steady_window_s=steady_window_s, agree_until_diverged=True)
+        m = res.metrics(b, band=band, steady_window_s=steady_window_s, agree_until_diverged=True)
         segs = {}
         for g, metric, value in zip(m["segment"], m["metric"], m["value"]):
             segs.setdefault(int(g), {})[metric] = float(value)
@@ -318,7 +317,7 @@ def heldout_metrics(controllers: dict, scenarios, mpc: Controller, model: dict, 
             res = simulate(scenarios, c, model, seed=seed, on_diverge="record", diverge_v=1000.0)
         else:
             res = rollout(c[0], c[1], scenarios, model, mpc, name=name, seed=seed)
-        mets.append(result_metrics(res, band=band, steady_window_s=steady_window_s, controller=name,
+        mets.append(res.metrics(band=band, steady_window_s=steady_window_s, controller=name,
                                    segment_vref=True))
         traces.append(res.traces(every=trace_every, controller=name))
     metrics = pd.concat(mets, ignore_index=True)

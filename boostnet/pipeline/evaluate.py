@@ -17,7 +17,6 @@ import boostnet
 from boostnet import artifact_io
 from boostnet.controllers import make_expert
 from boostnet.errors import ConfigError
-from boostnet.metrics import result_metrics
 from boostnet.scenario import PAPER_SCENARIOS, load_scenario
 from boostnet.simulation import simulate
 
@@ -52,7 +51,7 @@ def run(cfg) -> dict:
                        diverge_v=float(ev.diverge_v), progress=bool(ev.progress))
         traces.append(res.traces())
         # failed_to_boost (eq. (6) as printed): segment 0 ends below Vin + 1 V (or diverged).
-        metrics.append(result_metrics(res, pwm=ctrl.pwm, band=float(ev.band), steady_window_s=float(ev.steady_window_s),
+        metrics.append(res.metrics(pwm=ctrl.pwm, band=float(ev.band), steady_window_s=float(ev.steady_window_s),
                                       diverge_v=float(ev.diverge_v), failed_to_boost=True))
         summary[ctrl.name] = {sc.name: bool(res.diverged[b]) for b, sc in enumerate(scenarios)}
     traces_df = pd.concat(traces, ignore_index=True)
