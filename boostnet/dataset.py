@@ -60,22 +60,22 @@ COLUMNS = ("t_s", "vref_v", "vc_v", "il_a", "s_opt", "load_ohm", "vin_v", "io_a"
 # ---------------------------------------------------------------------------------------------
 def _num(key, v, ok=lambda x: True, allowed="a finite number"):
     if isinstance(v, bool) or not isinstance(v, numbers.Real) or not math.isfinite(float(v)) or not ok(float(v)):
-        raise ConfigError(f"dataset.{key}", v, allowed)
+        raise ConfigError(key, v, allowed)
     return float(v)
 
 
 def _int(key, v, minimum):
     if isinstance(v, bool) or not isinstance(v, numbers.Integral) or v < minimum:
-        raise ConfigError(f"dataset.{key}", v, f"an integer >= {minimum}")
+        raise ConfigError(key, v, f"an integer >= {minimum}")
     return int(v)
 
 
 def _range(key, v, lo_ok):
     if not isinstance(v, (list, tuple)) or len(v) != 2:
-        raise ConfigError(f"dataset.{key}", v, "a [low, high] pair")
+        raise ConfigError(key, v, "a [low, high] pair")
     lo, hi = (_num(key, x) for x in v)
     if not (lo_ok(lo) and lo <= hi):
-        raise ConfigError(f"dataset.{key}", v, "a [low, high] pair with low <= high in range")
+        raise ConfigError(key, v, "a [low, high] pair with low <= high in range")
     return [lo, hi]
 
 
@@ -84,10 +84,10 @@ def check_spec(raw: dict) -> dict:
     spec = dict(raw or {})
     unknown = sorted(set(spec) - set(KEYS))
     if unknown:
-        raise ConfigError(f"dataset.{unknown[0]}", spec[unknown[0]], f"one of the keys {sorted(KEYS)}")
+        raise ConfigError(unknown[0], spec[unknown[0]], f"one of the keys {sorted(KEYS)}")
     missing = [k for k in KEYS if spec.get(k) is None]
     if missing:
-        raise ConfigError(f"dataset.{missing[0]}", spec.get(missing[0]), "a value (conf/dataset/general.yaml has one)")
+        raise ConfigError(missing[0], spec.get(missing[0]), "a value (conf/dataset/general.yaml has one)")
     out = {"name": str(spec["name"])}
     out["episodes"] = _int("episodes", spec["episodes"], 1)
     out["duration_s"] = _num("duration_s", spec["duration_s"], lambda x: x > 0, "a number > 0")
@@ -102,10 +102,10 @@ def check_spec(raw: dict) -> dict:
     out["startup_share"] = _num("startup_share", spec["startup_share"], lambda x: 0 <= x <= 1, "a number in [0, 1]")
     out["i0_max_a"] = _num("i0_max_a", spec["i0_max_a"], lambda x: x >= 0, "a number >= 0")
     if spec["label_model"] not in LABEL_MODELS:
-        raise ConfigError("dataset.label_model", spec["label_model"], f"one of {list(LABEL_MODELS)}")
+        raise ConfigError("label_model", spec["label_model"], f"one of {list(LABEL_MODELS)}")
     out["label_model"] = spec["label_model"]
     if out["vref_v"][1] < out["vin_v"][0] + out["min_boost_v"]:
-        raise ConfigError("dataset.vref_v", out["vref_v"],
+        raise ConfigError("vref_v", out["vref_v"],
                           f"a range reaching above vin_v low + min_boost_v ({out['vin_v'][0] + out['min_boost_v']} V)")
     return out
 
@@ -198,7 +198,7 @@ def labelling_expert(mpc: Controller, scenarios: list[Scenario], model: dict, la
     if label_model == "nominal":
         return mpc
     if label_model != "true_plant":
-        raise ConfigError("dataset.label_model", label_model, f"one of {list(LABEL_MODELS)}")
+        raise ConfigError("label_model", label_model, f"one of {list(LABEL_MODELS)}")
     return TrueModelExpert(mpc, plant_batch(scenarios, model)[0])
 
 

@@ -12,6 +12,28 @@ class ConfigError(ValueError):
         # One line whatever the input holds (names from files may contain line breaks).
         super().__init__(msg.replace("\r", "\\r").replace("\n", "\\n"))
 
+    def within(self, prefix: str) -> ConfigError:
+        """The same error with its key as the caller knows it (``horizon`` -> ``expert.horizon``)."""
+        return ConfigError(f"{prefix}.{self.key}", self.value, self.allowed)
+
+
+class within:
+    """``with within("expert"): MPC(**cfg)``: a ConfigError raised inside names ``expert.<key>``.
+
+    The library names its own parameters; the layer that read them from a config section says which.
+    """
+
+    def __init__(self, prefix: str):
+        self.prefix = prefix
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, kind, exc, tb):
+        if isinstance(exc, ConfigError):
+            raise exc.within(self.prefix) from None
+        return False
+
 
 class MissingArtifactError(FileNotFoundError):
     """An input artifact is missing or unreadable; names the stage that makes it."""

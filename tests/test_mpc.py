@@ -91,5 +91,11 @@ def test_longer_horizons_regulate(horizon):
 
 @pytest.mark.parametrize("kwargs", [dict(horizon=0), dict(horizon=11), dict(cost="energy"), dict(i_max_a=0)])
 def test_bad_expert_settings(kwargs):
-    with pytest.raises(ConfigError, match="expert"):
+    """The MPC names its own parameter; the pipeline adds the section (expert.<key>)."""
+    from boostnet.errors import within
+
+    key = next(iter(kwargs))
+    with pytest.raises(ConfigError, match=f"^{key}="):
+        MPC(**kwargs)
+    with pytest.raises(ConfigError, match=f"^expert\\.{key}="), within("expert"):
         MPC(**kwargs)

@@ -31,14 +31,14 @@ class MPC(Controller):
     def __init__(self, horizon: int = 1, cost: str = "current_reference", k_a_per_v: float = 10.0,
                  i_bias_a: float = 6.5, i_max_a: float = 40.0, load_feedforward: bool = False):
         if not isinstance(horizon, int) or isinstance(horizon, bool) or not 1 <= horizon <= 10:
-            raise ConfigError("expert.horizon", horizon, "an integer in 1..10 (2^N sequences are enumerated)")
+            raise ConfigError("horizon", horizon, "an integer in 1..10 (2^N sequences are enumerated)")
         if not isinstance(cost, str) or cost not in COSTS:
-            raise ConfigError("expert.cost", cost, f"one of {list(COSTS)}")
-        k_a_per_v = check_number("expert.k_a_per_v", k_a_per_v, lambda x: x > 0, "a finite number > 0")
-        i_bias_a = check_number("expert.i_bias_a", i_bias_a, lambda x: True, "a finite number")
-        i_max_a = check_number("expert.i_max_a", i_max_a, lambda x: x > 0, "a finite number > 0")
+            raise ConfigError("cost", cost, f"one of {list(COSTS)}")
+        k_a_per_v = check_number("k_a_per_v", k_a_per_v, lambda x: x > 0, "a finite number > 0")
+        i_bias_a = check_number("i_bias_a", i_bias_a, lambda x: True, "a finite number")
+        i_max_a = check_number("i_max_a", i_max_a, lambda x: x > 0, "a finite number > 0")
         if not isinstance(load_feedforward, bool):
-            raise ConfigError("expert.load_feedforward", load_feedforward, "true or false")
+            raise ConfigError("load_feedforward", load_feedforward, "true or false")
         self.horizon, self.cost = horizon, cost
         self.k_a_per_v, self.i_bias_a, self.i_max_a = float(k_a_per_v), float(i_bias_a), float(i_max_a)
         self.load_feedforward = bool(load_feedforward)

@@ -37,10 +37,10 @@ def _gain(x, key: str, positive: bool = False):
     return float(a) if a.ndim == 0 else a.copy()
 
 
-def _check_batch(gains: dict, batch: int, name: str) -> None:
+def _check_batch(gains: dict, batch: int) -> None:
     for key, g in gains.items():
         if isinstance(g, np.ndarray) and g.shape != (batch,):
-            raise ConfigError(f"controllers.{name}.{key}", f"array of shape {g.shape}",
+            raise ConfigError(key, f"array of shape {g.shape}",
                               f"a scalar or an array of shape ({batch},) (one per scenario)")
 
 
@@ -84,15 +84,15 @@ class PIPaper(Controller):
     pwm = True
 
     def __init__(self, kp: float = 0.054, ki: float = 8.86, d_max: float = 0.95):
-        self.kp = _gain(kp, "controllers.pi_paper.kp")
-        self.ki = _gain(ki, "controllers.pi_paper.ki")
+        self.kp = _gain(kp, "kp")
+        self.ki = _gain(ki, "ki")
         if not (0.0 < float(d_max) <= 1.0):
-            raise ConfigError("controllers.pi_paper.d_max", d_max, "a number in (0, 1]")
+            raise ConfigError("d_max", d_max, "a number in (0, 1]")
         self.d_max = float(d_max)
         self.x = np.zeros(0)
 
     def reset(self, ctx: ControlContext) -> None:
-        _check_batch({"kp": self.kp, "ki": self.ki}, ctx.batch, self.name)
+        _check_batch({"kp": self.kp, "ki": self.ki}, ctx.batch)
         self.x = np.zeros(ctx.batch)
 
     def decide(self, vc_v, il_a, vref_v, ctx: ControlContext) -> np.ndarray:
@@ -145,14 +145,14 @@ class PICascade(Controller):
     pwm = True
 
     def __init__(self, kp_v, ki_v, kp_i, ki_i, i_max_a: float = 40.0, d_max: float = 0.95):
-        self.kp_v = _gain(kp_v, "controllers.pi_tuned.kp_v", positive=True)
-        self.ki_v = _gain(ki_v, "controllers.pi_tuned.ki_v")
-        self.kp_i = _gain(kp_i, "controllers.pi_tuned.kp_i", positive=True)
-        self.ki_i = _gain(ki_i, "controllers.pi_tuned.ki_i")
+        self.kp_v = _gain(kp_v, "kp_v", positive=True)
+        self.ki_v = _gain(ki_v, "ki_v")
+        self.kp_i = _gain(kp_i, "kp_i", positive=True)
+        self.ki_i = _gain(ki_i, "ki_i")
         if not (np.isfinite(float(i_max_a)) and float(i_max_a) > 0):
-            raise ConfigError("controllers.pi_tuned.i_max_a", i_max_a, "a finite number > 0")
+            raise ConfigError("i_max_a", i_max_a, "a finite number > 0")
         if not (0.0 < float(d_max) <= 1.0):
-            raise ConfigError("controllers.pi_tuned.d_max", d_max, "a number in (0, 1]")
+            raise ConfigError("d_max", d_max, "a number in (0, 1]")
         self.i_max_a, self.d_max = float(i_max_a), float(d_max)
         self.x_v = np.zeros(0)
         self.x_i = np.zeros(0)
@@ -161,7 +161,7 @@ class PICascade(Controller):
         return {"kp_v": self.kp_v, "ki_v": self.ki_v, "kp_i": self.kp_i, "ki_i": self.ki_i}
 
     def reset(self, ctx: ControlContext) -> None:
-        _check_batch(self.gains(), ctx.batch, self.name)
+        _check_batch(self.gains(), ctx.batch)
         self.x_v = np.zeros(ctx.batch)
         self.x_i = np.zeros(ctx.batch)
 

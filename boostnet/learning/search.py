@@ -41,11 +41,11 @@ def model_params(models_cfg: dict, model: str, epochs: int | None = None) -> dic
     allowed = set(cls().get_params()) - {"hidden", "random_state"}
     unknown = sorted(set(p) - allowed)
     if unknown:
-        raise ConfigError(f"models.{model}.{unknown[0]}", p[unknown[0]], f"one of the keys {sorted(allowed)}")
+        raise ConfigError(f"{model}.{unknown[0]}", p[unknown[0]], f"one of the keys {sorted(allowed)}")
     try:
         cls(hidden=1, random_state=0, **p)._validate_params()
     except ConfigError as exc:  # the estimators name their own parameter; say where it came from
-        raise ConfigError(f"models.{model}.{exc.key}", exc.value, exc.allowed) from None
+        raise exc.within(model) from None
     return p
 
 
@@ -192,10 +192,10 @@ def select_hidden(results: pd.DataFrame, select_by: str, rule: str) -> dict:
     """``best``: the size with the highest mean val accuracy (ties: the smaller);
     ``one_se``: the smallest size whose mean is within one standard error of that best mean."""
     if rule not in RULES:
-        raise ConfigError("search.rule", rule, f"one of {list(RULES)}")
+        raise ConfigError("rule", rule, f"one of {list(RULES)}")
     st = size_stats(results, select_by)
     if st.empty:
-        raise ConfigError("search.select_by", select_by, "a model present in the search results")
+        raise ConfigError("select_by", select_by, "a model present in the search results")
     best = int(st["mean"].idxmax())  # first maximum = smallest size
     threshold = float(st.loc[best, "mean"] - st.loc[best, "se"])
     hidden = best if rule == "best" else int(st.index[st["mean"] >= threshold][0])

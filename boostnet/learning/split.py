@@ -17,16 +17,16 @@ PARTS = ("train", "val", "test")
 
 
 def check_fractions(fractions: dict) -> dict[str, float]:
-    """Each in (0, 1) and summing to 1 within 1e-9; ConfigError names ``split.<part>``."""
+    """Each in (0, 1) and summing to 1 within 1e-9; ConfigError names the part (``train``, ...)."""
     out = {}
     for part in PARTS:
         v = fractions.get(part)
         if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or not 0 < v < 1:
-            raise ConfigError(f"split.{part}", v, "a fraction in (0, 1)")
+            raise ConfigError(part, v, "a fraction in (0, 1)")
         out[part] = float(v)
     total = sum(out.values())
     if abs(total - 1.0) > 1e-9:
-        key = "split.train+split.val+split.test"
+        key = "train+val+test"
         raise ConfigError(key, float(f"{total:.12g}"), "fractions summing to 1 (within 1e-9)")
     return out
 
@@ -37,7 +37,7 @@ def part_sizes(n: int, fractions: dict[str, float]) -> dict[str, int]:
     sizes = {"train": n_train, "val": n_val, "test": n - n_train - n_val}
     for part, k in sizes.items():
         if k < 1:
-            raise ConfigError(f"split.{part}", fractions[part], f"a fraction that leaves >= 1 of the {n} rows")
+            raise ConfigError(part, fractions[part], f"a fraction that leaves >= 1 of the {n} rows")
     return sizes
 
 

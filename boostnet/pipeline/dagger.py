@@ -24,7 +24,7 @@ import pandas as pd
 import boostnet
 from boostnet import artifact_io, network
 from boostnet.controllers import make_expert
-from boostnet.errors import ConfigError, MissingArtifactError
+from boostnet.errors import ConfigError, MissingArtifactError, within
 from boostnet.learning import dagger as imitation
 from boostnet.learning import search as grid
 from boostnet.scenario import load_scenario
@@ -46,8 +46,11 @@ def dagger_settings(st: settings.Settings) -> dict:
     c = {"seed": st.seed, "features": list(st.features), **asdict(st.dagger),
          "band": float(st.evaluate.band), "steady_window_s": float(st.evaluate.steady_window_s)}
     c["ablation_skipped"] = {}  # every ablation feature is a closed-loop feature (the schema checks it)
-    c["br_params"] = grid.model_params(asdict(st.models), "br", c["epochs"])
+    with within("models"):
+        c["br_params"] = grid.model_params(asdict(st.models), "br", c["epochs"])
     c["spec"] = dict(st.dataset)
+    with within("dagger.eval_overrides"):  # the validation episodes' spec, checked before any work
+        imitation.eval_episode_spec(c["spec"], c["eval_episodes"], c["eval_overrides"])
     return c
 
 

@@ -15,7 +15,7 @@ from dataclasses import asdict
 
 import numpy as np
 
-from boostnet.errors import CheckFailed, ConfigError, MissingArtifactError, SimulationError
+from boostnet.errors import CheckFailed, ConfigError, MissingArtifactError, SimulationError, within
 
 from . import settings as settings_schema
 from .graph import STAGES
@@ -28,11 +28,13 @@ def validate(cfg) -> settings_schema.Settings:
     from boostnet.scenario import load_scenario
 
     s = settings_schema.load(cfg)
-    make_expert(asdict(s.expert))
+    with within("expert"):
+        make_expert(asdict(s.expert))
     from .registry import CONTROLLERS
 
     for name in ("pi_paper", "pi_tuned", "fixed_duty"):
-        CONTROLLERS[name](s, None)  # the controllers check their own gains (ranges, shapes)
+        with within(f"controllers.{name}"):
+            CONTROLLERS[name](s, None)  # the controllers check their own gains (ranges, shapes)
     # Every scenario a stage may load (each with its own generator: validating draws nothing the stage uses).
     refs = [s.simulate.scenario, *s.evaluate.scenarios, *s.export.closed_loop, *s.dagger.heldout]
     for ref in dict.fromkeys(refs):

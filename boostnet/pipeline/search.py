@@ -16,6 +16,7 @@ from dataclasses import asdict
 
 import boostnet
 from boostnet import artifact_io
+from boostnet.errors import within
 from boostnet.learning import search as grid
 
 from . import settings
@@ -27,7 +28,8 @@ from .paths import data_dir
 def search_settings(st: settings.Settings) -> dict:
     """What the search needs from the settings, with each model's hyperparameters at the search budget."""
     c = {"seed": st.seed, "features": list(st.features), **asdict(st.search)}
-    c["params"] = {m: grid.model_params(asdict(st.models), m, c["epochs"]) for m in c["models"]}
+    with within("models"):
+        c["params"] = {m: grid.model_params(asdict(st.models), m, c["epochs"]) for m in c["models"]}
     return c
 
 

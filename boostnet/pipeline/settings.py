@@ -15,7 +15,7 @@ import numbers
 from dataclasses import dataclass, field, fields, is_dataclass
 from typing import get_args, get_type_hints
 
-from boostnet.errors import ConfigError
+from boostnet.errors import ConfigError, within
 
 
 # --- Value kinds: field(metadata=...) says what a value may be ------------------------------------
@@ -322,7 +322,8 @@ def _dataset(key, v):
         return dict(v)
     from boostnet.dataset import check_spec
 
-    return check_spec(v)
+    with within(key):
+        return check_spec(v)
 
 
 @dataclass(frozen=True)

@@ -21,6 +21,7 @@ import pandas as pd
 import boostnet
 from boostnet import artifact_io, dataset
 from boostnet.controllers import make_expert
+from boostnet.errors import within
 from boostnet.scenario import load_scenario
 from boostnet.simulation import simulate
 
@@ -85,7 +86,8 @@ def general_spec(st: settings.Settings) -> dict:
     spec = dict(st.dataset)
     if st.simulate.duration_s is not None:
         spec["duration_s"] = st.simulate.duration_s
-    return dataset.check_spec(spec)
+    with within("dataset"):
+        return dataset.check_spec(spec)
 
 
 def run_general(cfg, st: settings.Settings) -> dict:

@@ -10,6 +10,7 @@ from dataclasses import asdict
 
 import boostnet
 from boostnet import artifact_io
+from boostnet.errors import within
 from boostnet.learning.split import check_fractions, split_indices
 
 from . import settings
@@ -21,11 +22,13 @@ from .paths import data_dir
 def run(cfg) -> dict:
     st = settings.load(cfg)
     seed = st.seed
-    fractions = check_fractions(asdict(st.split))
+    with within("split"):
+        fractions = check_fractions(asdict(st.split))
     stratify = st.split.stratify
     (src,) = verified_inputs(cfg, "simulate", ["simulate/samples.parquet"])
     df = artifact_io.read_parquet(src, "simulate", artifact_io.SAMPLE_COLUMNS)
-    idx = split_indices(len(df), fractions, seed, df["s_opt"].to_numpy() if stratify else None)
+    with within("split"):  # a part that would be empty
+        idx = split_indices(len(df), fractions, seed, df["s_opt"].to_numpy() if stratify else None)
     parts = {p: df.iloc[i].reset_index(drop=True) for p, i in idx.items()}
     meta = {
         "stage": "split",

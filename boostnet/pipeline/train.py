@@ -15,7 +15,7 @@ import pandas as pd
 
 import boostnet
 from boostnet import artifact_io, network
-from boostnet.errors import MissingArtifactError
+from boostnet.errors import MissingArtifactError, within
 from boostnet.learning import search as grid
 
 from . import settings
@@ -28,7 +28,8 @@ def train_settings(st: settings.Settings) -> dict:
     """What the final fits need: the full ``models.*`` budgets; workers and progress from ``search``."""
     c = {"seed": st.seed, "features": list(st.features), **asdict(st.train),
          "n_jobs": st.search.n_jobs, "progress": st.search.progress}
-    c["params"] = {m: grid.model_params(asdict(st.models), m) for m in c["models"]}
+    with within("models"):
+        c["params"] = {m: grid.model_params(asdict(st.models), m) for m in c["models"]}
     return c
 
 
