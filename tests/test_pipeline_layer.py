@@ -162,8 +162,13 @@ def test_every_declared_stage_has_an_entry_and_a_body():
         assert callable(body(name)), name
 
 
-def test_importing_the_split_entry_imports_no_torch_or_sklearn():
-    code = ("import sys, stages.split, boostnet.pipeline.split, boostnet.pipeline.runner; "
+@pytest.mark.parametrize("modules", [
+    "stages.split, boostnet.pipeline.split, boostnet.pipeline.runner",
+    # Only the stages that train a network need torch: not even the ones that run one.
+    "boostnet.pipeline.simulate, boostnet.pipeline.evaluate, boostnet.report.stage, boostnet.export.stage",
+])
+def test_stages_that_train_nothing_import_no_torch_or_sklearn(modules):
+    code = (f"import sys, {modules}; "
             "heavy = [m for m in ('torch', 'sklearn') if m in sys.modules]; print(heavy); sys.exit(1 if heavy else 0)")
     r = subprocess.run([sys.executable, "-c", code], cwd=ROOT, env=ENV, capture_output=True, text=True, timeout=120)
     assert r.returncode == 0, r.stdout + r.stderr
