@@ -12,6 +12,9 @@ class ConfigError(ValueError):
         # One line whatever the input holds (names from files may contain line breaks).
         super().__init__(msg.replace("\r", "\\r").replace("\n", "\\n"))
 
+    def __reduce__(self):  # survives pickling (joblib workers send it back to the stage)
+        return ConfigError, (self.key, self.value, self.allowed)
+
     def within(self, prefix: str) -> ConfigError:
         """The same error with its key as the caller knows it (``horizon`` -> ``expert.horizon``)."""
         return ConfigError(f"{prefix}.{self.key}", self.value, self.allowed)
@@ -39,8 +42,11 @@ class MissingArtifactError(FileNotFoundError):
     """An input artifact is missing or unreadable; names the stage that makes it."""
 
     def __init__(self, path, stage: str, why: str = "missing"):
-        self.path, self.stage = str(path), stage
+        self.path, self.stage, self.why = str(path), stage, why
         super().__init__(f"{path} is {why}: run the '{stage}' stage first")
+
+    def __reduce__(self):  # survives pickling (joblib workers send it back to the stage)
+        return MissingArtifactError, (self.path, self.stage, self.why)
 
 
 class CheckFailed(RuntimeError):

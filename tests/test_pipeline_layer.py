@@ -264,3 +264,30 @@ def test_per_job_folders_are_not_refused():
     swept = {"paths": {"data_dir": "d", "reports_dir": "r"},
              "hydra": {"overrides": {"task": ["paths.data_dir=a,b", "paths.reports_dir=x,y"]}}}
     assert shared_folders(OmegaConf.create(swept)) == []
+
+
+def test_bad_input_errors_survive_pickling():
+    """A ConfigError raised in a joblib worker reaches the stage as itself (not BrokenProcessPool)."""
+    import pickle
+
+    from boostnet.errors import ConfigError, MissingArtifactError
+
+    for err in (ConfigError("hidden", 0, "an integer >= 1"), MissingArtifactError("/d/split/train.parquet", "split")):
+        back = pickle.loads(pickle.dumps(err))
+        assert type(back) is type(err) and str(back) == str(err)
+
+
+def test_a_worker_error_reaches_the_caller_with_its_line():
+    from boostnet.errors import ConfigError
+    from boostnet.learning.search import fan_out
+
+    with pytest.raises(ConfigError, match="^hidden=0 is not allowed"):
+        fan_out(_raise_config_error, [(0,), (1,)], n_jobs=2)
+
+
+def _raise_config_error(h):
+    from boostnet.errors import ConfigError
+
+    if h == 0:
+        raise ConfigError("hidden", h, "an integer >= 1")
+    return h
