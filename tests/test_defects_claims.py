@@ -1,0 +1,302 @@
+"""Every verdict of the report's reproduction table, on the synthetic report fixture, and each
+verdict rule flipped by data in its own test (issue #21: 10 of the 15 verdicts were untested).
+
+The expected verdicts follow from the fixture's numbers and the stated tolerances (claims.PAPER,
+claims.TOLERANCES); each flip test changes the data just across one rule's boundary and back.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from boostnet.report import load_artifacts
+from boostnet.report.claims import TOLERANCES, Context, evaluate_claims
+from boostnet.report.view import EvalView
+
+from .report_fixture import EXPERT, PLANT, write_fixtures
+
+ANN = "ann_br"
+
+#: The fixture's verdicts, one per claim (all 15 claims of the table).
+FIXTURE_VERDICTS = {
+    "dataset_rows": "differs",            # 2 001 rows, the paper has 30 001
+    "class_balance": "differs",           # minority 3.4 %, the paper's 23.9 % (tolerance 3 pt)
+    "split": "reproduced",                # 60 / 20 / 20
+    "hidden": "differs",                  # 5 selected, the paper 15
+    "accuracy": "reproduced",             # 98 % >= 97 - 0.5
+    "literal": "not reproduced",          # boosted: false
+    "settle": "differs",                  # 78 ms vs 20 +- 10 ms, finite
+    "disconnect": "reproduced",           # 0.53 % <= 1 %
+    "reconnect": "reproduced",            # load current 4.75 A within 5 % of 4.9 A
+    "double": "reproduced",               # 0.53 % <= 1 %
+    "pi_overshoot_pi_paper": "differs",   # overshoots by far, but never settles
+    "better_than_pi": "reproduced",       # ANN IAE far below the PI's on every scenario
+    "like_mpc": "reproduced",             # agreement 97.9 % >= 95 %, metrics within tolerance
+    "fsw": "not reproduced",              # 200-300 Hz: spread 33 % > 10 %
+    "computation": "not measured",        # no bench.json
+}
+
+
+@pytest.fixture(scope="module")
+def arts(tmp_path_factory):
+    return write_fixtures(tmp_path_factory.mktemp("artifacts"))
+
+
+@pytest.fixture
+def art(arts, tmp_path):
+    """Freshly loaded artifacts (each test edits its own copy)."""
+    return load_artifacts(arts, tmp_path / "reports", ("br", "mlp"))
+
+
+def claims(art) -> dict:
+    cx = Context(art=art, ev=EvalView(art.metrics, art.evaluate_meta), expert=EXPERT, plant=PLANT, tol=TOLERANCES)
+    out = {c.key: c for c in evaluate_claims(cx)}
+    assert len(out) == 15
+    return out
+
+
+def verdict(art, key) -> str:
+    return claims(art)[key].verdict
+
+
+def set_metric(art, controller, scenario, metric, value, segment=None):
+    m = art.metrics
+    sel = (m.controller == controller) & (m.scenario == scenario) & (m.metric == metric)
+    if segment is not None:
+        sel &= m.segment == segment
+    assert sel.any(), (controller, scenario, metric, segment)
+    m.loc[sel, "value"] = value
+
+
+def get_metric(art, controller, scenario, metric, segment):
+    m = art.metrics
+    sel = (m.controller == controller) & (m.scenario == scenario) & (m.metric == metric) & (m.segment == segment)
+    assert sel.sum() == 1
+    return float(m.loc[sel, "value"].iloc[0])
+
+
+def test_every_verdict_of_the_fixture(art):
+    got = {k: c.verdict for k, c in claims(art).items()}
+    assert got == FIXTURE_VERDICTS
+
+
+# ---------------------------------------------------------------------------------------------
+# one test per rule: the data moves across the rule's boundary
+# ---------------------------------------------------------------------------------------------
+def test_dataset_rows_rule(art):
+    art.simulate_meta["rows"] = 30001
+    assert verdict(art, "dataset_rows") == "reproduced"
+    art.simulate_meta["rows"] = 30002
+    assert verdict(art, "dataset_rows") == "differs"
+
+
+@pytest.mark.parametrize("n0,n1,expected", [
+    (1520, 481, "reproduced"),   # ON is the minority at 24.0 %, paper 23.9 %
+    (481, 1520, "reproduced"),   # OFF is the minority at 24.0 %: the paper's classes are unnamed
+    (1460, 541, "differs"),      # minority 27.0 %: 3.1 pt off
+    (1520 + 64, 481 - 64, "differs"),  # minority 20.8 %: 3.1 pt off the other way
+])
+def test_class_balance_rule(art, n0, n1, expected):
+    art.simulate_meta["rows_per_class"] = {"0": n0, "1": n1}
+    c = claims(art)["class_balance"]
+    assert c.verdict == expected
+    assert c.numbers["measured"] == pytest.approx(100.0 * n1 / (n0 + n1))
+
+
+def test_split_rule(art):
+    val, test = art.splits["val"], art.splits["test"]
+    assert (len(art.splits["train"]), len(val), len(test)) == (1200, 400, 401)
+    # 12 of 2001 rows moved from test to val: both shares 0.6 pt off, beyond the 0.5 pt tolerance
+    art.splits["val"], art.splits["test"] = val.iloc[list(range(400)) + [0] * 12], test.iloc[12:]
+    assert verdict(art, "split") == "differs"
+    # 8 rows (0.4 pt): within
+    art.splits["val"], art.splits["test"] = val.iloc[list(range(400)) + [0] * 8], test.iloc[8:]
+    assert verdict(art, "split") == "reproduced"
+
+
+def test_hidden_rule(art):
+    art.selected["hidden"] = 15
+    assert verdict(art, "hidden") == "reproduced"
+    art.selected["hidden"] = 16
+    assert verdict(art, "hidden") == "differs"
+
+
+def test_accuracy_rule(art):
+    art.train["br"]["test_accuracy"] = 0.966   # 96.6 % >= 96.5 %
+    assert verdict(art, "accuracy") == "reproduced"
+    art.train["br"]["test_accuracy"] = 0.964
+    assert verdict(art, "accuracy") == "not reproduced"
+
+
+def test_literal_rule(art):
+    art.literal["boosted"] = True
+    assert verdict(art, "literal") == "reproduced"
+    art.literal = None
+    assert verdict(art, "literal") == "not measured"
+
+
+@pytest.mark.parametrize("t_s,expected", [(0.025, "reproduced"), (0.0105, "reproduced"), (0.031, "differs"),
+                                          (0.009, "differs"), (float("nan"), "not reproduced")])
+def test_settle_rule(art, t_s, expected):
+    set_metric(art, ANN, "paper_normal", "settling_time_s", t_s, segment=0)
+    assert verdict(art, "settle") == expected
+
+
+def test_disconnect_rule(art):
+    # segment 1 of paper_load_disconnect is the disconnection (0.4 s)
+    set_metric(art, ANN, "paper_load_disconnect", "undershoot_pct", 1.2, segment=1)
+    assert verdict(art, "disconnect") == "not reproduced"
+    set_metric(art, ANN, "paper_load_disconnect", "undershoot_pct", 0.9, segment=1)
+    assert verdict(art, "disconnect") == "reproduced"
+    set_metric(art, ANN, "paper_load_disconnect", "overshoot_pct", 1.1, segment=1)
+    assert verdict(art, "disconnect") == "not reproduced"
+    # another segment's overshoot is not the disconnection's
+    set_metric(art, ANN, "paper_load_disconnect", "overshoot_pct", 0.5, segment=1)
+    set_metric(art, ANN, "paper_load_disconnect", "overshoot_pct", 5.0, segment=2)
+    assert verdict(art, "disconnect") == "reproduced"
+
+
+def _reconnect_window(art):
+    tr = art.traces
+    return (tr.controller == ANN) & (tr.scenario == "paper_load_disconnect") & (tr.t_s >= 0.59 - 1e-12) & \
+        (tr.t_s < 0.6 - 1e-12)
+
+
+def test_reconnect_rule(art):
+    tr, w = art.traces, _reconnect_window(art)
+    assert w.sum() == 10  # the last 10 ms of the reconnected segment (0.5-0.6 s), 1 ms samples
+    # load current vc/R = 4.75 A; scale the output voltage so that it is 4.9 * 1.06 A: outside
+    v = tr.loc[w, "vc_v"].to_numpy()
+    tr.loc[w, "vc_v"] = v * (4.9 * 1.06 / np.mean(v / 20.0))
+    tr.loc[w, "il_a"] = 8.0
+    c = claims(art)["reconnect"]
+    assert c.verdict == "differs" and "neither current matches" in c.reason
+    # the inductor current within 5 %: reproduced by the inductor current
+    tr.loc[w, "il_a"] = 4.9 * 0.96
+    c = claims(art)["reconnect"]
+    assert c.verdict == "reproduced" and "inductor" in c.reason
+    # the load current within 5 % (the inductor's not): reproduced by the load current
+    tr.loc[w, "il_a"] = 8.0
+    tr.loc[w, "vc_v"] = 20.0 * 4.9 * 1.04
+    c = claims(art)["reconnect"]
+    assert c.verdict == "reproduced" and "load (output) current" in c.reason
+    assert c.numbers["measured"] == pytest.approx(4.9 * 1.04)
+
+
+def test_double_rule(art):
+    # segment 1 of paper_load_double is the load step 20 -> 10 ohm at 0.5 s
+    set_metric(art, ANN, "paper_load_double", "undershoot_pct", 1.5, segment=1)
+    assert verdict(art, "double") == "not reproduced"
+    set_metric(art, ANN, "paper_load_double", "undershoot_pct", 0.95, segment=1)
+    assert verdict(art, "double") == "reproduced"
+    set_metric(art, ANN, "paper_load_double", "undershoot_pct", 0.2, segment=0)  # not the event's
+    set_metric(art, ANN, "paper_load_double", "overshoot_pct", 3.0, segment=0)
+    assert verdict(art, "double") == "reproduced"
+
+
+def test_pi_overshoot_rule(art):
+    key, sc = "pi_overshoot_pi_paper", "paper_load_double"
+    last = 1
+    assert np.isnan(get_metric(art, "pi_paper", sc, "settling_time_s", last))
+    set_metric(art, "pi_paper", sc, "settling_time_s", 0.05, segment=last)  # now it regulates
+    assert verdict(art, key) == "reproduced"
+    # overshoot not at least 1 pt above the ANN's: not reproduced
+    os_ann = max(get_metric(art, ANN, sc, "overshoot_pct", g) for g in (0, 1))
+    set_metric(art, "pi_paper", sc, "overshoot_pct", os_ann + 0.9)
+    assert verdict(art, key) == "not reproduced"
+    set_metric(art, "pi_paper", sc, "overshoot_pct", os_ann + 1.1)
+    assert verdict(art, key) == "reproduced"
+
+
+def test_better_than_pi_rule(art):
+    sc = "paper_load_disconnect"
+    pi_iae = sum(get_metric(art, "pi_paper", sc, "iae_vs", g) for g in range(4))
+    # the ANN's IAE above the PI's on one scenario (spread over its segments): the PI is better there
+    set_metric(art, ANN, sc, "iae_vs", pi_iae / 4 + 1.0)
+    c = claims(art)["better_than_pi"]
+    assert c.verdict == "not reproduced" and c.reason == f"PI better: pi_paper on {sc}"
+    # just below the PI's: the ANN is better everywhere again
+    set_metric(art, ANN, sc, "iae_vs", pi_iae / 4 - 1.0)
+    assert verdict(art, "better_than_pi") == "reproduced"
+    # a PI without a finite IAE (diverged) loses; an ANN without one never wins
+    set_metric(art, "pi_paper", sc, "iae_vs", float("nan"))
+    assert verdict(art, "better_than_pi") == "reproduced"
+    set_metric(art, ANN, sc, "iae_vs", float("nan"))
+    assert verdict(art, "better_than_pi") == "not reproduced"
+
+
+def test_better_than_pi_needs_a_pi(art):
+    art.metrics = art.metrics[art.metrics.controller != "pi_paper"].reset_index(drop=True)
+    assert verdict(art, "better_than_pi") == "not measured"
+
+
+def test_like_mpc_rule_agreement(art):
+    set_metric(art, ANN, "paper_normal", "mpc_agreement", 0.949)
+    set_metric(art, ANN, "paper_load_disconnect", "mpc_agreement", 0.949)
+    set_metric(art, ANN, "paper_load_double", "mpc_agreement", 0.949)
+    c = claims(art)["like_mpc"]
+    assert c.verdict == "not reproduced" and c.numbers["measured"] == pytest.approx(94.9)
+    for s in ("paper_normal", "paper_load_disconnect", "paper_load_double"):
+        set_metric(art, ANN, s, "mpc_agreement", 0.951)
+    assert verdict(art, "like_mpc") == "reproduced"
+
+
+def test_like_mpc_agreement_is_weighted_by_segment_duration(art):
+    # paper_normal is one 0.8 s segment; paper_load_double has 0.5 s + 0.3 s. Low agreement in the
+    # short segment only: weighted mean over the three scenarios (2.4 s) stays above 95 %.
+    for s in ("paper_normal", "paper_load_disconnect", "paper_load_double"):
+        set_metric(art, ANN, s, "mpc_agreement", 1.0)
+    set_metric(art, ANN, "paper_load_double", "mpc_agreement", 0.80, segment=1)
+    c = claims(art)["like_mpc"]
+    assert c.numbers["measured"] == pytest.approx(100 * (2.4 - 0.3 * 0.2) / 2.4)
+    assert c.verdict == "reproduced"
+    set_metric(art, ANN, "paper_load_double", "mpc_agreement", 0.50, segment=1)  # 93.75 %
+    assert verdict(art, "like_mpc") == "not reproduced"
+
+
+@pytest.mark.parametrize("metric,delta_ok,delta_bad", [
+    ("steady_state_error_v", 0.09, 0.11),   # absolute 0.1 V
+    ("overshoot_pct", 0.45, 0.55),          # absolute 0.5 pt
+    ("peak_il_a", 1.2, 1.4),                # max(10 % of 12.9 A, 1 A)
+])
+def test_like_mpc_rule_metric_tolerance(art, metric, delta_ok, delta_bad):
+    sc, g = "paper_load_double", 1
+    y = get_metric(art, "mpc", sc, metric, g)
+    set_metric(art, ANN, sc, metric, y + delta_ok, segment=g)
+    assert verdict(art, "like_mpc") == "reproduced"
+    set_metric(art, ANN, sc, metric, y + delta_bad, segment=g)
+    c = claims(art)["like_mpc"]
+    assert c.verdict == "not reproduced" and f"{metric} on {sc} seg {g}" in c.reason
+
+
+def test_fsw_rule(art):
+    set_metric(art, ANN, "paper_normal", "switching_freq_hz", 250.0)
+    set_metric(art, ANN, "paper_load_disconnect", "switching_freq_hz", 250.0)
+    set_metric(art, ANN, "paper_load_double", "switching_freq_hz", 240.0)  # spread 4 %
+    assert verdict(art, "fsw") == "reproduced"
+    set_metric(art, ANN, "paper_load_double", "switching_freq_hz", 220.0, segment=1)  # 12 %
+    assert verdict(art, "fsw") == "not reproduced"
+    # a segment where the ANN does not regulate is left out of the spread
+    set_metric(art, ANN, "paper_load_double", "steady_state_error_v", 5.0, segment=1)
+    c = claims(art)["fsw"]
+    assert c.verdict == "reproduced" and "1 segment(s) left out" in c.reason
+    # the open-circuit segment (disconnection) does not count either
+    set_metric(art, ANN, "paper_load_disconnect", "switching_freq_hz", 1000.0, segment=1)
+    assert verdict(art, "fsw") == "reproduced"
+
+
+def _bench(ops_ann, c_ann_us):
+    return {"decision_cost": {"hidden": 5, "ann_flops": ops_ann, "mpc_flops": {"1": 29},
+                              "mpc_c_us": {"1": 0.012}, "ann_by_hidden": {"5": {"c": c_ann_us}}}}
+
+
+@pytest.mark.parametrize("ops_ann,c_ann_us,expected", [
+    (20, 0.010, "reproduced"),       # cheaper in both
+    (20, 0.020, "differs"),          # cheaper in operations only
+    (40, 0.010, "differs"),          # cheaper in compiled time only
+    (40, 0.020, "not reproduced"),   # cheaper in neither
+])
+def test_computation_rule(art, ops_ann, c_ann_us, expected):
+    art.bench = _bench(ops_ann, c_ann_us)
+    assert verdict(art, "computation") == expected
