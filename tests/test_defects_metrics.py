@@ -1,0 +1,119 @@
+"""Closed-loop metrics on segments longer than the steady window, against plain-Python oracles
+written from the definitions in boostnet/metrics.py's docstring (issue #21: the agreement test's
+segments were exactly as long as the steady window, so "agreement over the window only" passed).
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+
+import numpy as np
+import pytest
+
+from boostnet.metrics import batch_metrics, run_metrics
+
+T = 50e-6
+WINDOW = 200  # steady_window_s = 10 ms at T = 50 us
+
+
+def as_dict(rows):
+    return {(r["segment"], r["metric"]): r["value"] for r in rows}
+
+
+def bounds(n, starts):
+    edges = [0] + list(starts) + [n]
+    return list(itertools.pairwise(edges))
+
+
+def oracle(t, v, il, s, vref, agree, a, b):
+    """The documented definitions, one segment [a, b), in plain Python (finite data)."""
+    seg = range(a, b)
+    m = min(WINDOW, b - a)
+    win = range(b - m, b)
+    r = vref[b - 1]
+    e = [v[k] - vref[k] for k in seg]
+    inside = [abs(x) <= 0.02 * abs(r) for x in e]
+    if not inside[-1]:
+        settle = math.nan
+    else:
+        j = len(inside) - 1
+        while j > 0 and inside[j - 1]:
+            j -= 1
+        settle = t[a + j] - t[a]
+    on = [s[k] >= 0.5 for k in range(max(b - m - 1, 0), b)]
+    turn_ons = sum(1 for x, y in itertools.pairwise(on) if y and not x)
+    return {
+        "settling_time_s": settle,
+        "overshoot_pct": 100.0 * max(0.0, max(e)) / abs(r),
+        "steady_state_error_v": sum(v[k] - vref[k] for k in win) / m,
+        "ripple_pp_v": max(v[k] for k in win) - min(v[k] for k in win),
+        "iae_vs": sum(abs(x) for x in e) * T,
+        "rmse_v": math.sqrt(sum(x * x for x in e) / len(e)),
+        "switching_freq_hz": turn_ons / (m * T),
+        "peak_il_a": max(il[k] for k in seg),
+        "duty_mean": sum(s[k] for k in win) / m,
+        "mpc_agreement": (sum(agree[k] for k in seg if not math.isnan(agree[k]))
+                          / sum(1 for k in seg if not math.isnan(agree[k]))),
+    }
+
+
+def long_run(seed=0, n=2600):
+    rng = np.random.default_rng(seed)
+    t = np.arange(n) * T
+    starts = [1000, 1700, 2450]   # segments of 1000, 700, 750 and 150 samples (the last < window)
+    vref = np.where(t < 1700 * T, 95.0, 90.0)
+    k = np.arange(n)
+    v = vref + 3.0 * np.exp(-k / 300.0) * np.cos(k / 40.0) + rng.normal(0, 0.2, n)
+    for st in starts:  # a decaying transient after each event: every segment settles later than 0
+        v += np.where(k >= st, 2.5 * np.exp(-(k - st) / 150.0) * np.cos((k - st) / 30.0), 0.0)
+    il = 10.0 + 5 * rng.uniform(size=n)
+    il[1200] = 80.0               # the current peak lies outside every steady window
+    s = (rng.uniform(size=n) < np.where(np.arange(n) % 1000 < 500, 0.2, 0.6)).astype(float)
+    agree = np.ones(n)
+    agree[:600] = 0.0             # disagreement early in segment 0, long before its window
+    agree[1000:1200] = 0.0        # ... and at the start of segment 1
+    agree[1750] = np.nan          # not recorded: left out of the mean
+    agree[1800:1900] = 0.0
+    return t, v, il, s, vref, agree, starts
+
+
+def test_metrics_on_long_segments_equal_the_definitions():
+    t, v, il, s, vref, agree, starts = long_run()
+    m = as_dict(run_metrics(t, v, il, s, vref, [k * T for k in starts], agree=agree))
+    for g, (a, b) in enumerate(bounds(t.size, starts)):
+        want = oracle(t, v, il, s, vref, agree, a, b)
+        for key, x in want.items():
+            got = m[(g, key)]
+            assert (math.isnan(x) and math.isnan(got)) or got == pytest.approx(x, rel=1e-12, abs=1e-12), \
+                (g, key, got, x)
+
+
+def test_agreement_is_over_the_whole_segment():
+    """Segment 0: 1000 samples, 600 of them disagreeing, all before the 200-sample steady window."""
+    t, v, il, s, vref, agree, starts = long_run()
+    m = as_dict(run_metrics(t, v, il, s, vref, [k * T for k in starts], agree=agree))
+    assert m[(0, "mpc_agreement")] == pytest.approx(0.4)
+    assert m[(1, "mpc_agreement")] == pytest.approx(500 / 700)
+    assert m[(2, "mpc_agreement")] == pytest.approx(649 / 749)  # one NaN left out
+    assert m[(3, "mpc_agreement")] == 1.0
+    # the steady window alone would say 1.0 for segments 0 and 1
+    assert agree[1000 - WINDOW:1000].mean() == 1.0 and agree[1700 - WINDOW:1700].mean() == 1.0
+
+
+def test_batch_agreement_over_long_segments():
+    runs = [long_run(seed) for seed in (1, 2, 3)]
+    t, _, _, _, vref, _, starts = runs[0]
+    V = np.column_stack([r[1] for r in runs])
+    IL = np.column_stack([r[2] for r in runs])
+    S = np.column_stack([r[3] for r in runs])
+    AG = np.column_stack([r[5] for r in runs])
+    AG[:, 1] = 1.0
+    AG[2000:2450, 2] = 0.0  # segment 2 of run 2: 450 of 750 disagree, before its window
+    df = batch_metrics(t, V, IL, S, vref, [k * T for k in starts], agree=AG)
+    ag = df[df.metric == "mpc_agreement"].set_index(["run", "segment"])["value"]
+    for run in range(3):
+        for g, (a, b) in enumerate(bounds(t.size, starts)):
+            col = AG[a:b, run]
+            assert ag[(run, g)] == pytest.approx(np.nanmean(col)), (run, g)
+    assert ag[(1, 0)] == 1.0 and ag[(2, 2)] == pytest.approx(199 / 749)
