@@ -15,8 +15,9 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+import torch
 
-from boostnet.learning.trainbr import MU_FLOOR, BRNetwork, evidence_update
+from boostnet.learning.trainbr import MU_FLOOR, BRNetwork, evidence_update, lm_step
 
 
 def boost_like_data(n=500, seed=0):
@@ -133,3 +134,21 @@ def test_beta_stays_positive_when_gamma_exceeds_the_data():
     assert beta == pytest.approx(1.0)
     _, alpha_zero_w, beta_zero_d = evidence_update([1.0], e_d=0.0, e_w=0.0, alpha=1.0, beta=1.0, n_errors=5)
     assert alpha_zero_w == 1.0 and beta_zero_d == 1.0
+
+
+@pytest.mark.parametrize("mu", [0.0, 0.3])
+def test_lm_step_is_the_documented_regularised_step(mu):
+    """dX = (beta J'J + (mu + alpha) I)^-1 (beta J'e - alpha theta). For a linear model and mu = 0,
+    theta + dX is the MAP weight vector of F = beta E_D + alpha E_W, from any starting theta."""
+    rng = np.random.default_rng(2)
+    phi, t = rng.normal(size=(50, 6)), rng.normal(size=50)
+    theta = rng.normal(size=6) * 3
+    alpha, beta = 0.8, 2.5
+    e = t - phi @ theta
+    dx = lm_step(torch.from_numpy(phi.T @ phi), torch.from_numpy(phi.T @ e), torch.from_numpy(theta),
+                 alpha, beta, mu)
+    a = beta * phi.T @ phi + (mu + alpha) * np.eye(6)
+    np.testing.assert_allclose(dx.numpy(), np.linalg.solve(a, beta * phi.T @ e - alpha * theta), rtol=1e-10)
+    if mu == 0.0:
+        w_map = np.linalg.solve(beta * phi.T @ phi + alpha * np.eye(6), beta * phi.T @ t)
+        np.testing.assert_allclose(theta + dx.numpy(), w_map, rtol=1e-10)
