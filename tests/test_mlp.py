@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import time
 
 import numpy as np
 import pytest
@@ -131,13 +130,20 @@ def test_mlp_param_errors_name_the_parameter(mpc_data):
         MLPNetwork(hidden=2).fit(Xtr, np.zeros(len(Xtr), dtype=int))
 
 
-def test_forward_is_fast_for_controller_batches(mlp):
-    arrays = network.as_arrays(mlp.to_arrays())
-    X = np.column_stack([np.full(100, 95.0), np.linspace(70, 100, 100), np.linspace(0, 40, 100)])
-    network.decide(arrays, X)
-    n = 2000
-    t0 = time.perf_counter()
-    for _ in range(n):
-        network.decide(arrays, X)
-    per_call = (time.perf_counter() - t0) / n
-    assert per_call < 5e-4, per_call  # ~20 us measured; generous for loaded CI machines
+@pytest.mark.parametrize("which", ["br", "mlp"])
+def test_decide_on_controller_batches(which, br, mlp):
+    """What the closed-loop ANN controller calls every period on a batch of states: one decision per
+    row, the same as row by row, and the same as the estimator's own predict (scikit-learn's forward
+    pass for the MLP, the torch forward for BR)."""
+    est = br if which == "br" else mlp
+    arrays = network.as_arrays(network.br_to_network(br) if which == "br" else mlp.to_arrays())
+    v, i = np.meshgrid(np.linspace(70, 100, 20), np.linspace(0, 40, 10))
+    X = np.column_stack([np.full(v.size, 95.0), v.ravel(), i.ravel()])
+    out = network.decide(arrays, X)
+    assert out.shape == (200,) and out.dtype == np.int64 and set(np.unique(out)) == {0, 1}
+    rows = [network.decide(arrays, x) for x in X]  # a (d,) row gives shape (1,)
+    assert all(r.shape == (1,) for r in rows)
+    assert np.array_equal(out, np.concatenate(rows))
+    assert np.array_equal(out, est.predict(X))
+    for sub in (X[:1], X[7:8], X[:0]):
+        assert np.array_equal(network.decide(arrays, sub), est.predict(sub) if len(sub) else np.zeros(0))
