@@ -223,3 +223,11 @@ GENERAL_ARGS = dataset=general paths.data_dir=data/general paths.reports_dir=rep
 general: $(TRAIN) | $(STAMP) ## Generalising network (DAgger vs BC, held-out) -> data/general, reports/general
 	@set -e; for s in simulate split search train dagger evaluate report; do \
 	  echo "== general: $$s"; $(PY) -m stages.$$s $(GENERAL_ARGS); done
+
+# --- Mutation check (not part of CI) ----------------------------------------------------------------
+# Hand-written mutants of the core, one at a time, in a temporary copy of the repository; the working
+# tree is never modified. MUTATE_ARGS="--only ID ..." / "--no-x" / "--list" (tools/mutate.py --help).
+MUTATE_ARGS ?=
+.PHONY: mutate
+mutate: | $(STAMP) ## Mutation check (tens of minutes) -> reports/mutation.{md,json} (MUTATE_ARGS=...)
+	$(PY) tools/mutate.py --out $(REPORTS) $(MUTATE_ARGS)
