@@ -54,6 +54,16 @@ class ScalarModel:
         return i2, d * i + e * v + f * vin
 
 
+_MODELS: dict = {}
+
+
+def scalar_model(c_f, g) -> ScalarModel:
+    key = (float(c_f), float(g))
+    if key not in _MODELS:
+        _MODELS[key] = ScalarModel(*key)
+    return _MODELS[key]
+
+
 def oracle_costs(model, v, i, vref, vin, g, n, cost, k=10.0, bias=6.5, i_max=40.0, ff=False):
     """(cheapest cost of the sequences starting OFF, ... starting ON), by plain recursion."""
     best = [math.inf, math.inf]
@@ -79,13 +89,15 @@ def context(c_f, g, vin):
     return ControlContext(t_s=T, model=p, maps=ModeMaps.build(p, g, T), g_s=g, vin_v=vin)
 
 
+G_LEVELS = np.concatenate([[0.0], 1.0 / np.geomspace(5.0, 1000.0, 23)])  # load conductances (S): open .. 5 ohm
+
+
 def random_states(b, seed):
     rng = np.random.default_rng(seed)
     v = rng.uniform(60.0, 115.0, b)
     i = rng.uniform(0.0, 40.0, b)
     i[rng.uniform(size=b) < 0.15] = 0.0              # some states with the diode blocked
-    g = rng.uniform(0.0, 0.2, b)                     # open circuit .. 5 ohm
-    g[:10] = 0.0
+    g = rng.choice(G_LEVELS, b)
     vin = rng.uniform(60.0, 80.0, b)
     vref = rng.uniform(85.0, 105.0, b)
     return v, i, vref, vin, g
@@ -105,7 +117,7 @@ def test_decisions_equal_the_scalar_enumeration(plant, n, cost, ff):
     assert got.shape == (b,) and set(np.unique(got)) <= {0.0, 1.0}
     want, ambiguous = np.empty(b), 0
     for k in range(b):
-        off, on = oracle_costs(ScalarModel(c_f, g[k]), v[k], i[k], vref[k], vin[k], g[k], n, cost, ff=ff)
+        off, on = oracle_costs(scalar_model(c_f, g[k]), v[k], i[k], vref[k], vin[k], g[k], n, cost, ff=ff)
         want[k] = 1.0 if on < off else 0.0
         if abs(on - off) <= 1e-9 * (1.0 + abs(on) + abs(off)) and on != off:
             ambiguous += 1                           # within rounding of the two implementations
@@ -123,7 +135,7 @@ def tie_states(c_f, b, seed, above_vref):
     vin = rng.uniform(60.0, 80.0, b)
     vref = np.full(b, 95.0)
     v = rng.uniform(96.0, 110.0, b) if above_vref else vin + rng.uniform(1.0, 30.0, b)
-    g = rng.uniform(0.0, 0.2, b) if c_f > 1e-2 else rng.uniform(0.0, 0.01, b)
+    g = rng.choice(G_LEVELS if c_f > 1e-2 else G_LEVELS[G_LEVELS <= 0.01], b)
     return v, np.zeros(b), vref, vin, g
 
 
@@ -137,7 +149,7 @@ def test_ties_go_to_off(plant, n):
     v, i, vref, vin, g = tie_states(c_f, b, seed=n, above_vref=n > 1)
     tie = np.zeros(b, bool)
     for k in range(b):
-        off, on = oracle_costs(ScalarModel(c_f, g[k]), v[k], i[k], vref[k], vin[k], g[k], n, "paper_literal")
+        off, on = oracle_costs(scalar_model(c_f, g[k]), v[k], i[k], vref[k], vin[k], g[k], n, "paper_literal")
         tie[k] = off == on
     assert tie.sum() >= b // 2, tie.sum()   # real, exact ties (all-OFF and all-ON discharge alike)
     got = MPC(horizon=n, cost="paper_literal").decide(v, i, vref, context(c_f, g, vin))
