@@ -27,6 +27,8 @@ if len(figs) < 5:
     problems.append(f"only {len(figs)} figures: {figs}")
 for p in problems:
     print(f"check_report: {p}")
-print(f"check_report: {len(refs)} figure references, {len(figs)} figures, html {len(html.encode()) / 1e6:.2f} MB"
-      + ("" if problems else ", all present"))
+print(
+    f"check_report: {len(refs)} figure references, {len(figs)} figures, html {len(html.encode()) / 1e6:.2f} MB"
+    + ("" if problems else ", all present")
+)
 sys.exit(1 if problems else 0)

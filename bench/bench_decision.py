@@ -559,6 +559,7 @@ def _run(quick: bool, repeats: int | None, figure_path) -> dict:
         "agreement_with_project_controllers": agree,
         "torch_threads": 1,
     }
+
     # The verdict follows the measured comparisons (either way), not a fixed sentence.
     def side(ann_cheaper: bool) -> str:
         return "the ANN is cheaper than the MPC" if ann_cheaper else "the MPC is cheaper than the ANN"

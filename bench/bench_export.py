@@ -112,8 +112,11 @@ def networks(data_dir: Path, hidden: int) -> dict[str, tuple[dict, list[str], st
             arrays, meta = load_network(d, stage="train")
             nets[m] = (arrays, list(meta["features"]), f"train/{m}")
     if not nets:
-        nets["synthetic"] = (synthetic.law_network(hidden), list(synthetic.FEATURES),
-                             f"boostnet.export.synthetic.law_network({hidden})")
+        nets["synthetic"] = (
+            synthetic.law_network(hidden),
+            list(synthetic.FEATURES),
+            f"boostnet.export.synthetic.law_network({hidden})",
+        )
     return nets
 
 
@@ -145,8 +148,11 @@ def batch_ns(fn, n: int, reps: int) -> dict:
         t0 = time.perf_counter_ns()
         fn()
         times.append((time.perf_counter_ns() - t0) / n)
-    return {"batch_ns_per_decision_best": float(np.min(times)),
-            "batch_ns_per_decision_median": float(np.median(times)), "batch": n}
+    return {
+        "batch_ns_per_decision_best": float(np.min(times)),
+        "batch_ns_per_decision_median": float(np.median(times)),
+        "batch": n,
+    }
 
 
 def bench_c(out_dir: Path, X: np.ndarray, reps: int, float32: bool) -> dict:
@@ -155,9 +161,16 @@ def bench_c(out_dir: Path, X: np.ndarray, reps: int, float32: bool) -> dict:
     main = out_dir / "harness.c"
     main.write_text(HARNESS)
     exe = out_dir / ("harness_f32" if float32 else "harness")
-    cmd = c_export.compile_c([main, out_dir / deploy.C_FILE], exe, shared=False, float32=False,
-                             extra=[f"-I{out_dir}", *(["-DBOOSTNET_ANN_FLOAT32"] if float32 else [])])
-    r = subprocess.run([str(exe), str(data), str(len(X)), str(reps)], check=True, capture_output=True, text=True)
+    cmd = c_export.compile_c(
+        [main, out_dir / deploy.C_FILE],
+        exe,
+        shared=False,
+        float32=False,
+        extra=[f"-I{out_dir}", *(["-DBOOSTNET_ANN_FLOAT32"] if float32 else [])],
+    )
+    r = subprocess.run(
+        [str(exe), str(data), str(len(X)), str(reps)], check=True, capture_output=True, text=True
+    )
     res = json.loads(r.stdout)
     res.pop("checksum")
     res["command"] = " ".join(cmd[:-3] + ["harness.c", deploy.C_FILE, "-lm"]).replace(str(out_dir), ".")
@@ -169,8 +182,10 @@ def bench_onnx(runner, X: np.ndarray, rows: list, reps: int) -> dict:
     one = [(np.asarray([r], dtype=dt),) for r in rows]
     big = np.ascontiguousarray(X, dtype=dt)
     single = per_call_ns(lambda x: sess.run(None, {"x": x}), one, reps)
-    return {**{k.replace("per_call", "batch1"): v for k, v in single.items()},
-            **batch_ns(lambda: sess.run(None, {"x": big}), len(X), reps)}
+    return {
+        **{k.replace("per_call", "batch1"): v for k, v in single.items()},
+        **batch_ns(lambda: sess.run(None, {"x": big}), len(X), reps),
+    }
 
 
 def bench_network(arrays: dict, features: list[str], X: np.ndarray, reps: int, calls: int) -> dict:
@@ -187,22 +202,27 @@ def bench_network(arrays: dict, features: list[str], X: np.ndarray, reps: int, c
             lib = CompiledANN.build(tmp, len(features))
             cols = [np.ascontiguousarray(X[:, j]) for j in range(X.shape[1])]
             out = np.empty(len(X), dtype=np.intc)
-            res["ctypes_float64"] = {**per_call_ns(lib.decide, rows, reps),
-                                     **batch_ns(lambda: lib.decide_columns(cols, out), len(X), reps)}
+            res["ctypes_float64"] = {
+                **per_call_ns(lib.decide, rows, reps),
+                **batch_ns(lambda: lib.decide_columns(cols, out), len(X), reps),
+            }
         else:  # no C compiler: the Python paths below are still timed
             res["ctypes_float64"] = {"status": "skipped", "reason": "no C compiler ($CC or cc)"}
         try:
             from boostnet.export.onnx_export import OnnxRunner
 
             for prec, fname in (("float64", deploy.ONNX_FILE), ("float32", deploy.ONNX_F32_FILE)):
-                res[f"onnxruntime_{prec}"] = bench_onnx(OnnxRunner((tmp / fname).read_bytes(), threads=1),
-                                                        X, rows, reps)
+                res[f"onnxruntime_{prec}"] = bench_onnx(
+                    OnnxRunner((tmp / fname).read_bytes(), threads=1), X, rows, reps
+                )
         except Exception as exc:  # noqa: BLE001 - onnxruntime missing: recorded, not fatal
             res["onnxruntime"] = {"status": "skipped", "reason": f"{type(exc).__name__}: {exc}"}
     a = {k: np.asarray(v, dtype=np.float64) for k, v in arrays.items()}
     one_rows = [(np.asarray([r]),) for r in rows]
-    res["numpy_float64"] = {**per_call_ns(lambda x: decide(a, x), one_rows, reps),
-                            **batch_ns(lambda: decide(a, X), len(X), reps)}
+    res["numpy_float64"] = {
+        **per_call_ns(lambda x: decide(a, x), one_rows, reps),
+        **batch_ns(lambda: decide(a, X), len(X), reps),
+    }
     return res
 
 
@@ -216,11 +236,19 @@ def main() -> None:
     ap.add_argument("--n", type=int, default=20000, help="at most this many input rows")
     args = ap.parse_args()
     report = {
-        "bench": "export", "boostnet_version": boostnet.__version__, "unit": "ns per decision",
-        "budget_ns": BUDGET_NS, "budget": "one switching period at 20 kHz",
-        "machine": {"platform": platform.platform(), "processor": platform.processor() or platform.machine(),
-                    "cpus": os.cpu_count(), "load_avg": [round(x, 2) for x in os.getloadavg()],
-                    "python": platform.python_version(), "numpy": np.__version__},
+        "bench": "export",
+        "boostnet_version": boostnet.__version__,
+        "unit": "ns per decision",
+        "budget_ns": BUDGET_NS,
+        "budget": "one switching period at 20 kHz",
+        "machine": {
+            "platform": platform.platform(),
+            "processor": platform.processor() or platform.machine(),
+            "cpus": os.cpu_count(),
+            "load_avg": [round(x, 2) for x in os.getloadavg()],
+            "python": platform.python_version(),
+            "numpy": np.__version__,
+        },
         "networks": {},
     }
     cmd = c_export.find_compiler()
@@ -240,9 +268,11 @@ def main() -> None:
         c64 = r.get("c_float64", {}).get("per_call_ns_median", float("nan"))
         o1 = r.get("onnxruntime_float64", {}).get("batch1_ns_median", float("nan"))
         ct = r["ctypes_float64"].get("per_call_ns_median", float("nan"))
-        print(f"{name} (3-{r['hidden']}-1): C {c64:.1f} ns/decision, ctypes "
-              f"{ct:.0f} ns, onnxruntime batch 1 {o1:.0f} ns, "
-              f"numpy 1 row {r['numpy_float64']['per_call_ns_median']:.0f} ns (budget {BUDGET_NS:.0f} ns)")
+        print(
+            f"{name} (3-{r['hidden']}-1): C {c64:.1f} ns/decision, ctypes "
+            f"{ct:.0f} ns, onnxruntime batch 1 {o1:.0f} ns, "
+            f"numpy 1 row {r['numpy_float64']['per_call_ns_median']:.0f} ns (budget {BUDGET_NS:.0f} ns)"
+        )
     artifact_io.write_json(report, args.out)
     print(f"-> {args.out}")
 

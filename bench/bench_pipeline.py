@@ -245,8 +245,15 @@ def run(quick: bool = False, full: bool = False, skip: bool = False, repeats: in
         if noops:
             noop_wall = stats([r["wall_s"] for r in noops], "s")["median"]
             noop_ok = all(r["rc"] == 0 for r in noops) and noop_wall <= targets["noop_wall_s"]
-            rows.append(row(f"no-op re-run (scale={name})", noops, f"<= {targets['noop_wall_s']:g} s", noop_ok,
-                            none="none"))
+            rows.append(
+                row(
+                    f"no-op re-run (scale={name})",
+                    noops,
+                    f"<= {targets['noop_wall_s']:g} s",
+                    noop_ok,
+                    none="none",
+                )
+            )
             summary[f"{name}_noop"] = noops[0]
             summary[f"{name}_noop_runs"] = noops
     imp = import_cost_s()

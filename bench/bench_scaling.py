@@ -311,8 +311,13 @@ def _run_child(args: list[str]) -> tuple[dict | None, float | None, str]:
     """Run ``python -m bench.bench_scaling --child ...``; (result, peak RSS in MB, error text)."""
     env = dict(os.environ, PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
     with tempfile.TemporaryFile() as out, tempfile.TemporaryFile() as err:
-        r = run_measured([sys.executable, "-m", "bench.bench_scaling", "--child", *args], cwd=ROOT,
-                         env=env, stdout=out, stderr=err)
+        r = run_measured(
+            [sys.executable, "-m", "bench.bench_scaling", "--child", *args],
+            cwd=ROOT,
+            env=env,
+            stdout=out,
+            stderr=err,
+        )
         out.seek(0)
         err.seek(0)
         text, etext = out.read().decode(), err.read().decode()

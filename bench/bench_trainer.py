@@ -39,8 +39,9 @@ def synthetic(n: int, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
 def fit_timing(hidden: int, n: int, epochs: int, threads: int, seed: int = 0) -> BRNetwork:
     X, y = synthetic(n, seed)
     # min_grad = 0 so only the epoch budget (or mu_max) stops the run.
-    return BRNetwork(hidden=hidden, epochs=epochs, min_grad=0.0, random_state=seed,
-                     n_threads=threads).fit(X, y)
+    return BRNetwork(hidden=hidden, epochs=epochs, min_grad=0.0, random_state=seed, n_threads=threads).fit(
+        X, y
+    )
 
 
 def per_epoch_ms(m: BRNetwork) -> float:
@@ -103,15 +104,19 @@ def main() -> None:
     for th in threads:
         m = fit_timing(15, 18_000, args.epochs, th)
         ok = "OK" if m.fit_time_s_ <= 15.0 * args.epochs / 1000 else "SLOW"
-        print(f"  threads={th}: {m.fit_time_s_:6.2f} s, {per_epoch_ms(m):6.2f} ms/epoch, "
-              f"{trials_per_epoch(m):.2f} LM trials/epoch, {m.n_epochs_} epochs, stop={m.stop_reason_}, "
-              f"gamma={m.gamma_:.1f}/{m.n_params_}, train acc={m.score(*synthetic(18_000)):.4f} -> {ok}"
-              f"  [{load()}]")
+        print(
+            f"  threads={th}: {m.fit_time_s_:6.2f} s, {per_epoch_ms(m):6.2f} ms/epoch, "
+            f"{trials_per_epoch(m):.2f} LM trials/epoch, {m.n_epochs_} epochs, stop={m.stop_reason_}, "
+            f"gamma={m.gamma_:.1f}/{m.n_params_}, train acc={m.score(*synthetic(18_000)):.4f} -> {ok}"
+            f"  [{load()}]"
+        )
 
     hiddens, sizes = (5, 15, 30), (5_000, 18_000, 100_000)
     for th in threads:
-        print(f"\n[grid] threads={th}: ms per epoch (retries included; LM trials/epoch in brackets), "
-              f"{args.grid_epochs} epochs per cell, best of {args.repeats}")
+        print(
+            f"\n[grid] threads={th}: ms per epoch (retries included; LM trials/epoch in brackets), "
+            f"{args.grid_epochs} epochs per cell, best of {args.repeats}"
+        )
         print(f"{'hidden':>6} {'Np':>4} " + " ".join(f"{'N=' + str(n):>16}" for n in sizes))
         for h in hiddens:
             row = []

@@ -66,10 +66,16 @@ def git_commit() -> str:
     import subprocess
 
     try:
-        head = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True,
-                              text=True, check=True).stdout.strip()
-        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=ROOT,
-                               capture_output=True, text=True, check=True).stdout.strip()
+        head = subprocess.run(
+            ["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True, text=True, check=True
+        ).stdout.strip()
+        dirty = subprocess.run(
+            ["git", "status", "--porcelain", "--untracked-files=no"],
+            cwd=ROOT,
+            capture_output=True,
+            text=True,
+            check=True,
+        ).stdout.strip()
     except (OSError, subprocess.CalledProcessError):
         return "?"
     return head + ("+dirty" if dirty else "")
@@ -97,8 +103,9 @@ def run_section(name: str, args, out_dir: Path) -> dict:
     if name == "pipeline":
         from . import bench_pipeline
 
-        return bench_pipeline.run(quick=args.quick, full=args.full, skip=args.skip_pipeline,
-                                  repeats=args.pipeline_repeats)
+        return bench_pipeline.run(
+            quick=args.quick, full=args.full, skip=args.skip_pipeline, repeats=args.pipeline_repeats
+        )
     if name == "scaling":
         from . import bench_scaling
 
@@ -134,8 +141,10 @@ def markdown(doc: dict, out_dir: Path | None = None) -> str:
     ]
     commits = sorted({t["commit"] for t in doc["sections"].values() if t.get("commit")})
     if len(commits) > 1:
-        lines[-1] += (f" Sections come from more than one run (`--only` merges; commits {', '.join(commits)}): "
-                      "each states its own commit and load.")
+        lines[-1] += (
+            f" Sections come from more than one run (`--only` merges; commits {', '.join(commits)}): "
+            "each states its own commit and load."
+        )
     lines += [
         "",
     ]
@@ -183,31 +192,45 @@ def export_latency_lines(doc: dict, out_dir: Path) -> list[str]:
     dc = doc.get("decision_cost") or {}
     mpc_c = (dc.get("mpc_c_us") or {}).get("1") or (dc.get("mpc_c_us") or {}).get(1)
     mpc_np = (dc.get("mpc_us") or {}).get("1") or (dc.get("mpc_us") or {}).get(1)
-    keys = [("c_float64", "per_call_ns_median", "C float64, per call (timed in a C harness)"),
-            ("c_float32", "per_call_ns_median", "C float32, per call"),
-            ("ctypes_float64", "per_call_ns_median", "C through ctypes, per call"),
-            ("ctypes_float64", "batch_ns_per_decision_median", "C through ctypes, batched"),
-            ("onnxruntime_float64", "batch1_ns_median", "onnxruntime float64, batch 1"),
-            ("onnxruntime_float64", "batch_ns_per_decision_median", "onnxruntime float64, batched"),
-            ("numpy_float64", "per_call_ns_median", "numpy, 1 row"),
-            ("numpy_float64", "batch_ns_per_decision_median", "numpy, batched")]
+    keys = [
+        ("c_float64", "per_call_ns_median", "C float64, per call (timed in a C harness)"),
+        ("c_float32", "per_call_ns_median", "C float32, per call"),
+        ("ctypes_float64", "per_call_ns_median", "C through ctypes, per call"),
+        ("ctypes_float64", "batch_ns_per_decision_median", "C through ctypes, batched"),
+        ("onnxruntime_float64", "batch1_ns_median", "onnxruntime float64, batch 1"),
+        ("onnxruntime_float64", "batch_ns_per_decision_median", "onnxruntime float64, batched"),
+        ("numpy_float64", "per_call_ns_median", "numpy, 1 row"),
+        ("numpy_float64", "batch_ns_per_decision_median", "numpy, batched"),
+    ]
     nets = ex.get("networks", {})
     names = sorted(nets)
-    lines = ["## Deployed controller: decision latency (bench/bench_export.py)", "",
-             f"ns per decision, medians; budget {ex.get('budget_ns', 50000):.0f} ns ({ex.get('budget', '')}); "
-             f"load average at the time {ex.get('machine', {}).get('load_avg')}.", "",
-             "| path | " + " | ".join(f"{n} (h={nets[n].get('hidden')})" for n in names) + " |",
-             "|---|" + "---|" * len(names)]
+    lines = [
+        "## Deployed controller: decision latency (bench/bench_export.py)",
+        "",
+        f"ns per decision, medians; budget {ex.get('budget_ns', 50000):.0f} ns ({ex.get('budget', '')}); "
+        f"load average at the time {ex.get('machine', {}).get('load_avg')}.",
+        "",
+        "| path | " + " | ".join(f"{n} (h={nets[n].get('hidden')})" for n in names) + " |",
+        "|---|" + "---|" * len(names),
+    ]
     for sec, field, label in keys:
         cells = [nets[n].get(sec, {}).get(field) for n in names]
         if any(c is not None for c in cells):
             lines.append(f"| {label} | " + " | ".join("" if c is None else f"{c:,.0f}" for c in cells) + " |")
     if mpc_c is not None or mpc_np is not None:
-        lines.append("| MPC N = 1 for comparison (C / numpy batch 1, from the decision-cost section) | "
-                     + " | ".join(f"{(mpc_c or float('nan')) * 1e3:,.0f} / {(mpc_np or float('nan')) * 1e3:,.0f}"
-                                  for _ in names) + " |")
-    lines += ["", "*What limits it:* in C, the h tanh evaluations; through Python (ctypes per call, onnxruntime "
-              "and numpy at batch 1), the interpreter's call overhead, not arithmetic.", ""]
+        lines.append(
+            "| MPC N = 1 for comparison (C / numpy batch 1, from the decision-cost section) | "
+            + " | ".join(
+                f"{(mpc_c or float('nan')) * 1e3:,.0f} / {(mpc_np or float('nan')) * 1e3:,.0f}" for _ in names
+            )
+            + " |"
+        )
+    lines += [
+        "",
+        "*What limits it:* in C, the h tanh evaluations; through Python (ctypes per call, onnxruntime "
+        "and numpy at batch 1), the interpreter's call overhead, not arithmetic.",
+        "",
+    ]
     return lines
 
 
@@ -220,15 +243,22 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--skip-pipeline", action="store_true", help="do not run `make all`")
     ap.add_argument("--only", default="", help=f"comma-separated subset of {','.join(SECTIONS)}")
     ap.add_argument("--repeats", type=int, default=None, help="repeats per measurement (default per section)")
-    ap.add_argument("--pipeline-repeats", type=int, default=3,
-                    help="fresh `make all` runs per scale in the pipeline section (default 3)")
+    ap.add_argument(
+        "--pipeline-repeats",
+        type=int,
+        default=3,
+        help="fresh `make all` runs per scale in the pipeline section (default 3)",
+    )
     ap.add_argument("--threads", type=int, default=1, help="torch/BLAS threads for training (default 1)")
     ap.add_argument(
         "--max-samples", type=int, default=None, help="scaling: largest sample count (default 3M)"
     )
     ap.add_argument("--out", default=str(ROOT / "reports"), help="output folder (default reports/)")
-    ap.add_argument("--render", action="store_true",
-                    help="only rewrite bench.md from bench.json and bench_export.json (no measuring)")
+    ap.add_argument(
+        "--render",
+        action="store_true",
+        help="only rewrite bench.md from bench.json and bench_export.json (no measuring)",
+    )
     args = ap.parse_args(argv)
     if args.render:
         out_dir = Path(args.out).resolve()

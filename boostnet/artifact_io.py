@@ -90,6 +90,7 @@ def write_npz(arrays: dict, path) -> Path:
     ``np.savez`` stamps every member with the current time, so equal arrays would give
     different bytes; here members are written in sorted order with a constant date.
     """
+
     def _w(tmp):
         with zipfile.ZipFile(tmp, "w", compression=zipfile.ZIP_STORED) as zf:
             for name in sorted(arrays):
@@ -97,6 +98,7 @@ def write_npz(arrays: dict, path) -> Path:
                 buf = io_module.BytesIO()
                 np.lib.format.write_array(buf, np.asarray(arrays[name]), allow_pickle=False)
                 zf.writestr(info, buf.getvalue())
+
     return _atomic(path, _w)
 
 

@@ -46,8 +46,22 @@ from .scenario import Scenario, parse_scenario
 from .simulation import RunResult, plant_batch, simulate
 
 #: The general dataset's keys (their values: conf/dataset/general.yaml).
-KEYS = ("name", "episodes", "duration_s", "stride", "vref_v", "vref_levels", "vin_v", "min_boost_v", "load_w",
-        "load_levels", "lc_spread", "startup_share", "i0_max_a", "label_model")
+KEYS = (
+    "name",
+    "episodes",
+    "duration_s",
+    "stride",
+    "vref_v",
+    "vref_levels",
+    "vin_v",
+    "min_boost_v",
+    "load_w",
+    "load_levels",
+    "lc_spread",
+    "startup_share",
+    "i0_max_a",
+    "label_model",
+)
 LABEL_MODELS = ("true_plant", "nominal")
 #: Columns of a general samples.parquet (CONTRACT's five first, then the extras).
 #: ``io_a`` = v / R_load (load current), ``iff_a`` = v io / Vin (the input current a lossless converter
@@ -59,7 +73,12 @@ COLUMNS = ("t_s", "vref_v", "vc_v", "il_a", "s_opt", "load_ohm", "vin_v", "io_a"
 # Spec validation
 # ---------------------------------------------------------------------------------------------
 def _num(key, v, ok=lambda x: True, allowed="a finite number"):
-    if isinstance(v, bool) or not isinstance(v, numbers.Real) or not math.isfinite(float(v)) or not ok(float(v)):
+    if (
+        isinstance(v, bool)
+        or not isinstance(v, numbers.Real)
+        or not math.isfinite(float(v))
+        or not ok(float(v))
+    ):
         raise ConfigError(key, v, allowed)
     return float(v)
 
@@ -99,21 +118,28 @@ def check_spec(raw: dict) -> dict:
     out["load_w"] = _range("load_w", spec["load_w"], lambda x: x >= 0)
     out["load_levels"] = _int("load_levels", spec["load_levels"], 1)
     out["lc_spread"] = _num("lc_spread", spec["lc_spread"], lambda x: 0 <= x < 1, "a number in [0, 1)")
-    out["startup_share"] = _num("startup_share", spec["startup_share"], lambda x: 0 <= x <= 1, "a number in [0, 1]")
+    out["startup_share"] = _num(
+        "startup_share", spec["startup_share"], lambda x: 0 <= x <= 1, "a number in [0, 1]"
+    )
     out["i0_max_a"] = _num("i0_max_a", spec["i0_max_a"], lambda x: x >= 0, "a number >= 0")
     if spec["label_model"] not in LABEL_MODELS:
         raise ConfigError("label_model", spec["label_model"], f"one of {list(LABEL_MODELS)}")
     out["label_model"] = spec["label_model"]
     if out["vref_v"][1] < out["vin_v"][0] + out["min_boost_v"]:
-        raise ConfigError("vref_v", out["vref_v"],
-                          f"a range reaching above vin_v low + min_boost_v ({out['vin_v'][0] + out['min_boost_v']} V)")
+        raise ConfigError(
+            "vref_v",
+            out["vref_v"],
+            f"a range reaching above vin_v low + min_boost_v ({out['vin_v'][0] + out['min_boost_v']} V)",
+        )
     return out
 
 
 # ---------------------------------------------------------------------------------------------
 # Drawing episodes
 # ---------------------------------------------------------------------------------------------
-def draw_episode_dicts(spec: dict, model: dict, rng: np.random.Generator, prefix: str = "episode") -> list[dict]:
+def draw_episode_dicts(
+    spec: dict, model: dict, rng: np.random.Generator, prefix: str = "episode"
+) -> list[dict]:
     """``spec['episodes']`` scenario mappings (the YAML schema), drawn from ``rng`` in a fixed order.
 
     Per episode the draws are: Vin, the Vref levels, the load powers, L and C factors, then the
@@ -134,25 +160,33 @@ def draw_episode_dicts(spec: dict, model: dict, rng: np.random.Generator, prefix
         vr_t = [dur * j / spec["vref_levels"] for j in range(spec["vref_levels"])]
         ld_t = [dur * j / spec["load_levels"] for j in range(spec["load_levels"])]
 
-        at_load = [vrefs[max(k for k, tk in enumerate(vr_t) if tk <= t)] for t in ld_t]  # Vref at each load step
-        ohms = [v ** 2 / p if p > 0 else math.inf for v, p in zip(at_load, powers)]
+        at_load = [
+            vrefs[max(k for k, tk in enumerate(vr_t) if tk <= t)] for t in ld_t
+        ]  # Vref at each load step
+        ohms = [v**2 / p if p > 0 else math.inf for v, p in zip(at_load, powers)]
         vc0 = vin if startup else vin + u_v * (1.02 * vrefs[0] - vin)
         il0 = 0.0 if startup else u_i * spec["i0_max_a"]
-        out.append({
-            "name": f"{prefix}_{e:03d}",
-            "duration_s": dur,
-            "vref_v": [[t, v] for t, v in zip(vr_t, vrefs)],
-            "load_ohm": [[t, r] for t, r in zip(ld_t, ohms)],
-            "vin_v": [[0.0, vin]],
-            "plant": {"l_h": float(model["l_h"] * f_l), "c_f": float(model["c_f"] * f_c)},
-            "initial": {"vc_v": float(vc0), "il_a": float(il0)},
-        })
+        out.append(
+            {
+                "name": f"{prefix}_{e:03d}",
+                "duration_s": dur,
+                "vref_v": [[t, v] for t, v in zip(vr_t, vrefs)],
+                "load_ohm": [[t, r] for t, r in zip(ld_t, ohms)],
+                "vin_v": [[0.0, vin]],
+                "plant": {"l_h": float(model["l_h"] * f_l), "c_f": float(model["c_f"] * f_c)},
+                "initial": {"vc_v": float(vc0), "il_a": float(il0)},
+            }
+        )
     return out
 
 
-def draw_episodes(spec: dict, model: dict, rng: np.random.Generator, prefix: str = "episode") -> list[Scenario]:
+def draw_episodes(
+    spec: dict, model: dict, rng: np.random.Generator, prefix: str = "episode"
+) -> list[Scenario]:
     """Validated :class:`Scenario` objects of :func:`draw_episode_dicts`."""
-    return [parse_scenario(d, default_vin_v=model["vin_v"]) for d in draw_episode_dicts(spec, model, rng, prefix)]
+    return [
+        parse_scenario(d, default_vin_v=model["vin_v"]) for d in draw_episode_dicts(spec, model, rng, prefix)
+    ]
 
 
 # ---------------------------------------------------------------------------------------------
@@ -193,7 +227,9 @@ class TrueModelExpert(Controller):
         return self.mpc.decide(vc_v, il_a, vref_v, self._ctx(ctx))
 
 
-def labelling_expert(mpc: Controller, scenarios: list[Scenario], model: dict, label_model: str = "true_plant") -> Controller:
+def labelling_expert(
+    mpc: Controller, scenarios: list[Scenario], model: dict, label_model: str = "true_plant"
+) -> Controller:
     """The controller that labels ``scenarios``: the MPC with the true plants, or the MPC itself."""
     if label_model == "nominal":
         return mpc
@@ -205,7 +241,9 @@ def labelling_expert(mpc: Controller, scenarios: list[Scenario], model: dict, la
 # ---------------------------------------------------------------------------------------------
 # Runs -> samples
 # ---------------------------------------------------------------------------------------------
-def samples_frame(res: RunResult, stride: int = 1, labels: str = "decision", episode_offset: int = 0) -> pd.DataFrame:
+def samples_frame(
+    res: RunResult, stride: int = 1, labels: str = "decision", episode_offset: int = 0
+) -> pd.DataFrame:
     """Every ``stride``-th sample of every scenario of a batched run, episode-major.
 
     labels: ``decision`` (the acting controller's own decisions: expert rollouts) or ``shadow``
@@ -217,7 +255,9 @@ def samples_frame(res: RunResult, stride: int = 1, labels: str = "decision", epi
         raise ConfigError("labels", labels, "'decision', or 'shadow' for a run with a shadow controller")
     parts = []
     for b in range(len(res.scenarios)):
-        df = res.trace(b, ("vref_v", "vc_meas_v", "il_meas_a", src, "load_ohm", "vin_v"), every=stride, ids=False)
+        df = res.trace(
+            b, ("vref_v", "vc_meas_v", "il_meas_a", src, "load_ohm", "vin_v"), every=stride, ids=False
+        )
         df = df.rename(columns={"vc_meas_v": "vc_v", "il_meas_a": "il_a", src: "s_opt"})
         vc, load, vin = (df[c].to_numpy() for c in ("vc_v", "load_ohm", "vin_v"))
         with np.errstate(divide="ignore"):
@@ -230,9 +270,17 @@ def samples_frame(res: RunResult, stride: int = 1, labels: str = "decision", epi
     return out[list(COLUMNS)]
 
 
-def expert_rollouts(scenarios: list[Scenario], mpc: Controller, model: dict, *, stride: int = 1,
-                    label_model: str = "true_plant", seed: int = 0, episode_offset: int = 0,
-                    progress: bool = False) -> tuple[pd.DataFrame, RunResult]:
+def expert_rollouts(
+    scenarios: list[Scenario],
+    mpc: Controller,
+    model: dict,
+    *,
+    stride: int = 1,
+    label_model: str = "true_plant",
+    seed: int = 0,
+    episode_offset: int = 0,
+    progress: bool = False,
+) -> tuple[pd.DataFrame, RunResult]:
     """The labelling expert acting on every episode (one batched call): its samples and the run."""
     expert = labelling_expert(mpc, scenarios, model, label_model)
     res = simulate(scenarios, expert, model, seed=seed, progress=progress)
@@ -252,18 +300,41 @@ def episodes_table(scenarios: list[Scenario], model: dict) -> pd.DataFrame:
     rows = []
     for e, sc in enumerate(scenarios):
         finite = [r for r in sc.load_ohm.value if math.isfinite(r)]
-        rows.append({
-            "episode": e, "name": sc.name, "vin_v": sc.vin_v.value[0],
-            "vref_min_v": min(sc.vref_v.value), "vref_max_v": max(sc.vref_v.value),
-            "load_min_ohm": min(finite) if finite else math.inf,
-            "power_max_w": max((v ** 2 / r for v, r in zip([sc.vref_v.at(t) for t in sc.load_ohm.time_s],
-                                                             sc.load_ohm.value)), default=0.0),
-            "l_h": sc.plant.get("l_h", model["l_h"]), "c_f": sc.plant.get("c_f", model["c_f"]),
-            "vc0_v": sc.initial.get("vc_v"), "il0_a": sc.initial.get("il_a"),
-        })
+        rows.append(
+            {
+                "episode": e,
+                "name": sc.name,
+                "vin_v": sc.vin_v.value[0],
+                "vref_min_v": min(sc.vref_v.value),
+                "vref_max_v": max(sc.vref_v.value),
+                "load_min_ohm": min(finite) if finite else math.inf,
+                "power_max_w": max(
+                    (
+                        v**2 / r
+                        for v, r in zip([sc.vref_v.at(t) for t in sc.load_ohm.time_s], sc.load_ohm.value)
+                    ),
+                    default=0.0,
+                ),
+                "l_h": sc.plant.get("l_h", model["l_h"]),
+                "c_f": sc.plant.get("c_f", model["c_f"]),
+                "vc0_v": sc.initial.get("vc_v"),
+                "il0_a": sc.initial.get("il_a"),
+            }
+        )
     return pd.DataFrame(rows)
 
 
-__all__ = ["COLUMNS", "KEYS", "LABEL_MODELS", "TrueModelExpert", "check_spec", "draw_episode_dicts",
-           "draw_episodes", "episodes_table", "expert_rollouts", "label_disagreement", "labelling_expert",
-           "samples_frame"]
+__all__ = [
+    "COLUMNS",
+    "KEYS",
+    "LABEL_MODELS",
+    "TrueModelExpert",
+    "check_spec",
+    "draw_episode_dicts",
+    "draw_episodes",
+    "episodes_table",
+    "expert_rollouts",
+    "label_disagreement",
+    "labelling_expert",
+    "samples_frame",
+]

@@ -82,7 +82,12 @@ def check_random_state(value, generators: bool = False):
 
     if generators and isinstance(value, (np.random.Generator, np.random.SeedSequence)):
         return value
-    if not (value is None or (isinstance(value, numbers.Integral) and not isinstance(value, bool) and value >= 0)):
-        raise ConfigError("random_state", value,
-                          "None, an integer >= 0 or a numpy Generator" if generators else "None or an integer >= 0")
+    if not (
+        value is None or (isinstance(value, numbers.Integral) and not isinstance(value, bool) and value >= 0)
+    ):
+        raise ConfigError(
+            "random_state",
+            value,
+            "None, an integer >= 0 or a numpy Generator" if generators else "None or an integer >= 0",
+        )
     return value

@@ -325,8 +325,19 @@ def _compute(
     with np.errstate(all="ignore"):
         for i, (a, b) in enumerate(bounds):
             seg = _segment_metrics(
-                t, T, a, b, V, IL, S, R, AG,
-                pwm=pwm, band=band, steady_window_s=steady_window_s, diverge_v=diverge_v,
+                t,
+                T,
+                a,
+                b,
+                V,
+                IL,
+                S,
+                R,
+                AG,
+                pwm=pwm,
+                band=band,
+                steady_window_s=steady_window_s,
+                diverge_v=diverge_v,
             )
             for k, name in enumerate(names):
                 vals[i, k] = seg[name]
@@ -359,9 +370,18 @@ def run_metrics(
     module docstring for the definitions.
     """
     names, vals = _compute(
-        t_s, vc_v, il_a, s, vref_v, event_times_s,
-        pwm=pwm, agree=agree, band=band, steady_window_s=steady_window_s,
-        diverge_v=diverge_v, batch=False,
+        t_s,
+        vc_v,
+        il_a,
+        s,
+        vref_v,
+        event_times_s,
+        pwm=pwm,
+        agree=agree,
+        band=band,
+        steady_window_s=steady_window_s,
+        diverge_v=diverge_v,
+        batch=False,
     )
     return [
         {"segment": i, "metric": name, "value": float(vals[i, k, 0])}
@@ -370,7 +390,9 @@ def run_metrics(
     ]
 
 
-def batch_metrics(t_s, vc_v, il_a, s, vref_v, event_times_s: Sequence[float] | None, **options) -> pd.DataFrame:
+def batch_metrics(
+    t_s, vc_v, il_a, s, vref_v, event_times_s: Sequence[float] | None, **options
+) -> pd.DataFrame:
     """Metrics of B runs sharing ``t_s`` and the event times.
 
     ``vc_v`` has shape ``(n+1, B)``; ``il_a``, ``s``, ``vref_v``, ``agree``
@@ -393,8 +415,9 @@ def batch_metrics(t_s, vc_v, il_a, s, vref_v, event_times_s: Sequence[float] | N
     )
 
 
-def _scenario_rows(res, b: int, *, agree_until_diverged: bool, failed_to_boost: bool, segment_vref: bool,
-                   **options) -> list[dict]:
+def _scenario_rows(
+    res, b: int, *, agree_until_diverged: bool, failed_to_boost: bool, segment_vref: bool, **options
+) -> list[dict]:
     sc = res.scenarios[b]
     n = res.samples(b)
     t, vc, vref = res.t_s[:n], res.vc_v[:n, b], res.vref_v[:n, b]
@@ -410,10 +433,14 @@ def _scenario_rows(res, b: int, *, agree_until_diverged: bool, failed_to_boost: 
         seg0 = {r["metric"]: r["value"] for r in rows if r["segment"] == 0}
         k_end = round(events[0] / res.t_s[1]) if events else n
         v_ss = vref[k_end - 1] + seg0["steady_state_error_v"]
-        rows.append({"segment": 0, "metric": "failed_to_boost", "value": float(not v_ss > sc.vin_v.value[0] + 1.0)})
+        rows.append(
+            {"segment": 0, "metric": "failed_to_boost", "value": float(not v_ss > sc.vin_v.value[0] + 1.0)}
+        )
     if segment_vref:
-        rows += [{"segment": g, "metric": "vref_v", "value": float(sc.vref_v.at(t[a]))}
-                 for g, (a, _) in enumerate(segment_bounds(t, events))]
+        rows += [
+            {"segment": g, "metric": "vref_v", "value": float(sc.vref_v.at(t[a]))}
+            for g, (a, _) in enumerate(segment_bounds(t, events))
+        ]
     return rows
 
 
@@ -449,8 +476,20 @@ def result_metrics(
     """
     cols = range(len(res.scenarios)) if b is None else [b]
     name = res.controller if controller is None else controller
-    frames = [pd.DataFrame(_scenario_rows(
-        res, j, pwm=pwm, band=band, steady_window_s=steady_window_s, diverge_v=diverge_v,
-        agree_until_diverged=agree_until_diverged, failed_to_boost=failed_to_boost, segment_vref=segment_vref,
-    )).assign(controller=name, scenario=res.scenarios[j].name) for j in cols]
+    frames = [
+        pd.DataFrame(
+            _scenario_rows(
+                res,
+                j,
+                pwm=pwm,
+                band=band,
+                steady_window_s=steady_window_s,
+                diverge_v=diverge_v,
+                agree_until_diverged=agree_until_diverged,
+                failed_to_boost=failed_to_boost,
+                segment_vref=segment_vref,
+            )
+        ).assign(controller=name, scenario=res.scenarios[j].name)
+        for j in cols
+    ]
     return pd.concat(frames, ignore_index=True)[list(RESULT_COLUMNS)]

@@ -47,8 +47,17 @@ MODEL_FILE = "model.json"
 
 def expected_shapes(hidden: int, n_inputs: int) -> dict[str, tuple]:
     h, d = int(hidden), int(n_inputs)
-    return {"W1": (h, d), "b1": (h,), "W2": (h,), "b2": (), "x_min": (d,), "x_max": (d,),
-            "y_gain": (), "y_offset": (), "threshold": ()}
+    return {
+        "W1": (h, d),
+        "b1": (h,),
+        "W2": (h,),
+        "b2": (),
+        "x_min": (d,),
+        "x_max": (d,),
+        "y_gain": (),
+        "y_offset": (),
+        "threshold": (),
+    }
 
 
 def shape_problem(arrays: dict, hidden: int | None = None, n_inputs: int | None = None) -> str | None:
@@ -110,8 +119,10 @@ def accuracy(arrays: dict, X, y) -> float:
 def confusion_matrix(arrays: dict, X, y) -> list[list[int]]:
     """[[tn, fp], [fn, tp]] with 1 = switch ON as the positive class."""
     p, y = decide(arrays, X), np.asarray(y).astype(np.int64)
-    return [[int(np.sum((y == 0) & (p == 0))), int(np.sum((y == 0) & (p == 1)))],
-            [int(np.sum((y == 1) & (p == 0))), int(np.sum((y == 1) & (p == 1)))]]
+    return [
+        [int(np.sum((y == 0) & (p == 0))), int(np.sum((y == 0) & (p == 1)))],
+        [int(np.sum((y == 1) & (p == 0))), int(np.sum((y == 1) & (p == 1)))],
+    ]
 
 
 # ---------------------------------------------------------------------------------------------
@@ -122,9 +133,19 @@ def br_to_network(est) -> dict[str, np.ndarray]:
     a = est.to_arrays()
     y_min, y_max = np.ravel(a["y_min"])[0], np.ravel(a["y_max"])[0]
     g = float(mapminmax_gain(y_min, y_max))  # inverse mapminmax: y = (ys + 1) / g + y_min
-    return as_arrays({"W1": a["W1"], "b1": a["b1"], "W2": a["W2"], "b2": np.ravel(a["b2"])[0],
-                      "x_min": a["x_min"], "x_max": a["x_max"], "y_gain": 1.0 / g,
-                      "y_offset": y_min + 1.0 / g, "threshold": float(est.threshold)})
+    return as_arrays(
+        {
+            "W1": a["W1"],
+            "b1": a["b1"],
+            "W2": a["W2"],
+            "b2": np.ravel(a["b2"])[0],
+            "x_min": a["x_min"],
+            "x_max": a["x_max"],
+            "y_gain": 1.0 / g,
+            "y_offset": y_min + 1.0 / g,
+            "threshold": float(est.threshold),
+        }
+    )
 
 
 # ---------------------------------------------------------------------------------------------
@@ -143,10 +164,20 @@ def save_network(directory, arrays: dict, metadata: dict) -> Path:
     if metadata.get("hidden", h) != h:
         raise ConfigError("metadata.hidden", metadata["hidden"], f"{h} (the shape of W1)")
     meta = dict(metadata)
-    meta.update({"format": FORMAT_NAME, "format_version": FORMAT_VERSION, "model": model, "hidden": int(h),
-                 "n_inputs": int(d), "features": features, "activation": "tanh",
-                 "output": OUTPUT_KINDS[model], "input_scaling": "mapminmax[-1,1]",
-                 "array_keys": list(ARRAY_KEYS)})
+    meta.update(
+        {
+            "format": FORMAT_NAME,
+            "format_version": FORMAT_VERSION,
+            "model": model,
+            "hidden": int(h),
+            "n_inputs": int(d),
+            "features": features,
+            "activation": "tanh",
+            "output": OUTPUT_KINDS[model],
+            "input_scaling": "mapminmax[-1,1]",
+            "array_keys": list(ARRAY_KEYS),
+        }
+    )
     directory = Path(directory)
     artifact_io.write_npz(a, directory / WEIGHTS_FILE)
     artifact_io.write_json(meta, directory / MODEL_FILE)
@@ -160,10 +191,15 @@ def load_network(directory, stage: str = "train") -> tuple[dict[str, np.ndarray]
     meta = artifact_io.read_json(meta_path, stage)
     arrays = artifact_io.read_npz(directory / WEIGHTS_FILE, stage)
     if meta.get("format") != FORMAT_NAME:
-        raise MissingArtifactError(meta_path, stage, f"not a {FORMAT_NAME} model (format={meta.get('format')!r})")
+        raise MissingArtifactError(
+            meta_path, stage, f"not a {FORMAT_NAME} model (format={meta.get('format')!r})"
+        )
     if meta.get("format_version") != FORMAT_VERSION:
-        raise MissingArtifactError(meta_path, stage, f"format_version {meta.get('format_version')!r}, "
-                                                     f"this code reads {FORMAT_VERSION}")
+        raise MissingArtifactError(
+            meta_path,
+            stage,
+            f"format_version {meta.get('format_version')!r}, this code reads {FORMAT_VERSION}",
+        )
     try:
         hidden, d = int(meta["hidden"]), len(meta["features"])
     except (KeyError, TypeError, ValueError):

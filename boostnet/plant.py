@@ -74,7 +74,8 @@ def check_resolvable(params: PlantParams, t_s: float) -> None:
     w0 = 1.0 / np.sqrt(params.l_h * params.c_f)
     if np.any(w0 * t_s > np.pi / 4):
         raise ConfigError(
-            "plant.fs_hz", 1.0 / t_s,
+            "plant.fs_hz",
+            1.0 / t_s,
             f"at least {4 * float(np.max(w0)) / np.pi:.0f} Hz "
             "(resonance 1/sqrt(LC) must stay below fs/8 for exact diode turn-off detection)",
         )

@@ -35,8 +35,17 @@ from .errors import ConfigError
 #: The paper's three scenarios (Figs. 7-9), shipped in conf/scenario/.
 PAPER_SCENARIOS = ("paper_normal", "paper_load_disconnect", "paper_load_double")
 SCENARIO_KEYS = {
-    "name", "duration_s", "vref_v", "load_ohm", "vin_v", "plant", "initial", "noise",
-    "delay_periods", "random_load", "description",
+    "name",
+    "duration_s",
+    "vref_v",
+    "load_ohm",
+    "vin_v",
+    "plant",
+    "initial",
+    "noise",
+    "delay_periods",
+    "random_load",
+    "description",
 }
 PLANT_OVERRIDE_KEYS = {"l_h", "c_f", "rl_ohm"}
 
@@ -78,20 +87,35 @@ class Scenario:
 
     def truncated(self, duration_s: float) -> Scenario:
         """The first ``duration_s`` seconds (e.g. a shorter training episode at scale=ci)."""
+
         def cut(s: Steps) -> Steps:
             keep = [j for j, t in enumerate(s.time_s) if t < duration_s]
             return Steps(tuple(s.time_s[j] for j in keep), tuple(s.value[j] for j in keep))
-        return dataclasses.replace(self, duration_s=float(duration_s), vref_v=cut(self.vref_v),
-                                   load_ohm=cut(self.load_ohm), vin_v=cut(self.vin_v))
+
+        return dataclasses.replace(
+            self,
+            duration_s=float(duration_s),
+            vref_v=cut(self.vref_v),
+            load_ohm=cut(self.load_ohm),
+            vin_v=cut(self.vin_v),
+        )
 
     def to_dict(self) -> dict:
         """The realised scenario in the YAML schema (open circuit as .inf, JSON null)."""
+
         def pairs(s: Steps):
             return [[t, v] for t, v in zip(s.time_s, s.value)]
+
         return {
-            "name": self.name, "duration_s": self.duration_s, "vref_v": pairs(self.vref_v),
-            "load_ohm": pairs(self.load_ohm), "vin_v": pairs(self.vin_v), "plant": dict(self.plant),
-            "initial": dict(self.initial), "noise": dict(self.noise), "delay_periods": self.delay_periods,
+            "name": self.name,
+            "duration_s": self.duration_s,
+            "vref_v": pairs(self.vref_v),
+            "load_ohm": pairs(self.load_ohm),
+            "vin_v": pairs(self.vin_v),
+            "plant": dict(self.plant),
+            "initial": dict(self.initial),
+            "noise": dict(self.noise),
+            "delay_periods": self.delay_periods,
         }
 
 
@@ -160,12 +184,16 @@ def _float_map(raw, where: str, allowed: set[str], positive: bool) -> dict:
         except (TypeError, ValueError):
             raise ConfigError(f"{where}.{k}", v, "a number") from None
         if not math.isfinite(x) or (x <= 0 if positive else x < 0):
-            raise ConfigError(f"{where}.{k}", v, "a finite number > 0" if positive else "a finite number >= 0")
+            raise ConfigError(
+                f"{where}.{k}", v, "a finite number > 0" if positive else "a finite number >= 0"
+            )
         out[k] = x
     return out
 
 
-def parse_scenario(raw: dict, rng: np.random.Generator | None = None, default_vin_v: float = 70.0) -> Scenario:
+def parse_scenario(
+    raw: dict, rng: np.random.Generator | None = None, default_vin_v: float = 70.0
+) -> Scenario:
     """Validate a scenario mapping and build a :class:`Scenario` (one clear error otherwise)."""
     if not isinstance(raw, dict):
         raise ConfigError("scenario", raw, "a YAML mapping (see the scenario schema in README)")
@@ -191,7 +219,8 @@ def parse_scenario(raw: dict, rng: np.random.Generator | None = None, default_vi
     for t in sorted(set(vref.time_s) | set(vin.time_s)):
         if vref.at(t) <= vin.at(t):
             raise ConfigError(
-                f"scenario {name}: vref_v", vref.at(t),
+                f"scenario {name}: vref_v",
+                vref.at(t),
                 f"a reference above the input voltage ({vin.at(t)} V at t={t} s): a boost converter cannot step down",
             )
     plant = _float_map(raw.get("plant"), f"scenario {name}: plant", PLANT_OVERRIDE_KEYS, positive=False)
@@ -204,8 +233,16 @@ def parse_scenario(raw: dict, rng: np.random.Generator | None = None, default_vi
     if not isinstance(delay, int) or isinstance(delay, bool) or delay not in (0, 1):
         raise ConfigError(f"scenario {name}: delay_periods", delay, "0 or 1")
     return Scenario(
-        name=name, duration_s=duration, vref_v=vref, load_ohm=load, vin_v=vin, plant=plant,
-        initial=initial, noise=noise, delay_periods=delay, description=str(raw.get("description", "")),
+        name=name,
+        duration_s=duration,
+        vref_v=vref,
+        load_ohm=load,
+        vin_v=vin,
+        plant=plant,
+        initial=initial,
+        noise=noise,
+        delay_periods=delay,
+        description=str(raw.get("description", "")),
     )
 
 
@@ -229,8 +266,9 @@ def resolve_scenario_path(ref: str, scenario_dir: Path, root: Path | None = None
     return path
 
 
-def load_scenario(ref: str, scenario_dir: Path, root: Path | None = None, rng=None,
-                  default_vin_v: float = 70.0) -> Scenario:
+def load_scenario(
+    ref: str, scenario_dir: Path, root: Path | None = None, rng=None, default_vin_v: float = 70.0
+) -> Scenario:
     path = resolve_scenario_path(ref, scenario_dir, root)
     try:
         raw = yaml.safe_load(path.read_text())

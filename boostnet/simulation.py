@@ -55,8 +55,15 @@ class RunResult:
         """Number of samples of scenario ``b`` (``n_steps[b] + 1``; the batch's longer rows are NaN)."""
         return int(self.n_steps[b]) + 1
 
-    def trace(self, b: int, columns=TRACE_COLUMNS, *, every: int = 1, controller: str | None = None,
-              ids: bool = True) -> pd.DataFrame:
+    def trace(
+        self,
+        b: int,
+        columns=TRACE_COLUMNS,
+        *,
+        every: int = 1,
+        controller: str | None = None,
+        ids: bool = True,
+    ) -> pd.DataFrame:
         """Scenario ``b``'s traces as a frame: ``controller, scenario, t_s, *columns``.
 
         Every ``every``-th sample from sample 0 up to the scenario's own end. ``columns``: any of
@@ -65,14 +72,22 @@ class RunResult:
         scenario (``t_s`` and the columns only).
         """
         k = np.arange(0, self.samples(b), int(every))
-        head = {"controller": self.controller if controller is None else controller,
-                "scenario": self.scenarios[b].name} if ids else {}
+        head = (
+            {
+                "controller": self.controller if controller is None else controller,
+                "scenario": self.scenarios[b].name,
+            }
+            if ids
+            else {}
+        )
         return pd.DataFrame({**head, "t_s": self.t_s[k], **{c: getattr(self, c)[k, b] for c in columns}})
 
     def traces(self, columns=TRACE_COLUMNS, *, every: int = 1, controller: str | None = None) -> pd.DataFrame:
         """:meth:`trace` of every scenario, scenario-major (long form, a fresh RangeIndex)."""
-        return pd.concat([self.trace(b, columns, every=every, controller=controller)
-                          for b in range(len(self.scenarios))], ignore_index=True)
+        return pd.concat(
+            [self.trace(b, columns, every=every, controller=controller) for b in range(len(self.scenarios))],
+            ignore_index=True,
+        )
 
     def metrics(self, b: int | None = None, **options) -> pd.DataFrame:
         """Long-form metrics (controller, scenario, segment, metric, value) of scenario ``b`` or of
@@ -171,8 +186,14 @@ def simulate(
     diverged_at = np.full(batch, np.nan)
     pending = np.zeros(batch)  # decision waiting one period (computation delay)
 
-    bar = tqdm(total=n, disable=not progress, desc=f"simulate {controller.name}", unit="period",
-               mininterval=0.5, leave=False)
+    bar = tqdm(
+        total=n,
+        disable=not progress,
+        desc=f"simulate {controller.name}",
+        unit="period",
+        mininterval=0.5,
+        leave=False,
+    )
     with np.errstate(over="ignore", invalid="ignore"):
         for k in range(n + 1):
             if k in changes:
@@ -237,11 +258,18 @@ def simulate(
                 kd = int(round(diverged_at[b] / t_s))
                 arr[kd:, b] = np.nan
             for b in range(batch):
-                arr[n_each[b] + 1:, b] = np.nan
+                arr[n_each[b] + 1 :, b] = np.nan
     else:
         t = np.array([n * t_s])
     return RunResult(
-        scenarios=scenarios, controller=controller.name, t_s=t, n_steps=n_each,
-        diverged=diverged, diverged_at_s=diverged_at, agree=agree, shadow_decision=shadow_d,
-        final={"vc_v": vc, "il_a": il}, **tr,
+        scenarios=scenarios,
+        controller=controller.name,
+        t_s=t,
+        n_steps=n_each,
+        diverged=diverged,
+        diverged_at_s=diverged_at,
+        agree=agree,
+        shadow_decision=shadow_d,
+        final={"vc_v": vc, "il_a": il},
+        **tr,
     )

@@ -128,8 +128,14 @@ def tuning_window(sc: Scenario, startup_s: float = 0.2, gap_s: float = 0.1, tail
     def steps(s: Steps) -> Steps:
         return Steps(tuple(remap[t] for t in s.time_s), s.value)
 
-    return replace(sc, name=f"{sc.name}@tuning", duration_s=round(duration, 9),
-                   vref_v=steps(sc.vref_v), load_ohm=steps(sc.load_ohm), vin_v=steps(sc.vin_v))
+    return replace(
+        sc,
+        name=f"{sc.name}@tuning",
+        duration_s=round(duration, 9),
+        vref_v=steps(sc.vref_v),
+        load_ohm=steps(sc.load_ohm),
+        vin_v=steps(sc.vin_v),
+    )
 
 
 class _Meter(Controller):
@@ -173,7 +179,7 @@ class _Meter(Controller):
 
     def decide(self, vc_v, il_a, vref_v, ctx: ControlContext) -> np.ndarray:
         k, cols = self.k, self._cols
-        self.seg += (self.starts[self.seg + 1, cols] == k)
+        self.seg += self.starts[self.seg + 1, cols] == k
         live = k <= self.n_steps
         e = np.where(live & np.isfinite(vc_v), vc_v - vref_v, 0.0)
         s = self.seg
@@ -186,8 +192,9 @@ class _Meter(Controller):
         return self.inner.decide(vc_v, il_a, vref_v, ctx)
 
 
-def evaluate_gains(gains: dict, scenarios: list[Scenario], model: dict, *, i_max_a: float = 40.0,
-                   d_max: float = 0.95) -> list[dict]:
+def evaluate_gains(
+    gains: dict, scenarios: list[Scenario], model: dict, *, i_max_a: float = 40.0, d_max: float = 0.95
+) -> list[dict]:
     """Simulate N gain sets (each gain an array of shape (N,)) on every scenario as ONE batch.
 
     The batch has B = N x len(scenarios) columns (scenario-major), each with its own gains.
@@ -206,35 +213,53 @@ def evaluate_gains(gains: dict, scenarios: list[Scenario], model: dict, *, i_max
         c = slice(j * n, (j + 1) * n)
         ns = int(meter.n_seg[j * n])
         ref = meter.last_ref[:ns, c]
-        out.append({
-            "itae": meter.itae[:ns, c].copy(),
-            "overshoot_pct": 100.0 * meter.peak_e[:ns, c] / ref,
-            "settled": np.abs(meter.last_e[:ns, c]) <= meter.band * ref,
-            "diverged": res.diverged[c].copy(),
-        })
+        out.append(
+            {
+                "itae": meter.itae[:ns, c].copy(),
+                "overshoot_pct": 100.0 * meter.peak_e[:ns, c] / ref,
+                "settled": np.abs(meter.last_e[:ns, c]) <= meter.band * ref,
+                "diverged": res.diverged[c].copy(),
+            }
+        )
     return out
 
 
-def verify_gains(gains: dict, scenarios: list[Scenario], model: dict, *, i_max_a: float = 40.0,
-                 d_max: float = 0.95) -> dict:
+def verify_gains(
+    gains: dict, scenarios: list[Scenario], model: dict, *, i_max_a: float = 40.0, d_max: float = 0.95
+) -> dict:
     """Per scenario and segment: boostnet.metrics of one gain set on full scenarios (traces kept)."""
     ctrl = PICascade(**{k: float(gains[k]) for k in GAINS}, i_max_a=i_max_a, d_max=d_max)
     res = simulate(list(scenarios), ctrl, model, on_diverge="record", record=True)
     out = {}
     for b, sc in enumerate(scenarios):
         df = res.metrics(b, pwm=True)
-        rows = {m: df[df.metric == m].value.tolist()
-                for m in ("settling_time_s", "overshoot_pct", "undershoot_pct", "steady_state_error_v",
-                          "peak_il_a")}
+        rows = {
+            m: df[df.metric == m].value.tolist()
+            for m in (
+                "settling_time_s",
+                "overshoot_pct",
+                "undershoot_pct",
+                "steady_state_error_v",
+                "peak_il_a",
+            )
+        }
         rows["diverged"] = bool(res.diverged[b])
-        rows["peak_v"] = float(np.nanmax(res.vc_v[:res.samples(b), b]))
+        rows["peak_v"] = float(np.nanmax(res.vc_v[: res.samples(b), b]))
         out[sc.name] = rows
     return out
 
 
-def _cost(evals: list[dict], ref_itae: list[np.ndarray], pm_deg: np.ndarray, overshoot_pct: float,
-          w_overshoot: float, w_unsettled: float, w_diverged: float, pm_min_deg: float,
-          w_margin: float) -> tuple[np.ndarray, np.ndarray]:
+def _cost(
+    evals: list[dict],
+    ref_itae: list[np.ndarray],
+    pm_deg: np.ndarray,
+    overshoot_pct: float,
+    w_overshoot: float,
+    w_unsettled: float,
+    w_diverged: float,
+    pm_min_deg: float,
+    w_margin: float,
+) -> tuple[np.ndarray, np.ndarray]:
     """(cost, raw ITAE summed over all segments) per candidate.
 
     ``ref_itae`` (per scenario, shape (n_seg, 1)) normalises each segment's ITAE; the cost is the
@@ -303,12 +328,27 @@ def outer_phase_margin_deg(gains: dict, model: dict, scenarios: list[Scenario]) 
     return np.where(np.isfinite(pm), pm, none)
 
 
-def tune_cascade(model: dict, scenarios, seed: int = 0, *, n_candidates=(256, 128, 128),
-                 spans_dec=(1.0, 0.35, 0.12), i_max_a: float = 40.0, d_max: float = 0.95,
-                 startup_s: float = 0.2, gap_s: float = 0.1, tail_s: float = 0.15,
-                 overshoot_pct: float = 2.0, w_overshoot: float = 1.0, w_unsettled: float = 10.0,
-                 w_diverged: float = 100.0, pm_min_deg: float = 45.0, w_margin: float = 0.1,
-                 verify: bool = True, scenario_dir: Path | None = None) -> dict:
+def tune_cascade(
+    model: dict,
+    scenarios,
+    seed: int = 0,
+    *,
+    n_candidates=(256, 128, 128),
+    spans_dec=(1.0, 0.35, 0.12),
+    i_max_a: float = 40.0,
+    d_max: float = 0.95,
+    startup_s: float = 0.2,
+    gap_s: float = 0.1,
+    tail_s: float = 0.15,
+    overshoot_pct: float = 2.0,
+    w_overshoot: float = 1.0,
+    w_unsettled: float = 10.0,
+    w_diverged: float = 100.0,
+    pm_min_deg: float = 45.0,
+    w_margin: float = 0.1,
+    verify: bool = True,
+    scenario_dir: Path | None = None,
+) -> dict:
     """Tune PICascade's four gains for ``model`` on ``scenarios`` (module docstring).
 
     scenarios: Scenario objects or shipped scenario names. Returns the rounded gains
@@ -320,7 +360,9 @@ def tune_cascade(model: dict, scenarios, seed: int = 0, *, n_candidates=(256, 12
     """
     t0 = time.perf_counter()
     if scenario_dir is None and any(isinstance(s, str) for s in scenarios):
-        raise ValueError("tune_cascade: scenario names need scenario_dir (the folder of the shipped scenarios)")
+        raise ValueError(
+            "tune_cascade: scenario names need scenario_dir (the folder of the shipped scenarios)"
+        )
     full = [load_scenario(s, Path(scenario_dir)) if isinstance(s, str) else s for s in scenarios]
     if not full:
         raise ValueError("tune_cascade needs at least one scenario")
@@ -333,8 +375,14 @@ def tune_cascade(model: dict, scenarios, seed: int = 0, *, n_candidates=(256, 12
     log_hi[GAINS.index("kp_i")] = math.log10(kp_i_limit(model, full))
     log_start = np.minimum(log_start, log_hi)
     rng = np.random.default_rng(seed)
-    penalties = {"overshoot_pct": overshoot_pct, "w_overshoot": w_overshoot, "w_unsettled": w_unsettled,
-                 "w_diverged": w_diverged, "pm_min_deg": pm_min_deg, "w_margin": w_margin}
+    penalties = {
+        "overshoot_pct": overshoot_pct,
+        "w_overshoot": w_overshoot,
+        "w_unsettled": w_unsettled,
+        "w_diverged": w_diverged,
+        "pm_min_deg": pm_min_deg,
+        "w_margin": w_margin,
+    }
     kw = {"i_max_a": i_max_a, "d_max": d_max}
 
     ref_itae = None
@@ -362,9 +410,18 @@ def tune_cascade(model: dict, scenarios, seed: int = 0, *, n_candidates=(256, 12
     # The returned (rounded, shipped) gains are what cost and ITAE are reported for.
     pm = outer_phase_margin_deg(gains, model, full)
     cost, itae = _cost(evaluate_gains(gains, windows, model, **kw), ref_itae, pm, **penalties)
-    result = {**gains, "itae": float(itae[0]), "cost": float(cost[0]), "cost_start": cost_start,
-              "phase_margin_deg": float(pm[0]),
-              "start": start, "history": history, "n_evaluated": n_eval, "seed": seed, **kw}
+    result = {
+        **gains,
+        "itae": float(itae[0]),
+        "cost": float(cost[0]),
+        "cost_start": cost_start,
+        "phase_margin_deg": float(pm[0]),
+        "start": start,
+        "history": history,
+        "n_evaluated": n_eval,
+        "seed": seed,
+        **kw,
+    }
     if verify:
         result["verified"] = verify_gains(gains, full, model, **kw)
     result["time_s"] = time.perf_counter() - t0

@@ -1,6 +1,6 @@
 """Gather a Hydra sweep folder into one table, summary and plot -> <sweep_dir>/collect/.
 
-    python -m stages.collect sweep_dir=multirun/mismatch [out=...] [dpi=100]
+python -m stages.collect sweep_dir=multirun/mismatch [out=...] [dpi=100]
 """
 
 import hydra

@@ -21,8 +21,18 @@ def run_stage(stage: str, *overrides: str, cwd=None, timeout=600):
     """``python -m stages.<stage> overrides...`` in a subprocess; returns CompletedProcess."""
     env = dict(os.environ, PYTHONPATH=str(ROOT))
     return subprocess.run(
-        [sys.executable, "-m", f"stages.{stage}", *overrides, "hydra.run.dir=" + str(Path(cwd or ROOT) / ".hydra_run")],
-        cwd=cwd or ROOT, env=env, capture_output=True, text=True, timeout=timeout,
+        [
+            sys.executable,
+            "-m",
+            f"stages.{stage}",
+            *overrides,
+            "hydra.run.dir=" + str(Path(cwd or ROOT) / ".hydra_run"),
+        ],
+        cwd=cwd or ROOT,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=timeout,
     )
 
 

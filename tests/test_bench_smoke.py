@@ -168,8 +168,10 @@ def test_only_keeps_the_commit_of_the_sections_it_does_not_rerun(quick_run, tmp_
 def test_pipeline_rows_aggregate_repeats():
     from bench.bench_pipeline import row
 
-    runs = [{"rc": 0, "stages_run": ["simulate"], "wall_s": w, "max_rss_mb": m, "tree_rss_peak_mb": 2 * m}
-            for w, m in ((3.0, 100.0), (1.0, 300.0), (2.0, 200.0))]
+    runs = [
+        {"rc": 0, "stages_run": ["simulate"], "wall_s": w, "max_rss_mb": m, "tree_rss_peak_mb": 2 * m}
+        for w, m in ((3.0, 100.0), (1.0, 300.0), (2.0, 200.0))
+    ]
     r = row("make all", runs, "<= 60 s", True)
     assert r[1] == 0 and r[2] == "simulate"
     assert (r[3]["median"], r[3]["min"], r[3]["max"], r[3]["n"]) == (2.0, 1.0, 3.0, 3)

@@ -20,21 +20,21 @@ ANN = "ann_br"
 
 #: The fixture's verdicts, one per claim (all 15 claims of the table).
 FIXTURE_VERDICTS = {
-    "dataset_rows": "differs",            # 2 001 rows, the paper has 30 001
-    "class_balance": "differs",           # minority 3.4 %, the paper's 23.9 % (tolerance 3 pt)
-    "split": "reproduced",                # 60 / 20 / 20
-    "hidden": "differs",                  # 5 selected, the paper 15
-    "accuracy": "reproduced",             # 98 % >= 97 - 0.5
-    "literal": "not reproduced",          # boosted: false
-    "settle": "differs",                  # 78 ms vs 20 +- 10 ms, finite
-    "disconnect": "reproduced",           # 0.53 % <= 1 %
-    "reconnect": "reproduced",            # load current 4.75 A within 5 % of 4.9 A
-    "double": "reproduced",               # 0.53 % <= 1 %
-    "pi_overshoot_pi_paper": "differs",   # overshoots by far, but never settles
-    "better_than_pi": "reproduced",       # ANN IAE far below the PI's on every scenario
-    "like_mpc": "reproduced",             # agreement 97.9 % >= 95 %, metrics within tolerance
-    "fsw": "not reproduced",              # 200-300 Hz: spread 33 % > 10 %
-    "computation": "not measured",        # no bench.json
+    "dataset_rows": "differs",  # 2 001 rows, the paper has 30 001
+    "class_balance": "differs",  # minority 3.4 %, the paper's 23.9 % (tolerance 3 pt)
+    "split": "reproduced",  # 60 / 20 / 20
+    "hidden": "differs",  # 5 selected, the paper 15
+    "accuracy": "reproduced",  # 98 % >= 97 - 0.5
+    "literal": "not reproduced",  # boosted: false
+    "settle": "differs",  # 78 ms vs 20 +- 10 ms, finite
+    "disconnect": "reproduced",  # 0.53 % <= 1 %
+    "reconnect": "reproduced",  # load current 4.75 A within 5 % of 4.9 A
+    "double": "reproduced",  # 0.53 % <= 1 %
+    "pi_overshoot_pi_paper": "differs",  # overshoots by far, but never settles
+    "better_than_pi": "reproduced",  # ANN IAE far below the PI's on every scenario
+    "like_mpc": "reproduced",  # agreement 97.9 % >= 95 %, metrics within tolerance
+    "fsw": "not reproduced",  # 200-300 Hz: spread 33 % > 10 %
+    "computation": "not measured",  # no bench.json
 }
 
 
@@ -50,7 +50,9 @@ def art(arts, tmp_path):
 
 
 def claims(art) -> dict:
-    cx = Context(art=art, ev=EvalView(art.metrics, art.evaluate_meta), expert=EXPERT, plant=PLANT, tol=TOLERANCES)
+    cx = Context(
+        art=art, ev=EvalView(art.metrics, art.evaluate_meta), expert=EXPERT, plant=PLANT, tol=TOLERANCES
+    )
     out = {c.key: c for c in evaluate_claims(cx)}
     assert len(out) == 15
     return out
@@ -71,7 +73,12 @@ def set_metric(art, controller, scenario, metric, value, segment=None):
 
 def get_metric(art, controller, scenario, metric, segment):
     m = art.metrics
-    sel = (m.controller == controller) & (m.scenario == scenario) & (m.metric == metric) & (m.segment == segment)
+    sel = (
+        (m.controller == controller)
+        & (m.scenario == scenario)
+        & (m.metric == metric)
+        & (m.segment == segment)
+    )
     assert sel.sum() == 1
     return float(m.loc[sel, "value"].iloc[0])
 
@@ -91,12 +98,15 @@ def test_dataset_rows_rule(art):
     assert verdict(art, "dataset_rows") == "differs"
 
 
-@pytest.mark.parametrize("n0,n1,expected", [
-    (1520, 481, "reproduced"),   # ON is the minority at 24.0 %, paper 23.9 %
-    (481, 1520, "reproduced"),   # OFF is the minority at 24.0 %: the paper's classes are unnamed
-    (1460, 541, "differs"),      # minority 27.0 %: 3.1 pt off
-    (1520 + 64, 481 - 64, "differs"),  # minority 20.8 %: 3.1 pt off the other way
-])
+@pytest.mark.parametrize(
+    "n0,n1,expected",
+    [
+        (1520, 481, "reproduced"),  # ON is the minority at 24.0 %, paper 23.9 %
+        (481, 1520, "reproduced"),  # OFF is the minority at 24.0 %: the paper's classes are unnamed
+        (1460, 541, "differs"),  # minority 27.0 %: 3.1 pt off
+        (1520 + 64, 481 - 64, "differs"),  # minority 20.8 %: 3.1 pt off the other way
+    ],
+)
 def test_class_balance_rule(art, n0, n1, expected):
     art.simulate_meta["rows_per_class"] = {"0": n0, "1": n1}
     c = claims(art)["class_balance"]
@@ -123,7 +133,7 @@ def test_hidden_rule(art):
 
 
 def test_accuracy_rule(art):
-    art.train["br"]["test_accuracy"] = 0.966   # 96.6 % >= 96.5 %
+    art.train["br"]["test_accuracy"] = 0.966  # 96.6 % >= 96.5 %
     assert verdict(art, "accuracy") == "reproduced"
     art.train["br"]["test_accuracy"] = 0.964
     assert verdict(art, "accuracy") == "not reproduced"
@@ -136,8 +146,16 @@ def test_literal_rule(art):
     assert verdict(art, "literal") == "not measured"
 
 
-@pytest.mark.parametrize("t_s,expected", [(0.025, "reproduced"), (0.0105, "reproduced"), (0.031, "differs"),
-                                          (0.009, "differs"), (float("nan"), "not reproduced")])
+@pytest.mark.parametrize(
+    "t_s,expected",
+    [
+        (0.025, "reproduced"),
+        (0.0105, "reproduced"),
+        (0.031, "differs"),
+        (0.009, "differs"),
+        (float("nan"), "not reproduced"),
+    ],
+)
 def test_settle_rule(art, t_s, expected):
     set_metric(art, ANN, "paper_normal", "settling_time_s", t_s, segment=0)
     assert verdict(art, "settle") == expected
@@ -159,8 +177,12 @@ def test_disconnect_rule(art):
 
 def _reconnect_window(art):
     tr = art.traces
-    return (tr.controller == ANN) & (tr.scenario == "paper_load_disconnect") & (tr.t_s >= 0.59 - 1e-12) & \
-        (tr.t_s < 0.6 - 1e-12)
+    return (
+        (tr.controller == ANN)
+        & (tr.scenario == "paper_load_disconnect")
+        & (tr.t_s >= 0.59 - 1e-12)
+        & (tr.t_s < 0.6 - 1e-12)
+    )
 
 
 def test_reconnect_rule(art):
@@ -255,11 +277,14 @@ def test_like_mpc_agreement_is_weighted_by_segment_duration(art):
     assert verdict(art, "like_mpc") == "not reproduced"
 
 
-@pytest.mark.parametrize("metric,delta_ok,delta_bad", [
-    ("steady_state_error_v", 0.09, 0.11),   # absolute 0.1 V
-    ("overshoot_pct", 0.45, 0.55),          # absolute 0.5 pt
-    ("peak_il_a", 1.2, 1.4),                # max(10 % of 12.9 A, 1 A)
-])
+@pytest.mark.parametrize(
+    "metric,delta_ok,delta_bad",
+    [
+        ("steady_state_error_v", 0.09, 0.11),  # absolute 0.1 V
+        ("overshoot_pct", 0.45, 0.55),  # absolute 0.5 pt
+        ("peak_il_a", 1.2, 1.4),  # max(10 % of 12.9 A, 1 A)
+    ],
+)
 def test_like_mpc_rule_metric_tolerance(art, metric, delta_ok, delta_bad):
     sc, g = "paper_load_double", 1
     y = get_metric(art, "mpc", sc, metric, g)
@@ -287,16 +312,26 @@ def test_fsw_rule(art):
 
 
 def _bench(ops_ann, c_ann_us):
-    return {"decision_cost": {"hidden": 5, "ann_flops": ops_ann, "mpc_flops": {"1": 29},
-                              "mpc_c_us": {"1": 0.012}, "ann_by_hidden": {"5": {"c": c_ann_us}}}}
+    return {
+        "decision_cost": {
+            "hidden": 5,
+            "ann_flops": ops_ann,
+            "mpc_flops": {"1": 29},
+            "mpc_c_us": {"1": 0.012},
+            "ann_by_hidden": {"5": {"c": c_ann_us}},
+        }
+    }
 
 
-@pytest.mark.parametrize("ops_ann,c_ann_us,expected", [
-    (20, 0.010, "reproduced"),       # cheaper in both
-    (20, 0.020, "differs"),          # cheaper in operations only
-    (40, 0.010, "differs"),          # cheaper in compiled time only
-    (40, 0.020, "not reproduced"),   # cheaper in neither
-])
+@pytest.mark.parametrize(
+    "ops_ann,c_ann_us,expected",
+    [
+        (20, 0.010, "reproduced"),  # cheaper in both
+        (20, 0.020, "differs"),  # cheaper in operations only
+        (40, 0.010, "differs"),  # cheaper in compiled time only
+        (40, 0.020, "not reproduced"),  # cheaper in neither
+    ],
+)
 def test_computation_rule(art, ops_ann, c_ann_us, expected):
     art.bench = _bench(ops_ann, c_ann_us)
     assert verdict(art, "computation") == expected

@@ -54,12 +54,12 @@ def test_writer_failing_half_way_keeps_the_old_file_and_no_temp(tmp_path):
 
     with pytest.raises(Boom):
         artifact_io.write_npz({"a": np.zeros(1000), "b": Member(fail)}, path)
-    assert seen["dest"] == old                        # the destination is untouched while writing
-    assert len(seen["entries"]) == 2                  # the write goes to a second file ...
+    assert seen["dest"] == old  # the destination is untouched while writing
+    assert len(seen["entries"]) == 2  # the write goes to a second file ...
     tmp = next(n for n in seen["entries"] if n != "w.npz")
-    assert tmp.startswith(".w.npz.")                  # ... a hidden temp file in the same folder
-    assert path.read_bytes() == old                   # afterwards: the old file, byte for byte
-    assert _entries(tmp_path) == ["w.npz"]            # and no temporary file left
+    assert tmp.startswith(".w.npz.")  # ... a hidden temp file in the same folder
+    assert path.read_bytes() == old  # afterwards: the old file, byte for byte
+    assert _entries(tmp_path) == ["w.npz"]  # and no temporary file left
     with np.load(path, allow_pickle=False) as z:
         assert np.array_equal(z["a"], np.arange(5.0))
 

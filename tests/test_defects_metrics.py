@@ -53,27 +53,29 @@ def oracle(t, v, il, s, vref, agree, a, b):
         "switching_freq_hz": turn_ons / (m * T),
         "peak_il_a": max(il[k] for k in seg),
         "duty_mean": sum(s[k] for k in win) / m,
-        "mpc_agreement": (sum(agree[k] for k in seg if not math.isnan(agree[k]))
-                          / sum(1 for k in seg if not math.isnan(agree[k]))),
+        "mpc_agreement": (
+            sum(agree[k] for k in seg if not math.isnan(agree[k]))
+            / sum(1 for k in seg if not math.isnan(agree[k]))
+        ),
     }
 
 
 def long_run(seed=0, n=2600):
     rng = np.random.default_rng(seed)
     t = np.arange(n) * T
-    starts = [1000, 1700, 2450]   # segments of 1000, 700, 750 and 150 samples (the last < window)
+    starts = [1000, 1700, 2450]  # segments of 1000, 700, 750 and 150 samples (the last < window)
     vref = np.where(t < 1700 * T, 95.0, 90.0)
     k = np.arange(n)
     v = vref + 3.0 * np.exp(-k / 300.0) * np.cos(k / 40.0) + rng.normal(0, 0.2, n)
     for st in starts:  # a decaying transient after each event: every segment settles later than 0
         v += np.where(k >= st, 2.5 * np.exp(-(k - st) / 150.0) * np.cos((k - st) / 30.0), 0.0)
     il = 10.0 + 5 * rng.uniform(size=n)
-    il[1200] = 80.0               # the current peak lies outside every steady window
+    il[1200] = 80.0  # the current peak lies outside every steady window
     s = (rng.uniform(size=n) < np.where(np.arange(n) % 1000 < 500, 0.2, 0.6)).astype(float)
     agree = np.ones(n)
-    agree[:600] = 0.0             # disagreement early in segment 0, long before its window
-    agree[1000:1200] = 0.0        # ... and at the start of segment 1
-    agree[1750] = np.nan          # not recorded: left out of the mean
+    agree[:600] = 0.0  # disagreement early in segment 0, long before its window
+    agree[1000:1200] = 0.0  # ... and at the start of segment 1
+    agree[1750] = np.nan  # not recorded: left out of the mean
     agree[1800:1900] = 0.0
     return t, v, il, s, vref, agree, starts
 
@@ -85,8 +87,12 @@ def test_metrics_on_long_segments_equal_the_definitions():
         want = oracle(t, v, il, s, vref, agree, a, b)
         for key, x in want.items():
             got = m[(g, key)]
-            assert (math.isnan(x) and math.isnan(got)) or got == pytest.approx(x, rel=1e-12, abs=1e-12), \
-                (g, key, got, x)
+            assert (math.isnan(x) and math.isnan(got)) or got == pytest.approx(x, rel=1e-12, abs=1e-12), (
+                g,
+                key,
+                got,
+                x,
+            )
 
 
 def test_agreement_is_over_the_whole_segment():
@@ -98,7 +104,7 @@ def test_agreement_is_over_the_whole_segment():
     assert m[(2, "mpc_agreement")] == pytest.approx(649 / 749)  # one NaN left out
     assert m[(3, "mpc_agreement")] == 1.0
     # the steady window alone would say 1.0 for segments 0 and 1
-    assert agree[1000 - WINDOW:1000].mean() == 1.0 and agree[1700 - WINDOW:1700].mean() == 1.0
+    assert agree[1000 - WINDOW : 1000].mean() == 1.0 and agree[1700 - WINDOW : 1700].mean() == 1.0
 
 
 def test_batch_agreement_over_long_segments():

@@ -37,11 +37,15 @@ class ScalarModel:
 
     def __init__(self, c_f, g):
         a_on = math.exp(-RL * T / L_H)
-        self.on_ii, self.on_b = a_on, (1.0 - a_on) / RL      # i' = a i + (1 - a)/rL vin
-        self.av = math.exp(-g * T / c_f)                      # v' = exp(-g T / C) v
-        aug = np.array([[-RL / L_H, -1.0 / L_H, 1.0 / L_H],   # state (i, v, vin), vin constant
-                        [1.0 / c_f, -g / c_f, 0.0],
-                        [0.0, 0.0, 0.0]])
+        self.on_ii, self.on_b = a_on, (1.0 - a_on) / RL  # i' = a i + (1 - a)/rL vin
+        self.av = math.exp(-g * T / c_f)  # v' = exp(-g T / C) v
+        aug = np.array(
+            [
+                [-RL / L_H, -1.0 / L_H, 1.0 / L_H],  # state (i, v, vin), vin constant
+                [1.0 / c_f, -g / c_f, 0.0],
+                [0.0, 0.0, 0.0],
+            ]
+        )
         self.off = [[float(x) for x in row] for row in expm(aug * T)[:2]]
 
     def step(self, u, i, v, vin):
@@ -89,22 +93,27 @@ def context(c_f, g, vin):
     return ControlContext(t_s=T, model=p, maps=ModeMaps.build(p, g, T), g_s=g, vin_v=vin)
 
 
-G_LEVELS = np.concatenate([[0.0], 1.0 / np.geomspace(5.0, 1000.0, 23)])  # load conductances (S): open .. 5 ohm
+G_LEVELS = np.concatenate(
+    [[0.0], 1.0 / np.geomspace(5.0, 1000.0, 23)]
+)  # load conductances (S): open .. 5 ohm
 
 
 def random_states(b, seed):
     rng = np.random.default_rng(seed)
     v = rng.uniform(60.0, 115.0, b)
     i = rng.uniform(0.0, 40.0, b)
-    i[rng.uniform(size=b) < 0.15] = 0.0              # some states with the diode blocked
+    i[rng.uniform(size=b) < 0.15] = 0.0  # some states with the diode blocked
     g = rng.choice(G_LEVELS, b)
     vin = rng.uniform(60.0, 80.0, b)
     vref = rng.uniform(85.0, 105.0, b)
     return v, i, vref, vin, g
 
 
-CASES = [(n, cost, ff) for n in (1, 2, 3, 4) for cost, ff in
-         (("current_reference", False), ("current_reference", True), ("paper_literal", False))]
+CASES = [
+    (n, cost, ff)
+    for n in (1, 2, 3, 4)
+    for cost, ff in (("current_reference", False), ("current_reference", True), ("paper_literal", False))
+]
 
 
 @pytest.mark.parametrize("plant", list(PLANTS))
@@ -120,7 +129,7 @@ def test_decisions_equal_the_scalar_enumeration(plant, n, cost, ff):
         off, on = oracle_costs(scalar_model(c_f, g[k]), v[k], i[k], vref[k], vin[k], g[k], n, cost, ff=ff)
         want[k] = 1.0 if on < off else 0.0
         if abs(on - off) <= 1e-9 * (1.0 + abs(on) + abs(off)) and on != off:
-            ambiguous += 1                           # within rounding of the two implementations
+            ambiguous += 1  # within rounding of the two implementations
             want[k] = got[k]
     assert ambiguous <= b // 100
     bad = np.flatnonzero(got != want)
@@ -151,7 +160,7 @@ def test_ties_go_to_off(plant, n):
     for k in range(b):
         off, on = oracle_costs(scalar_model(c_f, g[k]), v[k], i[k], vref[k], vin[k], g[k], n, "paper_literal")
         tie[k] = off == on
-    assert tie.sum() >= b // 2, tie.sum()   # real, exact ties (all-OFF and all-ON discharge alike)
+    assert tie.sum() >= b // 2, tie.sum()  # real, exact ties (all-OFF and all-ON discharge alike)
     got = MPC(horizon=n, cost="paper_literal").decide(v, i, vref, context(c_f, g, vin))
     assert np.all(got[tie] == 0.0)
 
@@ -165,6 +174,7 @@ def test_open_circuit_tie_every_horizon():
             for vk in v:
                 off, on = oracle_costs(ScalarModel(c_f, 0.0), vk, 0.0, 95.0, 70.0, 0.0, n, "paper_literal")
                 assert off == on == n * (vk - 95.0) ** 2
-            got = MPC(horizon=n, cost="paper_literal").decide(v, np.zeros(3), np.full(3, 95.0),
-                                                               context(c_f, np.zeros(3), vin))
+            got = MPC(horizon=n, cost="paper_literal").decide(
+                v, np.zeros(3), np.full(3, 95.0), context(c_f, np.zeros(3), vin)
+            )
             assert np.array_equal(got, np.zeros(3))

@@ -25,11 +25,11 @@ SCENARIOS = [
     (10e-3, 0.1, 0.08, 1 / 20, 70.0, 5.0, 90.0, 0.0),
     (10e-3, 100e-6, 0.08, 1 / 20, 70.0, 3.0, 95.0, 1.0),
     (10e-3, 100e-6, 0.08, 1 / 20, 70.0, 3.0, 95.0, 0.55),
-    (10e-3, 100e-6, 0.0, 1 / 5, 60.0, 20.0, 100.0, 1.4),     # clipped to 1
-    (1e-3, 470e-6, 0.2, 0.0, 48.0, 1.0, 60.0, 0.8),          # open circuit
-    (10e-3, 0.1, 0.08, 1 / 200, 70.0, 0.05, 95.0, 0.02),     # diode turns off in the OFF part
-    (10e-3, 0.1, 0.08, 1 / 200, 70.0, 0.05, 95.0, -0.3),     # clipped to 0, diode turns off
-    (10e-3, 100e-6, 0.08, 1 / 100, 70.0, 0.0, 96.0, 0.0),    # blocked from the start
+    (10e-3, 100e-6, 0.0, 1 / 5, 60.0, 20.0, 100.0, 1.4),  # clipped to 1
+    (1e-3, 470e-6, 0.2, 0.0, 48.0, 1.0, 60.0, 0.8),  # open circuit
+    (10e-3, 0.1, 0.08, 1 / 200, 70.0, 0.05, 95.0, 0.02),  # diode turns off in the OFF part
+    (10e-3, 0.1, 0.08, 1 / 200, 70.0, 0.05, 95.0, -0.3),  # clipped to 0, diode turns off
+    (10e-3, 100e-6, 0.08, 1 / 100, 70.0, 0.0, 96.0, 0.0),  # blocked from the start
     (10e-3, 100e-6, 0.08, 1 / 100, 70.0, 0.0, 96.0, 0.01),
     (2e-3, 220e-6, 0.05, 1 / 50, 30.0, 0.4, 45.0, 0.999),
 ]
@@ -43,6 +43,7 @@ def rhs(mode, l, c, rl, g, vin):
         if mode == "dcm":
             return [0.0, -g * v / c]
         return [(vin - rl * i - v) / l, (i - g * v) / c]
+
     return f
 
 
@@ -67,6 +68,7 @@ def reference_period(l, c, rl, g, vin, i0, v0, duty):
 
     def zero_current(t, y):
         return y[0]
+
     zero_current.terminal, zero_current.direction = True, -1
     sol = _ivp("off", x, t_off, args, events=zero_current)
     if sol.status == 1:
@@ -92,11 +94,13 @@ def advance(rows, periods=1, duty_of=None):
 
 def test_mixed_batch_equals_each_scenario_alone_and_the_reference():
     d = np.array([r[-1] for r in SCENARIOS])
-    assert ((d <= 0) | (d >= 1)).any() and ((d > 0) & (d < 1)).any()   # really mixed
+    assert ((d <= 0) | (d >= 1)).any() and ((d > 0) & (d < 1)).any()  # really mixed
     i_b, v_b = advance(SCENARIOS)
     for k, row in enumerate(SCENARIOS):
         i_1, v_1 = advance([row])
-        np.testing.assert_allclose([i_b[k], v_b[k]], [i_1[0], v_1[0]], rtol=1e-12, atol=1e-12, err_msg=str(row))
+        np.testing.assert_allclose(
+            [i_b[k], v_b[k]], [i_1[0], v_1[0]], rtol=1e-12, atol=1e-12, err_msg=str(row)
+        )
         ref = reference_period(*row)
         np.testing.assert_allclose([i_b[k], v_b[k]], ref, rtol=1e-9, atol=1e-9, err_msg=str(row))
         assert i_b[k] >= 0.0
@@ -105,17 +109,22 @@ def test_mixed_batch_equals_each_scenario_alone_and_the_reference():
 
 def test_mixed_batch_over_many_periods_equals_each_alone():
     """200 periods, the duties of the batch changing every period between saturated and fractional."""
+
     def duty_of(k, d0):
-        d = (d0 + 0.37 * k) % 1.3 - 0.1   # sweeps below 0, through (0, 1) and above 1
-        d[k % len(d)] = float(k % 2)      # one scenario saturated each period, alternately 0 and 1
+        d = (d0 + 0.37 * k) % 1.3 - 0.1  # sweeps below 0, through (0, 1) and above 1
+        d[k % len(d)] = float(k % 2)  # one scenario saturated each period, alternately 0 and 1
         return d
 
     i_b, v_b = advance(SCENARIOS, periods=200, duty_of=duty_of)
     for k, row in enumerate(SCENARIOS):
+
         def alone(j, d, k=k):
-            return duty_of(j, np.array([r[-1] for r in SCENARIOS]))[k:k + 1]
+            return duty_of(j, np.array([r[-1] for r in SCENARIOS]))[k : k + 1]
+
         i_1, v_1 = advance([row], periods=200, duty_of=alone)
-        np.testing.assert_allclose([i_b[k], v_b[k]], [i_1[0], v_1[0]], rtol=1e-10, atol=1e-10, err_msg=str(row))
+        np.testing.assert_allclose(
+            [i_b[k], v_b[k]], [i_1[0], v_1[0]], rtol=1e-10, atol=1e-10, err_msg=str(row)
+        )
 
 
 @pytest.mark.parametrize("k", range(len(SCENARIOS)))

@@ -53,7 +53,10 @@ def test_objective_decreases_at_every_accepted_step(fitted):
     f_before = b[:-1] * e_d[:-1] + a[:-1] * e_w[:-1]
     f_after = b[:-1] * e_d[1:] + a[:-1] * e_w[1:]
     rise = f_after - f_before
-    assert np.all(rise < 1e-12 * np.abs(f_before)), (np.argmax(rise) + 1, rise.max() / f_before[np.argmax(rise)])
+    assert np.all(rise < 1e-12 * np.abs(f_before)), (
+        np.argmax(rise) + 1,
+        rise.max() / f_before[np.argmax(rise)],
+    )
 
 
 def test_history_rows_follow_the_update_rules(fitted):
@@ -88,11 +91,14 @@ def gamma_oracle(eig, alpha, beta):
     return sum(beta * max(x, 0.0) / (beta * max(x, 0.0) + alpha) for x in eig)
 
 
-@pytest.mark.parametrize("eig,alpha,beta", [
-    ([-1e-9, 0.5, 2.0], 1e-12, 1.0),           # |lambda| > alpha: unguarded, that term is > 1
-    ([-1e-15, 0.0, 0.0], 1e-12, 1.0),          # |lambda| < alpha: unguarded, that term is < 0
-    ([-3e-13, 1e-13, 4.0, 9.0], 1e-13, 2.0),
-])
+@pytest.mark.parametrize(
+    "eig,alpha,beta",
+    [
+        ([-1e-9, 0.5, 2.0], 1e-12, 1.0),  # |lambda| > alpha: unguarded, that term is > 1
+        ([-1e-15, 0.0, 0.0], 1e-12, 1.0),  # |lambda| < alpha: unguarded, that term is < 0
+        ([-3e-13, 1e-13, 4.0, 9.0], 1e-13, 2.0),
+    ],
+)
 def test_gamma_stays_in_range_with_a_negative_rounding_eigenvalue(eig, alpha, beta):
     gamma, a_new, b_new = evidence_update(eig, e_d=2.0, e_w=3.0, alpha=alpha, beta=beta, n_errors=100)
     assert 0.0 <= gamma <= len(eig)
@@ -106,7 +112,7 @@ def test_gamma_in_range_for_a_rank_deficient_jacobian():
     either sign; with alpha below them, unguarded negative ones would each add more than 1."""
     rng = np.random.default_rng(4)
     J = rng.normal(size=(60, 6)) * 1e3
-    J = np.column_stack([J, J[:, :4], -J[:, 1:3]])        # 12 columns, rank 6
+    J = np.column_stack([J, J[:, :4], -J[:, 1:3]])  # 12 columns, rank 6
     eig = np.linalg.eigvalsh(J.T @ J)
     neg = eig[eig < 0]
     assert neg.size >= 1 and np.abs(eig[:6]).max() < 1e-12 * eig.max()
@@ -114,7 +120,7 @@ def test_gamma_in_range_for_a_rank_deficient_jacobian():
     gamma, _, _ = evidence_update(eig, e_d=1.0, e_w=1.0, alpha=alpha, beta=1.0, n_errors=60)
     assert 0.0 <= gamma <= 12.0
     assert gamma == pytest.approx(gamma_oracle(eig, alpha, 1.0), rel=1e-12)
-    assert 6.0 <= gamma <= 12.0 - neg.size                  # negatives count 0, never above 1
+    assert 6.0 <= gamma <= 12.0 - neg.size  # negatives count 0, never above 1
 
 
 def test_gamma_equals_the_trace_formula_on_full_rank():
@@ -145,8 +151,9 @@ def test_lm_step_is_the_documented_regularised_step(mu):
     theta = rng.normal(size=6) * 3
     alpha, beta = 0.8, 2.5
     e = t - phi @ theta
-    dx = lm_step(torch.from_numpy(phi.T @ phi), torch.from_numpy(phi.T @ e), torch.from_numpy(theta),
-                 alpha, beta, mu)
+    dx = lm_step(
+        torch.from_numpy(phi.T @ phi), torch.from_numpy(phi.T @ e), torch.from_numpy(theta), alpha, beta, mu
+    )
     a = beta * phi.T @ phi + (mu + alpha) * np.eye(6)
     np.testing.assert_allclose(dx.numpy(), np.linalg.solve(a, beta * phi.T @ e - alpha * theta), rtol=1e-10)
     if mu == 0.0:

@@ -27,13 +27,28 @@ from .test_pipeline_layer import import_graph, module_files
 STAGES = ("simulate", "split", "search", "train", "evaluate", "export", "report", "plots")
 # Each stage's body (boostnet.pipeline.graph declares it); the entry stages/<stage>.py calls it.
 BODY = {
-    "simulate": "boostnet.pipeline.simulate", "split": "boostnet.pipeline.split", "search": "boostnet.pipeline.search",
-    "train": "boostnet.pipeline.train", "evaluate": "boostnet.pipeline.evaluate", "export": "boostnet.export.stage",
-    "report": "boostnet.report.stage", "plots": "boostnet.report.plots",
+    "simulate": "boostnet.pipeline.simulate",
+    "split": "boostnet.pipeline.split",
+    "search": "boostnet.pipeline.search",
+    "train": "boostnet.pipeline.train",
+    "evaluate": "boostnet.pipeline.evaluate",
+    "export": "boostnet.export.stage",
+    "report": "boostnet.report.stage",
+    "plots": "boostnet.report.plots",
 }
 # Whole-config checks every stage runs first: they can refuse a config, never change an artifact.
 VALIDATION_ONLY = ("boostnet.pipeline.runner",)
-COPIED = ("boostnet", "stages", "conf", "Makefile", "stages.mk", "dvc.yaml", "params.yaml", ".dvcignore", "pyproject.toml")
+COPIED = (
+    "boostnet",
+    "stages",
+    "conf",
+    "Makefile",
+    "stages.mk",
+    "dvc.yaml",
+    "params.yaml",
+    ".dvcignore",
+    "pyproject.toml",
+)
 CI = ["scale=ci", "search.hidden=[2,4]", "search.seeds=1", "export.closed_loop=[paper_normal]"]
 ENV = dict(os.environ, PYTHONDONTWRITEBYTECODE="1")
 
@@ -369,8 +384,16 @@ def test_seeding_copies_what_the_stage_reads_dagger_included(tmp_path):
     for up in ("simulate", "split", "search", "train", "evaluate", "dagger"):
         (src / up).mkdir(parents=True)
         (src / up / "meta.json").write_text("{}")
-    assert sweep.seed_inputs("evaluate", src, tmp_path / "job") == ["simulate", "split", "search", "train", "dagger"]
-    assert (tmp_path / "job" / "dagger" / "meta.json").is_file() and not (tmp_path / "job" / "evaluate").exists()
+    assert sweep.seed_inputs("evaluate", src, tmp_path / "job") == [
+        "simulate",
+        "split",
+        "search",
+        "train",
+        "dagger",
+    ]
+    assert (tmp_path / "job" / "dagger" / "meta.json").is_file() and not (
+        tmp_path / "job" / "evaluate"
+    ).exists()
     (src / "dagger" / "meta.json").unlink()
     (src / "dagger").rmdir()
     assert "dagger" not in sweep.seed_inputs("report", src, tmp_path / "job2")

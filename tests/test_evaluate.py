@@ -20,8 +20,12 @@ load_ohm: [[0.0, 20.0], [0.15, 10.0]]
 def test_evaluate_scenario_by_path_and_literal_failure(tmp_path):
     sc = tmp_path / "short.yaml"
     sc.write_text(SHORT)
-    cfg = make_cfg(f"paths.data_dir={tmp_path}", "evaluate.controllers=[mpc,fixed_duty]",
-                   f"evaluate.scenarios=[{sc},paper_normal]", "evaluate.progress=false")
+    cfg = make_cfg(
+        f"paths.data_dir={tmp_path}",
+        "evaluate.controllers=[mpc,fixed_duty]",
+        f"evaluate.scenarios=[{sc},paper_normal]",
+        "evaluate.progress=false",
+    )
     stage.run(cfg)
     tr = pd.read_parquet(tmp_path / "evaluate" / "traces.parquet")
     me = pd.read_parquet(tmp_path / "evaluate" / "metrics.parquet")
@@ -32,8 +36,16 @@ def test_evaluate_scenario_by_path_and_literal_failure(tmp_path):
     assert (tr.query("scenario == 'short_step'").groupby("controller").size() == 5001).all()
     m = me.set_index(["controller", "scenario", "segment", "metric"])["value"]
     assert set(me.query("controller == 'mpc' and scenario == 'short_step'")["segment"]) == {0, 1}
-    for name in ("settling_time_s", "overshoot_pct", "undershoot_pct", "steady_state_error_v", "ripple_pp_v",
-                 "iae_vs", "switching_freq_hz", "peak_il_a"):
+    for name in (
+        "settling_time_s",
+        "overshoot_pct",
+        "undershoot_pct",
+        "steady_state_error_v",
+        "ripple_pp_v",
+        "iae_vs",
+        "switching_freq_hz",
+        "peak_il_a",
+    ):
         assert np.isfinite(m[("mpc", "paper_normal", 0, name)])
     assert abs(m[("mpc", "paper_normal", 0, "steady_state_error_v")]) <= 0.1
     assert m[("mpc", "paper_normal", 0, "settling_time_s")] <= 0.1
@@ -43,8 +55,14 @@ def test_evaluate_scenario_by_path_and_literal_failure(tmp_path):
 
 
 def test_paper_literal_expert_recorded_as_failing(tmp_path):
-    cfg = make_cfg(f"paths.data_dir={tmp_path}", "expert=paper_literal", "evaluate.controllers=[mpc]",
-                   "evaluate.scenarios=[paper_normal]", "evaluate.progress=false", "evaluate.literal_check=false")
+    cfg = make_cfg(
+        f"paths.data_dir={tmp_path}",
+        "expert=paper_literal",
+        "evaluate.controllers=[mpc]",
+        "evaluate.scenarios=[paper_normal]",
+        "evaluate.progress=false",
+        "evaluate.literal_check=false",
+    )
     stage.run(cfg)
     me = pd.read_parquet(tmp_path / "evaluate" / "metrics.parquet").set_index(["segment", "metric"])["value"]
     assert me[(0, "failed_to_boost")] == 1.0
@@ -56,20 +74,30 @@ def test_divergence_is_recorded_not_raised(tmp_path):
     sc.write_text(SHORT.replace("0.25", "0.1").replace("[[0.0, 20.0], [0.15, 10.0]]", "[[0.0, .inf]]"))
     # Open loop on a lossless, unloaded 100 uF plant: every period pumps energy into the output
     # (it passes 200 V within 20 ms), so a 200 V bound marks the run diverged.
-    cfg = make_cfg(f"paths.data_dir={tmp_path}", "plant=paper_100uF", "plant.rl_ohm=0.0",
-                   "evaluate.controllers=[fixed_duty]", "controllers.fixed_duty.duty=0.5",
-                   f"evaluate.scenarios=[{sc}]", "evaluate.progress=false", "evaluate.literal_check=false",
-                   "evaluate.diverge_v=200")
+    cfg = make_cfg(
+        f"paths.data_dir={tmp_path}",
+        "plant=paper_100uF",
+        "plant.rl_ohm=0.0",
+        "evaluate.controllers=[fixed_duty]",
+        "controllers.fixed_duty.duty=0.5",
+        f"evaluate.scenarios=[{sc}]",
+        "evaluate.progress=false",
+        "evaluate.literal_check=false",
+        "evaluate.diverge_v=200",
+    )
     meta = stage.run(cfg)
     assert meta["diverged"]["fixed_duty"]["short_step"] is True
     me = pd.read_parquet(tmp_path / "evaluate" / "metrics.parquet").set_index(["segment", "metric"])["value"]
     assert me[(0, "diverged")] == 1.0
 
 
-@pytest.mark.parametrize("override,needle", [
-    ("evaluate.controllers=[mpc,bogus]", "ann_br"),
-    ("evaluate.scenarios=[nope]", "paper_normal"),
-])
+@pytest.mark.parametrize(
+    "override,needle",
+    [
+        ("evaluate.controllers=[mpc,bogus]", "ann_br"),
+        ("evaluate.scenarios=[nope]", "paper_normal"),
+    ],
+)
 def test_bad_evaluate_input(tmp_path, override, needle):
     out = tmp_path / "data"
     r = run_stage("evaluate", f"paths.data_dir={out}", override, cwd=tmp_path)

@@ -24,8 +24,13 @@ from .stagehelp import files_under, make_cfg, run_stage
 
 FEATS = synthetic.FEATURES
 needs_cc = pytest.mark.skipif(c_export.find_compiler() is None, reason="no C compiler (cc)")
-SHORT = {"name": "short_step", "duration_s": 0.15, "vref_v": [[0.0, 95.0]],
-         "load_ohm": [[0.0, 20.0], [0.1, 10.0]], "initial": {"vc_v": 70.0, "il_a": 0.0}}
+SHORT = {
+    "name": "short_step",
+    "duration_s": 0.15,
+    "vref_v": [[0.0, 95.0]],
+    "load_ohm": [[0.0, 20.0], [0.1, 10.0]],
+    "initial": {"vc_v": 70.0, "il_a": 0.0},
+}
 
 
 def _importable(name: str) -> bool:
@@ -47,9 +52,11 @@ def parts(net):
     from boostnet.simulation import simulate
 
     res = simulate([parse_scenario(SHORT)], ANNController(net, FEATS), PAPER)
-    return {"uniform": synthetic.uniform_samples(3000, seed=2)[FEATS].to_numpy(),
-            "boundary": synthetic.boundary_samples(net, 2000, seed=3),
-            "trajectory": np.column_stack([res.vref_v[:, 0], res.vc_v[:, 0], res.il_a[:, 0]])}
+    return {
+        "uniform": synthetic.uniform_samples(3000, seed=2)[FEATS].to_numpy(),
+        "boundary": synthetic.boundary_samples(net, 2000, seed=3),
+        "trajectory": np.column_stack([res.vref_v[:, 0], res.vc_v[:, 0], res.il_a[:, 0]]),
+    }
 
 
 @pytest.fixture(scope="module")
@@ -109,11 +116,22 @@ def test_onnx_model_is_valid_deterministic_and_self_describing(net, exported):
     onnx = pytest.importorskip("onnx")
     m = onnx.load_from_string((exported / deploy.ONNX_FILE).read_bytes())
     onnx.checker.check_model(m, full_check=True)
-    assert [i.name for i in m.graph.input] == ["x"] and [o.name for o in m.graph.output] == ["switch", "score"]
+    assert [i.name for i in m.graph.input] == ["x"] and [o.name for o in m.graph.output] == [
+        "switch",
+        "score",
+    ]
     assert m.graph.input[0].type.tensor_type.elem_type == onnx.TensorProto.DOUBLE
     props = {p.key: p.value for p in m.metadata_props}
     assert json.loads(props["features"]) == FEATS and props["weights_sha256"] == c_export.weights_sha256(net)
-    assert {n.op_type for n in m.graph.node} <= {"Sub", "Mul", "MatMul", "Add", "Tanh", "GreaterOrEqual", "Cast"}
+    assert {n.op_type for n in m.graph.node} <= {
+        "Sub",
+        "Mul",
+        "MatMul",
+        "Add",
+        "Tanh",
+        "GreaterOrEqual",
+        "Cast",
+    }
     again = deploy.export_files(net, FEATS, model="br")
     assert set(again) == {deploy.ONNX_FILE, deploy.ONNX_F32_FILE, deploy.C_FILE, deploy.H_FILE}
     for name, data in again.items():
@@ -153,14 +171,17 @@ def test_onnxruntime_float32_tanh_within_the_assumed_accuracy():
     import onnxruntime as ort
     from onnx import TensorProto, helper
 
-    g = helper.make_graph([helper.make_node("Tanh", ["x"], ["y"])], "t",
-                          [helper.make_tensor_value_info("x", TensorProto.FLOAT, ["N"])],
-                          [helper.make_tensor_value_info("y", TensorProto.FLOAT, ["N"])])
+    g = helper.make_graph(
+        [helper.make_node("Tanh", ["x"], ["y"])],
+        "t",
+        [helper.make_tensor_value_info("x", TensorProto.FLOAT, ["N"])],
+        [helper.make_tensor_value_info("y", TensorProto.FLOAT, ["N"])],
+    )
     m = helper.make_model(g, opset_imports=[helper.make_opsetid("", 17)], ir_version=8)
     sess = ort.InferenceSession(m.SerializeToString(), providers=["CPUExecutionProvider"])
     x = np.linspace(-12, 12, 2_000_001, dtype=np.float32)
     y = sess.run(None, {"x": x})[0].astype(np.float64)
-    assert np.max(np.abs(y - np.tanh(x.astype(np.float64)))) <= reference.TANH_ULPS * 2.0 ** -24
+    assert np.max(np.abs(y - np.tanh(x.astype(np.float64)))) <= reference.TANH_ULPS * 2.0**-24
 
 
 # ---------------------------------------------------------------------------------------------
@@ -173,8 +194,10 @@ def test_c_source_is_plain_c99_without_dynamic_memory(net, exported):
     for word in ("malloc", "calloc", "realloc", "free(", "printf", "static bn_real *"):
         assert word not in src
     assert "int boostnet_ann_decide(double vref_v, double vc_v, double il_a);" in hdr
-    assert "void boostnet_ann_decide_batch(const double *vref_v, const double *vc_v, const double *il_a, " \
-           "int *out, int n);" in hdr
+    assert (
+        "void boostnet_ann_decide_batch(const double *vref_v, const double *vc_v, const double *il_a, "
+        "int *out, int n);" in hdr
+    )
     assert re.search(r"static const bn_real W1\[N_HID \* N_IN\]", src)
     assert c_export.weights_sha256(net) in src and c_export.weights_sha256(net) in hdr
 
@@ -202,11 +225,13 @@ def test_c_compiles_strictly_and_agrees_with_reference(net, data, on_boundary, e
 @needs_cc
 def test_c_header_works_from_a_c_main(exported, tmp_path):
     main = tmp_path / "main.c"
-    main.write_text('#include "boostnet_ann.h"\nint main(void) {\n'
-                    '    double v[2] = {95.0, 95.0}, c[2] = {94.0, 96.0}, i[2] = {1.0, 30.0};\n'
-                    '    int out[2];\n    boostnet_ann_decide_batch(v, c, i, out, 2);\n'
-                    '    return !(out[0] == boostnet_ann_decide(95.0, 94.0, 1.0) && out[0] == 1 && out[1] == 0'
-                    ' && BOOSTNET_ANN_N_INPUTS == 3);\n}\n')
+    main.write_text(
+        '#include "boostnet_ann.h"\nint main(void) {\n'
+        "    double v[2] = {95.0, 95.0}, c[2] = {94.0, 96.0}, i[2] = {1.0, 30.0};\n"
+        "    int out[2];\n    boostnet_ann_decide_batch(v, c, i, out, 2);\n"
+        "    return !(out[0] == boostnet_ann_decide(95.0, 94.0, 1.0) && out[0] == 1 && out[1] == 0"
+        " && BOOSTNET_ANN_N_INPUTS == 3);\n}\n"
+    )
     exe = tmp_path / "a.out"
     c_export.compile_c([main, exported / deploy.C_FILE], exe, shared=False, extra=[f"-I{exported}"])
     import subprocess
@@ -261,10 +286,21 @@ def test_stage_writes_verified_deterministic_exports(tmp_path, net):
         _inputs(root, net)
         summary = stage.run(make_cfg(f"paths.data_dir={root}", f"++export.closed_loop=[{sc}]"))
         assert set(summary) == {"br", "mlp"}
-        outs.append({p.relative_to(root / "export").as_posix(): p.read_bytes() for p in files_under(root / "export")})
+        outs.append(
+            {p.relative_to(root / "export").as_posix(): p.read_bytes() for p in files_under(root / "export")}
+        )
     assert outs[0] == outs[1]
-    assert set(outs[0]) == {f"{m}/{f}" for m in ("br", "mlp") for f in (
-        "controller.onnx", "controller_f32.onnx", "boostnet_ann.c", "boostnet_ann.h", "verification.json")}
+    assert set(outs[0]) == {
+        f"{m}/{f}"
+        for m in ("br", "mlp")
+        for f in (
+            "controller.onnx",
+            "controller_f32.onnx",
+            "boostnet_ann.c",
+            "boostnet_ann.h",
+            "verification.json",
+        )
+    }
     for m in ("br", "mlp"):
         ver = json.loads(outs[0][f"{m}/verification.json"])
         assert ver["model"] == m and ver["n_samples"] == 1500 and ver["features"] == FEATS
@@ -277,7 +313,9 @@ def test_stage_writes_verified_deterministic_exports(tmp_path, net):
             assert ver["checks"]["c_float64"]["n_disagree"] == 0
             assert ver["checks"]["c_float64"]["per_call_equals_batch"] is True
             assert ver["closed_loop"]["short_step"]["decisions_equal"] is True
-        assert ver["files"]["controller.onnx"] == artifact_io.file_sha256(tmp_path / "d0" / "export" / m / "controller.onnx")
+        assert ver["files"]["controller.onnx"] == artifact_io.file_sha256(
+            tmp_path / "d0" / "export" / m / "controller.onnx"
+        )
 
 
 def test_stage_missing_network_names_train_and_writes_nothing(tmp_path):
@@ -300,9 +338,14 @@ def test_stage_missing_test_split_names_split(tmp_path, net):
     assert not (out / "export").exists()
 
 
-@pytest.mark.parametrize("override,needle", [("train.models=[br,svm]", "train.models"),
-                                             ("++export.cc=false", "export.cc"),
-                                             ("++export.max_listed=-1", "export.max_listed")])
+@pytest.mark.parametrize(
+    "override,needle",
+    [
+        ("train.models=[br,svm]", "train.models"),
+        ("++export.cc=false", "export.cc"),
+        ("++export.max_listed=-1", "export.max_listed"),
+    ],
+)
 def test_stage_rejects_bad_config(tmp_path, override, needle):
     r = run_stage("export", f"paths.data_dir={tmp_path / 'data'}", override, cwd=tmp_path)
     assert r.returncode == 2 and needle in r.stderr and files_under(tmp_path / "data") == []
@@ -313,7 +356,9 @@ def test_stage_exits_1_when_verification_fails_but_keeps_the_evidence(tmp_path, 
     pytest.importorskip("onnxruntime")
     out = tmp_path / "data"
     _inputs(out, net)
-    r = run_stage("export", f"paths.data_dir={out}", "train.models=[br]", "++export.cc=/bin/false", cwd=tmp_path)
+    r = run_stage(
+        "export", f"paths.data_dir={out}", "train.models=[br]", "++export.cc=/bin/false", cwd=tmp_path
+    )
     assert r.returncode == 1 and "verification did not pass for br" in r.stderr, r.stderr
     ver = json.loads((out / "export" / "br" / "verification.json").read_text())
     assert ver["passed"] is False and ver["checks"]["c_float64"]["status"] == "failed"
@@ -325,9 +370,13 @@ def test_stage_without_compiler_writes_sources_and_skips_c_checks(tmp_path, net)
     pytest.importorskip("onnxruntime")
     out = tmp_path / "data"
     _inputs(out, net)
-    r = run_stage("export", f"paths.data_dir={out}", "train.models=[mlp]", f"++export.cc={tmp_path}/no-cc",
-                  cwd=tmp_path)
+    r = run_stage(
+        "export", f"paths.data_dir={out}", "train.models=[mlp]", f"++export.cc={tmp_path}/no-cc", cwd=tmp_path
+    )
     assert r.returncode == 0 and "C checks skipped" in r.stderr, r.stderr
     ver = json.loads((out / "export" / "mlp" / "verification.json").read_text())
     assert ver["passed"] is True and ver["complete"] is False
-    assert ver["checks"]["c_float32"]["status"] == "skipped" and (out / "export" / "mlp" / "boostnet_ann.c").is_file()
+    assert (
+        ver["checks"]["c_float32"]["status"] == "skipped"
+        and (out / "export" / "mlp" / "boostnet_ann.c").is_file()
+    )

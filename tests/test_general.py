@@ -23,8 +23,14 @@ from .stagehelp import ROOT, make_cfg
 # The general dataset's settings as shipped (conf/dataset/general.yaml): the one place of its values.
 GENERAL = OmegaConf.to_container(make_cfg("dataset=general").dataset)
 
-EXPERT = {"horizon": 1, "cost": "current_reference", "k_a_per_v": 3.0, "i_bias_a": 6.5, "i_max_a": 40.0,
-          "load_feedforward": True}
+EXPERT = {
+    "horizon": 1,
+    "cost": "current_reference",
+    "k_a_per_v": 3.0,
+    "i_bias_a": 6.5,
+    "i_max_a": 40.0,
+    "load_feedforward": True,
+}
 
 
 def cfg_with(*overrides: str):
@@ -74,8 +80,17 @@ def test_generator_ranges_and_seeding():
     assert D.draw_episode_dicts(spec, PAPER, np.random.default_rng(8)) != eps
 
 
-@pytest.mark.parametrize("bad", [{"episodes": 0}, {"vref_v": [120.0, 80.0]}, {"lc_spread": 1.0},
-                                 {"label_model": True}, {"typo": 1}, {"vref_v": [50.0, 55.0]}])
+@pytest.mark.parametrize(
+    "bad",
+    [
+        {"episodes": 0},
+        {"vref_v": [120.0, 80.0]},
+        {"lc_spread": 1.0},
+        {"label_model": True},
+        {"typo": 1},
+        {"vref_v": [50.0, 55.0]},
+    ],
+)
 def test_check_spec_rejects(bad):
     with pytest.raises(ConfigError):
         D.check_spec(dict(GENERAL, **bad) if "typo" not in bad else bad)
@@ -104,15 +119,25 @@ def test_general_expert_regulates_at_the_corners_of_the_range():
     for vref, vin in ((80.0, 75.0), (120.0, 60.0), (100.0, 80.0)):
         for p in (20.0, 1500.0):
             for f in (0.8, 1.2):
-                scs.append(parse_scenario({
-                    "name": f"c{vref:g}_{vin:g}_{p:g}_{f}", "duration_s": 1.0, "vref_v": [[0.0, vref]],
-                    "load_ohm": [[0.0, vref ** 2 / p]], "vin_v": [[0.0, vin]],
-                    "plant": {"l_h": PAPER["l_h"] * f, "c_f": PAPER["c_f"] * (2.0 - f)},
-                    "initial": {"vc_v": vin, "il_a": 0.0}}))
+                scs.append(
+                    parse_scenario(
+                        {
+                            "name": f"c{vref:g}_{vin:g}_{p:g}_{f}",
+                            "duration_s": 1.0,
+                            "vref_v": [[0.0, vref]],
+                            "load_ohm": [[0.0, vref**2 / p]],
+                            "vin_v": [[0.0, vin]],
+                            "plant": {"l_h": PAPER["l_h"] * f, "c_f": PAPER["c_f"] * (2.0 - f)},
+                            "initial": {"vc_v": vin, "il_a": 0.0},
+                        }
+                    )
+                )
     res = simulate(scs, make_expert(EXPERT), PAPER)
     for b, sc in enumerate(scs):
-        m = {r["metric"]: r["value"] for r in run_metrics(res.t_s, res.vc_v[:, b], res.il_a[:, b], res.s[:, b],
-                                                           res.vref_v[:, b], [])}
+        m = {
+            r["metric"]: r["value"]
+            for r in run_metrics(res.t_s, res.vc_v[:, b], res.il_a[:, b], res.s[:, b], res.vref_v[:, b], [])
+        }
         vref = sc.vref_v.value[0]
         assert abs(m["steady_state_error_v"]) <= 0.005 * vref, sc.name
         assert m["overshoot_pct"] <= 0.5, sc.name
@@ -140,23 +165,36 @@ def _old_samples(cfg) -> pd.DataFrame:
     from boostnet.pipeline.paths import SCENARIO_DIR as SD
 
     model = to_dict(cfg.plant)
-    sc = load_scenario(cfg.simulate.scenario, SD, ROOT, rng=np.random.default_rng(cfg.seed),
-                       default_vin_v=model["vin_v"])
+    sc = load_scenario(
+        cfg.simulate.scenario, SD, ROOT, rng=np.random.default_rng(cfg.seed), default_vin_v=model["vin_v"]
+    )
     if cfg.simulate.duration_s is not None:
         sc = sc.truncated(float(cfg.simulate.duration_s))
     res = simulate([sc], make_expert(to_dict(cfg.expert)), model, seed=cfg.seed)
     n = res.n_steps[0] + 1
-    return pd.DataFrame({
-        "t_s": res.t_s[:n], "vref_v": res.vref_v[:n, 0], "vc_v": res.vc_meas_v[:n, 0], "il_a": res.il_meas_a[:n, 0],
-        "s_opt": res.decision[:n, 0].astype(np.int64), "load_ohm": res.load_ohm[:n, 0], "vin_v": res.vin_v[:n, 0],
-    })
+    return pd.DataFrame(
+        {
+            "t_s": res.t_s[:n],
+            "vref_v": res.vref_v[:n, 0],
+            "vc_v": res.vc_meas_v[:n, 0],
+            "il_a": res.il_meas_a[:n, 0],
+            "s_opt": res.decision[:n, 0].astype(np.int64),
+            "load_ohm": res.load_ohm[:n, 0],
+            "vin_v": res.vin_v[:n, 0],
+        }
+    )
 
 
 def test_dataset_paper_leaves_simulate_output_byte_identical(tmp_path):
     from boostnet.pipeline import simulate as stage
 
     base = make_cfg()
-    ov = [f"paths.data_dir={tmp_path / 'new'}", "scale=ci", "simulate.duration_s=0.05", "simulate.progress=false"]
+    ov = [
+        f"paths.data_dir={tmp_path / 'new'}",
+        "scale=ci",
+        "simulate.duration_s=0.05",
+        "simulate.progress=false",
+    ]
     cfg = make_cfg(*ov, *([] if "dataset" in base else ["+dataset=paper"]))
     assert cfg.dataset.name == "paper"
     stage.run(cfg)
@@ -178,17 +216,31 @@ def test_one_tiny_dagger_round_end_to_end(tmp_path):
     from boostnet.pipeline import split as pstage
 
     held = tmp_path / "held.yaml"
-    held.write_text("name: tiny_heldout\nduration_s: 0.03\nvref_v: [[0.0, 100.0]]\n"
-                    "load_ohm: [[0.0, 20.0], [0.015, 10.0]]\nvin_v: [[0.0, 70.0]]\nplant: {l_h: 0.012}\n"
-                    "initial: {vc_v: 99.0, il_a: 8.0}\n")
+    held.write_text(
+        "name: tiny_heldout\nduration_s: 0.03\nvref_v: [[0.0, 100.0]]\n"
+        "load_ohm: [[0.0, 20.0], [0.015, 10.0]]\nvin_v: [[0.0, 70.0]]\nplant: {l_h: 0.012}\n"
+        "initial: {vc_v: 99.0, il_a: 8.0}\n"
+    )
     cfg = cfg_with(
-        "dataset=general", f"paths.data_dir={tmp_path}", "simulate.progress=false",
-        "dataset.episodes=4", "dataset.duration_s=0.03", "dataset.stride=2",
-        "dagger.rounds=1", "dagger.episodes=2", "dagger.eval_episodes=2", "dagger.replicates=1",
+        "dataset=general",
+        f"paths.data_dir={tmp_path}",
+        "simulate.progress=false",
+        "dataset.episodes=4",
+        "dataset.duration_s=0.03",
+        "dataset.stride=2",
+        "dagger.rounds=1",
+        "dagger.episodes=2",
+        "dagger.eval_episodes=2",
+        "dagger.replicates=1",
         "dagger.eval_overrides={duration_s: 0.03, vref_levels: 1, load_levels: 2}",
-        "dagger.hidden=3", "dagger.epochs=5", "dagger.n_jobs=1", "dagger.progress=false",
+        "dagger.hidden=3",
+        "dagger.epochs=5",
+        "dagger.n_jobs=1",
+        "dagger.progress=false",
         "dagger.ablation=[[vref_v,vc_v,il_a],[vref_v,vc_v,il_a,vin_v,io_a]]",
-        f"dagger.heldout=[{held}]", "dagger.baseline_network=null")
+        f"dagger.heldout=[{held}]",
+        "dagger.baseline_network=null",
+    )
     meta = sstage.run(cfg)
     samples = pd.read_parquet(tmp_path / "simulate" / "samples.parquet")
     assert list(samples.columns) == list(D.COLUMNS) and len(samples) == meta["rows"] == 4 * 301
@@ -197,7 +249,14 @@ def test_one_tiny_dagger_round_end_to_end(tmp_path):
     out = tmp_path / "dagger"
     r = pd.read_parquet(out / "rounds.parquet")
     assert set(r["method"]) == {"dagger", "bc"} and sorted(r["round"].unique()) == [0, 1]
-    for k in ("labels", "val_accuracy", "test_accuracy", "mpc_agreement", "cl_ss_err_mean_pct", "cl_match_share"):
+    for k in (
+        "labels",
+        "val_accuracy",
+        "test_accuracy",
+        "mpc_agreement",
+        "cl_ss_err_mean_pct",
+        "cl_match_share",
+    ):
         assert k in r.columns
     lab = r.set_index(["method", "round"])["labels"]
     assert lab[("dagger", 1)] == lab[("bc", 1)] > lab[("dagger", 0)] == lab[("bc", 0)]
@@ -210,7 +269,9 @@ def test_one_tiny_dagger_round_end_to_end(tmp_path):
         ANNController(arrays, nmeta["features"])  # usable in closed loop
         assert (out / m / "round_0" / "weights.npz").is_file()
     held_m = pd.read_parquet(out / "heldout_metrics.parquet")
-    assert set(held_m["controller"]) == {"mpc", "dagger", "bc"} and set(held_m["scenario"]) == {"tiny_heldout"}
+    assert set(held_m["controller"]) == {"mpc", "dagger", "bc"} and set(held_m["scenario"]) == {
+        "tiny_heldout"
+    }
     assert len(pd.read_parquet(out / "ablation.parquet")) == 2
     assert dmeta["heldout_verdicts"] and "outputs" in dmeta
     # the report section renders from these artifacts

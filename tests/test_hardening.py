@@ -26,7 +26,9 @@ from .stagehelp import ROOT, files_under, make_cfg, run_stage
 SUBPROCESS = {0, 5, 6, 11, 13, 15, 16, 19, 21}
 
 
-@pytest.mark.parametrize("j", sorted(SUBPROCESS), ids=[f"{CASES[j][0]}:{CASES[j][3]}" for j in sorted(SUBPROCESS)])
+@pytest.mark.parametrize(
+    "j", sorted(SUBPROCESS), ids=[f"{CASES[j][0]}:{CASES[j][3]}" for j in sorted(SUBPROCESS)]
+)
 def test_bad_input_command_line(tmp_path, j):
     stage, overrides, needle, what = CASES[j]
     out = tmp_path / "data"
@@ -37,8 +39,11 @@ def test_bad_input_command_line(tmp_path, j):
     assert "Traceback" not in r.stderr and files_under(out) == []
 
 
-@pytest.mark.parametrize("j", [j for j in range(len(CASES)) if j not in SUBPROCESS],
-                         ids=[f"{c[0]}:{c[3]}" for j, c in enumerate(CASES) if j not in SUBPROCESS])
+@pytest.mark.parametrize(
+    "j",
+    [j for j in range(len(CASES)) if j not in SUBPROCESS],
+    ids=[f"{c[0]}:{c[3]}" for j, c in enumerate(CASES) if j not in SUBPROCESS],
+)
 def test_bad_input_in_process(tmp_path, j):
     stage, overrides, needle, what = CASES[j]
     out = tmp_path / "data"
@@ -50,8 +55,9 @@ def test_bad_input_in_process(tmp_path, j):
 
 
 def _ci(d, *extra):
-    return make_cfg(f"paths.data_dir={d}", f"paths.reports_dir={d}/reports", "scale=ci",
-                    "simulate.progress=false", *extra)
+    return make_cfg(
+        f"paths.data_dir={d}", f"paths.reports_dir={d}/reports", "scale=ci", "simulate.progress=false", *extra
+    )
 
 
 def _run(stage_name, cfg):
@@ -84,11 +90,20 @@ def test_stale_inputs_are_refused(tmp_path):
 def test_sigkill_mid_stage_leaves_no_corrupt_artifact(tmp_path):
     _run("simulate", _ci(tmp_path))
     _run("split", _ci(tmp_path))
-    args = [sys.executable, "-m", "stages.search", f"paths.data_dir={tmp_path}", "scale=ci",
-            "search.n_jobs=1", f"hydra.run.dir={tmp_path}/h"]
+    args = [
+        sys.executable,
+        "-m",
+        "stages.search",
+        f"paths.data_dir={tmp_path}",
+        "scale=ci",
+        "search.n_jobs=1",
+        f"hydra.run.dir={tmp_path}/h",
+    ]
     env = dict(os.environ, PYTHONPATH=str(ROOT))
     for delay in (2.0, 4.0):
-        proc = subprocess.Popen(args, cwd=tmp_path, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        proc = subprocess.Popen(
+            args, cwd=tmp_path, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL
+        )
         time.sleep(delay)
         proc.send_signal(signal.SIGKILL)
         proc.wait()
@@ -102,22 +117,45 @@ def test_sigkill_mid_stage_leaves_no_corrupt_artifact(tmp_path):
 
 
 # Small signed numbers often (the boundary cases), then anything a YAML scalar can be.
-scalar = st.one_of(st.floats(-100, 100), st.integers(-10, 10), st.floats(allow_nan=True, allow_infinity=True),
-                   st.integers(-10, 10**6), st.text(max_size=4), st.none(), st.booleans())
+scalar = st.one_of(
+    st.floats(-100, 100),
+    st.integers(-10, 10),
+    st.floats(allow_nan=True, allow_infinity=True),
+    st.integers(-10, 10**6),
+    st.text(max_size=4),
+    st.none(),
+    st.booleans(),
+)
 pairs = st.lists(st.one_of(st.lists(scalar, min_size=0, max_size=3), scalar), max_size=4)
 
 
 SCENARIO_FIELDS = {
-    "name": st.text(max_size=5), "duration_s": scalar, "vref_v": pairs, "load_ohm": pairs, "vin_v": pairs,
-    "plant": st.one_of(scalar, st.dictionaries(st.sampled_from(["l_h", "c_f", "rl_ohm", "x"]), scalar, max_size=3)),
+    "name": st.text(max_size=5),
+    "duration_s": scalar,
+    "vref_v": pairs,
+    "load_ohm": pairs,
+    "vin_v": pairs,
+    "plant": st.one_of(
+        scalar, st.dictionaries(st.sampled_from(["l_h", "c_f", "rl_ohm", "x"]), scalar, max_size=3)
+    ),
     "initial": st.one_of(scalar, st.dictionaries(st.sampled_from(["vc_v", "il_a"]), scalar, max_size=2)),
     "noise": st.dictionaries(st.sampled_from(["vc_v", "il_a"]), scalar, max_size=2),
     "delay_periods": scalar,
-    "random_load": st.one_of(scalar, st.dictionaries(st.sampled_from(["levels", "p_min_w", "p_max_w"]), scalar)),
+    "random_load": st.one_of(
+        scalar, st.dictionaries(st.sampled_from(["levels", "p_min_w", "p_max_w"]), scalar)
+    ),
 }
-VALID_SCENARIO = {"name": "ok", "duration_s": 0.1, "vref_v": [[0.0, 95.0]], "load_ohm": [[0.0, 20.0], [0.05, 10.0]],
-                  "vin_v": [[0.0, 70.0]], "plant": {"l_h": 0.012}, "initial": {"vc_v": 70.0, "il_a": 0.0},
-                  "noise": {"vc_v": 0.1}, "delay_periods": 1}
+VALID_SCENARIO = {
+    "name": "ok",
+    "duration_s": 0.1,
+    "vref_v": [[0.0, 95.0]],
+    "load_ohm": [[0.0, 20.0], [0.05, 10.0]],
+    "vin_v": [[0.0, 70.0]],
+    "plant": {"l_h": 0.012},
+    "initial": {"vc_v": 70.0, "il_a": 0.0},
+    "noise": {"vc_v": 0.1},
+    "delay_periods": 1,
+}
 
 
 # Random files, and a valid file with one key replaced by a random value (so that a bad value that
@@ -125,7 +163,8 @@ VALID_SCENARIO = {"name": "ok", "duration_s": 0.1, "vref_v": [[0.0, 95.0]], "loa
 scenario_files = st.one_of(
     st.fixed_dictionaries({}, optional=SCENARIO_FIELDS),
     st.sampled_from(sorted(SCENARIO_FIELDS)).flatmap(
-        lambda k: SCENARIO_FIELDS[k].map(lambda v, k=k: {**VALID_SCENARIO, k: v})),
+        lambda k: SCENARIO_FIELDS[k].map(lambda v, k=k: {**VALID_SCENARIO, k: v})
+    ),
 )
 
 
@@ -181,9 +220,15 @@ ORACLE = {
 
 
 @settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
-@given(key=st.sampled_from(sorted(ORACLE)),
-       value=st.one_of(st.floats(allow_nan=True, allow_infinity=True), st.integers(-5, 50), st.booleans(),
-                       st.sampled_from(["abc", "null", "0.6", "0.2", "1"])))
+@given(
+    key=st.sampled_from(sorted(ORACLE)),
+    value=st.one_of(
+        st.floats(allow_nan=True, allow_infinity=True),
+        st.integers(-5, 50),
+        st.booleans(),
+        st.sampled_from(["abc", "null", "0.6", "0.2", "1"]),
+    ),
+)
 def test_config_values_are_accepted_exactly_when_valid(key, value):
     """Every value is either accepted (and valid by the oracle) or refused with one line naming its key."""
     from omegaconf import OmegaConf
@@ -216,9 +261,12 @@ def _digest(root):
         if f.name in VOLATILE or rel.startswith("reports/"):
             continue
         if rel == "search/results.parquet":
-            out[rel] = hashlib.sha256(pd.read_parquet(f).drop(columns="fit_time_s").to_csv().encode()).hexdigest()
+            out[rel] = hashlib.sha256(
+                pd.read_parquet(f).drop(columns="fit_time_s").to_csv().encode()
+            ).hexdigest()
         elif rel.startswith("train/") and f.name == "metrics.json":
             import json
+
             d = json.loads(f.read_text())
             d.pop("fit_time_s", None)
             out[rel] = hashlib.sha256(json.dumps(d, sort_keys=True).encode()).hexdigest()
@@ -235,6 +283,12 @@ def test_two_ci_runs_give_identical_artifacts(tmp_path):
             _run(stage, _ci(d, "search.progress=false", "evaluate.progress=false"))
         digests.append(_digest(d))
     assert digests[0] == digests[1]
-    assert {"simulate/samples.parquet", "split/train.parquet", "search/selected.json", "train/br/weights.npz",
-            "evaluate/traces.parquet", "evaluate/metrics.parquet"} <= set(digests[0])
+    assert {
+        "simulate/samples.parquet",
+        "split/train.parquet",
+        "search/selected.json",
+        "train/br/weights.npz",
+        "evaluate/traces.parquet",
+        "evaluate/metrics.parquet",
+    } <= set(digests[0])
     shutil.rmtree(tmp_path)

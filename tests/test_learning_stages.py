@@ -83,8 +83,11 @@ def test_stratified_split_keeps_the_class_balance():
 # ------------------------------------------------------------------------------------------------
 def synthetic_results():
     acc = {2: [0.90, 0.92, 0.94], 5: [0.96, 0.97, 0.98], 8: [0.975, 0.98, 0.985], 12: [0.97, 0.99, 0.98]}
-    rows = [{"model": "br", "hidden": h, "seed": s, "val_accuracy": a} for h, v in acc.items()
-            for s, a in enumerate(v)]
+    rows = [
+        {"model": "br", "hidden": h, "seed": s, "val_accuracy": a}
+        for h, v in acc.items()
+        for s, a in enumerate(v)
+    ]
     rows += [{"model": "mlp", "hidden": h, "seed": 0, "val_accuracy": 0.5} for h in acc]
     return pd.DataFrame(rows)
 
@@ -117,16 +120,20 @@ def test_one_fit_fan_out_for_search_train_and_dagger():
     one = fits.fan_out(fits.fit_one, calls, 1, cost=[1.0, 3.0, 2.0])
     two = fits.fan_out(fits.fit_one, calls, 2, cost=[1.0, 3.0, 2.0])
     assert [r["hidden"] for r in one] == [1, 3, 2]
+
     def strip(rows):
         return [{k: v for k, v in r.items() if k != "fit_time_s"} for r in rows]
+
     assert strip(one) == strip(two)
     restarts = [fits.fit_one("br", 3, 5 + j, params, data) for j in range(3)]
     best = fits.fit_restarts("br", 3, 5, params, data, restarts=3)
     assert best["seed"] == max(restarts, key=lambda r: r["val_accuracy"])["seed"]
     br = fit_br(*data["train"], 3, params, 5, *data["val"], restarts=3)
     assert br["seed"] == best["seed"] and br["val_accuracy"] == best["val_accuracy"]
-    assert np.array_equal(network.forward(br["arrays"], X), network.forward(
-        fits.fit_restarts("br", 3, 5, params, data, restarts=3, keep=True)["_arrays"], X))
+    assert np.array_equal(
+        network.forward(br["arrays"], X),
+        network.forward(fits.fit_restarts("br", 3, 5, params, data, restarts=3, keep=True)["_arrays"], X),
+    )
 
 
 # ------------------------------------------------------------------------------------------------
@@ -141,8 +148,11 @@ def test_simulate_split_search_train_end_to_end(samples_dir, tmp_path):
     assert res[["model", "hidden", "seed"]].drop_duplicates().shape[0] == 12
     assert res.loc[res.model == "br", "gamma"].between(0, res.loc[res.model == "br", "n_params"]).all()
     on_disk = json.loads((d / "search" / "selected.json").read_text())
-    assert isinstance(on_disk["hidden"], int) and on_disk["hidden"] in (2, 5, 8) and on_disk == json.loads(
-        json.dumps(sel))
+    assert (
+        isinstance(on_disk["hidden"], int)
+        and on_disk["hidden"] in (2, 5, 8)
+        and on_disk == json.loads(json.dumps(sel))
+    )
     # the same search in-process: identical except for the timings
     d2 = data_with_samples(samples_dir, tmp_path / "data2")
     split.run(cfg(d2))
@@ -150,8 +160,8 @@ def test_simulate_split_search_train_end_to_end(samples_dir, tmp_path):
     res2 = pd.read_parquet(d2 / "search" / "results.parquet")
     pd.testing.assert_frame_equal(res.drop(columns="fit_time_s"), res2.drop(columns="fit_time_s"))
     assert (d / "search" / "selected.json").read_bytes() != b"" and json.loads(
-        (d / "search" / "selected.json").read_text())["per_size"] == json.loads(
-        (d2 / "search" / "selected.json").read_text())["per_size"]
+        (d / "search" / "selected.json").read_text()
+    )["per_size"] == json.loads((d2 / "search" / "selected.json").read_text())["per_size"]
 
     summary = train.run(cfg(d))
     test = pd.read_parquet(d / "split" / "test.parquet")
@@ -160,7 +170,14 @@ def test_simulate_split_search_train_end_to_end(samples_dir, tmp_path):
         md = d / "train" / m
         assert {"weights.npz", "model.json", "metrics.json"} <= {p.name for p in md.iterdir()}
         met = json.loads((md / "metrics.json").read_text())
-        for k in ("test_accuracy", "val_accuracy", "train_accuracy", "confusion_matrix", "hidden", "fit_time_s"):
+        for k in (
+            "test_accuracy",
+            "val_accuracy",
+            "train_accuracy",
+            "confusion_matrix",
+            "hidden",
+            "fit_time_s",
+        ):
             assert k in met, k
         (tn, fp), (fn, tp) = met["confusion_matrix"]
         assert tn + fp + fn + tp == len(test) and tp + fn == int(y.sum())
@@ -187,16 +204,19 @@ def test_simulate_split_search_train_end_to_end(samples_dir, tmp_path):
 # ------------------------------------------------------------------------------------------------
 # bad input: one line on stderr, exit 2, nothing written
 # ------------------------------------------------------------------------------------------------
-@pytest.mark.parametrize("stage,overrides,needle,inputs", [
-    ("split", ["split.train=0.7"], "split.train+split.val+split.test", "simulate"),
-    ("split", ["split.val=0", "split.train=0.8"], "split.val=0", "simulate"),
-    ("split", [], "run the 'simulate' stage first", None),
-    ("search", ["search.hidden=[0,5]"], "search.hidden", "split"),
-    ("search", [], "run the 'split' stage first", None),
-    ("train", ["train.hidden=0"], "train.hidden", "split"),
-    ("train", ["train.hidden=3"], "run the 'split' stage first", "simulate"),
-    ("train", [], "run the 'search' stage first", "split"),
-])
+@pytest.mark.parametrize(
+    "stage,overrides,needle,inputs",
+    [
+        ("split", ["split.train=0.7"], "split.train+split.val+split.test", "simulate"),
+        ("split", ["split.val=0", "split.train=0.8"], "split.val=0", "simulate"),
+        ("split", [], "run the 'simulate' stage first", None),
+        ("search", ["search.hidden=[0,5]"], "search.hidden", "split"),
+        ("search", [], "run the 'split' stage first", None),
+        ("train", ["train.hidden=0"], "train.hidden", "split"),
+        ("train", ["train.hidden=3"], "run the 'split' stage first", "simulate"),
+        ("train", [], "run the 'search' stage first", "split"),
+    ],
+)
 def test_bad_input_one_line_exit_2_nothing_written(samples_dir, tmp_path, stage, overrides, needle, inputs):
     d = tmp_path / "data"
     d.mkdir()

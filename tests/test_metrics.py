@@ -318,8 +318,10 @@ def _scenario(name, duration_s, vref, load, **extra):
 @pytest.fixture(scope="module")
 def mpc_run():
     """Two scenarios of different lengths (one without events), MPC acting, a horizon-2 MPC as shadow."""
-    scs = [_scenario("load_step", 0.04, [[0.0, 95.0]], [[0.0, 20.0], [0.02, 10.0]]),
-           _scenario("plain", 0.025, [[0.0, 90.0]], [[0.0, 20.0]])]
+    scs = [
+        _scenario("load_step", 0.04, [[0.0, 95.0]], [[0.0, 20.0], [0.02, 10.0]]),
+        _scenario("plain", 0.025, [[0.0, 90.0]], [[0.0, 20.0]]),
+    ]
     return simulate(scs, MPC(), PLANT, shadow=MPC(horizon=2), on_diverge="record")
 
 
@@ -329,17 +331,34 @@ def _stage_frames(res, pwm, band, window, diverge_v):
     for b, sc in enumerate(res.scenarios):
         n = res.n_steps[b] + 1
         col = {k: getattr(res, k)[:n, b] for k in ("vref_v", "vc_v", "il_a", "s", "load_ohm")}
-        traces.append(pd.DataFrame({"controller": res.controller, "scenario": sc.name, "t_s": res.t_s[:n], **col}))
+        traces.append(
+            pd.DataFrame({"controller": res.controller, "scenario": sc.name, "t_s": res.t_s[:n], **col})
+        )
         agree = res.agree[:n, b] if res.agree is not None else None
-        rows = run_metrics(res.t_s[:n], col["vc_v"], col["il_a"], col["s"], col["vref_v"], sc.event_times(),
-                           pwm=pwm, agree=agree, band=band, steady_window_s=window, diverge_v=diverge_v)
+        rows = run_metrics(
+            res.t_s[:n],
+            col["vc_v"],
+            col["il_a"],
+            col["s"],
+            col["vref_v"],
+            sc.event_times(),
+            pwm=pwm,
+            agree=agree,
+            band=band,
+            steady_window_s=window,
+            diverge_v=diverge_v,
+        )
         seg0 = {r["metric"]: r["value"] for r in rows if r["segment"] == 0}
         k_end = round(sc.event_times()[0] / res.t_s[1]) if sc.event_times() else n
         v_ss = col["vref_v"][k_end - 1] + seg0["steady_state_error_v"]
-        rows.append({"segment": 0, "metric": "failed_to_boost", "value": float(not v_ss > sc.vin_v.value[0] + 1.0)})
+        rows.append(
+            {"segment": 0, "metric": "failed_to_boost", "value": float(not v_ss > sc.vin_v.value[0] + 1.0)}
+        )
         metrics.append(pd.DataFrame(rows).assign(controller=res.controller, scenario=sc.name))
-    return (pd.concat(traces, ignore_index=True),
-            pd.concat(metrics, ignore_index=True)[["controller", "scenario", "segment", "metric", "value"]])
+    return (
+        pd.concat(traces, ignore_index=True),
+        pd.concat(metrics, ignore_index=True)[["controller", "scenario", "segment", "metric", "value"]],
+    )
 
 
 def test_run_result_traces_and_metrics_equal_the_evaluate_stage(mpc_run):
@@ -348,7 +367,11 @@ def test_run_result_traces_and_metrics_equal_the_evaluate_stage(mpc_run):
     pd.testing.assert_frame_equal(res.traces(), traces)
     got = result_metrics(res, band=0.03, steady_window_s=0.005, diverge_v=500.0, failed_to_boost=True)
     pd.testing.assert_frame_equal(got, metrics)
-    assert tuple(got.columns) == RESULT_COLUMNS and got.segment.dtype == np.int64 and got.value.dtype == np.float64
+    assert (
+        tuple(got.columns) == RESULT_COLUMNS
+        and got.segment.dtype == np.int64
+        and got.value.dtype == np.float64
+    )
     assert list(res.trace(0).columns) == ["controller", "scenario", "t_s", *TRACE_COLUMNS]
     assert len(res.trace(1)) == res.samples(1) == 501 and len(res.trace(0)) == 801
 
@@ -361,8 +384,15 @@ def test_run_result_one_scenario_options(mpc_run):
     assert list(one.metric) == names + names + ["vref_v", "vref_v"]  # two segments, then their references
     assert list(one.value[-2:]) == [95.0, 95.0]
     n = res.samples(0)
-    rows = run_metrics(res.t_s[:n], res.vc_v[:n, 0], res.il_a[:n, 0], res.s[:n, 0], res.vref_v[:n, 0],
-                       res.scenarios[0].event_times(), agree=res.agree[:n, 0])
+    rows = run_metrics(
+        res.t_s[:n],
+        res.vc_v[:n, 0],
+        res.il_a[:n, 0],
+        res.s[:n, 0],
+        res.vref_v[:n, 0],
+        res.scenarios[0].event_times(),
+        agree=res.agree[:n, 0],
+    )
     np.testing.assert_array_equal(one.value[:-2], [r["value"] for r in rows])
     tr = res.trace(0, ("vc_v", "agree"), every=10, ids=False)
     assert list(tr.columns) == ["t_s", "vc_v", "agree"] and len(tr) == 81
@@ -379,10 +409,14 @@ def test_agreement_until_divergence():
     n, fin = res.samples(0), np.isfinite(res.vc_v[: res.samples(0), 0])
     assert 0 < fin.sum() < n
     ag = res.agree[:n, 0]
+
     def get(df):
         return float(df.set_index("metric").value["mpc_agreement"])
+
     assert get(result_metrics(res, pwm=True)) == pytest.approx(ag.mean(), abs=1e-15)
-    assert get(result_metrics(res, pwm=True, agree_until_diverged=True)) == pytest.approx(ag[fin].mean(), abs=1e-15)
+    assert get(result_metrics(res, pwm=True, agree_until_diverged=True)) == pytest.approx(
+        ag[fin].mean(), abs=1e-15
+    )
     ftb = result_metrics(res, pwm=True, failed_to_boost=True)
     assert ftb.set_index("metric").value["failed_to_boost"] == 1.0
     traces, metrics = _stage_frames(res, True, 0.02, 0.01, 1000.0)
@@ -399,7 +433,7 @@ def _random_runs(n, B, seed=1):
     il = rng.uniform(0, 10, (n, B))
     s = (rng.uniform(size=(n, B)) < 0.4).astype(float)
     agree = rng.uniform(size=(n, B)) < 0.9
-    v[n // 2:, 3] = np.nan  # one diverging run
+    v[n // 2 :, 3] = np.nan  # one diverging run
     return t, v, il, s, vref, agree
 
 
@@ -459,14 +493,23 @@ _any_float = st.floats(allow_nan=True, allow_infinity=True, width=64)
 @st.composite
 def _runs(draw):
     n = draw(st.integers(2, 60))
+
     def arr():
         return np.array(draw(st.lists(_any_float, min_size=n, max_size=n)))
+
     events = draw(st.lists(st.one_of(_any_float, st.floats(0, n * T)), max_size=5))
     vref = arr() if draw(st.booleans()) else draw(st.floats(1.0, 200.0))
     agree = np.array(draw(st.lists(st.booleans(), min_size=n, max_size=n))) if draw(st.booleans()) else None
     return dict(
-        t=tgrid(n), v=arr(), il=arr(), s=arr(), vref=vref, events=events, agree=agree,
-        pwm=draw(st.booleans()), steady=draw(st.floats(0.0, 0.01)),
+        t=tgrid(n),
+        v=arr(),
+        il=arr(),
+        s=arr(),
+        vref=vref,
+        events=events,
+        agree=agree,
+        pwm=draw(st.booleans()),
+        steady=draw(st.floats(0.0, 0.01)),
     )
 
 
@@ -476,8 +519,15 @@ def test_property_never_raises(r):
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         rows = run_metrics(
-            r["t"], r["v"], r["il"], r["s"], r["vref"], r["events"],
-            pwm=r["pwm"], agree=r["agree"], steady_window_s=r["steady"],
+            r["t"],
+            r["v"],
+            r["il"],
+            r["s"],
+            r["vref"],
+            r["events"],
+            pwm=r["pwm"],
+            agree=r["agree"],
+            steady_window_s=r["steady"],
         )
     m = as_dict(rows)
     bounds = segment_bounds(r["t"], r["events"])

@@ -24,10 +24,11 @@ def mpc_data(tmp_path_factory):
     d = tmp_path_factory.mktemp("sim")
     simulate.run(make_cfg(f"paths.data_dir={d}", "scale=ci", "simulate.progress=false"))
     import pandas as pd
+
     df = pd.read_parquet(d / "simulate" / "samples.parquet")
     X, y = df[FEATURES].to_numpy(), df["s_opt"].to_numpy()
     idx = np.random.default_rng(0).permutation(len(df))
-    tr, va = idx[: int(0.6 * len(df))], idx[int(0.6 * len(df)):]
+    tr, va = idx[: int(0.6 * len(df))], idx[int(0.6 * len(df)) :]
     return X[tr], y[tr], X[va], y[va]
 
 
@@ -73,7 +74,11 @@ def test_forward_equals_each_models_own_output(which, br, mlp, mpc_data):
     if which == "br":
         assert float(arrays["threshold"]) == 0.5
     else:
-        assert (float(arrays["y_gain"]), float(arrays["y_offset"]), float(arrays["threshold"])) == (1.0, 0.0, 0.0)
+        assert (float(arrays["y_gain"]), float(arrays["y_offset"]), float(arrays["threshold"])) == (
+            1.0,
+            0.0,
+            0.0,
+        )
 
 
 @pytest.mark.parametrize("which", ["br", "mlp"])
@@ -108,7 +113,9 @@ def test_load_refuses_missing_and_mismatched_files(tmp_path, mlp):
     network.save_network(d, mlp.to_arrays(), {"model": "mlp", "features": FEATURES})
     meta = json.loads((d / "model.json").read_text())
     (d / "model.json").write_text(json.dumps(dict(meta, hidden=15)))
-    with pytest.raises(MissingArtifactError, match=r"inconsistent.*W1 has shape \(4, 3\), expected \(15, 3\)"):
+    with pytest.raises(
+        MissingArtifactError, match=r"inconsistent.*W1 has shape \(4, 3\), expected \(15, 3\)"
+    ):
         network.load_network(d)
     (d / "model.json").write_text(json.dumps(dict(meta, features=FEATURES[:2])))
     with pytest.raises(MissingArtifactError, match="inconsistent"):
@@ -157,7 +164,9 @@ def test_both_estimators_check_their_hyperparameters_alike():
     and only the BR net takes a numpy Generator as random_state."""
     X = np.random.default_rng(0).uniform(size=(40, 3))
     y = (X[:, 0] > 0.5).astype(np.int64)
-    BRNetwork(hidden=np.int64(2), epochs=2, mu=np.float64(0.01), random_state=np.random.default_rng(1)).fit(X, y)
+    BRNetwork(hidden=np.int64(2), epochs=2, mu=np.float64(0.01), random_state=np.random.default_rng(1)).fit(
+        X, y
+    )
     MLPNetwork(hidden=np.int64(2), max_iter=5, alpha=np.float64(1e-4), random_state=np.int64(1)).fit(X, y)
     with pytest.raises(ConfigError, match="random_state=Generator.*None or an integer >= 0"):
         MLPNetwork(hidden=2, random_state=np.random.default_rng(1)).fit(X, y)

@@ -21,7 +21,9 @@ def paper_runs():
 
 def metrics_of(res, b):
     sc = res.scenarios[b]
-    rows = run_metrics(res.t_s, res.vc_v[:, b], res.il_a[:, b], res.s[:, b], res.vref_v[:, b], sc.event_times())
+    rows = run_metrics(
+        res.t_s, res.vc_v[:, b], res.il_a[:, b], res.s[:, b], res.vref_v[:, b], sc.event_times()
+    )
     return {(r["segment"], r["metric"]): r["value"] for r in rows}
 
 
@@ -29,9 +31,9 @@ def test_paper_literal_never_boosts():
     sc = load_scenario("paper_normal", SCENARIO_DIR)
     res = simulate([sc], MPC(cost="paper_literal"), PAPER)
     v = res.vc_v[:, 0]
-    assert np.all(res.s[:, 0] == 0)            # the switch is never turned on
-    assert np.mean(v[-2000:]) < 70.0           # settles below Vin (69.7 V: rL drop)
-    assert np.max(v) < 71.0                    # only the input LC ringing, never a boost
+    assert np.all(res.s[:, 0] == 0)  # the switch is never turned on
+    assert np.mean(v[-2000:]) < 70.0  # settles below Vin (69.7 V: rL drop)
+    assert np.max(v) < 71.0  # only the input LC ringing, never a boost
     assert np.max(v) < 0.8 * 95.0
 
 

@@ -52,8 +52,12 @@ def import_graph(root: Path, packages=("boostnet", "stages")) -> dict[str, set[s
                 if t:
                     deps.add(t)
                     parts = t.split(".")  # importing a.b.c runs a/__init__ and a/b/__init__ first
-                    deps.update(".".join(parts[:k]) for k in range(1, len(parts)) if ".".join(parts[:k]) in mods)
-        graph[name] = {d for d in deps if d != name and not d.startswith(name + ".") and not name.startswith(d + ".")}
+                    deps.update(
+                        ".".join(parts[:k]) for k in range(1, len(parts)) if ".".join(parts[:k]) in mods
+                    )
+        graph[name] = {
+            d for d in deps if d != name and not d.startswith(name + ".") and not name.startswith(d + ".")
+        }
     return graph
 
 
@@ -111,8 +115,18 @@ def test_no_import_cycles_among_project_modules():
 
 
 # Layers that only look down: core <- learning <- pipeline <- report / export <- stages.
-CORE = ("boostnet.plant", "boostnet.scenario", "boostnet.controllers", "boostnet.simulation", "boostnet.metrics",
-        "boostnet.errors", "boostnet.artifact_io", "boostnet.dataset", "boostnet.tuning", "boostnet.network")
+CORE = (
+    "boostnet.plant",
+    "boostnet.scenario",
+    "boostnet.controllers",
+    "boostnet.simulation",
+    "boostnet.metrics",
+    "boostnet.errors",
+    "boostnet.artifact_io",
+    "boostnet.dataset",
+    "boostnet.tuning",
+    "boostnet.network",
+)
 ABOVE = {
     "core": ("boostnet.learning", "boostnet.pipeline", "boostnet.report", "boostnet.export", "stages"),
     "boostnet.learning": ("boostnet.pipeline", "boostnet.report", "boostnet.export", "stages"),
@@ -162,15 +176,22 @@ def test_every_declared_stage_has_an_entry_and_a_body():
         assert callable(body(name)), name
 
 
-@pytest.mark.parametrize("modules", [
-    "stages.split, boostnet.pipeline.split, boostnet.pipeline.runner",
-    # Only the stages that train a network need torch: not even the ones that run one.
-    "boostnet.pipeline.simulate, boostnet.pipeline.evaluate, boostnet.report.stage, boostnet.export.stage",
-])
+@pytest.mark.parametrize(
+    "modules",
+    [
+        "stages.split, boostnet.pipeline.split, boostnet.pipeline.runner",
+        # Only the stages that train a network need torch: not even the ones that run one.
+        "boostnet.pipeline.simulate, boostnet.pipeline.evaluate, boostnet.report.stage, boostnet.export.stage",
+    ],
+)
 def test_stages_that_train_nothing_import_no_torch_or_sklearn(modules):
-    code = (f"import sys, {modules}; "
-            "heavy = [m for m in ('torch', 'sklearn') if m in sys.modules]; print(heavy); sys.exit(1 if heavy else 0)")
-    r = subprocess.run([sys.executable, "-c", code], cwd=ROOT, env=ENV, capture_output=True, text=True, timeout=120)
+    code = (
+        f"import sys, {modules}; "
+        "heavy = [m for m in ('torch', 'sklearn') if m in sys.modules]; print(heavy); sys.exit(1 if heavy else 0)"
+    )
+    r = subprocess.run(
+        [sys.executable, "-c", code], cwd=ROOT, env=ENV, capture_output=True, text=True, timeout=120
+    )
     assert r.returncode == 0, r.stdout + r.stderr
 
 
@@ -179,7 +200,9 @@ def test_generated_files_equal_the_committed_ones():
     from boostnet.pipeline.graph import GENERATED
 
     for name, make_text in GENERATED.items():
-        assert (ROOT / name).read_text() == make_text(), f"{name} is stale: run python -m boostnet.pipeline.graph"
+        assert (ROOT / name).read_text() == make_text(), (
+            f"{name} is stale: run python -m boostnet.pipeline.graph"
+        )
 
 
 def test_sweep_seeding_follows_the_graph():
@@ -193,14 +216,17 @@ def test_sweep_seeding_follows_the_graph():
 
 
 # --- Settings --------------------------------------------------------------------------------------
-@pytest.mark.parametrize("override, key", [
-    ("+bogus=1", "bogus"),
-    ("+plant.x_h=1", "plant.x_h"),
-    ("+evaluate.controler=[mpc]", "evaluate.controler"),
-    ("+controllers.pi_tuned.kd=1.0", "controllers.pi_tuned.kd"),
-    ("+report.colour=red", "report.colour"),
-    ("+dagger.round=2", "dagger.round"),
-])
+@pytest.mark.parametrize(
+    "override, key",
+    [
+        ("+bogus=1", "bogus"),
+        ("+plant.x_h=1", "plant.x_h"),
+        ("+evaluate.controler=[mpc]", "evaluate.controler"),
+        ("+controllers.pi_tuned.kd=1.0", "controllers.pi_tuned.kd"),
+        ("+report.colour=red", "report.colour"),
+        ("+dagger.round=2", "dagger.round"),
+    ],
+)
 def test_unknown_keys_are_refused_with_the_known_ones(override, key):
     from boostnet.errors import ConfigError
     from boostnet.pipeline.settings import load
@@ -214,8 +240,14 @@ def test_unknown_keys_are_refused_with_the_known_ones(override, key):
 def test_the_shipped_configs_pass_the_schema():
     from boostnet.pipeline.settings import load
 
-    for ov in ([], ["scale=ci"], ["plant=paper_100uF"], ["expert=paper_literal"], ["dataset=general"],
-               ["+sweep=mismatch"]):
+    for ov in (
+        [],
+        ["scale=ci"],
+        ["plant=paper_100uF"],
+        ["expert=paper_literal"],
+        ["dataset=general"],
+        ["+sweep=mismatch"],
+    ):
         s = load(make_cfg(*ov) if "+sweep=mismatch" not in ov else _sweep_cfg())
         assert s.plant.vin_v > 0
 
@@ -232,8 +264,11 @@ def _sweep_cfg():
 
 # --- Multirun isolation ----------------------------------------------------------------------------
 def _tree_digest(path: Path) -> dict:
-    return {p.relative_to(path).as_posix(): hashlib.sha256(p.read_bytes()).hexdigest()
-            for p in sorted(path.rglob("*")) if p.is_file()}
+    return {
+        p.relative_to(path).as_posix(): hashlib.sha256(p.read_bytes()).hexdigest()
+        for p in sorted(path.rglob("*"))
+        if p.is_file()
+    }
 
 
 def test_a_two_job_multirun_without_sweep_paths_is_refused_and_writes_nothing(tmp_path):
@@ -242,12 +277,28 @@ def test_a_two_job_multirun_without_sweep_paths_is_refused_and_writes_nothing(tm
     (data / "simulate" / "samples.parquet").write_bytes(b"a user's results")
     before = _tree_digest(tmp_path)
     r = subprocess.run(
-        [sys.executable, "-m", "stages.split", "-m", "seed=1,2", "hydra/launcher=joblib",
-         f"paths.data_dir={data}", f"paths.reports_dir={tmp_path / 'reports'}", f"hydra.sweep.dir={tmp_path / 'ms'}"],
-        cwd=ROOT, env=ENV, capture_output=True, text=True, timeout=300)
+        [
+            sys.executable,
+            "-m",
+            "stages.split",
+            "-m",
+            "seed=1,2",
+            "hydra/launcher=joblib",
+            f"paths.data_dir={data}",
+            f"paths.reports_dir={tmp_path / 'reports'}",
+            f"hydra.sweep.dir={tmp_path / 'ms'}",
+        ],
+        cwd=ROOT,
+        env=ENV,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
     assert r.returncode == 2, r.stdout + r.stderr
-    assert len(lines) == 1 and lines[0].startswith("error: paths.data_dir=") and "paths=sweep" in lines[0], r.stderr
+    assert len(lines) == 1 and lines[0].startswith("error: paths.data_dir=") and "paths=sweep" in lines[0], (
+        r.stderr
+    )
     assert _tree_digest(tmp_path) == before  # no job ran: the folder it was pointed at is untouched
 
 
@@ -258,11 +309,18 @@ def test_per_job_folders_are_not_refused():
 
     base = {"paths": {"data_dir": "data", "reports_dir": "reports"}, "hydra": {"overrides": {"task": []}}}
     assert shared_folders(OmegaConf.create(base)) == ["paths.data_dir=data", "paths.reports_dir=reports"]
-    per_job = {"paths": {"data_dir": "${hydra:runtime.output_dir}/data", "reports_dir": "${hydra:runtime.output_dir}/r"},
-               "hydra": {"overrides": {"task": ["seed=1,2"]}}}
+    per_job = {
+        "paths": {
+            "data_dir": "${hydra:runtime.output_dir}/data",
+            "reports_dir": "${hydra:runtime.output_dir}/r",
+        },
+        "hydra": {"overrides": {"task": ["seed=1,2"]}},
+    }
     assert shared_folders(OmegaConf.create(per_job)) == []
-    swept = {"paths": {"data_dir": "d", "reports_dir": "r"},
-             "hydra": {"overrides": {"task": ["paths.data_dir=a,b", "paths.reports_dir=x,y"]}}}
+    swept = {
+        "paths": {"data_dir": "d", "reports_dir": "r"},
+        "hydra": {"overrides": {"task": ["paths.data_dir=a,b", "paths.reports_dir=x,y"]}},
+    }
     assert shared_folders(OmegaConf.create(swept)) == []
 
 
@@ -272,7 +330,10 @@ def test_bad_input_errors_survive_pickling():
 
     from boostnet.errors import ConfigError, MissingArtifactError
 
-    for err in (ConfigError("hidden", 0, "an integer >= 1"), MissingArtifactError("/d/split/train.parquet", "split")):
+    for err in (
+        ConfigError("hidden", 0, "an integer >= 1"),
+        MissingArtifactError("/d/split/train.parquet", "split"),
+    ):
         back = pickle.loads(pickle.dumps(err))
         assert type(back) is type(err) and str(back) == str(err)
 

@@ -29,12 +29,12 @@ def rhs(mode, l, c, rl, g, vin):
         if mode == "dcm":
             return [0.0, -g * v / c]
         return [(vin - rl * i - v) / l, (i - g * v) / c]
+
     return f
 
 
 def ivp(mode, x0, tau, *args, events=None):
-    return solve_ivp(rhs(mode, *args), (0, tau), x0, method="DOP853", rtol=1e-12, atol=1e-12,
-                     events=events)
+    return solve_ivp(rhs(mode, *args), (0, tau), x0, method="DOP853", rtol=1e-12, atol=1e-12, events=events)
 
 
 def ref_period(i0, v0, duty, tau_total, l, c, rl, g, vin):
@@ -61,7 +61,7 @@ CASES = [  # l, c, rl, g, vin, i0, v0
     (10e-3, 0.1, 0.08, 1 / 20, 70.0, 5.0, 90.0),
     (10e-3, 100e-6, 0.08, 1 / 20, 70.0, 3.0, 95.0),
     (10e-3, 100e-6, 0.0, 1 / 5, 60.0, 20.0, 100.0),
-    (1e-3, 470e-6, 0.2, 0.0, 48.0, 1.0, 60.0),      # open circuit
+    (1e-3, 470e-6, 0.2, 0.0, 48.0, 1.0, 60.0),  # open circuit
     (10e-3, 0.1, 0.08, 1 / 200, 70.0, 0.05, 95.0),  # light load: diode turns off
 ]
 
@@ -120,8 +120,10 @@ def test_fixed_duty_settles_at_averaged_steady_state():
     # Paper plant (100 mF): the voltage ripple is mV, so the period-boundary samples are the
     # period average to well under 0.1 %; 2 s lets the LC transient (decay ~4.5 1/s) die out.
     cases = [(0.3, 20.0), (0.5, 10.0), (0.2, 40.0)]
-    scs = [parse_scenario(dict(name=f"fd{j}", duration_s=2.0, vref_v=[[0, 95.0]], load_ohm=[[0, r]]))
-           for j, (_, r) in enumerate(cases)]
+    scs = [
+        parse_scenario(dict(name=f"fd{j}", duration_s=2.0, vref_v=[[0, 95.0]], load_ohm=[[0, r]]))
+        for j, (_, r) in enumerate(cases)
+    ]
     model = dict(l_h=10e-3, c_f=0.1, rl_ohm=0.08, fs_hz=20000.0)
     duty = FixedDuty(0.0)
     duty.duty = np.array([d for d, _ in cases])  # one batch, a duty per scenario
@@ -149,12 +151,23 @@ def test_dcm_current_never_negative_and_matches_dcm_average():
 
 def test_batched_equals_one_by_one():
     from boostnet.controllers import MPC
+
     scs = [
-        parse_scenario(dict(name="a", duration_s=0.03, vref_v=[[0, 95.0]], load_ohm=[[0, 20.0], [0.01, 10.0]])),
-        parse_scenario(dict(name="b", duration_s=0.03, vref_v=[[0, 100.0]], load_ohm=[[0, 50.0]],
-                            plant={"l_h": 0.012})),
-        parse_scenario(dict(name="c", duration_s=0.02, vref_v=[[0, 90.0]], load_ohm=[[0, .5e9]],
-                            vin_v=[[0, 70.0], [0.01, 60.0]])),
+        parse_scenario(
+            dict(name="a", duration_s=0.03, vref_v=[[0, 95.0]], load_ohm=[[0, 20.0], [0.01, 10.0]])
+        ),
+        parse_scenario(
+            dict(name="b", duration_s=0.03, vref_v=[[0, 100.0]], load_ohm=[[0, 50.0]], plant={"l_h": 0.012})
+        ),
+        parse_scenario(
+            dict(
+                name="c",
+                duration_s=0.02,
+                vref_v=[[0, 90.0]],
+                load_ohm=[[0, 0.5e9]],
+                vin_v=[[0, 70.0], [0.01, 60.0]],
+            )
+        ),
     ]
     model = dict(l_h=10e-3, c_f=100e-6, rl_ohm=0.08, fs_hz=20000.0)
     for ctrl in (MPC, lambda: FixedDuty(0.4)):

@@ -20,8 +20,13 @@ from .stagehelp import make_cfg, run_stage
 
 def _cfg(data, reports, *extra):
     # low resolution keeps the test fast; the size and self-containment checks do not depend on it
-    return make_cfg(f"paths.data_dir={data}", f"paths.reports_dir={reports}", "++report.dpi=50",
-                    "++report.decision_grid=100", *extra)
+    return make_cfg(
+        f"paths.data_dir={data}",
+        f"paths.reports_dir={reports}",
+        "++report.dpi=50",
+        "++report.decision_grid=100",
+        *extra,
+    )
 
 
 @pytest.fixture(scope="module")
@@ -76,7 +81,7 @@ def test_report_renders_self_contained(rendered):
         assert md.count(f"traces_{s}.png") == 1 and md.count(f"*{s} (paper Fig.") == 1
     assert "off scale" in md  # pi_paper's ~230 V peak is clipped and said so
     assert _claim(rep, "accuracy").verdict == "reproduced"
-    assert _claim(rep, "hidden").verdict == "differs"          # 5 selected, paper 15
+    assert _claim(rep, "hidden").verdict == "differs"  # 5 selected, paper 15
     assert _claim(rep, "literal").verdict == "not reproduced"
     assert _claim(rep, "computation").verdict == "not measured"  # no bench.json in the fixture
     assert _claim(rep, "pi_overshoot_pi_paper").verdict in ("reproduced", "differs")
@@ -101,8 +106,10 @@ def test_verdicts_follow_the_numbers(arts, rendered, tmp_path):
     m = json.loads(p.read_text())
     m["test_accuracy"] = 0.90
     artifact_io.write_json(m, p)
-    artifact_io.write_json({"hidden": 15, "rule": "best", "select_by": "br", "best_hidden": 15, "paper_hidden": 15},
-                  d / "search" / "selected.json")
+    artifact_io.write_json(
+        {"hidden": 15, "rule": "best", "select_by": "br", "best_hidden": 15, "paper_hidden": 15},
+        d / "search" / "selected.json",
+    )
     out = tmp_path / "reports"
     rep = stage.run(_cfg(d, out))
     assert _claim(rep, "accuracy").verdict == "not reproduced"
@@ -124,26 +131,35 @@ def test_disconnect_verdict_from_the_metric(arts, tmp_path):
     art = load_artifacts(arts, tmp_path, ("br", "mlp"))
 
     def verdict():
-        cx = Context(art=art, ev=EvalView(art.metrics, art.evaluate_meta), expert=EXPERT, plant=PLANT, tol=TOLERANCES)
+        cx = Context(
+            art=art, ev=EvalView(art.metrics, art.evaluate_meta), expert=EXPERT, plant=PLANT, tol=TOLERANCES
+        )
         return c_disconnect(cx)
 
     assert verdict().verdict == "reproduced"
     m = art.metrics
-    sel = (m.controller == "ann_br") & (m.scenario == "paper_load_disconnect") & (m.segment == 1) & \
-          (m.metric == "overshoot_pct")
+    sel = (
+        (m.controller == "ann_br")
+        & (m.scenario == "paper_load_disconnect")
+        & (m.segment == 1)
+        & (m.metric == "overshoot_pct")
+    )
     m.loc[sel, "value"] = 3.0
     c = verdict()
     assert c.verdict == "not reproduced" and c.measured.startswith("3.00 %")
 
 
-@pytest.mark.parametrize("path,stage_name", [
-    ("simulate/meta.json", "simulate"),
-    ("split/test.parquet", "split"),
-    ("search/selected.json", "search"),
-    ("train/mlp/weights.npz", "train"),
-    ("train/br/history.parquet", "train"),
-    ("evaluate/metrics.parquet", "evaluate"),
-])
+@pytest.mark.parametrize(
+    "path,stage_name",
+    [
+        ("simulate/meta.json", "simulate"),
+        ("split/test.parquet", "split"),
+        ("search/selected.json", "search"),
+        ("train/mlp/weights.npz", "train"),
+        ("train/br/history.parquet", "train"),
+        ("evaluate/metrics.parquet", "evaluate"),
+    ],
+)
 def test_missing_artifact_raises_with_stage(arts, tmp_path, path, stage_name):
     d = tmp_path / "data"
     shutil.copytree(arts, d)
@@ -153,7 +169,9 @@ def test_missing_artifact_raises_with_stage(arts, tmp_path, path, stage_name):
     assert err.value.stage == stage_name and path.split("/")[-1] in str(err.value)
 
 
-@pytest.mark.parametrize("path,stage_name", [("train/br/metrics.json", "train"), ("evaluate/traces.parquet", "evaluate")])
+@pytest.mark.parametrize(
+    "path,stage_name", [("train/br/metrics.json", "train"), ("evaluate/traces.parquet", "evaluate")]
+)
 def test_missing_artifact_one_line_exit_2(arts, tmp_path, path, stage_name):
     d = tmp_path / "data"
     shutil.copytree(arts, d)
@@ -169,18 +187,34 @@ def test_missing_artifact_one_line_exit_2(arts, tmp_path, path, stage_name):
 def test_bench_section_and_computation_claim(arts, tmp_path):
     out = tmp_path / "reports"
     out.mkdir()
-    artifact_io.write_json({"decision_cost": {  # the schema of `make bench` (a subset)
-        "hidden": 15, "ann_flops": 282, "mpc_flops": {"1": 29, "2": 87}, "mpc_c_us": {"1": 0.012, "2": 0.023},
-        "ann_by_hidden": {"5": {"c": 0.07}, "15": {"c": 0.215}}, "crossover_horizon_flops": 4,
-        "crossover_horizon_time_by_impl": {"C -O2 scalar": 6},
-        "mpc_over_ann_time_ratio_at_N1": {"C -O2 scalar": {"median": 0.055, "unit": "x"}}}}, out / "bench.json")
-    artifact_io.write_text("# Benchmarks\n\n## Decision cost\n\n| case | µs |\n|---|---:|\n| mpc | 4.0 |\n\nSee `bench/`.\n\n"
-                  "![cost](figures/mpc_decision_cost.png)\n", out / "bench.md")
+    artifact_io.write_json(
+        {
+            "decision_cost": {  # the schema of `make bench` (a subset)
+                "hidden": 15,
+                "ann_flops": 282,
+                "mpc_flops": {"1": 29, "2": 87},
+                "mpc_c_us": {"1": 0.012, "2": 0.023},
+                "ann_by_hidden": {"5": {"c": 0.07}, "15": {"c": 0.215}},
+                "crossover_horizon_flops": 4,
+                "crossover_horizon_time_by_impl": {"C -O2 scalar": 6},
+                "mpc_over_ann_time_ratio_at_N1": {"C -O2 scalar": {"median": 0.055, "unit": "x"}},
+            }
+        },
+        out / "bench.json",
+    )
+    artifact_io.write_text(
+        "# Benchmarks\n\n## Decision cost\n\n| case | µs |\n|---|---:|\n| mpc | 4.0 |\n\nSee `bench/`.\n\n"
+        "![cost](figures/mpc_decision_cost.png)\n",
+        out / "bench.md",
+    )
     from boostnet.report.figures import Figure, png
+
     tiny = Figure(figsize=(1, 1))
     tiny.add_subplot().plot([0, 1])
-    artifact_io.write_bytes(png(tiny, 20), out / "figures" / "mpc_decision_cost.png")   # referenced by bench.md
-    artifact_io.write_bytes(png(tiny, 21), out / "mpc_decision_cost_batch.png")         # not referenced: own figure
+    artifact_io.write_bytes(
+        png(tiny, 20), out / "figures" / "mpc_decision_cost.png"
+    )  # referenced by bench.md
+    artifact_io.write_bytes(png(tiny, 21), out / "mpc_decision_cost_batch.png")  # not referenced: own figure
     rep = stage.run(_cfg(arts, out))
     c = _claim(rep, "computation")
     assert c.verdict == "not reproduced" and "ops 29 vs 282" in c.measured and "C 12 vs 215 ns" in c.measured
@@ -188,7 +222,7 @@ def test_bench_section_and_computation_claim(arts, tmp_path):
     md = (out / "report.md").read_text()
     assert "\n### Decision cost\n" in md and "| mpc | 4.0 |" in md and "# Benchmarks" not in md
     html = (out / "report.html").read_text()
-    assert "<h3>Decision cost</h3>" in html and "<td class=\"l\">mpc</td>" in html
+    assert "<h3>Decision cost</h3>" in html and '<td class="l">mpc</td>' in html
     assert json.loads((out / "metrics.json").read_text())["bench.decision_cost.mpc_c_us.1"] == 0.012
     refs = re.findall(r"!\[[^\]]*\]\(([^)]+)\)", md)
     assert "figures/mpc_decision_cost.png" in refs and "mpc_decision_cost_batch.png" in refs
@@ -197,8 +231,14 @@ def test_bench_section_and_computation_claim(arts, tmp_path):
     assert len(srcs) == len(refs) and all(x.startswith("data:image/png;base64,") for x in srcs)
 
 
-@pytest.mark.parametrize("opts,key", [({"dpii": 80}, "report.dpii"), ({"dpi": -1}, "report.dpi"),
-                                      ({"tolerances": {"accuracy": 1}}, "report.tolerances.accuracy")])
+@pytest.mark.parametrize(
+    "opts,key",
+    [
+        ({"dpii": 80}, "report.dpii"),
+        ({"dpi": -1}, "report.dpi"),
+        ({"tolerances": {"accuracy": 1}}, "report.tolerances.accuracy"),
+    ],
+)
 def test_bad_report_options(opts, key):
     from boostnet.errors import ConfigError
     from boostnet.report.build import options

@@ -38,20 +38,23 @@ def test_train_loads_cover_range_and_follow_seed():
         assert 150 * j <= p <= 150 * (j + 1)
 
 
-@pytest.mark.parametrize("change,match", [
-    (dict(load_ohm=[[0.0, 20.0], [0.5, 10.0], [0.3, 5.0]]), "sorted"),
-    (dict(vref_v=[[0.0, 60.0]]), "cannot step down"),
-    (dict(vin_v=[[0.0, 70.0], [0.5, 100.0]]), "cannot step down"),
-    (dict(load_ohm=[[0.0, -5.0]]), "load > 0"),
-    (dict(load_ohm=[[0.0, 20.0], [1.5, 10.0]]), "inside"),
-    (dict(load_ohm=[[0.1, 20.0]]), "time 0.0"),
-    (dict(duration_s=-1), "duration_s"),
-    (dict(plant={"l_h": -0.01}), "l_h"),
-    (dict(plant={"q_f": 1.0}), "keys"),
-    (dict(bogus=1), "keys"),
-    (dict(delay_periods=3), "delay_periods"),
-    (dict(vref_v="95"), "pairs"),
-])
+@pytest.mark.parametrize(
+    "change,match",
+    [
+        (dict(load_ohm=[[0.0, 20.0], [0.5, 10.0], [0.3, 5.0]]), "sorted"),
+        (dict(vref_v=[[0.0, 60.0]]), "cannot step down"),
+        (dict(vin_v=[[0.0, 70.0], [0.5, 100.0]]), "cannot step down"),
+        (dict(load_ohm=[[0.0, -5.0]]), "load > 0"),
+        (dict(load_ohm=[[0.0, 20.0], [1.5, 10.0]]), "inside"),
+        (dict(load_ohm=[[0.1, 20.0]]), "time 0.0"),
+        (dict(duration_s=-1), "duration_s"),
+        (dict(plant={"l_h": -0.01}), "l_h"),
+        (dict(plant={"q_f": 1.0}), "keys"),
+        (dict(bogus=1), "keys"),
+        (dict(delay_periods=3), "delay_periods"),
+        (dict(vref_v="95"), "pairs"),
+    ],
+)
 def test_bad_scenarios_are_refused_with_one_line(change, match):
     with pytest.raises(ConfigError, match=match) as err:
         parse_scenario({**BASE, **change})

@@ -34,16 +34,19 @@ def test_same_seed_same_bytes_other_seed_other_samples(tmp_path):
     assert outs[0]["samples.parquet"] != outs[2]["samples.parquet"]
 
 
-@pytest.mark.parametrize("override,needle", [
-    ("plant.l_h=-0.01", "plant.l_h"),
-    ("simulate.scenario=nonexistent", "paper_normal"),
-    ("plant.vin_v=120", "cannot step down"),
-    ("expert.horizon=12", "expert.horizon"),
-    ("seed=-3", "seed"),
-    ("simulate.duration_s=abc", "simulate.duration_s"),
-    ("simulate.duration_s=true", "simulate.duration_s"),
-    ("simulate.duration_s=inf", "simulate.duration_s"),
-])
+@pytest.mark.parametrize(
+    "override,needle",
+    [
+        ("plant.l_h=-0.01", "plant.l_h"),
+        ("simulate.scenario=nonexistent", "paper_normal"),
+        ("plant.vin_v=120", "cannot step down"),
+        ("expert.horizon=12", "expert.horizon"),
+        ("seed=-3", "seed"),
+        ("simulate.duration_s=abc", "simulate.duration_s"),
+        ("simulate.duration_s=true", "simulate.duration_s"),
+        ("simulate.duration_s=inf", "simulate.duration_s"),
+    ],
+)
 def test_bad_input_one_line_nonzero_exit_nothing_written(tmp_path, override, needle):
     out = tmp_path / "data"
     r = run_stage("simulate", f"paths.data_dir={out}", override, cwd=tmp_path)
@@ -55,7 +58,9 @@ def test_bad_input_one_line_nonzero_exit_nothing_written(tmp_path, override, nee
 
 def test_unsorted_scenario_file_by_path(tmp_path):
     sc = tmp_path / "bad.yaml"
-    sc.write_text("name: bad\nduration_s: 0.1\nvref_v: [[0.0, 95.0]]\nload_ohm: [[0.0, 20.0], [0.05, 10.0], [0.02, 5.0]]\n")
+    sc.write_text(
+        "name: bad\nduration_s: 0.1\nvref_v: [[0.0, 95.0]]\nload_ohm: [[0.0, 20.0], [0.05, 10.0], [0.02, 5.0]]\n"
+    )
     out = tmp_path / "data"
     r = run_stage("simulate", f"paths.data_dir={out}", f"simulate.scenario={sc}", cwd=tmp_path)
     assert r.returncode == 2 and "sorted" in r.stderr and files_under(out) == []

@@ -97,8 +97,16 @@ def test_evidence_updates_match_bayesian_ridge():
     n, p = 200, 6
     Phi = rng.normal(size=(n, p))
     t = Phi @ rng.normal(size=p) + 0.3 * rng.normal(size=n)
-    br = BayesianRidge(fit_intercept=False, alpha_1=0.0, alpha_2=0.0, lambda_1=0.0, lambda_2=0.0,
-                       tol=1e-14, max_iter=100_000, compute_score=True).fit(Phi, t)
+    br = BayesianRidge(
+        fit_intercept=False,
+        alpha_1=0.0,
+        alpha_2=0.0,
+        lambda_1=0.0,
+        lambda_2=0.0,
+        tol=1e-14,
+        max_iter=100_000,
+        compute_score=True,
+    ).fit(Phi, t)
     ours = evidence_fixed_point(Phi, t)
     assert ours["converged"]
     np.testing.assert_allclose(ours["w"], br.coef_, rtol=1e-6)
@@ -190,7 +198,9 @@ def test_round_trip_and_numpy_forward(tmp_path):
     m = BRNetwork(hidden=5, epochs=30, random_state=2).fit(X, y)
     meta = json.loads(json.dumps(m.metadata()))  # JSON-serialisable
     assert meta["hyperparameters"] == m.get_params() and meta["gamma"] == m.gamma_
-    network.save_network(tmp_path / "w", network.br_to_network(m), {"model": "br", "features": ["a", "b", "c"]})
+    network.save_network(
+        tmp_path / "w", network.br_to_network(m), {"model": "br", "features": ["a", "b", "c"]}
+    )
     loaded, _ = network.load_network(tmp_path / "w")
     Xq, _ = converter_like(300, seed=9)
     np.testing.assert_array_equal(network.decide(loaded, Xq), m.predict(Xq))
@@ -220,9 +230,16 @@ def test_n_threads_is_restored_after_fit():
 
 @pytest.mark.parametrize(
     "params, name",
-    [({"hidden": 0}, "hidden"), ({"hidden": 2.5}, "hidden"), ({"epochs": 0}, "epochs"),
-     ({"mu": -1.0}, "mu"), ({"mu_dec": 1.5}, "mu_dec"), ({"mu_inc": 0.5}, "mu_inc"),
-     ({"random_state": -1}, "random_state"), ({"n_threads": 0}, "n_threads")],
+    [
+        ({"hidden": 0}, "hidden"),
+        ({"hidden": 2.5}, "hidden"),
+        ({"epochs": 0}, "epochs"),
+        ({"mu": -1.0}, "mu"),
+        ({"mu_dec": 1.5}, "mu_dec"),
+        ({"mu_inc": 0.5}, "mu_inc"),
+        ({"random_state": -1}, "random_state"),
+        ({"n_threads": 0}, "n_threads"),
+    ],
 )
 def test_bad_hyperparameters_raise(params, name):
     X, y = converter_like(20)

@@ -36,8 +36,12 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 
-PLANT, MPC, METRICS, TRAINBR = "boostnet/plant.py", "boostnet/controllers/mpc.py", "boostnet/metrics.py", \
-    "boostnet/learning/trainbr.py"
+PLANT, MPC, METRICS, TRAINBR = (
+    "boostnet/plant.py",
+    "boostnet/controllers/mpc.py",
+    "boostnet/metrics.py",
+    "boostnet/learning/trainbr.py",
+)
 CLAIMS, IO = "boostnet/report/claims.py", "boostnet/artifact_io.py"
 
 T_PLANT = ["tests/test_plant.py", "tests/test_defects_plant.py"]
@@ -62,11 +66,20 @@ class Mutant:
 M = Mutant
 MUTANTS: list[Mutant] = [
     # --- the seven survivors of issue #21 (their selections start with the tests that missed them) ---
-    M("claims-better-than-pi-inverted", CLAIMS,
-      [("(not np.isfinite(b) or a < b)", "(not np.isfinite(b) or a > b)")],
-      ["tests/test_report.py"] + T_CLAIMS, "better_than_pi: comparison a < b inverted", True),
-    M("io-direct-write", IO,
-      [("""    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    M(
+        "claims-better-than-pi-inverted",
+        CLAIMS,
+        [("(not np.isfinite(b) or a < b)", "(not np.isfinite(b) or a > b)")],
+        ["tests/test_report.py"] + T_CLAIMS,
+        "better_than_pi: comparison a < b inverted",
+        True,
+    ),
+    M(
+        "io-direct-write",
+        IO,
+        [
+            (
+                """    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     os.close(fd)
     try:
         write(tmp)
@@ -76,148 +89,383 @@ MUTANTS: list[Mutant] = [
         if os.path.exists(tmp):
             os.unlink(tmp)
         raise
-    return path""", """    write(str(path))
-    return path""")],
-      ["tests/test_hardening.py::test_sigkill_mid_stage_leaves_no_corrupt_artifact"] + T_IO,
-      "artifacts written directly, no temporary file and replace", True),
-    M("mpc-measured-v-in-iref", MPC,
-      [("i_ref = self._i_ref(v, vref_v, ctx)", "i_ref = self._i_ref(vc_v[None, :], vref_v, ctx)")],
-      T_MPC, "N >= 2: current reference from the measured v instead of the predicted v", True),
-    M("mpc-ties-to-on", MPC,
-      [("return (j_on < j_off).astype(np.float64)", "return (j_on <= j_off).astype(np.float64)"),
-       ("best = np.argmin(cost, axis=0)", "best = cost.shape[0] - 1 - np.argmin(cost[::-1], axis=0)")],
-      T_MPC, "ties go to ON (fast path and enumeration)", True),
-    M("metrics-agreement-window-only", METRICS,
-      [("        ag = AG[a:b]\n", "        ag = AG[a:b][w]\n")],
-      T_METRICS, "mpc_agreement over the steady-window rows only", True),
-    M("trainbr-accept-5pct-rise", TRAINBR,
-      [("if perf2 < perf:", "if perf2 < 1.05 * perf:")],
-      T_TRAINBR, "LM accepts steps that raise F by up to 5 %", True),
-    M("trainbr-gamma-no-guard", TRAINBR,
-      [("lam = beta * np.clip(np.asarray(eig_jtj, dtype=np.float64), 0.0, None)\n    gamma =",
-        "lam = beta * np.asarray(eig_jtj, dtype=np.float64)\n    gamma =")],
-      T_TRAINBR, "gamma without the eigenvalue guard", True),
-
+    return path""",
+                """    write(str(path))
+    return path""",
+            )
+        ],
+        ["tests/test_hardening.py::test_sigkill_mid_stage_leaves_no_corrupt_artifact"] + T_IO,
+        "artifacts written directly, no temporary file and replace",
+        True,
+    ),
+    M(
+        "mpc-measured-v-in-iref",
+        MPC,
+        [
+            (
+                "        i, v = il_a[None, :], vc_v[None, :]\n",
+                "        i, v = il_a[None, :], vc_v[None, :]\n        self._vmeas = vc_v[None, :]\n",
+            ),
+            (
+                "            i_ref = self._i_ref(v, vref, ctx)",
+                "            i_ref = self._i_ref(np.broadcast_to(getattr(self, '_vmeas', v), v.shape), vref, ctx)",
+            ),
+        ],
+        T_MPC,
+        "N >= 2: current reference from the measured v instead of the predicted v",
+        True,
+    ),
+    M(
+        "mpc-ties-to-on",
+        MPC,
+        [
+            ("return (j_on < j_off).astype(np.float64)", "return (j_on <= j_off).astype(np.float64)"),
+            ("best = np.argmin(cost, axis=0)", "best = cost.shape[0] - 1 - np.argmin(cost[::-1], axis=0)"),
+        ],
+        T_MPC,
+        "ties go to ON (fast path and enumeration)",
+        True,
+    ),
+    M(
+        "metrics-agreement-window-only",
+        METRICS,
+        [("        ag = AG[a:b]\n", "        ag = AG[a:b][w]\n")],
+        T_METRICS,
+        "mpc_agreement over the steady-window rows only",
+        True,
+    ),
+    M(
+        "trainbr-accept-5pct-rise",
+        TRAINBR,
+        [("if perf2 < perf:", "if perf2 < 1.05 * perf:")],
+        T_TRAINBR,
+        "LM accepts steps that raise F by up to 5 %",
+        True,
+    ),
+    M(
+        "trainbr-gamma-no-guard",
+        TRAINBR,
+        [
+            (
+                "lam = beta * np.clip(np.asarray(eig_jtj, dtype=np.float64), 0.0, None)\n    gamma =",
+                "lam = beta * np.asarray(eig_jtj, dtype=np.float64)\n    gamma =",
+            )
+        ],
+        T_TRAINBR,
+        "gamma without the eigenvalue guard",
+        True,
+    ),
     # --- plant ---
-    M("plant-pwm-mixed-off-interval", PLANT,
-      [("i_new[idx], v_new[idx] = flow_off(i_m, v_m, t_s - tau_on, vs, ps, gs)",
-        "i_new[idx], v_new[idx] = flow_off(i_m, v_m, tau_on, vs, ps, gs)")],
-      T_PLANT, "mixed-duty batch: OFF part lasts d T instead of (1 - d) T"),
-    M("plant-on-decay-uses-L", PLANT,
-      [("a_v = np.exp(-g * tau / p.c_f)", "a_v = np.exp(-g * tau / p.l_h)")],
-      T_PLANT, "ON mode: capacitor decay with L in place of C"),
-    M("plant-dcm-full-period-decay", PLANT,
-      [("v_end = v_star * np.exp(-g * (tau - t) / p.c_f)", "v_end = v_star * np.exp(-g * tau / p.c_f)")],
-      T_PLANT, "DCM: decay over the whole interval, not the rest after the diode turned off"),
-    M("plant-blocked-uses-off-voltage", PLANT,
-      [("v_new = np.where(blocked, v_on, v_new)", "v_new = np.where(blocked, v_off, v_new)")],
-      T_PLANT, "diode blocked at the period start: diode-conducting voltage used"),
-    M("plant-off-input-term", PLANT,
-      [("e2 = ve - (p21 * ie + p22 * ve)", "e2 = ve - (p21 * ie + p12 * ve)")],
-      T_PLANT, "OFF mode: wrong matrix entry in the input term"),
-
+    M(
+        "plant-pwm-mixed-off-interval",
+        PLANT,
+        [
+            (
+                "i_new[idx], v_new[idx] = flow_off(i_m, v_m, t_s - tau_on, vs, ps, gs)",
+                "i_new[idx], v_new[idx] = flow_off(i_m, v_m, tau_on, vs, ps, gs)",
+            )
+        ],
+        T_PLANT,
+        "mixed-duty batch: OFF part lasts d T instead of (1 - d) T",
+    ),
+    M(
+        "plant-on-decay-uses-L",
+        PLANT,
+        [("a_v = np.exp(-g * tau / p.c_f)", "a_v = np.exp(-g * tau / p.l_h)")],
+        T_PLANT,
+        "ON mode: capacitor decay with L in place of C",
+    ),
+    M(
+        "plant-dcm-full-period-decay",
+        PLANT,
+        [("v_end = v_star * np.exp(-g * (tau - t) / p.c_f)", "v_end = v_star * np.exp(-g * tau / p.c_f)")],
+        T_PLANT,
+        "DCM: decay over the whole interval, not the rest after the diode turned off",
+    ),
+    M(
+        "plant-blocked-uses-off-voltage",
+        PLANT,
+        [("v_new = np.where(blocked, v_on, v_new)", "v_new = np.where(blocked, v_off, v_new)")],
+        T_PLANT,
+        "diode blocked at the period start: diode-conducting voltage used",
+    ),
+    M(
+        "plant-off-input-term",
+        PLANT,
+        [("e2 = ve - (p21 * ie + p22 * ve)", "e2 = ve - (p21 * ie + p12 * ve)")],
+        T_PLANT,
+        "OFF mode: wrong matrix entry in the input term",
+    ),
     # --- MPC ---
-    M("mpc-blocked-voltage-not-clamped", MPC,
-      [("        v_off = np.where(blocked, m.on_av * v, v_off)\n", "")],
-      T_MPC, "diode blocks in the prediction: current clamped, voltage left on the conducting map"),
-    M("mpc-iref-no-lower-clip", MPC,
-      [("return np.clip(self.k_a_per_v * (vref - v) + bias, 0.0, self.i_max_a)",
-        "return np.minimum(self.k_a_per_v * (vref - v) + bias, self.i_max_a)")],
-      T_MPC, "current reference may go negative"),
-    M("mpc-feedforward-load-current", MPC,
-      [("bias = v * v * ctx.g_s / ctx.vin_v if", "bias = v * ctx.g_s if")],
-      T_MPC, "load feed-forward: output current instead of input current"),
-    M("mpc-last-move", MPC,
-      [("return (best % 2).astype(np.float64)", "return (best // 2 ** (self.horizon - 1)).astype(np.float64)")],
-      T_MPC, "enumeration returns the last move of the best sequence"),
-    M("mpc-terminal-cost-only", MPC,
-      [("cost = np.concatenate([cost + c_off, cost + c_on])", "cost = np.concatenate([c_off, c_on])")],
-      T_MPC, "enumeration: only the last step's cost counts"),
-
+    M(
+        "mpc-blocked-voltage-not-clamped",
+        MPC,
+        [("        v_off = np.where(blocked, m.on_av * v, v_off)\n", "")],
+        T_MPC,
+        "diode blocks in the prediction: current clamped, voltage left on the conducting map",
+    ),
+    M(
+        "mpc-iref-no-lower-clip",
+        MPC,
+        [
+            (
+                "return np.clip(self.k_a_per_v * (vref - v) + bias, 0.0, self.i_max_a)",
+                "return np.minimum(self.k_a_per_v * (vref - v) + bias, self.i_max_a)",
+            )
+        ],
+        T_MPC,
+        "current reference may go negative",
+    ),
+    M(
+        "mpc-feedforward-load-current",
+        MPC,
+        [("bias = v * v * ctx.g_s / ctx.vin_v if", "bias = v * ctx.g_s if")],
+        T_MPC,
+        "load feed-forward: output current instead of input current",
+    ),
+    M(
+        "mpc-last-move",
+        MPC,
+        [
+            (
+                "return (best % 2).astype(np.float64)",
+                "return (best // 2 ** (self.horizon - 1)).astype(np.float64)",
+            )
+        ],
+        T_MPC,
+        "enumeration returns the last move of the best sequence",
+    ),
+    M(
+        "mpc-terminal-cost-only",
+        MPC,
+        [("cost = np.concatenate([cost + c_off, cost + c_on])", "cost = np.concatenate([c_off, c_on])")],
+        T_MPC,
+        "enumeration: only the last step's cost counts",
+    ),
     # --- metrics ---
-    M("metrics-settling-off-by-one", METRICS,
-      [("_last_true(outside) + 1, 0)", "_last_true(outside), 0)")],
-      T_METRICS, "settling time starts at the last outside sample"),
-    M("metrics-ripple-whole-segment", METRICS,
-      [("_mmax(v[w], fv[w]) - _mmin(v[w], fv[w])", "_mmax(v, fv) - _mmin(v, fv)")],
-      T_METRICS, "ripple over the segment, not the steady window"),
-    M("metrics-switching-no-preceding-sample", METRICS,
-      [("g0 = max(a + L - m - 1, 0)", "g0 = max(a + L - m, 0)")],
-      T_METRICS, "switching frequency misses a turn-on into the window's first sample"),
-    M("metrics-iae-mean", METRICS,
-      [('out["iae_vs"] = _msum(np.abs(e), fe) * T', 'out["iae_vs"] = _mmean(np.abs(e), fe) * T')],
-      T_METRICS, "IAE as a mean instead of a sum"),
-    M("metrics-sse-whole-segment", METRICS,
-      [('out["steady_state_error_v"] = _mmean(e[w], fe[w])', 'out["steady_state_error_v"] = _mmean(e, fe)')],
-      T_METRICS, "steady-state error over the segment"),
-    M("metrics-duty-whole-segment", METRICS,
-      [('out["duty_mean"] = _mmean(sw, np.isfinite(sw))', 'out["duty_mean"] = _mmean(s, np.isfinite(s))')],
-      T_METRICS, "duty mean over the segment"),
-
+    M(
+        "metrics-settling-off-by-one",
+        METRICS,
+        [("_last_true(outside) + 1, 0)", "_last_true(outside), 0)")],
+        T_METRICS,
+        "settling time starts at the last outside sample",
+    ),
+    M(
+        "metrics-ripple-whole-segment",
+        METRICS,
+        [("_mmax(v[w], fv[w]) - _mmin(v[w], fv[w])", "_mmax(v, fv) - _mmin(v, fv)")],
+        T_METRICS,
+        "ripple over the segment, not the steady window",
+    ),
+    M(
+        "metrics-switching-no-preceding-sample",
+        METRICS,
+        [("g0 = max(a + L - m - 1, 0)", "g0 = max(a + L - m, 0)")],
+        T_METRICS,
+        "switching frequency misses a turn-on into the window's first sample",
+    ),
+    M(
+        "metrics-iae-mean",
+        METRICS,
+        [('out["iae_vs"] = _msum(np.abs(e), fe) * T', 'out["iae_vs"] = _mmean(np.abs(e), fe) * T')],
+        T_METRICS,
+        "IAE as a mean instead of a sum",
+    ),
+    M(
+        "metrics-sse-whole-segment",
+        METRICS,
+        [
+            (
+                'out["steady_state_error_v"] = _mmean(e[w], fe[w])',
+                'out["steady_state_error_v"] = _mmean(e, fe)',
+            )
+        ],
+        T_METRICS,
+        "steady-state error over the segment",
+    ),
+    M(
+        "metrics-duty-whole-segment",
+        METRICS,
+        [('out["duty_mean"] = _mmean(sw, np.isfinite(sw))', 'out["duty_mean"] = _mmean(s, np.isfinite(s))')],
+        T_METRICS,
+        "duty mean over the segment",
+    ),
     # --- trainbr ---
-    M("trainbr-mu-not-decreased", TRAINBR,
-      [("mu = max(mu * self.mu_dec, MU_FLOOR)", "mu = max(mu, MU_FLOOR)")],
-      T_TRAINBR, "mu not decreased after an accepted step"),
-    M("trainbr-beta-no-floor", TRAINBR,
-      [("beta_new = max(n_errors - gamma, 1.0) / (2.0 * e_d)", "beta_new = (n_errors - gamma) / (2.0 * e_d)")],
-      T_TRAINBR, "beta without the N - gamma >= 1 guard"),
-    M("trainbr-stale-objective", TRAINBR,
-      [(("            gamma, alpha, beta = evidence_update(eig, e_d, e_w, alpha, beta, n)\n"
-         "            perf = beta * e_d + alpha * e_w\n"),
-        "            gamma, alpha, beta = evidence_update(eig, e_d, e_w, alpha, beta, n)\n")],
-      T_TRAINBR, "F not recomputed after the alpha/beta update (next acceptance test uses a stale F)"),
-    M("trainbr-lm-no-alpha", TRAINBR,
-      [("A.diagonal().add_(mu + alpha)", "A.diagonal().add_(mu)")],
-      T_TRAINBR, "LM matrix without the alpha I term"),
-    M("trainbr-alpha-factor", TRAINBR,
-      [("alpha_new = gamma / (2.0 * e_w)", "alpha_new = gamma / e_w")],
-      T_TRAINBR, "alpha = gamma / E_W (factor 2 lost)"),
-
+    M(
+        "trainbr-mu-not-decreased",
+        TRAINBR,
+        [("mu = max(mu * self.mu_dec, MU_FLOOR)", "mu = max(mu, MU_FLOOR)")],
+        T_TRAINBR,
+        "mu not decreased after an accepted step",
+    ),
+    M(
+        "trainbr-beta-no-floor",
+        TRAINBR,
+        [
+            (
+                "beta_new = max(n_errors - gamma, 1.0) / (2.0 * e_d)",
+                "beta_new = (n_errors - gamma) / (2.0 * e_d)",
+            )
+        ],
+        T_TRAINBR,
+        "beta without the N - gamma >= 1 guard",
+    ),
+    M(
+        "trainbr-stale-objective",
+        TRAINBR,
+        [
+            (
+                (
+                    "            gamma, alpha, beta = evidence_update(eig, e_d, e_w, alpha, beta, n)\n"
+                    "            perf = beta * e_d + alpha * e_w\n"
+                ),
+                "            gamma, alpha, beta = evidence_update(eig, e_d, e_w, alpha, beta, n)\n",
+            )
+        ],
+        T_TRAINBR,
+        "F not recomputed after the alpha/beta update (next acceptance test uses a stale F)",
+    ),
+    M(
+        "trainbr-lm-no-alpha",
+        TRAINBR,
+        [("A.diagonal().add_(mu + alpha)", "A.diagonal().add_(mu)")],
+        T_TRAINBR,
+        "LM matrix without the alpha I term",
+    ),
+    M(
+        "trainbr-alpha-factor",
+        TRAINBR,
+        [("alpha_new = gamma / (2.0 * e_w)", "alpha_new = gamma / e_w")],
+        T_TRAINBR,
+        "alpha = gamma / E_W (factor 2 lost)",
+    ),
     # --- claims ---
-    M("claims-rows-at-least", CLAIMS,
-      [('ok = rows == p["total"]', 'ok = rows >= p["total"]')], T_CLAIMS, "dataset_rows: >= instead of =="),
-    M("claims-balance-named-class", CLAIMS,
-      [("minority = min(on, 100.0 - on)", "minority = on")], T_CLAIMS, "class_balance: ON share taken as minority"),
-    M("claims-split-train-only", CLAIMS,
-      [('dev = max(abs(pct[k] - PAPER["split_pct"][k]) for k in PAPER["split_pct"])',
-        'dev = abs(pct["train"] - PAPER["split_pct"]["train"])')], T_CLAIMS, "split: only the train share checked"),
-    M("claims-settle-one-sided", CLAIMS,
-      [('if abs(t - PAPER["settle_ms"]) <= tol:', 'if t <= PAPER["settle_ms"] + tol:')],
-      T_CLAIMS, "settle: one-sided tolerance"),
-    M("claims-reconnect-absolute-tol", CLAIMS,
-      [("ok_out = np.isfinite(i_out) and abs(i_out - target) <= tol * target",
-        "ok_out = np.isfinite(i_out) and abs(i_out - target) <= tol")],
-      T_CLAIMS, "reconnect: relative tolerance used as amperes"),
-    M("claims-double-wrong-event", CLAIMS,
-      [("g = _segment_where(s, lambda a, b: b < a)", "g = _segment_where(s, lambda a, b: b > a)")],
-      T_CLAIMS, "double: looks for a load decrease"),
-    M("claims-pi-overshoot-no-margin", CLAIMS,
-      [("os_pi >= os_ann + m", "os_pi >= os_ann")], T_CLAIMS, "pi_overshoot: margin dropped"),
-    M("claims-like-mpc-min-tolerance", CLAIMS,
-      [("abs(x - y) <= max(rel * abs(y), ab)", "abs(x - y) <= min(rel * abs(y), ab)")],
-      T_CLAIMS, "like_mpc: the smaller of the two tolerances"),
-    M("claims-like-mpc-unweighted", CLAIMS,
-      [("w = sc.segment_end(g) - sc.segment_start(g)", "w = 1.0")],
-      T_CLAIMS, "like_mpc: agreement averaged over segments, not weighted by duration"),
-    M("claims-fsw-no-regulation-filter", CLAIMS,
-      [("if not (np.isfinite(e) and abs(e) <= cx.band * abs(cx.ev.vref(s, g))):", "if not np.isfinite(e):")],
-      T_CLAIMS, "fsw: segments where the ANN does not regulate counted"),
-    M("claims-computation-either", CLAIMS,
-      [("REPRODUCED if cheaper_ops and cheaper_c else", "REPRODUCED if cheaper_ops or cheaper_c else")],
-      T_CLAIMS, "computation: cheaper in one measure suffices"),
-
+    M(
+        "claims-rows-at-least",
+        CLAIMS,
+        [('ok = rows == p["total"]', 'ok = rows >= p["total"]')],
+        T_CLAIMS,
+        "dataset_rows: >= instead of ==",
+    ),
+    M(
+        "claims-balance-named-class",
+        CLAIMS,
+        [("minority = min(on, 100.0 - on)", "minority = on")],
+        T_CLAIMS,
+        "class_balance: ON share taken as minority",
+    ),
+    M(
+        "claims-split-train-only",
+        CLAIMS,
+        [
+            (
+                'dev = max(abs(pct[k] - PAPER["split_pct"][k]) for k in PAPER["split_pct"])',
+                'dev = abs(pct["train"] - PAPER["split_pct"]["train"])',
+            )
+        ],
+        T_CLAIMS,
+        "split: only the train share checked",
+    ),
+    M(
+        "claims-settle-one-sided",
+        CLAIMS,
+        [('if abs(t - PAPER["settle_ms"]) <= tol:', 'if t <= PAPER["settle_ms"] + tol:')],
+        T_CLAIMS,
+        "settle: one-sided tolerance",
+    ),
+    M(
+        "claims-reconnect-absolute-tol",
+        CLAIMS,
+        [
+            (
+                "ok_out = np.isfinite(i_out) and abs(i_out - target) <= tol * target",
+                "ok_out = np.isfinite(i_out) and abs(i_out - target) <= tol",
+            )
+        ],
+        T_CLAIMS,
+        "reconnect: relative tolerance used as amperes",
+    ),
+    M(
+        "claims-double-wrong-event",
+        CLAIMS,
+        [('sc, lambda a, b: b < a, "load increase")', 'sc, lambda a, b: b > a, "load increase")')],
+        T_CLAIMS,
+        "double: looks for a load decrease",
+    ),
+    M(
+        "claims-pi-overshoot-no-margin",
+        CLAIMS,
+        [("os_pi >= os_ann + m", "os_pi >= os_ann")],
+        T_CLAIMS,
+        "pi_overshoot: margin dropped",
+    ),
+    M(
+        "claims-like-mpc-min-tolerance",
+        CLAIMS,
+        [("abs(x - y) <= max(rel * abs(y), ab)", "abs(x - y) <= min(rel * abs(y), ab)")],
+        T_CLAIMS,
+        "like_mpc: the smaller of the two tolerances",
+    ),
+    M(
+        "claims-like-mpc-unweighted",
+        CLAIMS,
+        [("w = sc.segment_end(g) - sc.segment_start(g)", "w = 1.0")],
+        T_CLAIMS,
+        "like_mpc: agreement averaged over segments, not weighted by duration",
+    ),
+    M(
+        "claims-fsw-no-regulation-filter",
+        CLAIMS,
+        [
+            (
+                "if not (np.isfinite(e) and abs(e) <= cx.band * abs(cx.ev.vref(s, g))):",
+                "if not np.isfinite(e):",
+            )
+        ],
+        T_CLAIMS,
+        "fsw: segments where the ANN does not regulate counted",
+    ),
+    M(
+        "claims-computation-either",
+        CLAIMS,
+        [("REPRODUCED if cheaper_ops and cheaper_c else", "REPRODUCED if cheaper_ops or cheaper_c else")],
+        T_CLAIMS,
+        "computation: cheaper in one measure suffices",
+    ),
     # --- artifact I/O ---
-    M("io-temp-left-on-failure", IO,
-      [("        if os.path.exists(tmp):\n            os.unlink(tmp)\n", "")], T_IO,
-      "a failed write leaves its temporary file"),
-    M("io-no-chmod", IO,
-      [("        os.chmod(tmp, 0o666 & ~_UMASK)  # mkstemp makes 0600; artifacts are ordinary files\n", "")],
-      T_IO, "artifacts keep mkstemp's 0600 mode"),
-    M("io-cleanup-on-exception-only", IO,
-      [("    except BaseException:\n", "    except Exception:\n")], T_IO,
-      "^C (KeyboardInterrupt) during a write leaves the temporary file"),
-    M("io-json-unsorted", IO,
-      [("sort_keys=True", "sort_keys=False")], T_IO, "JSON key order follows insertion order"),
+    M(
+        "io-temp-left-on-failure",
+        IO,
+        [("        if os.path.exists(tmp):\n            os.unlink(tmp)\n", "")],
+        T_IO,
+        "a failed write leaves its temporary file",
+    ),
+    M(
+        "io-no-chmod",
+        IO,
+        [
+            (
+                "        os.chmod(tmp, 0o666 & ~_UMASK)  # mkstemp makes 0600; artifacts are ordinary files\n",
+                "",
+            )
+        ],
+        T_IO,
+        "artifacts keep mkstemp's 0600 mode",
+    ),
+    M(
+        "io-cleanup-on-exception-only",
+        IO,
+        [("    except BaseException:\n", "    except Exception:\n")],
+        T_IO,
+        "^C (KeyboardInterrupt) during a write leaves the temporary file",
+    ),
+    M(
+        "io-json-unsorted",
+        IO,
+        [("sort_keys=True", "sort_keys=False")],
+        T_IO,
+        "JSON key order follows insertion order",
+    ),
 ]
 
 
@@ -243,8 +491,12 @@ def check_snippets(mutants, root: Path) -> None:
 
 def copy_tree(src: Path, dst: Path) -> None:
     """Tracked and untracked-but-not-ignored files (what the working tree holds), never .venv."""
-    out = subprocess.run(["git", "ls-files", "-z", "--cached", "--others", "--exclude-standard"], cwd=src,
-                         check=True, capture_output=True).stdout.decode()
+    out = subprocess.run(
+        ["git", "ls-files", "-z", "--cached", "--others", "--exclude-standard"],
+        cwd=src,
+        check=True,
+        capture_output=True,
+    ).stdout.decode()
     for rel in filter(None, out.split("\0")):
         p = src / rel
         if rel.split("/")[0] == ".venv" or p.is_symlink() or not p.is_file():
@@ -260,8 +512,15 @@ def run_tests(work: Path, tests: list[str], timeout: float, stop_first: bool) ->
     env.pop("PYTHONPATH", None)
     t0 = time.monotonic()
     # own session: on a timeout the whole process group (pytest and what its tests started) is ended
-    proc = subprocess.Popen(cmd, cwd=work, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
-                            start_new_session=True)
+    proc = subprocess.Popen(
+        cmd,
+        cwd=work,
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+        start_new_session=True,
+    )
     try:
         out, _ = proc.communicate(timeout=timeout)
         rc = proc.returncode
@@ -291,30 +550,58 @@ def write_reports(out: Path, mutants, baseline: dict, started: float, args) -> t
     score = 100.0 * len(killed) / len(done) if done else float("nan")
     total = round(time.monotonic() - started, 1)
     data = {
-        "score_pct": round(score, 1), "mutants": len(done), "killed": len(killed), "survived": len(survivors),
-        "survivors": [m.id for m in survivors], "seconds": total, "baseline": baseline,
-        "python": sys.executable, "timeout_s": args.timeout, "stop_at_first_failure": not args.no_x,
-        "results": [{"id": m.id, "file": m.file, "what": m.what, "issue21": m.issue21, "tests": m.tests,
-                     "edits": [{"old": o, "new": n} for o, n in m.edits], **m.result} for m in done],
+        "score_pct": round(score, 1),
+        "mutants": len(done),
+        "killed": len(killed),
+        "survived": len(survivors),
+        "survivors": [m.id for m in survivors],
+        "seconds": total,
+        "baseline": baseline,
+        "python": sys.executable,
+        "timeout_s": args.timeout,
+        "stop_at_first_failure": not args.no_x,
+        "results": [
+            {
+                "id": m.id,
+                "file": m.file,
+                "what": m.what,
+                "issue21": m.issue21,
+                "tests": m.tests,
+                "edits": [{"old": o, "new": n} for o, n in m.edits],
+                **m.result,
+            }
+            for m in done
+        ],
     }
     out.mkdir(parents=True, exist_ok=True)
     pj = out / "mutation.json"
     pj.write_text(json.dumps(data, indent=2) + "\n")
     lines = [
-        "# Mutation check", "",
-        (f"Score: **{len(killed)} / {len(done)} killed ({score:.1f} %)**; {len(survivors)} survived. "
-         f"Run time {total:.0f} s (baseline {baseline.get('seconds', 0):.0f} s), time limit {args.timeout:.0f} s "
-         f"per mutant, pytest `-q -n 0 -p no:cacheprovider{'' if args.no_x else ' -x'}` on the mutant's test "
-         "selection, in a temporary copy of the repository (tools/mutate.py)."), "",
+        "# Mutation check",
+        "",
+        (
+            f"Score: **{len(killed)} / {len(done)} killed ({score:.1f} %)**; {len(survivors)} survived. "
+            f"Run time {total:.0f} s (baseline {baseline.get('seconds', 0):.0f} s), time limit {args.timeout:.0f} s "
+            f"per mutant, pytest `-q -n 0 -p no:cacheprovider{'' if args.no_x else ' -x'}` on the mutant's test "
+            "selection, in a temporary copy of the repository (tools/mutate.py)."
+        ),
+        "",
     ]
     if survivors:
         lines += ["## Survivors", ""] + [f"- `{m.id}` ({m.file}): {m.what}" for m in survivors] + [""]
-    lines += ["## All mutants", "", "| mutant | file | defect | outcome | first failing test | s |", "|---|---|---|---|---|---:|"]
+    lines += [
+        "## All mutants",
+        "",
+        "| mutant | file | defect | outcome | first failing test | s |",
+        "|---|---|---|---|---|---:|",
+    ]
     for m in done:
         r = m.result
         first = r["failed"][0] if r["failed"] else ("—" if r["outcome"] == "survived" else r["summary"])
         mark = " (#21)" if m.issue21 else ""
-        lines.append(f"| `{m.id}`{mark} | {m.file} | {m.what} | {r['outcome']} | `{first}` | {r['seconds']:.0f} |")
+        lines.append(
+            f"| `{m.id}`{mark} | {m.file} | {m.what} | {r['outcome']} | `{first}` | {r['seconds']:.0f} |"
+        )
     pm = out / "mutation.md"
     pm.write_text("\n".join(lines) + "\n")
     return pm, pj
@@ -322,10 +609,14 @@ def write_reports(out: Path, mutants, baseline: dict, started: float, args) -> t
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--out", type=Path, default=ROOT / "reports", help="folder for mutation.md / mutation.json")
+    ap.add_argument(
+        "--out", type=Path, default=ROOT / "reports", help="folder for mutation.md / mutation.json"
+    )
     ap.add_argument("--only", nargs="+", metavar="ID", help="run these mutants only")
     ap.add_argument("--timeout", type=float, default=300.0, help="seconds per mutant (default 300)")
-    ap.add_argument("--no-x", action="store_true", help="run every selected test (list all failures) instead of -x")
+    ap.add_argument(
+        "--no-x", action="store_true", help="run every selected test (list all failures) instead of -x"
+    )
     ap.add_argument("--list", action="store_true", help="list the mutants and exit")
     args = ap.parse_args(argv)
 
@@ -345,11 +636,18 @@ def main(argv=None) -> int:
     with tempfile.TemporaryDirectory(prefix="boostnet-mutate-") as tmp:
         work = Path(tmp) / "repo"
         copy_tree(ROOT, work)
-        where = subprocess.run([sys.executable, "-c", "import boostnet; print(boostnet.__file__)"], check=False,
-                               cwd=work,
-                               capture_output=True, text=True, env=dict(os.environ, PYTHONDONTWRITEBYTECODE="1"))
+        where = subprocess.run(
+            [sys.executable, "-c", "import boostnet; print(boostnet.__file__)"],
+            check=False,
+            cwd=work,
+            capture_output=True,
+            text=True,
+            env=dict(os.environ, PYTHONDONTWRITEBYTECODE="1"),
+        )
         if not where.stdout.strip().startswith(str(work)):
-            sys.exit(f"mutate.py: in the copy, boostnet imports from {where.stdout.strip() or where.stderr!r}")
+            sys.exit(
+                f"mutate.py: in the copy, boostnet imports from {where.stdout.strip() or where.stderr!r}"
+            )
         selection = list(dict.fromkeys(t for m in mutants for t in m.tests))
         print(f"baseline: {len(selection)} test selections, unmutated copy in {work}", flush=True)
         baseline = run_tests(work, selection, timeout=max(args.timeout, 1800.0), stop_first=False)
@@ -372,7 +670,10 @@ def main(argv=None) -> int:
             r["outcome"] = outcome(r)
             m.result = r
             first = r["failed"][0] if r["failed"] else r["summary"]
-            print(f"[{n:2d}/{len(mutants)}] {m.id:40s} {r['outcome']:18s} {r['seconds']:6.1f} s  {first}", flush=True)
+            print(
+                f"[{n:2d}/{len(mutants)}] {m.id:40s} {r['outcome']:18s} {r['seconds']:6.1f} s  {first}",
+                flush=True,
+            )
     pm, pj = write_reports(args.out, mutants, baseline, started, args)
     done = [m for m in mutants if m.result]
     killed = sum(m.result["outcome"] != "survived" for m in done)

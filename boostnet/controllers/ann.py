@@ -17,7 +17,7 @@ FEATURES = {
     "vc_v": lambda v, i, vref, ctx: v,
     "il_a": lambda v, i, vref, ctx: i,
     "vin_v": lambda v, i, vref, ctx: ctx.vin_v,
-    "io_a": lambda v, i, vref, ctx: v * ctx.g_s,   # output (load) current
+    "io_a": lambda v, i, vref, ctx: v * ctx.g_s,  # output (load) current
     # v io / Vin: the input current a lossless converter draws at this load, i.e. the expert's load
     # feed-forward term (conf/dataset/general.yaml); a product the net would otherwise have to build.
     "iff_a": lambda v, i, vref, ctx: v * v * ctx.g_s / ctx.vin_v,

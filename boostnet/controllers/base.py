@@ -38,5 +38,7 @@ class Controller:
     def reset(self, ctx: ControlContext) -> None:
         """Allocate per-scenario state (integrators, ...) for a batch; called before step 0."""
 
-    def decide(self, vc_v: np.ndarray, il_a: np.ndarray, vref_v: np.ndarray, ctx: ControlContext) -> np.ndarray:
+    def decide(
+        self, vc_v: np.ndarray, il_a: np.ndarray, vref_v: np.ndarray, ctx: ControlContext
+    ) -> np.ndarray:
         raise NotImplementedError

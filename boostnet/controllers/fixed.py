@@ -13,8 +13,7 @@ class FixedDuty(Controller):
     pwm = True
 
     def __init__(self, duty: float = 0.3):
-        self.duty = check_number("duty", duty, lambda x: 0.0 <= x <= 1.0,
-                                 "a number in [0, 1]")
+        self.duty = check_number("duty", duty, lambda x: 0.0 <= x <= 1.0, "a number in [0, 1]")
 
     def decide(self, vc_v, il_a, vref_v, ctx: ControlContext) -> np.ndarray:
         return np.full(ctx.batch, self.duty)

@@ -28,8 +28,15 @@ class MPC(Controller):
     name = "mpc"
     pwm = False
 
-    def __init__(self, horizon: int = 1, cost: str = "current_reference", k_a_per_v: float = 10.0,
-                 i_bias_a: float = 6.5, i_max_a: float = 40.0, load_feedforward: bool = False):
+    def __init__(
+        self,
+        horizon: int = 1,
+        cost: str = "current_reference",
+        k_a_per_v: float = 10.0,
+        i_bias_a: float = 6.5,
+        i_max_a: float = 40.0,
+        load_feedforward: bool = False,
+    ):
         if not isinstance(horizon, int) or isinstance(horizon, bool) or not 1 <= horizon <= 10:
             raise ConfigError("horizon", horizon, "an integer in 1..10 (2^N sequences are enumerated)")
         if not isinstance(cost, str) or cost not in COSTS:

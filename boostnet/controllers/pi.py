@@ -30,18 +30,30 @@ def _gain(x, key: str, positive: bool = False):
         a = np.asarray(x, dtype=np.float64)
     except (TypeError, ValueError):
         a = np.asarray(np.nan)
-    ok = not isinstance(x, (bool, str)) and np.all(np.isfinite(a)) and (np.all(a > 0) if positive else np.all(a >= 0))
+    ok = (
+        not isinstance(x, (bool, str))
+        and np.all(np.isfinite(a))
+        and (np.all(a > 0) if positive else np.all(a >= 0))
+    )
     if not ok or a.ndim > 1:
-        raise ConfigError(key, x, "a finite number " + ("> 0" if positive else ">= 0")
-                          + " (or a 1-D array of them, one per scenario)")
+        raise ConfigError(
+            key,
+            x,
+            "a finite number "
+            + ("> 0" if positive else ">= 0")
+            + " (or a 1-D array of them, one per scenario)",
+        )
     return float(a) if a.ndim == 0 else a.copy()
 
 
 def _check_batch(gains: dict, batch: int) -> None:
     for key, g in gains.items():
         if isinstance(g, np.ndarray) and g.shape != (batch,):
-            raise ConfigError(key, f"array of shape {g.shape}",
-                              f"a scalar or an array of shape ({batch},) (one per scenario)")
+            raise ConfigError(
+                key,
+                f"array of shape {g.shape}",
+                f"a scalar or an array of shape ({batch},) (one per scenario)",
+            )
 
 
 def _clamped_update(x, e, u, lo, hi, t_s):

@@ -62,7 +62,7 @@ def _lit(v: float, precision: str) -> str:
 
 def _table(name: str, values, precision: str, per_line: int = 4) -> str:
     vals = [_lit(v, precision) for v in np.asarray(values, dtype=np.float64).ravel()]
-    lines = [", ".join(vals[i:i + per_line]) for i in range(0, len(vals), per_line)]
+    lines = [", ".join(vals[i : i + per_line]) for i in range(0, len(vals), per_line)]
     return f"static const bn_real {name} = {{\n    " + ",\n    ".join(lines) + "\n};\n"
 
 
@@ -80,7 +80,9 @@ def _tables(a: dict, precision: str) -> str:
     return "".join(out)
 
 
-def generate(arrays: dict, features: list[str], *, prefix: str = "boostnet_ann", source_note: str = "") -> tuple[str, str]:
+def generate(
+    arrays: dict, features: list[str], *, prefix: str = "boostnet_ann", source_note: str = ""
+) -> tuple[str, str]:
     """(C source, header) of the network; ``prefix`` names the functions and the header."""
     a = as_arrays(arrays)
     h, d = a["W1"].shape
@@ -110,7 +112,7 @@ def generate(arrays: dict, features: list[str], *, prefix: str = "boostnet_ann",
     header = (
         head
         + f"#ifndef {P}_H\n#define {P}_H\n\n"
-        + "#ifdef __cplusplus\nextern \"C\" {\n#endif\n\n"
+        + '#ifdef __cplusplus\nextern "C" {\n#endif\n\n'
         + f"#define {P}_N_INPUTS {d}\n#define {P}_N_HIDDEN {h}\n\n"
         + "/* Switch state (1 = ON) at the measured state; a NaN input gives 0. */\n"
         + f"int {prefix}_decide({args});\n\n"
@@ -126,12 +128,16 @@ def generate(arrays: dict, features: list[str], *, prefix: str = "boostnet_ann",
     load_k = "".join(f"        x[{j}] = (bn_real){f}[k];\n" for j, f in enumerate(features))
     source = (
         head.replace(f"{prefix}.h -", f"{prefix}.c -", 1)
-        + f"#include \"{prefix}.h\"\n\n#include <math.h>\n\n"
+        + f'#include "{prefix}.h"\n\n#include <math.h>\n\n'
         + f"#ifdef {P}_FLOAT32\ntypedef float bn_real;\n#define BN_TANH tanhf\n"
         + "#else\ntypedef double bn_real;\n#define BN_TANH tanh\n#endif\n\n"
         + f"#define N_IN {d}\n#define N_HID {h}\n\n"
         + "/* xs = (x - X_MIN) * X_GAIN - 1 (mapminmax to [-1, 1]); W1 row-major (N_HID x N_IN). */\n"
-        + f"#ifdef {P}_FLOAT32\n" + _tables(a, "float32") + "#else\n" + _tables(a, "float64") + "#endif\n\n"
+        + f"#ifdef {P}_FLOAT32\n"
+        + _tables(a, "float32")
+        + "#else\n"
+        + _tables(a, "float64")
+        + "#endif\n\n"
         + "static bn_real bn_score(const bn_real x[N_IN])\n{\n"
         + "    bn_real xs[N_IN];\n    bn_real y = (bn_real)0;\n    int i, j;\n"
         + "    for (j = 0; j < N_IN; ++j)\n        xs[j] = (x[j] - X_MIN[j]) * X_GAIN[j] - (bn_real)1;\n"
@@ -170,8 +176,16 @@ def compiler_version(cmd: list[str]) -> str:
         return "unknown"
 
 
-def compile_c(sources, out: Path, *, cc: str | None = None, float32: bool = False, shared: bool = True,
-              prefix: str = "boostnet_ann", extra=()) -> list[str]:
+def compile_c(
+    sources,
+    out: Path,
+    *,
+    cc: str | None = None,
+    float32: bool = False,
+    shared: bool = True,
+    prefix: str = "boostnet_ann",
+    extra=(),
+) -> list[str]:
     """Compile with the strict flags (CFLAGS); returns the command. Raises CompileError."""
     cmd = find_compiler(cc)
     if cmd is None:

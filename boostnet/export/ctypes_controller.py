@@ -41,8 +41,15 @@ class CompiledANN:
         self._score_batch.argtypes, self._score_batch.restype = [_DP] * d + [_DP, ctypes.c_int], None
 
     @classmethod
-    def build(cls, source_dir, n_inputs: int, *, float32: bool = False, cc: str | None = None,
-              prefix: str = "boostnet_ann") -> CompiledANN:
+    def build(
+        cls,
+        source_dir,
+        n_inputs: int,
+        *,
+        float32: bool = False,
+        cc: str | None = None,
+        prefix: str = "boostnet_ann",
+    ) -> CompiledANN:
         """Compile ``source_dir/<prefix>.c`` into a private temporary folder and load it."""
         tmp = tempfile.TemporaryDirectory(prefix="boostnet_ann_")
         lib = Path(tmp.name) / (f"lib{prefix}{'_f32' if float32 else ''}.so")
@@ -93,12 +100,21 @@ class CtypesANNController(FeatureController):
         self.compiled = compiled
 
     @classmethod
-    def from_export(cls, export_dir, features: list[str], *, float32: bool = False, cc: str | None = None,
-                    name: str = "ann_c") -> CtypesANNController:
+    def from_export(
+        cls,
+        export_dir,
+        features: list[str],
+        *,
+        float32: bool = False,
+        cc: str | None = None,
+        name: str = "ann_c",
+    ) -> CtypesANNController:
         """Compile ``export_dir/boostnet_ann.c`` (the export stage's output) and wrap it."""
         return cls(CompiledANN.build(export_dir, len(features), float32=float32, cc=cc), features, name=name)
 
     def decide(self, vc_v, il_a, vref_v, ctx: ControlContext) -> np.ndarray:
-        cols = [np.ascontiguousarray(np.broadcast_to(x, np.shape(vc_v)), dtype=np.float64)
-                for x in self.feature_values(vc_v, il_a, vref_v, ctx)]
+        cols = [
+            np.ascontiguousarray(np.broadcast_to(x, np.shape(vc_v)), dtype=np.float64)
+            for x in self.feature_values(vc_v, il_a, vref_v, ctx)
+        ]
         return self.compiled.decide_columns(cols).astype(np.float64)

@@ -29,11 +29,17 @@ ONNX_F32_FILE = "controller_f32.onnx"
 C_FILE = "boostnet_ann.c"
 H_FILE = "boostnet_ann.h"
 VERIFICATION_FILE = "verification.json"
-PRECISIONS = {"onnx_float64": "float64", "onnx_float32": "float32", "c_float64": "float64", "c_float32": "float32"}
+PRECISIONS = {
+    "onnx_float64": "float64",
+    "onnx_float32": "float32",
+    "c_float64": "float64",
+    "c_float32": "float32",
+}
 
 
-def export_files(arrays: dict, features: list[str], *, model: str | None = None,
-                 onnx: bool = True) -> dict[str, bytes]:
+def export_files(
+    arrays: dict, features: list[str], *, model: str | None = None, onnx: bool = True
+) -> dict[str, bytes]:
     """File name -> bytes of every deployment file (deterministic in the weights and features).
 
     ``onnx=False`` leaves out the ONNX models (the C files need no optional package).
@@ -49,8 +55,9 @@ def export_files(arrays: dict, features: list[str], *, model: str | None = None,
     return files
 
 
-def write_export(arrays: dict, features: list[str], out_dir, *, model: str | None = None,
-                 onnx: bool = True) -> dict[str, str]:
+def write_export(
+    arrays: dict, features: list[str], out_dir, *, model: str | None = None, onnx: bool = True
+) -> dict[str, str]:
     """Write the files of :func:`export_files` (atomically); returns file name -> sha256."""
     out_dir = Path(out_dir)
     hashes = {}
@@ -64,8 +71,9 @@ def _skipped(reason: str) -> dict:
     return {"status": "skipped", "reason": reason}
 
 
-def verify(arrays: dict, features: list[str], out_dir, X, *, cc: str | None = None,
-           max_listed: int = 1000) -> dict:
+def verify(
+    arrays: dict, features: list[str], out_dir, X, *, cc: str | None = None, max_listed: int = 1000
+) -> dict:
     """Every exported model's decisions on X against the numpy reference (one analysis each).
 
     ``passed`` is true when no check failed (a compile error fails) and each disagreement (if any)
@@ -102,14 +110,25 @@ def verify(arrays: dict, features: list[str], out_dir, X, *, cc: str | None = No
             m = min(len(X), 2000)  # the per-call entry points agree with the batch ones
             single = np.array([lib.decide(*row) for row in X[:m]], dtype=np.int64)
             single_sc = np.array([lib.score(*row) for row in X[:m]])
-            checks[key] = {"status": "ran", **analyze(a, X, dec, scores=sc, precision=PRECISIONS[key], **kw),
-                           "per_call_equals_batch": bool(np.array_equal(single, dec[:m])
-                                                         and np.array_equal(single_sc, sc[:m]))}
+            checks[key] = {
+                "status": "ran",
+                **analyze(a, X, dec, scores=sc, precision=PRECISIONS[key], **kw),
+                "per_call_equals_batch": bool(
+                    np.array_equal(single, dec[:m]) and np.array_equal(single_sc, sc[:m])
+                ),
+            }
     ran = [c for c in checks.values() if c["status"] == "ran"]
     passed = all(c["status"] != "failed" for c in checks.values()) and all(
-        c["n_disagreements_beyond_rounding"] == 0 and c.get("per_call_equals_batch", True) for c in ran)
-    return {"n_samples": int(X.shape[0]), "features": list(features), "passed": bool(passed),
-            "complete": len(ran) == len(checks), "checks": checks, **info}
+        c["n_disagreements_beyond_rounding"] == 0 and c.get("per_call_equals_batch", True) for c in ran
+    )
+    return {
+        "n_samples": int(X.shape[0]),
+        "features": list(features),
+        "passed": bool(passed),
+        "complete": len(ran) == len(checks),
+        "checks": checks,
+        **info,
+    }
 
 
 def _metric_table(res, b, *, band, steady_window_s, diverge_v):
@@ -118,8 +137,17 @@ def _metric_table(res, b, *, band, steady_window_s, diverge_v):
     return {(int(g), k): float(v) for g, k, v in zip(m["segment"], m["metric"], m["value"])}
 
 
-def closed_loop_check(reference, compiled: CtypesANNController, scenarios, model: dict, *, seed: int = 0,
-                      band: float = 0.02, steady_window_s: float = 0.01, diverge_v: float = 1000.0) -> dict:
+def closed_loop_check(
+    reference,
+    compiled: CtypesANNController,
+    scenarios,
+    model: dict,
+    *,
+    seed: int = 0,
+    band: float = 0.02,
+    steady_window_s: float = 0.01,
+    diverge_v: float = 1000.0,
+) -> dict:
     """Both controllers on the same scenarios (one batched run each): decisions and metrics compared."""
     from ..simulation import simulate
 
@@ -146,8 +174,16 @@ def closed_loop_check(reference, compiled: CtypesANNController, scenarios, model
             "first_diff_t_s": float(ra.t_s[diff[0]]) if diff.size else None,
             "metrics_equal": bool(set(ma) == set(mb) and np.array_equal(va, vb, equal_nan=True)),
             "max_abs_metric_diff": float(np.max(np.abs(va[both] - vb[both]))) if both.any() else 0.0,
-            "largest_metric_diff": ({"segment": int(keys[j][0]), "metric": keys[j][1], "reference": float(va[j]),
-                                     "compiled": float(vb[j])} if keys and gap[j] > 0 else None),
+            "largest_metric_diff": (
+                {
+                    "segment": int(keys[j][0]),
+                    "metric": keys[j][1],
+                    "reference": float(va[j]),
+                    "compiled": float(vb[j]),
+                }
+                if keys and gap[j] > 0
+                else None
+            ),
             "diverged": [bool(ra.diverged[b]), bool(rb.diverged[b])],
         }
     return out

@@ -36,7 +36,9 @@ def _onnx():
     return require("onnx")
 
 
-def build_model(arrays: dict, features: list[str], *, precision: str = "float64", metadata: dict | None = None):
+def build_model(
+    arrays: dict, features: list[str], *, precision: str = "float64", metadata: dict | None = None
+):
     """The ``onnx.ModelProto`` of the network (checked with onnx.checker)."""
     onnx = _onnx()
     from onnx import TensorProto, helper, numpy_helper
@@ -51,9 +53,16 @@ def build_model(arrays: dict, features: list[str], *, precision: str = "float64"
     elem = TensorProto.DOUBLE if precision == "float64" else TensorProto.FLOAT
 
     consts = {
-        "x_min": a["x_min"], "x_gain": input_gain(a), "one": np.array(1.0),
-        "W1T": np.ascontiguousarray(a["W1"].T), "b1": a["b1"], "W2": a["W2"], "b2": a["b2"],
-        "y_gain": a["y_gain"], "y_offset": a["y_offset"], "threshold": a["threshold"],
+        "x_min": a["x_min"],
+        "x_gain": input_gain(a),
+        "one": np.array(1.0),
+        "W1T": np.ascontiguousarray(a["W1"].T),
+        "b1": a["b1"],
+        "W2": a["W2"],
+        "b2": a["b2"],
+        "y_gain": a["y_gain"],
+        "y_offset": a["y_offset"],
+        "threshold": a["threshold"],
     }
     inits = [numpy_helper.from_array(np.asarray(v, dtype=np_t), name=k) for k, v in consts.items()]
     node = helper.make_node
@@ -72,21 +81,35 @@ def build_model(arrays: dict, features: list[str], *, precision: str = "float64"
         node("Cast", ["switch_bool"], ["switch"], to=TensorProto.INT64, name="switch_int"),
     ]
     graph = helper.make_graph(
-        nodes, "boostnet_ann",
+        nodes,
+        "boostnet_ann",
         inputs=[helper.make_tensor_value_info(INPUT, elem, ["N", d])],
-        outputs=[helper.make_tensor_value_info("switch", TensorProto.INT64, ["N"]),
-                 helper.make_tensor_value_info("score", elem, ["N"])],
+        outputs=[
+            helper.make_tensor_value_info("switch", TensorProto.INT64, ["N"]),
+            helper.make_tensor_value_info("score", elem, ["N"]),
+        ],
         initializer=inits,
-        doc_string=(f"{d}-{h}-1 tanh network: switch decision of the boost converter's MPC. Input x [N, {d}] "
-                    f"in physical units, columns {list(features)}; outputs switch (int64, 1 = ON, "
-                    f"score >= threshold) and score (network output in target units)."),
+        doc_string=(
+            f"{d}-{h}-1 tanh network: switch decision of the boost converter's MPC. Input x [N, {d}] "
+            f"in physical units, columns {list(features)}; outputs switch (int64, 1 = ON, "
+            f"score >= threshold) and score (network output in target units)."
+        ),
     )
     import boostnet
 
-    model = helper.make_model(graph, producer_name="boostnet", producer_version=boostnet.__version__,
-                              opset_imports=[helper.make_opsetid("", OPSET)], ir_version=IR_VERSION)
-    props = {"features": json.dumps(list(features)), "precision": precision,
-             "threshold": repr(float(a["threshold"])), **{k: str(v) for k, v in (metadata or {}).items()}}
+    model = helper.make_model(
+        graph,
+        producer_name="boostnet",
+        producer_version=boostnet.__version__,
+        opset_imports=[helper.make_opsetid("", OPSET)],
+        ir_version=IR_VERSION,
+    )
+    props = {
+        "features": json.dumps(list(features)),
+        "precision": precision,
+        "threshold": repr(float(a["threshold"])),
+        **{k: str(v) for k, v in (metadata or {}).items()},
+    }
     helper.set_model_props(model, dict(sorted(props.items())))
     onnx.checker.check_model(model, full_check=True)
     return model
@@ -96,8 +119,9 @@ def to_bytes(model) -> bytes:
     return model.SerializeToString(deterministic=True)
 
 
-def export_bytes(arrays: dict, features: list[str], *, precision: str = "float64",
-                 metadata: dict | None = None) -> bytes:
+def export_bytes(
+    arrays: dict, features: list[str], *, precision: str = "float64", metadata: dict | None = None
+) -> bytes:
     return to_bytes(build_model(arrays, features, precision=precision, metadata=metadata))
 
 
@@ -111,7 +135,9 @@ class OnnxRunner:
         opts = ort.SessionOptions()
         opts.intra_op_num_threads = threads
         opts.inter_op_num_threads = 1
-        self.session = ort.InferenceSession(model_bytes, sess_options=opts, providers=["CPUExecutionProvider"])
+        self.session = ort.InferenceSession(
+            model_bytes, sess_options=opts, providers=["CPUExecutionProvider"]
+        )
         inp = self.session.get_inputs()[0]
         self.dtype = np.float64 if inp.type == "tensor(double)" else np.float32
 

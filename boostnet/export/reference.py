@@ -20,7 +20,7 @@ import numpy as np
 
 from ..network import as_arrays, forward, mapminmax_gain
 
-UNIT_ROUNDOFF = {"float32": 2.0 ** -24, "float64": 2.0 ** -53}
+UNIT_ROUNDOFF = {"float32": 2.0**-24, "float64": 2.0**-53}
 # Accuracy of tanh in units of the rounding unit, absolute (|tanh| <= 1): glibc's tanh/tanhf are
 # within 2 ulp, onnxruntime's float kernel is a rational approximation within a few ulp; 16 covers both
 # with room (checked against onnxruntime on a dense grid in tests/test_export.py).
@@ -47,8 +47,9 @@ def score_numpy(arrays: dict, X, dtype=np.float64) -> np.ndarray:
 
 def reference_score(arrays: dict, X) -> np.ndarray:
     """Float64 score of the project's numpy forward pass (shape (N,))."""
-    return np.asarray(forward(as_arrays(arrays), np.atleast_2d(np.asarray(X, dtype=np.float64))),
-                      dtype=np.float64).ravel()
+    return np.asarray(
+        forward(as_arrays(arrays), np.atleast_2d(np.asarray(X, dtype=np.float64))), dtype=np.float64
+    ).ravel()
 
 
 def reference_decision(arrays: dict, X) -> np.ndarray:
@@ -98,8 +99,17 @@ def rounding_bound(arrays: dict, X, precision: str = "float32") -> np.ndarray:
     return SAFETY * e_score
 
 
-def analyze(arrays: dict, X, decisions, *, scores=None, features=None, precision: str = "float32",
-            max_listed: int = 50, ref_score=None) -> dict:
+def analyze(
+    arrays: dict,
+    X,
+    decisions,
+    *,
+    scores=None,
+    features=None,
+    precision: str = "float32",
+    max_listed: int = 50,
+    ref_score=None,
+) -> dict:
     """Compare an exported model's decisions with the numpy reference; explain every disagreement.
 
     Each disagreement lists its inputs, the reference score and its margin to the threshold, and

@@ -51,10 +51,15 @@ def run(cfg) -> dict:
         for f in meta["features"]:
             if f not in test.columns:
                 raise MissingArtifactError(test_path, "split", f"missing column '{f}' (a feature of {m})")
-    scenarios = [load_scenario(s, SCENARIO_DIR, ROOT, rng=np.random.default_rng(seed),
-                               default_vin_v=plant["vin_v"]) for s in loop_names]
-    ev = {"band": float(st.evaluate.band), "steady_window_s": float(st.evaluate.steady_window_s),
-          "diverge_v": float(st.evaluate.diverge_v)}
+    scenarios = [
+        load_scenario(s, SCENARIO_DIR, ROOT, rng=np.random.default_rng(seed), default_vin_v=plant["vin_v"])
+        for s in loop_names
+    ]
+    ev = {
+        "band": float(st.evaluate.band),
+        "steady_window_s": float(st.evaluate.steady_window_s),
+        "diverge_v": float(st.evaluate.diverge_v),
+    }
     require("onnx")  # the optional packages last: a missing input names its stage first
     require("onnxruntime")
 
@@ -72,17 +77,30 @@ def run(cfg) -> dict:
             report["closed_loop"] = loop
             report["passed"] = bool(report["passed"] and all(v["decisions_equal"] for v in loop.values()))
             if report["checks"]["c_float32"]["status"] == "ran":  # informative: float32 may differ
-                ctrl32 = CtypesANNController.from_export(out, features, float32=True, cc=cc, name=f"ann_{m}_c32")
-                report["closed_loop_float32"] = deploy.closed_loop_check(ref, ctrl32, scenarios, plant, seed=seed,
-                                                                         **ev)
+                ctrl32 = CtypesANNController.from_export(
+                    out, features, float32=True, cc=cc, name=f"ann_{m}_c32"
+                )
+                report["closed_loop_float32"] = deploy.closed_loop_check(
+                    ref, ctrl32, scenarios, plant, seed=seed, **ev
+                )
         elif scenarios:
             report["closed_loop"] = {"status": "skipped", "reason": "the C code was not compiled"}
-        report = {"stage": "export", "boostnet_version": boostnet.__version__, "model": m,
-                  "hidden": int(arrays["W1"].shape[0]), "weights_sha256": c_export.weights_sha256(arrays),
-                  "test_split": "split/test.parquet", "files": hashes, **report}
+        report = {
+            "stage": "export",
+            "boostnet_version": boostnet.__version__,
+            "model": m,
+            "hidden": int(arrays["W1"].shape[0]),
+            "weights_sha256": c_export.weights_sha256(arrays),
+            "test_split": "split/test.parquet",
+            "files": hashes,
+            **report,
+        }
         deploy.write_verification(report, out)
         summary[m] = report
-        n = {k: (str(v["n_disagree"]) if v["status"] == "ran" else v["status"]) for k, v in report["checks"].items()}
+        n = {
+            k: (str(v["n_disagree"]) if v["status"] == "ran" else v["status"])
+            for k, v in report["checks"].items()
+        }
         loop_txt = ""
         if isinstance(report.get("closed_loop"), dict) and "status" not in report["closed_loop"]:
             same = sum(v["decisions_equal"] and v["metrics_equal"] for v in report["closed_loop"].values())
@@ -90,14 +108,21 @@ def run(cfg) -> dict:
             if "closed_loop_float32" in report:
                 same32 = sum(v["decisions_equal"] for v in report["closed_loop_float32"].values())
                 loop_txt += f" (f32 {same32}/{len(scenarios)})"
-        print(f"export {m}: {len(X)} test samples, disagreements onnx {n['onnx_float64']} "
-              f"(f32 {n['onnx_float32']}), C {n['c_float64']} (f32 {n['c_float32']}){loop_txt}"
-              f"{'' if report['passed'] else ' - NOT PASSED, see verification.json'} -> {out}")
+        print(
+            f"export {m}: {len(X)} test samples, disagreements onnx {n['onnx_float64']} "
+            f"(f32 {n['onnx_float32']}), C {n['c_float64']} (f32 {n['c_float32']}){loop_txt}"
+            f"{'' if report['passed'] else ' - NOT PASSED, see verification.json'} -> {out}"
+        )
         if not report["complete"]:
-            print(f"warning: export {m}: C checks skipped (no C compiler; set export.cc or $CC)", file=sys.stderr)
+            print(
+                f"warning: export {m}: C checks skipped (no C compiler; set export.cc or $CC)",
+                file=sys.stderr,
+            )
 
     failed = [m for m, r in summary.items() if not r["passed"]]
     if failed:  # the files are written (verification.json is the evidence), but make must notice
-        raise CheckFailed(f"export verification did not pass for {', '.join(failed)}: see "
-                          f"{base / 'export'}/<model>/verification.json")
+        raise CheckFailed(
+            f"export verification did not pass for {', '.join(failed)}: see "
+            f"{base / 'export'}/<model>/verification.json"
+        )
     return summary

@@ -15,8 +15,15 @@ import pandas as pd
 FEATURES = ["vref_v", "vc_v", "il_a"]
 
 
-def law_network(hidden: int = 4, *, steepness: float = 2.0, seed: int = 0, k_a_per_v: float = 10.0,
-                i_bias_a: float = 6.5, i_max_a: float = 40.0) -> dict[str, np.ndarray]:
+def law_network(
+    hidden: int = 4,
+    *,
+    steepness: float = 2.0,
+    seed: int = 0,
+    k_a_per_v: float = 10.0,
+    i_bias_a: float = 6.5,
+    i_max_a: float = 40.0,
+) -> dict[str, np.ndarray]:
     if hidden < 2:
         raise ValueError("law_network needs hidden >= 2")
     x_min = np.array([90.0, 60.0, -5.0])
@@ -27,13 +34,23 @@ def law_network(hidden: int = 4, *, steepness: float = 2.0, seed: int = 0, k_a_p
     b1 = rng.normal(0.0, 0.5, hidden)
     W2 = rng.normal(0.0, 0.02, hidden)
     # unit 0: tanh(s (K (vref - vc) + b - il)); unit 1: tanh(s (I_max - il)); in scaled inputs
-    for j, (c, bias) in enumerate(((np.array([k_a_per_v, -k_a_per_v, -1.0]), i_bias_a),
-                                   (np.array([0.0, 0.0, -1.0]), i_max_a))):
+    for j, (c, bias) in enumerate(
+        ((np.array([k_a_per_v, -k_a_per_v, -1.0]), i_bias_a), (np.array([0.0, 0.0, -1.0]), i_max_a))
+    ):
         W1[j] = steepness * c / g
         b1[j] = steepness * (np.sum(c * (1.0 / g + x_min)) + bias)
         W2[j] = 0.25
-    return {"W1": W1, "b1": b1, "W2": W2, "b2": np.array(-0.25), "x_min": x_min, "x_max": x_max,
-            "y_gain": np.array(1.0), "y_offset": np.array(0.5), "threshold": np.array(0.5)}
+    return {
+        "W1": W1,
+        "b1": b1,
+        "W2": W2,
+        "b2": np.array(-0.25),
+        "x_min": x_min,
+        "x_max": x_max,
+        "y_gain": np.array(1.0),
+        "y_offset": np.array(0.5),
+        "threshold": np.array(0.5),
+    }
 
 
 def uniform_samples(n: int, seed: int = 0) -> pd.DataFrame:

@@ -44,11 +44,30 @@ METHODS = ("dagger", "bc")
 #: Seed streams (SeedSequence entropy [seed, stream, ...]); the simulate stage's general dataset
 #: uses default_rng(seed) itself, so none of these can coincide with it.
 STREAM_ROUND, STREAM_EVAL, STREAM_SUBSAMPLE = 101, 102, 103
-ROUND_COLUMNS = ("round", "method", "labels", "new_labels", "val_accuracy", "test_accuracy", "train_accuracy",
-                 "new_label_accuracy", "mpc_agreement", "cl_ss_err_mean_pct", "cl_ss_err_p95_pct",
-                 "cl_ss_err_max_pct", "cl_within_0p5_share", "cl_match_share", "cl_ss_gap_mean_pct",
-                 "cl_ss_gap_max_pct", "cl_iae_vs", "cl_iae_ratio", "cl_diverged",
-                 "gamma", "epochs", "fit_time_s")
+ROUND_COLUMNS = (
+    "round",
+    "method",
+    "labels",
+    "new_labels",
+    "val_accuracy",
+    "test_accuracy",
+    "train_accuracy",
+    "new_label_accuracy",
+    "mpc_agreement",
+    "cl_ss_err_mean_pct",
+    "cl_ss_err_p95_pct",
+    "cl_ss_err_max_pct",
+    "cl_within_0p5_share",
+    "cl_match_share",
+    "cl_ss_gap_mean_pct",
+    "cl_ss_gap_max_pct",
+    "cl_iae_vs",
+    "cl_iae_ratio",
+    "cl_diverged",
+    "gamma",
+    "epochs",
+    "fit_time_s",
+)
 #: What a fit reports besides its arrays (:func:`fit_br`).
 FIT_KEYS = ("val_accuracy", "gamma", "epochs", "seed", "fit_time_s", "stop_reason", "n_params")
 
@@ -82,16 +101,28 @@ def segment_table(res, band: float = 0.02, steady_window_s: float = 0.01) -> pd.
         bounds = [0.0] + [t for t in sc.event_times()]
         for g, d in sorted(segs.items()):
             vref = sc.vref_v.at(bounds[g]) if g < len(bounds) else sc.vref_v.value[-1]
-            rows.append({"scenario": sc.name, "episode": b, "segment": g, "vref_v": vref,
-                         "ss_err_pct": 100.0 * abs(d["steady_state_error_v"]) / vref,
-                         "ss_err_v": d["steady_state_error_v"], "iae_vs": d["iae_vs"],
-                         "settling_time_s": d["settling_time_s"], "overshoot_pct": d["overshoot_pct"],
-                         "diverged": d["diverged"], "mpc_agreement": d.get("mpc_agreement", math.nan),
-                         "duty_mean": d["duty_mean"]})
+            rows.append(
+                {
+                    "scenario": sc.name,
+                    "episode": b,
+                    "segment": g,
+                    "vref_v": vref,
+                    "ss_err_pct": 100.0 * abs(d["steady_state_error_v"]) / vref,
+                    "ss_err_v": d["steady_state_error_v"],
+                    "iae_vs": d["iae_vs"],
+                    "settling_time_s": d["settling_time_s"],
+                    "overshoot_pct": d["overshoot_pct"],
+                    "diverged": d["diverged"],
+                    "mpc_agreement": d.get("mpc_agreement", math.nan),
+                    "duty_mean": d["duty_mean"],
+                }
+            )
     return pd.DataFrame(rows)
 
 
-def closed_loop_summary(seg: pd.DataFrame, res=None, ref: pd.DataFrame | None = None, tol_pct: float = 0.5) -> dict:
+def closed_loop_summary(
+    seg: pd.DataFrame, res=None, ref: pd.DataFrame | None = None, tol_pct: float = 0.5
+) -> dict:
     """Aggregates of a segment table (NaN errors, i.e. diverged segments, count as failures).
 
     With ``ref`` (the expert's segment table on the same episodes): ``cl_match_share`` is the share
@@ -112,7 +143,11 @@ def closed_loop_summary(seg: pd.DataFrame, res=None, ref: pd.DataFrame | None = 
         j = seg.merge(ref, on=["episode", "segment"], suffixes=("", "_ref"))
         ok_ref = j["ss_err_pct_ref"].to_numpy(dtype=float) <= tol_pct
         e_net = np.where(np.isfinite(j["ss_err_v"]), j["ss_err_v"], np.inf)
-        gap = np.abs(e_net - j["ss_err_v_ref"].to_numpy(dtype=float)) / j["vref_v"].to_numpy(dtype=float) * 100.0
+        gap = (
+            np.abs(e_net - j["ss_err_v_ref"].to_numpy(dtype=float))
+            / j["vref_v"].to_numpy(dtype=float)
+            * 100.0
+        )
         net_ok = np.where(np.isfinite(j["ss_err_pct"]), j["ss_err_pct"], np.inf) <= tol_pct
         out["cl_match_share"] = float(np.mean(net_ok[ok_ref])) if ok_ref.any() else math.nan
         out["cl_ss_gap_mean_pct"] = float(np.mean(gap)) if len(gap) else math.nan
@@ -123,8 +158,16 @@ def closed_loop_summary(seg: pd.DataFrame, res=None, ref: pd.DataFrame | None = 
     return out
 
 
-def rollout(arrays: dict, features: list[str], scenarios, model: dict, shadow: Controller, *, name: str = "ann",
-            seed: int = 0):
+def rollout(
+    arrays: dict,
+    features: list[str],
+    scenarios,
+    model: dict,
+    shadow: Controller,
+    *,
+    name: str = "ann",
+    seed: int = 0,
+):
     """The network acting on every scenario (one batched call), ``shadow`` labelling each state."""
     ctl = ANNController(arrays, features, name=name)
     return simulate(scenarios, ctl, model, shadow=shadow, seed=seed, on_diverge="record", diverge_v=1000.0)
@@ -136,11 +179,11 @@ def rollout(arrays: dict, features: list[str], scenarios, model: dict, shadow: C
 @dataclass
 class DaggerResult:
     rounds: pd.DataFrame
-    networks: dict = field(default_factory=dict)     # (method, round) -> arrays
-    fits: dict = field(default_factory=dict)         # (method, round) -> fit info (no arrays)
-    labels: dict = field(default_factory=dict)       # method -> DataFrame of the labels added after round 0
+    networks: dict = field(default_factory=dict)  # (method, round) -> arrays
+    fits: dict = field(default_factory=dict)  # (method, round) -> fit info (no arrays)
+    labels: dict = field(default_factory=dict)  # method -> DataFrame of the labels added after round 0
     expert_reference: dict = field(default_factory=dict)
-    eval_segments: pd.DataFrame | None = None        # per round/method/episode/segment
+    eval_segments: pd.DataFrame | None = None  # per round/method/episode/segment
     timing: dict = field(default_factory=dict)
 
 
@@ -157,11 +200,27 @@ def _xy(df: pd.DataFrame, features: list[str]):
     return df[list(features)].to_numpy(dtype=np.float64), df["s_opt"].to_numpy(dtype=np.int64)
 
 
-def run_dagger(base: dict, *, mpc: Controller, model: dict, spec: dict, features: list[str], hidden: int,
-               br_params: dict, seed: int, rounds: int, episodes: int, eval_episodes: int,
-               eval_overrides: dict | None = None, restarts: int = 1, n_jobs: int = 1,
-               band: float = 0.02, steady_window_s: float = 0.01, log=print,
-               eval_seed: int | None = None) -> DaggerResult:
+def run_dagger(
+    base: dict,
+    *,
+    mpc: Controller,
+    model: dict,
+    spec: dict,
+    features: list[str],
+    hidden: int,
+    br_params: dict,
+    seed: int,
+    rounds: int,
+    episodes: int,
+    eval_episodes: int,
+    eval_overrides: dict | None = None,
+    restarts: int = 1,
+    n_jobs: int = 1,
+    band: float = 0.02,
+    steady_window_s: float = 0.01,
+    log=print,
+    eval_seed: int | None = None,
+) -> DaggerResult:
     """DAgger and equal-label behaviour cloning from the same round-0 network (module docstring).
 
     base: {"train", "val", "test"} DataFrames of expert samples (the split stage's parts).
@@ -190,16 +249,35 @@ def run_dagger(base: dict, *, mpc: Controller, model: dict, spec: dict, features
     def score(method, r, fit, n_labels, n_new, new_label_acc):
         arrays = fit["arrays"]
         t1 = time.perf_counter()
-        res = rollout(arrays, features, eval_scs, model,
-                      dataset.labelling_expert(mpc, eval_scs, model, label_model), name=method, seed=seed)
+        res = rollout(
+            arrays,
+            features,
+            eval_scs,
+            model,
+            dataset.labelling_expert(mpc, eval_scs, model, label_model),
+            name=method,
+            seed=seed,
+        )
         seg = segment_table(res, band, steady_window_s)
         timing["eval_s"] += time.perf_counter() - t1
         cl = closed_loop_summary(seg, res, ref_seg)
-        row = {"round": r, "method": method, "labels": n_labels, "new_labels": n_new,
-               "val_accuracy": network.accuracy(arrays, Xva, yva), "test_accuracy": network.accuracy(arrays, Xte, yte),
-               "train_accuracy": math.nan, "new_label_accuracy": new_label_acc, **cl,
-               "cl_iae_ratio": cl["cl_iae_vs"] / expert_ref["cl_iae_vs"] if expert_ref["cl_iae_vs"] > 0 else math.nan,
-               "gamma": fit["gamma"], "epochs": fit["epochs"], "fit_time_s": fit["fit_time_s"]}
+        row = {
+            "round": r,
+            "method": method,
+            "labels": n_labels,
+            "new_labels": n_new,
+            "val_accuracy": network.accuracy(arrays, Xva, yva),
+            "test_accuracy": network.accuracy(arrays, Xte, yte),
+            "train_accuracy": math.nan,
+            "new_label_accuracy": new_label_acc,
+            **cl,
+            "cl_iae_ratio": cl["cl_iae_vs"] / expert_ref["cl_iae_vs"]
+            if expert_ref["cl_iae_vs"] > 0
+            else math.nan,
+            "gamma": fit["gamma"],
+            "epochs": fit["epochs"],
+            "fit_time_s": fit["fit_time_s"],
+        }
         return row, seg.assign(round=r, method=method)
 
     result = DaggerResult(rounds=pd.DataFrame(), expert_reference=expert_ref, timing=timing)
@@ -220,8 +298,10 @@ def run_dagger(base: dict, *, mpc: Controller, model: dict, spec: dict, features
         rows.append(row)
         segs.append(seg)
         current[m] = fit
-    log(f"dagger: round 0: {len(agg['dagger'])} labels, agreement {rows[0]['mpc_agreement']:.4f}, "
-        f"within 0.5 %: {rows[0]['cl_within_0p5_share']:.3f} (expert {expert_ref['cl_within_0p5_share']:.3f})")
+    log(
+        f"dagger: round 0: {len(agg['dagger'])} labels, agreement {rows[0]['mpc_agreement']:.4f}, "
+        f"within 0.5 %: {rows[0]['cl_within_0p5_share']:.3f} (expert {expert_ref['cl_within_0p5_share']:.3f})"
+    )
 
     for r in range(1, int(rounds) + 1):
         scs = dataset.draw_episodes(round_spec, model, rng_for(seed, STREAM_ROUND, r), prefix=f"round{r}")
@@ -232,10 +312,13 @@ def run_dagger(base: dict, *, mpc: Controller, model: dict, spec: dict, features
         # what the network did at the states it visited, against the expert's label there
         Xn, yn = _xy(d_new, features)
         prior_acc = {"dagger": network.accuracy(current["dagger"]["arrays"], Xn, yn)}
-        b_all, _ = dataset.expert_rollouts(scs, mpc, model, stride=stride, label_model=label_model, seed=seed,
-                                     episode_offset=r * 10_000)
+        b_all, _ = dataset.expert_rollouts(
+            scs, mpc, model, stride=stride, label_model=label_model, seed=seed, episode_offset=r * 10_000
+        )
         timing["rollout_s"] += time.perf_counter() - t1
-        pick = rng_for(seed, STREAM_SUBSAMPLE, r).choice(len(b_all), size=min(len(d_new), len(b_all)), replace=False)
+        pick = rng_for(seed, STREAM_SUBSAMPLE, r).choice(
+            len(b_all), size=min(len(d_new), len(b_all)), replace=False
+        )
         b_new = b_all.iloc[np.sort(pick)].reset_index(drop=True)
         Xb, yb = _xy(b_new, features)
         prior_acc["bc"] = network.accuracy(current["bc"]["arrays"], Xb, yb)
@@ -256,13 +339,22 @@ def run_dagger(base: dict, *, mpc: Controller, model: dict, spec: dict, features
             segs.append(seg)
             current[m] = fit
         last = {x["method"]: x for x in rows[-2:]}
-        log(f"dagger: round {r}: +{len(d_new)} labels each ({len(agg['dagger'])} total); agreement "
+        log(
+            f"dagger: round {r}: +{len(d_new)} labels each ({len(agg['dagger'])} total); agreement "
             f"dagger {last['dagger']['mpc_agreement']:.4f} / bc {last['bc']['mpc_agreement']:.4f}; within 0.5 %: "
-            f"{last['dagger']['cl_within_0p5_share']:.3f} / {last['bc']['cl_within_0p5_share']:.3f}")
+            f"{last['dagger']['cl_within_0p5_share']:.3f} / {last['bc']['cl_within_0p5_share']:.3f}"
+        )
 
     df = pd.DataFrame(rows)
-    result.rounds = df[list(ROUND_COLUMNS)].astype({"round": "int64", "labels": "int64", "new_labels": "int64",
-                                                    "cl_diverged": "int64", "epochs": "int64"})
+    result.rounds = df[list(ROUND_COLUMNS)].astype(
+        {
+            "round": "int64",
+            "labels": "int64",
+            "new_labels": "int64",
+            "cl_diverged": "int64",
+            "epochs": "int64",
+        }
+    )
     result.labels = {m: (pd.concat(v, ignore_index=True) if v else pd.DataFrame()) for m, v in new.items()}
     result.eval_segments = pd.concat(segs, ignore_index=True)
     return result
@@ -271,8 +363,23 @@ def run_dagger(base: dict, *, mpc: Controller, model: dict, spec: dict, features
 # ---------------------------------------------------------------------------------------------
 # Feature ablation and held-out scenarios
 # ---------------------------------------------------------------------------------------------
-def ablation(base: dict, feature_sets: list[list[str]], *, mpc, model, spec, hidden, br_params, seed,
-             eval_episodes, eval_overrides=None, restarts=1, n_jobs=1, band=0.02, steady_window_s=0.01):
+def ablation(
+    base: dict,
+    feature_sets: list[list[str]],
+    *,
+    mpc,
+    model,
+    spec,
+    hidden,
+    br_params,
+    seed,
+    eval_episodes,
+    eval_overrides=None,
+    restarts=1,
+    n_jobs=1,
+    band=0.02,
+    steady_window_s=0.01,
+):
     """Behaviour cloning on the base data with each feature set: accuracy and closed loop.
 
     Returns (table, {label: (arrays, features)}); the closed loop runs on the validation episodes of
@@ -296,15 +403,32 @@ def ablation(base: dict, feature_sets: list[list[str]], *, mpc, model, spec, hid
             ref_expert = dataset.labelling_expert(mpc, eval_scs, model, spec["label_model"])
             ref = segment_table(simulate(eval_scs, ref_expert, model, seed=seed), band, steady_window_s)
         cl = closed_loop_summary(segment_table(res, band, steady_window_s), res, ref)
-        rows.append({"features": label, "n_inputs": len(feats), "val_accuracy": fit["val_accuracy"],
-                     "test_accuracy": network.accuracy(fit["arrays"], *_xy(base["test"], feats)),
-                     **cl, "gamma": fit["gamma"], "fit_time_s": fit["fit_time_s"]})
+        rows.append(
+            {
+                "features": label,
+                "n_inputs": len(feats),
+                "val_accuracy": fit["val_accuracy"],
+                "test_accuracy": network.accuracy(fit["arrays"], *_xy(base["test"], feats)),
+                **cl,
+                "gamma": fit["gamma"],
+                "fit_time_s": fit["fit_time_s"],
+            }
+        )
         nets[label] = (fit["arrays"], list(feats))
     return pd.DataFrame(rows), nets
 
 
-def heldout_metrics(controllers: dict, scenarios, mpc: Controller, model: dict, *, seed: int = 0,
-                    band: float = 0.02, steady_window_s: float = 0.01, trace_every: int = 10):
+def heldout_metrics(
+    controllers: dict,
+    scenarios,
+    mpc: Controller,
+    model: dict,
+    *,
+    seed: int = 0,
+    band: float = 0.02,
+    steady_window_s: float = 0.01,
+    trace_every: int = 10,
+):
     """Every controller on every held-out scenario (batched per controller), like the evaluate stage.
 
     controllers: {name: Controller or (arrays, features)}; networks get ``mpc`` as the shadow
@@ -317,29 +441,39 @@ def heldout_metrics(controllers: dict, scenarios, mpc: Controller, model: dict, 
             res = simulate(scenarios, c, model, seed=seed, on_diverge="record", diverge_v=1000.0)
         else:
             res = rollout(c[0], c[1], scenarios, model, mpc, name=name, seed=seed)
-        mets.append(res.metrics(band=band, steady_window_s=steady_window_s, controller=name,
-                                   segment_vref=True))
+        mets.append(
+            res.metrics(band=band, steady_window_s=steady_window_s, controller=name, segment_vref=True)
+        )
         traces.append(res.traces(every=trace_every, controller=name))
     metrics = pd.concat(mets, ignore_index=True)
     return metrics.astype({"segment": "int64"}), pd.concat(traces, ignore_index=True)
 
 
-def heldout_verdicts(metrics: pd.DataFrame, reference: str = "mpc", tol_pct: float = 0.5,
-                     settle_rel: float = 0.10) -> list[dict]:
+def heldout_verdicts(
+    metrics: pd.DataFrame, reference: str = "mpc", tol_pct: float = 0.5, settle_rel: float = 0.10
+) -> list[dict]:
     """Per controller and scenario: does every segment end within ``tol_pct`` of Vref, and does every
     segment settle (2 % band) within ``settle_rel`` of the reference controller's settling time?
 
     A segment the reference never leaves the band in (settling 0) needs settling 0 too; a segment
     that never settles (NaN) fails. Returns rows with the worst numbers and the failing segments.
     """
-    wide = metrics.set_index(["controller", "scenario", "segment", "metric"])["value"].unstack("metric").reset_index()
+    wide = (
+        metrics.set_index(["controller", "scenario", "segment", "metric"])["value"]
+        .unstack("metric")
+        .reset_index()
+    )
     ref = wide[wide["controller"] == reference].set_index(["scenario", "segment"])
     out = []
     for (ctl, scn), g in wide.groupby(["controller", "scenario"], sort=False):
         ss_pct, ts_rel, fail_ss, fail_ts = [], [], [], []
         for r in g.itertuples(index=False):
             seg = int(r.segment)
-            e = abs(r.steady_state_error_v) / r.vref_v * 100.0 if np.isfinite(r.steady_state_error_v) else np.inf
+            e = (
+                abs(r.steady_state_error_v) / r.vref_v * 100.0
+                if np.isfinite(r.steady_state_error_v)
+                else np.inf
+            )
             ss_pct.append(e)
             if not e <= tol_pct:
                 fail_ss.append(seg)
@@ -353,23 +487,47 @@ def heldout_verdicts(metrics: pd.DataFrame, reference: str = "mpc", tol_pct: flo
                 ts_rel.append(rel)
                 if abs(rel) > settle_rel:
                     fail_ts.append(seg)
-            elif np.isfinite(ts_ref):   # reference stays inside the band
+            elif np.isfinite(ts_ref):  # reference stays inside the band
                 ts_rel.append(0.0 if ts == 0 else np.inf)
                 if ts != 0:
                     fail_ts.append(seg)
             else:
                 ts_rel.append(np.nan)
         diverged = float(np.nansum(g["diverged"])) > 0 if "diverged" in g else False
-        out.append({"controller": ctl, "scenario": scn, "segments": len(g), "max_ss_err_pct": float(np.max(ss_pct)),
-                    "ss_ok": not fail_ss and not diverged, "ss_fail_segments": fail_ss,
-                    "max_settling_rel": float(np.nanmax(np.abs(ts_rel))) if np.isfinite(ts_rel).any() or np.isinf(ts_rel).any() else None,
-                    "settle_ok": not fail_ts and not diverged, "settle_fail_segments": fail_ts,
-                    "settling_time_s": [float(x) for x in g["settling_time_s"]],
-                    "mpc_agreement": (float(np.nanmean(g["mpc_agreement"]))
-                                      if "mpc_agreement" in g and np.isfinite(g["mpc_agreement"]).any() else None),
-                    "diverged": diverged})
+        out.append(
+            {
+                "controller": ctl,
+                "scenario": scn,
+                "segments": len(g),
+                "max_ss_err_pct": float(np.max(ss_pct)),
+                "ss_ok": not fail_ss and not diverged,
+                "ss_fail_segments": fail_ss,
+                "max_settling_rel": float(np.nanmax(np.abs(ts_rel)))
+                if np.isfinite(ts_rel).any() or np.isinf(ts_rel).any()
+                else None,
+                "settle_ok": not fail_ts and not diverged,
+                "settle_fail_segments": fail_ts,
+                "settling_time_s": [float(x) for x in g["settling_time_s"]],
+                "mpc_agreement": (
+                    float(np.nanmean(g["mpc_agreement"]))
+                    if "mpc_agreement" in g and np.isfinite(g["mpc_agreement"]).any()
+                    else None
+                ),
+                "diverged": diverged,
+            }
+        )
     return out
 
 
-__all__ = ["METHODS", "DaggerResult", "ablation", "closed_loop_summary", "fit_br", "heldout_metrics", "heldout_verdicts", "rollout",
-           "run_dagger", "segment_table"]
+__all__ = [
+    "METHODS",
+    "DaggerResult",
+    "ablation",
+    "closed_loop_summary",
+    "fit_br",
+    "heldout_metrics",
+    "heldout_verdicts",
+    "rollout",
+    "run_dagger",
+    "segment_table",
+]

@@ -57,12 +57,20 @@ class MLPNetwork(ClassifierMixin, BaseEstimator):
         if X.ndim != 2 or not np.all(np.isfinite(X)) or len(X) < 1:
             raise ConfigError("X", f"array of shape {X.shape}", "a finite 2-D array with >= 1 row")
         if y.shape != (X.shape[0],) or not set(np.unique(y).tolist()) == {0, 1}:
-            raise ConfigError("y", f"labels {np.unique(y).tolist()[:5]}", "a 1-D array of 0/1 with both classes")
+            raise ConfigError(
+                "y", f"labels {np.unique(y).tolist()[:5]}", "a 1-D array of 0/1 with both classes"
+            )
         start = time.perf_counter()
         self.x_scaler_ = MapMinMax().fit(X)
-        clf = MLPClassifier(hidden_layer_sizes=(int(self.hidden),), activation="tanh", solver=self.solver,
-                            alpha=float(self.alpha), max_iter=int(self.max_iter), tol=float(self.tol),
-                            random_state=self.random_state)
+        clf = MLPClassifier(
+            hidden_layer_sizes=(int(self.hidden),),
+            activation="tanh",
+            solver=self.solver,
+            alpha=float(self.alpha),
+            max_iter=int(self.max_iter),
+            tol=float(self.tol),
+            random_state=self.random_state,
+        )
         # One BLAS thread: the (n x 3) @ (3 x h) products are too thin to share (measured 5x faster
         # than two threads on 2 cores), and sums no longer depend on the machine's thread count.
         with warnings.catch_warnings(record=True) as caught, threadpool_limits(limits=1, user_api="blas"):
@@ -74,8 +82,13 @@ class MLPNetwork(ClassifierMixin, BaseEstimator):
         self.intercepts_ = [b.copy() for b in clf.intercepts_]
         self.n_iter_ = int(clf.n_iter_)
         # L-BFGS can also stop early without converging (line-search failure: scipy status 2)
-        self.stop_reason_ = ("converged" if self.converged_ else
-                             "max_iter" if self.n_iter_ >= int(self.max_iter) else "not_converged")
+        self.stop_reason_ = (
+            "converged"
+            if self.converged_
+            else "max_iter"
+            if self.n_iter_ >= int(self.max_iter)
+            else "not_converged"
+        )
         self.loss_ = float(clf.loss_)
         self.classes_ = np.array([0, 1])
         self.n_features_in_ = X.shape[1]
@@ -105,15 +118,31 @@ class MLPNetwork(ClassifierMixin, BaseEstimator):
     # -- common network format ---------------------------------------------------------------
     def to_arrays(self) -> dict[str, np.ndarray]:
         self._check_fitted()
-        return network.as_arrays({
-            "W1": self.coefs_[0].T, "b1": self.intercepts_[0], "W2": self.coefs_[1][:, 0],
-            "b2": self.intercepts_[1][0], "x_min": self.x_scaler_.x_min_, "x_max": self.x_scaler_.x_max_,
-            "y_gain": 1.0, "y_offset": 0.0, "threshold": 0.0})
+        return network.as_arrays(
+            {
+                "W1": self.coefs_[0].T,
+                "b1": self.intercepts_[0],
+                "W2": self.coefs_[1][:, 0],
+                "b2": self.intercepts_[1][0],
+                "x_min": self.x_scaler_.x_min_,
+                "x_max": self.x_scaler_.x_max_,
+                "y_gain": 1.0,
+                "y_offset": 0.0,
+                "threshold": 0.0,
+            }
+        )
 
     def metadata(self) -> dict:
         self._check_fitted()
         params = self.get_params()
-        return {"estimator": FORMAT_NAME, "model": "mlp", "hidden": int(self.coefs_[0].shape[1]),
-                "hyperparameters": params, "n_params": self.n_params_, "epochs": self.n_iter_,
-                "converged": bool(self.converged_), "loss": self.loss_,
-                "stop_reason": self.stop_reason_}
+        return {
+            "estimator": FORMAT_NAME,
+            "model": "mlp",
+            "hidden": int(self.coefs_[0].shape[1]),
+            "hyperparameters": params,
+            "n_params": self.n_params_,
+            "epochs": self.n_iter_,
+            "converged": bool(self.converged_),
+            "loss": self.loss_,
+            "stop_reason": self.stop_reason_,
+        }

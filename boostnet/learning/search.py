@@ -25,8 +25,19 @@ from boostnet.learning.trainbr import BRNetwork
 MODELS = ("br", "mlp")
 RULES = ("one_se", "best")
 PAPER_HIDDEN = 15
-RESULT_COLUMNS = ("model", "hidden", "seed", "val_accuracy", "train_accuracy", "fit_time_s", "gamma",
-                  "n_params", "epochs", "stop_reason", "log_evidence")
+RESULT_COLUMNS = (
+    "model",
+    "hidden",
+    "seed",
+    "val_accuracy",
+    "train_accuracy",
+    "fit_time_s",
+    "gamma",
+    "n_params",
+    "epochs",
+    "stop_reason",
+    "log_evidence",
+)
 
 
 def model_params(models_cfg: dict, model: str, epochs: int | None = None) -> dict:
@@ -98,7 +109,9 @@ def fit_one(model: str, hidden: int, seed: int, params: dict, data: dict, keep: 
     arrays = network.br_to_network(est) if model == "br" else est.to_arrays()
     meta = est.metadata()
     row = {
-        "model": model, "hidden": int(hidden), "seed": int(seed),
+        "model": model,
+        "hidden": int(hidden),
+        "seed": int(seed),
         "val_accuracy": network.accuracy(arrays, Xva, yva),
         "train_accuracy": network.accuracy(arrays, Xtr, ytr),
         "fit_time_s": float(est.fit_time_s_),
@@ -129,14 +142,22 @@ def best_fit(rows: list[dict]) -> dict:
     return best
 
 
-def fit_restarts(model: str, hidden: int, seed: int, params: dict, data: dict, restarts: int = 1,
-                 keep: bool = False) -> dict:
+def fit_restarts(
+    model: str, hidden: int, seed: int, params: dict, data: dict, restarts: int = 1, keep: bool = False
+) -> dict:
     """Best of ``restarts`` fits (seeds seed, seed+1, ...; :func:`fit_one` rows) by validation accuracy."""
     return best_fit([fit_one(model, hidden, seed + j, params, data, keep) for j in range(int(restarts))])
 
 
-def fan_out(fn, calls: list[tuple], n_jobs: int = 1, *, cost: list[float] | None = None, progress: bool = False,
-            desc: str = "fits") -> list:
+def fan_out(
+    fn,
+    calls: list[tuple],
+    n_jobs: int = 1,
+    *,
+    cost: list[float] | None = None,
+    progress: bool = False,
+    desc: str = "fits",
+) -> list:
     """``fn(*args)`` for every ``args`` of ``calls``; the results come back in call order.
 
     Calls start in decreasing ``cost`` (longest first; ties and ``cost=None`` in call order), in this
@@ -159,17 +180,38 @@ def fan_out(fn, calls: list[tuple], n_jobs: int = 1, *, cost: list[float] | None
     return out
 
 
-def run_fits(tasks: list[tuple[str, int, int]], params: dict[str, dict], data: dict, n_jobs: int = 1,
-             progress: bool = False, keep: bool = False, desc: str = "fits") -> list[dict]:
+def run_fits(
+    tasks: list[tuple[str, int, int]],
+    params: dict[str, dict],
+    data: dict,
+    n_jobs: int = 1,
+    progress: bool = False,
+    keep: bool = False,
+    desc: str = "fits",
+) -> list[dict]:
     """Fit every (model, hidden, seed) task (:func:`fit_one`); rows come back in task order."""
-    return fan_out(fit_one, [(*t, params[t[0]], data, keep) for t in tasks], n_jobs,
-                   cost=[_cost(t[0], t[1]) for t in tasks], progress=progress, desc=desc)
+    return fan_out(
+        fit_one,
+        [(*t, params[t[0]], data, keep) for t in tasks],
+        n_jobs,
+        cost=[_cost(t[0], t[1]) for t in tasks],
+        progress=progress,
+        desc=desc,
+    )
 
 
 def results_frame(rows: list[dict]) -> pd.DataFrame:
     df = pd.DataFrame([{k: r[k] for k in RESULT_COLUMNS} for r in rows], columns=list(RESULT_COLUMNS))
-    df = df.astype({"model": "string", "hidden": "int64", "seed": "int64", "n_params": "int64",
-                    "epochs": "int64", "stop_reason": "string"})
+    df = df.astype(
+        {
+            "model": "string",
+            "hidden": "int64",
+            "seed": "int64",
+            "n_params": "int64",
+            "epochs": "int64",
+            "stop_reason": "string",
+        }
+    )
     rank = {m: j for j, m in enumerate(MODELS)}
     df = df.sort_values(["model", "hidden", "seed"], key=lambda s: s.map(rank) if s.name == "model" else s)
     return df.reset_index(drop=True)
@@ -202,10 +244,18 @@ def select_hidden(results: pd.DataFrame, select_by: str, rule: str) -> dict:
     per_size = {}
     for m in results["model"].drop_duplicates():
         s = size_stats(results, m)
-        per_size[str(m)] = {str(h): {"mean": float(r["mean"]), "std": float(r["std"]), "se": float(r["se"]),
-                                     "n": int(r["n"])} for h, r in s.iterrows()}
-    return {"hidden": hidden, "rule": rule, "select_by": select_by, "best_hidden": best,
-            "best_mean_val_accuracy": float(st.loc[best, "mean"]), "threshold": threshold,
-            "paper_hidden": PAPER_HIDDEN,
-            "mean_val_accuracy": {m: {h: v["mean"] for h, v in d.items()} for m, d in per_size.items()},
-            "per_size": per_size}
+        per_size[str(m)] = {
+            str(h): {"mean": float(r["mean"]), "std": float(r["std"]), "se": float(r["se"]), "n": int(r["n"])}
+            for h, r in s.iterrows()
+        }
+    return {
+        "hidden": hidden,
+        "rule": rule,
+        "select_by": select_by,
+        "best_hidden": best,
+        "best_mean_val_accuracy": float(st.loc[best, "mean"]),
+        "threshold": threshold,
+        "paper_hidden": PAPER_HIDDEN,
+        "mean_val_accuracy": {m: {h: v["mean"] for h, v in d.items()} for m, d in per_size.items()},
+        "per_size": per_size,
+    }

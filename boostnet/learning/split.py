@@ -77,7 +77,7 @@ def split_indices(n: int, fractions: dict, seed: int, labels=None) -> dict[str, 
         pieces = [[], [], []]
         for m, a, b in zip(members, k_train, k_val):
             pieces[0].append(m[:a])
-            pieces[1].append(m[a:a + b])
-            pieces[2].append(m[a + b:])
+            pieces[1].append(m[a : a + b])
+            pieces[2].append(m[a + b :])
         pieces = [np.concatenate(p) for p in pieces]
     return {part: np.sort(p) for part, p in zip(PARTS, pieces)}

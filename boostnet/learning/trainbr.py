@@ -57,8 +57,18 @@ from boostnet.learning.scaling import MapMinMax
 DTYPE = torch.float64
 MU_FLOOR = 1e-20  # MATLAB: mu = max(mu * mu_dec, 1e-20)
 TANSIG_ACTIVE = (-2.0, 2.0)  # MATLAB tansig('active')
-HISTORY_COLUMNS = ("epoch", "mse", "ssx", "gamma", "alpha", "beta", "mu", "gradient", "gradient_data",
-                   "trials")
+HISTORY_COLUMNS = (
+    "epoch",
+    "mse",
+    "ssx",
+    "gamma",
+    "alpha",
+    "beta",
+    "mu",
+    "gradient",
+    "gradient_data",
+    "trials",
+)
 ARRAY_KEYS = ("W1", "b1", "W2", "b2", "x_min", "x_max", "y_min", "y_max")
 FORMAT_NAME = "boostnet.BRNetwork"
 FORMAT_VERSION = 1
@@ -185,8 +195,9 @@ def _one_thread():
 # ---------------------------------------------------------------------------------------------
 # The two building blocks shared by the network trainer and the linear-model evidence helper
 # ---------------------------------------------------------------------------------------------
-def lm_step(JJ: torch.Tensor, Je: torch.Tensor, theta: torch.Tensor, alpha: float, beta: float,
-            mu: float) -> torch.Tensor | None:
+def lm_step(
+    JJ: torch.Tensor, Je: torch.Tensor, theta: torch.Tensor, alpha: float, beta: float, mu: float
+) -> torch.Tensor | None:
     """dX = (beta J'J + (mu + alpha) I)^-1 (beta J'e - alpha theta) by Cholesky; None if that fails.
 
     The matrix is symmetric positive definite whenever mu + alpha > 0, so a failed factorisation
@@ -204,8 +215,9 @@ def lm_step(JJ: torch.Tensor, Je: torch.Tensor, theta: torch.Tensor, alpha: floa
     return dX
 
 
-def evidence_update(eig_jtj, e_d: float, e_w: float, alpha: float, beta: float,
-                    n_errors: int) -> tuple[float, float, float]:
+def evidence_update(
+    eig_jtj, e_d: float, e_w: float, alpha: float, beta: float, n_errors: int
+) -> tuple[float, float, float]:
     """One MacKay/Foresee-Hagan re-estimation: returns (gamma, alpha_new, beta_new).
 
     gamma = Np - alpha tr((beta J'J + alpha I)^-1) = sum lambda_i / (lambda_i + alpha) with
@@ -219,8 +231,9 @@ def evidence_update(eig_jtj, e_d: float, e_w: float, alpha: float, beta: float,
     return gamma, alpha_new, beta_new
 
 
-def log_evidence(eig_jtj, e_d: float, e_w: float, alpha: float, beta: float, n_errors: int,
-                 hidden: int | None = None) -> float:
+def log_evidence(
+    eig_jtj, e_d: float, e_w: float, alpha: float, beta: float, n_errors: int, hidden: int | None = None
+) -> float:
     """Laplace/Gauss-Newton log evidence ln p(D | alpha, beta, net) (MacKay 1992), scaled units.
 
     With F = beta E_D + alpha E_W (E_D = sum e^2), prior normaliser (pi/alpha)^(Np/2), noise
@@ -231,15 +244,21 @@ def log_evidence(eig_jtj, e_d: float, e_w: float, alpha: float, beta: float, n_e
     """
     lam = beta * np.clip(np.asarray(eig_jtj, dtype=np.float64), 0.0, None)
     n_par = lam.size
-    val = (-(beta * e_d + alpha * e_w) - 0.5 * float(np.sum(np.log(lam + alpha)))
-           + 0.5 * n_par * math.log(alpha) + 0.5 * n_errors * math.log(beta) - 0.5 * n_errors * math.log(math.pi))
+    val = (
+        -(beta * e_d + alpha * e_w)
+        - 0.5 * float(np.sum(np.log(lam + alpha)))
+        + 0.5 * n_par * math.log(alpha)
+        + 0.5 * n_errors * math.log(beta)
+        - 0.5 * n_errors * math.log(math.pi)
+    )
     if hidden is not None:
         val += math.lgamma(hidden + 1) + hidden * math.log(2.0)
     return val
 
 
-def evidence_fixed_point(Phi, t, alpha: float | None = None, beta: float | None = None,
-                         max_iter: int = 10_000, tol: float = 1e-14) -> dict:
+def evidence_fixed_point(
+    Phi, t, alpha: float | None = None, beta: float | None = None, max_iter: int = 10_000, tol: float = 1e-14
+) -> dict:
     """Evidence maximisation for the linear model t = Phi w + noise, with the trainer's update code.
 
     For a linear model one LM step with mu = 0 lands exactly on the MAP weights for the current
@@ -277,15 +296,23 @@ def evidence_fixed_point(Phi, t, alpha: float | None = None, beta: float | None 
     w = w + dX
     e = t_t - Phi_t @ w
     ev = log_evidence(eig, float(e @ e), float(w @ w), alpha, beta, n)
-    return {"w": w.numpy(), "alpha": alpha, "beta": beta, "gamma": gamma, "log_evidence": ev,
-            "n_iter": it, "converged": converged}
+    return {
+        "w": w.numpy(),
+        "alpha": alpha,
+        "beta": beta,
+        "gamma": gamma,
+        "log_evidence": ev,
+        "n_iter": it,
+        "converged": converged,
+    }
 
 
 # ---------------------------------------------------------------------------------------------
 # Initialisation (MATLAB initnw)
 # ---------------------------------------------------------------------------------------------
-def nguyen_widrow(n_inputs: int, hidden: int, rng: np.random.Generator,
-                  variable: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+def nguyen_widrow(
+    n_inputs: int, hidden: int, rng: np.random.Generator, variable: np.ndarray | None = None
+) -> tuple[np.ndarray, np.ndarray]:
     """MATLAB calcnw for a tansig layer whose inputs range over [-1, 1] (after mapminmax).
 
     ``variable`` marks non-constant inputs; constant ones get zero weights (as calcnw does).
@@ -306,8 +333,9 @@ def nguyen_widrow(n_inputs: int, hidden: int, rng: np.random.Generator,
     return W1, half * b + mid
 
 
-def initial_theta(n_inputs: int, hidden: int, rng: np.random.Generator,
-                  variable: np.ndarray | None = None) -> np.ndarray:
+def initial_theta(
+    n_inputs: int, hidden: int, rng: np.random.Generator, variable: np.ndarray | None = None
+) -> np.ndarray:
     W1, b1 = nguyen_widrow(n_inputs, hidden, rng, variable)
     W2 = rng.uniform(-1.0, 1.0, size=hidden)  # initnw -> rands for purelin
     b2 = rng.uniform(-1.0, 1.0, size=1)
@@ -333,8 +361,19 @@ class BRNetwork(ClassifierMixin, BaseEstimator):
     initial state), classes_, n_features_in_, fit_time_s_.
     """
 
-    def __init__(self, hidden=15, epochs=1000, mu=0.005, mu_dec=0.1, mu_inc=10.0, mu_max=1e10,
-                 min_grad=1e-7, threshold=0.5, random_state=None, n_threads=None):
+    def __init__(
+        self,
+        hidden=15,
+        epochs=1000,
+        mu=0.005,
+        mu_dec=0.1,
+        mu_inc=10.0,
+        mu_max=1e10,
+        min_grad=1e-7,
+        threshold=0.5,
+        random_state=None,
+        n_threads=None,
+    ):
         self.hidden = hidden
         self.epochs = epochs
         self.mu = mu
@@ -417,8 +456,18 @@ class BRNetwork(ClassifierMixin, BaseEstimator):
         hist = {k: [] for k in HISTORY_COLUMNS}
 
         def record(epoch, grad, trials):
-            row = (epoch, e_d / n, e_w, gamma, alpha, beta, mu, grad,
-                   2.0 * float(torch.linalg.vector_norm(Je)), trials)
+            row = (
+                epoch,
+                e_d / n,
+                e_w,
+                gamma,
+                alpha,
+                beta,
+                mu,
+                grad,
+                2.0 * float(torch.linalg.vector_norm(Je)),
+                trials,
+            )
             for k, v in zip(HISTORY_COLUMNS, row):
                 hist[k].append(int(v) if k in ("epoch", "trials") else float(v))
 
@@ -498,10 +547,14 @@ class BRNetwork(ClassifierMixin, BaseEstimator):
     def to_arrays(self) -> dict[str, np.ndarray]:
         self._check_fitted()
         return {
-            "W1": np.array(self.W1_, dtype=np.float64), "b1": np.array(self.b1_, dtype=np.float64),
-            "W2": np.array(self.W2_, dtype=np.float64), "b2": np.array([self.b2_], dtype=np.float64),
-            "x_min": self.x_scaler_.x_min_.copy(), "x_max": self.x_scaler_.x_max_.copy(),
-            "y_min": self.y_scaler_.x_min_.copy(), "y_max": self.y_scaler_.x_max_.copy(),
+            "W1": np.array(self.W1_, dtype=np.float64),
+            "b1": np.array(self.b1_, dtype=np.float64),
+            "W2": np.array(self.W2_, dtype=np.float64),
+            "b2": np.array([self.b2_], dtype=np.float64),
+            "x_min": self.x_scaler_.x_min_.copy(),
+            "x_max": self.x_scaler_.x_max_.copy(),
+            "y_min": self.y_scaler_.x_min_.copy(),
+            "y_max": self.y_scaler_.x_max_.copy(),
         }
 
     def metadata(self) -> dict:
@@ -512,15 +565,26 @@ class BRNetwork(ClassifierMixin, BaseEstimator):
         params["random_state"] = int(rs) if isinstance(rs, numbers.Integral) else None
         d, h = self.W1_.shape[1], self.W1_.shape[0]
         return {
-            "format": FORMAT_NAME, "format_version": FORMAT_VERSION,
-            "architecture": {"n_inputs": int(d), "hidden": int(h), "hidden_activation": "tanh",
-                             "output_activation": "linear", "input_scaling": "mapminmax[-1,1]",
-                             "target_scaling": "mapminmax[-1,1]",
-                             "param_order": ["W1 (row-major, hidden x n_inputs)", "b1", "W2", "b2"]},
+            "format": FORMAT_NAME,
+            "format_version": FORMAT_VERSION,
+            "architecture": {
+                "n_inputs": int(d),
+                "hidden": int(h),
+                "hidden_activation": "tanh",
+                "output_activation": "linear",
+                "input_scaling": "mapminmax[-1,1]",
+                "target_scaling": "mapminmax[-1,1]",
+                "param_order": ["W1 (row-major, hidden x n_inputs)", "b1", "W2", "b2"],
+            },
             "hyperparameters": {k: (float(v) if isinstance(v, float) else v) for k, v in params.items()},
-            "n_params": int(self.n_params_), "gamma": float(self.gamma_), "alpha": float(self.alpha_),
-            "beta": float(self.beta_), "log_evidence": float(self.log_evidence_),
-            "n_epochs": int(self.n_epochs_), "stop_reason": self.stop_reason_,
-            "classes": np.asarray(self.classes_).tolist(), "fit_time_s": float(self.fit_time_s_),
+            "n_params": int(self.n_params_),
+            "gamma": float(self.gamma_),
+            "alpha": float(self.alpha_),
+            "beta": float(self.beta_),
+            "log_evidence": float(self.log_evidence_),
+            "n_epochs": int(self.n_epochs_),
+            "stop_reason": self.stop_reason_,
+            "classes": np.asarray(self.classes_).tolist(),
+            "fit_time_s": float(self.fit_time_s_),
             "array_keys": list(ARRAY_KEYS),
         }

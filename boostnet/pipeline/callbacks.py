@@ -13,13 +13,21 @@ from pathlib import Path
 from hydra.experimental.callback import Callback
 from omegaconf import DictConfig, OmegaConf
 
-PER_JOB = ("${hydra:runtime.output_dir}", "${hydra:job.num}", "${hydra.job.num}", "${hydra:job.override_dirname}")
+PER_JOB = (
+    "${hydra:runtime.output_dir}",
+    "${hydra:job.num}",
+    "${hydra.job.num}",
+    "${hydra:job.override_dirname}",
+)
 
 
 def shared_folders(config: DictConfig) -> list[str]:
     """The ``paths.*_dir`` keys of a multirun's config that every job would write into alike."""
-    swept = {o.split("=", 1)[0].lstrip("+~") for o in (OmegaConf.select(config, "hydra.overrides.task") or [])
-             if "," in o.split("=", 1)[-1] or "range(" in o or "choice(" in o}
+    swept = {
+        o.split("=", 1)[0].lstrip("+~")
+        for o in (OmegaConf.select(config, "hydra.overrides.task") or [])
+        if "," in o.split("=", 1)[-1] or "range(" in o or "choice(" in o
+    }
     shared = []
     for key in ("data_dir", "reports_dir"):
         raw = OmegaConf.to_container(config.paths, resolve=False).get(key)
@@ -38,8 +46,11 @@ class IsolatedJobs(Callback):
             return
         shared = shared_folders(config)
         if shared:
-            print(f"error: {shared[0]} is shared by every job of this multirun (the last job would win): "
-                  "expected paths=sweep (one folder per job) or a per-job paths.data_dir", file=sys.stderr)
+            print(
+                f"error: {shared[0]} is shared by every job of this multirun (the last job would win): "
+                "expected paths=sweep (one folder per job) or a per-job paths.data_dir",
+                file=sys.stderr,
+            )
             sys.exit(2)
 
 

@@ -41,10 +41,19 @@ SPLIT_FILES = ["split/train.parquet", "split/val.parquet", "split/test.parquet"]
 def dagger_settings(st: settings.Settings) -> dict:
     """What the stage needs from the settings (checked by the schema), in one dict."""
     if st.dataset["name"] != "general":
-        raise ConfigError("dataset.name", st.dataset["name"], "general: the dagger stage needs the generalising "
-                          "dataset (make general, or dataset=general with its own paths.data_dir)")
-    c = {"seed": st.seed, "features": list(st.features), **asdict(st.dagger),
-         "band": float(st.evaluate.band), "steady_window_s": float(st.evaluate.steady_window_s)}
+        raise ConfigError(
+            "dataset.name",
+            st.dataset["name"],
+            "general: the dagger stage needs the generalising "
+            "dataset (make general, or dataset=general with its own paths.data_dir)",
+        )
+    c = {
+        "seed": st.seed,
+        "features": list(st.features),
+        **asdict(st.dagger),
+        "band": float(st.evaluate.band),
+        "steady_window_s": float(st.evaluate.steady_window_s),
+    }
     c["ablation_skipped"] = {}  # every ablation feature is a closed-loop feature (the schema checks it)
     with within("models"):
         c["br_params"] = grid.model_params(asdict(st.models), "br", c["epochs"])
@@ -91,10 +100,16 @@ def _baseline(c) -> tuple[dict | None, dict]:
         return None, {"skipped": "dagger.baseline_network is null"}
     d = project_path(c["baseline_network"])
     if not (d / network.WEIGHTS_FILE).is_file():
-        return None, {"skipped": f"{c['baseline_network']} has no network (run the default pipeline: make train)"}
+        return None, {
+            "skipped": f"{c['baseline_network']} has no network (run the default pipeline: make train)"
+        }
     arrays, meta = network.load_network(d, stage="train")
-    info = {"path": str(c["baseline_network"]), "weights_sha256": artifact_io.file_sha256(d / network.WEIGHTS_FILE),
-            "features": meta["features"], "hidden": meta["hidden"]}
+    info = {
+        "path": str(c["baseline_network"]),
+        "weights_sha256": artifact_io.file_sha256(d / network.WEIGHTS_FILE),
+        "features": meta["features"],
+        "hidden": meta["hidden"],
+    }
     made = meta.get("config") or {}
     metrics_path = d / "metrics.json"
     if metrics_path.is_file():
@@ -127,27 +142,60 @@ def run(cfg) -> dict:
     results = []
     for j in range(c["replicates"]):
         log(f"dagger: replicate {j + 1}/{c['replicates']} (seed {c['seed'] + j})")
-        results.append(imitation.run_dagger(
-            base, mpc=mpc, model=plant, spec=c["spec"], features=c["features"], hidden=hidden,
-            br_params=c["br_params"], seed=c["seed"] + j, rounds=c["rounds"], episodes=c["episodes"],
-            eval_episodes=c["eval_episodes"], eval_overrides=c["eval_overrides"], restarts=c["restarts"],
-            n_jobs=c["n_jobs"], band=c["band"], steady_window_s=c["steady_window_s"], log=log,
-            eval_seed=c["seed"]))
+        results.append(
+            imitation.run_dagger(
+                base,
+                mpc=mpc,
+                model=plant,
+                spec=c["spec"],
+                features=c["features"],
+                hidden=hidden,
+                br_params=c["br_params"],
+                seed=c["seed"] + j,
+                rounds=c["rounds"],
+                episodes=c["episodes"],
+                eval_episodes=c["eval_episodes"],
+                eval_overrides=c["eval_overrides"],
+                restarts=c["restarts"],
+                n_jobs=c["n_jobs"],
+                band=c["band"],
+                steady_window_s=c["steady_window_s"],
+                log=log,
+                eval_seed=c["seed"],
+            )
+        )
     t_dagger = time.perf_counter() - t0
 
     t0 = time.perf_counter()
-    abl, _ = imitation.ablation(base, c["ablation"], mpc=mpc, model=plant, spec=c["spec"], hidden=hidden,
-                               br_params=c["br_params"], seed=c["seed"], eval_episodes=c["eval_episodes"],
-                               eval_overrides=c["eval_overrides"], restarts=c["restarts"], n_jobs=c["n_jobs"],
-                               band=c["band"], steady_window_s=c["steady_window_s"]) \
-        if c["ablation"] else (pd.DataFrame(), {})
+    abl, _ = (
+        imitation.ablation(
+            base,
+            c["ablation"],
+            mpc=mpc,
+            model=plant,
+            spec=c["spec"],
+            hidden=hidden,
+            br_params=c["br_params"],
+            seed=c["seed"],
+            eval_episodes=c["eval_episodes"],
+            eval_overrides=c["eval_overrides"],
+            restarts=c["restarts"],
+            n_jobs=c["n_jobs"],
+            band=c["band"],
+            steady_window_s=c["steady_window_s"],
+        )
+        if c["ablation"]
+        else (pd.DataFrame(), {})
+    )
     t_ablation = time.perf_counter() - t0
 
     r0 = results[0]
     last = c["rounds"]
-    controllers = {"mpc": mpc,
-                   "dagger": (r0.networks[("dagger", last)], c["features"]),
-                   "bc": (r0.networks[("bc", last)], c["features"])}
+    controllers = {
+        "mpc": mpc,
+        "dagger": (r0.networks[("dagger", last)], c["features"]),
+        "bc": (r0.networks[("bc", last)], c["features"]),
+    }
     for j, r in enumerate(results[1:], start=1):  # the other replicates' final networks: "<method>@<j>"
         for m in imitation.METHODS:
             controllers[f"{m}@{j}"] = (r.networks[(m, last)], c["features"])
@@ -158,16 +206,38 @@ def run(cfg) -> dict:
         if baseline["expert"]:
             controllers["mpc_95v"] = make_expert(baseline["expert"])
     t0 = time.perf_counter()
-    held_m, held_t = imitation.heldout_metrics(controllers, heldout, mpc, plant, seed=c["seed"], band=c["band"],
-                                       steady_window_s=c["steady_window_s"]) if heldout else (pd.DataFrame(), pd.DataFrame())
+    held_m, held_t = (
+        imitation.heldout_metrics(
+            controllers,
+            heldout,
+            mpc,
+            plant,
+            seed=c["seed"],
+            band=c["band"],
+            steady_window_s=c["steady_window_s"],
+        )
+        if heldout
+        else (pd.DataFrame(), pd.DataFrame())
+    )
     t_heldout = time.perf_counter() - t0
     verdicts = imitation.heldout_verdicts(held_m, reference="mpc") if heldout else []
 
     rounds = pd.concat([r.rounds.assign(replicate=j) for j, r in enumerate(results)], ignore_index=True)
     rounds = rounds[["replicate"] + [k for k in rounds.columns if k != "replicate"]]
     segs = pd.concat([r.eval_segments.assign(replicate=j) for j, r in enumerate(results)], ignore_index=True)
-    labels = pd.concat([df.assign(method=m, replicate=j) for j, r in enumerate(results)
-                        for m, df in r.labels.items() if len(df)], ignore_index=True) if c["rounds"] else pd.DataFrame()
+    labels = (
+        pd.concat(
+            [
+                df.assign(method=m, replicate=j)
+                for j, r in enumerate(results)
+                for m, df in r.labels.items()
+                if len(df)
+            ],
+            ignore_index=True,
+        )
+        if c["rounds"]
+        else pd.DataFrame()
+    )
 
     out = root / "dagger"
     outputs = []
@@ -189,37 +259,77 @@ def run(cfg) -> dict:
         for r in range(last + 1):
             arrays = r0.networks[(m, r)]
             fit = r0.fits[(m, r)]
-            meta = {"model": "br", "features": c["features"], "seed": fit["seed"], "stage": "dagger", "method": m,
-                    "round": r, "boostnet_version": boostnet.__version__, "config": experiment_config(cfg)}
+            meta = {
+                "model": "br",
+                "features": c["features"],
+                "seed": fit["seed"],
+                "stage": "dagger",
+                "method": m,
+                "round": r,
+                "boostnet_version": boostnet.__version__,
+                "config": experiment_config(cfg),
+            }
             dirs = [out / m / f"round_{r}"] + ([out / m] if r == last else [])
-            row = rounds[(rounds["replicate"] == 0) & (rounds["method"] == m) & (rounds["round"] == r)].iloc[0]
-            metrics = {"method": m, "round": r, "hidden": hidden, "hidden_source": hidden_source,
-                       "labels": int(row["labels"]), "test_accuracy": network.accuracy(arrays, Xte, yte),
-                       "val_accuracy": float(row["val_accuracy"]),
-                       "confusion_matrix": network.confusion_matrix(arrays, Xte, yte),
-                       "confusion_matrix_layout": "[[tn, fp], [fn, tp]] on the base test split, 1 = switch ON",
-                       "mpc_agreement": float(row["mpc_agreement"]), "gamma": fit["gamma"],
-                       "n_params": fit["n_params"], "epochs": fit["epochs"], "stop_reason": fit["stop_reason"]}
+            row = rounds[(rounds["replicate"] == 0) & (rounds["method"] == m) & (rounds["round"] == r)].iloc[
+                0
+            ]
+            metrics = {
+                "method": m,
+                "round": r,
+                "hidden": hidden,
+                "hidden_source": hidden_source,
+                "labels": int(row["labels"]),
+                "test_accuracy": network.accuracy(arrays, Xte, yte),
+                "val_accuracy": float(row["val_accuracy"]),
+                "confusion_matrix": network.confusion_matrix(arrays, Xte, yte),
+                "confusion_matrix_layout": "[[tn, fp], [fn, tp]] on the base test split, 1 = switch ON",
+                "mpc_agreement": float(row["mpc_agreement"]),
+                "gamma": fit["gamma"],
+                "n_params": fit["n_params"],
+                "epochs": fit["epochs"],
+                "stop_reason": fit["stop_reason"],
+            }
             for d in dirs:
                 network.save_network(d, arrays, meta)
                 artifact_io.write_json(metrics, d / "metrics.json")
                 outputs += [d / network.WEIGHTS_FILE, d / network.MODEL_FILE, d / "metrics.json"]
     meta = {
-        "stage": "dagger", "boostnet_version": boostnet.__version__, "seed": c["seed"],
-        "config": experiment_config(cfg), "hidden": hidden, "hidden_source": hidden_source,
-        "features": c["features"], "methods": list(imitation.METHODS), "rounds": c["rounds"], "replicates": c["replicates"],
+        "stage": "dagger",
+        "boostnet_version": boostnet.__version__,
+        "seed": c["seed"],
+        "config": experiment_config(cfg),
+        "hidden": hidden,
+        "hidden_source": hidden_source,
+        "features": c["features"],
+        "methods": list(imitation.METHODS),
+        "rounds": c["rounds"],
+        "replicates": c["replicates"],
         "expert_reference": {j: r.expert_reference for j, r in enumerate(results)},
-        "heldout": {s.name: s.to_dict() for s in heldout}, "heldout_verdicts": verdicts,
-        "controllers": {k: ("expert" if not isinstance(v, tuple) else "network") for k, v in controllers.items()},
-        "baseline": baseline_info, "train_br_present": train_br is not None,
-        "ablation_sets": ["+".join(f) for f in c["ablation"]], "ablation_skipped": c["ablation_skipped"],
+        "heldout": {s.name: s.to_dict() for s in heldout},
+        "heldout_verdicts": verdicts,
+        "controllers": {
+            k: ("expert" if not isinstance(v, tuple) else "network") for k, v in controllers.items()
+        },
+        "baseline": baseline_info,
+        "train_br_present": train_br is not None,
+        "ablation_sets": ["+".join(f) for f in c["ablation"]],
+        "ablation_skipped": c["ablation_skipped"],
     }
     meta.update(lineage(cfg, inputs=split_paths + hidden_inputs, outputs=outputs))
     artifact_io.write_json(meta, out / "meta.json")  # last: it vouches for the files above
-    artifact_io.write_json({"dagger_s": t_dagger, "ablation_s": t_ablation, "heldout_s": t_heldout,
-                   "per_replicate": [r.timing for r in results]}, out / "timing.json")
+    artifact_io.write_json(
+        {
+            "dagger_s": t_dagger,
+            "ablation_s": t_ablation,
+            "heldout_s": t_heldout,
+            "per_replicate": [r.timing for r in results],
+        },
+        out / "timing.json",
+    )
     fin = rounds[rounds["round"] == last].groupby("method")[["mpc_agreement", "cl_match_share"]].mean()
-    print(f"dagger: {c['replicates']} x {c['rounds']} rounds (hidden {hidden}) in {t_dagger:.1f} s; final agreement "
-          + ", ".join(f"{m} {fin.loc[m, 'mpc_agreement']:.4f}" for m in imitation.METHODS if m in fin.index)
-          + f"; ablation {t_ablation:.1f} s, held-out {t_heldout:.1f} s -> {out}")
+    print(
+        f"dagger: {c['replicates']} x {c['rounds']} rounds (hidden {hidden}) in {t_dagger:.1f} s; final agreement "
+        + ", ".join(f"{m} {fin.loc[m, 'mpc_agreement']:.4f}" for m in imitation.METHODS if m in fin.index)
+        + f"; ablation {t_ablation:.1f} s, held-out {t_heldout:.1f} s -> {out}"
+    )
     return meta

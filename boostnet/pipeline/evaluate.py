@@ -32,8 +32,10 @@ def run(cfg) -> dict:
     seed, ev = st.seed, st.evaluate
     plant = asdict(st.plant)
     names = list(ev.controllers)
-    scenarios = [load_scenario(s, SCENARIO_DIR, ROOT, rng=np.random.default_rng(seed), default_vin_v=plant["vin_v"])
-                 for s in ev.scenarios]
+    scenarios = [
+        load_scenario(s, SCENARIO_DIR, ROOT, rng=np.random.default_rng(seed), default_vin_v=plant["vin_v"])
+        for s in ev.scenarios
+    ]
     if len({s.name for s in scenarios}) != len(scenarios):
         raise ConfigError("evaluate.scenarios", list(ev.scenarios), "scenarios with distinct names")
     inputs = []
@@ -47,15 +49,32 @@ def run(cfg) -> dict:
     traces, metrics, summary = [], [], {}
     for ctrl in controllers:
         shadow = make_expert(asdict(st.expert)) if ctrl.name in ANN_CONTROLLERS else None
-        res = simulate(scenarios, ctrl, plant, shadow=shadow, seed=seed, on_diverge="record",
-                       diverge_v=float(ev.diverge_v), progress=bool(ev.progress))
+        res = simulate(
+            scenarios,
+            ctrl,
+            plant,
+            shadow=shadow,
+            seed=seed,
+            on_diverge="record",
+            diverge_v=float(ev.diverge_v),
+            progress=bool(ev.progress),
+        )
         traces.append(res.traces())
         # failed_to_boost (eq. (6) as printed): segment 0 ends below Vin + 1 V (or diverged).
-        metrics.append(res.metrics(pwm=ctrl.pwm, band=float(ev.band), steady_window_s=float(ev.steady_window_s),
-                                      diverge_v=float(ev.diverge_v), failed_to_boost=True))
+        metrics.append(
+            res.metrics(
+                pwm=ctrl.pwm,
+                band=float(ev.band),
+                steady_window_s=float(ev.steady_window_s),
+                diverge_v=float(ev.diverge_v),
+                failed_to_boost=True,
+            )
+        )
         summary[ctrl.name] = {sc.name: bool(res.diverged[b]) for b, sc in enumerate(scenarios)}
     traces_df = pd.concat(traces, ignore_index=True)
-    metrics_df = pd.concat(metrics, ignore_index=True)[["controller", "scenario", "segment", "metric", "value"]]
+    metrics_df = pd.concat(metrics, ignore_index=True)[
+        ["controller", "scenario", "segment", "metric", "value"]
+    ]
     out = data_dir(cfg) / "evaluate"
     literal = None
     if ev.literal_check:
@@ -64,21 +83,35 @@ def run(cfg) -> dict:
         res = simulate([sc], make_expert(lit_cfg), plant, on_diverge="record")
         v = res.vc_v[:, 0]
         literal = {
-            "scenario": sc.name, "cost": "paper_literal", "horizon": 1,
-            "switch_on_share": float(np.mean(res.s[:, 0])), "vc_max_v": float(np.max(v)),
-            "vc_final_v": float(np.mean(v[-200:])), "vin_v": sc.vin_v.value[0], "vref_v": sc.vref_v.value[0],
+            "scenario": sc.name,
+            "cost": "paper_literal",
+            "horizon": 1,
+            "switch_on_share": float(np.mean(res.s[:, 0])),
+            "vc_max_v": float(np.max(v)),
+            "vc_final_v": float(np.mean(v[-200:])),
+            "vin_v": sc.vin_v.value[0],
+            "vref_v": sc.vref_v.value[0],
             "boosted": bool(np.mean(v[-200:]) > sc.vin_v.value[0] + 1.0),
         }
     artifact_io.write_parquet(traces_df, out / "traces.parquet")
     artifact_io.write_parquet(metrics_df, out / "metrics.parquet")
     if literal is not None:
         artifact_io.write_json(literal, out / "paper_literal.json")
-    meta = {"stage": "evaluate", "boostnet_version": boostnet.__version__, "seed": seed,
-            "config": experiment_config(cfg), "diverged": summary,
-            "scenarios": {s.name: s.to_dict() for s in scenarios}}
-    written = [out / "traces.parquet", out / "metrics.parquet"] + ([out / "paper_literal.json"] if literal else [])
+    meta = {
+        "stage": "evaluate",
+        "boostnet_version": boostnet.__version__,
+        "seed": seed,
+        "config": experiment_config(cfg),
+        "diverged": summary,
+        "scenarios": {s.name: s.to_dict() for s in scenarios},
+    }
+    written = [out / "traces.parquet", out / "metrics.parquet"] + (
+        [out / "paper_literal.json"] if literal else []
+    )
     meta.update(lineage(cfg, inputs=inputs, outputs=written))
     artifact_io.write_json(meta, out / "meta.json")
     n_div = sum(v for d in summary.values() for v in d.values())
-    print(f"evaluate: {len(controllers)} controllers x {len(scenarios)} scenarios ({n_div} diverged) -> {out}")
+    print(
+        f"evaluate: {len(controllers)} controllers x {len(scenarios)} scenarios ({n_div} diverged) -> {out}"
+    )
     return meta

@@ -45,46 +45,103 @@ class Stage:
 
 BASE_CONF = ("file:conf/config.yaml", "group:scale", "group:dataset")
 
-STAGES: dict[str, Stage] = {s.name: s for s in (
-    Stage("simulate", "boostnet.pipeline.simulate:run", "Simulate the expert MPC on the training scenario",
-          target="data:simulate/samples.parquet",
-          keys=("seed", "plant", "expert", "simulate", "scale"),
-          conf=(*BASE_CONF, "group:plant", "group:expert", "scenario:simulate.scenario=train"),
-          outs=("data/simulate",)),
-    Stage("split", "boostnet.pipeline.split:run", "Split the samples 60/20/20",
-          target="data:split/train.parquet", reads=("simulate",),
-          keys=("seed", "split", "scale"), conf=BASE_CONF, outs=("data/split",)),
-    Stage("search", "boostnet.pipeline.search:run", "Grid-search the hidden size (both models)",
-          target="data:search/selected.json", reads=("split",),
-          keys=("seed", "features", "models", "search", "scale"), conf=BASE_CONF, outs=("data/search",)),
-    Stage("train", "boostnet.pipeline.train:run", "Train the BR network and the MLP baseline",
-          target="data:train/timing.json", reads=("search", "split"),
-          keys=("seed", "features", "models", "train", "search", "scale"), conf=BASE_CONF,
-          outs=("data/train",)),
-    Stage("dagger", "boostnet.pipeline.dagger:run", "DAgger vs behaviour cloning (dataset=general)",
-          target="data:dagger/meta.json", reads=("simulate", "split", "search"), optional=("train",),
-          keys=("seed", "features", "models", "dagger", "dataset", "evaluate", "plant", "expert", "scale"),
-          conf=(*BASE_CONF, "group:plant", "group:expert", "group:dagger", "scenarios"),
-          outs=("data/dagger",), in_make=False),
-    Stage("evaluate", "boostnet.pipeline.evaluate:run", "Run every controller on every scenario",
-          target="data:evaluate/metrics.parquet", reads=("train",), optional=("dagger",),
-          keys=("seed", "plant", "expert", "controllers", "evaluate", "scale"),
-          conf=(*BASE_CONF, "group:plant", "group:expert", "group:controllers", "scenarios"),
-          outs=("data/evaluate",)),
-    Stage("export", "boostnet.export.stage:run",
-          "Export the networks to ONNX and C99, verified (data/export/<model>/)",
-          target="data:export/br/verification.json", reads=("train", "split"),
-          keys=("seed", "plant", "train", "export", "evaluate", "scale"),
-          conf=(*BASE_CONF, "group:plant", "scenarios"), outs=("data/export",), keep_failed_target=True),
-    Stage("report", "boostnet.report.stage:run", "Write reports/report.{md,html}, figures, metrics.json",
-          target="reports:report.html", reads=("evaluate", "train", "search", "split", "simulate"),
-          optional=("dagger",), keys=("seed", "report", "train", "plant", "expert", "scale"),
-          conf=(*BASE_CONF, "group:plant", "group:expert"),
-          outs=("reports/report.md", "reports/report.html", "reports/figures")),
-    Stage("plots", "boostnet.report.plots:run", "CSV plot data for `dvc plots` (reports/plots/*.csv)",
-          target="reports:plots/evaluate.csv", reads=("evaluate", "train", "search"),
-          outs=("reports/plots",)),
-)}
+STAGES: dict[str, Stage] = {
+    s.name: s
+    for s in (
+        Stage(
+            "simulate",
+            "boostnet.pipeline.simulate:run",
+            "Simulate the expert MPC on the training scenario",
+            target="data:simulate/samples.parquet",
+            keys=("seed", "plant", "expert", "simulate", "scale"),
+            conf=(*BASE_CONF, "group:plant", "group:expert", "scenario:simulate.scenario=train"),
+            outs=("data/simulate",),
+        ),
+        Stage(
+            "split",
+            "boostnet.pipeline.split:run",
+            "Split the samples 60/20/20",
+            target="data:split/train.parquet",
+            reads=("simulate",),
+            keys=("seed", "split", "scale"),
+            conf=BASE_CONF,
+            outs=("data/split",),
+        ),
+        Stage(
+            "search",
+            "boostnet.pipeline.search:run",
+            "Grid-search the hidden size (both models)",
+            target="data:search/selected.json",
+            reads=("split",),
+            keys=("seed", "features", "models", "search", "scale"),
+            conf=BASE_CONF,
+            outs=("data/search",),
+        ),
+        Stage(
+            "train",
+            "boostnet.pipeline.train:run",
+            "Train the BR network and the MLP baseline",
+            target="data:train/timing.json",
+            reads=("search", "split"),
+            keys=("seed", "features", "models", "train", "search", "scale"),
+            conf=BASE_CONF,
+            outs=("data/train",),
+        ),
+        Stage(
+            "dagger",
+            "boostnet.pipeline.dagger:run",
+            "DAgger vs behaviour cloning (dataset=general)",
+            target="data:dagger/meta.json",
+            reads=("simulate", "split", "search"),
+            optional=("train",),
+            keys=("seed", "features", "models", "dagger", "dataset", "evaluate", "plant", "expert", "scale"),
+            conf=(*BASE_CONF, "group:plant", "group:expert", "group:dagger", "scenarios"),
+            outs=("data/dagger",),
+            in_make=False,
+        ),
+        Stage(
+            "evaluate",
+            "boostnet.pipeline.evaluate:run",
+            "Run every controller on every scenario",
+            target="data:evaluate/metrics.parquet",
+            reads=("train",),
+            optional=("dagger",),
+            keys=("seed", "plant", "expert", "controllers", "evaluate", "scale"),
+            conf=(*BASE_CONF, "group:plant", "group:expert", "group:controllers", "scenarios"),
+            outs=("data/evaluate",),
+        ),
+        Stage(
+            "export",
+            "boostnet.export.stage:run",
+            "Export the networks to ONNX and C99, verified (data/export/<model>/)",
+            target="data:export/br/verification.json",
+            reads=("train", "split"),
+            keys=("seed", "plant", "train", "export", "evaluate", "scale"),
+            conf=(*BASE_CONF, "group:plant", "scenarios"),
+            outs=("data/export",),
+            keep_failed_target=True,
+        ),
+        Stage(
+            "report",
+            "boostnet.report.stage:run",
+            "Write reports/report.{md,html}, figures, metrics.json",
+            target="reports:report.html",
+            reads=("evaluate", "train", "search", "split", "simulate"),
+            optional=("dagger",),
+            keys=("seed", "report", "train", "plant", "expert", "scale"),
+            conf=(*BASE_CONF, "group:plant", "group:expert"),
+            outs=("reports/report.md", "reports/report.html", "reports/figures"),
+        ),
+        Stage(
+            "plots",
+            "boostnet.report.plots:run",
+            "CSV plot data for `dvc plots` (reports/plots/*.csv)",
+            target="reports:plots/evaluate.csv",
+            reads=("evaluate", "train", "search"),
+            outs=("reports/plots",),
+        ),
+    )
+}
 
 
 def upstream(stage: str, optional: bool = True) -> tuple[str, ...]:
@@ -178,12 +235,16 @@ def make_include() -> str:
     out = [f"# {HEADER}", f"STAGES := {' '.join(s.name for s in made)}"]
     for s in made:
         n = s.name
-        out += [f"TARGET_{n} := {_make_target(s)}",
-                f"READS_{n} := {' '.join(u for u in s.reads if STAGES[u].in_make)}",
-                f"KEYS_{n} := {' '.join(s.keys)}",
-                f"CONF_{n} := {' '.join(_make_conf(c) for c in s.conf)}",
-                f"SRC_{n} := {' '.join(sources(n))}"]
-        if s.keep_failed_target:  # a failed check keeps its file (the evidence), dated 1970: the next make re-runs
+        out += [
+            f"TARGET_{n} := {_make_target(s)}",
+            f"READS_{n} := {' '.join(u for u in s.reads if STAGES[u].in_make)}",
+            f"KEYS_{n} := {' '.join(s.keys)}",
+            f"CONF_{n} := {' '.join(_make_conf(c) for c in s.conf)}",
+            f"SRC_{n} := {' '.join(sources(n))}",
+        ]
+        if (
+            s.keep_failed_target
+        ):  # a failed check keeps its file (the evidence), dated 1970: the next make re-runs
             out.append(f"KEEP_FAILED_{n} := 1")
     out += [f"{s.name}: $(TARGET_{s.name}) ## {s.help}" for s in made]
     return "\n".join(out) + "\n"
@@ -222,22 +283,45 @@ def dvc_yaml() -> str:
             st["metrics"] = [{"reports/metrics.json": {"cache": False}}]
         stages[s.name] = st
     body = yaml.safe_dump({"stages": stages, "plots": DVC_PLOTS}, sort_keys=False, width=110)
-    return (f"# {HEADER}\n# DVC pipeline (README \"Scaling out\"): `make dvc-repro [ARGS=...]` writes params.yaml "
-            "(the composed\n# config) and runs `dvc repro`; artifacts stay in data/ and reports/.\n" + body)
+    return (
+        f'# {HEADER}\n# DVC pipeline (README "Scaling out"): `make dvc-repro [ARGS=...]` writes params.yaml '
+        "(the composed\n# config) and runs `dvc repro`; artifacts stay in data/ and reports/.\n" + body
+    )
 
 
 # `dvc plots show` / `dvc plots diff`: the CSV files of the plots stage, and the report's figures.
 _TRACES = ["mpc", "ann_br", "ann_mlp", "pi_tuned"]
 DVC_PLOTS = [
-    {"reports/plots/search.csv": {"title": "Grid search - validation accuracy (mean over seeds) vs hidden size",
-                                  "x": "hidden", "y": ["br_val_accuracy", "mlp_val_accuracy"]}},
+    {
+        "reports/plots/search.csv": {
+            "title": "Grid search - validation accuracy (mean over seeds) vs hidden size",
+            "x": "hidden",
+            "y": ["br_val_accuracy", "mlp_val_accuracy"],
+        }
+    },
     {"reports/plots/br_history.csv": {"title": "trainbr - data MSE per epoch", "x": "epoch", "y": "mse"}},
-    {"reports/plots/traces_paper_normal.csv": {"title": "paper_normal (Fig. 7) - output voltage (V)",
-                                               "x": "t_s", "y": _TRACES}},
-    {"reports/plots/traces_paper_load_double.csv": {"title": "paper_load_double (Fig. 9) - output voltage (V)",
-                                                    "x": "t_s", "y": _TRACES}},
-    {"iae": {"title": "IAE per controller and scenario (V s, summed over the segments)",
-             "template": "bar_horizontal", "x": "iae_vs", "y": {"reports/plots/evaluate.csv": "label"}}},
+    {
+        "reports/plots/traces_paper_normal.csv": {
+            "title": "paper_normal (Fig. 7) - output voltage (V)",
+            "x": "t_s",
+            "y": _TRACES,
+        }
+    },
+    {
+        "reports/plots/traces_paper_load_double.csv": {
+            "title": "paper_load_double (Fig. 9) - output voltage (V)",
+            "x": "t_s",
+            "y": _TRACES,
+        }
+    },
+    {
+        "iae": {
+            "title": "IAE per controller and scenario (V s, summed over the segments)",
+            "template": "bar_horizontal",
+            "x": "iae_vs",
+            "y": {"reports/plots/evaluate.csv": "label"},
+        }
+    },
     "reports/figures",
 ]
 

@@ -53,5 +53,7 @@ def verified_inputs(cfg, producer: str, files: list[str]) -> list[Path]:
         # An upstream file that is gone cannot be checked (e.g. a copied stage folder); one
         # that is there but differs means the producer must re-run.
         if up.is_file() and artifact_io.file_sha256(up) != sha:
-            raise MissingArtifactError(root / producer, producer, f"stale ({f} changed after '{producer}' ran)")
+            raise MissingArtifactError(
+                root / producer, producer, f"stale ({f} changed after '{producer}' ran)"
+            )
     return paths

@@ -49,6 +49,7 @@ def _ann(name):
         folder, stage = network_folder(name, settings)
         arrays, meta = load_network(data / folder, stage=stage)
         return ANNController(arrays, meta["features"], name=name)
+
     return make
 
 
@@ -58,6 +59,7 @@ def _gains(cls_path: str, section: str):
 
         module, _, cls = cls_path.partition(":")
         return getattr(importlib.import_module(module), cls)(**asdict(getattr(settings.controllers, section)))
+
     return make
 
 

@@ -77,8 +77,14 @@ def collect_main(cfg) -> None:
     except Exception:  # noqa: BLE001 - the one required key, sweep_dir, was not given
         print("error: sweep_dir is not given: expected sweep_dir=<the sweep folder>", file=sys.stderr)
         sys.exit(2)
-    if isinstance(args.get("dpi"), bool) or not isinstance(args.get("dpi"), int) or not 10 <= args["dpi"] <= 1000:
-        print(f"error: dpi={args.get('dpi')!r} is not allowed: expected an integer in 10..1000", file=sys.stderr)
+    if (
+        isinstance(args.get("dpi"), bool)
+        or not isinstance(args.get("dpi"), int)
+        or not 10 <= args["dpi"] <= 1000
+    ):
+        print(
+            f"error: dpi={args.get('dpi')!r} is not allowed: expected an integer in 10..1000", file=sys.stderr
+        )
         sys.exit(2)
     module, _, fn = "boostnet.report.collect:run".partition(":")
     try:

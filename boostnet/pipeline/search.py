@@ -43,19 +43,33 @@ def run(cfg) -> dict:
     wall = time.perf_counter() - t0
     results = grid.results_frame(rows)
     sel = grid.select_hidden(results, c["select_by"], c["rule"])
-    sel.update({
-        "stage": "search", "boostnet_version": boostnet.__version__, "config": experiment_config(cfg),
-        "budget": {m: (p["epochs"] if m == "br" else p["max_iter"]) for m, p in c["params"].items()},
-        "rows": {p: len(y) for p, (_, y) in data.items()},
-    })
+    sel.update(
+        {
+            "stage": "search",
+            "boostnet_version": boostnet.__version__,
+            "config": experiment_config(cfg),
+            "budget": {m: (p["epochs"] if m == "br" else p["max_iter"]) for m, p in c["params"].items()},
+            "rows": {p: len(y) for p, (_, y) in data.items()},
+        }
+    )
     out = data_dir(cfg) / "search"
     artifact_io.write_parquet(results, out / "results.parquet")
     artifact_io.write_json(sel, out / "selected.json")
     # results.parquet carries measured fit times, so only selected.json is vouched for by hash.
-    artifact_io.write_json({"stage": "search", **lineage(cfg, inputs=inputs, outputs=[out / "selected.json"])},
-                  out / "meta.json")
-    artifact_io.write_json({"wall_time_s": wall, "fits": len(tasks), "n_jobs": c["n_jobs"],
-                   "fit_time_s_total": float(results["fit_time_s"].sum())}, out / "timing.json")
-    print(f"search: {len(tasks)} fits in {wall:.1f} s; selected hidden={sel['hidden']} ({c['rule']} on "
-          f"{c['select_by']}, best {sel['best_hidden']}, paper {grid.PAPER_HIDDEN}) -> {out}")
+    artifact_io.write_json(
+        {"stage": "search", **lineage(cfg, inputs=inputs, outputs=[out / "selected.json"])}, out / "meta.json"
+    )
+    artifact_io.write_json(
+        {
+            "wall_time_s": wall,
+            "fits": len(tasks),
+            "n_jobs": c["n_jobs"],
+            "fit_time_s_total": float(results["fit_time_s"].sum()),
+        },
+        out / "timing.json",
+    )
+    print(
+        f"search: {len(tasks)} fits in {wall:.1f} s; selected hidden={sel['hidden']} ({c['rule']} on "
+        f"{c['select_by']}, best {sel['best_hidden']}, paper {grid.PAPER_HIDDEN}) -> {out}"
+    )
     return sel

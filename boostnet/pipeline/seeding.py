@@ -26,7 +26,6 @@ UPSTREAM = {name: upstream(name) for name in STAGES}
 SEEDED_FILE = ".seeded.json"
 
 
-
 def _link_tree(src: Path, dst: Path) -> None:
     """Copy ``src`` to ``dst`` as hard links (a copy across file systems).
 

@@ -24,6 +24,7 @@ def _num(ok=lambda x: True, allowed="a finite number"):
         if isinstance(v, bool) or not isinstance(v, numbers.Real) or not math.isfinite(float(v)) or not ok(v):
             raise ConfigError(key, v, allowed)
         return v
+
     return check
 
 
@@ -37,10 +38,15 @@ def _int(minimum=None, maximum=None, allow_none=False):
     def check(key, v):
         if v is None and allow_none:
             return None
-        if isinstance(v, bool) or not isinstance(v, numbers.Integral) or (
-                minimum is not None and v < minimum) or (maximum is not None and v > maximum):
+        if (
+            isinstance(v, bool)
+            or not isinstance(v, numbers.Integral)
+            or (minimum is not None and v < minimum)
+            or (maximum is not None and v > maximum)
+        ):
             raise ConfigError(key, v, allowed)
         return int(v)
+
     return check
 
 
@@ -55,21 +61,33 @@ def _str(choices=None, allow_none=False):
         if v is None and allow_none:
             return None
         if not isinstance(v, str) or not v.strip() or (choices is not None and v not in choices):
-            raise ConfigError(key, v, f"one of {list(choices)}" if choices else
-                              "a non-empty string" + (" or null" if allow_none else ""))
+            raise ConfigError(
+                key,
+                v,
+                f"one of {list(choices)}"
+                if choices
+                else "a non-empty string" + (" or null" if allow_none else ""),
+            )
         return v
+
     return check
 
 
 def _list(item, allowed, nonempty=True, unique=False):
     """A list whose every item passes ``item``; any problem names the whole list and ``allowed``."""
+
     def check(key, v):
-        if not isinstance(v, (list, tuple)) or (nonempty and not v) or (unique and len(set(map(str, v))) != len(v)):
+        if (
+            not isinstance(v, (list, tuple))
+            or (nonempty and not v)
+            or (unique and len(set(map(str, v))) != len(v))
+        ):
             raise ConfigError(key, v, allowed)
         try:
             return [item(key, x) for x in v]
         except ConfigError:
             raise ConfigError(key, v, allowed) from None
+
     return check
 
 
@@ -99,14 +117,17 @@ def _scenario_ref(key, v):
 def _features(key, v):
     from boostnet.controllers.ann import FEATURES  # what a closed-loop network can measure
 
-    return _list(_str(tuple(FEATURES)), f"a non-empty list of distinct names from {sorted(FEATURES)}",
-                 unique=True)(key, v)
+    return _list(
+        _str(tuple(FEATURES)), f"a non-empty list of distinct names from {sorted(FEATURES)}", unique=True
+    )(key, v)
 
 
 def _models(key, v):
     from .registry import MODELS
 
-    return _list(_str(tuple(MODELS)), f"a non-empty list of distinct names from {list(MODELS)}", unique=True)(key, v)
+    return _list(_str(tuple(MODELS)), f"a non-empty list of distinct names from {list(MODELS)}", unique=True)(
+        key, v
+    )
 
 
 def _hidden_list(key, v):
@@ -116,8 +137,9 @@ def _hidden_list(key, v):
 def _controllers(key, v):
     from .registry import CONTROLLERS
 
-    return _list(_str(tuple(CONTROLLERS)), f"a non-empty list of distinct names from {list(CONTROLLERS)}",
-                 unique=True)(key, v)
+    return _list(
+        _str(tuple(CONTROLLERS)), f"a non-empty list of distinct names from {list(CONTROLLERS)}", unique=True
+    )(key, v)
 
 
 def _scenarios(key, v):
@@ -185,8 +207,9 @@ class Controllers:
 @dataclass(frozen=True)
 class Simulate:
     scenario: str = kind(_scenario_ref)
-    duration_s: float | None = kind(lambda k, v: None if v is None else _num(
-        lambda x: x > 0, "null or a finite number > 0")(k, v))
+    duration_s: float | None = kind(
+        lambda k, v: None if v is None else _num(lambda x: x > 0, "null or a finite number > 0")(k, v)
+    )
     progress: bool = kind(_bool)
 
 
@@ -278,8 +301,11 @@ class Dagger:
     rounds: int = kind(_int(0))
     episodes: int = kind(_int(1))
     eval_episodes: int = kind(_int(1))
-    eval_overrides: dict | None = kind(lambda k, v: v if v is None or isinstance(v, dict) else _fail(
-        k, v, "null or a mapping of dataset.* keys"))
+    eval_overrides: dict | None = kind(
+        lambda k, v: (
+            v if v is None or isinstance(v, dict) else _fail(k, v, "null or a mapping of dataset.* keys")
+        )
+    )
     hidden: int | None = kind(_int(1, allow_none=True))
     epochs: int = kind(_int(1))
     restarts: int = kind(_int(1))
@@ -314,11 +340,15 @@ def _fail(key, v, allowed):
 def _dataset(key, v):
     """``dataset=paper`` has only its name; ``dataset=general`` is checked by boostnet.dataset."""
     if not isinstance(v, dict) or v.get("name") not in ("paper", "general"):
-        raise ConfigError(f"{key}.name", v.get("name") if isinstance(v, dict) else v, "paper or general (conf/dataset/)")
+        raise ConfigError(
+            f"{key}.name", v.get("name") if isinstance(v, dict) else v, "paper or general (conf/dataset/)"
+        )
     if v["name"] == "paper":
         extra = sorted(set(v) - {"name"})
         if extra:
-            raise ConfigError(f"{key}.{extra[0]}", v[extra[0]], "no other key with dataset=paper (known keys: ['name'])")
+            raise ConfigError(
+                f"{key}.{extra[0]}", v[extra[0]], "no other key with dataset=paper (known keys: ['name'])"
+            )
         return dict(v)
     from boostnet.dataset import check_spec
 
@@ -373,7 +403,9 @@ def _build(cls, raw, prefix: str):
     unknown = sorted(set(raw) - set(known), key=str)
     if unknown:
         k = unknown[0]
-        raise ConfigError(f"{prefix}{k}", raw[k], f"a known key of {prefix.rstrip('.') or 'the config'}: {known}")
+        raise ConfigError(
+            f"{prefix}{k}", raw[k], f"a known key of {prefix.rstrip('.') or 'the config'}: {known}"
+        )
     values = {}
     for f in fields(cls):
         key = f"{prefix}{f.name}"
@@ -398,8 +430,9 @@ def load(cfg) -> Settings:
     s = _build(Settings, raw, "")
     total = s.split.train + s.split.val + s.split.test
     if abs(total - 1.0) > 1e-9:
-        raise ConfigError("split.train+split.val+split.test", float(f"{total:.12g}"),
-                          "fractions summing to 1 (within 1e-9)")
+        raise ConfigError(
+            "split.train+split.val+split.test", float(f"{total:.12g}"), "fractions summing to 1 (within 1e-9)"
+        )
     if s.search.select_by not in s.search.models:
         raise ConfigError("search.select_by", s.search.select_by, f"one of search.models {s.search.models}")
     return s
@@ -416,4 +449,3 @@ def describe(cls=Settings, prefix: str = "") -> list[tuple[str, str]]:
         else:
             rows.append((f"{prefix}{f.name}", str(hints[f.name])))
     return rows
-

@@ -34,15 +34,17 @@ from .paths import ROOT, SCENARIO_DIR, data_dir
 def samples_frame(res) -> pd.DataFrame:
     """The logged (reference, measured state) -> decision pairs of scenario 0 of a run."""
     n = res.n_steps[0] + 1
-    return pd.DataFrame({
-        "t_s": res.t_s[:n],
-        "vref_v": res.vref_v[:n, 0],
-        "vc_v": res.vc_meas_v[:n, 0],
-        "il_a": res.il_meas_a[:n, 0],
-        "s_opt": res.decision[:n, 0].astype(np.int64),
-        "load_ohm": res.load_ohm[:n, 0],
-        "vin_v": res.vin_v[:n, 0],
-    })
+    return pd.DataFrame(
+        {
+            "t_s": res.t_s[:n],
+            "vref_v": res.vref_v[:n, 0],
+            "vc_v": res.vc_meas_v[:n, 0],
+            "il_a": res.il_meas_a[:n, 0],
+            "s_opt": res.decision[:n, 0].astype(np.int64),
+            "load_ohm": res.load_ohm[:n, 0],
+            "vin_v": res.vin_v[:n, 0],
+        }
+    )
 
 
 def run(cfg) -> dict:
@@ -52,8 +54,13 @@ def run(cfg) -> dict:
     seed = st.seed
     plant = asdict(st.plant)
     expert = make_expert(asdict(st.expert))
-    sc = load_scenario(st.simulate.scenario, SCENARIO_DIR, ROOT, rng=np.random.default_rng(seed),
-                       default_vin_v=plant["vin_v"])
+    sc = load_scenario(
+        st.simulate.scenario,
+        SCENARIO_DIR,
+        ROOT,
+        rng=np.random.default_rng(seed),
+        default_vin_v=plant["vin_v"],
+    )
     if st.simulate.duration_s is not None:
         sc = sc.truncated(st.simulate.duration_s)
     t0 = time.perf_counter()
@@ -69,8 +76,15 @@ def run(cfg) -> dict:
         "scenario": sc.to_dict(),
         "rows": len(df),
         "rows_per_class": {"0": int(counts.get(0, 0)), "1": int(counts.get(1, 0))},
-        "units": {"t_s": "s", "vref_v": "V", "vc_v": "V", "il_a": "A", "s_opt": "1 = switch ON",
-                  "load_ohm": "ohm", "vin_v": "V"},
+        "units": {
+            "t_s": "s",
+            "vref_v": "V",
+            "vc_v": "V",
+            "il_a": "A",
+            "s_opt": "1 = switch ON",
+            "load_ohm": "ohm",
+            "vin_v": "V",
+        },
     }
     out = data_dir(cfg) / "simulate"
     artifact_io.write_parquet(df, out / "samples.parquet")
@@ -98,8 +112,15 @@ def run_general(cfg, st: settings.Settings) -> dict:
     expert = make_expert(asdict(st.expert))
     episodes = dataset.draw_episodes(spec, plant, np.random.default_rng(seed))
     t0 = time.perf_counter()
-    df, res = dataset.expert_rollouts(episodes, expert, plant, stride=spec["stride"],
-                                      label_model=spec["label_model"], seed=seed, progress=st.simulate.progress)
+    df, res = dataset.expert_rollouts(
+        episodes,
+        expert,
+        plant,
+        stride=spec["stride"],
+        label_model=spec["label_model"],
+        seed=seed,
+        progress=st.simulate.progress,
+    )
     wall = time.perf_counter() - t0
     disagreement = dataset.label_disagreement(episodes, expert, plant, seed=seed)
     counts = df["s_opt"].value_counts().to_dict()
@@ -112,23 +133,38 @@ def run_general(cfg, st: settings.Settings) -> dict:
         "dataset": spec,
         "scenario": {"name": f"general: {spec['episodes']} episodes", "duration_s": spec["duration_s"]},
         "episodes": [sc.to_dict() for sc in episodes],
-        "episode_ranges": {c: [float(table[c].min()), float(table[c].max())] for c in table.columns
-                           if c not in ("episode", "name")},
+        "episode_ranges": {
+            c: [float(table[c].min()), float(table[c].max())]
+            for c in table.columns
+            if c not in ("episode", "name")
+        },
         "label_model": spec["label_model"],
         "label_disagreement_true_vs_nominal": disagreement,
         "rows": len(df),
         "rows_per_class": {"0": int(counts.get(0, 0)), "1": int(counts.get(1, 0))},
-        "units": {"t_s": "s (from the episode's start)", "vref_v": "V", "vc_v": "V", "il_a": "A",
-                  "s_opt": "1 = switch ON", "load_ohm": "ohm", "vin_v": "V", "io_a": "A (v / R_load)",
-                  "iff_a": "A (v io / Vin: input current of a lossless converter at the load)",
-                  "episode": "index into 'episodes'"},
+        "units": {
+            "t_s": "s (from the episode's start)",
+            "vref_v": "V",
+            "vc_v": "V",
+            "il_a": "A",
+            "s_opt": "1 = switch ON",
+            "load_ohm": "ohm",
+            "vin_v": "V",
+            "io_a": "A (v / R_load)",
+            "iff_a": "A (v io / Vin: input current of a lossless converter at the load)",
+            "episode": "index into 'episodes'",
+        },
     }
     out = data_dir(cfg) / "simulate"
     artifact_io.write_parquet(df, out / "samples.parquet")
     meta.update(lineage(cfg, inputs=[], outputs=[out / "samples.parquet"]))
     artifact_io.write_json(meta, out / "meta.json")  # last: it vouches for the files above
-    artifact_io.write_json({"wall_time_s": wall, "periods": int(res.n_steps.max()), "episodes": len(episodes)},
-                  out / "timing.json")
-    print(f"simulate: {len(df)} samples ({meta['rows_per_class']['1']} switch-ON) from {len(episodes)} episodes "
-          f"-> {out} in {wall:.2f} s")
+    artifact_io.write_json(
+        {"wall_time_s": wall, "periods": int(res.n_steps.max()), "episodes": len(episodes)},
+        out / "timing.json",
+    )
+    print(
+        f"simulate: {len(df)} samples ({meta['rows_per_class']['1']} switch-ON) from {len(episodes)} episodes "
+        f"-> {out} in {wall:.2f} s"
+    )
     return meta

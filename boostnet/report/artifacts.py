@@ -16,11 +16,25 @@ from .. import artifact_io
 from ..errors import MissingArtifactError
 
 SAMPLES = artifact_io.SAMPLE_COLUMNS  # the columns every sample table carries
-RESULTS = {"model": "str", "hidden": "int", "seed": "int", "val_accuracy": "float",
-           "train_accuracy": "float", "fit_time_s": "float"}
+RESULTS = {
+    "model": "str",
+    "hidden": "int",
+    "seed": "int",
+    "val_accuracy": "float",
+    "train_accuracy": "float",
+    "fit_time_s": "float",
+}
 HISTORY = {"epoch": "int", "mse": "float", "gamma": "float"}
-TRACES = {"controller": "str", "scenario": "str", "t_s": "float", "vref_v": "float", "vc_v": "float",
-          "il_a": "float", "s": "float", "load_ohm": "float"}
+TRACES = {
+    "controller": "str",
+    "scenario": "str",
+    "t_s": "float",
+    "vref_v": "float",
+    "vc_v": "float",
+    "il_a": "float",
+    "s": "float",
+    "load_ohm": "float",
+}
 METRICS = {"controller": "str", "scenario": "str", "segment": "int", "metric": "str", "value": "float"}
 TRAIN_KEYS = ("test_accuracy", "val_accuracy", "confusion_matrix")
 BR_KEYS = ("gamma", "n_params", "epochs", "stop_reason")
@@ -77,9 +91,15 @@ def load_artifacts(data_dir, reports_dir, models=("br", "mlp")) -> Artifacts:
     data_dir, reports_dir = Path(data_dir), Path(reports_dir)
     sim = data_dir / "simulate"
     samples = artifact_io.read_parquet(sim / "samples.parquet", "simulate", SAMPLES)
-    simulate_meta = _require_keys(artifact_io.read_json(sim / "meta.json", "simulate"), ("rows", "rows_per_class"),
-                                  sim / "meta.json", "simulate")
-    splits = {k: artifact_io.read_parquet(data_dir / "split" / f"{k}.parquet", "split", SAMPLES) for k in SPLITS}
+    simulate_meta = _require_keys(
+        artifact_io.read_json(sim / "meta.json", "simulate"),
+        ("rows", "rows_per_class"),
+        sim / "meta.json",
+        "simulate",
+    )
+    splits = {
+        k: artifact_io.read_parquet(data_dir / "split" / f"{k}.parquet", "split", SAMPLES) for k in SPLITS
+    }
 
     search = artifact_io.read_parquet(data_dir / "search" / "results.parquet", "search", RESULTS)
     sel_path = data_dir / "search" / "selected.json"
@@ -91,13 +111,16 @@ def load_artifacts(data_dir, reports_dir, models=("br", "mlp")) -> Artifacts:
         keys = TRAIN_KEYS + (BR_KEYS if m == "br" else ())
         train[m] = _require_keys(artifact_io.read_json(path, "train"), keys, path, "train")
         if m == "br":
-            history = artifact_io.read_parquet(data_dir / "train" / "br" / "history.parquet", "train", HISTORY)
+            history = artifact_io.read_parquet(
+                data_dir / "train" / "br" / "history.parquet", "train", HISTORY
+            )
 
     ev = data_dir / "evaluate"
     traces = artifact_io.read_parquet(ev / "traces.parquet", "evaluate", TRACES)
     metrics = artifact_io.read_parquet(ev / "metrics.parquet", "evaluate", METRICS)
-    evaluate_meta = _require_keys(artifact_io.read_json(ev / "meta.json", "evaluate"), ("scenarios",),
-                                  ev / "meta.json", "evaluate")
+    evaluate_meta = _require_keys(
+        artifact_io.read_json(ev / "meta.json", "evaluate"), ("scenarios",), ev / "meta.json", "evaluate"
+    )
     literal = _read_optional_json(ev / "paper_literal.json", "evaluate")
 
     # the networks last: their loader pulls in the learning package (torch)
@@ -110,9 +133,30 @@ def load_artifacts(data_dir, reports_dir, models=("br", "mlp")) -> Artifacts:
 
     bench = _read_optional_json(reports_dir / "bench.json", "bench")
     bench_md = (reports_dir / "bench.md").read_text() if (reports_dir / "bench.md").is_file() else None
-    extra = sorted({p for d in (reports_dir, reports_dir / "figures") if d.is_dir()
-                    for p in d.glob("*decision_cost*.png")})
-    return Artifacts(samples=samples, simulate_meta=simulate_meta, splits=splits, search=search,
-                     selected=selected, train=train, history=history, networks=networks, traces=traces,
-                     metrics=metrics, evaluate_meta=evaluate_meta, literal=literal, bench=bench,
-                     bench_md=bench_md, extra_figures=extra, reports_dir=reports_dir, data_dir=data_dir)
+    extra = sorted(
+        {
+            p
+            for d in (reports_dir, reports_dir / "figures")
+            if d.is_dir()
+            for p in d.glob("*decision_cost*.png")
+        }
+    )
+    return Artifacts(
+        samples=samples,
+        simulate_meta=simulate_meta,
+        splits=splits,
+        search=search,
+        selected=selected,
+        train=train,
+        history=history,
+        networks=networks,
+        traces=traces,
+        metrics=metrics,
+        evaluate_meta=evaluate_meta,
+        literal=literal,
+        bench=bench,
+        bench_md=bench_md,
+        extra_figures=extra,
+        reports_dir=reports_dir,
+        data_dir=data_dir,
+    )

@@ -16,6 +16,7 @@ from .view import PAPER_FIGURE, PAPER_SCENARIOS, EvalView
 
 TITLE = "Reproduction report: ANN-based voltage control of a DC/DC boost converter"
 
+
 def defaults() -> dict:
     """The ``report`` section of conf/config.yaml: the report's options where a caller gives none."""
     import yaml
@@ -38,8 +39,16 @@ class Report:
     claims: list = field(default_factory=list)
 
 
-POSITIVE = ("clip_v_factor", "clip_i_factor", "zoom_post_s", "zoom_clip", "dpi", "max_html_bytes",
-            "decision_load_ohm", "decision_grid")
+POSITIVE = (
+    "clip_v_factor",
+    "clip_i_factor",
+    "zoom_post_s",
+    "zoom_clip",
+    "dpi",
+    "max_html_bytes",
+    "decision_load_ohm",
+    "decision_grid",
+)
 
 
 def options(user: dict | None) -> dict:
@@ -96,7 +105,9 @@ def flat_metrics(art, ev: EvalView, claims) -> dict:
         (tn, fp), (fn, tp) = t["confusion_matrix"]
         for k, v in (("tn", tn), ("fp", fp), ("fn", fn), ("tp", tp)):
             _put(out, f"train.{mname}.confusion.{k}", int(v))
-    for c, s, g, k, v in ev.df[["controller", "scenario", "segment", "metric", "value"]].itertuples(index=False):
+    for c, s, g, k, v in ev.df[["controller", "scenario", "segment", "metric", "value"]].itertuples(
+        index=False
+    ):
         _put(out, f"evaluate.{c}.{s}.{int(g)}.{k}", float(v))
     for k, v in (art.literal or {}).items():
         _put(out, f"paper_literal.{k}", v)
@@ -115,6 +126,7 @@ def flat_metrics(art, ev: EvalView, claims) -> dict:
                 walk(f"{prefix}.{k}", v)
         else:
             _put(out, prefix, obj)
+
     if isinstance(art.bench, dict):
         walk("bench", art.bench)
     return dict(sorted(out.items()))
@@ -128,7 +140,9 @@ def artifact_checks(art, ev: EvalView) -> list[str]:
     s = art.samples
     rpc = art.simulate_meta["rows_per_class"]
     if int(art.simulate_meta["rows"]) != len(s):
-        notes.append(f"simulate/meta.json says {art.simulate_meta['rows']} rows, samples.parquet has {len(s)}.")
+        notes.append(
+            f"simulate/meta.json says {art.simulate_meta['rows']} rows, samples.parquet has {len(s)}."
+        )
     if int(rpc.get("1", 0)) != int(s["s_opt"].sum()):
         notes.append("simulate/meta.json rows_per_class does not match samples.parquet.")
     n_split = sum(len(d) for d in art.splits.values())
@@ -137,14 +151,20 @@ def artifact_checks(art, ev: EvalView) -> list[str]:
     for m, t in art.train.items():
         cm = np.asarray(t["confusion_matrix"], dtype=float)
         if cm.sum() and abs(np.trace(cm) / cm.sum() - float(t["test_accuracy"])) > 1e-9:
-            notes.append(f"train/{m}: accuracy of the confusion matrix ({fmt_num(100 * np.trace(cm) / cm.sum(), 3)} %) "
-                         f"≠ test_accuracy ({fmt_num(100 * float(t['test_accuracy']), 3)} %).")
+            notes.append(
+                f"train/{m}: accuracy of the confusion matrix ({fmt_num(100 * np.trace(cm) / cm.sum(), 3)} %) "
+                f"≠ test_accuracy ({fmt_num(100 * float(t['test_accuracy']), 3)} %)."
+            )
         if len(art.splits.get("test", [])) and cm.sum() != len(art.splits["test"]):
-            notes.append(f"train/{m}: confusion matrix counts {int(cm.sum())} samples, the test split has "
-                         f"{len(art.splits['test'])}.")
+            notes.append(
+                f"train/{m}: confusion matrix counts {int(cm.sum())} samples, the test split has "
+                f"{len(art.splits['test'])}."
+            )
         if "hidden" in t and int(t["hidden"]) != int(art.selected["hidden"]):
             src = f" (source: {t['hidden_source']})" if "hidden_source" in t else ""
-            notes.append(f"train/{m} has {t['hidden']} hidden neurons{src}, search selected {art.selected['hidden']}.")
+            notes.append(
+                f"train/{m} has {t['hidden']} hidden neurons{src}, search selected {art.selected['hidden']}."
+            )
     if int(art.selected["hidden"]) not in set(art.search["hidden"]):
         notes.append(f"search/selected.json picks {art.selected['hidden']}, which is not in results.parquet.")
     for c in ev.controllers:
@@ -154,7 +174,9 @@ def artifact_checks(art, ev: EvalView) -> list[str]:
             meta_div = ((ev.meta.get("diverged") or {}).get(c) or {}).get(sname)
             met_div = any(v == 1.0 for v in ev.seg_values(c, sname, "diverged"))
             if meta_div is not None and bool(meta_div) != met_div:
-                notes.append(f"evaluate: diverged flag of {c}/{sname} differs between meta.json and metrics.parquet.")
+                notes.append(
+                    f"evaluate: diverged flag of {c}/{sname} differs between meta.json and metrics.parquet."
+                )
     missing_meta = [sname for sname in ev.scenarios if not ev.scenario[sname].d]
     if missing_meta:
         notes.append("evaluate/meta.json lacks the scenarios " + ", ".join(missing_meta) + ".")
@@ -172,28 +194,48 @@ def decision_maps(art, opts, expert_cfg, plant, band) -> list:
     vin = float(np.median(s["vin_v"])) if "vin_v" in s else float(plant["vin_v"])
     v_lo, v_hi = float(s["vc_v"].min()), max(float(s["vc_v"].max()), vref)
     span = v_hi - v_lo
-    ranges = [("full range", (v_lo - 0.03 * span, v_hi + 0.03 * span),
-               (min(0.0, float(s["il_a"].min())), 1.05 * float(s["il_a"].max())))]
+    ranges = [
+        (
+            "full range",
+            (v_lo - 0.03 * span, v_hi + 0.03 * span),
+            (min(0.0, float(s["il_a"].min())), 1.05 * float(s["il_a"].max())),
+        )
+    ]
     near = s[np.isclose(s["vref_v"], vref) & (np.abs(s["vc_v"] - vref) <= band * abs(vref))]
     if len(near) > 1:
         vmin, vmax = float(near["vc_v"].min()), float(near["vc_v"].max())
         imin, imax = float(near["il_a"].min()), float(near["il_a"].max())
         dv, di = max(vmax - vmin, 0.01 * band * vref), max(imax - imin, 1.0)
-        ranges.append(("operating region", (vmin - 0.15 * dv, vmax + 0.15 * dv),
-                       (max(min(0.0, imin), imin - 0.15 * di), imax + 0.15 * di)))
+        ranges.append(
+            (
+                "operating region",
+                (vmin - 0.15 * dv, vmax + 0.15 * dv),
+                (max(min(0.0, imin), imin - 0.15 * di), imax + 0.15 * di),
+            )
+        )
     load, n = float(opts["decision_load_ohm"]), int(opts["decision_grid"])
-    return [(lab, decision_map(expert_cfg, plant, art.networks, vref, load, vin, vr, ir, n)) for lab, vr, ir in ranges]
+    return [
+        (lab, decision_map(expert_cfg, plant, art.networks, vref, load, vin, vr, ir, n))
+        for lab, vr, ir in ranges
+    ]
 
 
 def build_report(art, user_opts: dict | None, env: dict, expert_cfg: dict, plant: dict) -> Report:
     opts = options(user_opts)
     ev = EvalView(art.metrics, art.evaluate_meta)
-    ecfg = ((art.evaluate_meta.get("config") or {}).get("evaluate") or {})
+    ecfg = (art.evaluate_meta.get("config") or {}).get("evaluate") or {}
     band = float(ecfg.get("band", FALLBACK_EVALUATE["band"]))
     window = float(ecfg.get("steady_window_s", FALLBACK_EVALUATE["steady_window_s"]))
     opts["steady_window_s"] = window
-    cx = Context(art=art, ev=ev, expert=expert_cfg, plant=plant, tol=opts["tolerances"], band=band,
-                 steady_window_s=window)
+    cx = Context(
+        art=art,
+        ev=ev,
+        expert=expert_cfg,
+        plant=plant,
+        tol=opts["tolerances"],
+        band=band,
+        steady_window_s=window,
+    )
     claims = evaluate_claims(cx)
 
     # decision map: computed once, drawn at whatever dpi the size budget allows
@@ -226,13 +268,17 @@ def _blocks(art, ev, claims, cx, opts, dms, traj, env):
 
     counts = {v: sum(c.verdict == v for c in claims) for v in VERDICTS}
     sim_cfg = art.simulate_meta.get("config") or {}
-    B.append(Para(
-        "Every number below is read from the pipeline's artifacts (simulate → split → search → train → evaluate"
-        + (", bench" if art.bench is not None else "") + "); the only typed-in numbers are the paper's own values "
-        "(column *paper*, constant `boostnet.report.claims.PAPER`) and the stated tolerances "
-        "(`TOLERANCES`, overridable as `report.tolerances`). "
-        f"Plant preset `{(sim_cfg.get('plant') or {}).get('name', '?')}`, expert `{cx.expert.get('name', '?')}` "
-        f"(cost `{cx.expert.get('cost', '?')}`, N = {cx.expert.get('horizon', '?')})."))
+    B.append(
+        Para(
+            "Every number below is read from the pipeline's artifacts (simulate → split → search → train → evaluate"
+            + (", bench" if art.bench is not None else "")
+            + "); the only typed-in numbers are the paper's own values "
+            "(column *paper*, constant `boostnet.report.claims.PAPER`) and the stated tolerances "
+            "(`TOLERANCES`, overridable as `report.tolerances`). "
+            f"Plant preset `{(sim_cfg.get('plant') or {}).get('name', '?')}`, expert `{cx.expert.get('name', '?')}` "
+            f"(cost `{cx.expert.get('cost', '?')}`, N = {cx.expert.get('horizon', '?')})."
+        )
+    )
     B.append(Para("**Verdicts:** " + ", ".join(f"{n} {v}" for v, n in counts.items() if n) + "."))
     findings = []
     for c in ev.controllers:
@@ -242,8 +288,12 @@ def _blocks(art, ev, claims, cx, opts, dms, traj, env):
         tail = "" if not bad or not good else f" (not in {', '.join(bad)})"
         findings.append(f"`{c}`: {good if good else 'none'} of {len(scs)}{tail}")
     if findings:
-        B.append(Para(f"**Regulation** (every segment ends within ±{fmt_num(100 * cx.band, 0)} % of Vref; section 7), "
-                      "scenarios per controller:"))
+        B.append(
+            Para(
+                f"**Regulation** (every segment ends within ±{fmt_num(100 * cx.band, 0)} % of Vref; section 7), "
+                "scenarios per controller:"
+            )
+        )
         B.append(Bullets(findings))
 
     B.append(Heading(2, "1. The paper's claims, reproduced or not", "claims"))
@@ -254,16 +304,21 @@ def _blocks(art, ev, claims, cx, opts, dms, traj, env):
     lit = art.literal
     if lit:
         verdict = "boosts" if lit.get("boosted") else "**never boosts**"
-        B.append(Para(
-            f"Measured with eq. (6) read as printed (voltage-only cost, N = {lit.get('horizon', 1)}) on "
-            f"`{lit.get('scenario', 'paper_normal')}`: the switch is ON in {fmt_num(100 * float(lit['switch_on_share']), 1)} % "
-            f"of the periods, the output peaks at {fmt_num(float(lit['vc_max_v']), 2, 'V')} and ends at "
-            f"{fmt_num(float(lit['vc_final_v']), 2, 'V')} with Vin = {fmt_num(float(lit['vin_v']), 0, 'V')} and Vref = "
-            f"{fmt_num(float(lit['vref_v']), 0, 'V')}: the formulation {verdict}. Turning the switch on first lowers "
-            "v(k+1) (the boost converter is non-minimum phase), so a one-step voltage cost always prefers OFF. "
-            "The expert used for the data therefore tracks a current reference (PAPER-NOTES section 3)."))
+        B.append(
+            Para(
+                f"Measured with eq. (6) read as printed (voltage-only cost, N = {lit.get('horizon', 1)}) on "
+                f"`{lit.get('scenario', 'paper_normal')}`: the switch is ON in {fmt_num(100 * float(lit['switch_on_share']), 1)} % "
+                f"of the periods, the output peaks at {fmt_num(float(lit['vc_max_v']), 2, 'V')} and ends at "
+                f"{fmt_num(float(lit['vc_final_v']), 2, 'V')} with Vin = {fmt_num(float(lit['vin_v']), 0, 'V')} and Vref = "
+                f"{fmt_num(float(lit['vref_v']), 0, 'V')}: the formulation {verdict}. Turning the switch on first lowers "
+                "v(k+1) (the boost converter is non-minimum phase), so a one-step voltage cost always prefers OFF. "
+                "The expert used for the data therefore tracks a current reference (PAPER-NOTES section 3)."
+            )
+        )
     else:
-        B.append(Para("The paper-literal check was not run (`evaluate.literal_check=false`): no measurement."))
+        B.append(
+            Para("The paper-literal check was not run (`evaluate.literal_check=false`): no measurement.")
+        )
 
     B.append(Heading(2, "3. Data set", "dataset"))
     B.append(Tab(tables.dataset_table(art)))
@@ -272,52 +327,76 @@ def _blocks(art, ev, claims, cx, opts, dms, traj, env):
 
     B.append(Heading(2, "4. Network size: grid search", "search"))
     B.append(Tab(tables.search_table(art)))
-    fig("grid_search.png", figures.search_figure(art.search, art.selected, PAPER["hidden"], opts),
+    fig(
+        "grid_search.png",
+        figures.search_figure(art.search, art.selected, PAPER["hidden"], opts),
         "Grid search over the hidden size. (a) Validation accuracy, mean ± sd over seeds (dots: single seeds; "
         "triangles: seeds below the axis); the green line is the selected size, the dotted one the paper's. "
-        + ("(b) Effective number of parameters γ of the BR fits against all parameters. " if "gamma" in art.search else "")
-        + "Last panel: wall time of one fit.")
+        + (
+            "(b) Effective number of parameters γ of the BR fits against all parameters. "
+            if "gamma" in art.search
+            else ""
+        )
+        + "Last panel: wall time of one fit.",
+    )
 
     B.append(Heading(2, "5. Trained networks", "models"))
     B.append(Tab(tables.models_table(art)))
-    fig("confusion.png", figures.confusion_figure(art.train, opts),
+    fig(
+        "confusion.png",
+        figures.confusion_figure(art.train, opts),
         "Confusion matrices on the test split in the paper's style (Fig. 6): rows are the network's output, "
         "columns the MPC's decision; each cell gives the count and its share of all samples; the grey margins "
-        "give the share correct (green) and wrong (red) per class; the bottom-right cell is the accuracy.")
+        "give the share correct (green) and wrong (red) per class; the bottom-right cell is the accuracy.",
+    )
     if art.history is not None and len(art.history):
         br = art.train.get("br", {})
         h = art.history
-        fig("br_history.png", figures.history_figure(h, br.get("n_params"), opts),
+        fig(
+            "br_history.png",
+            figures.history_figure(h, br.get("n_params"), opts),
             f"Training history of the BR network ({len(h)} epochs recorded, stop: {br.get('stop_reason', '?')}): "
             f"(a) data mean squared error, final {fmt_num(float(h['mse'].iloc[-1]), 4)}; (b) effective number of "
-            f"parameters γ, final {fmt_num(float(h['gamma'].iloc[-1]), 1)} of {br.get('n_params', '?')}.")
+            f"parameters γ, final {fmt_num(float(h['gamma'].iloc[-1]), 1)} of {br.get('n_params', '?')}.",
+        )
 
     B.append(Heading(2, "6. Decision map: where the networks and the MPC disagree", "decision"))
     png, note = figures.decision_figure(dms, art.samples, traj, opts)
     dm = dms[0][1]
-    fig("decision_map.png", png,
+    fig(
+        "decision_map.png",
+        png,
         f"Switch decisions on {len(dm.v)} × {len(dm.i)} grids of (v, i) at Vref = {dm.vref_v:g} V, "
         f"load {dm.load_ohm:g} Ω, Vin = {dm.vin_v:g} V: the MPC called as in closed loop, the networks through "
         "the closed-loop ANN controller. Top: the range of the training data; bottom: the operating region "
         f"(the range of the training samples within ±{fmt_num(100 * cx.band, 0)} % of Vref). Red/orange cells are "
         "disagreements (shares are of the grid area); grey dots are the "
         "training samples at this Vref (all load levels), the green line the MPC's closed-loop start-up. "
-        + note + ".")
+        + note
+        + ".",
+    )
 
     B.append(Heading(2, "7. Closed loop", "closed-loop"))
-    B.append(Para(f"Controllers evaluated: {', '.join(f'`{c}`' for c in ev.controllers)}. Metrics follow "
-                  f"`boostnet.metrics` (settling in a ±{fmt_num(100 * cx.band, 0)} % band, steady state = the last "
-                  f"{fmt_num(1e3 * cx.steady_window_s, 0)} ms of each segment). ⚠ marks diverged runs and runs that "
-                  "fail to boost."))
+    B.append(
+        Para(
+            f"Controllers evaluated: {', '.join(f'`{c}`' for c in ev.controllers)}. Metrics follow "
+            f"`boostnet.metrics` (settling in a ±{fmt_num(100 * cx.band, 0)} % band, steady state = the last "
+            f"{fmt_num(1e3 * cx.steady_window_s, 0)} ms of each segment). ⚠ marks diverged runs and runs that "
+            "fail to boost."
+        )
+    )
     B.append(Tab(tables.controller_legend_table(ev, art)))
     B.append(Tab(tables.regulation_table(ev, cx.band)))
     for s in [s for s in PAPER_SCENARIOS if s in ev.scenarios]:
         B.append(Heading(3, f"{s} (paper {PAPER_FIGURE[s]})", f"sc-{s}"))
         if (art.traces["scenario"] == s).any():
             png, note = figures.trace_figure(art.traces, ev, s, opts)
-            fig(f"traces_{s}.png", png,
+            fig(
+                f"traces_{s}.png",
+                png,
                 f"{s}: output voltage and inductor current of every controller (top: whole run; below: zooms "
-                "(a), (b), … on the shaded windows). " + note)
+                "(a), (b), … on the shaded windows). " + note,
+            )
         B.append(Tab(tables.scenario_metrics_table(ev, s)))
     others = [s for s in ev.scenarios if s not in PAPER_SCENARIOS]
     if others:
@@ -338,10 +417,19 @@ def _blocks(art, ev, claims, cx, opts, dms, traj, env):
             if rel in referenced:
                 continue
             fig_no[0] += 1
-            B.append(Fig(p.name, p.read_bytes(), f"Decision cost of the MPC (from the benchmarks, `{rel}`).",
-                         fig_no[0], path=rel, external=True))
+            B.append(
+                Fig(
+                    p.name,
+                    p.read_bytes(),
+                    f"Decision cost of the MPC (from the benchmarks, `{rel}`).",
+                    fig_no[0],
+                    path=rel,
+                    external=True,
+                )
+            )
 
     from .general import general_blocks  # issue 9: only when <data_dir>/dagger/ exists (make general)
+
     for blk in general_blocks(art, opts):
         if isinstance(blk, Fig):
             fig(blk.name, blk.png, blk.caption)

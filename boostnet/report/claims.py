@@ -27,28 +27,33 @@ VERDICTS = (REPRODUCED, DIFFERS, NOT_REPRODUCED, NOT_MEASURED)
 #: Quotes of the paper (Khan et al., eGrid 2021) - the "paper" column, nothing else.
 PAPER = {
     "confusion_matrix": [[6342, 825], [0, 22834]],  # Fig. 6 as printed, [[tn, fp], [fn, tp]]
-    "accuracy_pct": 97.0,            # abstract and Sec. III: "about 97 %"
-    "accuracy_fig_pct": 97.3,        # Fig. 6, overall confusion matrix
-    "hidden": 15,                    # Sec. III: grid search -> 15 neurons
+    "accuracy_pct": 97.0,  # abstract and Sec. III: "about 97 %"
+    "accuracy_fig_pct": 97.3,  # Fig. 6, overall confusion matrix
+    "hidden": 15,  # Sec. III: grid search -> 15 neurons
     "split_pct": {"train": 60.0, "test": 20.0, "val": 20.0},  # Sec. III / Fig. 5
-    "settle_ms": 20.0,               # Sec. IV, Fig. 7: "around 20 ms to reach the reference value"
-    "reconnect_current_a": 4.9,      # Sec. IV, Fig. 8: current after reconnecting the load
+    "settle_ms": 20.0,  # Sec. IV, Fig. 7: "around 20 ms to reach the reference value"
+    "reconnect_current_a": 4.9,  # Sec. IV, Fig. 8: current after reconnecting the load
 }
 
 #: Stated acceptance margins of the verdicts.
 TOLERANCES = {
-    "accuracy_pt": 0.5,          # reproduced if test accuracy >= PAPER accuracy - this (points)
-    "class_share_pt": 3.0,       # minority-class share within this many points
-    "split_pt": 0.5,             # each split share within this many points
-    "settle_ms": 10.0,           # |settling time - PAPER settle_ms| <= this
-    "transient_pct": 1.0,        # "no transient": peak deviation <= this % of Vref
-    "current_rel": 0.05,         # reconnect current within 5 %
+    "accuracy_pt": 0.5,  # reproduced if test accuracy >= PAPER accuracy - this (points)
+    "class_share_pt": 3.0,  # minority-class share within this many points
+    "split_pt": 0.5,  # each split share within this many points
+    "settle_ms": 10.0,  # |settling time - PAPER settle_ms| <= this
+    "transient_pct": 1.0,  # "no transient": peak deviation <= this % of Vref
+    "current_rel": 0.05,  # reconnect current within 5 %
     "overshoot_margin_pt": 1.0,  # PI overshoot exceeds the ANN's by at least this (points of Vref)
-    "agreement_min": 0.95,       # "ANN like MPC": decision agreement along the closed loop
-    "fsw_spread_rel": 0.10,      # "constant switching frequency": (max - min) / max <= this
+    "agreement_min": 0.95,  # "ANN like MPC": decision agreement along the closed loop
+    "fsw_spread_rel": 0.10,  # "constant switching frequency": (max - min) / max <= this
     # "ANN like MPC", per metric: |ann - mpc| <= max(rel * |mpc|, abs)
-    "like_mpc": {"settling_time_s": [0.10, 0.005], "steady_state_error_v": [0.0, 0.1],
-                 "overshoot_pct": [0.0, 0.5], "undershoot_pct": [0.0, 0.5], "peak_il_a": [0.10, 1.0]},
+    "like_mpc": {
+        "settling_time_s": [0.10, 0.005],
+        "steady_state_error_v": [0.0, 0.1],
+        "overshoot_pct": [0.0, 0.5],
+        "undershoot_pct": [0.0, 0.5],
+        "peak_il_a": [0.10, 1.0],
+    },
 }
 
 ANN = "ann_br"  # the paper's network (Bayesian regularisation)
@@ -80,8 +85,12 @@ def fmt_num(x, nd=1, unit="") -> str:
 def paper_cm_numbers() -> dict:
     (tn, fp), (fn, tp) = PAPER["confusion_matrix"]
     n = tn + fp + fn + tp
-    return {"total": n, "class0_pct": 100.0 * (tn + fp) / n, "class1_pct": 100.0 * (fn + tp) / n,
-            "accuracy_pct": 100.0 * (tn + tp) / n}
+    return {
+        "total": n,
+        "class0_pct": 100.0 * (tn + fp) / n,
+        "class1_pct": 100.0 * (fn + tp) / n,
+        "accuracy_pct": 100.0 * (tn + tp) / n,
+    }
 
 
 @dataclass
@@ -109,11 +118,26 @@ def c_rows(cx: Context) -> Claim:
     rows = int(cx.art.simulate_meta["rows"])
     ok = rows == p["total"]
     dur = (cx.art.simulate_meta.get("scenario") or {}).get("duration_s")
-    reason = "" if ok else (f"the training episode is {fmt_num(dur, 3, 's')} at {fmt_num(cx.plant.get('fs_hz', float('nan')) / 1e3, 0, 'kHz')}"
-                            if dur is not None else "different episode length")
-    return Claim("dataset_rows", f"Data set of {fmt_num(p['total'], 0)} MPC decisions", "Fig. 6 (sum of the matrix)",
-                 fmt_num(p["total"], 0), fmt_num(rows, 0), "equal", REPRODUCED if ok else DIFFERS,
-                 reason, {"measured": rows})
+    reason = (
+        ""
+        if ok
+        else (
+            f"the training episode is {fmt_num(dur, 3, 's')} at {fmt_num(cx.plant.get('fs_hz', float('nan')) / 1e3, 0, 'kHz')}"
+            if dur is not None
+            else "different episode length"
+        )
+    )
+    return Claim(
+        "dataset_rows",
+        f"Data set of {fmt_num(p['total'], 0)} MPC decisions",
+        "Fig. 6 (sum of the matrix)",
+        fmt_num(p["total"], 0),
+        fmt_num(rows, 0),
+        "equal",
+        REPRODUCED if ok else DIFFERS,
+        reason,
+        {"measured": rows},
+    )
 
 
 def c_balance(cx: Context) -> Claim:
@@ -126,15 +150,28 @@ def c_balance(cx: Context) -> Claim:
     tol = cx.tol["class_share_pt"]
     ok = abs(minority - minority_paper) <= tol
     vref = float(np.median(cx.art.samples["vref_v"]))
-    vin = float(np.median(cx.art.samples["vin_v"])) if "vin_v" in cx.art.samples else float(cx.plant.get("vin_v", np.nan))
+    vin = (
+        float(np.median(cx.art.samples["vin_v"]))
+        if "vin_v" in cx.art.samples
+        else float(cx.plant.get("vin_v", np.nan))
+    )
     duty = 100.0 * (1.0 - vin / vref)
-    reason = (f"the paper's classes are unnamed; here the minority class is switch "
-              f"{'ON' if on <= 50 else 'OFF'} ({fmt_num(minority)} %), as the steady-state duty "
-              f"1 − Vin/Vref = {fmt_num(duty)} % predicts")
-    return Claim("class_balance", "Class imbalance of the data set", "Fig. 6",
-                 f"{fmt_num(p['class0_pct'])} % / {fmt_num(p['class1_pct'])} %", f"switch ON {fmt_num(on)} %, OFF {fmt_num(100 - on)} %",
-                 f"minority share within ±{fmt_num(tol)} pt", REPRODUCED if ok else DIFFERS, reason,
-                 {"measured": on})
+    reason = (
+        f"the paper's classes are unnamed; here the minority class is switch "
+        f"{'ON' if on <= 50 else 'OFF'} ({fmt_num(minority)} %), as the steady-state duty "
+        f"1 − Vin/Vref = {fmt_num(duty)} % predicts"
+    )
+    return Claim(
+        "class_balance",
+        "Class imbalance of the data set",
+        "Fig. 6",
+        f"{fmt_num(p['class0_pct'])} % / {fmt_num(p['class1_pct'])} %",
+        f"switch ON {fmt_num(on)} %, OFF {fmt_num(100 - on)} %",
+        f"minority share within ±{fmt_num(tol)} pt",
+        REPRODUCED if ok else DIFFERS,
+        reason,
+        {"measured": on},
+    )
 
 
 def c_split(cx: Context) -> Claim:
@@ -146,9 +183,17 @@ def c_split(cx: Context) -> Claim:
     ok = dev <= tol
     paper = " / ".join(f"{fmt_num(PAPER['split_pct'][k], 0)}" for k in ("train", "test", "val")) + " %"
     meas = " / ".join(f"{fmt_num(pct[k])}" for k in ("train", "test", "val")) + " %"
-    return Claim("split", "Random split train / test / validation", "Sec. III, Fig. 5", paper, meas,
-                 f"each within ±{fmt_num(tol)} pt", REPRODUCED if ok else DIFFERS, "" if ok else "different split fractions",
-                 {"measured": pct["train"]})
+    return Claim(
+        "split",
+        "Random split train / test / validation",
+        "Sec. III, Fig. 5",
+        paper,
+        meas,
+        f"each within ±{fmt_num(tol)} pt",
+        REPRODUCED if ok else DIFFERS,
+        "" if ok else "different split fractions",
+        {"measured": pct["train"]},
+    )
 
 
 def c_hidden(cx: Context) -> Claim:
@@ -168,9 +213,17 @@ def c_hidden(cx: Context) -> Claim:
         bits.append(f"{fmt_num(100 * means[PAPER['hidden']], 2)} % at {PAPER['hidden']}")
     else:
         bits.append(f"{PAPER['hidden']} neurons not in the grid")
-    return Claim("hidden", f"Grid search selects {PAPER['hidden']} hidden neurons", "Sec. III", str(PAPER["hidden"]), str(h),
-                 "equal", REPRODUCED if ok else DIFFERS, "; ".join(bits) if not ok else "",
-                 {"measured": h})
+    return Claim(
+        "hidden",
+        f"Grid search selects {PAPER['hidden']} hidden neurons",
+        "Sec. III",
+        str(PAPER["hidden"]),
+        str(h),
+        "equal",
+        REPRODUCED if ok else DIFFERS,
+        "; ".join(bits) if not ok else "",
+        {"measured": h},
+    )
 
 
 def c_accuracy(cx: Context) -> Claim:
@@ -179,8 +232,14 @@ def c_accuracy(cx: Context) -> Claim:
     crit = f"test accuracy ≥ {fmt_num(PAPER['accuracy_pct'] - tol)} %"
     paper = f"≈ {fmt_num(PAPER['accuracy_pct'], 0)} % ({fmt_num(PAPER['accuracy_fig_pct'])} % in Fig. 6)"
     if br is None:
-        return _missing("accuracy", "Accuracy of the BR network", "abstract, Sec. III", paper, crit,
-                        "train/br was not produced")
+        return _missing(
+            "accuracy",
+            "Accuracy of the BR network",
+            "abstract, Sec. III",
+            paper,
+            crit,
+            "train/br was not produced",
+        )
     acc = 100.0 * float(br["test_accuracy"])
     ok = acc >= PAPER["accuracy_pct"] - tol
     extra = []
@@ -188,9 +247,17 @@ def c_accuracy(cx: Context) -> Claim:
     if mlp is not None:
         extra.append(f"MLP baseline: {fmt_num(100 * float(mlp['test_accuracy']), 2)} %")
     extra.append("paper's figure is over all data, this is the held-out test split")
-    return Claim("accuracy", f"Accuracy of the BR network ≈ {fmt_num(PAPER['accuracy_pct'], 0)} %", "abstract, Sec. III, Fig. 6", paper,
-                 f"{fmt_num(acc, 2)} % (hidden {br.get('hidden', '?')})", crit,
-                 REPRODUCED if ok else NOT_REPRODUCED, "; ".join(extra), {"measured": acc})
+    return Claim(
+        "accuracy",
+        f"Accuracy of the BR network ≈ {fmt_num(PAPER['accuracy_pct'], 0)} %",
+        "abstract, Sec. III, Fig. 6",
+        paper,
+        f"{fmt_num(acc, 2)} % (hidden {br.get('hidden', '?')})",
+        crit,
+        REPRODUCED if ok else NOT_REPRODUCED,
+        "; ".join(extra),
+        {"measured": acc},
+    )
 
 
 def c_settle(cx: Context) -> Claim:
@@ -204,21 +271,29 @@ def c_settle(cx: Context) -> Claim:
     t = 1e3 * cx.ev.get(ANN, sc, 0, "settling_time_s")
     t_mpc = 1e3 * cx.ev.get("mpc", sc, 0, "settling_time_s")
     rise = 1e3 * cx.ev.get(ANN, sc, 0, "rise_time_s")
+
     def ms(x):
         return f"{fmt_num(x)} ms" if np.isfinite(x) else "never settles"
-    meas = f"{ms(t)} ({ANN}); MPC {ms(t_mpc)}; 10–90 % rise " + (f"{fmt_num(rise)} ms" if np.isfinite(rise) else "n/a")
+
+    meas = f"{ms(t)} ({ANN}); MPC {ms(t_mpc)}; 10–90 % rise " + (
+        f"{fmt_num(rise)} ms" if np.isfinite(rise) else "n/a"
+    )
     if not np.isfinite(t):
-        return Claim("settle", claim, src, paper, meas, crit, NOT_REPRODUCED, "never settles", {"measured": t})
+        return Claim(
+            "settle", claim, src, paper, meas, crit, NOT_REPRODUCED, "never settles", {"measured": t}
+        )
     if abs(t - PAPER["settle_ms"]) <= tol:
         return Claim("settle", claim, src, paper, meas, crit, REPRODUCED, "", {"measured": t})
     s = cx.ev.scenario[sc]
     v0 = float((s.d.get("initial") or {}).get("vc_v", s.value_at("vin_v", 0.0)))
     vref, vin = s.value_at("vref_v", 0.0), s.value_at("vin_v", 0.0)
-    energy = 0.5 * float(cx.plant["c_f"]) * (vref ** 2 - v0 ** 2)
+    energy = 0.5 * float(cx.plant["c_f"]) * (vref**2 - v0**2)
     power = energy / (1e-3 * PAPER["settle_ms"])
-    reason = (f"charging C = {fmt_num(1e3 * float(cx.plant['c_f']), 0)} mF from {fmt_num(v0, 0)} to {fmt_num(vref, 0)} V stores "
-              f"{fmt_num(energy, 0)} J: in {fmt_num(PAPER['settle_ms'], 0)} ms that is {fmt_num(power / 1e3)} kW, "
-              f"≈ {fmt_num(power / vin, 0)} A from {fmt_num(vin, 0)} V")
+    reason = (
+        f"charging C = {fmt_num(1e3 * float(cx.plant['c_f']), 0)} mF from {fmt_num(v0, 0)} to {fmt_num(vref, 0)} V stores "
+        f"{fmt_num(energy, 0)} J: in {fmt_num(PAPER['settle_ms'], 0)} ms that is {fmt_num(power / 1e3)} kW, "
+        f"≈ {fmt_num(power / vin, 0)} A from {fmt_num(vin, 0)} V"
+    )
     if cx.expert.get("cost") == "current_reference" and "i_max_a" in cx.expert:
         reason += f"; the expert limits its current reference to {fmt_num(float(cx.expert['i_max_a']), 0)} A"
     return Claim("settle", claim, src, paper, meas, crit, DIFFERS, reason, {"measured": t})
@@ -239,8 +314,10 @@ def _deviation_pct(ev: EvalView, c: str, sc: str, g: int) -> float:
 def _deviation_text(ev: EvalView, c: str, sc: str, g: int) -> str:
     o, u = ev.get(c, sc, g, "overshoot_pct"), ev.get(c, sc, g, "undershoot_pct")
     vref = ev.vref(sc, g)
-    return (f"{c}: +{fmt_num(o, 2)} % / −{fmt_num(u, 2)} % ({fmt_num(vref * (1 + o / 100), 2)} … "
-            f"{fmt_num(vref * (1 - u / 100), 2)} V)")
+    return (
+        f"{c}: +{fmt_num(o, 2)} % / −{fmt_num(u, 2)} % ({fmt_num(vref * (1 + o / 100), 2)} … "
+        f"{fmt_num(vref * (1 - u / 100), 2)} V)"
+    )
 
 
 def _startup_note(cx: Context, sc: str) -> str:
@@ -271,18 +348,40 @@ def c_disconnect(cx: Context) -> Claim:
     tol = cx.tol["transient_pct"]
     crit = f"peak |v − Vref| ≤ {fmt_num(tol)} % of Vref"
     claim, src, paper = "No transient when the load is disconnected", "Sec. IV, Fig. 8", "no transient"
-    event = _load_event(cx, "disconnect", claim, src, paper, crit, sc,
-                        lambda a, b: math.isfinite(a) and math.isinf(b), "load disconnection")
+    event = _load_event(
+        cx,
+        "disconnect",
+        claim,
+        src,
+        paper,
+        crit,
+        sc,
+        lambda a, b: math.isfinite(a) and math.isinf(b),
+        "load disconnection",
+    )
     if isinstance(event, Claim):
         return event
     _, g = event
     dev = _deviation_pct(cx.ev, ANN, sc, g)
     meas = f"{fmt_num(dev, 2)} %; " + _deviation_text(cx.ev, ANN, sc, g) + _mpc_deviation_note(cx, sc, g)
     ok = np.isfinite(dev) and dev <= tol and not cx.ev.diverged(ANN, sc)
-    reason = ("with no load nothing discharges the output: the inductor's energy at the disconnection "
-              "stays on the capacitor" if ok else _startup_note(cx, sc))
-    return Claim("disconnect", claim, src, paper, meas, crit, REPRODUCED if ok else NOT_REPRODUCED, reason,
-                 {"measured": dev})
+    reason = (
+        "with no load nothing discharges the output: the inductor's energy at the disconnection "
+        "stays on the capacitor"
+        if ok
+        else _startup_note(cx, sc)
+    )
+    return Claim(
+        "disconnect",
+        claim,
+        src,
+        paper,
+        meas,
+        crit,
+        REPRODUCED if ok else NOT_REPRODUCED,
+        reason,
+        {"measured": dev},
+    )
 
 
 def _steady_mean(traces, controller, scenario, t0, t1, window, fn):
@@ -299,14 +398,25 @@ def c_reconnect(cx: Context) -> Claim:
     crit = f"within ±{fmt_num(100 * tol, 0)} % (load or inductor current)"
     claim, src = "Current after the load is reconnected", "Sec. IV, Fig. 8"
     paper = f"{fmt_num(PAPER['reconnect_current_a'], 1, 'A')}"
-    event = _load_event(cx, "reconnect", claim, src, paper, crit, sc,
-                        lambda a, b: math.isinf(a) and math.isfinite(b), "load reconnection")
+    event = _load_event(
+        cx,
+        "reconnect",
+        claim,
+        src,
+        paper,
+        crit,
+        sc,
+        lambda a, b: math.isinf(a) and math.isfinite(b),
+        "load reconnection",
+    )
     if isinstance(event, Claim):
         return event
     s, g = event
     t0, t1 = s.segment_start(g), s.segment_end(g)
     r = s.value_at("load_ohm", t0)
-    i_out = _steady_mean(cx.art.traces, ANN, sc, t0, t1, cx.steady_window_s, lambda d: (d["vc_v"] / d["load_ohm"]).to_numpy())
+    i_out = _steady_mean(
+        cx.art.traces, ANN, sc, t0, t1, cx.steady_window_s, lambda d: (d["vc_v"] / d["load_ohm"]).to_numpy()
+    )
     i_l = _steady_mean(cx.art.traces, ANN, sc, t0, t1, cx.steady_window_s, lambda d: d["il_a"].to_numpy())
     target = PAPER["reconnect_current_a"]
     meas = f"load {fmt_num(i_out, 2, 'A')}, inductor {fmt_num(i_l, 2, 'A')} (mean, {fmt_ohm(r)})"
@@ -314,34 +424,68 @@ def c_reconnect(cx: Context) -> Claim:
     ok_l = np.isfinite(i_l) and abs(i_l - target) <= tol * target
     if ok_out or ok_l:
         which = "load (output) current" if ok_out else "inductor current"
-        return Claim("reconnect", claim, src, paper, meas, crit, REPRODUCED, f"matches the {which}",
-                     {"measured": i_out if ok_out else i_l})
+        return Claim(
+            "reconnect",
+            claim,
+            src,
+            paper,
+            meas,
+            crit,
+            REPRODUCED,
+            f"matches the {which}",
+            {"measured": i_out if ok_out else i_l},
+        )
     note = _startup_note(cx, sc)
-    return Claim("reconnect", claim, src, paper, meas, crit, DIFFERS,
-                 f"Vref/R = {fmt_num(cx.ev.vref(sc, g) / r, 2, 'A')} at the output; neither current matches"
-                 + (f"; {note}" if note else ""),
-                 {"measured": i_out})
+    return Claim(
+        "reconnect",
+        claim,
+        src,
+        paper,
+        meas,
+        crit,
+        DIFFERS,
+        f"Vref/R = {fmt_num(cx.ev.vref(sc, g) / r, 2, 'A')} at the output; neither current matches"
+        + (f"; {note}" if note else ""),
+        {"measured": i_out},
+    )
 
 
 def c_double(cx: Context) -> Claim:
     sc = "paper_load_double"
     tol = cx.tol["transient_pct"]
     crit = f"peak |v − Vref| ≤ {fmt_num(tol)} % of Vref"
-    claim, src, paper = "Voltage stable without distortion when the load doubles", "Sec. IV, Fig. 9", "no distortion"
+    claim, src, paper = (
+        "Voltage stable without distortion when the load doubles",
+        "Sec. IV, Fig. 9",
+        "no distortion",
+    )
     event = _load_event(cx, "double", claim, src, paper, crit, sc, lambda a, b: b < a, "load increase")
     if isinstance(event, Claim):
         return event
     _, g = event
     dev = _deviation_pct(cx.ev, ANN, sc, g)
     sse = cx.ev.get(ANN, sc, g, "steady_state_error_v")
-    meas = (f"{fmt_num(dev, 2)} %; " + _deviation_text(cx.ev, ANN, sc, g)
-            + f", steady-state error {fmt_num(sse, 2, 'V')}" + _mpc_deviation_note(cx, sc, g))
+    meas = (
+        f"{fmt_num(dev, 2)} %; "
+        + _deviation_text(cx.ev, ANN, sc, g)
+        + f", steady-state error {fmt_num(sse, 2, 'V')}"
+        + _mpc_deviation_note(cx, sc, g)
+    )
     ok = np.isfinite(dev) and dev <= tol and not cx.ev.diverged(ANN, sc)
     reason = "" if ok else _startup_note(cx, sc)
     if ok and np.isfinite(sse) and abs(sse) > 1e-3 * abs(cx.ev.vref(sc, g)):
         reason = "the small offset is the expert's: a constant current bias without load feed-forward"
-    return Claim("double", claim, src, paper, meas, crit, REPRODUCED if ok else NOT_REPRODUCED, reason,
-                 {"measured": dev})
+    return Claim(
+        "double",
+        claim,
+        src,
+        paper,
+        meas,
+        crit,
+        REPRODUCED if ok else NOT_REPRODUCED,
+        reason,
+        {"measured": dev},
+    )
 
 
 def c_pi_overshoot(cx: Context, pi: str) -> Claim:
@@ -351,24 +495,51 @@ def c_pi_overshoot(cx: Context, pi: str) -> Claim:
     claim = f"PI overshoots in voltage and current ({pi})"
     src, paper = "Sec. IV, Fig. 9", "PI overshoots, ANN does not"
     if not (cx.ev.has(ANN, sc) and cx.ev.has(pi, sc)):
-        return _missing(f"pi_overshoot_{pi}", claim, src, paper, crit, f"{ANN} or {pi} was not evaluated on {sc}")
+        return _missing(
+            f"pi_overshoot_{pi}", claim, src, paper, crit, f"{ANN} or {pi} was not evaluated on {sc}"
+        )
     os_pi, os_ann = (cx.ev.max_over_segments(c, sc, "overshoot_pct") for c in (pi, ANN))
     il_pi, il_ann = (cx.ev.max_over_segments(c, sc, "peak_il_a") for c in (pi, ANN))
     vref = cx.ev.vref(sc, 0)
-    meas = (f"{pi} {fmt_num(os_pi)} % (peak {fmt_num(vref * (1 + os_pi / 100), 1, 'V')}, {fmt_num(il_pi, 0, 'A')}); "
-            f"{ANN} {fmt_num(os_ann, 2)} % ({fmt_num(il_ann, 0, 'A')})")
+    meas = (
+        f"{pi} {fmt_num(os_pi)} % (peak {fmt_num(vref * (1 + os_pi / 100), 1, 'V')}, {fmt_num(il_pi, 0, 'A')}); "
+        f"{ANN} {fmt_num(os_ann, 2)} % ({fmt_num(il_ann, 0, 'A')})"
+    )
     last = cx.ev.segments(sc)[-1] if cx.ev.segments(sc) else 0
     settles = np.isfinite(cx.ev.get(pi, sc, last, "settling_time_s")) and not cx.ev.diverged(pi, sc)
     nums = {"measured": os_pi}
     if not (np.isfinite(os_pi) and np.isfinite(os_ann) and os_pi >= os_ann + m):
-        return Claim(f"pi_overshoot_{pi}", claim, src, paper, meas, crit, NOT_REPRODUCED,
-                     "the PI does not overshoot more than the ANN", nums)
+        return Claim(
+            f"pi_overshoot_{pi}",
+            claim,
+            src,
+            paper,
+            meas,
+            crit,
+            NOT_REPRODUCED,
+            "the PI does not overshoot more than the ANN",
+            nums,
+        )
     if settles:
         return Claim(f"pi_overshoot_{pi}", claim, src, paper, meas, crit, REPRODUCED, "", nums)
-    why = "diverges" if cx.ev.diverged(pi, sc) else (
-        f"never settles (steady-state error {fmt_num(cx.ev.get(pi, sc, last, 'steady_state_error_v'), 1, 'V')} at the end)")
-    return Claim(f"pi_overshoot_{pi}", claim, src, paper, meas, crit, DIFFERS,
-                 f"it overshoots, but does not regulate this plant: it {why}", nums)
+    why = (
+        "diverges"
+        if cx.ev.diverged(pi, sc)
+        else (
+            f"never settles (steady-state error {fmt_num(cx.ev.get(pi, sc, last, 'steady_state_error_v'), 1, 'V')} at the end)"
+        )
+    )
+    return Claim(
+        f"pi_overshoot_{pi}",
+        claim,
+        src,
+        paper,
+        meas,
+        crit,
+        DIFFERS,
+        f"it overshoots, but does not regulate this plant: it {why}",
+        nums,
+    )
 
 
 def c_better_than_pi(cx: Context, pis: list[str]) -> Claim:
@@ -386,12 +557,23 @@ def c_better_than_pi(cx: Context, pis: list[str]) -> Claim:
     for p in pis:
         vals = [cx.ev.sum_over_segments(p, s, "iae_vs") for s in scs if cx.ev.has(p, s)]
         if vals:
-            parts.append(f"{p} {fmt_num(float(np.max(vals)), 2)}")  # np.max: a NaN (diverged) shows, in any order
+            parts.append(
+                f"{p} {fmt_num(float(np.max(vals)), 2)}"
+            )  # np.max: a NaN (diverged) shows, in any order
     ann = float(np.max([cx.ev.sum_over_segments(ANN, s, "iae_vs") for s in scs]))
     meas = f"worst IAE: {ANN} {fmt_num(ann, 2)} V·s; " + ", ".join(parts) + " V·s"
     ok = not worse
-    return Claim("better_than_pi", claim, src, paper, meas, crit, REPRODUCED if ok else NOT_REPRODUCED,
-                 "" if ok else "PI better: " + ", ".join(worse), {"measured": ann})
+    return Claim(
+        "better_than_pi",
+        claim,
+        src,
+        paper,
+        meas,
+        crit,
+        REPRODUCED if ok else NOT_REPRODUCED,
+        "" if ok else "PI better: " + ", ".join(worse),
+        {"measured": ann},
+    )
 
 
 def c_like_mpc(cx: Context) -> Claim:
@@ -419,15 +601,26 @@ def c_like_mpc(cx: Context) -> Claim:
     agree = num / den if den else float("nan")
     meas = f"decision agreement {fmt_num(100 * agree, 2)} %; {len(fails)} metric(s) outside tolerance"
     ok = np.isfinite(agree) and agree >= amin and not fails
-    tol_txt = ", ".join(f"{k} ±max({fmt_num(100 * r, 0)} %, {ab:g})" for k, (r, ab) in cx.tol["like_mpc"].items())
+    tol_txt = ", ".join(
+        f"{k} ±max({fmt_num(100 * r, 0)} %, {ab:g})" for k, (r, ab) in cx.tol["like_mpc"].items()
+    )
     reason = ("; ".join(fails[:3]) + (" …" if len(fails) > 3 else "")) if fails else ""
     if not np.isfinite(agree):
         reason = "no mpc_agreement recorded; " + reason
     elif agree < amin:
         reason = f"agreement below {fmt_num(100 * amin, 0)} %; " + reason
     reason = (reason + "; " if reason else "") + f"tolerances: {tol_txt}"
-    return Claim("like_mpc", claim, src, paper, meas, crit, REPRODUCED if ok else NOT_REPRODUCED, reason,
-                 {"measured": 100 * agree if np.isfinite(agree) else float("nan")})
+    return Claim(
+        "like_mpc",
+        claim,
+        src,
+        paper,
+        meas,
+        crit,
+        REPRODUCED if ok else NOT_REPRODUCED,
+        reason,
+        {"measured": 100 * agree if np.isfinite(agree) else float("nan")},
+    )
 
 
 def _fsw(cx: Context, c: str) -> tuple[list[tuple[float, str]], int]:
@@ -454,8 +647,10 @@ def _fsw(cx: Context, c: str) -> tuple[list[tuple[float, str]], int]:
 def c_fsw(cx: Context) -> Claim:
     claim, src, paper = "ANN switches at a constant frequency (unlike the MPC)", "Sec. V", "constant"
     tol = cx.tol["fsw_spread_rel"]
-    crit = (f"(max − min) / max ≤ {fmt_num(100 * tol, 0)} % over the loaded segments of the nominal-plant scenarios "
-            f"where it regulates (|steady-state error| ≤ {fmt_num(100 * cx.band, 0)} % of Vref)")
+    crit = (
+        f"(max − min) / max ≤ {fmt_num(100 * tol, 0)} % over the loaded segments of the nominal-plant scenarios "
+        f"where it regulates (|steady-state error| ≤ {fmt_num(100 * cx.band, 0)} % of Vref)"
+    )
     vals, skipped = _fsw(cx, ANN)
     if not vals:
         return _missing("fsw", claim, src, paper, crit, f"no regulating loaded segment of {ANN} recorded")
@@ -465,12 +660,29 @@ def c_fsw(cx: Context) -> Claim:
     mpc = f"; MPC {fmt_num(min(mv)[0] / 1e3, 2)}–{fmt_num(max(mv)[0] / 1e3, 2)} kHz" if mv else ""
     meas = f"{fmt_num(lo[0] / 1e3, 2)}–{fmt_num(hi[0] / 1e3, 2)} kHz (spread {fmt_num(100 * spread)} %, {len(vals)} segments){mpc}"
     ok = spread <= tol and hi[0] > 0
-    reason = "" if ok else (f"min at {lo[1]}, max at {hi[1]}: the network imitates a variable-frequency "
-                            "FCS-MPC, so its frequency follows the operating point")
+    reason = (
+        ""
+        if ok
+        else (
+            f"min at {lo[1]}, max at {hi[1]}: the network imitates a variable-frequency "
+            "FCS-MPC, so its frequency follows the operating point"
+        )
+    )
     if skipped:
-        reason = (reason + "; " if reason else "") + f"{skipped} segment(s) left out where {ANN} does not regulate"
-    return Claim("fsw", claim, src, paper, meas, crit, REPRODUCED if ok else NOT_REPRODUCED, reason,
-                 {"measured": 100 * spread})
+        reason = (
+            reason + "; " if reason else ""
+        ) + f"{skipped} segment(s) left out where {ANN} does not regulate"
+    return Claim(
+        "fsw",
+        claim,
+        src,
+        paper,
+        meas,
+        crit,
+        REPRODUCED if ok else NOT_REPRODUCED,
+        reason,
+        {"measured": 100 * spread},
+    )
 
 
 def _num_or_none(x):
@@ -491,8 +703,11 @@ def bench_decision_cost(bench, horizon: int) -> dict | None:
         "ops_ann": _num_or_none(dc.get("ann_flops")),
         "c_mpc_us": _num_or_none((dc.get("mpc_c_us") or {}).get(n)),
         "c_ann_us": _num_or_none(by_h.get("c", dc.get("ann_c_us"))),
-        "ratios": {k: _num_or_none(v.get("median")) for k, v in
-                   (dc.get(f"mpc_over_ann_time_ratio_at_N{n}") or {}).items() if isinstance(v, dict)},
+        "ratios": {
+            k: _num_or_none(v.get("median"))
+            for k, v in (dc.get(f"mpc_over_ann_time_ratio_at_N{n}") or {}).items()
+            if isinstance(v, dict)
+        },
         "crossover_ops": dc.get("crossover_horizon_flops"),
         "crossover_time": dc.get("crossover_horizon_time_by_impl") or {},
         "by_hidden": dc.get("ann_by_hidden") or {},
@@ -507,20 +722,39 @@ def c_computation(cx: Context) -> Claim:
     br = cx.art.train.get("br") or {}
     b = bench_decision_cost(cx.art.bench, horizon)
     if b is None:
-        why = "no reports/bench.json (run make bench)" if cx.art.bench is None else \
-              "bench.json has no decision_cost section"
+        why = (
+            "no reports/bench.json (run make bench)"
+            if cx.art.bench is None
+            else "bench.json has no decision_cost section"
+        )
         n_par, h = br.get("n_params"), br.get("hidden")
-        ops = (f"; per decision the {h}-neuron net needs ≈ {n_par} multiply-adds and {h} tanh, the N = {horizon} "
-               f"MPC evaluates {2 ** horizon} switch sequence(s)") if n_par else ""
+        ops = (
+            (
+                f"; per decision the {h}-neuron net needs ≈ {n_par} multiply-adds and {h} tanh, the N = {horizon} "
+                f"MPC evaluates {2**horizon} switch sequence(s)"
+            )
+            if n_par
+            else ""
+        )
         return Claim("computation", claim, src, paper, "—", crit, NOT_MEASURED, why + ops)
     cheaper_ops = b["ops_ann"] is not None and b["ops_mpc"] is not None and b["ops_ann"] < b["ops_mpc"]
     cheaper_c = b["c_ann_us"] < b["c_mpc_us"]
     h = b["hidden"]
-    meas = (f"N = {horizon} MPC vs {h}-neuron ANN: ops {fmt_num(b['ops_mpc'], 0)} vs {fmt_num(b['ops_ann'], 0)}, "
-            f"C {fmt_num(1e3 * b['c_mpc_us'], 0)} vs {fmt_num(1e3 * b['c_ann_us'], 0)} ns")
+    meas = (
+        f"N = {horizon} MPC vs {h}-neuron ANN: ops {fmt_num(b['ops_mpc'], 0)} vs {fmt_num(b['ops_ann'], 0)}, "
+        f"C {fmt_num(1e3 * b['c_mpc_us'], 0)} vs {fmt_num(1e3 * b['c_ann_us'], 0)} ns"
+    )
     if b["ratios"]:
-        meas += "; time MPC/ANN " + ", ".join(f"{k} ×{fmt_num(v, 2)}" for k, v in b["ratios"].items() if v is not None)
-    verdict = REPRODUCED if cheaper_ops and cheaper_c else NOT_REPRODUCED if not (cheaper_ops or cheaper_c) else DIFFERS
+        meas += "; time MPC/ANN " + ", ".join(
+            f"{k} ×{fmt_num(v, 2)}" for k, v in b["ratios"].items() if v is not None
+        )
+    verdict = (
+        REPRODUCED
+        if cheaper_ops and cheaper_c
+        else NOT_REPRODUCED
+        if not (cheaper_ops or cheaper_c)
+        else DIFFERS
+    )
     bits = []
     if b["crossover_ops"] is not None:
         bits.append(f"the ANN is cheaper in operations from N = {b['crossover_ops']}")
@@ -529,9 +763,20 @@ def c_computation(cx: Context) -> Claim:
         bits.append("in C time from N = " + ", ".join(str(v) for v in c_cross.values()))
     own = br.get("hidden")
     if own is not None and str(own) != str(h) and str(own) in b["by_hidden"]:
-        bits.append(f"the trained {own}-neuron net: C {fmt_num(1e3 * b['by_hidden'][str(own)].get('c', float('nan')), 0)} ns")
-    return Claim("computation", claim, src, paper, meas, crit, verdict, "; ".join(bits),
-                 {"measured": b["c_mpc_us"] / b["c_ann_us"]})
+        bits.append(
+            f"the trained {own}-neuron net: C {fmt_num(1e3 * b['by_hidden'][str(own)].get('c', float('nan')), 0)} ns"
+        )
+    return Claim(
+        "computation",
+        claim,
+        src,
+        paper,
+        meas,
+        crit,
+        verdict,
+        "; ".join(bits),
+        {"measured": b["c_mpc_us"] / b["c_ann_us"]},
+    )
 
 
 def c_literal(cx: Context) -> Claim:
@@ -539,20 +784,54 @@ def c_literal(cx: Context) -> Claim:
     src, paper, crit = "Sec. II, eq. (6)", "regulates", "output ends above Vin + 1 V"
     lit = cx.art.literal
     if not lit:
-        return _missing("literal", claim, src, paper, crit, "evaluate/paper_literal.json absent (evaluate.literal_check=false)")
+        return _missing(
+            "literal",
+            claim,
+            src,
+            paper,
+            crit,
+            "evaluate/paper_literal.json absent (evaluate.literal_check=false)",
+        )
     ok = bool(lit.get("boosted"))
-    meas = (f"switch ON {fmt_num(100 * float(lit['switch_on_share']))} % of periods, max {fmt_num(float(lit['vc_max_v']), 2, 'V')}, "
-            f"final {fmt_num(float(lit['vc_final_v']), 2, 'V')} (Vref {fmt_num(float(lit['vref_v']), 0, 'V')})")
-    reason = "" if ok else ("turning the switch on lowers v(k+1) (non-minimum phase), so a one-step voltage "
-                            "cost always prefers OFF; the expert here uses a current-reference cost")
-    return Claim("literal", claim, src, paper, meas, crit, REPRODUCED if ok else NOT_REPRODUCED, reason,
-                 {"measured": float(lit["vc_final_v"])})
+    meas = (
+        f"switch ON {fmt_num(100 * float(lit['switch_on_share']))} % of periods, max {fmt_num(float(lit['vc_max_v']), 2, 'V')}, "
+        f"final {fmt_num(float(lit['vc_final_v']), 2, 'V')} (Vref {fmt_num(float(lit['vref_v']), 0, 'V')})"
+    )
+    reason = (
+        ""
+        if ok
+        else (
+            "turning the switch on lowers v(k+1) (non-minimum phase), so a one-step voltage "
+            "cost always prefers OFF; the expert here uses a current-reference cost"
+        )
+    )
+    return Claim(
+        "literal",
+        claim,
+        src,
+        paper,
+        meas,
+        crit,
+        REPRODUCED if ok else NOT_REPRODUCED,
+        reason,
+        {"measured": float(lit["vc_final_v"])},
+    )
 
 
 def evaluate_claims(cx: Context) -> list[Claim]:
     pis = [c for c in cx.ev.controllers if c.startswith("pi_")]
-    out = [c_rows(cx), c_balance(cx), c_split(cx), c_hidden(cx), c_accuracy(cx), c_literal(cx), c_settle(cx),
-           c_disconnect(cx), c_reconnect(cx), c_double(cx)]
+    out = [
+        c_rows(cx),
+        c_balance(cx),
+        c_split(cx),
+        c_hidden(cx),
+        c_accuracy(cx),
+        c_literal(cx),
+        c_settle(cx),
+        c_disconnect(cx),
+        c_reconnect(cx),
+        c_double(cx),
+    ]
     out += [c_pi_overshoot(cx, p) for p in pis] or [c_pi_overshoot(cx, "pi_paper")]
     out += [c_better_than_pi(cx, pis), c_like_mpc(cx), c_fsw(cx), c_computation(cx)]
     return out
@@ -560,17 +839,29 @@ def evaluate_claims(cx: Context) -> list[Claim]:
 
 #: PAPER-NOTES.md section 2 - where the printed equations must not be implemented as printed.
 ERRATA = [
-    ("Eqs. (1)–(2) use one symbol R for both the inductor's series resistance and the load; "
-    "the model here keeps two: `rl_ohm` (series) and the scenario's load resistance."),
-    ("The switched model needs the diode: switch OFF with i_L = 0 and Vin < v is the discontinuous mode "
-    "(di/dt = 0, C dv/dt = −v/R_load); the inductor current never goes negative."),
-    ("Eq. (4) has the wrong sign on the T·R/L term and drops the T·Vin/L input term; forward Euler of the "
-    "model gives i(k+1) = (1 − T rL/L) i(k) + (u(k) − 1)(T/L) v(k) + (T/L) Vin."),
-    ("Eq. (6), J = (V*c(k+1)² − Vc(k+1))², is dimensionally inconsistent; the text calls it the squared "
-    "distance between controlled and reference signals."),
-    "\"J represents the number of hidden layers\" means the number of hidden neurons.",
-    ("Each piecewise-affine mode is discretised exactly here (zero-order hold via the matrix exponential); "
-    "forward Euler is an approximation whose error must be measured."),
-    ("Table II prints C = 100 mF; the paper's \"no transient\" observations fit 100 mF, not 100 µF "
-    "(both are plant presets: `plant=paper`, `plant=paper_100uF`)."),
+    (
+        "Eqs. (1)–(2) use one symbol R for both the inductor's series resistance and the load; "
+        "the model here keeps two: `rl_ohm` (series) and the scenario's load resistance."
+    ),
+    (
+        "The switched model needs the diode: switch OFF with i_L = 0 and Vin < v is the discontinuous mode "
+        "(di/dt = 0, C dv/dt = −v/R_load); the inductor current never goes negative."
+    ),
+    (
+        "Eq. (4) has the wrong sign on the T·R/L term and drops the T·Vin/L input term; forward Euler of the "
+        "model gives i(k+1) = (1 − T rL/L) i(k) + (u(k) − 1)(T/L) v(k) + (T/L) Vin."
+    ),
+    (
+        "Eq. (6), J = (V*c(k+1)² − Vc(k+1))², is dimensionally inconsistent; the text calls it the squared "
+        "distance between controlled and reference signals."
+    ),
+    '"J represents the number of hidden layers" means the number of hidden neurons.',
+    (
+        "Each piecewise-affine mode is discretised exactly here (zero-order hold via the matrix exponential); "
+        "forward Euler is an approximation whose error must be measured."
+    ),
+    (
+        'Table II prints C = 100 mF; the paper\'s "no transient" observations fit 100 mF, not 100 µF '
+        "(both are plant presets: `plant=paper`, `plant=paper_100uF`)."
+    ),
 ]

@@ -18,12 +18,12 @@ from ..plant import ModeMaps, PlantParams
 
 @dataclass
 class DecisionMap:
-    v: np.ndarray            # (nv,) grid of output voltages (V)
-    i: np.ndarray            # (ni,) grid of inductor currents (A)
+    v: np.ndarray  # (nv,) grid of output voltages (V)
+    i: np.ndarray  # (ni,) grid of inductor currents (A)
     vref_v: float
     load_ohm: float
     vin_v: float
-    mpc: np.ndarray          # (ni, nv) 0/1
+    mpc: np.ndarray  # (ni, nv) 0/1
     ann: dict = field(default_factory=dict)  # model -> (ni, nv) 0/1
 
     def disagreement(self, model: str, v_lim=None, i_lim=None) -> float:
@@ -40,11 +40,22 @@ def context(plant: dict, load_ohm: float, vin_v: float, batch: int) -> ControlCo
     p = PlantParams.broadcast(batch, plant["l_h"], plant["c_f"], plant["rl_ohm"])
     g = np.full(batch, 0.0 if not np.isfinite(load_ohm) else 1.0 / load_ohm)
     t_s = 1.0 / float(plant["fs_hz"])
-    return ControlContext(t_s=t_s, model=p, maps=ModeMaps.build(p, g, t_s), g_s=g, vin_v=np.full(batch, float(vin_v)))
+    return ControlContext(
+        t_s=t_s, model=p, maps=ModeMaps.build(p, g, t_s), g_s=g, vin_v=np.full(batch, float(vin_v))
+    )
 
 
-def decision_map(expert_cfg: dict, plant: dict, networks: dict, vref_v: float, load_ohm: float, vin_v: float,
-                 v_range: tuple[float, float], i_range: tuple[float, float], n: int = 240) -> DecisionMap:
+def decision_map(
+    expert_cfg: dict,
+    plant: dict,
+    networks: dict,
+    vref_v: float,
+    load_ohm: float,
+    vin_v: float,
+    v_range: tuple[float, float],
+    i_range: tuple[float, float],
+    n: int = 240,
+) -> DecisionMap:
     v = np.linspace(v_range[0], v_range[1], n)
     i = np.linspace(i_range[0], i_range[1], n)
     V, I = np.meshgrid(v, i)  # rows: current, columns: voltage
@@ -56,5 +67,12 @@ def decision_map(expert_cfg: dict, plant: dict, networks: dict, vref_v: float, l
     for m, net in networks.items():
         ctrl = ANNController(net.arrays, net.features, name=m)
         ann[m] = ctrl.decide(V.ravel(), I.ravel(), vr, ctx).reshape(V.shape)
-    return DecisionMap(v, i, float(vref_v), float(load_ohm), float(vin_v), mpc.astype(np.int8),
-                       {m: a.astype(np.int8) for m, a in ann.items()})
+    return DecisionMap(
+        v,
+        i,
+        float(vref_v),
+        float(load_ohm),
+        float(vin_v),
+        mpc.astype(np.int8),
+        {m: a.astype(np.int8) for m, a in ann.items()},
+    )

@@ -21,10 +21,20 @@ from matplotlib.ticker import FuncFormatter, NullFormatter
 from .view import PAPER_FIGURE, EvalView, label
 
 RC = {
-    "font.size": 10, "axes.titlesize": 10.5, "axes.labelsize": 10, "legend.fontsize": 9,
-    "xtick.labelsize": 9, "ytick.labelsize": 9, "axes.grid": True, "grid.alpha": 0.3,
-    "grid.linewidth": 0.6, "figure.facecolor": "white", "axes.facecolor": "white",
-    "savefig.facecolor": "white", "path.simplify": True, "svg.hashsalt": "boostnet",
+    "font.size": 10,
+    "axes.titlesize": 10.5,
+    "axes.labelsize": 10,
+    "legend.fontsize": 9,
+    "xtick.labelsize": 9,
+    "ytick.labelsize": 9,
+    "axes.grid": True,
+    "grid.alpha": 0.3,
+    "grid.linewidth": 0.6,
+    "figure.facecolor": "white",
+    "axes.facecolor": "white",
+    "savefig.facecolor": "white",
+    "path.simplify": True,
+    "svg.hashsalt": "boostnet",
 }
 
 STYLE = {  # controller -> line style; the MPC thick underneath so that a matching ANN shows on top
@@ -70,8 +80,10 @@ def trace_figure(traces, ev: EvalView, scenario: str, opts: dict) -> tuple[bytes
     runs = {}
     for c in ctrls:
         r = d[d["controller"] == c].sort_values("t_s")
-        runs[c] = tuple(np.where(np.isfinite(a), a, np.nan) for a in
-                        (r[k].to_numpy(dtype=float) for k in ("t_s", "vc_v", "il_a", "vref_v")))
+        runs[c] = tuple(
+            np.where(np.isfinite(a), a, np.nan)
+            for a in (r[k].to_numpy(dtype=float) for k in ("t_s", "vc_v", "il_a", "vref_v"))
+        )
     sc = ev.scenario[scenario]
     t_end = max(float(np.nanmax(r[0])) for r in runs.values())
     vref_all = np.concatenate([_finite(r[3]) for r in runs.values()])
@@ -95,7 +107,11 @@ def trace_figure(traces, ev: EvalView, scenario: str, opts: dict) -> tuple[bytes
     if i_lim[1] > i_cap:
         i_lim = (_pad(i_lo, i_cap)[0], i_cap)
 
-    off_v = {c: float(_finite(r[1]).max()) for c, r in runs.items() if _finite(r[1]).size and _finite(r[1]).max() > v_lim[1]}
+    off_v = {
+        c: float(_finite(r[1]).max())
+        for c, r in runs.items()
+        if _finite(r[1]).size and _finite(r[1]).max() > v_lim[1]
+    }
     off_i = {c: p for c, p in peaks_i.items() if np.isfinite(p) and p > i_lim[1]}
 
     # zoom windows: around each event, or start-up and steady state without events
@@ -103,14 +119,24 @@ def trace_figure(traces, ev: EvalView, scenario: str, opts: dict) -> tuple[bytes
     if events:
         nxt = events[1:] + [t_end]
         dt = float(np.median(np.diff(runs[ctrls[0]][0]))) if len(runs[ctrls[0]][0]) > 1 else 0.0
-        windows = [(max(0.0, te - opts["zoom_pre_s"]), min(te + opts["zoom_post_s"], tn - dt), te, sc.event_label(te))
-                   for te, tn in zip(events, nxt)]  # each zoom ends before the next event
+        windows = [
+            (
+                max(0.0, te - opts["zoom_pre_s"]),
+                min(te + opts["zoom_post_s"], tn - dt),
+                te,
+                sc.event_label(te),
+            )
+            for te, tn in zip(events, nxt)
+        ]  # each zoom ends before the next event
     else:
         settle = [ev.get(c, scenario, 0, "settling_time_s") for c in ("mpc", "ann_br", "ann_mlp")]
         settle = [s for s in settle if np.isfinite(s)]
         t_up = min(t_end, 1.6 * max(settle)) if settle else 0.25 * t_end
         sw = opts["steady_window_s"]
-        windows = [(0.0, t_up, None, "start-up"), (t_end - sw, t_end, None, f"steady state, last {sw * 1e3:g} ms")]
+        windows = [
+            (0.0, t_up, None, "start-up"),
+            (t_end - sw, t_end, None, f"steady state, last {sw * 1e3:g} ms"),
+        ]
     k = len(windows)
     letters = [f"({chr(97 + j)})" for j in range(k)]
 
@@ -127,7 +153,9 @@ def trace_figure(traces, ev: EvalView, scenario: str, opts: dict) -> tuple[bytes
             st = style(c, n)
             lab = c
             if c in off_v or c in off_i:
-                bits = ([f"peak {off_v[c]:.0f} V"] if c in off_v else []) + ([f"{off_i[c]:.0f} A"] if c in off_i else [])
+                bits = ([f"peak {off_v[c]:.0f} V"] if c in off_v else []) + (
+                    [f"{off_i[c]:.0f} A"] if c in off_i else []
+                )
                 lab += f" ({', '.join(bits)}: off scale)"
             if ev.diverged(c, scenario):
                 lab += " – diverged"
@@ -168,7 +196,11 @@ def trace_figure(traces, ev: EvalView, scenario: str, opts: dict) -> tuple[bytes
                 t, v, i, _ = runs[c]
                 m = (t >= a) & (t <= b)
                 vv, ii = _finite(v[m]), _finite(i[m])
-                if vv.size and (vv.max() > vref_typ + band or vv.min() < vref_typ - band) and lab != "start-up":
+                if (
+                    vv.size
+                    and (vv.max() > vref_typ + band or vv.min() < vref_typ - band)
+                    and lab != "start-up"
+                ):
                     off_zoom.add(c)
                     vv = vv[(vv <= vref_typ + band) & (vv >= vref_typ - band)]
                 vs.append(vv)
@@ -193,22 +225,41 @@ def trace_figure(traces, ev: EvalView, scenario: str, opts: dict) -> tuple[bytes
         zv[0].set_ylabel("$v_C$ (V)")
         zi[0].set_ylabel("$i_L$ (A)")
         fig_ref = PAPER_FIGURE.get(scenario)
-        fig.suptitle(f"{scenario}" + (f" (paper {fig_ref})" if fig_ref else "") + ": output voltage and inductor current",
-                     y=0.995, fontsize=11.5)
-        fig.legend(handles=handles, loc="upper center", ncol=min(4, len(handles)), bbox_to_anchor=(0.5, 0.965),
-                   frameon=False)
+        fig.suptitle(
+            f"{scenario}"
+            + (f" (paper {fig_ref})" if fig_ref else "")
+            + ": output voltage and inductor current",
+            y=0.995,
+            fontsize=11.5,
+        )
+        fig.legend(
+            handles=handles,
+            loc="upper center",
+            ncol=min(4, len(handles)),
+            bbox_to_anchor=(0.5, 0.965),
+            frameon=False,
+        )
         fig.subplots_adjust(top=0.88)
         data = png(fig, opts["dpi"])
 
     notes = []
     if off_v or off_i:
-        notes.append(f"Voltage axis clipped at {v_lim[1]:.1f} V ({opts['clip_v_factor']:g} × Vref), current axis at "
-                     f"{i_lim[1]:.1f} A ({opts['clip_i_factor']:g} × the median controller peak); off scale: "
-                     + ", ".join(f"{c} (peak {off_v.get(c, float('nan')):.1f} V, {peaks_i[c]:.1f} A)"
-                                 for c in ctrls if c in off_v or c in off_i) + ".")
+        notes.append(
+            f"Voltage axis clipped at {v_lim[1]:.1f} V ({opts['clip_v_factor']:g} × Vref), current axis at "
+            f"{i_lim[1]:.1f} A ({opts['clip_i_factor']:g} × the median controller peak); off scale: "
+            + ", ".join(
+                f"{c} (peak {off_v.get(c, float('nan')):.1f} V, {peaks_i[c]:.1f} A)"
+                for c in ctrls
+                if c in off_v or c in off_i
+            )
+            + "."
+        )
     if off_zoom:
-        notes.append(f"Zooms show Vref ± {100 * opts['zoom_clip']:g} %; " + ", ".join(sorted(off_zoom, key=ctrls.index))
-                     + " leave(s) that range there.")
+        notes.append(
+            f"Zooms show Vref ± {100 * opts['zoom_clip']:g} %; "
+            + ", ".join(sorted(off_zoom, key=ctrls.index))
+            + " leave(s) that range there."
+        )
     return data, " ".join(notes)
 
 
@@ -231,10 +282,12 @@ def _cm_axes(ax, cm, title):
             if o < 2 and t < 2:
                 cnt = cell[(o, t)]
                 ax.add_patch(Rectangle((t, o), 1, 1, fc=GREEN if o == t else RED, ec="black", lw=0.8))
-                ax.text(t + 0.5, o + 0.42, f"{int(cnt)}", ha="center", va="center", fontsize=11, weight="bold")
+                ax.text(
+                    t + 0.5, o + 0.42, f"{int(cnt)}", ha="center", va="center", fontsize=11, weight="bold"
+                )
                 ax.text(t + 0.5, o + 0.66, f"{pct(cnt, n):.1f} %", ha="center", va="center", fontsize=9.5)
                 continue
-            if o < 2:    # row margin: output class o -> precision
+            if o < 2:  # row margin: output class o -> precision
                 good, tot = cell[(o, o)], cell[(o, 0)] + cell[(o, 1)]
             elif t < 2:  # column margin: target class t -> recall
                 good, tot = cell[(t, t)], cell[(0, t)] + cell[(1, t)]
@@ -242,10 +295,25 @@ def _cm_axes(ax, cm, title):
                 good, tot = tn + tp, n
             ax.add_patch(Rectangle((t, o), 1, 1, fc=BLUE if o == t == 2 else GREY, ec="black", lw=0.8))
             p = pct(good, tot)
-            ax.text(t + 0.5, o + 0.42, f"{p:.1f} %" if np.isfinite(p) else "–", ha="center", va="center",
-                    fontsize=10, color="darkgreen", weight="bold" if o == t == 2 else "normal")
-            ax.text(t + 0.5, o + 0.66, f"{100 - p:.1f} %" if np.isfinite(p) else "–", ha="center", va="center",
-                    fontsize=9.5, color="firebrick")
+            ax.text(
+                t + 0.5,
+                o + 0.42,
+                f"{p:.1f} %" if np.isfinite(p) else "–",
+                ha="center",
+                va="center",
+                fontsize=10,
+                color="darkgreen",
+                weight="bold" if o == t == 2 else "normal",
+            )
+            ax.text(
+                t + 0.5,
+                o + 0.66,
+                f"{100 - p:.1f} %" if np.isfinite(p) else "–",
+                ha="center",
+                va="center",
+                fontsize=9.5,
+                color="firebrick",
+            )
     ax.plot([2, 2], [0, 3], color="0.25", lw=2)
     ax.plot([0, 3], [2, 2], color="0.25", lw=2)
     ax.set_xlim(0, 3)
@@ -305,8 +373,17 @@ def search_figure(res, selected: dict, paper_hidden: int, opts: dict) -> bytes:
             below = y < lo
             ax.scatter(pts["hidden"][~below], y[~below], s=9, color=color, alpha=0.45, lw=0)
             if below.any():
-                ax.scatter(pts["hidden"][below], np.full(below.sum(), lo), s=22, marker="v", color=color, alpha=0.8,
-                           lw=0, clip_on=False, label=f"{m}: seed below axis ({below.sum()})")
+                ax.scatter(
+                    pts["hidden"][below],
+                    np.full(below.sum(), lo),
+                    s=22,
+                    marker="v",
+                    color=color,
+                    alpha=0.8,
+                    lw=0,
+                    clip_on=False,
+                    label=f"{m}: seed below axis ({below.sum()})",
+                )
         ax.axvline(sel, color="tab:green", lw=1.6, label=f"selected: {sel} ({selected.get('rule', '?')})")
         ax.axvline(paper_hidden, color="0.3", lw=1.2, ls=":", label=f"paper: {paper_hidden}")
         ax.set_ylim(lo, hi)
@@ -371,7 +448,9 @@ def history_figure(hist, n_params, opts: dict) -> bytes:
 # ---------------------------------------------------------------------------------------------
 # Fig. 5: decision map
 # ---------------------------------------------------------------------------------------------
-CATS = ListedColormap(["white", "#bcd7f0", "#e8604c", "#f5b041"])  # both OFF, both ON, ANN ON only, ANN OFF only
+CATS = ListedColormap(
+    ["white", "#bcd7f0", "#e8604c", "#f5b041"]
+)  # both OFF, both ON, ANN ON only, ANN OFF only
 
 
 def decision_figure(maps, samples, trajectory, opts: dict) -> tuple[bytes, str]:
@@ -384,9 +463,13 @@ def decision_figure(maps, samples, trajectory, opts: dict) -> tuple[bytes, str]:
         fig = Figure(figsize=(3.9 * ncol + 0.5, 3.5 * len(maps) + 0.8))
         for r, (rlab, dm) in enumerate(maps):
             ext = (dm.v[0], dm.v[-1], dm.i[0], dm.i[-1])
-            inside = near[(near["vc_v"] >= dm.v[0]) & (near["vc_v"] <= dm.v[-1]) & (near["il_a"] >= dm.i[0])
-                          & (near["il_a"] <= dm.i[-1])]
-            pts = inside.iloc[::max(1, len(inside) // 4000)]
+            inside = near[
+                (near["vc_v"] >= dm.v[0])
+                & (near["vc_v"] <= dm.v[-1])
+                & (near["il_a"] >= dm.i[0])
+                & (near["il_a"] <= dm.i[-1])
+            ]
+            pts = inside.iloc[:: max(1, len(inside) // 4000)]
             for j in range(ncol):
                 ax = fig.add_subplot(len(maps), ncol, r * ncol + j + 1)
                 if j == 0:
@@ -397,8 +480,16 @@ def decision_figure(maps, samples, trajectory, opts: dict) -> tuple[bytes, str]:
                     a = dm.ann[m]
                     cat = np.where(a == dm.mpc, dm.mpc, np.where(a == 1, 2, 3)).astype(float)
                     name = f"{m}: disagrees on {100 * dm.disagreement(m):.1f} % of the area"
-                ax.imshow(cat, origin="lower", extent=ext, aspect="auto", cmap=CATS, vmin=-0.5, vmax=3.5,
-                          interpolation="nearest")
+                ax.imshow(
+                    cat,
+                    origin="lower",
+                    extent=ext,
+                    aspect="auto",
+                    cmap=CATS,
+                    vmin=-0.5,
+                    vmax=3.5,
+                    interpolation="nearest",
+                )
                 ax.contour(dm.v, dm.i, dm.mpc.astype(float), levels=[0.5], colors="black", linewidths=1.0)
                 ax.scatter(pts["vc_v"], pts["il_a"], s=2, color="0.3", alpha=0.35, lw=0, rasterized=True)
                 if trajectory is not None:
@@ -410,21 +501,37 @@ def decision_figure(maps, samples, trajectory, opts: dict) -> tuple[bytes, str]:
                 ax.set_xlabel("output voltage $v_C$ (V)")
                 if j == 0:
                     ax.set_ylabel("inductor current $i_L$ (A)")
-        handles = [Patch(fc="#bcd7f0", ec="0.5", label="switch ON (both)"),
-                   Patch(fc="white", ec="0.5", label="switch OFF (both)"),
-                   Patch(fc="#e8604c", label="network ON, MPC OFF"), Patch(fc="#f5b041", label="network OFF, MPC ON"),
-                   Line2D([], [], color="black", lw=1, label="MPC switching surface"),
-                   Line2D([], [], color="0.3", marker="o", ls="", ms=3, label="training samples at this Vref"),
-                   Line2D([], [], color="tab:green", lw=1, label="MPC closed loop, paper_normal")]
+        handles = [
+            Patch(fc="#bcd7f0", ec="0.5", label="switch ON (both)"),
+            Patch(fc="white", ec="0.5", label="switch OFF (both)"),
+            Patch(fc="#e8604c", label="network ON, MPC OFF"),
+            Patch(fc="#f5b041", label="network OFF, MPC ON"),
+            Line2D([], [], color="black", lw=1, label="MPC switching surface"),
+            Line2D([], [], color="0.3", marker="o", ls="", ms=3, label="training samples at this Vref"),
+            Line2D([], [], color="tab:green", lw=1, label="MPC closed loop, paper_normal"),
+        ]
         top = 1 - 0.75 / fig.get_figheight()
         fig.tight_layout(rect=(0, 0, 1, top), h_pad=1.2)
-        fig.legend(handles=handles[:7 if trajectory is not None else 6], loc="lower center", ncol=4, frameon=False,
-                   bbox_to_anchor=(0.5, top - 0.01), fontsize=8.5)
-        fig.suptitle(f"Switch decisions at Vref = {dm0.vref_v:g} V, load {dm0.load_ohm:g} Ω, Vin = {dm0.vin_v:g} V",
-                     y=1 - 0.04 / fig.get_figheight(), va="top", fontsize=11)
+        fig.legend(
+            handles=handles[: 7 if trajectory is not None else 6],
+            loc="lower center",
+            ncol=4,
+            frameon=False,
+            bbox_to_anchor=(0.5, top - 0.01),
+            fontsize=8.5,
+        )
+        fig.suptitle(
+            f"Switch decisions at Vref = {dm0.vref_v:g} V, load {dm0.load_ohm:g} Ω, Vin = {dm0.vin_v:g} V",
+            y=1 - 0.04 / fig.get_figheight(),
+            va="top",
+            fontsize=11,
+        )
         data = png(fig, opts["dpi"])
-    note = "; ".join(f"{m} disagrees with the MPC on " + " and ".join(
-        f"{100 * dm.disagreement(m):.1f} % of the {lab}" for lab, dm in maps) for m in models)
+    note = "; ".join(
+        f"{m} disagrees with the MPC on "
+        + " and ".join(f"{100 * dm.disagreement(m):.1f} % of the {lab}" for lab, dm in maps)
+        for m in models
+    )
     return data, note
 
 

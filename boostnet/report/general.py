@@ -42,10 +42,15 @@ def load_general(data_dir) -> dict | None:
     d = Path(data_dir) / "dagger"
     if not (d / "meta.json").is_file():
         return None
-    out = {"meta": artifact_io.read_json(d / "meta.json", "dagger"),
-           "rounds": artifact_io.read_parquet(d / "rounds.parquet", "dagger", ROUND_COLS)}
-    for key, name in (("ablation", "ablation.parquet"), ("heldout", "heldout_metrics.parquet"),
-                      ("traces", "heldout_traces.parquet")):
+    out = {
+        "meta": artifact_io.read_json(d / "meta.json", "dagger"),
+        "rounds": artifact_io.read_parquet(d / "rounds.parquet", "dagger", ROUND_COLS),
+    }
+    for key, name in (
+        ("ablation", "ablation.parquet"),
+        ("heldout", "heldout_metrics.parquet"),
+        ("traces", "heldout_traces.parquet"),
+    ):
         out[key] = artifact_io.read_parquet(d / name, "dagger") if (d / name).is_file() else None
     sim = Path(data_dir) / "simulate" / "meta.json"
     out["simulate_meta"] = artifact_io.read_json(sim, "simulate") if sim.is_file() else {}
@@ -90,23 +95,61 @@ def dataset_table(g: dict) -> Table:
         return f"{num(v[0], nd, scale)} … {num(v[1], nd, scale)}" if v else "–"
 
     rows = [
-        ["episodes × length", (f"{spec.get('episodes', '?')} × {num(spec.get('duration_s'), 3)} s, every "
-                               f"{spec.get('stride', '?')}th sample kept, one batched simulate call")],
-        ["samples (labels)", f"{sm.get('rows', '?')} (switch ON {num(100 * int(sm.get('rows_per_class', {}).get('1', 0)) / max(int(sm.get('rows', 1)), 1), 1)} %)"],
-        ["Vref (V)", (f"{spec.get('vref_v')} in {spec.get('vref_levels')} steps per episode; realised "
-                      + (f"{num(rng['vref_min_v'][0], 1)} … {num(rng['vref_max_v'][1], 1)}" if 'vref_min_v' in rng else "–"))],
+        [
+            "episodes × length",
+            (
+                f"{spec.get('episodes', '?')} × {num(spec.get('duration_s'), 3)} s, every "
+                f"{spec.get('stride', '?')}th sample kept, one batched simulate call"
+            ),
+        ],
+        [
+            "samples (labels)",
+            f"{sm.get('rows', '?')} (switch ON {num(100 * int(sm.get('rows_per_class', {}).get('1', 0)) / max(int(sm.get('rows', 1)), 1), 1)} %)",
+        ],
+        [
+            "Vref (V)",
+            (
+                f"{spec.get('vref_v')} in {spec.get('vref_levels')} steps per episode; realised "
+                + (
+                    f"{num(rng['vref_min_v'][0], 1)} … {num(rng['vref_max_v'][1], 1)}"
+                    if "vref_min_v" in rng
+                    else "–"
+                )
+            ),
+        ],
         ["Vin (V)", f"{spec.get('vin_v')} / {span('vin_v')}"],
-        ["load (W)", f"{spec.get('load_w')} in {spec.get('load_levels')} steps per episode; largest realised {span('power_max_w', 0)}"],
-        ["L, C (true, per episode)", f"±{num(100 * float(spec.get('lc_spread', 0)), 0)} % of nominal: L {span('l_h', 2, 1e3)} mH, C {span('c_f', 0, 1e3)} mF"],
-        ["labels", (f"expert with the episode's {'true plant' if spec.get('label_model') == 'true_plant' else 'nominal model'}; "
-                    f"true vs nominal labels differ on "
-                    f"{num(100 * float(sm.get('label_disagreement_true_vs_nominal', math.nan)), 2)} % of the states")],
-        ["expert", (f"{ex.get('cost', '?')}, N = {ex.get('horizon', '?')}, K = {ex.get('k_a_per_v', '?')} A/V, "
-                    f"I_max = {ex.get('i_max_a', '?')} A, load feed-forward {ex.get('load_feedforward', '?')}")],
-        ["network inputs", ", ".join(f"`{f}`" for f in g["meta"].get("features", []))
-         + f"; hidden {g['meta'].get('hidden')} ({g['meta'].get('hidden_source')})"],
+        [
+            "load (W)",
+            f"{spec.get('load_w')} in {spec.get('load_levels')} steps per episode; largest realised {span('power_max_w', 0)}",
+        ],
+        [
+            "L, C (true, per episode)",
+            f"±{num(100 * float(spec.get('lc_spread', 0)), 0)} % of nominal: L {span('l_h', 2, 1e3)} mH, C {span('c_f', 0, 1e3)} mF",
+        ],
+        [
+            "labels",
+            (
+                f"expert with the episode's {'true plant' if spec.get('label_model') == 'true_plant' else 'nominal model'}; "
+                f"true vs nominal labels differ on "
+                f"{num(100 * float(sm.get('label_disagreement_true_vs_nominal', math.nan)), 2)} % of the states"
+            ),
+        ],
+        [
+            "expert",
+            (
+                f"{ex.get('cost', '?')}, N = {ex.get('horizon', '?')}, K = {ex.get('k_a_per_v', '?')} A/V, "
+                f"I_max = {ex.get('i_max_a', '?')} A, load feed-forward {ex.get('load_feedforward', '?')}"
+            ),
+        ],
+        [
+            "network inputs",
+            ", ".join(f"`{f}`" for f in g["meta"].get("features", []))
+            + f"; hidden {g['meta'].get('hidden')} ({g['meta'].get('hidden_source')})",
+        ],
     ]
-    return Table(["quantity", "value"], rows, ["l", "l"], "The generalising data set (simulate, dataset=general).")
+    return Table(
+        ["quantity", "value"], rows, ["l", "l"], "The generalising data set (simulate, dataset=general)."
+    )
 
 
 def heldout_tables(g: dict) -> tuple[list[Table], list[dict]]:
@@ -130,12 +173,19 @@ def heldout_tables(g: dict) -> tuple[list[Table], list[dict]]:
             row.append(f"{num(v['max_ss_err_pct'], 3)} % {tag}")
         rows.append(row)
         marks.append("")
-    t1 = Table(["scenario"] + ctls, rows, caption=(
-        f"Held-out scenarios: largest steady-state error over the segments (|mean error| over the last window, "
-        f"% of Vref). ✓: every segment within {TOL_PCT} % and settling (2 % band) within {int(100 * SETTLE_REL)} % "
-        "of the MPC's (where the MPC never leaves the band, the network must not either); ✗ ss / ✗ settling say "
-        "which criterion failed."))
-    wide = m.set_index(["controller", "scenario", "segment", "metric"])["value"].unstack("metric").reset_index()
+    t1 = Table(
+        ["scenario"] + ctls,
+        rows,
+        caption=(
+            f"Held-out scenarios: largest steady-state error over the segments (|mean error| over the last window, "
+            f"% of Vref). ✓: every segment within {TOL_PCT} % and settling (2 % band) within {int(100 * SETTLE_REL)} % "
+            "of the MPC's (where the MPC never leaves the band, the network must not either); ✗ ss / ✗ settling say "
+            "which criterion failed."
+        ),
+    )
+    wide = (
+        m.set_index(["controller", "scenario", "segment", "metric"])["value"].unstack("metric").reset_index()
+    )
     rows2 = []
     for s in scs:
         ref = wide[(wide["controller"] == "mpc") & (wide["scenario"] == s)].set_index("segment")
@@ -147,21 +197,40 @@ def heldout_tables(g: dict) -> tuple[list[Table], list[dict]]:
                     row.append("–")
                     continue
                 ts = float(w["settling_time_s"].iloc[0])
-                ag = float(w["mpc_agreement"].iloc[0]) if "mpc_agreement" in w and np.isfinite(w["mpc_agreement"].iloc[0]) else math.nan
+                ag = (
+                    float(w["mpc_agreement"].iloc[0])
+                    if "mpc_agreement" in w and np.isfinite(w["mpc_agreement"].iloc[0])
+                    else math.nan
+                )
                 cell = "never" if not np.isfinite(ts) else f"{num(1e3 * ts, 1)}"
                 if np.isfinite(ag):
                     cell += f" ({num(100 * ag, 1)} %)"
                 row.append(cell)
             rows2.append(row)
-    t2 = Table(["scenario / segment", "Vref (V)"] + ctls, rows2, caption=(
-        "Settling time (ms, 2 % band) per segment of each held-out scenario; in brackets the networks' "
-        "decision agreement with the MPC along their own trajectory (mpc_agreement)."))
+    t2 = Table(
+        ["scenario / segment", "Vref (V)"] + ctls,
+        rows2,
+        caption=(
+            "Settling time (ms, 2 % band) per segment of each held-out scenario; in brackets the networks' "
+            "decision agreement with the MPC along their own trajectory (mpc_agreement)."
+        ),
+    )
     return [t1, t2], verdicts
 
 
 def rounds_summary(r: pd.DataFrame) -> pd.DataFrame:
-    cols = ["labels", "val_accuracy", "test_accuracy", "mpc_agreement", "cl_match_share", "cl_ss_gap_mean_pct",
-            "cl_ss_gap_max_pct", "cl_within_0p5_share", "cl_iae_ratio", "cl_diverged"]
+    cols = [
+        "labels",
+        "val_accuracy",
+        "test_accuracy",
+        "mpc_agreement",
+        "cl_match_share",
+        "cl_ss_gap_mean_pct",
+        "cl_ss_gap_max_pct",
+        "cl_within_0p5_share",
+        "cl_iae_ratio",
+        "cl_diverged",
+    ]
     cols = [c for c in cols if c in r]
     g = r.groupby(["method", "round"])[cols]
     mean, sd = g.mean(), g.std(ddof=1)
@@ -186,33 +255,83 @@ def rounds_table(g: dict) -> Table:
             if not len(row):
                 continue
             row = row.iloc[0]
-            rows.append([str(int(rnd)), m, num(row["labels_mean"], 0), cell(row, "val_accuracy", 2, 100),
-                         cell(row, "mpc_agreement", 1, 100), cell(row, "cl_match_share", 1, 100),
-                         cell(row, "cl_ss_gap_mean_pct", 3), cell(row, "cl_ss_gap_max_pct", 2),
-                         cell(row, "cl_iae_ratio", 3), num(row["cl_diverged_mean"], 1)])
+            rows.append(
+                [
+                    str(int(rnd)),
+                    m,
+                    num(row["labels_mean"], 0),
+                    cell(row, "val_accuracy", 2, 100),
+                    cell(row, "mpc_agreement", 1, 100),
+                    cell(row, "cl_match_share", 1, 100),
+                    cell(row, "cl_ss_gap_mean_pct", 3),
+                    cell(row, "cl_ss_gap_max_pct", 2),
+                    cell(row, "cl_iae_ratio", 3),
+                    num(row["cl_diverged_mean"], 1),
+                ]
+            )
     ref = (g["meta"].get("expert_reference") or {}).get("0") or {}
-    cap = (f"DAgger against behaviour cloning with the same number of labels, per round "
-           f"({'mean ± sd over ' + str(n_rep) + ' replicates (seeds)' if n_rep > 1 else 'one replicate'}). "
-           "Closed loop on fixed validation episodes (never trained on): agreement = share of steps where the "
-           "network's decision equals the expert's at the same state; match = share of the segments the expert "
-           "ends within 0.5 % of Vref that the network ends within 0.5 % too (the expert manages "
-           f"{num(100 * float(ref.get('cl_within_0p5_share', math.nan)), 1)} % of all segments); gap = "
-           "|steady-state error of the network − the expert's| per segment, % of Vref; IAE ratio = network / expert.")
-    return Table(["round", "method", "labels", "val acc (%)", "agreement (%)", "match (%)", "gap mean (%)",
-                  "gap max (%)", "IAE ratio", "diverged"], rows, ["r", "l"] + ["r"] * 8, cap)
+    cap = (
+        f"DAgger against behaviour cloning with the same number of labels, per round "
+        f"({'mean ± sd over ' + str(n_rep) + ' replicates (seeds)' if n_rep > 1 else 'one replicate'}). "
+        "Closed loop on fixed validation episodes (never trained on): agreement = share of steps where the "
+        "network's decision equals the expert's at the same state; match = share of the segments the expert "
+        "ends within 0.5 % of Vref that the network ends within 0.5 % too (the expert manages "
+        f"{num(100 * float(ref.get('cl_within_0p5_share', math.nan)), 1)} % of all segments); gap = "
+        "|steady-state error of the network − the expert's| per segment, % of Vref; IAE ratio = network / expert."
+    )
+    return Table(
+        [
+            "round",
+            "method",
+            "labels",
+            "val acc (%)",
+            "agreement (%)",
+            "match (%)",
+            "gap mean (%)",
+            "gap max (%)",
+            "IAE ratio",
+            "diverged",
+        ],
+        rows,
+        ["r", "l"] + ["r"] * 8,
+        cap,
+    )
 
 
 def ablation_table(g: dict) -> Table:
     a = g["ablation"]
     rows = []
     for r in a.itertuples(index=False):
-        rows.append([str(r.features).replace("+", ", "), str(r.n_inputs), num(100 * r.val_accuracy, 2),
-                     num(100 * r.mpc_agreement, 1), num(100 * r.cl_match_share, 1), num(r.cl_ss_gap_mean_pct, 3),
-                     num(r.cl_ss_gap_max_pct, 2), num(r.cl_ss_err_mean_pct, 3), str(int(r.cl_diverged))])
-    return Table(["inputs", "n", "val acc (%)", "agreement (%)", "match (%)", "gap mean (%)", "gap max (%)",
-                  "|e| mean (%)", "diverged"], rows, ["l"] + ["r"] * 8,
-                 "Feature ablation: behaviour cloning on the same base data, same hidden size and epochs, "
-                 "closed loop on the same validation episodes as the DAgger table.")
+        rows.append(
+            [
+                str(r.features).replace("+", ", "),
+                str(r.n_inputs),
+                num(100 * r.val_accuracy, 2),
+                num(100 * r.mpc_agreement, 1),
+                num(100 * r.cl_match_share, 1),
+                num(r.cl_ss_gap_mean_pct, 3),
+                num(r.cl_ss_gap_max_pct, 2),
+                num(r.cl_ss_err_mean_pct, 3),
+                str(int(r.cl_diverged)),
+            ]
+        )
+    return Table(
+        [
+            "inputs",
+            "n",
+            "val acc (%)",
+            "agreement (%)",
+            "match (%)",
+            "gap mean (%)",
+            "gap max (%)",
+            "|e| mean (%)",
+            "diverged",
+        ],
+        rows,
+        ["l"] + ["r"] * 8,
+        "Feature ablation: behaviour cloning on the same base data, same hidden size and epochs, "
+        "closed loop on the same validation episodes as the DAgger table.",
+    )
 
 
 # ---------------------------------------------------------------------------------------------
@@ -222,9 +341,11 @@ def rounds_figure(r: pd.DataFrame, dpi: int) -> bytes:
     from matplotlib import rc_context
     from matplotlib.figure import Figure
 
-    keys = [("mpc_agreement", "agreement with the expert (%)", 100.0),
-            ("cl_match_share", "segments within 0.5 % (of the expert's) (%)", 100.0),
-            ("cl_ss_gap_mean_pct", "mean |e_net − e_expert| (% of Vref)", 1.0)]
+    keys = [
+        ("mpc_agreement", "agreement with the expert (%)", 100.0),
+        ("cl_match_share", "segments within 0.5 % (of the expert's) (%)", 100.0),
+        ("cl_ss_gap_mean_pct", "mean |e_net − e_expert| (% of Vref)", 1.0),
+    ]
     with rc_context(RC):
         fig = Figure(figsize=(11.5, 3.3))
         axs = fig.subplots(1, 3)
@@ -248,8 +369,14 @@ def traces_figure(tr: pd.DataFrame, scenario: str, controllers: list[str], dpi: 
     from matplotlib import rc_context
     from matplotlib.figure import Figure
 
-    styles = {"mpc": ("black", "-", 2.2), "dagger": ("tab:blue", "--", 1.5), "bc": ("tab:orange", ":", 1.6),
-              "train_br": ("tab:green", "-.", 1.3), "ann_95v": ("tab:red", "-", 1.1), "mpc_95v": ("0.5", "-", 1.0)}
+    styles = {
+        "mpc": ("black", "-", 2.2),
+        "dagger": ("tab:blue", "--", 1.5),
+        "bc": ("tab:orange", ":", 1.6),
+        "train_br": ("tab:green", "-.", 1.3),
+        "ann_95v": ("tab:red", "-", 1.1),
+        "mpc_95v": ("0.5", "-", 1.0),
+    }
     d = tr[tr["scenario"] == scenario]
     with rc_context(RC):
         fig = Figure(figsize=(11.5, 5.2))
@@ -308,19 +435,30 @@ def dagger_helped(r: pd.DataFrame, passes: dict | None = None, n_heldout: int = 
     else:
         verdict = "**Mixed: DAgger helped on some measures and hurt on others**"
     d, b = mean.loc["dagger"], mean.loc["bc"]
-    spread = (f" (differences are compared with the spread over {n_rep} replicates: a difference smaller than "
-              "the larger standard deviation does not count)") if n_rep > 1 else " (one replicate: no spread)"
+    spread = (
+        (
+            f" (differences are compared with the spread over {n_rep} replicates: a difference smaller than "
+            "the larger standard deviation does not count)"
+        )
+        if n_rep > 1
+        else " (one replicate: no spread)"
+    )
     held = ""
     if passes and passes.get("dagger") and passes.get("bc"):
         pd_, pb = passes["dagger"], passes["bc"]
-        held = (f" Held-out scenarios passed (both criteria) by each replicate's final network: DAgger "
-                f"{', '.join(map(str, pd_))}, BC {', '.join(map(str, pb))} of {n_heldout} "
-                f"(total {sum(pd_)} vs {sum(pb)}).")
-    text = (f"{verdict} on the validation episodes{spread}: after {last} rounds with equal label counts, "
-            f"agreement with the expert {num(100 * d['mpc_agreement'], 1)} % (DAgger) vs "
-            f"{num(100 * b['mpc_agreement'], 1)} % (BC); segments within 0.5 % where the expert is "
-            f"{num(100 * d['cl_match_share'], 1)} % vs {num(100 * b['cl_match_share'], 1)} %; mean steady-state gap "
-            f"to the expert {num(d['cl_ss_gap_mean_pct'], 3)} % vs {num(b['cl_ss_gap_mean_pct'], 3)} % of Vref." + held)
+        held = (
+            f" Held-out scenarios passed (both criteria) by each replicate's final network: DAgger "
+            f"{', '.join(map(str, pd_))}, BC {', '.join(map(str, pb))} of {n_heldout} "
+            f"(total {sum(pd_)} vs {sum(pb)})."
+        )
+    text = (
+        f"{verdict} on the validation episodes{spread}: after {last} rounds with equal label counts, "
+        f"agreement with the expert {num(100 * d['mpc_agreement'], 1)} % (DAgger) vs "
+        f"{num(100 * b['mpc_agreement'], 1)} % (BC); segments within 0.5 % where the expert is "
+        f"{num(100 * d['cl_match_share'], 1)} % vs {num(100 * b['cl_match_share'], 1)} %; mean steady-state gap "
+        f"to the expert {num(d['cl_ss_gap_mean_pct'], 3)} % vs {num(b['cl_ss_gap_mean_pct'], 3)} % of Vref."
+        + held
+    )
     return text, {"dagger": dict(d), "bc": dict(b), "better": better, "worse": worse}
 
 
@@ -332,13 +470,16 @@ def general_blocks(art, opts: dict) -> list:
     dpi = int(opts.get("dpi", 100))
     B = [Heading(2, "Generalisation across references, loads and parameters (DAgger)", "general")]
     src = deployed_source(g["meta"])
-    B.append(Para(
-        "The paper trained and tested at one reference (95 V). Here the expert is sampled on many randomised "
-        "episodes (below), a network is trained on them, refined by DAgger (roll the network out, label the "
-        "states it visits with the MPC, aggregate, retrain) and compared with behaviour cloning (BC) that gets "
-        "the same number of labels from more expert roll-outs. The closed loop's `ann_br` in this report is "
-        f"the **{'DAgger network (dagger/dagger/)' if src == 'dagger' else 'train stage network (train/br/)'}** "
-        "(`general.controller_source`)."))
+    B.append(
+        Para(
+            "The paper trained and tested at one reference (95 V). Here the expert is sampled on many randomised "
+            "episodes (below), a network is trained on them, refined by DAgger (roll the network out, label the "
+            "states it visits with the MPC, aggregate, retrain) and compared with behaviour cloning (BC) that gets "
+            "the same number of labels from more expert roll-outs. The closed loop's `ann_br` in this report is "
+            f"the **{'DAgger network (dagger/dagger/)' if src == 'dagger' else 'train stage network (train/br/)'}** "
+            "(`general.controller_source`)."
+        )
+    )
     B.append(Tab(dataset_table(g)))
     if g["heldout"] is not None and len(g["heldout"]):
         B.append(Heading(3, "Held-out scenarios", "general-heldout"))
@@ -348,35 +489,72 @@ def general_blocks(art, opts: dict) -> list:
         if mine:
             ok = [v["scenario"] for v in mine if v["ss_ok"] and v["settle_ok"]]
             bad = [v for v in mine if not (v["ss_ok"] and v["settle_ok"])]
-            line = (f"The deployed network (`{deployed}`) meets both criteria on {len(ok)} of {len(mine)} held-out "
-                    f"scenarios (worst steady-state error {num(max(v['max_ss_err_pct'] for v in mine), 3)} % of Vref).")
-            items = [f"`{v['scenario']}`: " + ("steady state off in segments " + str(v["ss_fail_segments"]) + "; " if not v["ss_ok"] else "")
-                     + ("settling off in segments " + str(v["settle_fail_segments"]) if not v["settle_ok"] else "")
-                     for v in bad]
+            line = (
+                f"The deployed network (`{deployed}`) meets both criteria on {len(ok)} of {len(mine)} held-out "
+                f"scenarios (worst steady-state error {num(max(v['max_ss_err_pct'] for v in mine), 3)} % of Vref)."
+            )
+            items = [
+                f"`{v['scenario']}`: "
+                + (
+                    "steady state off in segments " + str(v["ss_fail_segments"]) + "; "
+                    if not v["ss_ok"]
+                    else ""
+                )
+                + ("settling off in segments " + str(v["settle_fail_segments"]) if not v["settle_ok"] else "")
+                for v in bad
+            ]
             B.append(Para(line))
             if items:
                 B.append(Bullets(items))
         reps = replicate_passes(verdicts)
         n_sc = len({v["scenario"] for v in verdicts})
         if len(reps.get("dagger", [])) > 1:
-            B.append(Para("Held-out scenarios passed by the final network of each replicate (seed): "
-                          + "; ".join(f"{m}: {', '.join(str(k) for k in reps[m])} of {n_sc}" for m in ("dagger", "bc")
-                                      if reps.get(m)) + "."))
+            B.append(
+                Para(
+                    "Held-out scenarios passed by the final network of each replicate (seed): "
+                    + "; ".join(
+                        f"{m}: {', '.join(str(k) for k in reps[m])} of {n_sc}"
+                        for m in ("dagger", "bc")
+                        if reps.get(m)
+                    )
+                    + "."
+                )
+            )
         b95 = [v for v in verdicts if v["controller"] == "ann_95v"]
         if b95:
-            B.append(Para(f"The 95 V-only network of the default pipeline meets them on "
-                          f"{sum(v['ss_ok'] and v['settle_ok'] for v in b95)} of {len(b95)} (worst steady-state error "
-                          f"{num(max(v['max_ss_err_pct'] for v in b95), 1)} %): that is what generalisation buys."))
-        B.append(Bullets([f"`{c}`: {NAMES[c]}" for c in _controllers(list(dict.fromkeys(g["heldout"]["controller"])))
-                          if c in NAMES]))
+            B.append(
+                Para(
+                    f"The 95 V-only network of the default pipeline meets them on "
+                    f"{sum(v['ss_ok'] and v['settle_ok'] for v in b95)} of {len(b95)} (worst steady-state error "
+                    f"{num(max(v['max_ss_err_pct'] for v in b95), 1)} %): that is what generalisation buys."
+                )
+            )
+        B.append(
+            Bullets(
+                [
+                    f"`{c}`: {NAMES[c]}"
+                    for c in _controllers(list(dict.fromkeys(g["heldout"]["controller"])))
+                    if c in NAMES
+                ]
+            )
+        )
         for t in tables:
             B.append(Tab(t))
         if g["traces"] is not None and len(g["traces"]):
-            scn = "heldout_vref_steps" if (g["traces"]["scenario"] == "heldout_vref_steps").any() else g["traces"]["scenario"].iloc[0]
+            scn = (
+                "heldout_vref_steps"
+                if (g["traces"]["scenario"] == "heldout_vref_steps").any()
+                else g["traces"]["scenario"].iloc[0]
+            )
             ctls = [c for c in ("mpc", "dagger", "bc", "ann_95v") if (g["traces"]["controller"] == c).any()]
-            B.append(Fig(f"general_traces_{scn}.png", traces_figure(g["traces"], scn, ctls, dpi),
-                         f"{scn}: output voltage and inductor current (every 10th sample) of the MPC, the DAgger and "
-                         "BC networks and the 95 V-only network."))
+            B.append(
+                Fig(
+                    f"general_traces_{scn}.png",
+                    traces_figure(g["traces"], scn, ctls, dpi),
+                    f"{scn}: output voltage and inductor current (every 10th sample) of the MPC, the DAgger and "
+                    "BC networks and the 95 V-only network.",
+                )
+            )
     B.append(Heading(3, "DAgger against behaviour cloning", "general-dagger"))
     passes, n_held = {}, 0
     if g["heldout"] is not None and len(g["heldout"]):
@@ -387,9 +565,14 @@ def general_blocks(art, opts: dict) -> list:
     text, _ = dagger_helped(g["rounds"], passes, n_held)
     B.append(Para(text))
     B.append(Tab(rounds_table(g)))
-    B.append(Fig("general_rounds.png", rounds_figure(g["rounds"], dpi),
-                 "Per round: agreement with the expert, share of segments within 0.5 % (of those the expert "
-                 "manages) and mean steady-state gap to the expert; lines are means, dots single replicates."))
+    B.append(
+        Fig(
+            "general_rounds.png",
+            rounds_figure(g["rounds"], dpi),
+            "Per round: agreement with the expert, share of segments within 0.5 % (of those the expert "
+            "manages) and mean steady-state gap to the expert; lines are means, dots single replicates.",
+        )
+    )
     if g["ablation"] is not None and len(g["ablation"]):
         B.append(Heading(3, "Which inputs the network needs", "general-ablation"))
         B.append(Tab(ablation_table(g)))

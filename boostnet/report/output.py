@@ -52,14 +52,19 @@ def _version(pkg: str) -> str:
 def environment(root, seed, scale, extra: dict | None = None) -> dict:
     env = {"python": platform.python_version()}
     env.update({p: _version(p) for p in PACKAGES})
-    env.update({"boostnet": _version("boostnet"), "seed": seed, "scale": scale, "git revision": git_revision(root)})
+    env.update(
+        {"boostnet": _version("boostnet"), "seed": seed, "scale": scale, "git revision": git_revision(root)}
+    )
     env.update(extra or {})
     return env
 
 
 def write_report(rep: Report, reports_dir) -> list[Path]:
     reports_dir = Path(reports_dir)
-    written = [artifact_io.write_bytes(data, reports_dir / "figures" / name) for name, data in sorted(rep.figures.items())]
+    written = [
+        artifact_io.write_bytes(data, reports_dir / "figures" / name)
+        for name, data in sorted(rep.figures.items())
+    ]
     written.append(artifact_io.write_text(rep.markdown, reports_dir / "report.md"))
     written.append(artifact_io.write_text(rep.html, reports_dir / "report.html"))
     written.append(artifact_io.write_json(rep.metrics, reports_dir / "metrics.json"))

@@ -34,11 +34,11 @@ class Bullets:
 
 @dataclass
 class Fig:
-    name: str      # file name under figures/
+    name: str  # file name under figures/
     png: bytes
     caption: str
     number: int = 0
-    path: str | None = None   # set for figures written by others (relative to the report); else figures/<name>
+    path: str | None = None  # set for figures written by others (relative to the report); else figures/<name>
     external: bool = False
 
     def href(self, fig_dir: str) -> str:
@@ -93,7 +93,10 @@ def raw_md(r: Raw, figures_present: set[str]) -> str:
     def img(m):
         path = m.group(2)
         ok = r.base is not None and (r.base / path).is_file() and not re.match(r"^[a-z]+:", path)
-        return m.group(0) if ok or path in figures_present else f"({m.group(1) or 'figure'}: {path} not found)"
+        return (
+            m.group(0) if ok or path in figures_present else f"({m.group(1) or 'figure'}: {path} not found)"
+        )
+
     return "\n".join(_IMG.sub(img, line) for line in _raw_lines(r))
 
 
@@ -156,7 +159,9 @@ def table_html(t: Table) -> str:
     out = ["<table>"]
     if t.caption:
         out.append(f"<caption>{inline_html(t.caption)}</caption>")
-    out.append("<thead><tr>" + "".join(f"<th>{inline_html(c)}</th>" for c in t.columns) + "</tr></thead><tbody>")
+    out.append(
+        "<thead><tr>" + "".join(f"<th>{inline_html(c)}</th>" for c in t.columns) + "</tr></thead><tbody>"
+    )
     for r, mark in zip(t.rows, t.marks):
         cls = f' class="{mark}"' if mark else ""
         cells = "".join(f'<td class="{a}">{inline_html(c)}</td>' for c, a in zip(r, t.align))
@@ -169,9 +174,13 @@ def _md_table_html(lines: list[str]) -> str:
     def cells(line):
         line = line.strip().strip("|")
         return [c.strip().replace("\\|", "|") for c in re.split(r"(?<!\\)\|", line)]
+
     head = cells(lines[0])
-    body = [cells(x) for x in lines[2:]] if len(lines) > 1 and re.match(r"^\s*\|?[\s:|-]+\|?\s*$", lines[1]) else \
-        [cells(x) for x in lines[1:]]
+    body = (
+        [cells(x) for x in lines[2:]]
+        if len(lines) > 1 and re.match(r"^\s*\|?[\s:|-]+\|?\s*$", lines[1])
+        else [cells(x) for x in lines[1:]]
+    )
     return table_html(Table(head, body, ["l"] * len(head)))
 
 
@@ -183,7 +192,12 @@ def raw_html(r: Raw, embedded: dict[str, bytes]) -> str:
     def img(m):
         path = m.group(2)
         data = embedded.get(path)
-        if data is None and r.base is not None and not re.match(r"^[a-z]+:", path) and (r.base / path).is_file():
+        if (
+            data is None
+            and r.base is not None
+            and not re.match(r"^[a-z]+:", path)
+            and (r.base / path).is_file()
+        ):
             data = (r.base / path).read_bytes()
         if data is None or not path.lower().endswith(".png"):
             return _html.escape(f"({m.group(1) or 'figure'}: {path} not embedded)")
@@ -192,7 +206,7 @@ def raw_html(r: Raw, embedded: dict[str, bytes]) -> str:
     def inl(text):
         parts, pos = [], 0
         for m in _IMG.finditer(text):
-            parts.append(inline_html(text[pos:m.start()]))
+            parts.append(inline_html(text[pos : m.start()]))
             parts.append(img(m))
             pos = m.end()
         parts.append(inline_html(text[pos:]))
@@ -210,7 +224,7 @@ def raw_html(r: Raw, embedded: dict[str, bytes]) -> str:
             k = j + 1
             while k < len(lines) and not lines[k].startswith("```"):
                 k += 1
-            out.append("<pre>" + _html.escape("\n".join(lines[j + 1:k])) + "</pre>")
+            out.append("<pre>" + _html.escape("\n".join(lines[j + 1 : k])) + "</pre>")
             j = k + 1
             continue
         m = re.match(r"^(#{1,6})\s+(.*)$", line)
@@ -247,12 +261,23 @@ def raw_html(r: Raw, embedded: dict[str, bytes]) -> str:
 def to_html(blocks, title: str, fig_dir: str = "figures") -> str:
     embedded = {b.href(fig_dir): b.png for b in blocks if isinstance(b, Fig)}
     toc = [b for b in blocks if isinstance(b, Heading) and b.level == 2]
-    out = ["<!DOCTYPE html>", '<html lang="en">', "<head>", '<meta charset="utf-8">',
-           f"<title>{_html.escape(title)}</title>", f"<style>{CSS}</style>", "</head>", "<body>",
-           f"<h1>{inline_html(title)}</h1>"]
+    out = [
+        "<!DOCTYPE html>",
+        '<html lang="en">',
+        "<head>",
+        '<meta charset="utf-8">',
+        f"<title>{_html.escape(title)}</title>",
+        f"<style>{CSS}</style>",
+        "</head>",
+        "<body>",
+        f"<h1>{inline_html(title)}</h1>",
+    ]
     if toc:
-        out.append("<nav><ol>" + "".join(f'<li><a href="#{b.anchor}">{inline_html(b.text)}</a></li>' for b in toc)
-                   + "</ol></nav>")
+        out.append(
+            "<nav><ol>"
+            + "".join(f'<li><a href="#{b.anchor}">{inline_html(b.text)}</a></li>' for b in toc)
+            + "</ol></nav>"
+        )
     for b in blocks:
         if isinstance(b, Heading):
             anchor = f' id="{b.anchor}"' if b.anchor else ""
@@ -262,8 +287,10 @@ def to_html(blocks, title: str, fig_dir: str = "figures") -> str:
         elif isinstance(b, Bullets):
             out.append("<ul>" + "".join(f"<li>{inline_html(x)}</li>" for x in b.items) + "</ul>")
         elif isinstance(b, Fig):
-            out.append(f'<figure><img src="{data_uri(b.png)}" alt="Figure {b.number}">'
-                       f"<figcaption><strong>Figure {b.number}.</strong> {inline_html(b.caption)}</figcaption></figure>")
+            out.append(
+                f'<figure><img src="{data_uri(b.png)}" alt="Figure {b.number}">'
+                f"<figcaption><strong>Figure {b.number}.</strong> {inline_html(b.caption)}</figcaption></figure>"
+            )
         elif isinstance(b, Tab):
             out.append(table_html(b.table))
         elif isinstance(b, Raw):

@@ -42,6 +42,8 @@ def run(cfg):
     for c in rep.claims:
         counts[c.verdict] = counts.get(c.verdict, 0) + 1
     size = len(rep.html.encode()) / 1e6
-    print(f"report: {len(rep.claims)} claims ({', '.join(f'{n} {v}' for v, n in counts.items())}), "
-          f"{len(rep.figures)} figures, report.html {size:.2f} MB -> {reports_dir(cfg)}")
+    print(
+        f"report: {len(rep.claims)} claims ({', '.join(f'{n} {v}' for v, n in counts.items())}), "
+        f"{len(rep.figures)} figures, report.html {size:.2f} MB -> {reports_dir(cfg)}"
+    )
     return rep

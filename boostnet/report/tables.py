@@ -18,7 +18,7 @@ class Table:
     rows: list[list[str]]
     align: list[str] = field(default_factory=list)  # "l" / "r" per column; default: first l, rest r
     caption: str = ""
-    marks: list[str] = field(default_factory=list)   # per row: "" or a CSS class (e.g. "bad")
+    marks: list[str] = field(default_factory=list)  # per row: "" or a CSS class (e.g. "bad")
 
     def __post_init__(self):
         if not self.align:
@@ -63,7 +63,10 @@ def dataset_table(art) -> Table:
         ["samples", f"{rows}"],
         ["switch ON (class 1)", f"{n1} ({num(100 * n1 / max(rows, 1), 1)} %)"],
         ["switch OFF (class 0)", f"{n0} ({num(100 * n0 / max(rows, 1), 1)} %)"],
-        ["episode", f"{sc.get('name', '?')}, {num(sc.get('duration_s'), 3)} s, a sample every {num(1e6 * T, 1)} µs"],
+        [
+            "episode",
+            f"{sc.get('name', '?')}, {num(sc.get('duration_s'), 3)} s, a sample every {num(1e6 * T, 1)} µs",
+        ],
         ["Vref (V)", ", ".join(f"{v:g}" for v in sorted(s["vref_v"].unique()))],
         ["Vc range (V)", f"{num(s['vc_v'].min())} … {num(s['vc_v'].max())}"],
         ["iL range (A)", f"{num(s['il_a'].min())} … {num(s['il_a'].max())}"],
@@ -71,7 +74,12 @@ def dataset_table(art) -> Table:
     ]
     for k, d in art.splits.items():
         share = 100 * float(d["s_opt"].mean()) if len(d) else float("nan")
-        out.append([f"split: {k}", f"{len(d)} rows ({num(100 * len(d) / max(rows, 1), 1)} %), switch ON {num(share, 1)} %"])
+        out.append(
+            [
+                f"split: {k}",
+                f"{len(d)} rows ({num(100 * len(d) / max(rows, 1), 1)} %), switch ON {num(share, 1)} %",
+            ]
+        )
     return Table(["quantity", "value"], out, ["l", "l"], "The MPC's logged decisions (simulate, split).")
 
 
@@ -87,10 +95,13 @@ def load_schedule_table(art) -> Table:
         t1 = float(loads[j + 1][0]) if j + 1 < len(loads) else dur
         seg = s[(s["t_s"] >= t - 1e-12) & (s["t_s"] < t1 - 1e-12)]
         on = 100 * float(seg["s_opt"].mean()) if len(seg) else float("nan")
-        p = 0.0 if math.isinf(r) else vref ** 2 / r
+        p = 0.0 if math.isinf(r) else vref**2 / r
         rows.append([f"{t:g} – {t1:g}", fmt_ohm(r), num(p, 0), str(len(seg)), num(on, 1)])
-    return Table(["time (s)", "load", "P at Vref (W)", "samples", "switch ON (%)"], rows,
-                 caption="Load levels of the training episode.")
+    return Table(
+        ["time (s)", "load", "P at Vref (W)", "samples", "switch ON (%)"],
+        rows,
+        caption="Load levels of the training episode.",
+    )
 
 
 # ---------------------------------------------------------------------------------------------
@@ -110,7 +121,9 @@ def search_summary(res: pd.DataFrame) -> pd.DataFrame:
 def search_table(art) -> Table:
     res, sel = art.search, art.selected
     summ = search_summary(res)
-    models = [m for m in ("br", "mlp") if m in set(summ["model"])] + sorted(set(summ["model"]) - {"br", "mlp"})
+    models = [m for m in ("br", "mlp") if m in set(summ["model"])] + sorted(
+        set(summ["model"]) - {"br", "mlp"}
+    )
     hs = sorted(summ["hidden"].unique())
     cols = ["hidden"]
     for m in models:
@@ -134,7 +147,10 @@ def search_table(art) -> Table:
                 row += ["–", "–"] + (["–"] if m == "br" and "gamma_mean" in summ else []) + ["–"]
                 continue
             r = idx.loc[(m, h)]
-            row += [pm(r["val_accuracy_mean"], r["val_accuracy_std"], 2, 100), num(r["train_accuracy_mean"], 2, 100)]
+            row += [
+                pm(r["val_accuracy_mean"], r["val_accuracy_std"], 2, 100),
+                num(r["train_accuracy_mean"], 2, 100),
+            ]
             if m == "br" and "gamma_mean" in summ:
                 npar = r.get("n_params_max", float("nan"))
                 row += [f"{num(r['gamma_mean'], 1)} / {num(npar, 0)}"]
@@ -143,9 +159,15 @@ def search_table(art) -> Table:
         marks.append("hl" if "selected" in tag else "")
     n_seeds = int(summ["val_accuracy_count"].max()) if len(summ) else 0
     budget = sel.get("budget") if isinstance(sel.get("budget"), dict) else {}
-    bud = ("; iteration budget per fit: " + ", ".join(f"{k} {v}" for k, v in sorted(budget.items()))) if budget else ""
-    cap = (f"Validation accuracy per hidden size, mean ± sd over {n_seeds} seed(s); selection rule "
-           f"'{sel.get('rule', '?')}' on the {sel.get('select_by', '?')} curve picked {sel['hidden']}{bud}.")
+    bud = (
+        ("; iteration budget per fit: " + ", ".join(f"{k} {v}" for k, v in sorted(budget.items())))
+        if budget
+        else ""
+    )
+    cap = (
+        f"Validation accuracy per hidden size, mean ± sd over {n_seeds} seed(s); selection rule "
+        f"'{sel.get('rule', '?')}' on the {sel.get('select_by', '?')} curve picked {sel['hidden']}{bud}."
+    )
     return Table(cols, rows, caption=cap, marks=marks)
 
 
@@ -164,14 +186,38 @@ def models_table(art) -> Table:
     for m, t in art.train.items():
         cm = np.asarray(t["confusion_matrix"], dtype=float)
         acc_cm = float(np.trace(cm) / cm.sum()) if cm.sum() else float("nan")
-        rows.append([m, str(t.get("hidden", "–")), num(n_params_of(art, m), 0),
-                     num(t.get("gamma"), 1) if "gamma" in t else "–",
-                     str(t.get("epochs", "–")), str(t.get("stop_reason", "–")),
-                     num(t.get("train_accuracy"), 2, 100), num(t.get("val_accuracy"), 2, 100),
-                     num(t.get("test_accuracy"), 2, 100), num(acc_cm, 2, 100), num(t.get("fit_time_s"), 2)])
-    return Table(["model", "hidden", "params", "γ (eff. params)", "epochs", "stop", "train acc (%)",
-                  "val acc (%)", "test acc (%)", "acc. of matrix (%)", "fit (s)"], rows,
-                 caption="Trained networks (train stage). 'acc. of matrix' is recomputed from the confusion matrix.")
+        rows.append(
+            [
+                m,
+                str(t.get("hidden", "–")),
+                num(n_params_of(art, m), 0),
+                num(t.get("gamma"), 1) if "gamma" in t else "–",
+                str(t.get("epochs", "–")),
+                str(t.get("stop_reason", "–")),
+                num(t.get("train_accuracy"), 2, 100),
+                num(t.get("val_accuracy"), 2, 100),
+                num(t.get("test_accuracy"), 2, 100),
+                num(acc_cm, 2, 100),
+                num(t.get("fit_time_s"), 2),
+            ]
+        )
+    return Table(
+        [
+            "model",
+            "hidden",
+            "params",
+            "γ (eff. params)",
+            "epochs",
+            "stop",
+            "train acc (%)",
+            "val acc (%)",
+            "test acc (%)",
+            "acc. of matrix (%)",
+            "fit (s)",
+        ],
+        rows,
+        caption="Trained networks (train stage). 'acc. of matrix' is recomputed from the confusion matrix.",
+    )
 
 
 # ---------------------------------------------------------------------------------------------
@@ -205,9 +251,14 @@ def regulation_table(ev: EvalView, band: float) -> Table:
             row.append(("✓ " if ok else "✗ ") + tag)
         rows.append(row)
         marks.append("")
-    return Table(["scenario"] + list(ev.controllers), rows, ["l"] + ["r"] * len(ev.controllers),
-                 f"Regulation over all scenarios: ✓ = every segment ends within ±{100 * band:g} % of Vref; "
-                 "the value is the worst |steady-state error| over the segments.", marks)
+    return Table(
+        ["scenario"] + list(ev.controllers),
+        rows,
+        ["l"] + ["r"] * len(ev.controllers),
+        f"Regulation over all scenarios: ✓ = every segment ends within ±{100 * band:g} % of Vref; "
+        "the value is the worst |steady-state error| over the segments.",
+        marks,
+    )
 
 
 def scenario_metrics_table(ev: EvalView, scenario: str) -> Table:
@@ -224,10 +275,17 @@ def scenario_metrics_table(ev: EvalView, scenario: str) -> Table:
             flags.append("⚠ no boost")
         for g in ev.segments(scenario):
             name = c + (" " + " ".join(flags) if flags and g == 0 else "")
-            rows.append([name, sc.segment_label(g)] + [num(ev.get(c, scenario, g, k), d, s) for k, _, s, d in KEY_METRICS])
+            rows.append(
+                [name, sc.segment_label(g)]
+                + [num(ev.get(c, scenario, g, k), d, s) for k, _, s, d in KEY_METRICS]
+            )
             marks.append("bad" if flags else "")
     fig = PAPER_FIGURE.get(scenario)
-    cap = f"{scenario}" + (f" (paper {fig})" if fig else "") + ": metrics per segment (boostnet.metrics definitions)."
+    cap = (
+        f"{scenario}"
+        + (f" (paper {fig})" if fig else "")
+        + ": metrics per segment (boostnet.metrics definitions)."
+    )
     return Table(cols, rows, ["l", "l"] + ["r"] * len(KEY_METRICS), cap, marks)
 
 
@@ -236,24 +294,35 @@ def scenario_metrics_table(ev: EvalView, scenario: str) -> Table:
 # ---------------------------------------------------------------------------------------------
 def claims_table(claims: list[Claim]) -> Table:
     rows = [[c.claim, c.source, c.paper, c.measured, c.criterion, c.verdict, c.reason] for c in claims]
-    marks = [{"reproduced": "ok", "differs": "warn", "not reproduced": "bad"}.get(c.verdict, "") for c in claims]
-    return Table(["claim", "where", "paper", "measured", "criterion", "verdict", "reason"], rows,
-                 ["l"] * 7, "Each claim of the paper beside the measured value; the verdict is computed from the numbers.",
-                 marks)
+    marks = [
+        {"reproduced": "ok", "differs": "warn", "not reproduced": "bad"}.get(c.verdict, "") for c in claims
+    ]
+    return Table(
+        ["claim", "where", "paper", "measured", "criterion", "verdict", "reason"],
+        rows,
+        ["l"] * 7,
+        "Each claim of the paper beside the measured value; the verdict is computed from the numbers.",
+        marks,
+    )
 
 
 def environment_table(env: dict) -> Table:
-    return Table(["item", "value"], [[k, str(v)] for k, v in env.items()], ["l", "l"], "Software and run settings.")
+    return Table(
+        ["item", "value"], [[k, str(v)] for k, v in env.items()], ["l", "l"], "Software and run settings."
+    )
 
 
 def _settings(d: dict) -> str:
-    return ", ".join(f"{k} = {v:g}" if isinstance(v, float) else f"{k} = {v}" for k, v in sorted(d.items())
-                     if k != "name" and not isinstance(v, (dict, list)))
+    return ", ".join(
+        f"{k} = {v:g}" if isinstance(v, float) else f"{k} = {v}"
+        for k, v in sorted(d.items())
+        if k != "name" and not isinstance(v, (dict, list))
+    )
 
 
 def controller_legend_table(ev: EvalView, art=None) -> Table:
     """The controllers with the settings they ran with (from evaluate/meta.json and train/)."""
-    conf = (ev.meta.get("config") or {})
+    conf = ev.meta.get("config") or {}
     ctrl_cfg = conf.get("controllers") or {}
     rows = []
     for c in ev.controllers:

@@ -46,7 +46,9 @@ class Scenario:
     def __init__(self, name: str, d: dict):
         self.name, self.d = name, d
         self.duration_s = float(d.get("duration_s", float("nan")))
-        self.steps = {k: [(float(t), _num(v)) for t, v in d.get(k) or []] for k in ("vref_v", "load_ohm", "vin_v")}
+        self.steps = {
+            k: [(float(t), _num(v)) for t, v in d.get(k) or []] for k in ("vref_v", "load_ohm", "vin_v")
+        }
 
     def value_at(self, key: str, t: float) -> float:
         val = float("nan")
@@ -76,7 +78,8 @@ class Scenario:
         for key, unit in (("load_ohm", None), ("vref_v", "V"), ("vin_v", "V")):
             before, after = self.value_at(key, t - 1e-9), self.value_at(key, t)
             if any(abs(ts - t) < 1e-12 for ts, _ in self.steps.get(key, [])) and not (
-                    before == after or (math.isinf(before) and math.isinf(after))):
+                before == after or (math.isinf(before) and math.isinf(after))
+            ):
                 if key == "load_ohm":
                     parts.append(f"load {fmt_ohm(before)} → {fmt_ohm(after)}")
                 else:
@@ -96,14 +99,20 @@ class EvalView:
 
     def __init__(self, metrics: pd.DataFrame, evaluate_meta: dict):
         self.df = metrics
-        self._v = {(c, s, int(g), k): float(v) for c, s, g, k, v in
-                   metrics[["controller", "scenario", "segment", "metric", "value"]].itertuples(index=False)}
+        self._v = {
+            (c, s, int(g), k): float(v)
+            for c, s, g, k, v in metrics[["controller", "scenario", "segment", "metric", "value"]].itertuples(
+                index=False
+            )
+        }
         self.meta = evaluate_meta
         self.scenario = {n: Scenario(n, d) for n, d in (evaluate_meta.get("scenarios") or {}).items()}
         self.controllers = ordered(metrics["controller"], CONTROLLER_ORDER)
         present = list(dict.fromkeys(metrics["scenario"]))
         configured = ((evaluate_meta.get("config") or {}).get("evaluate") or {}).get("scenarios") or []
-        self.scenarios = ordered(present, PAPER_SCENARIOS + tuple(str(x) for x in configured) + tuple(self.scenario))
+        self.scenarios = ordered(
+            present, PAPER_SCENARIOS + tuple(str(x) for x in configured) + tuple(self.scenario)
+        )
         for s in self.scenarios:  # a scenario without meta still gets a (load-less) description
             self.scenario.setdefault(s, Scenario(s, {}))
 
@@ -140,8 +149,12 @@ class EvalView:
         """(every segment ends within +-band of its Vref and no divergence, worst |steady-state error|)."""
         errs = [abs(e) for e in self.seg_values(controller, scenario, "steady_state_error_v")]
         lims = [band * abs(self.vref(scenario, g)) for g in self.segments(scenario)]
-        ok = (bool(errs) and not self.diverged(controller, scenario) and all(np.isfinite(e) for e in errs)
-              and all(e <= lim for e, lim in zip(errs, lims)))
+        ok = (
+            bool(errs)
+            and not self.diverged(controller, scenario)
+            and all(np.isfinite(e) for e in errs)
+            and all(e <= lim for e, lim in zip(errs, lims))
+        )
         return ok, max((e for e in errs if np.isfinite(e)), default=float("nan"))
 
     def vref(self, scenario: str, segment: int = 0) -> float:
