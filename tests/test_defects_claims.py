@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from boostnet.report import load_artifacts
+from boostnet.report.artifacts import load_artifacts
 from boostnet.report.claims import TOLERANCES, Context, evaluate_claims
 from boostnet.report.view import EvalView
 
