@@ -36,6 +36,8 @@ from .paths import ROOT, SCENARIO_DIR, data_dir, project_path
 from .train import selected_hidden
 
 SPLIT_FILES = ["split/train.parquet", "split/val.parquet", "split/test.parquet"]
+# The settings the DAgger runs and the ablation both take.
+SHARED_SETTINGS = "spec br_params eval_episodes eval_overrides restarts n_jobs band steady_window_s".split()
 
 
 def dagger_settings(st: settings.Settings) -> dict:
@@ -138,6 +140,9 @@ def run(cfg) -> dict:
         train_br = (arrays, list(meta["features"]))
     log = print if c["progress"] else (lambda *a, **k: None)
 
+    # What the DAgger runs and the ablation share: the expert, the plant, the generator, the fits.
+    shared = {key: c[key] for key in SHARED_SETTINGS}
+    shared.update(mpc=mpc, model=plant, hidden=hidden)
     t0 = time.perf_counter()
     results = []
     for j in range(c["replicates"]):
@@ -145,47 +150,21 @@ def run(cfg) -> dict:
         results.append(
             imitation.run_dagger(
                 base,
-                mpc=mpc,
-                model=plant,
-                spec=c["spec"],
                 features=c["features"],
-                hidden=hidden,
-                br_params=c["br_params"],
                 seed=c["seed"] + j,
                 rounds=c["rounds"],
                 episodes=c["episodes"],
-                eval_episodes=c["eval_episodes"],
-                eval_overrides=c["eval_overrides"],
-                restarts=c["restarts"],
-                n_jobs=c["n_jobs"],
-                band=c["band"],
-                steady_window_s=c["steady_window_s"],
                 log=log,
                 eval_seed=c["seed"],
+                **shared,
             )
         )
     t_dagger = time.perf_counter() - t0
 
     t0 = time.perf_counter()
+    no_ablation = (pd.DataFrame(), {})
     abl, _ = (
-        imitation.ablation(
-            base,
-            c["ablation"],
-            mpc=mpc,
-            model=plant,
-            spec=c["spec"],
-            hidden=hidden,
-            br_params=c["br_params"],
-            seed=c["seed"],
-            eval_episodes=c["eval_episodes"],
-            eval_overrides=c["eval_overrides"],
-            restarts=c["restarts"],
-            n_jobs=c["n_jobs"],
-            band=c["band"],
-            steady_window_s=c["steady_window_s"],
-        )
-        if c["ablation"]
-        else (pd.DataFrame(), {})
+        imitation.ablation(base, c["ablation"], seed=c["seed"], **shared) if c["ablation"] else no_ablation
     )
     t_ablation = time.perf_counter() - t0
 

@@ -47,6 +47,43 @@ def samples_frame(res) -> pd.DataFrame:
     )
 
 
+UNITS = {
+    "t_s": "s",
+    "vref_v": "V",
+    "vc_v": "V",
+    "il_a": "A",
+    "s_opt": "1 = switch ON",
+    "load_ohm": "ohm",
+    "vin_v": "V",
+}
+GENERAL_UNITS = {
+    **UNITS,
+    "t_s": "s (from the episode's start)",
+    "io_a": "A (v / R_load)",
+    "iff_a": "A (v io / Vin: input current of a lossless converter at the load)",
+    "episode": "index into 'episodes'",
+}
+
+
+def _write(cfg, st: settings.Settings, df: pd.DataFrame, meta: dict, timing: dict):
+    """samples.parquet, then meta.json (its header, row counts and lineage added), then timing.json."""
+    counts = df["s_opt"].value_counts().to_dict()
+    meta.update(
+        stage="simulate",
+        boostnet_version=boostnet.__version__,
+        seed=st.seed,
+        config=experiment_config(cfg),
+        rows=len(df),
+        rows_per_class={"0": int(counts.get(0, 0)), "1": int(counts.get(1, 0))},
+    )
+    out = data_dir(cfg) / "simulate"
+    artifact_io.write_parquet(df, out / "samples.parquet")
+    meta.update(lineage(cfg, inputs=[], outputs=[out / "samples.parquet"]))
+    artifact_io.write_json(meta, out / "meta.json")  # last: it vouches for the file above
+    artifact_io.write_json(timing, out / "timing.json")
+    return out
+
+
 def run(cfg) -> dict:
     st = settings.load(cfg)
     if st.dataset["name"] == "general":
@@ -67,30 +104,9 @@ def run(cfg) -> dict:
     res = simulate([sc], expert, plant, seed=seed, progress=st.simulate.progress)
     wall = time.perf_counter() - t0
     df = samples_frame(res)
-    counts = df["s_opt"].value_counts().to_dict()
-    meta = {
-        "stage": "simulate",
-        "boostnet_version": boostnet.__version__,
-        "seed": seed,
-        "config": experiment_config(cfg),
-        "scenario": sc.to_dict(),
-        "rows": len(df),
-        "rows_per_class": {"0": int(counts.get(0, 0)), "1": int(counts.get(1, 0))},
-        "units": {
-            "t_s": "s",
-            "vref_v": "V",
-            "vc_v": "V",
-            "il_a": "A",
-            "s_opt": "1 = switch ON",
-            "load_ohm": "ohm",
-            "vin_v": "V",
-        },
-    }
-    out = data_dir(cfg) / "simulate"
-    artifact_io.write_parquet(df, out / "samples.parquet")
-    meta.update(lineage(cfg, inputs=[], outputs=[out / "samples.parquet"]))
-    artifact_io.write_json(meta, out / "meta.json")  # last: it vouches for the files above
-    artifact_io.write_json({"wall_time_s": wall, "periods": int(res.n_steps[0])}, out / "timing.json")
+    meta = {"scenario": sc.to_dict(), "units": UNITS}
+    timing = {"wall_time_s": wall, "periods": int(res.n_steps[0])}
+    out = _write(cfg, st, df, meta, timing)
     print(f"simulate: {len(df)} samples ({meta['rows_per_class']['1']} switch-ON) -> {out} in {wall:.2f} s")
     return meta
 
@@ -123,13 +139,8 @@ def run_general(cfg, st: settings.Settings) -> dict:
     )
     wall = time.perf_counter() - t0
     disagreement = dataset.label_disagreement(episodes, expert, plant, seed=seed)
-    counts = df["s_opt"].value_counts().to_dict()
     table = dataset.episodes_table(episodes, plant)
     meta = {
-        "stage": "simulate",
-        "boostnet_version": boostnet.__version__,
-        "seed": seed,
-        "config": experiment_config(cfg),
         "dataset": spec,
         "scenario": {"name": f"general: {spec['episodes']} episodes", "duration_s": spec["duration_s"]},
         "episodes": [sc.to_dict() for sc in episodes],
@@ -140,29 +151,10 @@ def run_general(cfg, st: settings.Settings) -> dict:
         },
         "label_model": spec["label_model"],
         "label_disagreement_true_vs_nominal": disagreement,
-        "rows": len(df),
-        "rows_per_class": {"0": int(counts.get(0, 0)), "1": int(counts.get(1, 0))},
-        "units": {
-            "t_s": "s (from the episode's start)",
-            "vref_v": "V",
-            "vc_v": "V",
-            "il_a": "A",
-            "s_opt": "1 = switch ON",
-            "load_ohm": "ohm",
-            "vin_v": "V",
-            "io_a": "A (v / R_load)",
-            "iff_a": "A (v io / Vin: input current of a lossless converter at the load)",
-            "episode": "index into 'episodes'",
-        },
+        "units": GENERAL_UNITS,
     }
-    out = data_dir(cfg) / "simulate"
-    artifact_io.write_parquet(df, out / "samples.parquet")
-    meta.update(lineage(cfg, inputs=[], outputs=[out / "samples.parquet"]))
-    artifact_io.write_json(meta, out / "meta.json")  # last: it vouches for the files above
-    artifact_io.write_json(
-        {"wall_time_s": wall, "periods": int(res.n_steps.max()), "episodes": len(episodes)},
-        out / "timing.json",
-    )
+    timing = {"wall_time_s": wall, "periods": int(res.n_steps.max()), "episodes": len(episodes)}
+    out = _write(cfg, st, df, meta, timing)
     print(
         f"simulate: {len(df)} samples ({meta['rows_per_class']['1']} switch-ON) from {len(episodes)} episodes "
         f"-> {out} in {wall:.2f} s"
