@@ -17,6 +17,8 @@ from scipy.integrate import solve_ivp
 
 from boostnet.plant import ModeMaps, PlantParams, step_pwm
 
+from .test_plant import rhs  # the plant ODE written out for solve_ivp (the same oracle)
+
 T = 50e-6
 
 # (L, C, rL, g, Vin, i0, v0, duty): both plants, open circuit, light loads where the diode turns off
@@ -33,18 +35,6 @@ SCENARIOS = [
     (10e-3, 100e-6, 0.08, 1 / 100, 70.0, 0.0, 96.0, 0.01),
     (2e-3, 220e-6, 0.05, 1 / 50, 30.0, 0.4, 45.0, 0.999),
 ]
-
-
-def rhs(mode, l, c, rl, g, vin):
-    def f(t, x):
-        i, v = x
-        if mode == "on":
-            return [(vin - rl * i) / l, -g * v / c]
-        if mode == "dcm":
-            return [0.0, -g * v / c]
-        return [(vin - rl * i - v) / l, (i - g * v) / c]
-
-    return f
 
 
 def _ivp(mode, x0, tau, args, events=None):
