@@ -428,7 +428,7 @@ MUTANTS: list[Mutant] = [
     M(
         "claims-computation-either",
         CLAIMS,
-        [("REPRODUCED if cheaper_ops and cheaper_c else", "REPRODUCED if cheaper_ops or cheaper_c else")],
+        [("        if cheaper_ops and cheaper_c\n", "        if cheaper_ops or cheaper_c\n")],
         T_CLAIMS,
         "computation: cheaper in one measure suffices",
     ),

@@ -97,8 +97,9 @@ def _n_jobs(key, v):
     return int(v)
 
 
-def kind(check, doc: str = ""):
-    return field(metadata={"check": check, "doc": doc})
+def kind(check):
+    """A field whose value ``check(key, value)`` returns (checked) or refuses with a ConfigError."""
+    return field(metadata={"check": check})
 
 
 POSITIVE = _num(lambda x: x > 0, "a finite number > 0")
@@ -128,6 +129,12 @@ def _models(key, v):
     return _list(_str(tuple(MODELS)), f"a non-empty list of distinct names from {list(MODELS)}", unique=True)(
         key, v
     )
+
+
+def _model(key, v):
+    from .registry import MODELS
+
+    return _str(tuple(MODELS))(key, v)
 
 
 def _hidden_list(key, v):
@@ -251,7 +258,7 @@ class Search:
     hidden: list = kind(_hidden_list)
     seeds: int = kind(_int(1))
     epochs: int | None = kind(_int(1, allow_none=True))
-    select_by: str = kind(_str(("br", "mlp")))
+    select_by: str = kind(_model)
     rule: str = kind(_str(("one_se", "best")))
     n_jobs: int = kind(_n_jobs)
     progress: bool = kind(_bool)
@@ -436,16 +443,3 @@ def load(cfg) -> Settings:
     if s.search.select_by not in s.search.models:
         raise ConfigError("search.select_by", s.search.select_by, f"one of search.models {s.search.models}")
     return s
-
-
-def describe(cls=Settings, prefix: str = "") -> list[tuple[str, str]]:
-    """(key, type) rows of the schema, for documentation and tests."""
-    rows = []
-    hints = get_type_hints(cls)
-    for f in fields(cls):
-        sub = _section_type(hints[f.name])
-        if sub is not None and "check" not in f.metadata:
-            rows += describe(sub, f"{prefix}{f.name}.")
-        else:
-            rows.append((f"{prefix}{f.name}", str(hints[f.name])))
-    return rows
