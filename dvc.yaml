@@ -314,7 +314,9 @@ stages:
     - boostnet/errors.py
     - boostnet/network.py
     - boostnet/pipeline/__init__.py
+    - boostnet/pipeline/config.py
     - boostnet/pipeline/graph.py
+    - boostnet/pipeline/lineage.py
     - boostnet/pipeline/paths.py
     - boostnet/pipeline/registry.py
     - boostnet/pipeline/seeding.py

@@ -34,9 +34,25 @@ CASES = [
     ("evaluate", ["controllers.fixed_duty.duty=1.5"], "controllers.fixed_duty.duty", "duty outside [0, 1]"),
     ("simulate", ["+plant.x_h=0.01"], "plant.x_h", "unknown key in a config section (names the known keys)"),
     ("evaluate", ["+evaluate.controler=[mpc]"], "evaluate.controler", "misspelt key added with +"),
+    ("simulate", ["seed=4294967296"], "seed", "a seed beyond 31 bits (seed + restart must be a 32-bit seed)"),
+    ("simulate", ["plant.vin_v=1" + "0" * 400], "plant.vin_v", "an integer too large for a float"),
+    ("simulate", ["simulate.duration_s=1e300"], "simulate.duration_s", "a duration too long to allocate"),
+    (
+        "report",
+        ["+report.tolerances.settle_ms=abc"],
+        "report.tolerances.settle_ms",
+        "a tolerance that is no number",
+    ),
+    (
+        "report",
+        ["+report.tolerances.like_mpc.bogus=[1,2]"],
+        "report.tolerances.like_mpc.bogus",
+        "an unknown per-metric tolerance",
+    ),
     ("split", [], "simulate", "missing input (samples.parquet): names the stage to run"),
     ("search", [], "split", "missing input (split files): names the stage to run"),
     ("evaluate", ["evaluate.controllers=[ann_br]"], "train", "missing trained network: names the stage"),
+    ("plots", [], "evaluate", "plot data from an empty data folder: names the stage to run"),
 ]
 
 SCENARIO_FILES = {
@@ -71,7 +87,9 @@ def main() -> int:
             msg = msg.replace(tmp, "<tmp>").replace("|", "\\|")
             # The list of shipped scenario names is long: shown shortened in the table.
             msg = re.sub(r"\['delay', [^\]]*\]", "[...shipped scenario names...]", msg)
+            msg = re.sub(r"(\d{12})\d{20,}", lambda m: f"{m.group(1)}...({len(m.group(0))} digits)", msg)
             shown = " ".join(o for o in overrides) or "(none)"
+            shown = re.sub(r"(\d{12})\d{20,}", lambda m: f"{m.group(1)}...({len(m.group(0))} digits)", shown)
             print(f"| {stage} | {what} | `{shown}` | {r.returncode} | `{msg}` |")
     return 0
 

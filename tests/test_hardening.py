@@ -23,7 +23,19 @@ from .stagehelp import ROOT, files_under, make_cfg, run_stage
 
 # Subprocess (the real command line: exit status, stderr) for one case per stage; in-process for
 # the rest (same code path below the Hydra entry point, ~3 s of imports cheaper per case).
-SUBPROCESS = {0, 5, 6, 11, 13, 15, 16, 19, 21}
+_ON_THE_COMMAND_LINE = {
+    "negative inductance",
+    "unknown scenario name",
+    "scenario file with unsorted step times",
+    "split fractions not summing to 1",
+    "hidden size 0",
+    "unknown model name",
+    "unknown controller name",
+    "unknown key in a config section (names the known keys)",
+    "a seed beyond 31 bits (seed + restart must be a 32-bit seed)",
+    "missing input (samples.parquet): names the stage to run",
+}
+SUBPROCESS = {j for j, c in enumerate(CASES) if c[3] in _ON_THE_COMMAND_LINE}
 
 
 @pytest.mark.parametrize(

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import ast
 import hashlib
+import json
 import os
 import subprocess
 import sys
@@ -307,8 +308,13 @@ def test_per_job_folders_are_not_refused():
 
     from boostnet.pipeline.callbacks import shared_folders
 
-    base = {"paths": {"data_dir": "data", "reports_dir": "reports"}, "hydra": {"overrides": {"task": []}}}
+    base = {
+        "paths": {"data_dir": "data", "reports_dir": "reports"},
+        "hydra": {"overrides": {"task": ["seed=1,2"]}},
+    }
     assert shared_folders(OmegaConf.create(base)) == ["paths.data_dir=data", "paths.reports_dir=reports"]
+    one_job = {**base, "hydra": {"overrides": {"task": ["seed=1", "evaluate.controllers=[mpc,pi_tuned]"]}}}
+    assert shared_folders(OmegaConf.create(one_job)) == []  # a list value is not a sweep
     per_job = {
         "paths": {
             "data_dir": "${hydra:runtime.output_dir}/data",
@@ -352,3 +358,82 @@ def _raise_config_error(h):
     if h == 0:
         raise ConfigError("hidden", h, "an integer >= 1")
     return h
+
+
+def _multirun(tmp_path, *overrides):
+    return subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "stages.simulate",
+            "-m",
+            "scale=ci",
+            "simulate.duration_s=0.01",
+            "simulate.progress=false",
+            f"hydra.sweep.dir={tmp_path / 'ms'}",
+            *overrides,
+        ],
+        cwd=ROOT,
+        env=ENV,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+
+
+def test_jobs_that_resolve_to_one_folder_are_refused_as_they_start(tmp_path):
+    """Per-job by configuration but not in fact (a fixed subdir): the second job is refused, one line."""
+    r = _multirun(tmp_path, "paths=sweep", "hydra.sweep.subdir=same", "seed=1,2")
+    lines = [ln for ln in r.stderr.splitlines() if ln.strip() and "warn" not in ln.lower()]
+    assert r.returncode == 2 and lines[-1].startswith("error: paths.data_dir="), r.stderr
+    assert "another job of this multirun" in lines[-1]
+    meta = json.loads((tmp_path / "ms" / "same" / "data" / "simulate" / "meta.json").read_text())
+    assert meta["seed"] == 1  # the first job's results, not overwritten by the second
+
+
+def test_per_job_interpolations_and_one_job_multiruns_run(tmp_path):
+    r = _multirun(
+        tmp_path,
+        f"paths.data_dir={tmp_path}/d_${{seed}}",
+        f"paths.reports_dir={tmp_path}/r_${{seed}}",
+        "seed=1,2",
+    )
+    assert r.returncode == 0, r.stderr
+    assert all((tmp_path / f"d_{s}" / "simulate" / "samples.parquet").is_file() for s in (1, 2))
+    assert _multirun(tmp_path, "seed=3", f"paths.data_dir={tmp_path}/one").returncode == 0
+
+
+def test_job_folder_names_too_long_are_refused_before_any_job(tmp_path):
+    many = (
+        "["
+        + ",".join(
+            [
+                "paper_normal",
+                "paper_load_disconnect",
+                "paper_load_double",
+                "light_load_dcm",
+                "full_load",
+                "vin_sag",
+                "vref_step",
+                "noise",
+                "mismatch_plus20",
+                "mismatch_minus20",
+            ]
+        )
+        + "]"
+    )
+    r = _multirun(
+        tmp_path,
+        "paths=sweep",
+        f"evaluate.scenarios={many}",
+        "evaluate.controllers=[mpc,ann_br,pi_tuned]",
+        "seed=1,2",
+    )
+    assert r.returncode == 2 and r.stderr.strip().splitlines()[-1].startswith("error: hydra.sweep.subdir="), (
+        r.stderr
+    )
+    assert (
+        "Traceback" not in r.stderr
+        and not (tmp_path / "ms").exists()
+        or not any((tmp_path / "ms").rglob("*.parquet"))
+    )

@@ -330,18 +330,24 @@ GENERATED = {"stages.mk": make_include, "dvc.yaml": dvc_yaml}
 
 def main(argv: list[str] | None = None) -> int:
     """Rewrite the generated files (``--check``: exit 1 and name the stale ones instead)."""
-    argv = sys.argv[1:] if argv is None else argv
+    import argparse
+
+    ap = argparse.ArgumentParser(prog="python -m boostnet.pipeline.graph", description=main.__doc__)
+    ap.add_argument("--check", action="store_true", help="write nothing; exit 1 if a generated file is stale")
+    check = ap.parse_args(argv).check
     stale = []
     for name, fn in GENERATED.items():
         text, path = fn(), ROOT / name
         if path.is_file() and path.read_text() == text:
             continue
         stale.append(name)
-        if "--check" not in argv:
+        if not check:
             path.write_text(text)
     if stale:
-        print(("stale: " if "--check" in argv else "rewrote: ") + ", ".join(stale))
-    return 1 if stale and "--check" in argv else 0
+        print(
+            ("stale (run python -m boostnet.pipeline.graph): " if check else "rewrote: ") + ", ".join(stale)
+        )
+    return 1 if stale and check else 0
 
 
 if __name__ == "__main__":

@@ -68,27 +68,38 @@ def main(stage: str, cfg) -> None:
         sys.exit(1)
 
 
-def collect_main(cfg) -> None:
-    """``stages.collect``: gather a sweep folder (boostnet.report.collect), one-line errors."""
+COLLECT_KEYS = ("sweep_dir", "out", "dpi")
+
+
+def _collect_args(cfg) -> dict:
+    """``stages.collect``'s arguments (conf/collect.yaml), checked: one ConfigError line otherwise."""
     from omegaconf import OmegaConf
 
-    try:
-        args = OmegaConf.to_container(cfg, resolve=True, throw_on_missing=True)
-    except Exception:  # noqa: BLE001 - the one required key, sweep_dir, was not given
-        print("error: sweep_dir is not given: expected sweep_dir=<the sweep folder>", file=sys.stderr)
-        sys.exit(2)
-    if (
-        isinstance(args.get("dpi"), bool)
-        or not isinstance(args.get("dpi"), int)
-        or not 10 <= args["dpi"] <= 1000
-    ):
-        print(
-            f"error: dpi={args.get('dpi')!r} is not allowed: expected an integer in 10..1000", file=sys.stderr
-        )
-        sys.exit(2)
+    args = OmegaConf.to_container(cfg, resolve=False)
+    unknown = sorted(set(args) - set(COLLECT_KEYS))
+    if unknown:
+        raise ConfigError(unknown[0], args[unknown[0]], f"one of the keys {list(COLLECT_KEYS)}")
+    if not isinstance(args["sweep_dir"], str) or not args["sweep_dir"].strip() or args["sweep_dir"] == "???":
+        raise ConfigError("sweep_dir", args["sweep_dir"], "the sweep folder (sweep_dir=<hydra.sweep.dir>)")
+    if args["out"] is not None and (not isinstance(args["out"], str) or not args["out"].strip()):
+        raise ConfigError("out", args["out"], "null (<sweep_dir>/collect) or a folder")
+    dpi = args["dpi"]
+    if isinstance(dpi, bool) or not isinstance(dpi, int) or not 10 <= dpi <= 1000:
+        raise ConfigError("dpi", dpi, "an integer in 10..1000")
+    return args
+
+
+def collect_main(cfg) -> None:
+    """``stages.collect``: gather a sweep folder (boostnet.report.collect), one-line errors."""
     module, _, fn = "boostnet.report.collect:run".partition(":")
     try:
-        getattr(importlib.import_module(module), fn)(args)
+        getattr(importlib.import_module(module), fn)(_collect_args(cfg))
     except (ConfigError, MissingArtifactError) as exc:
         print(f"error: {exc}", file=sys.stderr)
+        sys.exit(2)
+    except OSError as exc:  # an output path that is a file, a read-only folder, a full disk
+        print(
+            f"error: {exc.filename or ''}: {exc.strerror or exc}: expected a writable folder (out=...)",
+            file=sys.stderr,
+        )
         sys.exit(2)

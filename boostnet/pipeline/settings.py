@@ -21,7 +21,11 @@ from boostnet.errors import ConfigError, within
 # --- Value kinds: field(metadata=...) says what a value may be ------------------------------------
 def _num(ok=lambda x: True, allowed="a finite number"):
     def check(key, v):
-        if isinstance(v, bool) or not isinstance(v, numbers.Real) or not math.isfinite(float(v)) or not ok(v):
+        try:  # float() of a huge integer overflows: not a finite number either
+            finite = not isinstance(v, bool) and isinstance(v, numbers.Real) and math.isfinite(float(v))
+        except OverflowError:
+            finite = False
+        if not finite or not ok(v):
             raise ConfigError(key, v, allowed)
         return v
 
@@ -102,6 +106,7 @@ def kind(check):
     return field(metadata={"check": check})
 
 
+MAX_DURATION_S = 100.0  # 2 M periods at 20 kHz: what one simulate run may allocate before it starts
 POSITIVE = _num(lambda x: x > 0, "a finite number > 0")
 NONNEG = _num(lambda x: x >= 0, "a finite number >= 0")
 FRACTION = _num(lambda x: 0 < x < 1, "a fraction in (0, 1)")
@@ -215,7 +220,13 @@ class Controllers:
 class Simulate:
     scenario: str = kind(_scenario_ref)
     duration_s: float | None = kind(
-        lambda k, v: None if v is None else _num(lambda x: x > 0, "null or a finite number > 0")(k, v)
+        lambda k, v: (
+            None
+            if v is None
+            else _num(lambda x: 0 < x <= MAX_DURATION_S, f"null or a number in (0, {MAX_DURATION_S:g}] s")(
+                k, v
+            )
+        )
     )
     progress: bool = kind(_bool)
 
@@ -372,7 +383,7 @@ class Settings:
     expert: Expert
     controllers: Controllers
     dagger: Dagger
-    seed: int = kind(_int(0))
+    seed: int = kind(_int(0, 2**31 - 1))  # seed + restart index must stay a valid 32-bit seed
     simulate: Simulate = field()
     split: Split = field()
     features: list = kind(_features)

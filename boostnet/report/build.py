@@ -51,6 +51,10 @@ POSITIVE = (
 )
 
 
+def _tolerance(x) -> bool:
+    return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x) and x >= 0
+
+
 def options(user: dict | None) -> dict:
     """:func:`defaults` updated by ``user``; unknown keys and bad values are ConfigErrors."""
     opts = defaults()
@@ -70,8 +74,23 @@ def options(user: dict | None) -> dict:
     for k, v in (opts.get("tolerances") or {}).items():
         if k not in TOLERANCES:
             raise ConfigError(f"report.tolerances.{k}", v, f"one of {sorted(TOLERANCES)}")
-        if isinstance(v, dict) and isinstance(tol.get(k), dict):
+        if isinstance(TOLERANCES[k], dict):  # per metric: [relative, absolute], both >= 0
+            if not isinstance(v, dict):
+                raise ConfigError(
+                    f"report.tolerances.{k}", v, f"a mapping with keys from {sorted(TOLERANCES[k])}"
+                )
+            for m, pair in v.items():
+                if m not in TOLERANCES[k]:
+                    raise ConfigError(f"report.tolerances.{k}.{m}", pair, f"one of {sorted(TOLERANCES[k])}")
+                if not (
+                    isinstance(pair, (list, tuple)) and len(pair) == 2 and all(_tolerance(x) for x in pair)
+                ):
+                    raise ConfigError(
+                        f"report.tolerances.{k}.{m}", pair, "a [relative, absolute] pair of numbers >= 0"
+                    )
             tol[k].update(v)
+        elif not _tolerance(v):
+            raise ConfigError(f"report.tolerances.{k}", v, "a finite number >= 0")
         else:
             tol[k] = v
     opts["tolerances"] = tol
