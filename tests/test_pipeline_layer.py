@@ -277,23 +277,13 @@ def test_a_two_job_multirun_without_sweep_paths_is_refused_and_writes_nothing(tm
     (data / "simulate").mkdir(parents=True)
     (data / "simulate" / "samples.parquet").write_bytes(b"a user's results")
     before = _tree_digest(tmp_path)
-    r = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "stages.split",
-            "-m",
-            "seed=1,2",
-            "hydra/launcher=joblib",
-            f"paths.data_dir={data}",
-            f"paths.reports_dir={tmp_path / 'reports'}",
-            f"hydra.sweep.dir={tmp_path / 'ms'}",
-        ],
-        cwd=ROOT,
-        env=ENV,
-        capture_output=True,
-        text=True,
-        timeout=300,
+    r = _stage_multirun(
+        "split",
+        "seed=1,2",
+        "hydra/launcher=joblib",
+        f"paths.data_dir={data}",
+        f"paths.reports_dir={tmp_path / 'reports'}",
+        f"hydra.sweep.dir={tmp_path / 'ms'}",
     )
     lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
     assert r.returncode == 2, r.stdout + r.stderr
@@ -360,24 +350,26 @@ def _raise_config_error(h):
     return h
 
 
-def _multirun(tmp_path, *overrides):
+def _stage_multirun(stage: str, *overrides: str) -> subprocess.CompletedProcess:
+    """``python -m stages.<stage> -m <overrides>`` as a user runs it."""
     return subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "stages.simulate",
-            "-m",
-            "scale=ci",
-            "simulate.duration_s=0.01",
-            "simulate.progress=false",
-            f"hydra.sweep.dir={tmp_path / 'ms'}",
-            *overrides,
-        ],
+        [sys.executable, "-m", f"stages.{stage}", "-m", *overrides],
         cwd=ROOT,
         env=ENV,
         capture_output=True,
         text=True,
         timeout=300,
+    )
+
+
+def _multirun(tmp_path, *overrides):
+    return _stage_multirun(
+        "simulate",
+        "scale=ci",
+        "simulate.duration_s=0.01",
+        "simulate.progress=false",
+        f"hydra.sweep.dir={tmp_path / 'ms'}",
+        *overrides,
     )
 
 
