@@ -158,8 +158,8 @@ def _random_load(spec, name, duration, vref: Steps, rng: np.random.Generator) ->
         if isinstance(v, bool) or not isinstance(v, (int, float)):
             raise ConfigError(f"{where}.{key}", v, "a number of watts")
     lo, hi = float(lo), float(hi)
-    if isinstance(levels, bool) or not isinstance(levels, int) or levels < 1:
-        raise ConfigError(f"{where}.levels", levels, "an integer >= 1")
+    if isinstance(levels, bool) or not isinstance(levels, int) or not 1 <= levels <= MAX_RANDOM_LEVELS:
+        raise ConfigError(f"{where}.levels", levels, f"an integer in 1..{MAX_RANDOM_LEVELS}")
     if not (0.0 <= lo < hi and math.isfinite(hi)):
         raise ConfigError(where, spec, "0 <= p_min_w < p_max_w < inf")
     edges = np.linspace(lo, hi, levels + 1)
@@ -197,19 +197,29 @@ def parse_scenario(
     """Validate a scenario mapping and build a :class:`Scenario` (one clear error otherwise)."""
     if not isinstance(raw, dict):
         raise ConfigError("scenario", raw, "a YAML mapping (see the scenario schema in README)")
-    name = str(raw.get("name", "<unnamed>"))
+    name = raw.get("name", "<unnamed>")
+    if not isinstance(name, str) or not name.strip():
+        raise ConfigError("scenario: name", name, "a non-empty string")
     unknown = set(raw) - SCENARIO_KEYS
     if unknown:
-        raise ConfigError(f"scenario {name}", sorted(unknown)[0], f"one of the keys {sorted(SCENARIO_KEYS)}")
-    try:
-        duration = float(raw.get("duration_s"))
-    except (TypeError, ValueError):
-        raise ConfigError(f"scenario {name}: duration_s", raw.get("duration_s"), "a number > 0") from None
+        raise ConfigError(
+            f"scenario {name}", sorted(map(str, unknown))[0], f"one of the keys {sorted(SCENARIO_KEYS)}"
+        )
+    duration = raw.get("duration_s")
+    if isinstance(duration, bool) or not isinstance(duration, (int, float)):
+        raise ConfigError(f"scenario {name}: duration_s", duration, "a number > 0")
+    duration = float(duration)
     if not (math.isfinite(duration) and duration > 0):
         raise ConfigError(f"scenario {name}: duration_s", duration, "a finite number > 0")
     vref = _steps(raw.get("vref_v"), "vref_v", name, duration)
     vin = _steps(raw.get("vin_v", [[0.0, default_vin_v]]), "vin_v", name, duration)
     if "random_load" in raw:
+        if "load_ohm" in raw:
+            raise ConfigError(
+                f"scenario {name}: load_ohm",
+                raw["load_ohm"],
+                "no load_ohm beside random_load (one or the other)",
+            )
         if rng is None:
             rng = np.random.default_rng(0)
         load = _random_load(raw["random_load"], name, duration, vref, rng)
@@ -266,12 +276,52 @@ def resolve_scenario_path(ref: str, scenario_dir: Path, root: Path | None = None
     return path
 
 
+MAX_FILE_BYTES = 1_000_000  # a scenario is a few lines; a larger file is refused before it is parsed
+MAX_RANDOM_LEVELS = 10_000  # random_load levels (one load step each)
+
+
+class _StrictLoader(yaml.SafeLoader):
+    """YAML for scenario files: no anchors or aliases (a few bytes of aliases can expand to
+    gigabytes) and no duplicate keys (YAML keeps the last one silently)."""
+
+    def compose_node(self, parent, index):
+        if self.check_event(yaml.events.AliasEvent):
+            raise ConfigError(
+                "scenario", "*" + self.peek_event().anchor, "a YAML file without anchors or aliases"
+            )
+        event = self.peek_event()
+        if getattr(event, "anchor", None):
+            raise ConfigError("scenario", "&" + event.anchor, "a YAML file without anchors or aliases")
+        return super().compose_node(parent, index)
+
+    def construct_mapping(self, node, deep=False):
+        seen = set()
+        for key_node, _ in node.value:
+            key = self.construct_object(key_node, deep=deep)
+            if not isinstance(key, (str, int, float, bool)) and key is not None:
+                raise ConfigError("scenario", key, "a YAML mapping with plain keys (names, numbers)")
+            if key in seen:
+                raise ConfigError("scenario", key, "a YAML mapping where each key appears once")
+            seen.add(key)
+        return super().construct_mapping(node, deep=deep)
+
+
+_StrictLoader.add_constructor("tag:yaml.org,2002:map", _StrictLoader.construct_mapping)
+
+
 def load_scenario(
     ref: str, scenario_dir: Path, root: Path | None = None, rng=None, default_vin_v: float = 70.0
 ) -> Scenario:
     path = resolve_scenario_path(ref, scenario_dir, root)
+    size = path.stat().st_size
+    if size > MAX_FILE_BYTES:
+        raise ConfigError(
+            "scenario", f"{path} ({size} bytes)", f"a scenario file of at most {MAX_FILE_BYTES} bytes"
+        )
     try:
-        raw = yaml.safe_load(path.read_text())
+        raw = yaml.load(path.read_bytes().decode("utf-8"), Loader=_StrictLoader)  # noqa: S506 - a SafeLoader
+    except UnicodeDecodeError:
+        raise ConfigError("scenario", str(path), "a UTF-8 text file") from None
     except yaml.YAMLError as exc:
         raise ConfigError("scenario", str(path), f"valid YAML ({str(exc).splitlines()[0]})") from None
     return parse_scenario(raw, rng=rng, default_vin_v=default_vin_v)
