@@ -21,6 +21,18 @@ CASES = [
     ("simulate", ["simulate.scenario=nonexistent"], "paper_normal", "unknown scenario name"),
     ("simulate", ["simulate.scenario=@unsorted"], "sorted", "scenario file with unsorted step times"),
     ("simulate", ["simulate.scenario=@negload"], "load > 0", "scenario file with a negative load"),
+    (
+        "simulate",
+        ["simulate.scenario=@bomb"],
+        "anchors or aliases",
+        "scenario file with a YAML alias bomb (9^9 names)",
+    ),
+    (
+        "simulate",
+        ["simulate.scenario=@dupkey"],
+        "each key appears once",
+        "scenario file with a key given twice",
+    ),
     ("simulate", ["expert.horizon=12"], "expert.horizon", "MPC horizon outside 1..10"),
     ("simulate", ["expert.cost=energy"], "expert.cost", "unknown MPC cost"),
     ("simulate", ["seed=-3"], "seed", "negative seed"),
@@ -58,6 +70,10 @@ CASES = [
 SCENARIO_FILES = {
     "@unsorted": "name: bad\nduration_s: 0.1\nvref_v: [[0.0, 95.0]]\nload_ohm: [[0.0, 20.0], [0.05, 10.0], [0.02, 5.0]]\n",
     "@negload": "name: bad\nduration_s: 0.1\nvref_v: [[0.0, 95.0]]\nload_ohm: [[0.0, -20.0]]\n",
+    "@bomb": "a: &a [x, x, x, x, x, x, x, x, x]\n"
+    + "".join(f"{c}: &{c} [{', '.join(['*' + p] * 9)}]\n" for p, c in zip("abcdefgh", "bcdefghi"))
+    + "name: *i\nduration_s: 0.1\n",
+    "@dupkey": "name: bad\nname: worse\nduration_s: 0.1\nvref_v: [[0.0, 95.0]]\nload_ohm: [[0.0, 20.0]]\n",
 }
 
 
