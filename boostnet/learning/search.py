@@ -22,7 +22,9 @@ from boostnet.errors import ConfigError
 from boostnet.learning.mlp import MLPNetwork
 from boostnet.learning.trainbr import BRNetwork
 
-MODELS = ("br", "mlp")
+#: The estimator of each model name, in report order (boostnet.pipeline.registry.MODELS has the same names).
+ESTIMATORS = {"br": BRNetwork, "mlp": MLPNetwork}
+MODELS = tuple(ESTIMATORS)
 RULES = ("one_se", "best")
 PAPER_HIDDEN = 15
 RESULT_COLUMNS = (
@@ -48,7 +50,7 @@ def model_params(models_cfg: dict, model: str, epochs: int | None = None) -> dic
     p = dict(models_cfg.get(model) or {})
     if epochs is not None:
         p["epochs" if model == "br" else "max_iter"] = int(epochs)
-    cls = BRNetwork if model == "br" else MLPNetwork
+    cls = ESTIMATORS[model]
     allowed = set(cls().get_params()) - {"hidden", "random_state"}
     unknown = sorted(set(p) - allowed)
     if unknown:
@@ -61,8 +63,7 @@ def model_params(models_cfg: dict, model: str, epochs: int | None = None) -> dic
 
 
 def make_estimator(model: str, hidden: int, seed: int, params: dict):
-    cls = BRNetwork if model == "br" else MLPNetwork
-    return cls(hidden=int(hidden), random_state=int(seed), **params)
+    return ESTIMATORS[model](hidden=int(hidden), random_state=int(seed), **params)
 
 
 # ---------------------------------------------------------------------------------------------

@@ -2,16 +2,12 @@
 
 from __future__ import annotations
 
-from omegaconf import DictConfig, ListConfig, OmegaConf
+from omegaconf import DictConfig, OmegaConf
 
 
 def to_dict(node) -> dict:
+    """A config section (DictConfig, or a plain mapping) as plain, resolved Python containers."""
     return OmegaConf.to_container(node, resolve=True) if isinstance(node, DictConfig) else dict(node)
-
-
-def to_plain(node):
-    """A config node (or value) as plain Python containers."""
-    return OmegaConf.to_container(node, resolve=True) if isinstance(node, (DictConfig, ListConfig)) else node
 
 
 def experiment_config(cfg: DictConfig) -> dict:

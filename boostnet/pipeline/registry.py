@@ -5,23 +5,13 @@ One list each, read by the settings (allowed names), the stages and the report.
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+from dataclasses import asdict
 from pathlib import Path
 
-
-@dataclass(frozen=True)
-class ModelKind:
-    """A network model: its estimator (``module:Class``) and the controller that runs it."""
-
-    estimator: str
-    controller: str
-    label: str
-
-
-MODELS = {
-    "br": ModelKind("boostnet.learning.trainbr:BRNetwork", "ann_br", "Bayesian-regularised (trainbr)"),
-    "mlp": ModelKind("boostnet.learning.mlp:MLPNetwork", "ann_mlp", "scikit-learn MLP"),
-}
+#: The network models (their estimators: boostnet.learning.search.ESTIMATORS, which imports torch)
+#: and the closed-loop controller that runs each one.
+MODELS = {"br": "ann_br", "mlp": "ann_mlp"}
+ANN_CONTROLLERS = {c: m for m, c in MODELS.items()}
 
 
 def network_folder(name: str, settings) -> tuple[str, str]:
@@ -29,7 +19,7 @@ def network_folder(name: str, settings) -> tuple[str, str]:
 
     ``general.controller_source: dagger`` (dataset=general) makes ``ann_br`` the DAgger network.
     """
-    model = next(m for m, k in MODELS.items() if k.controller == name)
+    model = ANN_CONTROLLERS[name]
     if name == "ann_br" and settings.general is not None and settings.general.controller_source == "dagger":
         return "dagger/dagger", "dagger"
     return f"train/{model}", "train"
@@ -66,12 +56,11 @@ def _gains(cls_path: str, section: str):
 #: name -> factory(settings, data folder) -> Controller. ANN controllers read their network.
 CONTROLLERS = {
     "mpc": _mpc,
-    **{k.controller: _ann(k.controller) for k in MODELS.values()},
+    **{c: _ann(c) for c in MODELS.values()},
     "pi_paper": _gains("boostnet.controllers.pi:PIPaper", "pi_paper"),
     "pi_tuned": _gains("boostnet.controllers.pi:PICascade", "pi_tuned"),
     "fixed_duty": _gains("boostnet.controllers.fixed:FixedDuty", "fixed_duty"),
 }
-ANN_CONTROLLERS = {k.controller: m for m, k in MODELS.items()}
 
 
 def make_controller(name: str, settings, data: Path):

@@ -442,9 +442,9 @@ def _build(cls, raw, prefix: str):
 
 def load(cfg) -> Settings:
     """The composed config (DictConfig or dict), checked against the schema, as :class:`Settings`."""
-    from .config import to_plain
+    from .config import to_dict
 
-    raw = to_plain(cfg)
+    raw = to_dict(cfg)
     s = _build(Settings, raw, "")
     total = s.split.train + s.split.val + s.split.test
     if abs(total - 1.0) > 1e-9:
