@@ -9,6 +9,7 @@ stages:
     - plant
     - expert
     - simulate
+    - dataset
     - scale
     deps:
     - conf/scenario/${simulate.scenario}.yaml
@@ -25,6 +26,7 @@ stages:
     - boostnet/network.py
     - boostnet/pipeline/__init__.py
     - boostnet/pipeline/config.py
+    - boostnet/pipeline/graph.py
     - boostnet/pipeline/lineage.py
     - boostnet/pipeline/paths.py
     - boostnet/pipeline/registry.py
@@ -60,6 +62,7 @@ stages:
     - boostnet/network.py
     - boostnet/pipeline/__init__.py
     - boostnet/pipeline/config.py
+    - boostnet/pipeline/graph.py
     - boostnet/pipeline/lineage.py
     - boostnet/pipeline/paths.py
     - boostnet/pipeline/registry.py
@@ -100,6 +103,7 @@ stages:
     - boostnet/network.py
     - boostnet/pipeline/__init__.py
     - boostnet/pipeline/config.py
+    - boostnet/pipeline/graph.py
     - boostnet/pipeline/lineage.py
     - boostnet/pipeline/paths.py
     - boostnet/pipeline/registry.py
@@ -142,6 +146,7 @@ stages:
     - boostnet/network.py
     - boostnet/pipeline/__init__.py
     - boostnet/pipeline/config.py
+    - boostnet/pipeline/graph.py
     - boostnet/pipeline/lineage.py
     - boostnet/pipeline/paths.py
     - boostnet/pipeline/registry.py
@@ -180,6 +185,7 @@ stages:
     - boostnet/pipeline/__init__.py
     - boostnet/pipeline/config.py
     - boostnet/pipeline/evaluate.py
+    - boostnet/pipeline/graph.py
     - boostnet/pipeline/lineage.py
     - boostnet/pipeline/paths.py
     - boostnet/pipeline/registry.py
@@ -224,6 +230,7 @@ stages:
     - boostnet/network.py
     - boostnet/pipeline/__init__.py
     - boostnet/pipeline/config.py
+    - boostnet/pipeline/graph.py
     - boostnet/pipeline/lineage.py
     - boostnet/pipeline/paths.py
     - boostnet/pipeline/registry.py
@@ -269,6 +276,7 @@ stages:
     - boostnet/network.py
     - boostnet/pipeline/__init__.py
     - boostnet/pipeline/config.py
+    - boostnet/pipeline/graph.py
     - boostnet/pipeline/lineage.py
     - boostnet/pipeline/paths.py
     - boostnet/pipeline/registry.py

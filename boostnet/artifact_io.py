@@ -102,34 +102,48 @@ def write_npz(arrays: dict, path) -> Path:
     return _atomic(path, _w)
 
 
-def read_npz(path, stage: str) -> dict:
+def _bytes(path: Path, stage: str) -> bytes:
     path = Path(path)
     if not path.is_file():
         raise MissingArtifactError(path, stage)
     try:
-        with np.load(path, allow_pickle=False) as z:
+        return path.read_bytes()
+    except OSError as exc:
+        raise MissingArtifactError(path, stage, f"unreadable ({exc.strerror})") from None
+
+
+def parse_npz(data: bytes, path, stage: str) -> dict:
+    """The arrays of an ``.npz`` given as bytes (``path`` names it in errors); pickles refused."""
+    try:
+        with np.load(io_module.BytesIO(data), allow_pickle=False) as z:
             return {k: z[k] for k in z.files}
     except Exception as exc:  # noqa: BLE001 - any unreadable file gets the same clear line
         raise MissingArtifactError(path, stage, f"unreadable ({type(exc).__name__})") from None
 
 
-def read_json(path, stage: str) -> dict:
-    path = Path(path)
-    if not path.is_file():
-        raise MissingArtifactError(path, stage)
+def read_npz(path, stage: str) -> dict:
+    return parse_npz(_bytes(path, stage), path, stage)
+
+
+def parse_json(data: bytes, path, stage: str) -> dict:
+    """A JSON object given as bytes; anything else (invalid, another type, too deep) is one line."""
     try:
-        return json.loads(path.read_text())
-    except (json.JSONDecodeError, UnicodeDecodeError):
+        obj = json.loads(data)
+    except (json.JSONDecodeError, UnicodeDecodeError, RecursionError):
         raise MissingArtifactError(path, stage, "not valid JSON") from None
+    if not isinstance(obj, dict):
+        raise MissingArtifactError(path, stage, f"a JSON {type(obj).__name__}, expected an object")
+    return obj
 
 
-def read_parquet(path, stage: str, columns: dict[str, str] | None = None) -> pd.DataFrame:
-    """Read a Parquet artifact and check its schema; errors name the stage that makes it."""
-    path = Path(path)
-    if not path.is_file():
-        raise MissingArtifactError(path, stage)
+def read_json(path, stage: str) -> dict:
+    return parse_json(_bytes(path, stage), path, stage)
+
+
+def parse_parquet(data: bytes, path, stage: str, columns: dict[str, str] | None = None) -> pd.DataFrame:
+    """A Parquet table given as bytes, its schema checked; errors name the stage that makes it."""
     try:
-        df = pq.read_table(path).to_pandas()
+        df = pq.read_table(pa.BufferReader(data)).to_pandas()
     except Exception as exc:  # noqa: BLE001
         raise MissingArtifactError(path, stage, f"unreadable or truncated ({type(exc).__name__})") from None
     for col, kind in (columns or {}).items():
@@ -143,6 +157,11 @@ def read_parquet(path, stage: str, columns: dict[str, str] | None = None) -> pd.
         if not ok:
             raise MissingArtifactError(path, stage, f"of wrong type in column '{col}' (expected {kind})")
     return df
+
+
+def read_parquet(path, stage: str, columns: dict[str, str] | None = None) -> pd.DataFrame:
+    """Read a Parquet artifact and check its schema; errors name the stage that makes it."""
+    return parse_parquet(_bytes(path, stage), path, stage, columns)
 
 
 def file_sha256(path) -> str:

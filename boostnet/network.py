@@ -187,9 +187,20 @@ def save_network(directory, arrays: dict, metadata: dict) -> Path:
 def load_network(directory, stage: str = "train") -> tuple[dict[str, np.ndarray], dict]:
     """(arrays, metadata) from ``save_network``; anything missing or inconsistent is one clear line."""
     directory = Path(directory)
+    for f in (MODEL_FILE, WEIGHTS_FILE):
+        if not (directory / f).is_file():
+            raise MissingArtifactError(directory / f, stage)
+    return parse_network(
+        (directory / WEIGHTS_FILE).read_bytes(), (directory / MODEL_FILE).read_bytes(), directory, stage
+    )
+
+
+def parse_network(weights: bytes, model: bytes, directory, stage: str = "train"):
+    """:func:`load_network` on the two files' bytes (read once, as lineage hashed them)."""
+    directory = Path(directory)
     meta_path = directory / MODEL_FILE
-    meta = artifact_io.read_json(meta_path, stage)
-    arrays = artifact_io.read_npz(directory / WEIGHTS_FILE, stage)
+    meta = artifact_io.parse_json(model, meta_path, stage)
+    arrays = artifact_io.parse_npz(weights, directory / WEIGHTS_FILE, stage)
     if meta.get("format") != FORMAT_NAME:
         raise MissingArtifactError(
             meta_path, stage, f"not a {FORMAT_NAME} model (format={meta.get('format')!r})"

@@ -6,12 +6,15 @@ stages package.
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pandas as pd
 
 from boostnet import artifact_io
 from boostnet.metrics import run_metrics
 from boostnet.network import save_network
+from boostnet.pipeline.lineage import adopt
 from boostnet.scenario import load_scenario
 
 from .conftest import PAPER, SCENARIO_DIR
@@ -237,4 +240,14 @@ def write_fixtures(d, test_accuracy=0.98, hidden=5):
         },
         d / "evaluate" / "paper_literal.json",
     )
+    record_lineage(d)
     return d
+
+
+def record_lineage(d, stages=("simulate", "split", "search", "train", "evaluate")):
+    """Give the fixture folders the lineage records a reader requires (the import step, with the
+    descriptive fields a stage's meta.json carries kept)."""
+    for stage in stages:
+        meta = d / stage / "meta.json"
+        extra = json.loads(meta.read_text()) if meta.is_file() else {}
+        adopt(d, stage, "tests/report_fixture.py", extra=extra)

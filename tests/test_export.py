@@ -17,6 +17,7 @@ from boostnet.controllers.ann import ANNController
 from boostnet.export import c_export, deploy, reference, stage, synthetic
 from boostnet.export.ctypes_controller import CompiledANN, CtypesANNController
 from boostnet.network import forward, save_network
+from boostnet.pipeline.lineage import adopt
 from boostnet.scenario import load_scenario, parse_scenario
 
 from .conftest import PAPER, SCENARIO_DIR
@@ -273,6 +274,8 @@ def _inputs(root: Path, net):
     mlp = dict(net, y_gain=np.array(4.0), y_offset=np.array(-2.0), threshold=np.array(0.0))  # a logit net
     save_network(root / "train" / "mlp", mlp, {"model": "mlp", "features": FEATS})
     artifact_io.write_parquet(synthetic.uniform_samples(1500, seed=5), root / "split" / "test.parquet")
+    for s in ("train", "split"):  # made here, not by those stages: recorded by the import step
+        adopt(root, s, "tests/test_export.py")
 
 
 def test_stage_writes_verified_deterministic_exports(tmp_path, net):
@@ -290,7 +293,7 @@ def test_stage_writes_verified_deterministic_exports(tmp_path, net):
             {p.relative_to(root / "export").as_posix(): p.read_bytes() for p in files_under(root / "export")}
         )
     assert outs[0] == outs[1]
-    assert set(outs[0]) == {
+    assert set(outs[0]) == {"meta.json"} | {
         f"{m}/{f}"
         for m in ("br", "mlp")
         for f in (

@@ -16,6 +16,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from boostnet.errors import ConfigError, MissingArtifactError
+from boostnet.pipeline.lineage import adopt
 from boostnet.scenario import parse_scenario
 
 from .bad_inputs import CASES, materialise
@@ -84,8 +85,11 @@ def test_truncated_parquet_gives_clear_error(tmp_path):
     p.write_bytes(p.read_bytes()[: p.stat().st_size // 2])
     with pytest.raises(MissingArtifactError, match="modified since the 'simulate' stage"):
         _run("split", _ci(tmp_path))
-    (tmp_path / "simulate" / "meta.json").unlink()  # no record left: the reader itself must refuse
+    adopt(tmp_path, "simulate")  # recorded as it is now (truncated): the parser itself must refuse
     with pytest.raises(MissingArtifactError, match="unreadable or truncated.*simulate"):
+        _run("split", _ci(tmp_path))
+    (tmp_path / "simulate" / "meta.json").unlink()  # no record at all: refused before reading
+    with pytest.raises(MissingArtifactError, match="nothing vouches"):
         _run("split", _ci(tmp_path))
 
 

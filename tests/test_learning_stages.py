@@ -15,6 +15,7 @@ from boostnet.learning.dagger import fit_br
 from boostnet.learning.search import RESULT_COLUMNS, select_hidden
 from boostnet.learning.split import split_indices
 from boostnet.pipeline import search, simulate, split, train
+from boostnet.pipeline.lineage import adopt
 
 from .stagehelp import files_under, make_cfg, run_stage
 
@@ -44,6 +45,8 @@ def test_split_fractions_disjoint_cover_and_deterministic(samples_dir, tmp_path)
     outs = []
     for j, extra in enumerate([(), (), ("seed=1",), ("split.train=0.5", "split.val=0.3", "split.test=0.2")]):
         d = data_with_samples(samples_dir, tmp_path / str(j))
+        if "seed=1" in extra:  # the seed-0 samples under another split seed: a deliberate import
+            adopt(d, "simulate", "the seed-0 samples")
         split.run(cfg(d, *extra))
         outs.append({f.name: f.read_bytes() for f in (d / "split").iterdir()})
         if j == 0:

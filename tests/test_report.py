@@ -14,7 +14,7 @@ from boostnet.errors import MissingArtifactError
 from boostnet.report import stage
 from boostnet.report.artifacts import load_artifacts
 
-from .report_fixture import EXPERT, PLANT, SCENARIOS, write_fixtures
+from .report_fixture import EXPERT, PLANT, SCENARIOS, record_lineage, write_fixtures
 from .stagehelp import make_cfg, run_stage
 
 
@@ -110,6 +110,7 @@ def test_verdicts_follow_the_numbers(arts, rendered, tmp_path):
         {"hidden": 15, "rule": "best", "select_by": "br", "best_hidden": 15, "paper_hidden": 15},
         d / "search" / "selected.json",
     )
+    record_lineage(d, ("search", "train"))  # the edits, recorded: else lineage refuses them
     out = tmp_path / "reports"
     rep = stage.run(_cfg(d, out))
     assert _claim(rep, "accuracy").verdict == "not reproduced"

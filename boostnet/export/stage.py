@@ -25,7 +25,7 @@ from boostnet import artifact_io
 from boostnet.errors import CheckFailed, MissingArtifactError
 from boostnet.export import require
 from boostnet.pipeline import settings
-from boostnet.pipeline.lineage import verified_inputs
+from boostnet.pipeline.lineage import StageRun
 from boostnet.pipeline.paths import ROOT, SCENARIO_DIR, data_dir
 from boostnet.scenario import load_scenario
 
@@ -34,19 +34,17 @@ def run(cfg) -> dict:
     from boostnet.controllers.ann import ANNController
     from boostnet.export import c_export, deploy
     from boostnet.export.ctypes_controller import CtypesANNController
-    from boostnet.network import load_network
 
     st = settings.load(cfg)
     seed, plant, models = st.seed, asdict(st.plant), list(st.train.models)
     cc, max_listed, loop_names = st.export.cc, st.export.max_listed, list(st.export.closed_loop)
     base = data_dir(cfg)
+    stage = StageRun(cfg, "export")
 
     # Every input first: nothing is written unless all of them are there (and current).
-    verified_inputs(cfg, "train", [f"train/{m}/{f}" for m in models for f in ("weights.npz", "model.json")])
-    verified_inputs(cfg, "split", ["split/test.parquet"])
-    nets = {m: load_network(base / "train" / m, stage="train") for m in models}
+    nets = {m: stage.network(f"train/{m}", "train") for m in models}
     test_path = base / "split" / "test.parquet"
-    test = artifact_io.read_parquet(test_path, "split", artifact_io.SAMPLE_COLUMNS)
+    test = stage.parquet("split/test.parquet", "split", artifact_io.SAMPLE_COLUMNS)
     for m, (_, meta) in nets.items():
         for f in meta["features"]:
             if f not in test.columns:
@@ -66,7 +64,7 @@ def run(cfg) -> dict:
     summary = {}
     for m, (arrays, meta) in nets.items():
         features = list(meta["features"])
-        out = base / "export" / m
+        out = stage.out(m)  # staged: C compiled and verified there, committed with the rest
         hashes = deploy.write_export(arrays, features, out, model=m)
         X = test[features].to_numpy(dtype=np.float64)
         report = deploy.verify(arrays, features, out, X, cc=cc, max_listed=max_listed)
@@ -111,7 +109,7 @@ def run(cfg) -> dict:
         print(
             f"export {m}: {len(X)} test samples, disagreements onnx {n['onnx_float64']} "
             f"(f32 {n['onnx_float32']}), C {n['c_float64']} (f32 {n['c_float32']}){loop_txt}"
-            f"{'' if report['passed'] else ' - NOT PASSED, see verification.json'} -> {out}"
+            f"{'' if report['passed'] else ' - NOT PASSED, see verification.json'} -> {base / 'export' / m}"
         )
         if not report["complete"]:
             print(
@@ -119,6 +117,8 @@ def run(cfg) -> dict:
                 file=sys.stderr,
             )
 
+    with stage:
+        stage.commit({"passed": {m: r["passed"] for m, r in summary.items()}})
     failed = [m for m, r in summary.items() if not r["passed"]]
     if failed:  # the files are written (verification.json is the evidence), but make must notice
         raise CheckFailed(

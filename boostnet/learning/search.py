@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import contextlib
 import math
-from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -17,7 +16,7 @@ from joblib import Parallel, delayed
 from threadpoolctl import threadpool_limits
 from tqdm import tqdm
 
-from boostnet import artifact_io, network
+from boostnet import network
 from boostnet.errors import ConfigError
 from boostnet.learning.mlp import MLPNetwork
 from boostnet.learning.trainbr import BRNetwork
@@ -69,15 +68,13 @@ def make_estimator(model: str, hidden: int, seed: int, params: dict):
 # ---------------------------------------------------------------------------------------------
 # Data
 # ---------------------------------------------------------------------------------------------
-def load_split(split_dir: Path, features: list[str], parts=("train", "val")) -> dict:
-    """{part: (X float64 (n, d), y int64 (n,))} from the split stage's files."""
+def load_split(frames: dict, features: list[str]) -> dict:
+    """{part: (X float64 (n, d), y int64 (n,))} from the split stage's tables ({part: DataFrame})."""
     out = {}
-    for part in parts:
-        path = Path(split_dir) / f"{part}.parquet"
-        df = artifact_io.read_parquet(path, "split", artifact_io.SAMPLE_COLUMNS)
+    for part, df in frames.items():
         missing = [f for f in features if f not in df.columns]
         if missing:
-            raise ConfigError("features", features, f"columns of {path.name}: {list(df.columns)}")
+            raise ConfigError("features", features, f"columns of {part}.parquet: {list(df.columns)}")
         if not all(pd.api.types.is_numeric_dtype(df[f]) for f in features):
             raise ConfigError("features", features, "numeric columns")
         out[part] = (df[list(features)].to_numpy(dtype=np.float64), df["s_opt"].to_numpy(dtype=np.int64))

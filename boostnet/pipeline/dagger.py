@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import asdict
+from pathlib import Path
 
 import pandas as pd
 
@@ -31,8 +32,8 @@ from boostnet.scenario import load_scenario
 
 from . import settings
 from .config import experiment_config
-from .lineage import lineage, verified_inputs
-from .paths import ROOT, SCENARIO_DIR, data_dir, project_path
+from .lineage import Inputs, StageRun
+from .paths import ROOT, SCENARIO_DIR, project_path
 from .train import selected_hidden
 
 SPLIT_FILES = ["split/train.parquet", "split/val.parquet", "split/test.parquet"]
@@ -65,35 +66,31 @@ def dagger_settings(st: settings.Settings) -> dict:
     return c
 
 
-def _hidden(cfg, c) -> tuple[int, str, list]:
+def _hidden(stage, c) -> tuple[int, str]:
     if c["hidden"] is not None:
-        return c["hidden"], "dagger.hidden", []
-    path = verified_inputs(cfg, "search", ["search/selected.json"])[0]
-    h, source = selected_hidden(cfg)
-    return h, source, [path]
+        return c["hidden"], "dagger.hidden"
+    return selected_hidden(stage)
 
 
-def _check_made_with_general(cfg, expert_cfg) -> None:
-    """The simulate stage's data must come from this dataset and expert configuration."""
-    meta_path = data_dir(cfg) / "simulate" / "meta.json"
-    meta = artifact_io.read_json(meta_path, "simulate")
-    made = meta.get("config") or {}
+def _check_made_with_general(stage) -> None:
+    """The simulate stage's data must come from the general dataset (its config is compared by
+    lineage: dataset and expert are sections both stages read)."""
+    made = stage.meta("simulate").get("config") or {}
     if (made.get("dataset") or {}).get("name") != "general":
-        raise MissingArtifactError(meta_path, "simulate", "not made with dataset=general")
-    if made.get("dataset") != experiment_config(cfg).get("dataset") or made.get("expert") != expert_cfg:
-        raise MissingArtifactError(meta_path, "simulate", "stale (made with other dataset/expert settings)")
+        raise MissingArtifactError(
+            stage.root / "simulate" / "meta.json", "simulate", "not made with dataset=general"
+        )
 
 
-def _load_base(cfg, features_all: list[str]) -> dict:
-    paths = verified_inputs(cfg, "split", SPLIT_FILES)
+def _load_base(stage, features_all: list[str]) -> dict:
     out = {}
-    for part, p in zip(("train", "val", "test"), paths):
-        df = artifact_io.read_parquet(p, "split", artifact_io.SAMPLE_COLUMNS)
+    for part, rel in zip(("train", "val", "test"), SPLIT_FILES):
+        df = stage.parquet(rel, "split", artifact_io.SAMPLE_COLUMNS)
         missing = [f for f in features_all if f not in df.columns]
         if missing:
-            raise ConfigError("features", missing[0], f"columns of {p.name}: {list(df.columns)}")
+            raise ConfigError("features", missing[0], f"columns of {Path(rel).name}: {list(df.columns)}")
         out[part] = df
-    return out, paths
+    return out
 
 
 def _baseline(c) -> tuple[dict | None, dict]:
@@ -105,17 +102,23 @@ def _baseline(c) -> tuple[dict | None, dict]:
         return None, {
             "skipped": f"{c['baseline_network']} has no network (run the default pipeline: make train)"
         }
-    arrays, meta = network.load_network(d, stage="train")
+    if d.parent.name != "train":
+        raise ConfigError(
+            "dagger.baseline_network", c["baseline_network"], "a <data folder>/train/<model> folder"
+        )
+    # Another pipeline's network: read through that data folder's lineage (its config is its own).
+    other = Inputs(d.parent.parent)
+    folder = f"train/{d.name}"
+    arrays, meta = other.network(folder, "train")
     info = {
         "path": str(c["baseline_network"]),
-        "weights_sha256": artifact_io.file_sha256(d / network.WEIGHTS_FILE),
+        "weights_sha256": other.read_hashes[f"{folder}/{network.WEIGHTS_FILE}"],
         "features": meta["features"],
         "hidden": meta["hidden"],
     }
     made = meta.get("config") or {}
-    metrics_path = d / "metrics.json"
-    if metrics_path.is_file():
-        info["test_accuracy"] = artifact_io.read_json(metrics_path, "train").get("test_accuracy")
+    if other.has(f"{folder}/metrics.json", "train"):
+        info["test_accuracy"] = other.json(f"{folder}/metrics.json", "train").get("test_accuracy")
     return {"arrays": arrays, "features": list(meta["features"]), "expert": made.get("expert")}, info
 
 
@@ -128,15 +131,15 @@ def run(cfg) -> dict:
     heldout = [load_scenario(s, SCENARIO_DIR, ROOT, default_vin_v=plant["vin_v"]) for s in c["heldout"]]
     if len({s.name for s in heldout}) != len(heldout):
         raise ConfigError("dagger.heldout", c["heldout"], "scenarios with distinct names")
-    _check_made_with_general(cfg, expert_cfg)
+    stage = StageRun(cfg, "dagger")
+    _check_made_with_general(stage)
     feats_all = sorted({f for fs in [c["features"], *c["ablation"]] for f in fs})
-    base, split_paths = _load_base(cfg, feats_all)
-    hidden, hidden_source, hidden_inputs = _hidden(cfg, c)
+    base = _load_base(stage, feats_all)
+    hidden, hidden_source = _hidden(stage, c)
     baseline, baseline_info = _baseline(c)
-    root = data_dir(cfg)
     train_br = None
-    if (root / "train" / "br" / network.WEIGHTS_FILE).is_file():
-        arrays, meta = network.load_network(root / "train" / "br", stage="train")
+    if (stage.root / "train").exists() and stage.has(f"train/br/{network.WEIGHTS_FILE}", "train"):
+        arrays, meta = stage.network("train/br", "train")  # optional input: where train ran
         train_br = (arrays, list(meta["features"]))
     log = print if c["progress"] else (lambda *a, **k: None)
 
@@ -218,11 +221,10 @@ def run(cfg) -> dict:
         else pd.DataFrame()
     )
 
-    out = root / "dagger"
-    outputs = []
+    out = stage.out()
 
     def put(df, name):
-        outputs.append(artifact_io.write_parquet(df, out / name))
+        artifact_io.write_parquet(df, out / name)
 
     put(rounds, "rounds.parquet")
     put(segs, "eval_segments.parquet")
@@ -271,7 +273,6 @@ def run(cfg) -> dict:
             for d in dirs:
                 network.save_network(d, arrays, meta)
                 artifact_io.write_json(metrics, d / "metrics.json")
-                outputs += [d / network.WEIGHTS_FILE, d / network.MODEL_FILE, d / "metrics.json"]
     meta = {
         "stage": "dagger",
         "boostnet_version": boostnet.__version__,
@@ -294,8 +295,6 @@ def run(cfg) -> dict:
         "ablation_sets": ["+".join(f) for f in c["ablation"]],
         "ablation_skipped": c["ablation_skipped"],
     }
-    meta.update(lineage(cfg, inputs=split_paths + hidden_inputs, outputs=outputs))
-    artifact_io.write_json(meta, out / "meta.json")  # last: it vouches for the files above
     artifact_io.write_json(
         {
             "dagger_s": t_dagger,
@@ -305,6 +304,9 @@ def run(cfg) -> dict:
         },
         out / "timing.json",
     )
+    with stage:
+        meta = stage.commit(meta)
+    out = stage.root / "dagger"
     fin = rounds[rounds["round"] == last].groupby("method")[["mpc_agreement", "cl_match_share"]].mean()
     print(
         f"dagger: {c['replicates']} x {c['rounds']} rounds (hidden {hidden}) in {t_dagger:.1f} s; final agreement "

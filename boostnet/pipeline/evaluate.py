@@ -17,14 +17,19 @@ import boostnet
 from boostnet import artifact_io
 from boostnet.controllers import make_expert
 from boostnet.errors import ConfigError
-from boostnet.scenario import PAPER_SCENARIOS, load_scenario
+from boostnet.scenario import PAPER_SCENARIOS, load_scenario, resolve_scenario_path
 from boostnet.simulation import simulate
 
 from . import settings
 from .config import experiment_config
-from .lineage import lineage, verified_inputs
+from .lineage import StageRun
 from .paths import ROOT, SCENARIO_DIR, data_dir
 from .registry import ANN_CONTROLLERS, make_controller, network_folder
+
+
+def scenario_sha256(ref: str) -> str:
+    """The sha256 of a scenario file's bytes: what identifies a shipped scenario (not its name)."""
+    return artifact_io.file_sha256(resolve_scenario_path(ref, SCENARIO_DIR, ROOT))
 
 
 def run(cfg) -> dict:
@@ -38,14 +43,11 @@ def run(cfg) -> dict:
     ]
     if len({s.name for s in scenarios}) != len(scenarios):
         raise ConfigError("evaluate.scenarios", list(ev.scenarios), "scenarios with distinct names")
-    inputs = []
+    stage = StageRun(cfg, "evaluate")
     for name in names:
-        if name in ANN_CONTROLLERS:
-            folder, stage = network_folder(name, st)
-            inputs += verified_inputs(cfg, stage, [f"{folder}/{f}" for f in ("weights.npz", "model.json")])
-            if folder.startswith("dagger/"):
-                print(f"evaluate: {name} is the DAgger network ({folder}; general.controller_source=dagger)")
-    controllers = [make_controller(n, st, data_dir(cfg)) for n in names]  # load every input before any work
+        if name in ANN_CONTROLLERS and network_folder(name, st)[0].startswith("dagger/"):
+            print(f"evaluate: {name} is the DAgger network (general.controller_source=dagger)")
+    controllers = [make_controller(n, st, stage) for n in names]  # every input read before any work
     traces, metrics, summary = [], [], {}
     for ctrl in controllers:
         shadow = make_expert(asdict(st.expert)) if ctrl.name in ANN_CONTROLLERS else None
@@ -75,7 +77,6 @@ def run(cfg) -> dict:
     metrics_df = pd.concat(metrics, ignore_index=True)[
         ["controller", "scenario", "segment", "metric", "value"]
     ]
-    out = data_dir(cfg) / "evaluate"
     literal = None
     if ev.literal_check:
         lit_cfg = dict(asdict(st.expert), cost="paper_literal", horizon=1)
@@ -93,10 +94,6 @@ def run(cfg) -> dict:
             "vref_v": sc.vref_v.value[0],
             "boosted": bool(np.mean(v[-200:]) > sc.vin_v.value[0] + 1.0),
         }
-    artifact_io.write_parquet(traces_df, out / "traces.parquet")
-    artifact_io.write_parquet(metrics_df, out / "metrics.parquet")
-    if literal is not None:
-        artifact_io.write_json(literal, out / "paper_literal.json")
     meta = {
         "stage": "evaluate",
         "boostnet_version": boostnet.__version__,
@@ -104,12 +101,15 @@ def run(cfg) -> dict:
         "config": experiment_config(cfg),
         "diverged": summary,
         "scenarios": {s.name: s.to_dict() for s in scenarios},
+        "scenario_sha256": {s.name: scenario_sha256(ref) for s, ref in zip(scenarios, ev.scenarios)},
     }
-    written = [out / "traces.parquet", out / "metrics.parquet"] + (
-        [out / "paper_literal.json"] if literal else []
-    )
-    meta.update(lineage(cfg, inputs=inputs, outputs=written))
-    artifact_io.write_json(meta, out / "meta.json")
+    with stage:
+        artifact_io.write_parquet(traces_df, stage.out() / "traces.parquet")
+        artifact_io.write_parquet(metrics_df, stage.out() / "metrics.parquet")
+        if literal is not None:
+            artifact_io.write_json(literal, stage.out() / "paper_literal.json")
+        meta = stage.commit(meta)
+    out = data_dir(cfg) / "evaluate"
     n_div = sum(v for d in summary.values() for v in d.values())
     print(
         f"evaluate: {len(controllers)} controllers x {len(scenarios)} scenarios ({n_div} diverged) -> {out}"

@@ -53,7 +53,7 @@ STAGES: dict[str, Stage] = {
             "boostnet.pipeline.simulate:run",
             "Simulate the expert MPC on the training scenario",
             target="data:simulate/samples.parquet",
-            keys=("seed", "plant", "expert", "simulate", "scale"),
+            keys=("seed", "plant", "expert", "simulate", "dataset", "scale"),
             conf=(*BASE_CONF, "group:plant", "group:expert", "scenario:simulate.scenario=train"),
             outs=("data/simulate",),
         ),

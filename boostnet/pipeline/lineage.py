@@ -1,59 +1,505 @@
-"""Lineage: every stage's ``meta.json`` records the hashes of its inputs, outputs and config.
+"""Lineage: what a stage read, byte for byte, and what it wrote, recorded together or not at all.
 
-A stage reads an input only through :func:`verified_inputs`, which refuses a file that was
-modified after its producer wrote it, or whose producer is stale (an upstream stage re-ran).
+A stage reads every input through :class:`Inputs` (a :class:`StageRun` is one): each file is read
+once into memory, its hash is taken from those very bytes, checked against the producing stage's
+``meta.json`` and recorded; the stage then parses the same bytes. So a file rewritten while the
+stage runs is either caught or recorded as what was used, never vouched for unseen.
+
+A producer's ``meta.json`` must be there and well formed (a missing or hand-edited one is an
+error, not a pass: ``meta_sha256`` is the hash of its own content). It lists every output the stage
+wrote; a file it does not list is not read. Artifacts made elsewhere enter through the explicit
+import step, :func:`adopt` (``python -m boostnet.pipeline.lineage adopt <stage>``), which records them
+as imported. Inputs must lie inside the data folder (no ``..``, no symlink out of it).
+
+Config lineage: each meta records the config sections its stage reads (``config_read``); a stage
+refuses an upstream artifact made with other values of the sections both read (worker counts and
+progress bars aside: they change no result).
+
+A stage writes its outputs into a private staging folder (``<data>/.staging/``);
+:meth:`StageRun.commit` moves them into place under a lock, after removing the old ``meta.json``
+and before writing the new one, and removes the outputs of the previous run that this one did not
+make. A stage that fails, or is killed, before its commit leaves the folder as it was.
+
+Measured times: ``timing.json`` files are written with the outputs but not hashed (no stage reads
+them); in the other artifacts the documented timing fields (:data:`TIMING_KEYS`) are masked before
+hashing, so ``meta.json`` is byte-identical between runs of one config, as the results are.
 """
 
 from __future__ import annotations
 
+import contextlib
+import fcntl
+import hashlib
+import io
+import json
+import os
+import re
+import shutil
+import sys
+import tempfile
 from pathlib import Path
 
 from boostnet import artifact_io
 from boostnet.errors import MissingArtifactError
 
 from .config import experiment_config
+from .graph import STAGES
 from .paths import data_dir
 
-
-def lineage(cfg, inputs: list[Path], outputs: list[Path]) -> dict:
-    """``meta.json`` fields tying a stage's outputs to its exact inputs and config."""
-    root = data_dir(cfg)
-
-    def rel(p: Path) -> str:
-        return Path(p).resolve().relative_to(root.resolve()).as_posix()
-
-    return {
-        "config_sha256": artifact_io.config_hash(experiment_config(cfg)),
-        "inputs": {rel(p): artifact_io.file_sha256(p) for p in inputs},
-        "outputs": {rel(p): artifact_io.file_sha256(p) for p in outputs},
-    }
+VERSION = 2
+META = "meta.json"
+STAGING = ".staging"
+LOCK = ".lineage.lock"
+TIMING_KEYS = frozenset({"fit_time_s", "wall_time_s", "fit_time_s_total"})
+UNVOUCHED = frozenset({"timing.json"})  # written with the outputs, read by no stage
+NOT_RESULTS = frozenset({"n_jobs", "progress"})  # config leaves that change no artifact
+_HEX = re.compile(r"[0-9a-f]{64}")
+_PART = re.compile(r"[A-Za-z0-9_.+=-]+")
 
 
-def verified_inputs(cfg, producer: str, files: list[str]) -> list[Path]:
-    """Refuse inputs that are missing, modified since ``producer`` wrote them, or stale.
+# ---------------------------------------------------------------------------------------------
+# hashes
+# ---------------------------------------------------------------------------------------------
+def _strip_timing(obj):
+    if isinstance(obj, dict):
+        return {k: _strip_timing(v) for k, v in obj.items() if k not in TIMING_KEYS}
+    if isinstance(obj, list):
+        return [_strip_timing(v) for v in obj]
+    return obj
 
-    Stale: ``producer`` itself was made from upstream files that have changed since (a stage
-    upstream of it re-ran). Either way the message names the stage to re-run.
+
+def _has_timing(obj) -> bool:
+    if isinstance(obj, dict):
+        return any(k in TIMING_KEYS or _has_timing(v) for k, v in obj.items())
+    return isinstance(obj, list) and any(_has_timing(v) for v in obj)
+
+
+def content_sha256(name: str, data: bytes) -> str:
+    """The lineage hash of an artifact: sha256 of its bytes, with documented timing fields masked.
+
+    A ``.json`` or ``.parquet`` that carries a field of :data:`TIMING_KEYS` is hashed as its content
+    without those fields (canonical JSON; the Parquet table re-encoded without those columns), so a
+    re-run that only measured other times gives the same hash, and any other edit changes it.
     """
-    root = data_dir(cfg)
-    meta_path = root / producer / "meta.json"
-    paths = [root / f for f in files]
-    for p in paths:
+    if name.endswith(".json"):
+        try:
+            obj = json.loads(data)
+        except (ValueError, UnicodeDecodeError):
+            obj = None
+        if _has_timing(obj):
+            data = b"json-without-timing\n" + artifact_io.dumps_json(_strip_timing(obj)).encode()
+    elif name.endswith(".parquet"):
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+
+        try:
+            cols = [c for c in pq.read_schema(pa.BufferReader(data)).names if c in TIMING_KEYS]
+        except Exception:  # noqa: BLE001 - an unreadable file is hashed as bytes; its reader refuses it
+            cols = []
+        if cols:
+            table = pq.read_table(pa.BufferReader(data)).drop_columns(cols)
+            sink = io.BytesIO()
+            pq.write_table(table, sink, compression="zstd")
+            data = b"parquet-without-timing\n" + sink.getvalue()
+    return hashlib.sha256(data).hexdigest()
+
+
+def meta_digest(meta: dict) -> str:
+    """The hash a ``meta.json`` carries of its own content (``meta_sha256`` left out)."""
+    body = {k: v for k, v in meta.items() if k != "meta_sha256"}
+    return hashlib.sha256(artifact_io.dumps_json(body).encode()).hexdigest()
+
+
+def safe_rel(rel) -> bool:
+    """A relative POSIX path inside the data folder: no absolute path, ``..``, backslash or odd byte."""
+    if not isinstance(rel, str) or not rel or rel.startswith("/") or len(rel) > 1000:
+        return False
+    parts = rel.split("/")
+    return all(_PART.fullmatch(p) and p not in (".", "..") for p in parts)
+
+
+def check_meta(meta, path: Path, producer: str) -> dict:
+    """A producer's ``meta.json`` as read, checked for shape; anything else is one clear line."""
+
+    def bad(why):
+        return MissingArtifactError(path, producer, f"malformed ({why}); re-run that stage")
+
+    if not isinstance(meta, dict):
+        raise bad(f"a JSON {type(meta).__name__}, expected an object")
+    if meta.get("stage") != producer:
+        raise bad(f"'stage' is {meta.get('stage')!r}, expected {producer!r}")
+    if meta.get("lineage_version") != VERSION:
+        raise bad(f"lineage_version {meta.get('lineage_version')!r}, this code reads {VERSION}")
+    if meta.get("meta_sha256") != meta_digest(meta):
+        raise bad("its content does not match its meta_sha256: edited by hand?")
+    for field in ("inputs", "outputs"):
+        d = meta.get(field)
+        if not isinstance(d, dict):
+            raise bad(f"'{field}' is not an object")
+        for rel, sha in d.items():
+            if not safe_rel(rel):
+                raise bad(f"'{field}' names {rel!r}: not a path inside the data folder")
+            if not (isinstance(sha, str) and _HEX.fullmatch(sha)):
+                raise bad(f"'{field}' has no sha256 for {rel!r}")
+    if not all(rel.startswith(f"{producer}/") for rel in meta["outputs"]):
+        raise bad(f"'outputs' names a file outside {producer}/")
+    if not isinstance(meta.get("upstream"), dict) or not all(
+        u in STAGES and isinstance(s, str) and _HEX.fullmatch(s) for u, s in meta["upstream"].items()
+    ):
+        raise bad("'upstream' is not an object of stage -> sha256")
+    if meta.get("config_read") is not None and not isinstance(meta["config_read"], dict):
+        raise bad("'config_read' is not an object")
+    return meta
+
+
+# ---------------------------------------------------------------------------------------------
+# locking
+# ---------------------------------------------------------------------------------------------
+@contextlib.contextmanager
+def _locked(root: Path, exclusive: bool):
+    """Commits take the data folder's lock exclusively, reads of a producer's files shared, so a
+    reader never sees half a commit. Only a commit creates the lock file (a read writes nothing);
+    where there is none, no commit has happened that a read could overlap."""
+    try:
+        fd = os.open(root / LOCK, os.O_RDWR | (os.O_CREAT if exclusive else 0), 0o666)
+    except OSError:
+        yield
+        return
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX if exclusive else fcntl.LOCK_SH)
+        yield
+    finally:
+        os.close(fd)  # releases the lock
+
+
+def _diff(a, b, prefix: str):
+    """The first config leaf (dotted key, a, b) where ``a`` and ``b`` differ, results-relevant only."""
+    if isinstance(a, dict) and isinstance(b, dict):
+        for k in sorted(set(a) | set(b)):
+            if k in NOT_RESULTS:
+                continue
+            d = _diff(a.get(k), b.get(k), f"{prefix}.{k}")
+            if d:
+                return d
+        return None
+    return None if a == b else (prefix, a, b)
+
+
+def _short(v) -> str:
+    s = json.dumps(v, sort_keys=True, default=str)
+    return s if len(s) <= 60 else s[:57] + "..."
+
+
+# ---------------------------------------------------------------------------------------------
+# reading
+# ---------------------------------------------------------------------------------------------
+class Inputs:
+    """Reads a data folder's artifacts through lineage; ``read`` records each file's hash.
+
+    ``consumer``/``config``: the reading stage and the config sections it reads (checked against
+    each producer's ``config_read``); None for a reader outside the pipeline (no config check).
+    """
+
+    def __init__(self, root, consumer: str | None = None, config: dict | None = None):
+        self.root = Path(root)
+        self.consumer, self.config = consumer, config
+        self.read_hashes: dict[str, str] = {}
+        self.metas: dict[str, dict] = {}
+
+    # -- paths ---------------------------------------------------------------------------------
+    def path(self, rel: str, producer: str) -> Path:
+        """``root/rel``, refused unless it resolves inside the data folder."""
+        p = self.root / rel
+        if not safe_rel(rel):
+            raise MissingArtifactError(p, producer, "not a path inside the data folder")
+        try:
+            real = Path(os.path.realpath(p, strict=True))
+            root = Path(os.path.realpath(self.root, strict=True))
+        except FileNotFoundError:
+            raise MissingArtifactError(p, producer) from None
+        except (OSError, RuntimeError) as exc:  # a symlink loop, a permission error
+            raise MissingArtifactError(p, producer, f"unreadable ({exc.__class__.__name__})") from None
+        if root != real and root not in real.parents:
+            raise MissingArtifactError(p, producer, f"a link out of the data folder (to {real})")
+        return p
+
+    def _bytes(self, rel: str, producer: str) -> bytes:
+        p = self.path(rel, producer)
         if not p.is_file():
             raise MissingArtifactError(p, producer)
-    if not meta_path.is_file():
-        return paths  # nothing recorded (artifacts from elsewhere): nothing to contradict
-    meta = artifact_io.read_json(meta_path, producer)
-    recorded = meta.get("outputs", {})
-    for f, p in zip(files, paths):
-        if f in recorded and recorded[f] != artifact_io.file_sha256(p):
-            raise MissingArtifactError(p, producer, f"modified since the '{producer}' stage wrote it")
-    for f, sha in meta.get("inputs", {}).items():
-        up = root / f
-        # An upstream file that is gone cannot be checked (e.g. a copied stage folder); one
-        # that is there but differs means the producer must re-run.
-        if up.is_file() and artifact_io.file_sha256(up) != sha:
+        try:
+            return p.read_bytes()
+        except OSError as exc:
+            raise MissingArtifactError(p, producer, f"unreadable ({exc.strerror})") from None
+
+    # -- producers -----------------------------------------------------------------------------
+    def meta(self, producer: str) -> dict:
+        """The producer's ``meta.json``, checked (shape, self-hash, staleness, config); read once."""
+        if producer in self.metas:
+            return self.metas[producer]
+        rel = f"{producer}/{META}"
+        mpath = self.root / rel
+        with _locked(self.root, exclusive=False):
+            if not (self.root / producer).exists():
+                raise MissingArtifactError(self.root / producer, producer)
+            if not mpath.is_file():
+                raise MissingArtifactError(
+                    mpath,
+                    producer,
+                    "missing, so nothing vouches for the files beside it (re-run that stage, or "
+                    f"record files made elsewhere: python -m boostnet.pipeline.lineage adopt {producer})",
+                )
+            data = self._bytes(rel, producer)
+            try:
+                meta = json.loads(data)
+            except (ValueError, UnicodeDecodeError, RecursionError):
+                raise MissingArtifactError(mpath, producer, "not valid JSON") from None
+            check_meta(meta, mpath, producer)
+            self._check_current(producer, meta)
+        self._check_config(producer, meta)
+        self.metas[producer] = meta
+        return meta
+
+    def _check_current(self, producer: str, meta: dict) -> None:
+        """Stale: a file the producer read has changed since it ran. One that is gone cannot be
+        compared (a data folder that holds only some stages); the producer's own files still are."""
+        for rel, sha in meta["inputs"].items():
+            up = rel.split("/", 1)[0]
+            p = self.root / rel
+            if not p.is_file():
+                continue
+            if content_sha256(rel, p.read_bytes()) != sha:
+                raise MissingArtifactError(
+                    self.root / producer,
+                    producer,
+                    f"stale ({rel} changed after '{producer}' ran; '{up}' re-ran?)",
+                )
+
+    def _check_config(self, producer: str, meta: dict) -> None:
+        made = meta.get("config_read")
+        if self.config is None or made is None:
+            return  # a reader outside the pipeline, or adopted files: nothing recorded to compare
+        for key in sorted(set(made) & set(self.config)):
+            d = _diff(made[key], self.config[key], key)
+            if d:
+                k, was, now = d
+                raise MissingArtifactError(
+                    self.root / producer,
+                    producer,
+                    f"made with {k}={_short(was)}, but this run of '{self.consumer}' has "
+                    f"{k}={_short(now)} (both stages read '{key}'): re-run '{producer}' with this "
+                    f"config, or pass {k}={_short(was)}",
+                )
+
+    def has(self, rel: str, producer: str) -> bool:
+        """Whether ``producer``'s last run wrote ``rel`` (an optional output)."""
+        return rel in self.meta(producer)["outputs"]
+
+    def read(self, rel: str, producer: str) -> bytes:
+        """``rel``'s bytes, as ``producer`` recorded them; the hash of these bytes is recorded."""
+        meta = self.meta(producer)
+        if rel not in meta["outputs"]:
             raise MissingArtifactError(
-                root / producer, producer, f"stale ({f} changed after '{producer}' ran)"
+                self.root / rel, producer, f"not among the outputs its meta.json records ({producer}/{META})"
             )
-    return paths
+        with _locked(self.root, exclusive=False):
+            data = self._bytes(rel, producer)
+        sha = content_sha256(rel, data)
+        if sha != meta["outputs"][rel]:
+            raise MissingArtifactError(
+                self.root / rel, producer, f"modified since the '{producer}' stage wrote it"
+            )
+        self.read_hashes[rel] = sha
+        return data
+
+    # -- parsed reads --------------------------------------------------------------------------
+    def json(self, rel: str, producer: str) -> dict:
+        return artifact_io.parse_json(self.read(rel, producer), self.root / rel, producer)
+
+    def parquet(self, rel: str, producer: str, columns: dict | None = None):
+        return artifact_io.parse_parquet(self.read(rel, producer), self.root / rel, producer, columns)
+
+    def network(self, folder: str, producer: str):
+        """(arrays, model metadata) of the network in ``folder`` (boostnet.network format)."""
+        from boostnet import network
+
+        return network.parse_network(
+            self.read(f"{folder}/{network.WEIGHTS_FILE}", producer),
+            self.read(f"{folder}/{network.MODEL_FILE}", producer),
+            self.root / folder,
+            producer,
+        )
+
+
+# ---------------------------------------------------------------------------------------------
+# a stage's run: inputs, staged outputs, the commit
+# ---------------------------------------------------------------------------------------------
+def stage_config(cfg, stage: str) -> dict:
+    exp = experiment_config(cfg)
+    return {k: exp.get(k) for k in STAGES[stage].keys}
+
+
+def _pid_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+class StageRun(Inputs):
+    """One run of ``stage``: ``with StageRun(cfg, "split") as run:`` read with ``run.parquet(...)``,
+    write under ``run.out()`` (a staging folder), end with ``run.commit(meta)``."""
+
+    def __init__(self, cfg, stage: str):
+        super().__init__(data_dir(cfg), stage, stage_config(cfg, stage))
+        self.stage = stage
+        self.config_sha256 = artifact_io.config_hash(experiment_config(cfg))
+        self._staging: Path | None = None
+        self.committed = False
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, kind, exc, tb):
+        self.discard()
+        return False
+
+    def out(self, sub: str = "") -> Path:
+        """Where the stage writes ``<stage>/<sub>`` until its commit (created on first use)."""
+        if self._staging is None:
+            base = self.root / STAGING
+            base.mkdir(parents=True, exist_ok=True)
+            for old in base.glob(f"{self.stage}.*"):  # left by killed runs of this stage
+                pid = old.name.split(".")[1]
+                if pid.isdigit() and not _pid_alive(int(pid)):
+                    shutil.rmtree(old, ignore_errors=True)
+            self._staging = Path(tempfile.mkdtemp(dir=base, prefix=f"{self.stage}.{os.getpid()}."))
+        d = self._staging / self.stage / sub
+        d.mkdir(parents=True, exist_ok=True)
+        return d
+
+    def discard(self) -> None:
+        if self._staging is not None:
+            shutil.rmtree(self._staging, ignore_errors=True)
+            self._staging = None
+
+    def commit(self, meta: dict | None = None) -> dict:
+        """Record the lineage in ``<stage>/meta.json`` and move every staged file into place."""
+        staged = self.out()
+        files = sorted(p for p in staged.rglob("*") if p.is_file() and not p.name.startswith("."))
+        rels = {f"{self.stage}/{p.relative_to(staged).as_posix()}": p for p in files}
+        if f"{self.stage}/{META}" in rels:
+            raise RuntimeError(f"{self.stage}: write meta.json through commit(), not directly")
+        outputs = {
+            r: content_sha256(r, p.read_bytes()) for r, p in rels.items() if Path(r).name not in UNVOUCHED
+        }
+        record = dict(meta or {})
+        record.update(
+            stage=self.stage,
+            lineage_version=VERSION,
+            config_read=self.config,
+            config_sha256=self.config_sha256,
+            inputs=dict(sorted(self.read_hashes.items())),
+            upstream={u: m["meta_sha256"] for u, m in sorted(self.metas.items())},
+            outputs=outputs,
+            unvouched=sorted(r for r in rels if Path(r).name in UNVOUCHED),
+        )
+        record["meta_sha256"] = meta_digest(record)
+        artifact_io.write_json(record, staged / META)
+        dest = self.root / self.stage
+        with _locked(self.root, exclusive=True):
+            old = dest / META
+            previous: list[str] = []
+            if old.is_file():
+                with contextlib.suppress(ValueError, OSError, UnicodeDecodeError, AttributeError):
+                    o = json.loads(old.read_bytes())
+                    previous = [r for r in [*o.get("outputs", {}), *o.get("unvouched", [])] if safe_rel(r)]
+                old.unlink()  # from here until the new one is in place nothing vouches for the folder
+            for r, p in rels.items():
+                target = self.root / r
+                target.parent.mkdir(parents=True, exist_ok=True)
+                os.replace(p, target)
+            for r in previous:  # the previous run's outputs that this one did not make
+                if r not in rels and r.startswith(f"{self.stage}/"):
+                    with contextlib.suppress(FileNotFoundError, IsADirectoryError):
+                        (self.root / r).unlink()
+            os.replace(staged / META, dest / META)
+        self.discard()
+        self.committed = True
+        return record
+
+
+# ---------------------------------------------------------------------------------------------
+# the import step
+# ---------------------------------------------------------------------------------------------
+def adopt(root, stage: str, source: str = "", extra: dict | None = None) -> dict:
+    """Record the files already in ``root/<stage>/`` as that stage's outputs, marked imported.
+
+    For artifacts made elsewhere (another machine, an older version): their ``meta.json`` says
+    ``imported`` and records no inputs and no config, so nothing upstream vouches for them.
+    ``extra``: descriptive fields to keep in the record (e.g. an old meta.json's row counts).
+    """
+    root = Path(root)
+    if stage not in STAGES:
+        raise MissingArtifactError(root / stage, stage, f"not a stage (one of {sorted(STAGES)})")
+    folder = root / stage
+    if not folder.is_dir():
+        raise MissingArtifactError(folder, stage)
+    reader = Inputs(root)
+    rels = []
+    for p in sorted(folder.rglob("*")):
+        rel = p.relative_to(root).as_posix()
+        if p.is_file() and p.name != META and not any(s.startswith(".") for s in rel.split("/")):
+            reader.path(rel, stage)  # inside the data folder, no odd names
+            rels.append(rel)
+    record = dict(extra or {})
+    record.update(
+        {
+            "stage": stage,
+            "lineage_version": VERSION,
+            "imported": True,
+            "source": source,
+            "config_read": None,
+            "inputs": {},
+            "upstream": {},
+            "outputs": {
+                r: content_sha256(r, (root / r).read_bytes()) for r in rels if Path(r).name not in UNVOUCHED
+            },
+            "unvouched": [r for r in rels if Path(r).name in UNVOUCHED],
+        }
+    )
+    record["meta_sha256"] = meta_digest(record)
+    with _locked(root, exclusive=True):
+        artifact_io.write_json(record, folder / META)
+    return record
+
+
+def main(argv=None) -> int:
+    import argparse
+
+    ap = argparse.ArgumentParser(
+        prog="python -m boostnet.pipeline.lineage",
+        description="adopt: record the files in <data-dir>/<stage>/ as that stage's outputs (imported).",
+    )
+    sub = ap.add_subparsers(dest="cmd", required=True)
+    a = sub.add_parser("adopt", help="record artifacts made elsewhere")
+    a.add_argument("stage", choices=sorted(STAGES))
+    a.add_argument("--data-dir", default="data")
+    a.add_argument("--source", default="", help="where they came from (recorded)")
+    args = ap.parse_args(argv)
+    try:
+        rec = adopt(Path(args.data_dir), args.stage, args.source)
+    except MissingArtifactError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    print(
+        f"adopted {len(rec['outputs'])} files as '{args.stage}' outputs -> {Path(args.data_dir) / args.stage / META}"
+    )
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -6,7 +6,6 @@ One list each, read by the settings (allowed names), the stages and the report.
 from __future__ import annotations
 
 from dataclasses import asdict
-from pathlib import Path
 
 #: The network models (their estimators: boostnet.learning.search.ESTIMATORS, which imports torch)
 #: and the closed-loop controller that runs each one.
@@ -25,26 +24,25 @@ def network_folder(name: str, settings) -> tuple[str, str]:
     return f"train/{model}", "train"
 
 
-def _mpc(settings, data: Path):
+def _mpc(settings, inputs):
     from boostnet.controllers import make_expert
 
     return make_expert(asdict(settings.expert))
 
 
 def _ann(name):
-    def make(settings, data: Path):
+    def make(settings, inputs):
         from boostnet.controllers.ann import ANNController
-        from boostnet.network import load_network
 
         folder, stage = network_folder(name, settings)
-        arrays, meta = load_network(data / folder, stage=stage)
+        arrays, meta = inputs.network(folder, stage)  # read (and hashed) through lineage
         return ANNController(arrays, meta["features"], name=name)
 
     return make
 
 
 def _gains(cls_path: str, section: str):
-    def make(settings, data: Path):
+    def make(settings, inputs):
         import importlib
 
         module, _, cls = cls_path.partition(":")
@@ -53,7 +51,8 @@ def _gains(cls_path: str, section: str):
     return make
 
 
-#: name -> factory(settings, data folder) -> Controller. ANN controllers read their network.
+#: name -> factory(settings, inputs) -> Controller. ANN controllers read their network through
+#: ``inputs`` (a boostnet.pipeline.lineage.Inputs), which records what was read.
 CONTROLLERS = {
     "mpc": _mpc,
     **{c: _ann(c) for c in MODELS.values()},
@@ -63,5 +62,5 @@ CONTROLLERS = {
 }
 
 
-def make_controller(name: str, settings, data: Path):
-    return CONTROLLERS[name](settings, data)
+def make_controller(name: str, settings, inputs):
+    return CONTROLLERS[name](settings, inputs)

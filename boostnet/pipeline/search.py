@@ -21,7 +21,7 @@ from boostnet.learning import search as grid
 
 from . import settings
 from .config import experiment_config
-from .lineage import lineage, verified_inputs
+from .lineage import StageRun
 from .paths import data_dir
 
 
@@ -35,8 +35,11 @@ def search_settings(st: settings.Settings) -> dict:
 
 def run(cfg) -> dict:
     c = search_settings(settings.load(cfg))
-    inputs = verified_inputs(cfg, "split", ["split/train.parquet", "split/val.parquet"])
-    data = grid.load_split(data_dir(cfg) / "split", c["features"], ("train", "val"))
+    stage = StageRun(cfg, "search")
+    frames = {
+        p: stage.parquet(f"split/{p}.parquet", "split", artifact_io.SAMPLE_COLUMNS) for p in ("train", "val")
+    }
+    data = grid.load_split(frames, c["features"])
     tasks = [(m, h, c["seed"] + j) for m in c["models"] for h in c["hidden"] for j in range(c["seeds"])]
     t0 = time.perf_counter()
     rows = grid.run_fits(tasks, c["params"], data, n_jobs=c["n_jobs"], progress=c["progress"], desc="search")
@@ -52,22 +55,20 @@ def run(cfg) -> dict:
             "rows": {p: len(y) for p, (_, y) in data.items()},
         }
     )
+    with stage:
+        artifact_io.write_parquet(results, stage.out() / "results.parquet")
+        artifact_io.write_json(sel, stage.out() / "selected.json")
+        artifact_io.write_json(
+            {
+                "wall_time_s": wall,
+                "fits": len(tasks),
+                "n_jobs": c["n_jobs"],
+                "fit_time_s_total": float(results["fit_time_s"].sum()),
+            },
+            stage.out() / "timing.json",
+        )
+        stage.commit()
     out = data_dir(cfg) / "search"
-    artifact_io.write_parquet(results, out / "results.parquet")
-    artifact_io.write_json(sel, out / "selected.json")
-    # results.parquet carries measured fit times, so only selected.json is vouched for by hash.
-    artifact_io.write_json(
-        {"stage": "search", **lineage(cfg, inputs=inputs, outputs=[out / "selected.json"])}, out / "meta.json"
-    )
-    artifact_io.write_json(
-        {
-            "wall_time_s": wall,
-            "fits": len(tasks),
-            "n_jobs": c["n_jobs"],
-            "fit_time_s_total": float(results["fit_time_s"].sum()),
-        },
-        out / "timing.json",
-    )
     print(
         f"search: {len(tasks)} fits in {wall:.1f} s; selected hidden={sel['hidden']} ({c['rule']} on "
         f"{c['select_by']}, best {sel['best_hidden']}, paper {grid.PAPER_HIDDEN}) -> {out}"

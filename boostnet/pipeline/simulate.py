@@ -27,7 +27,7 @@ from boostnet.simulation import simulate
 
 from . import settings
 from .config import experiment_config
-from .lineage import lineage
+from .lineage import StageRun
 from .paths import ROOT, SCENARIO_DIR, data_dir
 
 
@@ -66,7 +66,7 @@ GENERAL_UNITS = {
 
 
 def _write(cfg, st: settings.Settings, df: pd.DataFrame, meta: dict, timing: dict):
-    """samples.parquet, then meta.json (its header, row counts and lineage added), then timing.json."""
+    """samples.parquet, timing.json and meta.json (header, row counts, lineage), committed together."""
     counts = df["s_opt"].value_counts().to_dict()
     meta.update(
         stage="simulate",
@@ -76,11 +76,11 @@ def _write(cfg, st: settings.Settings, df: pd.DataFrame, meta: dict, timing: dic
         rows=len(df),
         rows_per_class={"0": int(counts.get(0, 0)), "1": int(counts.get(1, 0))},
     )
+    with StageRun(cfg, "simulate") as stage:
+        artifact_io.write_parquet(df, stage.out() / "samples.parquet")
+        artifact_io.write_json(timing, stage.out() / "timing.json")
+        meta.update(stage.commit(meta))
     out = data_dir(cfg) / "simulate"
-    artifact_io.write_parquet(df, out / "samples.parquet")
-    meta.update(lineage(cfg, inputs=[], outputs=[out / "samples.parquet"]))
-    artifact_io.write_json(meta, out / "meta.json")  # last: it vouches for the file above
-    artifact_io.write_json(timing, out / "timing.json")
     return out
 
 

@@ -15,7 +15,7 @@ from boostnet.learning.split import check_fractions, split_indices
 
 from . import settings
 from .config import experiment_config
-from .lineage import lineage, verified_inputs
+from .lineage import StageRun
 from .paths import data_dir
 
 
@@ -25,8 +25,8 @@ def run(cfg) -> dict:
     with within("split"):
         fractions = check_fractions(asdict(st.split))
     stratify = st.split.stratify
-    (src,) = verified_inputs(cfg, "simulate", ["simulate/samples.parquet"])
-    df = artifact_io.read_parquet(src, "simulate", artifact_io.SAMPLE_COLUMNS)
+    stage = StageRun(cfg, "split")
+    df = stage.parquet("simulate/samples.parquet", "simulate", artifact_io.SAMPLE_COLUMNS)
     with within("split"):  # a part that would be empty
         idx = split_indices(len(df), fractions, seed, df["s_opt"].to_numpy() if stratify else None)
     parts = {p: df.iloc[i].reset_index(drop=True) for p, i in idx.items()}
@@ -37,15 +37,15 @@ def run(cfg) -> dict:
         "config": experiment_config(cfg),
         "fractions": fractions,
         "stratify": stratify,
-        "source_sha256": artifact_io.file_sha256(src),
+        "source_sha256": stage.read_hashes["simulate/samples.parquet"],
         "rows": {p: len(d) for p, d in parts.items()},
         "switch_on_share": {p: float(d["s_opt"].mean()) for p, d in parts.items()},
         "order": "each part keeps the samples' row (time) order",
     }
+    with stage:
+        for p, d in parts.items():
+            artifact_io.write_parquet(d, stage.out() / f"{p}.parquet")
+        meta = stage.commit(meta)
     out = data_dir(cfg) / "split"
-    for p, d in parts.items():
-        artifact_io.write_parquet(d, out / f"{p}.parquet")
-    meta.update(lineage(cfg, inputs=[src], outputs=[out / f"{p}.parquet" for p in parts]))
-    artifact_io.write_json(meta, out / "meta.json")  # last: it vouches for the files above
     print("split: " + ", ".join(f"{p} {n}" for p, n in meta["rows"].items()) + f" rows -> {out}")
     return meta

@@ -20,7 +20,7 @@ from boostnet.learning import search as grid
 
 from . import settings
 from .config import experiment_config
-from .lineage import lineage, verified_inputs
+from .lineage import StageRun
 from .paths import data_dir
 
 
@@ -38,24 +38,27 @@ def train_settings(st: settings.Settings) -> dict:
     return c
 
 
-def selected_hidden(cfg) -> tuple[int, str]:
-    path = data_dir(cfg) / "search" / "selected.json"
-    sel = artifact_io.read_json(path, "search")
-    h = sel.get("hidden")
+def selected_hidden(inputs) -> tuple[int, str]:
+    """The search's selected hidden size, read through lineage (``inputs``: a lineage.Inputs)."""
+    rel = "search/selected.json"
+    h = inputs.json(rel, "search").get("hidden")
     if isinstance(h, bool) or not isinstance(h, int) or h < 1:
-        raise MissingArtifactError(path, "search", f"invalid ('hidden' = {h!r})")
-    return int(h), "search/selected.json"  # relative: artifacts do not record where they live
+        raise MissingArtifactError(inputs.root / rel, "search", f"invalid ('hidden' = {h!r})")
+    return int(h), rel  # relative: artifacts do not record where they live
 
 
 def run(cfg) -> dict:
     c = train_settings(settings.load(cfg))
-    inputs = verified_inputs(cfg, "split", [f"split/{p}.parquet" for p in ("train", "val", "test")])
+    stage = StageRun(cfg, "train")
+    frames = {
+        p: stage.parquet(f"split/{p}.parquet", "split", artifact_io.SAMPLE_COLUMNS)
+        for p in ("train", "val", "test")
+    }
     if c["hidden"] is not None:
         hidden, source = c["hidden"], "train.hidden"
     else:
-        inputs += verified_inputs(cfg, "search", ["search/selected.json"])
-        hidden, source = selected_hidden(cfg)
-    data = grid.load_split(data_dir(cfg) / "split", c["features"], ("train", "val", "test"))
+        hidden, source = selected_hidden(stage)
+    data = grid.load_split(frames, c["features"])
     tasks = [(m, hidden, c["seed"] + j) for m in c["models"] for j in range(c["restarts"])]
     t0 = time.perf_counter()
     rows = grid.run_fits(
@@ -63,7 +66,6 @@ def run(cfg) -> dict:
     )
     wall = time.perf_counter() - t0
     Xte, yte = data["test"]
-    out = data_dir(cfg) / "train"
     summary = {}
     outputs = []
     for m in c["models"]:
@@ -103,21 +105,18 @@ def run(cfg) -> dict:
         }
         outputs.append((m, arrays, meta, metrics, best["_history"]))
         summary[m] = metrics
-    for m, arrays, meta, metrics, history in outputs:  # write only after every fit succeeded
-        d = out / m
-        network.save_network(d, arrays, meta)
-        artifact_io.write_json(metrics, d / "metrics.json")
-        if history is not None:
-            artifact_io.write_parquet(pd.DataFrame(history), d / "history.parquet")
-    artifact_io.write_json(
-        {"wall_time_s": wall, "fits": len(tasks), "n_jobs": c["n_jobs"]}, out / "timing.json"
-    )
-    # metrics.json carries measured fit times, so the networks themselves are what is hashed.
-    vouched = [out / m / f for m in c["models"] for f in ("weights.npz", "model.json")]
-    vouched += [out / m / "history.parquet" for m in c["models"] if (out / m / "history.parquet").is_file()]
-    artifact_io.write_json(
-        {"stage": "train", **lineage(cfg, inputs=inputs, outputs=vouched)}, out / "meta.json"
-    )
+    with stage:  # written only after every fit succeeded; committed together
+        for m, arrays, meta, metrics, history in outputs:
+            d = stage.out(m)
+            network.save_network(d, arrays, meta)
+            artifact_io.write_json(metrics, d / "metrics.json")
+            if history is not None:
+                artifact_io.write_parquet(pd.DataFrame(history), d / "history.parquet")
+        artifact_io.write_json(
+            {"wall_time_s": wall, "fits": len(tasks), "n_jobs": c["n_jobs"]}, stage.out() / "timing.json"
+        )
+        stage.commit()
+    out = data_dir(cfg) / "train"
     print(
         f"train: hidden={hidden} ({source}) in {wall:.1f} s; "
         + ", ".join(f"{m} test {s['test_accuracy']:.4f}" for m, s in summary.items())

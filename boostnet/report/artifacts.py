@@ -73,6 +73,7 @@ class Artifacts:
     extra_figures: list[Path] = field(default_factory=list)
     reports_dir: Path | None = None
     data_dir: Path | None = None
+    inputs: object = None  # the lineage reader the artifacts came through (boostnet.pipeline.lineage)
 
 
 def _require_keys(d: dict, keys, path: Path, stage: str) -> dict:
@@ -86,50 +87,44 @@ def _read_optional_json(path: Path, stage: str):
     return artifact_io.read_json(path, stage) if path.is_file() else None
 
 
-def load_artifacts(data_dir, reports_dir, models=("br", "mlp")) -> Artifacts:
-    """Everything the report needs, read and schema-checked (errors name the producing stage)."""
-    data_dir, reports_dir = Path(data_dir), Path(reports_dir)
-    sim = data_dir / "simulate"
-    samples = artifact_io.read_parquet(sim / "samples.parquet", "simulate", SAMPLES)
-    simulate_meta = _require_keys(
-        artifact_io.read_json(sim / "meta.json", "simulate"),
-        ("rows", "rows_per_class"),
-        sim / "meta.json",
-        "simulate",
-    )
-    splits = {
-        k: artifact_io.read_parquet(data_dir / "split" / f"{k}.parquet", "split", SAMPLES) for k in SPLITS
-    }
+def load_artifacts(data_dir, reports_dir, models=("br", "mlp"), inputs=None) -> Artifacts:
+    """Everything the report needs, read through lineage and schema-checked.
 
-    search = artifact_io.read_parquet(data_dir / "search" / "results.parquet", "search", RESULTS)
+    ``inputs``: the lineage reader (boostnet.pipeline.lineage.Inputs; the report stage passes one
+    that also compares config). Every file is one its producer's meta.json vouches for; errors
+    name the producing stage.
+    """
+    from ..pipeline.lineage import Inputs
+
+    data_dir, reports_dir = Path(data_dir), Path(reports_dir)
+    src = inputs if inputs is not None else Inputs(data_dir)
+    samples = src.parquet("simulate/samples.parquet", "simulate", SAMPLES)
+    simulate_meta = _require_keys(
+        src.meta("simulate"), ("rows", "rows_per_class"), data_dir / "simulate" / "meta.json", "simulate"
+    )
+    splits = {k: src.parquet(f"split/{k}.parquet", "split", SAMPLES) for k in SPLITS}
+
+    search = src.parquet("search/results.parquet", "search", RESULTS)
     sel_path = data_dir / "search" / "selected.json"
-    selected = _require_keys(artifact_io.read_json(sel_path, "search"), ("hidden",), sel_path, "search")
+    selected = _require_keys(src.json("search/selected.json", "search"), ("hidden",), sel_path, "search")
 
     train, history = {}, None
     for m in models:
         path = data_dir / "train" / m / "metrics.json"
         keys = TRAIN_KEYS + (BR_KEYS if m == "br" else ())
-        train[m] = _require_keys(artifact_io.read_json(path, "train"), keys, path, "train")
+        train[m] = _require_keys(src.json(f"train/{m}/metrics.json", "train"), keys, path, "train")
         if m == "br":
-            history = artifact_io.read_parquet(
-                data_dir / "train" / "br" / "history.parquet", "train", HISTORY
-            )
+            history = src.parquet("train/br/history.parquet", "train", HISTORY)
 
     ev = data_dir / "evaluate"
-    traces = artifact_io.read_parquet(ev / "traces.parquet", "evaluate", TRACES)
-    metrics = artifact_io.read_parquet(ev / "metrics.parquet", "evaluate", METRICS)
-    evaluate_meta = _require_keys(
-        artifact_io.read_json(ev / "meta.json", "evaluate"), ("scenarios",), ev / "meta.json", "evaluate"
-    )
-    literal = _read_optional_json(ev / "paper_literal.json", "evaluate")
+    traces = src.parquet("evaluate/traces.parquet", "evaluate", TRACES)
+    metrics = src.parquet("evaluate/metrics.parquet", "evaluate", METRICS)
+    evaluate_meta = _require_keys(src.meta("evaluate"), ("scenarios",), ev / "meta.json", "evaluate")
+    lit = "evaluate/paper_literal.json"
+    literal = src.json(lit, "evaluate") if src.has(lit, "evaluate") else None
 
     # the networks last: their loader pulls in the learning package (torch)
-    for m in models:
-        if not (data_dir / "train" / m / "weights.npz").is_file():
-            raise MissingArtifactError(data_dir / "train" / m / "weights.npz", "train")
-    from ..network import load_network
-
-    networks = {m: Network(m, *load_network(data_dir / "train" / m, stage="train")) for m in models}
+    networks = {m: Network(m, *src.network(f"train/{m}", "train")) for m in models}
 
     bench = _read_optional_json(reports_dir / "bench.json", "bench")
     bench_md = (reports_dir / "bench.md").read_text() if (reports_dir / "bench.md").is_file() else None
@@ -159,4 +154,5 @@ def load_artifacts(data_dir, reports_dir, models=("br", "mlp")) -> Artifacts:
         extra_figures=extra,
         reports_dir=reports_dir,
         data_dir=data_dir,
+        inputs=src,
     )

@@ -17,7 +17,6 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from .. import artifact_io
 from .figures import RC, png
 from .render import Bullets, Fig, Heading, Para, Tab
 from .tables import Table, num
@@ -35,25 +34,23 @@ ORDER = ("mpc", "dagger", "bc", "train_br", "ann_95v", "mpc_95v")
 TOL_PCT, SETTLE_REL = 0.5, 0.10
 
 
-def load_general(data_dir) -> dict | None:
-    """The dagger stage's artifacts, or None when the stage has not run in ``data_dir``."""
-    if data_dir is None:
+def load_general(data_dir, inputs=None) -> dict | None:
+    """The dagger stage's artifacts (read through lineage: ``inputs``, default a reader of
+    ``data_dir``), or None when the stage has not run in ``data_dir``."""
+    if data_dir is None or not (Path(data_dir) / "dagger").exists():
         return None
-    d = Path(data_dir) / "dagger"
-    if not (d / "meta.json").is_file():
-        return None
-    out = {
-        "meta": artifact_io.read_json(d / "meta.json", "dagger"),
-        "rounds": artifact_io.read_parquet(d / "rounds.parquet", "dagger", ROUND_COLS),
-    }
+    from boostnet.pipeline.lineage import Inputs
+
+    src = inputs if inputs is not None else Inputs(data_dir)
+    out = {"meta": src.meta("dagger"), "rounds": src.parquet("dagger/rounds.parquet", "dagger", ROUND_COLS)}
     for key, name in (
         ("ablation", "ablation.parquet"),
         ("heldout", "heldout_metrics.parquet"),
         ("traces", "heldout_traces.parquet"),
     ):
-        out[key] = artifact_io.read_parquet(d / name, "dagger") if (d / name).is_file() else None
-    sim = Path(data_dir) / "simulate" / "meta.json"
-    out["simulate_meta"] = artifact_io.read_json(sim, "simulate") if sim.is_file() else {}
+        rel = f"dagger/{name}"
+        out[key] = src.parquet(rel, "dagger") if src.has(rel, "dagger") else None
+    out["simulate_meta"] = src.meta("simulate") if (Path(data_dir) / "simulate").exists() else {}
     return out
 
 
@@ -464,7 +461,7 @@ def dagger_helped(r: pd.DataFrame, passes: dict | None = None, n_heldout: int = 
 
 def general_blocks(art, opts: dict) -> list:
     """The section's blocks ([] when the dagger stage has not run); figures as ``Fig`` blocks."""
-    g = load_general(getattr(art, "data_dir", None))
+    g = load_general(getattr(art, "data_dir", None), getattr(art, "inputs", None))
     if g is None:
         return []
     dpi = int(opts.get("dpi", 100))

@@ -11,7 +11,7 @@ from __future__ import annotations
 from dataclasses import asdict
 
 from boostnet.pipeline import settings
-from boostnet.pipeline.lineage import verified_inputs
+from boostnet.pipeline.lineage import Inputs, stage_config
 from boostnet.pipeline.paths import ROOT, data_dir, reports_dir
 
 from .artifacts import load_artifacts
@@ -24,13 +24,9 @@ def run(cfg):
     rcfg = asdict(st.report)
     models = list(st.train.models)
     options(rcfg)  # bad report.* settings fail before anything is read
-    # Refuse modified or stale artifacts (each producer's meta.json vouches for its files).
-    verified_inputs(cfg, "simulate", ["simulate/samples.parquet"])
-    verified_inputs(cfg, "split", [f"split/{p}.parquet" for p in ("train", "val", "test")])
-    verified_inputs(cfg, "search", ["search/selected.json"])
-    verified_inputs(cfg, "train", [f"train/{m}/{f}" for m in models for f in ("weights.npz", "model.json")])
-    verified_inputs(cfg, "evaluate", ["evaluate/traces.parquet", "evaluate/metrics.parquet"])
-    art = load_artifacts(data_dir(cfg), reports_dir(cfg), models)
+    # Every file through lineage: modified, stale, unvouched or made with other config is refused.
+    inputs = Inputs(data_dir(cfg), "report", stage_config(cfg, "report"))
+    art = load_artifacts(data_dir(cfg), reports_dir(cfg), models, inputs=inputs)
     made_with = art.simulate_meta.get("config") or {}  # the configuration that produced the data
     expert = made_with.get("expert") or asdict(st.expert)
     plant = made_with.get("plant") or asdict(st.plant)

@@ -20,13 +20,13 @@ every row), ``train`` (``train/<model>/metrics.json`` scalars, controller ``ann_
 
 from __future__ import annotations
 
-import json
 import math
 import os
 from pathlib import Path
 
 import yaml
 
+from boostnet import artifact_io
 from boostnet.errors import ConfigError
 from boostnet.pipeline.registry import CONTROLLERS
 from boostnet.pipeline.seeding import SEEDED_FILE
@@ -87,15 +87,24 @@ def _job_dir(job: Path, kind: str) -> Path:
 
 
 def _job_rows(job: Path) -> list[dict]:
-    import pandas as pd
+    """A job's metrics, read through lineage (a stage that did not run in the job is skipped)."""
+    from boostnet.pipeline.lineage import Inputs
 
     data, reports = _job_dir(job, "data_dir"), _job_dir(job, "reports_dir")
     seeded_file = data / SEEDED_FILE
-    seeded = set(json.loads(seeded_file.read_text()).get("stages", [])) if seeded_file.is_file() else set()
+    seeded = (
+        set(artifact_io.read_json(seeded_file, "seeding").get("stages", []))
+        if seeded_file.is_file()
+        else set()
+    )
+    src = Inputs(data)
+
+    def ran(stage):
+        return stage not in seeded and (data / stage).exists()
+
     rows = []
-    sim = data / "simulate" / "meta.json"
-    if "simulate" not in seeded and sim.is_file():
-        meta = json.loads(sim.read_text())
+    if ran("simulate"):
+        meta = src.meta("simulate")
         n, on = meta.get("rows"), (meta.get("rows_per_class") or {}).get("1")
         if isinstance(n, int) and isinstance(on, int) and n > 0:
             scenario = str((meta.get("scenario") or {}).get("name", ""))
@@ -110,9 +119,8 @@ def _job_rows(job: Path) -> list[dict]:
                 }
                 for k, v in (("rows", n), ("switch_on_share", on / n))
             ]
-    ev = data / "evaluate" / "metrics.parquet"
-    if "evaluate" not in seeded and ev.is_file():
-        df = pd.read_parquet(ev)
+    if ran("evaluate"):
+        df = src.parquet("evaluate/metrics.parquet", "evaluate")
         rows += [
             {
                 "stage": "evaluate",
@@ -124,13 +132,13 @@ def _job_rows(job: Path) -> list[dict]:
             }
             for r in df.itertuples(index=False)
         ]
-    if "train" not in seeded:
-        for f in sorted((data / "train").glob("*/metrics.json")):
-            met = json.loads(f.read_text())
+    if ran("train"):
+        for rel in sorted(r for r in src.meta("train")["outputs"] if r.endswith("/metrics.json")):
+            met = src.json(rel, "train")
             rows += [
                 {
                     "stage": "train",
-                    "controller": f"ann_{f.parent.name}",
+                    "controller": f"ann_{rel.split('/')[1]}",
                     "scenario": "",
                     "segment": None,
                     "metric": k,
@@ -139,9 +147,8 @@ def _job_rows(job: Path) -> list[dict]:
                 for k in TRAIN_SCALARS
                 if isinstance(met.get(k), (int, float)) and not isinstance(met[k], bool)
             ]
-    sel = data / "search" / "selected.json"
-    if "search" not in seeded and sel.is_file():
-        h = json.loads(sel.read_text()).get("hidden")
+    if ran("search"):
+        h = src.json("search/selected.json", "search").get("hidden")
         if isinstance(h, int):
             rows.append(
                 {
@@ -155,7 +162,7 @@ def _job_rows(job: Path) -> list[dict]:
             )
     rep = reports / "metrics.json"
     if rep.is_file():
-        for k, v in sorted(json.loads(rep.read_text()).items()):
+        for k, v in sorted(artifact_io.read_json(rep, "report").items()):
             if isinstance(v, (int, float)) and not isinstance(v, bool):
                 rows.append(
                     {
@@ -425,18 +432,27 @@ TRACE_SCENARIOS = PAPER_SCENARIOS
 TRACE_CONTROLLERS = tuple(CONTROLLERS)
 
 
-def plot_data(data_dir: Path, out_dir: Path, max_rows: int = 2000) -> list[Path]:
+def plot_data(data_dir: Path, out_dir: Path, max_rows: int = 2000, inputs=None) -> list[Path]:
     """CSV files for ``dvc plots`` (DVC reads CSV/JSON, not Parquet) from a pipeline's artifacts.
 
     ``search.csv`` (hidden, ``<model>_val_accuracy``/``_train_accuracy``, means over the seeds),
     ``br_history.csv`` (trainbr per epoch), ``evaluate.csv`` (controller, scenario, IAE summed over
     the segments, worst overshoot and settling time) and ``traces_<scenario>.csv`` for the paper's
     scenarios (t_s and one ``vc_v`` column per controller, every k-th sample, at most ``max_rows``
-    rows; columns of controllers that were not run are empty). Missing inputs are skipped.
+    rows; columns of controllers that were not run are empty). Stages that have not run are
+    skipped; what is there is read through lineage (``inputs``, default a reader of ``data_dir``).
     """
     import pandas as pd
 
+    from boostnet.pipeline.lineage import Inputs
+
     data_dir, out_dir = Path(data_dir), Path(out_dir)
+    src = inputs if inputs is not None else Inputs(data_dir)
+
+    def ran(rel):
+        stage = rel.split("/", 1)[0]
+        return (data_dir / stage).exists() and src.has(rel, stage)
+
     out_dir.mkdir(parents=True, exist_ok=True)
     written = []
 
@@ -447,18 +463,15 @@ def plot_data(data_dir: Path, out_dir: Path, max_rows: int = 2000) -> list[Path]
         os.replace(tmp, p)
         written.append(p)
 
-    res = data_dir / "search" / "results.parquet"
-    if res.is_file():
-        r = pd.read_parquet(res)
+    if ran("search/results.parquet"):
+        r = src.parquet("search/results.parquet", "search")
         g = r.groupby(["hidden", "model"])[["val_accuracy", "train_accuracy"]].mean().unstack("model")
         g.columns = [f"{model}_{col}" for col, model in g.columns]
         write(g.reset_index(), "search.csv")
-    hist = data_dir / "train" / "br" / "history.parquet"
-    if hist.is_file():
-        write(pd.read_parquet(hist), "br_history.csv")
-    met = data_dir / "evaluate" / "metrics.parquet"
-    if met.is_file():
-        m = pd.read_parquet(met)
+    if ran("train/br/history.parquet"):
+        write(src.parquet("train/br/history.parquet", "train"), "br_history.csv")
+    if ran("evaluate/metrics.parquet"):
+        m = src.parquet("evaluate/metrics.parquet", "evaluate")
         keep = {"iae_vs": "sum", "overshoot_pct": "max", "settling_time_s": "max"}
         cols = []
         for metric, how in keep.items():
@@ -469,11 +482,8 @@ def plot_data(data_dir: Path, out_dir: Path, max_rows: int = 2000) -> list[Path]
         e = pd.concat(cols, axis=1).reset_index()
         e.insert(0, "label", e["controller"] + " / " + e["scenario"])
         write(e, "evaluate.csv")
-    tr = data_dir / "evaluate" / "traces.parquet"
-    if tr.is_file():
-        import pyarrow.parquet as pq
-
-        t = pq.read_table(tr, columns=["controller", "scenario", "t_s", "vc_v"]).to_pandas()
+    if ran("evaluate/traces.parquet"):
+        t = src.parquet("evaluate/traces.parquet", "evaluate")[["controller", "scenario", "t_s", "vc_v"]]
         for sc in TRACE_SCENARIOS:
             s = t[t["scenario"] == sc]
             if s.empty:

@@ -1,0 +1,301 @@
+"""Lineage (boostnet.pipeline.lineage): it vouches only for what a stage read, byte for byte.
+
+The stage-level mechanism is tested with the real StageRun on small files; the report's reads on
+the report fixture; the stages' own use by the pipeline tests (test_learning_stages, test_hardening).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+
+import pandas as pd
+import pytest
+from omegaconf import OmegaConf
+
+from boostnet import artifact_io
+from boostnet.errors import MissingArtifactError
+from boostnet.pipeline import lineage
+from boostnet.pipeline.lineage import Inputs, StageRun, content_sha256
+
+from .conftest import ROOT
+from .report_fixture import record_lineage, write_fixtures
+
+
+def _cfg(data, **sections):
+    base = {"paths": {"data_dir": str(data), "reports_dir": str(data.parent / "reports")}, "seed": 0}
+    base.update({"train": {"restarts": 1}, "search": {"n_jobs": 1, "hidden": [2]}, "split": {"train": 0.6}})
+    base.update(sections)
+    return OmegaConf.create(base)
+
+
+def _commit(cfg, stage, files: dict, reads=(), meta=None, fail_after_write=False):
+    """A stage run that reads ``reads`` ((rel, producer) pairs) and writes ``files`` {name: bytes}."""
+    with StageRun(cfg, stage) as run:
+        for rel, producer in reads:
+            run.read(rel, producer)
+        for name, data in files.items():
+            artifact_io.write_bytes(data, run.out() / name)
+        if fail_after_write:
+            raise RuntimeError("the stage failed after its first output")
+        return run.commit(meta)
+
+
+@pytest.fixture
+def data(tmp_path):
+    d = tmp_path / "data"
+    cfg = _cfg(d)
+    _commit(cfg, "split", {"train.parquet": b"A" * 10})
+    _commit(cfg, "search", {"selected.json": b'{"hidden": 3}'}, reads=[("split/train.parquet", "split")])
+    return d, cfg
+
+
+def test_a_file_rewritten_while_a_stage_runs_is_recorded_as_used_then_refused_downstream(data):
+    """train re-runs (other weights) while evaluate runs: evaluate records the weights it read, and
+    the report refuses evaluate as stale instead of vouching for metrics of other weights."""
+    d, cfg = data
+    _commit(cfg, "train", {"br/weights.npz": b"old weights"})
+    with StageRun(cfg, "evaluate") as ev:
+        used = ev.read("train/br/weights.npz", "train")
+        _commit(cfg, "train", {"br/weights.npz": b"new weights"})  # the concurrent run lands
+        artifact_io.write_bytes(b"metrics of " + used, ev.out() / "metrics.parquet")
+        rec = ev.commit()
+    assert rec["inputs"]["train/br/weights.npz"] == content_sha256("x", b"old weights")
+    with pytest.raises(MissingArtifactError, match=r"stale \(train/br/weights.npz changed"):
+        Inputs(d).read("evaluate/metrics.parquet", "evaluate")
+
+
+def test_a_producer_rewritten_between_two_reads_is_refused(data):
+    d, cfg = data
+    _commit(cfg, "train", {"br/weights.npz": b"w1", "br/model.json": b"{}"})
+    reader = Inputs(d)
+    reader.read("train/br/weights.npz", "train")
+    _commit(cfg, "train", {"br/weights.npz": b"w2", "br/model.json": b'{"x": 1}'})
+    with pytest.raises(MissingArtifactError, match="modified since"):
+        reader.read("train/br/model.json", "train")  # not a mix of two runs
+
+
+def test_missing_or_emptied_meta_is_an_error_not_a_pass(data):
+    d, cfg = data
+    (d / "split" / "meta.json").write_text("")
+    with pytest.raises(MissingArtifactError, match="not valid JSON"):
+        Inputs(d).read("split/train.parquet", "split")
+    (d / "split" / "meta.json").unlink()
+    with pytest.raises(MissingArtifactError, match="nothing vouches") as err:
+        Inputs(d).read("split/train.parquet", "split")
+    assert "lineage adopt split" in str(err.value) and err.value.stage == "split"
+
+
+@pytest.mark.parametrize(
+    "edit,why",
+    [
+        (lambda m: [], "a JSON list"),
+        (lambda m: "NaN", "a JSON float, expected an object"),
+        (lambda m: "[" * 100_000 + "]" * 100_000, "not valid JSON"),  # deep nesting
+        (lambda m: {**m, "rows": 12345}, "does not match its meta_sha256"),  # a hand edit
+        (lambda m: {**m, "stage": "train"}, "'stage' is 'train'"),
+    ],
+)
+def test_a_malformed_meta_is_one_clear_error(data, edit, why):
+    d, _ = data
+    p = d / "split" / "meta.json"
+    new = edit(json.loads(p.read_text()))
+    p.write_text(new if isinstance(new, str) else json.dumps(new))
+    with pytest.raises(MissingArtifactError, match=why) as err:
+        Inputs(d).read("split/train.parquet", "split")
+    assert "\n" not in str(err.value)
+
+
+@pytest.mark.parametrize("rel", ["../../etc/passwd", "/etc/passwd", "split/../../x", "split/a\\b"])
+def test_a_meta_naming_a_file_outside_the_data_folder_is_refused_unread(data, rel):
+    d, _ = data
+    p = d / "search" / "meta.json"
+    m = json.loads(p.read_text())
+    m["inputs"][rel] = "0" * 64
+    m["meta_sha256"] = lineage.meta_digest(m)  # a consistent record: the path itself must be refused
+    p.write_text(json.dumps(m))
+    with pytest.raises(MissingArtifactError, match="not a path inside the data folder"):
+        Inputs(d).read("search/selected.json", "search")
+
+
+def test_links_out_of_the_data_folder_and_loops_are_refused(data, tmp_path):
+    d, cfg = data
+    outside = tmp_path / "elsewhere"
+    outside.mkdir()
+    (outside / "train.parquet").write_bytes(b"A" * 10)
+    (d / "split" / "train.parquet").unlink()
+    (d / "split" / "train.parquet").symlink_to(outside / "train.parquet")
+    with pytest.raises(MissingArtifactError, match="link out of the data folder"):
+        Inputs(d).read("split/train.parquet", "split")
+    (d / "split" / "train.parquet").unlink()
+    (d / "split" / "train.parquet").symlink_to(d / "split" / "train.parquet")  # a loop
+    with pytest.raises(MissingArtifactError, match="unreadable"):
+        Inputs(d).read("split/train.parquet", "split")
+
+
+def test_a_file_the_producer_did_not_record_is_not_read(data):
+    d, _ = data
+    (d / "split" / "extra.parquet").write_bytes(b"planted")
+    with pytest.raises(MissingArtifactError, match="not among the outputs"):
+        Inputs(d).read("split/extra.parquet", "split")
+
+
+def test_config_lineage_refuses_an_upstream_made_with_other_values(data):
+    d, cfg = data
+    seed = _cfg(d, seed=1)
+    with pytest.raises(MissingArtifactError, match=r"seed=0.*seed=1 \(both stages read 'seed'\)"):
+        StageRun(seed, "search").read("split/train.parquet", "split")
+    # worker counts and progress bars change no result: not a mismatch
+    train = _cfg(d, search={"n_jobs": 2, "hidden": [2], "progress": True})
+    StageRun(train, "train").read("search/selected.json", "search")
+    with pytest.raises(MissingArtifactError, match="search.hidden"):
+        StageRun(_cfg(d, search={"n_jobs": 1, "hidden": [5]}), "train").read("search/selected.json", "search")
+
+
+def test_a_stage_that_fails_after_its_first_output_leaves_the_folder_as_it_was(data):
+    d, cfg = data
+    before = {p.name: p.read_bytes() for p in (d / "split").iterdir()}
+    with pytest.raises(RuntimeError):
+        _commit(cfg, "split", {"train.parquet": b"B" * 10}, fail_after_write=True)
+    assert {p.name: p.read_bytes() for p in (d / "split").iterdir()} == before
+    assert not list((d / lineage.STAGING).iterdir())  # no staging left behind
+    Inputs(d).read("split/train.parquet", "split")  # still vouched for
+
+
+def test_a_commit_killed_midway_leaves_nothing_vouched(data, monkeypatch):
+    """The old meta.json goes first and the new one last: a half-moved set has no record."""
+    d, cfg = data
+    real, calls = os.replace, []
+
+    def dies_on_second(a, b):
+        if os.path.dirname(b) == str(d / "split"):  # moves into place (not the staged writes)
+            calls.append(b)
+            if len(calls) == 2:  # the first output is in place, the next move dies
+                raise KeyboardInterrupt
+        return real(a, b)
+
+    monkeypatch.setattr(lineage.os, "replace", dies_on_second)
+    with pytest.raises(KeyboardInterrupt):
+        _commit(cfg, "split", {"train.parquet": b"C" * 10, "val.parquet": b"D" * 10})
+    monkeypatch.setattr(lineage.os, "replace", real)
+    assert not (d / "split" / "meta.json").exists()
+    with pytest.raises(MissingArtifactError, match="nothing vouches"):
+        Inputs(d).read("split/train.parquet", "split")
+
+
+def test_outputs_of_the_previous_run_that_this_run_did_not_make_are_removed(data):
+    d, cfg = data
+    _commit(cfg, "evaluate", {"metrics.parquet": b"m", "paper_literal.json": b"{}"})
+    _commit(cfg, "evaluate", {"metrics.parquet": b"m2"})
+    assert not (d / "evaluate" / "paper_literal.json").exists()
+    assert not Inputs(d).has("evaluate/paper_literal.json", "evaluate")
+
+
+def test_timing_fields_are_masked_and_every_other_edit_changes_the_hash():
+    a = artifact_io.dumps_json({"test_accuracy": 0.99, "fit_time_s": 1.5}).encode()
+    b = artifact_io.dumps_json({"test_accuracy": 0.99, "fit_time_s": 7.25}).encode()
+    c = artifact_io.dumps_json({"test_accuracy": 0.98, "fit_time_s": 1.5}).encode()
+    assert content_sha256("m.json", a) == content_sha256("m.json", b) != content_sha256("m.json", c)
+
+    def pq(acc, t):
+        import io
+
+        buf = io.BytesIO()
+        pd.DataFrame({"val_accuracy": [acc], "fit_time_s": [t]}).to_parquet(buf)
+        return buf.getvalue()
+
+    assert content_sha256("r.parquet", pq(0.9, 1.0)) == content_sha256("r.parquet", pq(0.9, 2.0))
+    assert content_sha256("r.parquet", pq(0.9, 1.0)) != content_sha256("r.parquet", pq(0.8, 1.0))
+    plain = b'{"hidden": 3}'  # no timing field: the plain sha256 of the bytes
+    assert content_sha256("s.json", plain) == artifact_io.hashlib.sha256(plain).hexdigest()
+
+
+def test_every_file_the_report_reads_is_checked(tmp_path):
+    """Edits to files the report used to read unchecked (metrics.json, results.parquet,
+    paper_literal.json, the contents of simulate/meta.json) are refused."""
+    from boostnet.report.artifacts import load_artifacts
+
+    d = write_fixtures(tmp_path / "arts")
+    load_artifacts(d, tmp_path / "r")  # as written: accepted
+
+    def edited(rel, change):
+        e = tmp_path / f"e{abs(hash(rel))}"
+        shutil.copytree(d, e)
+        p = e / rel
+        if rel.endswith(".parquet"):
+            df = pd.read_parquet(p)
+            change(df)
+            df.to_parquet(p)
+        else:
+            obj = json.loads(p.read_text())
+            change(obj)
+            p.write_text(json.dumps(obj))
+        return e
+
+    cases = {
+        "train/br/metrics.json": lambda m: m.update(test_accuracy=0.5),
+        "evaluate/paper_literal.json": lambda m: m.update(boosted=True),
+        "search/results.parquet": lambda df: df.loc[0, "val_accuracy"].__class__,  # rewritten as is
+        "simulate/meta.json": lambda m: m.update(rows=7),
+    }
+    cases["search/results.parquet"] = lambda df: df.__setitem__("val_accuracy", df["val_accuracy"] - 0.1)
+    for rel, change in cases.items():
+        e = edited(rel, change)
+        with pytest.raises(MissingArtifactError, match="modified since|does not match its meta_sha256"):
+            load_artifacts(e, tmp_path / "r")
+
+
+def test_the_import_step_records_files_made_elsewhere(tmp_path):
+    d = tmp_path / "data"
+    (d / "train" / "br").mkdir(parents=True)
+    (d / "train" / "br" / "weights.npz").write_bytes(b"w")
+    with pytest.raises(MissingArtifactError, match="nothing vouches"):
+        Inputs(d).read("train/br/weights.npz", "train")
+    r = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "boostnet.pipeline.lineage",
+            "adopt",
+            "train",
+            "--data-dir",
+            str(d),
+            "--source",
+            "lab",
+        ],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+    )
+    assert r.returncode == 0, r.stderr
+    meta = json.loads((d / "train" / "meta.json").read_text())
+    assert meta["imported"] is True and meta["source"] == "lab" and meta["config_read"] is None
+    assert Inputs(d).read("train/br/weights.npz", "train") == b"w"
+    r = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "boostnet.pipeline.lineage",
+            "adopt",
+            "train",
+            "--data-dir",
+            str(tmp_path / "none"),
+        ],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+    )
+    assert r.returncode == 2 and r.stderr.count("\n") == 1 and "is missing" in r.stderr
+
+
+def test_a_recorded_fixture_can_be_edited_only_through_the_record(tmp_path):
+    d = write_fixtures(tmp_path / "arts")
+    p = d / "search" / "selected.json"
+    p.write_text(json.dumps({"hidden": 15}))
+    with pytest.raises(MissingArtifactError):
+        Inputs(d).json("search/selected.json", "search")
+    record_lineage(d, ("search",))
+    assert Inputs(d).json("search/selected.json", "search")["hidden"] == 15
