@@ -140,7 +140,7 @@ dvc-repro: params ## Reproduce the pipeline with DVC (dvc.yaml; params.yaml from
 
 clean: ## Remove generated artifacts (data/, reports/ outputs, Hydra outputs)
 	rm -rf $(DATA)/simulate $(DATA)/split $(DATA)/search $(DATA)/train $(DATA)/evaluate $(DATA)/export \
-	  $(DATA)/.make outputs multirun
+	  $(DATA)/.make $(DATA)/.staging $(DATA)/.lineage.lock outputs multirun
 	find $(REPORTS) -mindepth 1 ! -name README.md -delete
 
 GENERAL_ARGS = dataset=general paths.data_dir=data/general paths.reports_dir=reports/general $(OVERRIDES)

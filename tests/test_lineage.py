@@ -299,3 +299,38 @@ def test_a_recorded_fixture_can_be_edited_only_through_the_record(tmp_path):
         Inputs(d).json("search/selected.json", "search")
     record_lineage(d, ("search",))
     assert Inputs(d).json("search/selected.json", "search")["hidden"] == 15
+
+
+def test_train_rerun_during_the_real_evaluate_stage_is_recorded_and_the_report_refuses(tmp_path, monkeypatch):
+    """The issue's case with the real stages: evaluate records the weights it ran (not the ones
+    on disk when it wrote its meta.json), and the report refuses the now stale evaluation."""
+    from boostnet import network
+    from boostnet.pipeline import evaluate as ev_stage
+    from boostnet.report import stage as report_stage
+
+    from .stagehelp import make_cfg
+
+    d = write_fixtures(tmp_path / "data")
+    old_sha = artifact_io.file_sha256(d / "train" / "br" / "weights.npz")
+    sc = tmp_path / "short.yaml"
+    sc.write_text(
+        json.dumps({"name": "short", "duration_s": 0.01, "vref_v": [[0.0, 95.0]], "load_ohm": [[0.0, 20.0]]})
+    )
+    real, landed = ev_stage.simulate, []
+
+    def simulate_while_train_reruns(*a, **k):
+        if not landed:  # another train run lands after evaluate read its inputs
+            arrays, meta = network.load_network(d / "train" / "br")
+            network.save_network(d / "train" / "br", dict(arrays, W2=-arrays["W2"]), meta)
+            record_lineage(d, ("train",))
+            landed.append(1)
+        return real(*a, **k)
+
+    monkeypatch.setattr(ev_stage, "simulate", simulate_while_train_reruns)
+    args = [f"paths.data_dir={d}", f"paths.reports_dir={tmp_path / 'reports'}"]
+    ev_stage.run(make_cfg(*args, "evaluate.controllers=[ann_br]", f"evaluate.scenarios=[{sc}]"))
+    meta = json.loads((d / "evaluate" / "meta.json").read_text())
+    assert landed and meta["inputs"]["train/br/weights.npz"] == old_sha  # what was used
+    assert artifact_io.file_sha256(d / "train" / "br" / "weights.npz") != old_sha
+    with pytest.raises(MissingArtifactError, match=r"evaluate is stale \(train/br/weights.npz changed"):
+        report_stage.run(make_cfg(*args))
