@@ -334,3 +334,22 @@ def test_train_rerun_during_the_real_evaluate_stage_is_recorded_and_the_report_r
     assert artifact_io.file_sha256(d / "train" / "br" / "weights.npz") != old_sha
     with pytest.raises(MissingArtifactError, match=r"evaluate is stale \(train/br/weights.npz changed"):
         report_stage.run(make_cfg(*args))
+
+
+@pytest.mark.parametrize("kind", ["out", "loop", "file"])
+def test_a_stage_folder_that_links_out_or_loops_is_refused_before_work(tmp_path, kind):
+    from boostnet.errors import ConfigError
+
+    d = tmp_path / "data"
+    d.mkdir()
+    outside = tmp_path / "elsewhere"
+    outside.mkdir()
+    target = {"out": outside, "loop": d / "split", "file": None}[kind]
+    if target is None:
+        (d / "split").write_text("a file where the stage folder goes")
+    else:
+        (d / "split").symlink_to(target)
+    with pytest.raises(ConfigError, match="paths.data_dir") as err:
+        StageRun(_cfg(d), "split")
+    assert "\n" not in str(err.value)
+    assert list(outside.iterdir()) == []

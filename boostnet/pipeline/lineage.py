@@ -40,7 +40,7 @@ import tempfile
 from pathlib import Path
 
 from boostnet import artifact_io
-from boostnet.errors import MissingArtifactError
+from boostnet.errors import ConfigError, MissingArtifactError
 
 from .config import experiment_config
 from .graph import STAGES
@@ -356,9 +356,28 @@ class StageRun(Inputs):
     def __init__(self, cfg, stage: str):
         super().__init__(data_dir(cfg), stage, stage_config(cfg, stage))
         self.stage = stage
+        self._check_destination()
         self.config_sha256 = artifact_io.config_hash(experiment_config(cfg))
         self._staging: Path | None = None
         self.committed = False
+
+    def _check_destination(self) -> None:
+        """The stage folder must lie inside the data folder: a link out of it (or a loop) would
+        make the commit write elsewhere. Checked before any work."""
+        dest = self.root / self.stage
+        if not os.path.lexists(dest):
+            return
+        try:
+            real = Path(os.path.realpath(dest, strict=True))
+            root = Path(os.path.realpath(self.root, strict=True))
+        except (OSError, RuntimeError) as exc:
+            raise ConfigError(
+                "paths.data_dir", str(dest), f"a stage folder that can be resolved ({exc.__class__.__name__})"
+            ) from None
+        if root not in real.parents or not real.is_dir():
+            raise ConfigError(
+                "paths.data_dir", f"{dest} -> {real}", "stage folders that are folders inside the data folder"
+            )
 
     def __enter__(self):
         return self
