@@ -239,6 +239,8 @@ def test_n_threads_is_restored_after_fit():
         ({"mu_inc": 0.5}, "mu_inc"),
         ({"random_state": -1}, "random_state"),
         ({"n_threads": 0}, "n_threads"),
+        ({"remove_constant": "yes"}, "remove_constant"),
+        ({"min_grad_on": "F"}, "min_grad_on"),
     ],
 )
 def test_bad_hyperparameters_raise(params, name):
@@ -247,3 +249,42 @@ def test_bad_hyperparameters_raise(params, name):
         BRNetwork(**params).fit(X, y)
     msg = str(err.value)
     assert msg.startswith(f"{name}=") and repr(params[name]) in msg and "expected" in msg
+
+
+# ------------------------------------------------------------------------------------------------
+# MATLAB's input processing and min_grad (issue 16)
+# ------------------------------------------------------------------------------------------------
+def test_removeconstantrows_is_the_fit_without_the_constant_input():
+    """Oracle: with a constant Vref, the fit is exactly the fit on (vc, il) alone; Vref gets a
+    zero weight column, and 3-h-1 has 4h + 1 parameters (MATLAB's 25 for h = 6), not 5h + 1."""
+    X, y = converter_like(400, seed=9)
+    X[:, 0] = 95.0
+    full = BRNetwork(hidden=6, epochs=20, random_state=3).fit(X, y)
+    two = BRNetwork(hidden=6, epochs=20, random_state=3).fit(X[:, 1:], y)
+    assert full.n_params_ == 4 * 6 + 1 == two.n_params_ == 25
+    np.testing.assert_array_equal(full.W1_[:, 0], 0.0)
+    np.testing.assert_array_equal(full.W1_[:, 1:], two.W1_)
+    assert full.history_ == two.history_ and full.removed_inputs_.tolist() == [0]
+    shifted = X.copy()
+    shifted[:, 0] = 100.0  # the removed input is ignored at inference too
+    np.testing.assert_array_equal(full.decision_function(shifted), full.decision_function(X))
+    assert full.metadata()["architecture"]["removed_inputs"] == [0]
+    kept = BRNetwork(hidden=6, epochs=20, random_state=3, remove_constant=False).fit(X, y)
+    assert kept.n_params_ == 5 * 6 + 1 and kept.removed_inputs_.tolist() == []
+    assert np.any(kept.W1_[:, 0] != 0.0)  # the earlier behaviour: trained like any weight
+
+
+def test_min_grad_tests_the_recorded_data_gradient_as_matlab():
+    """The stop comes at the first history row whose gradient_data (2||J'e||, MATLAB's recorded
+    `gradient`) is <= min_grad; testing ||dF/dtheta|| instead runs on past it."""
+    X, y = converter_like(300, seed=2)
+    ref = BRNetwork(hidden=3, epochs=60, random_state=0, min_grad=0.0).fit(X, y)
+    g = np.array(ref.history_["gradient_data"])
+    level = float(np.quantile(g[5:], 0.3))  # crossed somewhere inside the 60 epochs
+    first = int(np.argmax(g <= level))
+    m = BRNetwork(hidden=3, epochs=60, random_state=0, min_grad=level).fit(X, y)
+    assert (m.stop_reason_, m.n_epochs_) == ("min_grad", first)
+    assert m.history_["gradient_data"][-1] <= level < min(m.history_["gradient_data"][:-1])
+    obj = BRNetwork(hidden=3, epochs=60, random_state=0, min_grad=level, min_grad_on="objective").fit(X, y)
+    assert np.all(np.array(obj.history_["gradient"][:-1]) > level)
+    assert obj.n_epochs_ != first or obj.stop_reason_ != "min_grad"

@@ -4,7 +4,7 @@ Network (all in mapminmax-scaled units, float64):
 
     y = W2 . tanh(W1 x + b1) + b2          x in R^d, W1 (h, d), b1 (h,), W2 (h,), b2 scalar
 
-Parameter vector ordering (``theta``, length Np = h*d + 2h + 1)::
+Parameter vector ordering (``theta``, length Np = h*d + 2h + 1, d the inputs that vary)::
 
     theta = [ W1 row-major (h*d) | b1 (h) | W2 (h) | b2 (1) ]
 
@@ -27,11 +27,18 @@ Choices where MATLAB is silent or not reproducible here (documented in the repor
   constant inputs. Output layer: purelin has an infinite active range, so initnw falls back to
   ``rands``: W2 and b2 uniform on [-1, 1]. Random numbers come from numpy's default_rng
   (MATLAB's own stream cannot be reproduced anyway).
-- Gradient: the history's ``gradient`` (and the ``min_grad`` stop) is the norm of the gradient
-  of the objective being minimised, ||dF/dtheta|| = ||2 (alpha theta - beta J'e)||, evaluated
-  after the alpha/beta update. MATLAB reports the data-term gradient only (from perfsJEJJ), which
-  does not vanish at a regularised optimum, so its min_grad stop practically never fires; we also
-  record that quantity as ``gradient_data`` = ||2 J'e|| (sum-of-squares convention).
+- Input processing (MATLAB's defaults for feedforwardnet): removeconstantrows, then mapminmax.
+  A constant input (Vref in the paper's data) is no input of the trained network: 3-h-1 on
+  constant-Vref data has 4h + 1 parameters; it is stored as a zero column of W1, so the exported
+  network and the controller ignore it the same way. ``remove_constant=False``: the constant input
+  kept, with zero initial weights that training then moves (this project's earlier behaviour).
+- Gradient: the history records ``gradient`` = ||dF/dtheta|| = ||2 (alpha theta - beta J'e)||
+  (the objective being minimised) and ``gradient_data`` = ||2 J'e||, the gradient of the data term
+  E_D (sum-of-squares) alone, both after the alpha/beta update. MATLAB records and tests the
+  latter: trainbr.m (R2010b) takes ``gradient`` from ``nntraining.perfs_jejj`` and stops on
+  ``elseif (gradient <= param.min_grad), tr.stop = 'Minimum gradient reached.'``. So does this
+  port (``min_grad_on="data"``); ``min_grad_on="objective"`` tests ||dF/dtheta||, which stays
+  large at a regularised optimum (this project's earlier behaviour: every fit ran all epochs).
 - A failed Cholesky factorisation counts like MATLAB's "singular matrix" warning: the step is
   rejected and mu is increased.
 - Extra (not in MATLAB): ``log_evidence_``, MacKay's Laplace estimate of ln p(D | alpha, beta, net)
@@ -373,6 +380,8 @@ class BRNetwork(ClassifierMixin, BaseEstimator):
         threshold=0.5,
         random_state=None,
         n_threads=None,
+        remove_constant=True,
+        min_grad_on="data",
     ):
         self.hidden = hidden
         self.epochs = epochs
@@ -384,6 +393,8 @@ class BRNetwork(ClassifierMixin, BaseEstimator):
         self.threshold = threshold
         self.random_state = random_state
         self.n_threads = n_threads
+        self.remove_constant = remove_constant
+        self.min_grad_on = min_grad_on
 
     # -- validation ------------------------------------------------------------------------------
     def _validate_params(self):
@@ -396,6 +407,10 @@ class BRNetwork(ClassifierMixin, BaseEstimator):
         check_number("min_grad", self.min_grad, lambda v: v >= 0, "a finite number >= 0", numbers.Real)
         check_number("threshold", self.threshold, lambda v: True, "a finite number", numbers.Real)
         check_random_state(self.random_state, generators=True)
+        if not isinstance(self.remove_constant, bool):
+            raise ConfigError("remove_constant", self.remove_constant, "true or false")
+        if self.min_grad_on not in ("data", "objective"):
+            raise ConfigError("min_grad_on", self.min_grad_on, "'data' (MATLAB) or 'objective'")
         if self.n_threads is not None:
             check_number("n_threads", self.n_threads, lambda v: v >= 1, "an integer >= 1", numbers.Integral)
 
@@ -428,15 +443,22 @@ class BRNetwork(ClassifierMixin, BaseEstimator):
         start = time.perf_counter()
         n, d = X.shape
         h = int(self.hidden)
-        n_par = n_params(d, h)
 
         self.x_scaler_ = MapMinMax().fit(X)
         self.y_scaler_ = MapMinMax().fit(y)
-        Xs = torch.from_numpy(np.ascontiguousarray(self.x_scaler_.transform(X)))
+        Xs = np.ascontiguousarray(self.x_scaler_.transform(X))
         t = torch.from_numpy(np.ascontiguousarray(self.y_scaler_.transform(y)))
         variable = self.x_scaler_.x_max_ != self.x_scaler_.x_min_
+        # MATLAB's removeconstantrows: a constant input is not an input of the trained network (no
+        # weights, no parameters); it comes back as a zero column of W1, which ignores it the same way.
+        keep = variable if self.remove_constant else np.ones(d, dtype=bool)
+        d_fit = int(keep.sum())
+        if d_fit == 0:
+            raise ConfigError("X", "only constant columns", "at least one input that varies")
+        n_par = n_params(d_fit, h)
+        Xs = torch.from_numpy(np.ascontiguousarray(Xs[:, keep]))
         rng = np.random.default_rng(self.random_state)
-        theta = torch.from_numpy(initial_theta(d, h, rng, variable))
+        theta = torch.from_numpy(initial_theta(d_fit, h, rng, variable[keep]))
 
         ws = _Workspace(Xs, t, h)
         e_d = ws.sse(theta)
@@ -456,26 +478,21 @@ class BRNetwork(ClassifierMixin, BaseEstimator):
         hist = {k: [] for k in HISTORY_COLUMNS}
 
         def record(epoch, grad, trials):
-            row = (
-                epoch,
-                e_d / n,
-                e_w,
-                gamma,
-                alpha,
-                beta,
-                mu,
-                grad,
-                2.0 * float(torch.linalg.vector_norm(Je)),
-                trials,
-            )
+            """One history row; returns the gradient figure that ``min_grad`` is tested against."""
+            grad_data = 2.0 * float(torch.linalg.vector_norm(Je))
+            row = (epoch, e_d / n, e_w, gamma, alpha, beta, mu, grad, grad_data, trials)
             for k, v in zip(HISTORY_COLUMNS, row):
                 hist[k].append(int(v) if k in ("epoch", "trials") else float(v))
+            return grad_data if self.min_grad_on == "data" else grad
 
         grad = 2.0 * float(torch.linalg.vector_norm(alpha * theta - beta * Je))
-        record(0, grad, 0)
+        tested = record(0, grad, 0)
         stop, epoch = "epochs", 0
         for epoch in range(1, int(self.epochs) + 1):
-            if grad < self.min_grad:
+            # MATLAB (trainbr.m, R2010b: `elseif (gradient <= param.min_grad), tr.stop = 'Minimum
+            # gradient reached.'`) tests the figure it records, `gradient` from perfs_jejj: the
+            # gradient of the data term (sse) alone, 2 ||J'e||, not of F = beta E_D + alpha E_W.
+            if tested <= self.min_grad:
                 stop, epoch = "min_grad", epoch - 1
                 break
             # Levenberg-Marquardt: raise mu until F drops.
@@ -506,10 +523,13 @@ class BRNetwork(ClassifierMixin, BaseEstimator):
             gamma, alpha, beta = evidence_update(eig, e_d, e_w, alpha, beta, n)
             perf = beta * e_d + alpha * e_w
             grad = 2.0 * float(torch.linalg.vector_norm(alpha * theta - beta * Je))
-            record(epoch, grad, trials)
+            tested = record(epoch, grad, trials)
 
-        W1, b1, W2, b2 = unpack_params(theta.numpy(), d, h)
-        self.W1_, self.b1_, self.W2_, self.b2_ = W1.copy(), b1.copy(), W2.copy(), float(b2[0])
+        W1, b1, W2, b2 = unpack_params(theta.numpy(), d_fit, h)
+        W1_full = np.zeros((h, d))
+        W1_full[:, keep] = W1
+        self.W1_, self.b1_, self.W2_, self.b2_ = W1_full, b1.copy(), W2.copy(), float(b2[0])
+        self.removed_inputs_ = np.flatnonzero(~keep)
         self.gamma_, self.alpha_, self.beta_ = gamma, alpha, beta
         with _one_thread():
             eig = torch.linalg.eigvalsh(JJ).numpy()
@@ -573,6 +593,10 @@ class BRNetwork(ClassifierMixin, BaseEstimator):
                 "hidden_activation": "tanh",
                 "output_activation": "linear",
                 "input_scaling": "mapminmax[-1,1]",
+                "input_processing": (
+                    "removeconstantrows, mapminmax[-1,1]" if self.remove_constant else "mapminmax[-1,1]"
+                ),
+                "removed_inputs": [int(i) for i in self.removed_inputs_],
                 "target_scaling": "mapminmax[-1,1]",
                 "param_order": ["W1 (row-major, hidden x n_inputs)", "b1", "W2", "b2"],
             },
