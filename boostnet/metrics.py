@@ -37,10 +37,12 @@ Definitions (per segment; ``e = v - vref`` per sample)
 | metric | definition |
 |---|---|
 | ``settling_time_s`` | ``t[j] - t[start]`` where ``j`` is the first sample from which the output stays inside the band until the segment's end; 0 if inside throughout; NaN if outside at the segment's last sample (never settles). Sample resolution. |
-| ``overshoot_pct`` | ``100 * max(0, max(e)) / |vref_seg|`` over the segment. |
-| ``undershoot_pct`` | ``100 * max(0, max(-e)) / |vref_seg|`` over the samples from the first entry into the band onwards (whole segment if it starts inside the band or never enters it). A start-up from below is therefore not counted as an undershoot; a monotone approach from below still reports up to ``100 * band`` (the deficit at band entry). |
-| ``steady_state_error_v`` | ``mean(e)`` over the steady window (signed). |
-| ``ripple_pp_v`` | ``max(v) - min(v)`` over the steady window. |
+| ``overshoot_pct`` | ``100 * max(0, max(e)) / |vref_seg|`` over the segment: relative to the reference. |
+| ``overshoot_step_pct`` | ``100 * max(0, max(e)) / |vref_seg - v[start]|`` over the segment: relative to the step, the classical definition (a second-order step response with zeta = 0.3 gives 37.2 %); NaN when the step is below ``0.01 * |vref_seg|`` (a load step). |
+| ``undershoot_pct`` | A segment that starts inside the band (a load step): ``100 * max(0, max(-e)) / |vref_seg|`` over the segment, measured from the reference. One that starts outside it (a start-up, a reference step): ``100 * max(0, max(-e) - band * |vref_seg|) / |vref_seg|`` over the samples from the first entry into the band onwards (the whole segment if it never enters), measured from the band's lower edge, so a monotone start-up has none. |
+| ``steady_state_error_v`` | ``mean(e)`` over the steady window (signed); NaN if any sample of the window is non-finite (a run that ended diverged). |
+| ``ripple_pp_v`` | peak-to-peak of ``v - drift * t`` over the steady window (the trend removed); NaN as above. |
+| ``drift_v_per_s`` | ``(mean(v) of the window's second half - mean(v) of its first half) / (mean(t) of the second - mean(t) of the first)`` (V/s): what is left of the transient, or a slow runaway. Exact for a straight line plus a ripple with whole periods in each half (a least-squares line would tilt on a square wave); NaN as above. |
 | ``iae_vs`` | ``sum(|e|) * T`` over the segment's samples (rectangle rule). |
 | ``rmse_v`` | ``sqrt(mean(e**2))`` over the segment. |
 | ``rise_time_s`` | 10-90 % rise time of the step from ``v0 = v[start]`` to ``vref_seg``: ``t[i90] - t[i10]``, with ``i_p`` the first sample where ``(v - v0) / (vref_seg - v0) >= p``; NaN if ``|vref_seg - v0| < 0.01 * |vref_seg|`` or the 90 % level is never reached. Sample resolution. |
@@ -78,9 +80,11 @@ __all__ = [
 METRICS: tuple[str, ...] = (
     "settling_time_s",
     "overshoot_pct",
+    "overshoot_step_pct",
     "undershoot_pct",
     "steady_state_error_v",
     "ripple_pp_v",
+    "drift_v_per_s",
     "iae_vs",
     "rmse_v",
     "rise_time_s",
@@ -236,17 +240,36 @@ def _segment_metrics(
     out["settling_time_s"] = np.where(inside[-1], tt[np.minimum(j, L - 1)], np.nan)
 
     # overshoot / undershoot
-    out["overshoot_pct"] = 100.0 * np.maximum(0.0, _mmax(e, fe)) / scale
-    f = np.where(inside.any(axis=0), _first_true(inside), 0)
+    peak = np.maximum(0.0, _mmax(e, fe))
+    out["overshoot_pct"] = 100.0 * peak / scale
+    step = np.abs(vref - v[0])
+    out["overshoot_step_pct"] = np.where(
+        np.isfinite(step) & (step >= 0.01 * scale), 100.0 * peak / np.where(step > 0, step, 1.0), np.nan
+    )
+    starts_inside = inside[0]
+    f = np.where(starts_inside | ~inside.any(axis=0), 0, _first_true(inside))
     after = np.arange(L)[:, None] >= f[None, :]
-    out["undershoot_pct"] = 100.0 * np.maximum(0.0, _mmax(-e, fe & after)) / scale
+    under = _mmax(-e, fe & after) - np.where(starts_inside, 0.0, band * scale)  # from the band edge
+    out["undershoot_pct"] = 100.0 * np.maximum(0.0, under) / scale
 
-    # steady window
+    # steady window: a non-finite sample there (the run ended diverged) makes its metrics NaN
     m = int(round(steady_window_s / T)) if np.isfinite(steady_window_s) else L
     m = min(max(m, 1), L)
     w = slice(L - m, L)
-    out["steady_state_error_v"] = _mmean(e[w], fe[w])
-    out["ripple_pp_v"] = _mmax(v[w], fv[w]) - _mmin(v[w], fv[w])
+    whole = fe[w].all(axis=0) & fv[w].all(axis=0)
+    out["steady_state_error_v"] = np.where(whole, _mmean(e[w], fe[w]), np.nan)
+    # drift from the two half-window means; ripple around that trend
+    tw = tt[w]
+    vw = np.where(fv[w], v[w], 0.0)
+    h = m // 2
+    if h >= 1:
+        dt = tw[m - h :].mean() - tw[:h].mean()
+        slope = (vw[m - h :].mean(axis=0) - vw[:h].mean(axis=0)) / dt
+    else:
+        slope = np.zeros(B)
+    resid = vw - np.outer(tw, slope)
+    out["ripple_pp_v"] = np.where(whole, resid.max(axis=0) - resid.min(axis=0), np.nan)
+    out["drift_v_per_s"] = np.where(whole, slope, np.nan)
 
     # integral errors
     out["iae_vs"] = _msum(np.abs(e), fe) * T

@@ -43,11 +43,18 @@ def oracle(t, v, il, s, vref, agree, a, b):
         settle = t[a + j] - t[a]
     on = [s[k] >= 0.5 for k in range(max(b - m - 1, 0), b)]
     turn_ons = sum(1 for x, y in itertools.pairwise(on) if y and not x)
+    h = m // 2
+    first, second = list(win)[:h], list(win)[m - h :]
+    drift = (sum(v[k] for k in second) / h - sum(v[k] for k in first) / h) / (
+        sum(t[k] for k in second) / h - sum(t[k] for k in first) / h
+    )
+    detrended = [v[k] - drift * (t[k] - t[a]) for k in win]
     return {
         "settling_time_s": settle,
         "overshoot_pct": 100.0 * max(0.0, max(e)) / abs(r),
         "steady_state_error_v": sum(v[k] - vref[k] for k in win) / m,
-        "ripple_pp_v": max(v[k] for k in win) - min(v[k] for k in win),
+        "ripple_pp_v": max(detrended) - min(detrended),
+        "drift_v_per_s": drift,
         "iae_vs": sum(abs(x) for x in e) * T,
         "rmse_v": math.sqrt(sum(x * x for x in e) / len(e)),
         "switching_freq_hz": turn_ons / (m * T),
@@ -87,7 +94,9 @@ def test_metrics_on_long_segments_equal_the_definitions():
         want = oracle(t, v, il, s, vref, agree, a, b)
         for key, x in want.items():
             got = m[(g, key)]
-            assert (math.isnan(x) and math.isnan(got)) or got == pytest.approx(x, rel=1e-12, abs=1e-12), (
+            # drift and ripple divide or subtract nearly equal sums: rounding of another summation order
+            rel = 1e-9 if key in ("drift_v_per_s", "ripple_pp_v") else 1e-12
+            assert (math.isnan(x) and math.isnan(got)) or got == pytest.approx(x, rel=rel, abs=1e-12), (
                 g,
                 key,
                 got,

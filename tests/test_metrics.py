@@ -98,12 +98,16 @@ def test_first_order_step():
     assert -1e-12 <= m[0, "settling_time_s"] - ts <= T + 1e-12
     assert abs(m[0, "rise_time_s"] - tau * math.log(9.0)) <= T + 1e-12
     assert m[0, "overshoot_pct"] == 0.0
-    # a monotone approach from below is not an undershoot beyond the band
-    assert 0.0 <= m[0, "undershoot_pct"] <= 2.0 + 1e-9
-    # steady window = last 10 ms = last 200 samples
+    # a monotone approach from below has no undershoot (measured from the band after entry)
+    assert m[0, "undershoot_pct"] == 0.0
+    # steady window = last 10 ms = last 200 samples; the drift from its half means
     e = -(vref - v0) * np.exp(-t[-200:] / tau)
     assert m[0, "steady_state_error_v"] == pytest.approx(e.mean(), rel=1e-9)
-    assert m[0, "ripple_pp_v"] == pytest.approx(e.max() - e.min(), rel=1e-9)
+    tw = t[-200:]
+    drift = (e[100:].mean() - e[:100].mean()) / (tw[100:].mean() - tw[:100].mean())
+    assert m[0, "drift_v_per_s"] == pytest.approx(drift, rel=1e-9) and drift > 0
+    rest = e - drift * (tw - tw[0])
+    assert m[0, "ripple_pp_v"] == pytest.approx(rest.max() - rest.min(), rel=1e-6)
     assert m[0, "iae_vs"] == pytest.approx(np.sum(np.abs(v - vref)) * T, rel=1e-12)
     assert m[0, "rmse_v"] == pytest.approx(np.sqrt(np.mean((v - vref) ** 2)), rel=1e-12)
     assert m[0, "diverged"] == 0.0
@@ -223,7 +227,7 @@ def test_startup_is_not_an_undershoot_but_later_dip_is():
     v = vref - (vref - v0) * np.exp(-t / tau)
     v[300:310] -= 10.0  # a dip after settling: 10 V + residual
     m = metrics_of(v, vref)
-    expected = 100 * np.max(vref - v[300:310]) / vref
+    expected = 100 * np.max(vref - v[300:310]) / vref - 2.0  # below the band's lower edge
     assert m[0, "undershoot_pct"] == pytest.approx(expected)
     # start-up ramp alone is not counted
     assert expected < 100 * (vref - v0) / vref
@@ -459,7 +463,8 @@ def test_batch_takes_run_metrics_options():
     df = batch_metrics(t, v, il, s, vref, [0.5 * t[-1]], **kw)
     for b in range(B):
         one = pd.DataFrame(run_metrics(t, v[:, b], il[:, b], s[:, b], vref[:, b], [0.5 * t[-1]], **kw))
-        np.testing.assert_allclose(df[df.run == b].value, one.value, rtol=1e-12, atol=1e-15)
+        # atol: ripple is a difference of ~50 V values, summed in another order per batch layout
+        np.testing.assert_allclose(df[df.run == b].value, one.value, rtol=1e-12, atol=1e-10)
     with pytest.raises(TypeError):
         batch_metrics(t, v, il, s, vref, [], bands=0.05)
 
@@ -543,3 +548,59 @@ def test_property_never_raises(r):
         assert math.isnan(st_) or 0 <= st_ <= (b - a) * T
         for k in ("overshoot_pct", "undershoot_pct", "switching_freq_hz", "iae_vs", "rmse_v"):
             assert math.isnan(m[i, k]) or m[i, k] >= 0, k
+
+
+# ---------------------------------------------------------------------------
+# issue 16: the four metric edge cases, each on a hand-made signal
+# ---------------------------------------------------------------------------
+
+
+def test_a_run_that_ends_non_finite_has_nan_steady_state_error():
+    v = np.full(400, 95.0)
+    v[-5:] = np.nan  # dropped samples at the end: a diverged run
+    m = metrics_of(v, 95.0)
+    assert math.isnan(m[0, "steady_state_error_v"]) and math.isnan(m[0, "ripple_pp_v"])
+    assert math.isnan(m[0, "drift_v_per_s"])
+    assert metrics_of(np.full(400, 95.0), 95.0)[0, "steady_state_error_v"] == 0.0  # and not otherwise
+
+
+def test_ripple_is_measured_around_the_trend_and_the_drift_is_its_own_metric():
+    """3 mV peak-to-peak triangle at 1 kHz plus a 1 V/s ramp: ripple 3 mV (not 3 mV + 10 mV of
+    drift over the 10 ms window), drift 1 V/s."""
+    t = tgrid(400)
+    k = np.arange(400) % 20  # 20 samples = 1 ms period, whole periods in each half-window
+    tri = 0.003 * (np.abs(k - 10) / 10.0 - 0.5)
+    v = 95.0 + tri + 1.0 * t
+    m = metrics_of(v, 95.0)
+    assert m[0, "ripple_pp_v"] == pytest.approx(0.003, rel=1e-9)
+    assert m[0, "drift_v_per_s"] == pytest.approx(1.0, rel=1e-9)
+    raw = v[-200:].max() - v[-200:].min()
+    assert raw > 0.012  # what the metric used to report
+
+
+def test_a_monotone_startup_has_no_undershoot_but_a_dip_below_the_band_has():
+    t = tgrid(400)
+    v = 95.0 - 25.0 * np.exp(-t / 1e-3)
+    assert metrics_of(v, 95.0)[0, "undershoot_pct"] == 0.0
+    v2 = v.copy()
+    v2[300:305] = 95.0 * (1 - 0.05)  # 5 % below the reference, 3 % below the band edge
+    assert metrics_of(v2, 95.0)[0, "undershoot_pct"] == pytest.approx(3.0, rel=1e-9)
+    # a load step (the segment starts in the band) is measured from the reference, as before
+    v3 = np.full(400, 95.0)
+    v3[100:110] = 95.0 * 0.95
+    assert metrics_of(v3, 95.0)[0, "undershoot_pct"] == pytest.approx(5.0, rel=1e-9)
+
+
+def test_overshoot_is_given_relative_to_vref_and_relative_to_the_step():
+    """A classical second-order step 70 -> 95 V, zeta = 0.3: 37.2 % of the step, 9.8 % of Vref."""
+    zeta, wn = 0.3, 2 * np.pi * 200.0
+    t = tgrid(4001)
+    wd = wn * np.sqrt(1 - zeta**2)
+    y = 1 - np.exp(-zeta * wn * t) * (np.cos(wd * t) + zeta / np.sqrt(1 - zeta**2) * np.sin(wd * t))
+    v = 70.0 + 25.0 * y
+    m = metrics_of(v, 95.0)
+    mp = 100 * np.exp(-zeta * np.pi / np.sqrt(1 - zeta**2))  # 37.23 %
+    assert m[0, "overshoot_step_pct"] == pytest.approx(mp, abs=0.05)
+    assert m[0, "overshoot_pct"] == pytest.approx(mp * 25.0 / 95.0, abs=0.02)
+    # no reference step (a load step): the step-relative figure is undefined
+    assert math.isnan(metrics_of(np.full(400, 95.0), 95.0)[0, "overshoot_step_pct"])
