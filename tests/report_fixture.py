@@ -219,6 +219,8 @@ def write_fixtures(d, test_accuracy=0.98, hidden=5):
             "stage": "evaluate",
             "diverged": div,
             "scenarios": {sc.name: sc.to_dict() for sc in scs},
+            # the shipped files' bytes, as evaluate records them (claims count only shipped scenarios)
+            "scenario_sha256": {n: artifact_io.file_sha256(SCENARIO_DIR / f"{n}.yaml") for n in SCENARIOS},
             "config": {"evaluate": {"band": 0.02, "steady_window_s": 0.01}},
         },
         d / "evaluate" / "meta.json",

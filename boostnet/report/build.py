@@ -11,7 +11,21 @@ from ..errors import ConfigError
 from . import figures, tables
 from .claims import ANN, ERRATA, PAPER, TOLERANCES, VERDICTS, Context, evaluate_claims, fmt_num
 from .decision import decision_map
-from .render import Bullets, Fig, Heading, Para, Raw, Tab, to_html, to_markdown
+from .render import (
+    Bullets,
+    Fig,
+    Heading,
+    Para,
+    Raw,
+    Tab,
+    dropped_note,
+    local_png,
+    md_code,
+    md_text,
+    raw_images,
+    to_html,
+    to_markdown,
+)
 from .view import PAPER_FIGURE, PAPER_SCENARIOS, EvalView
 
 TITLE = "Reproduction report: ANN-based voltage control of a DC/DC boost converter"
@@ -37,6 +51,11 @@ class Report:
     figures: dict[str, bytes]
     metrics: dict[str, float]
     claims: list = field(default_factory=list)
+    warnings: list[str] = field(default_factory=list)  # one line each, for stderr (write_report)
+
+
+#: the lowest resolution the size budget may push the figures to
+MIN_DPI = 40
 
 
 POSITIVE = (
@@ -160,14 +179,15 @@ def artifact_checks(art, ev: EvalView) -> list[str]:
     rpc = art.simulate_meta["rows_per_class"]
     if int(art.simulate_meta["rows"]) != len(s):
         notes.append(
-            f"simulate/meta.json says {art.simulate_meta['rows']} rows, samples.parquet has {len(s)}."
+            f"simulate/meta.json says {md_text(art.simulate_meta['rows'])} rows, samples.parquet has {len(s)}."
         )
     if int(rpc.get("1", 0)) != int(s["s_opt"].sum()):
         notes.append("simulate/meta.json rows_per_class does not match samples.parquet.")
     n_split = sum(len(d) for d in art.splits.values())
     if n_split != len(s):
         notes.append(f"The splits hold {n_split} rows, the samples {len(s)}.")
-    for m, t in art.train.items():
+    for model, t in art.train.items():
+        m = md_text(model)
         cm = np.asarray(t["confusion_matrix"], dtype=float)
         if cm.sum() and abs(np.trace(cm) / cm.sum() - float(t["test_accuracy"])) > 1e-9:
             notes.append(
@@ -180,25 +200,29 @@ def artifact_checks(art, ev: EvalView) -> list[str]:
                 f"{len(art.splits['test'])}."
             )
         if "hidden" in t and int(t["hidden"]) != int(art.selected["hidden"]):
-            src = f" (source: {t['hidden_source']})" if "hidden_source" in t else ""
+            src = f" (source: {md_text(t['hidden_source'])})" if "hidden_source" in t else ""
             notes.append(
-                f"train/{m} has {t['hidden']} hidden neurons{src}, search selected {art.selected['hidden']}."
+                f"train/{m} has {md_text(t['hidden'])} hidden neurons{src}, search selected "
+                f"{md_text(art.selected['hidden'])}."
             )
     if int(art.selected["hidden"]) not in set(art.search["hidden"]):
-        notes.append(f"search/selected.json picks {art.selected['hidden']}, which is not in results.parquet.")
+        notes.append(
+            f"search/selected.json picks {md_text(art.selected['hidden'])}, which is not in results.parquet."
+        )
     for c in ev.controllers:
         if c.startswith("ann") and not np.isfinite(ev.get(c, ev.scenarios[0], 0, "mpc_agreement")):
-            notes.append(f"evaluate: no mpc_agreement recorded for {c}.")
+            notes.append(f"evaluate: no mpc_agreement recorded for {md_code(c)}.")
         for sname in ev.scenarios:
             meta_div = ((ev.meta.get("diverged") or {}).get(c) or {}).get(sname)
             met_div = any(v == 1.0 for v in ev.seg_values(c, sname, "diverged"))
             if meta_div is not None and bool(meta_div) != met_div:
                 notes.append(
-                    f"evaluate: diverged flag of {c}/{sname} differs between meta.json and metrics.parquet."
+                    f"evaluate: diverged flag of {md_text(c)}/{md_text(sname)} differs between meta.json and "
+                    "metrics.parquet."
                 )
     missing_meta = [sname for sname in ev.scenarios if not ev.scenario[sname].d]
     if missing_meta:
-        notes.append("evaluate/meta.json lacks the scenarios " + ", ".join(missing_meta) + ".")
+        notes.append("evaluate/meta.json lacks the scenarios " + ", ".join(map(md_text, missing_meta)) + ".")
     return notes
 
 
@@ -261,20 +285,68 @@ def build_report(art, user_opts: dict | None, env: dict, expert_cfg: dict, plant
     dms = decision_maps(art, opts, expert_cfg, plant, band)
     traj = None
     mp = art.traces[(art.traces["controller"] == "mpc") & (art.traces["scenario"] == "paper_normal")]
-    if len(mp):
+    if len(mp) and ev.shipped("paper_normal"):  # the caption calls it the paper's start-up
         traj = (mp["vc_v"].to_numpy(), mp["il_a"].to_numpy())
 
-    dpi = int(opts["dpi"])
-    for _ in range(5):
-        o = dict(opts, dpi=dpi)
-        blocks = _blocks(art, ev, claims, cx, o, dms, traj, env)
-        md = to_markdown(blocks, TITLE)
+    dpi, limit = int(opts["dpi"]), int(opts["max_html_bytes"])
+    for attempt in range(5):
+        blocks = _blocks(art, ev, claims, cx, dict(opts, dpi=dpi), dms, traj, env)
         html = to_html(blocks, TITLE)
-        if len(html.encode()) <= int(opts["max_html_bytes"]):
+        lower = max(min(dpi, MIN_DPI), int(dpi * 0.8))
+        if len(html.encode()) <= limit or lower == dpi or attempt == 4:
             break
-        dpi = max(40, int(dpi * 0.8))
+        dpi = lower
+    warnings = [f"warning: {w}" for w in _extra_figures(art)[1] + _dropped_images(blocks)]
+    size = len(html.encode())
+    if size > limit:
+        # Written anyway (the HTML embeds every figure, there is nothing left to drop), but said twice:
+        # a line on stderr and a note at the top. The note's own bytes count, so the size is measured
+        # again until the stated number is the file's.
+        for _ in range(4):
+            note = (
+                f"⚠ report.html is {size} bytes, over `report.max_html_bytes` = {limit}, with the figures "
+                f"at {dpi} dpi (the lowest this report goes to from `report.dpi` = {int(opts['dpi'])})."
+            )
+            html = to_html([Para(note)] + blocks, TITLE)
+            if len(html.encode()) == size:
+                break
+            size = len(html.encode())
+        blocks = [Para(note)] + blocks
+        warnings.append(
+            f"warning: report.max_html_bytes={limit} exceeded: report.html is {size} bytes with the figures "
+            f"at {dpi} dpi; written anyway"
+        )
+    md = to_markdown(blocks, TITLE)
     figs = {b.name: b.png for b in blocks if isinstance(b, Fig) and not b.external}
-    return Report(md, html, figs, flat_metrics(art, ev, claims), claims)
+    return Report(md, html, figs, flat_metrics(art, ev, claims), claims, warnings)
+
+
+def _extra_figures(art) -> tuple[list, list[str]]:
+    """([(path, relative path, PNG bytes)] of the benchmarks' decision-cost figures that bench.md does
+    not embed itself, [why each other one is left out]): only regular PNG files inside reports_dir."""
+    keep, dropped = [], []
+    for p in art.extra_figures:
+        rel = p.relative_to(art.reports_dir).as_posix()
+        if rel in (art.bench_md or ""):
+            continue
+        real, why = local_png(art.reports_dir, rel)  # e.g. a symlink out of reports_dir
+        if real is None:
+            dropped.append(f"{rel} left out of the benchmarks section: {why}.")
+        else:
+            keep.append((p, rel, real.read_bytes()))
+    return keep, dropped
+
+
+def _dropped_images(blocks) -> list[str]:
+    """The images of Raw blocks (bench.md) left out, one line each (they are noted in place too)."""
+    names = {b.href("figures") for b in blocks if isinstance(b, Fig)}
+    return [
+        "bench.md: " + dropped_note(alt, ref, why)
+        for b in blocks
+        if isinstance(b, Raw)
+        for alt, ref, _, why in raw_images(b, names)
+        if why
+    ]
 
 
 def _blocks(art, ev, claims, cx, opts, dms, traj, env):
@@ -294,8 +366,9 @@ def _blocks(art, ev, claims, cx, opts, dms, traj, env):
             + "); the only typed-in numbers are the paper's own values "
             "(column *paper*, constant `boostnet.report.claims.PAPER`) and the stated tolerances "
             "(`TOLERANCES`, overridable as `report.tolerances`). "
-            f"Plant preset `{(sim_cfg.get('plant') or {}).get('name', '?')}`, expert `{cx.expert.get('name', '?')}` "
-            f"(cost `{cx.expert.get('cost', '?')}`, N = {cx.expert.get('horizon', '?')})."
+            f"Plant preset {md_code((sim_cfg.get('plant') or {}).get('name', '?'))}, "
+            f"expert {md_code(cx.expert.get('name', '?'))} "
+            f"(cost {md_code(cx.expert.get('cost', '?'))}, N = {md_text(cx.expert.get('horizon', '?'))})."
         )
     )
     B.append(Para("**Verdicts:** " + ", ".join(f"{n} {v}" for v, n in counts.items() if n) + "."))
@@ -304,8 +377,8 @@ def _blocks(art, ev, claims, cx, opts, dms, traj, env):
         scs = [s for s in ev.scenarios if ev.has(c, s)]
         bad = [s for s in scs if not ev.regulates(c, s, cx.band)[0]]
         good = len(scs) - len(bad)
-        tail = "" if not bad or not good else f" (not in {', '.join(bad)})"
-        findings.append(f"`{c}`: {good if good else 'none'} of {len(scs)}{tail}")
+        tail = "" if not bad or not good else f" (not in {', '.join(map(md_text, bad))})"
+        findings.append(f"{md_code(c)}: {good if good else 'none'} of {len(scs)}{tail}")
     if findings:
         B.append(
             Para(
@@ -326,7 +399,7 @@ def _blocks(art, ev, claims, cx, opts, dms, traj, env):
         B.append(
             Para(
                 f"Measured with eq. (6) read as printed (voltage-only cost, N = {lit.get('horizon', 1)}) on "
-                f"`{lit.get('scenario', 'paper_normal')}`: the switch is ON in {fmt_num(100 * float(lit['switch_on_share']), 1)} % "
+                f"{md_code(lit.get('scenario', 'paper_normal'))}: the switch is ON in {fmt_num(100 * float(lit['switch_on_share']), 1)} % "
                 f"of the periods, the output peaks at {fmt_num(float(lit['vc_max_v']), 2, 'V')} and ends at "
                 f"{fmt_num(float(lit['vc_final_v']), 2, 'V')} with Vin = {fmt_num(float(lit['vin_v']), 0, 'V')} and Vref = "
                 f"{fmt_num(float(lit['vref_v']), 0, 'V')}: the formulation {verdict}. Turning the switch on first lowers "
@@ -374,9 +447,9 @@ def _blocks(art, ev, claims, cx, opts, dms, traj, env):
         fig(
             "br_history.png",
             figures.history_figure(h, br.get("n_params"), opts),
-            f"Training history of the BR network ({len(h)} epochs recorded, stop: {br.get('stop_reason', '?')}): "
+            f"Training history of the BR network ({len(h)} epochs recorded, stop: {md_text(br.get('stop_reason', '?'))}): "
             f"(a) data mean squared error, final {fmt_num(float(h['mse'].iloc[-1]), 4)}; (b) effective number of "
-            f"parameters γ, final {fmt_num(float(h['gamma'].iloc[-1]), 1)} of {br.get('n_params', '?')}.",
+            f"parameters γ, final {fmt_num(float(h['gamma'].iloc[-1]), 1)} of {md_text(br.get('n_params', '?'))}.",
         )
 
     B.append(Heading(2, "6. Decision map: where the networks and the MPC disagree", "decision"))
@@ -398,7 +471,7 @@ def _blocks(art, ev, claims, cx, opts, dms, traj, env):
     B.append(Heading(2, "7. Closed loop", "closed-loop"))
     B.append(
         Para(
-            f"Controllers evaluated: {', '.join(f'`{c}`' for c in ev.controllers)}. Metrics follow "
+            f"Controllers evaluated: {', '.join(md_code(c) for c in ev.controllers)}. Metrics follow "
             f"`boostnet.metrics` (settling in a ±{fmt_num(100 * cx.band, 0)} % band, steady state = the last "
             f"{fmt_num(1e3 * cx.steady_window_s, 0)} ms of each segment). ⚠ marks diverged runs and runs that "
             "fail to boost."
@@ -406,7 +479,7 @@ def _blocks(art, ev, claims, cx, opts, dms, traj, env):
     )
     B.append(Tab(tables.controller_legend_table(ev, art)))
     B.append(Tab(tables.regulation_table(ev, cx.band)))
-    for s in [s for s in PAPER_SCENARIOS if s in ev.scenarios]:
+    for s in [s for s in PAPER_SCENARIOS if s in ev.scenarios and ev.shipped(s)]:
         B.append(Heading(3, f"{s} (paper {PAPER_FIGURE[s]})", f"sc-{s}"))
         if (art.traces["scenario"] == s).any():
             png, note = figures.trace_figure(art.traces, ev, s, opts)
@@ -417,11 +490,13 @@ def _blocks(art, ev, claims, cx, opts, dms, traj, env):
                 "(a), (b), … on the shaded windows). " + note,
             )
         B.append(Tab(tables.scenario_metrics_table(ev, s)))
-    others = [s for s in ev.scenarios if s not in PAPER_SCENARIOS]
+    others = [s for s in ev.scenarios if s not in PAPER_SCENARIOS or not ev.shipped(s)]
     if others:
         B.append(Heading(3, "Further scenarios", "further"))
         for s in others:
-            B.append(Tab(tables.scenario_metrics_table(ev, s)))
+            if s in PAPER_SCENARIOS:  # a paper name on other content: shown, but not as the paper's
+                B.append(Para(f"Not the paper's scenario: {ev.foreign(s)}."))
+            B.append(Tab(tables.scenario_metrics_table(ev, s, paper=False)))
 
     if art.bench_md or art.extra_figures:
         B.append(Heading(2, "8. Benchmarks", "bench"))
@@ -430,17 +505,13 @@ def _blocks(art, ev, claims, cx, opts, dms, traj, env):
             if lines and lines[0].startswith("# "):  # its own title: this section's heading replaces it
                 lines = lines[1:]
             B.append(Raw("\n".join(lines), art.reports_dir, demote=1))
-        referenced = art.bench_md or ""
-        for p in art.extra_figures:
-            rel = p.relative_to(art.reports_dir).as_posix()
-            if rel in referenced:
-                continue
+        for p, rel, png in _extra_figures(art)[0]:
             fig_no[0] += 1
             B.append(
                 Fig(
                     p.name,
-                    p.read_bytes(),
-                    f"Decision cost of the MPC (from the benchmarks, `{rel}`).",
+                    png,
+                    f"Decision cost of the MPC (from the benchmarks, {md_code(rel)}).",
                     fig_no[0],
                     path=rel,
                     external=True,
@@ -455,7 +526,7 @@ def _blocks(art, ev, claims, cx, opts, dms, traj, env):
         else:
             B.append(blk)
 
-    checks = artifact_checks(art, ev)
+    checks = artifact_checks(art, ev) + [md_text(x) for x in _extra_figures(art)[1] + _dropped_images(B)]
     B.append(Heading(2, "9. Artifact checks", "checks"))
     B.append(Bullets(checks) if checks else Para("All cross-checks between the artifacts agree."))
 

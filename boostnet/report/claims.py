@@ -9,7 +9,9 @@ Verdicts:
 * ``differs`` - the claim's qualitative statement holds or the setting was chosen differently,
   but the number does not match (the reason says why);
 * ``not reproduced`` - the measurement contradicts the claim;
-* ``not measured`` - the artifacts needed for the check are absent.
+* ``not measured`` - the artifacts needed for the check are absent, or the scenario it needs is not
+  the shipped one (a paper scenario counts only when evaluate recorded the sha256 of the shipped
+  ``conf/scenario/<name>.yaml``: ``EvalView.foreign``).
 """
 
 from __future__ import annotations
@@ -19,6 +21,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .render import md_text
 from .view import PAPER_SCENARIOS, EvalView, fmt_ohm
 
 REPRODUCED, DIFFERS, NOT_REPRODUCED, NOT_MEASURED = "reproduced", "differs", "not reproduced", "not measured"
@@ -204,9 +207,9 @@ def c_hidden(cx: Context) -> Claim:
     by = sel.get("select_by", "br")
     sub = res[res["model"] == by]
     means = sub.groupby("hidden")["val_accuracy"].mean()
-    bits = [f"rule '{sel.get('rule', '?')}' on the {by} validation curve"]
+    bits = [f"rule '{md_text(sel.get('rule', '?'))}' on the {md_text(by)} validation curve"]
     if "best_hidden" in sel:
-        bits.append(f"best mean at {sel['best_hidden']} neurons")
+        bits.append(f"best mean at {md_text(sel['best_hidden'])} neurons")
     if h in means.index:
         bits.append(f"{fmt_num(100 * means[h], 2)} % at {h}")
     if PAPER["hidden"] in means.index:
@@ -252,7 +255,7 @@ def c_accuracy(cx: Context) -> Claim:
         f"Accuracy of the BR network ≈ {fmt_num(PAPER['accuracy_pct'], 0)} %",
         "abstract, Sec. III, Fig. 6",
         paper,
-        f"{fmt_num(acc, 2)} % (hidden {br.get('hidden', '?')})",
+        f"{fmt_num(acc, 2)} % (hidden {md_text(br.get('hidden', '?'))})",
         crit,
         REPRODUCED if ok else NOT_REPRODUCED,
         "; ".join(extra),
@@ -268,6 +271,8 @@ def c_settle(cx: Context) -> Claim:
     paper = f"≈ {fmt_num(PAPER['settle_ms'], 0)} ms"
     if not cx.ev.has(ANN, sc):
         return _missing("settle", claim, src, paper, crit, f"{ANN} was not evaluated on {sc}")
+    if cx.ev.foreign(sc):
+        return _missing("settle", claim, src, paper, crit, cx.ev.foreign(sc))
     t = 1e3 * cx.ev.get(ANN, sc, 0, "settling_time_s")
     t_mpc = 1e3 * cx.ev.get("mpc", sc, 0, "settling_time_s")
     rise = 1e3 * cx.ev.get(ANN, sc, 0, "rise_time_s")
@@ -297,6 +302,17 @@ def c_settle(cx: Context) -> Claim:
     if cx.expert.get("cost") == "current_reference" and "i_max_a" in cx.expert:
         reason += f"; the expert limits its current reference to {fmt_num(float(cx.expert['i_max_a']), 0)} A"
     return Claim("settle", claim, src, paper, meas, crit, DIFFERS, reason, {"measured": t})
+
+
+def _shipped(cx: Context, scenarios) -> tuple[list[str], list[str]]:
+    """(the shipped ones among ``scenarios``, why each other one is left out)."""
+    return [s for s in scenarios if not cx.ev.foreign(s)], [
+        cx.ev.foreign(s) for s in scenarios if cx.ev.foreign(s)
+    ]
+
+
+def _left_out(foreign: list[str]) -> list[str]:
+    return [f"left out: {'; '.join(foreign)}"] if foreign else []
 
 
 def _segment_where(sc, pred) -> int | None:
@@ -332,6 +348,8 @@ def _load_event(cx: Context, key, claim, source, paper, criterion, sc: str, pred
     ran it, or the missing-evidence Claim saying why there is none."""
     if not cx.ev.has(ANN, sc) or sc not in cx.ev.scenario:
         return _missing(key, claim, source, paper, criterion, f"{ANN} was not evaluated on {sc}")
+    if cx.ev.foreign(sc):
+        return _missing(key, claim, source, paper, criterion, cx.ev.foreign(sc))
     s = cx.ev.scenario[sc]
     g = _segment_where(s, pred)
     if g is None:
@@ -492,17 +510,19 @@ def c_pi_overshoot(cx: Context, pi: str) -> Claim:
     sc = "paper_load_double"
     m = cx.tol["overshoot_margin_pt"]
     crit = f"PI overshoot ≥ ANN overshoot + {fmt_num(m)} pt, and PI regulates"
-    claim = f"PI overshoots in voltage and current ({pi})"
+    claim = f"PI overshoots in voltage and current ({md_text(pi)})"
     src, paper = "Sec. IV, Fig. 9", "PI overshoots, ANN does not"
     if not (cx.ev.has(ANN, sc) and cx.ev.has(pi, sc)):
         return _missing(
-            f"pi_overshoot_{pi}", claim, src, paper, crit, f"{ANN} or {pi} was not evaluated on {sc}"
+            f"pi_overshoot_{pi}", claim, src, paper, crit, f"{ANN} or {md_text(pi)} was not evaluated on {sc}"
         )
+    if cx.ev.foreign(sc):
+        return _missing(f"pi_overshoot_{pi}", claim, src, paper, crit, cx.ev.foreign(sc))
     os_pi, os_ann = (cx.ev.max_over_segments(c, sc, "overshoot_pct") for c in (pi, ANN))
     il_pi, il_ann = (cx.ev.max_over_segments(c, sc, "peak_il_a") for c in (pi, ANN))
     vref = cx.ev.vref(sc, 0)
     meas = (
-        f"{pi} {fmt_num(os_pi)} % (peak {fmt_num(vref * (1 + os_pi / 100), 1, 'V')}, {fmt_num(il_pi, 0, 'A')}); "
+        f"{md_text(pi)} {fmt_num(os_pi)} % (peak {fmt_num(vref * (1 + os_pi / 100), 1, 'V')}, {fmt_num(il_pi, 0, 'A')}); "
         f"{ANN} {fmt_num(os_ann, 2)} % ({fmt_num(il_ann, 0, 'A')})"
     )
     last = cx.ev.segments(sc)[-1] if cx.ev.segments(sc) else 0
@@ -545,20 +565,21 @@ def c_pi_overshoot(cx: Context, pi: str) -> Claim:
 def c_better_than_pi(cx: Context, pis: list[str]) -> Claim:
     claim, src, paper = "ANN performs better than PI under the load tests", "abstract, Sec. IV", "ANN better"
     crit = "lower IAE than every PI on every paper scenario"
-    scs = [s for s in PAPER_SCENARIOS if cx.ev.has(ANN, s)]
+    scs, foreign = _shipped(cx, [s for s in PAPER_SCENARIOS if cx.ev.has(ANN, s)])
     pairs = [(p, s) for p in pis for s in scs if cx.ev.has(p, s)]
     if not pairs:
-        return _missing("better_than_pi", claim, src, paper, crit, f"no PI controller evaluated beside {ANN}")
+        why = "; ".join(foreign) or f"no PI controller evaluated beside {ANN}"
+        return _missing("better_than_pi", claim, src, paper, crit, why)
     worse, parts = [], []
     for p, s in pairs:
         a, b = cx.ev.sum_over_segments(ANN, s, "iae_vs"), cx.ev.sum_over_segments(p, s, "iae_vs")
         if not (np.isfinite(a) and (not np.isfinite(b) or a < b)):
-            worse.append(f"{p} on {s}")
+            worse.append(f"{md_text(p)} on {s}")
     for p in pis:
         vals = [cx.ev.sum_over_segments(p, s, "iae_vs") for s in scs if cx.ev.has(p, s)]
         if vals:
             parts.append(
-                f"{p} {fmt_num(float(np.max(vals)), 2)}"
+                f"{md_text(p)} {fmt_num(float(np.max(vals)), 2)}"
             )  # np.max: a NaN (diverged) shows, in any order
     ann = float(np.max([cx.ev.sum_over_segments(ANN, s, "iae_vs") for s in scs]))
     meas = f"worst IAE: {ANN} {fmt_num(ann, 2)} V·s; " + ", ".join(parts) + " V·s"
@@ -571,7 +592,7 @@ def c_better_than_pi(cx: Context, pis: list[str]) -> Claim:
         meas,
         crit,
         REPRODUCED if ok else NOT_REPRODUCED,
-        "" if ok else "PI better: " + ", ".join(worse),
+        "; ".join(([] if ok else ["PI better: " + ", ".join(worse)]) + _left_out(foreign)),
         {"measured": ann},
     )
 
@@ -580,9 +601,10 @@ def c_like_mpc(cx: Context) -> Claim:
     claim, src, paper = "ANN performs like the MPC it imitates", "Sec. V", "similar"
     amin = cx.tol["agreement_min"]
     crit = f"agreement ≥ {fmt_num(100 * amin, 0)} % and key metrics within tolerance"
-    scs = [s for s in PAPER_SCENARIOS if cx.ev.has(ANN, s) and cx.ev.has("mpc", s)]
+    scs, foreign = _shipped(cx, [s for s in PAPER_SCENARIOS if cx.ev.has(ANN, s) and cx.ev.has("mpc", s)])
     if not scs:
-        return _missing("like_mpc", claim, src, paper, crit, f"{ANN} and mpc not both evaluated")
+        why = "; ".join(foreign) or f"{ANN} and mpc not both evaluated"
+        return _missing("like_mpc", claim, src, paper, crit, why)
     num = den = 0.0
     fails = []
     for s in scs:
@@ -609,7 +631,7 @@ def c_like_mpc(cx: Context) -> Claim:
         reason = "no mpc_agreement recorded; " + reason
     elif agree < amin:
         reason = f"agreement below {fmt_num(100 * amin, 0)} %; " + reason
-    reason = (reason + "; " if reason else "") + f"tolerances: {tol_txt}"
+    reason = "; ".join([x for x in (reason,) if x] + _left_out(foreign) + [f"tolerances: {tol_txt}"])
     return Claim(
         "like_mpc",
         claim,
@@ -629,7 +651,7 @@ def _fsw(cx: Context, c: str) -> tuple[list[tuple[float, str]], int]:
     vals, skipped = [], 0
     for s in cx.ev.scenarios:
         sc = cx.ev.scenario[s]
-        if not sc.nominal or not cx.ev.has(c, s) or cx.ev.diverged(c, s):
+        if not sc.nominal or not cx.ev.has(c, s) or cx.ev.diverged(c, s) or cx.ev.foreign(s):
             continue
         for g in cx.ev.segments(s):
             r = sc.value_at("load_ohm", sc.segment_end(g) - 1e-9)
@@ -640,7 +662,7 @@ def _fsw(cx: Context, c: str) -> tuple[list[tuple[float, str]], int]:
             if not (np.isfinite(e) and abs(e) <= cx.band * abs(cx.ev.vref(s, g))):
                 skipped += 1
                 continue
-            vals.append((float(v), f"{s} seg {g}"))
+            vals.append((float(v), f"{md_text(s)} seg {g}"))
     return vals, skipped
 
 
@@ -652,8 +674,10 @@ def c_fsw(cx: Context) -> Claim:
         f"where it regulates (|steady-state error| ≤ {fmt_num(100 * cx.band, 0)} % of Vref)"
     )
     vals, skipped = _fsw(cx, ANN)
+    foreign = [cx.ev.foreign(s) for s in cx.ev.scenarios if cx.ev.has(ANN, s) and cx.ev.foreign(s)]
     if not vals:
-        return _missing("fsw", claim, src, paper, crit, f"no regulating loaded segment of {ANN} recorded")
+        why = f"no regulating loaded segment of {ANN} recorded on a shipped scenario"
+        return _missing("fsw", claim, src, paper, crit, "; ".join([why] + _left_out(foreign)))
     lo, hi = min(vals), max(vals)
     spread = (hi[0] - lo[0]) / hi[0] if hi[0] > 0 else 0.0
     mv, _ = _fsw(cx, "mpc")
@@ -672,6 +696,7 @@ def c_fsw(cx: Context) -> Claim:
         reason = (
             reason + "; " if reason else ""
         ) + f"{skipped} segment(s) left out where {ANN} does not regulate"
+    reason = "; ".join([x for x in (reason,) if x] + _left_out(foreign))
     return Claim(
         "fsw",
         claim,
@@ -739,14 +764,14 @@ def c_computation(cx: Context) -> Claim:
         return Claim("computation", claim, src, paper, "—", crit, NOT_MEASURED, why + ops)
     cheaper_ops = b["ops_ann"] is not None and b["ops_mpc"] is not None and b["ops_ann"] < b["ops_mpc"]
     cheaper_c = b["c_ann_us"] < b["c_mpc_us"]
-    h = b["hidden"]
+    h = md_text(b["hidden"])
     meas = (
         f"N = {horizon} MPC vs {h}-neuron ANN: ops {fmt_num(b['ops_mpc'], 0)} vs {fmt_num(b['ops_ann'], 0)}, "
         f"C {fmt_num(1e3 * b['c_mpc_us'], 0)} vs {fmt_num(1e3 * b['c_ann_us'], 0)} ns"
     )
     if b["ratios"]:
         meas += "; time MPC/ANN " + ", ".join(
-            f"{k} ×{fmt_num(v, 2)}" for k, v in b["ratios"].items() if v is not None
+            f"{md_text(k)} ×{fmt_num(v, 2)}" for k, v in b["ratios"].items() if v is not None
         )
     verdict = (
         REPRODUCED
@@ -757,10 +782,10 @@ def c_computation(cx: Context) -> Claim:
     )
     bits = []
     if b["crossover_ops"] is not None:
-        bits.append(f"the ANN is cheaper in operations from N = {b['crossover_ops']}")
+        bits.append(f"the ANN is cheaper in operations from N = {md_text(b['crossover_ops'])}")
     c_cross = {k: v for k, v in b["crossover_time"].items() if "C" in k.split()}
     if c_cross:
-        bits.append("in C time from N = " + ", ".join(str(v) for v in c_cross.values()))
+        bits.append("in C time from N = " + ", ".join(md_text(v) for v in c_cross.values()))
     own = br.get("hidden")
     if own is not None and str(own) != str(h) and str(own) in b["by_hidden"]:
         bits.append(

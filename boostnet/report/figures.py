@@ -18,7 +18,15 @@ from matplotlib.lines import Line2D
 from matplotlib.patches import Patch, Rectangle
 from matplotlib.ticker import FuncFormatter, NullFormatter
 
+from .render import clean
 from .view import PAPER_FIGURE, EvalView, label
+
+
+def plain(s) -> str:
+    """A name from data as matplotlib text: one line, and "$" literal (it would start mathtext, and a
+    malformed formula raises while the figure is drawn)."""
+    return clean(s).replace("$", r"\$")
+
 
 RC = {
     "font.size": 10,
@@ -151,7 +159,7 @@ def trace_figure(traces, ev: EvalView, scenario: str, opts: dict) -> tuple[bytes
         for n, c in enumerate(ctrls):
             t, v, i, _ = runs[c]
             st = style(c, n)
-            lab = c
+            lab = plain(c)
             if c in off_v or c in off_i:
                 bits = ([f"peak {off_v[c]:.0f} V"] if c in off_v else []) + (
                     [f"{off_i[c]:.0f} A"] if c in off_i else []
@@ -226,7 +234,7 @@ def trace_figure(traces, ev: EvalView, scenario: str, opts: dict) -> tuple[bytes
         zi[0].set_ylabel("$i_L$ (A)")
         fig_ref = PAPER_FIGURE.get(scenario)
         fig.suptitle(
-            f"{scenario}"
+            plain(scenario)
             + (f" (paper {fig_ref})" if fig_ref else "")
             + ": output voltage and inductor current",
             y=0.995,
@@ -336,7 +344,7 @@ def confusion_figure(train: dict, opts: dict) -> bytes:
             ax = fig.add_subplot(1, len(models), j + 1)
             cm = train[m]["confusion_matrix"]
             n = int(np.sum(cm))
-            _cm_axes(ax, cm, f"{m}: test split, n = {n}")
+            _cm_axes(ax, cm, f"{plain(m)}: test split, n = {n}")
         fig.tight_layout()
         return png(fig, opts["dpi"])
 
@@ -367,7 +375,7 @@ def search_figure(res, selected: dict, paper_hidden: int, opts: dict) -> bytes:
             mean, sd = stats[m]
             h = mean.index.to_numpy()
             ax.fill_between(h, mean - sd, np.minimum(mean + sd, 100.0), color=color, alpha=0.18, lw=0)
-            ax.plot(h, mean, "o-", color=color, ms=3.5, lw=1.5, label=f"{m}: mean ± sd over seeds")
+            ax.plot(h, mean, "o-", color=color, ms=3.5, lw=1.5, label=f"{plain(m)}: mean ± sd over seeds")
             pts = res[res["model"] == m]
             y = 100 * pts["val_accuracy"].to_numpy()
             below = y < lo
@@ -382,9 +390,11 @@ def search_figure(res, selected: dict, paper_hidden: int, opts: dict) -> bytes:
                     alpha=0.8,
                     lw=0,
                     clip_on=False,
-                    label=f"{m}: seed below axis ({below.sum()})",
+                    label=f"{plain(m)}: seed below axis ({below.sum()})",
                 )
-        ax.axvline(sel, color="tab:green", lw=1.6, label=f"selected: {sel} ({selected.get('rule', '?')})")
+        ax.axvline(
+            sel, color="tab:green", lw=1.6, label=f"selected: {sel} ({plain(selected.get('rule', '?'))})"
+        )
         ax.axvline(paper_hidden, color="0.3", lw=1.2, ls=":", label=f"paper: {paper_hidden}")
         ax.set_ylim(lo, hi)
         ax.set_xlabel("hidden neurons")
@@ -409,7 +419,7 @@ def search_figure(res, selected: dict, paper_hidden: int, opts: dict) -> bytes:
         for k, m in enumerate(models):
             color = MODEL_COLOR.get(m, f"C{k + 2}")
             g = res[res["model"] == m].groupby("hidden")["fit_time_s"].mean()
-            ax.plot(g.index, g.to_numpy(), "o-", color=color, ms=3.5, label=m)
+            ax.plot(g.index, g.to_numpy(), "o-", color=color, ms=3.5, label=plain(m))
         ax.set_yscale("log")
         ax.yaxis.set_major_formatter(FuncFormatter(lambda y, _: f"{y:g}"))
         ax.yaxis.set_minor_formatter(NullFormatter())
@@ -479,7 +489,7 @@ def decision_figure(maps, samples, trajectory, opts: dict) -> tuple[bytes, str]:
                     m = models[j - 1]
                     a = dm.ann[m]
                     cat = np.where(a == dm.mpc, dm.mpc, np.where(a == 1, 2, 3)).astype(float)
-                    name = f"{m}: disagrees on {100 * dm.disagreement(m):.1f} % of the area"
+                    name = f"{plain(m)}: disagrees on {100 * dm.disagreement(m):.1f} % of the area"
                 ax.imshow(
                     cat,
                     origin="lower",

@@ -19,7 +19,7 @@ import pandas as pd
 
 from .. import artifact_io
 from .figures import RC, png
-from .render import Bullets, Fig, Heading, Para, Tab
+from .render import Bullets, Fig, Heading, Para, Tab, md_code, md_text
 from .tables import Table, num
 
 ROUND_COLS = {"labels": "int", "val_accuracy": "float", "mpc_agreement": "float"}
@@ -143,8 +143,8 @@ def dataset_table(g: dict) -> Table:
         ],
         [
             "network inputs",
-            ", ".join(f"`{f}`" for f in g["meta"].get("features", []))
-            + f"; hidden {g['meta'].get('hidden')} ({g['meta'].get('hidden_source')})",
+            ", ".join(md_code(f) for f in g["meta"].get("features", []))
+            + f"; hidden {md_text(g['meta'].get('hidden'))} ({md_text(g['meta'].get('hidden_source'))})",
         ],
     ]
     return Table(
@@ -162,7 +162,7 @@ def heldout_tables(g: dict) -> tuple[list[Table], list[dict]]:
     scs = list(dict.fromkeys(m["scenario"]))
     rows, marks = [], []
     for s in scs:
-        row = [s]
+        row = [md_text(s)]
         for c in ctls:
             v = by.get((c, s))
             if v is None:
@@ -174,7 +174,7 @@ def heldout_tables(g: dict) -> tuple[list[Table], list[dict]]:
         rows.append(row)
         marks.append("")
     t1 = Table(
-        ["scenario"] + ctls,
+        ["scenario"] + [md_text(c) for c in ctls],
         rows,
         caption=(
             f"Held-out scenarios: largest steady-state error over the segments (|mean error| over the last window, "
@@ -190,7 +190,7 @@ def heldout_tables(g: dict) -> tuple[list[Table], list[dict]]:
     for s in scs:
         ref = wide[(wide["controller"] == "mpc") & (wide["scenario"] == s)].set_index("segment")
         for seg in sorted(wide.loc[wide["scenario"] == s, "segment"].unique()):
-            row = [f"{s} / {int(seg)}", num(ref.loc[seg, "vref_v"], 0) if seg in ref.index else "–"]
+            row = [f"{md_text(s)} / {int(seg)}", num(ref.loc[seg, "vref_v"], 0) if seg in ref.index else "–"]
             for c in ctls:
                 w = wide[(wide["controller"] == c) & (wide["scenario"] == s) & (wide["segment"] == seg)]
                 if not len(w):
@@ -208,7 +208,7 @@ def heldout_tables(g: dict) -> tuple[list[Table], list[dict]]:
                 row.append(cell)
             rows2.append(row)
     t2 = Table(
-        ["scenario / segment", "Vref (V)"] + ctls,
+        ["scenario / segment", "Vref (V)"] + [md_text(c) for c in ctls],
         rows2,
         caption=(
             "Settling time (ms, 2 % band) per segment of each held-out scenario; in brackets the networks' "
@@ -304,7 +304,7 @@ def ablation_table(g: dict) -> Table:
     for r in a.itertuples(index=False):
         rows.append(
             [
-                str(r.features).replace("+", ", "),
+                md_text(str(r.features).replace("+", ", ")),
                 str(r.n_inputs),
                 num(100 * r.val_accuracy, 2),
                 num(100 * r.mpc_agreement, 1),
@@ -494,7 +494,7 @@ def general_blocks(art, opts: dict) -> list:
                 f"scenarios (worst steady-state error {num(max(v['max_ss_err_pct'] for v in mine), 3)} % of Vref)."
             )
             items = [
-                f"`{v['scenario']}`: "
+                f"{md_code(v['scenario'])}: "
                 + (
                     "steady state off in segments " + str(v["ss_fail_segments"]) + "; "
                     if not v["ss_ok"]
@@ -551,7 +551,7 @@ def general_blocks(art, opts: dict) -> list:
                 Fig(
                     f"general_traces_{scn}.png",
                     traces_figure(g["traces"], scn, ctls, dpi),
-                    f"{scn}: output voltage and inductor current (every 10th sample) of the MPC, the DAgger and "
+                    f"{md_text(scn)}: output voltage and inductor current (every 10th sample) of the MPC, the DAgger and "
                     "BC networks and the 95 V-only network.",
                 )
             )
@@ -578,7 +578,13 @@ def general_blocks(art, opts: dict) -> list:
         B.append(Tab(ablation_table(g)))
     skipped = g["meta"].get("ablation_skipped") or {}
     if skipped:
-        B.append(Para("Feature sets not run: " + "; ".join(f"`{k}` ({v})" for k, v in skipped.items()) + "."))
+        B.append(
+            Para(
+                "Feature sets not run: "
+                + "; ".join(f"{md_code(k)} ({md_text(v)})" for k, v in skipped.items())
+                + "."
+            )
+        )
     return B
 
 

@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import json
 import platform
 import re
+import sys
 from importlib import metadata
 from pathlib import Path
 
@@ -59,13 +61,54 @@ def environment(root, seed, scale, extra: dict | None = None) -> dict:
     return env
 
 
+#: in figures/: the names of the figures the report wrote (and only those), so that a later run can
+#: remove the ones it no longer makes without touching anyone else's files there (bench's figures)
+MANIFEST = ".manifest.json"
+_FIGURE_NAME = re.compile(r"[A-Za-z0-9_][A-Za-z0-9_.-]*\.png")
+
+
+def _listed(fig_dir: Path) -> set[str]:
+    """The figures an earlier report listed; an unreadable or odd manifest lists none (nothing removed)."""
+    try:
+        names = json.loads((fig_dir / MANIFEST).read_text(encoding="utf-8")).get("figures")
+    except (OSError, ValueError, AttributeError):
+        return set()
+    if not isinstance(names, list):
+        return set()
+    return {n for n in names if isinstance(n, str) and _FIGURE_NAME.fullmatch(n)}
+
+
+def _remove_stale(fig_dir: Path, reports_dir: Path, names) -> list[Path]:
+    if not fig_dir.resolve().is_relative_to(reports_dir.resolve()):
+        return []  # figures/ leads out of reports_dir: not the report's to clean
+    removed = []
+    for n in sorted(names):
+        p = fig_dir / n
+        if p.is_file() and not p.is_symlink():  # a link there is not what the report wrote
+            p.unlink(missing_ok=True)
+            removed.append(p)
+    return removed
+
+
 def write_report(rep: Report, reports_dir) -> list[Path]:
+    """Write the report whole: its figures, then report.md / report.html / metrics.json that show them,
+    then remove the figures an earlier run made and this one did not (listed in ``figures/MANIFEST``).
+    Each file is written atomically; the manifest lists the union of old and new figures until the end,
+    so a run that fails midway leaves nothing unlisted and removes nothing the pages still show.
+    Warnings of the report (``rep.warnings``) go to stderr, one line each."""
     reports_dir = Path(reports_dir)
-    written = [
-        artifact_io.write_bytes(data, reports_dir / "figures" / name)
-        for name, data in sorted(rep.figures.items())
-    ]
+    fig_dir = reports_dir / "figures"
+    bad = [n for n in rep.figures if not _FIGURE_NAME.fullmatch(n)]
+    if bad:
+        raise ValueError(f"figure names must be plain PNG file names: {bad}")
+    old, new = _listed(fig_dir), set(rep.figures)
+    artifact_io.write_json({"figures": sorted(old | new)}, fig_dir / MANIFEST)
+    written = [artifact_io.write_bytes(data, fig_dir / name) for name, data in sorted(rep.figures.items())]
     written.append(artifact_io.write_text(rep.markdown, reports_dir / "report.md"))
     written.append(artifact_io.write_text(rep.html, reports_dir / "report.html"))
     written.append(artifact_io.write_json(rep.metrics, reports_dir / "metrics.json"))
+    written.append(artifact_io.write_json({"figures": sorted(new)}, fig_dir / MANIFEST))
+    _remove_stale(fig_dir, reports_dir, old - new)
+    for w in rep.warnings:
+        print(w, file=sys.stderr)
     return written

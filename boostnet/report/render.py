@@ -1,7 +1,12 @@
 """A tiny document model rendered twice: Markdown (figures as files) and self-contained HTML.
 
-Inline markup in text: ``**bold**`` and ```code```. HTML embeds every figure as a base64 PNG data
-URI and has no external references (no scripts, style sheets, fonts or links off the page).
+Inline markup in text: ``**bold**``, ``*em*``, ```code``` and backslash escapes (``\\*`` is a literal
+``*``). Strings from data or config enter the text through :func:`md_text` / :func:`md_code`, which
+escape that markup; both renderers also escape HTML and drop control characters in *every* text
+themselves, so no string can add a tag, a line or a table cell (defence in depth). HTML embeds every
+figure as a base64 PNG data URI and has no external references (no scripts, style sheets, fonts or
+links off the page). Images of ``Raw`` blocks (bench.md) come only from regular PNG files inside
+the report's folder (:func:`local_png`).
 """
 
 from __future__ import annotations
@@ -9,10 +14,32 @@ from __future__ import annotations
 import base64
 import html as _html
 import re
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
-from .tables import Table
+
+def safe_file_name(name: str) -> str:
+    """``name`` as a plain file name (letters, digits, ``_.-``; no leading dot), e.g. for a figure
+    named after a scenario: no folder, no ``..``, nothing a Markdown link would break on."""
+    s = re.sub(r"[^A-Za-z0-9_.-]", "_", str(name)).lstrip(".")
+    return s or "_"
+
+
+@dataclass
+class Table:
+    """A table as plain data (header + rows of strings); tables.py builds them (it imports this module)."""
+
+    columns: list[str]
+    rows: list[list[str]]
+    align: list[str] = field(default_factory=list)  # "l" / "r" per column; default: first l, rest r
+    caption: str = ""
+    marks: list[str] = field(default_factory=list)  # per row: "" or a CSS class (e.g. "bad")
+
+    def __post_init__(self):
+        if not self.align:
+            self.align = ["l"] + ["r"] * (len(self.columns) - 1)
+        if not self.marks:
+            self.marks = [""] * len(self.rows)
 
 
 @dataclass
@@ -41,6 +68,10 @@ class Fig:
     path: str | None = None  # set for figures written by others (relative to the report); else figures/<name>
     external: bool = False
 
+    def __post_init__(self):
+        if not self.external:  # written as figures/<name>: a plain file name, whatever data it names
+            self.name = safe_file_name(self.name)
+
     def href(self, fig_dir: str) -> str:
         return self.path or f"{fig_dir}/{self.name}"
 
@@ -60,24 +91,108 @@ class Raw:
 
 
 # ---------------------------------------------------------------------------------------------
+# Text from data: one line, markup escaped
+# ---------------------------------------------------------------------------------------------
+#: C0/C1 controls (\r, \n, \t included: every text of a block is one line), line/paragraph
+#: separators and the byte-order mark; \x00 and \x01 are therefore free to mark tokens below.
+_CONTROL = re.compile("[\x00-\x1f\x7f-\x9f\u2028\u2029\ufeff]")
+#: the document model's inline tokens: a code span, or a backslash escape of ASCII punctuation
+_TOKEN = re.compile(r"(`[^`]+`)|(\\[!-/:-@\[-`{-~])")
+#: markup characters; "_" only where it could open or close emphasis (paper_normal stays as it is)
+_DATA_MARKUP = re.compile(r"([\\`*\[\]|~<>&]|(?<![A-Za-z0-9])_|_(?![A-Za-z0-9]))")
+_CODE_UNSAFE = re.compile(r"[\\|<>&]")  # inside a Markdown code span these cannot be escaped
+_ENTITY = {"<": "&lt;", ">": "&gt;", "&": "&amp;"}
+_MD_PLAIN = {"\\": "\\\\", "`": "\\`", "|": "\\|", "[": "\\[", "]": "\\]", **_ENTITY}
+
+
+def clean(s) -> str:
+    """``str(s)`` on one line: control characters become spaces."""
+    return _CONTROL.sub(" ", str(s))
+
+
+def md_text(s) -> str:
+    """A string from data or config (a name, a description, free text) as literal text of a block:
+    one line, every markup character escaped, so it shows as itself in Markdown and HTML."""
+    return _DATA_MARKUP.sub(r"\\\1", clean(s))
+
+
+def md_code(s) -> str:
+    """A name as a code span where Markdown can show it verbatim; otherwise as escaped text."""
+    s = clean(s)
+    return f"`{s}`" if s.strip() and not _CODE_UNSAFE.search(s) and "`" not in s else md_text(s)
+
+
+# ---------------------------------------------------------------------------------------------
 # Markdown
 # ---------------------------------------------------------------------------------------------
-def _md_cell(s: str) -> str:
-    return str(s).replace("|", "\\|").replace("\n", " ")
+def _md_plain(s: str) -> str:
+    return "".join(_MD_PLAIN.get(ch, ch) for ch in s)
+
+
+def inline_md(text) -> str:
+    """Block text -> Markdown: ``**``/``*`` emphasis and safe code spans kept; HTML, pipes, brackets
+    and stray backticks escaped; control characters dropped. Whatever the text, the result is one line
+    that holds no HTML and no unescaped ``|``."""
+    text, out, pos = clean(text), [], 0
+    for m in _TOKEN.finditer(text):
+        out.append(_md_plain(text[pos : m.start()]))
+        code, esc = m.groups()
+        if code:
+            out.append(code if not _CODE_UNSAFE.search(code) else _md_plain(code[1:-1]))
+        else:
+            out.append(_ENTITY.get(esc[1], esc))  # entities: some renderers ignore "\<"
+        pos = m.end()
+    out.append(_md_plain(text[pos:]))
+    return "".join(out)
+
+
+def _md_line(text) -> str:
+    """inline_md for a paragraph or list item: a leading block marker (#, =, -, +, 1.) escaped."""
+    s = inline_md(text).lstrip()
+    m = re.match(r"^(\d+)([.)])", s)
+    if m:
+        return m.group(1) + "\\" + s[len(m.group(1)) :]
+    return "\\" + s if re.match(r"^[#=+\-]", s) else s
 
 
 def table_md(t: Table) -> str:
     out = []
     if t.caption:
-        out.append(f"*{t.caption}*\n")
-    out.append("| " + " | ".join(_md_cell(c) for c in t.columns) + " |")
+        out.append(f"*{inline_md(t.caption)}*\n")
+    out.append("| " + " | ".join(inline_md(c) for c in t.columns) + " |")
     out.append("|" + "|".join("---:" if a == "r" else ":---" for a in t.align) + "|")
     for r in t.rows:
-        out.append("| " + " | ".join(_md_cell(c) for c in r) + " |")
+        out.append("| " + " | ".join(inline_md(c) for c in r) + " |")
     return "\n".join(out)
 
 
 _IMG = re.compile(r"!\[([^\]]*)\]\(([^)\s]+)\)")
+_PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+_SCHEME = re.compile(r"^([A-Za-z][A-Za-z0-9+.-]*:|//)")
+
+
+def local_png(base: Path | None, ref: str) -> tuple[Path | None, str]:
+    """(the file, "") when ``ref`` names a regular PNG file whose real path (symlinks followed) lies
+    inside ``base``; else (None, why). bench.md is free text: it must not pull in other files."""
+    if base is None:
+        return None, "no reports folder"
+    if _SCHEME.match(ref):
+        return None, "not a local file"
+    root = Path(base).resolve()
+    try:
+        p = (root / ref).resolve(strict=True)
+    except (OSError, RuntimeError):  # missing, or a symlink loop
+        return None, "not found"
+    if not p.is_relative_to(root):
+        return None, "outside reports_dir"
+    if not p.is_file():
+        return None, "not a regular file"
+    try:
+        with open(p, "rb") as fh:
+            head = fh.read(len(_PNG_SIGNATURE))
+    except OSError:
+        return None, "not readable"
+    return (p, "") if head == _PNG_SIGNATURE else (None, "not a PNG file")
 
 
 def _raw_lines(r: Raw):
@@ -89,29 +204,93 @@ def _raw_lines(r: Raw):
             yield line
 
 
-def raw_md(r: Raw, figures_present: set[str]) -> str:
-    def img(m):
-        path = m.group(2)
-        ok = r.base is not None and (r.base / path).is_file() and not re.match(r"^[a-z]+:", path)
-        return (
-            m.group(0) if ok or path in figures_present else f"({m.group(1) or 'figure'}: {path} not found)"
-        )
+def raw_images(r: Raw, figures_present: set[str] = frozenset()) -> list[tuple[str, str, bytes | None, str]]:
+    """[(alt, ref, png bytes or None, why not)] for every image that ``r`` references."""
+    out = []
+    for line in r.text.splitlines():
+        for m in _IMG.finditer(line):
+            alt, ref = m.group(1), m.group(2)
+            if ref in figures_present:
+                out.append((alt, ref, None, ""))
+                continue
+            p, why = local_png(r.base, ref)
+            out.append((alt, ref, p.read_bytes() if p else None, why))
+    return out
 
-    return "\n".join(_IMG.sub(img, line) for line in _raw_lines(r))
+
+def dropped_note(alt: str, ref: str, why: str) -> str:
+    return f"(image {alt or 'figure'}: {ref} dropped, {why})"
+
+
+_RAW_TOKEN = re.compile(r"(!\[[^\]]*\]\([^)\s]+\))|(`[^`]+`)|(\\[!-/:-@\[-`{-~])")
+_LINK = re.compile(r"\[([^\]]*)\]\(([^)\s]*)\)")
+
+
+def _raw_plain(s: str) -> str:
+    s = "".join(_ENTITY.get(ch, ch) for ch in s)
+    # links only to the web or inside the page ("javascript:" and the like lose their brackets)
+    return _LINK.sub(
+        lambda m: (
+            m.group(0)
+            if re.match(r"^(https?:|#|$)", m.group(2)) or not _SCHEME.match(m.group(2))
+            else "\\[" + m.group(1) + "\\](" + m.group(2) + ")"
+        ),
+        s,
+    )
+
+
+def raw_md(r: Raw, figures_present: set[str]) -> str:
+    """bench.md as Markdown: its markup kept, HTML escaped (code spans with <, >, & become text), and
+    images only from :func:`local_png` (others replaced by a visible note)."""
+
+    def img(m):
+        alt, ref = re.match(r"!\[([^\]]*)\]\(([^)\s]+)\)", m).groups()
+        if ref in figures_present:
+            return m
+        p, why = local_png(r.base, ref)
+        if p is None:
+            return _md_plain(dropped_note(alt, ref, why))
+        rel = p.relative_to(Path(r.base).resolve()).as_posix()
+        return f"![{_raw_plain(alt)}]({_raw_plain(rel)})"
+
+    def line_md(line: str) -> str:
+        line = clean(line)
+        if re.match(r"^\s*\[[^\]]*\]:", line):  # a link reference definition: shown as text
+            line = "\\" + line.lstrip()
+        out, pos = [], 0
+        for m in _RAW_TOKEN.finditer(line):
+            out.append(_raw_plain(line[pos : m.start()]))
+            image, code, esc = m.groups()
+            if image:
+                out.append(img(image))
+            elif code:
+                out.append(code if not re.search(r"[<>&]", code) else _md_plain(code[1:-1]))
+            else:
+                out.append(_ENTITY.get(esc[1], esc))
+            pos = m.end()
+        out.append(_raw_plain(line[pos:]))
+        return "".join(out)
+
+    return "\n".join(line_md(line) for line in _raw_lines(r))
 
 
 def to_markdown(blocks, title: str, fig_dir: str = "figures") -> str:
-    out = [f"# {title}", ""]
+    out = [f"# {inline_md(title)}", ""]
     names = {b.href(fig_dir) for b in blocks if isinstance(b, Fig)}
     for b in blocks:
         if isinstance(b, Heading):
-            out += ["#" * b.level + " " + b.text, ""]
+            out += ["#" * b.level + " " + inline_md(b.text), ""]
         elif isinstance(b, Para):
-            out += [b.text, ""]
+            out += [_md_line(b.text), ""]
         elif isinstance(b, Bullets):
-            out += [f"- {x}" for x in b.items] + [""]
+            out += [f"- {_md_line(x)}" for x in b.items] + [""]
         elif isinstance(b, Fig):
-            out += [f"![Figure {b.number}]({b.href(fig_dir)})", "", f"*Figure {b.number}: {b.caption}*", ""]
+            out += [
+                f"![Figure {b.number}]({_md_plain(clean(b.href(fig_dir)))})",
+                "",
+                f"*Figure {b.number}: {inline_md(b.caption)}*",
+                "",
+            ]
         elif isinstance(b, Tab):
             out += [table_md(b.table), ""]
         elif isinstance(b, Raw):
@@ -143,12 +322,25 @@ nav ol { columns: 2; font-size: .92em; }
 """
 
 
-def inline_html(text: str) -> str:
-    s = _html.escape(str(text), quote=False)
-    s = re.sub(r"`([^`]+)`", r"<code>\1</code>", s)
+def inline_html(text) -> str:
+    """Block text -> HTML: everything escaped, then ``**``, ``*`` and code spans turned into tags.
+    Code spans and backslash escapes are set aside first (as \\x00n\\x01, which :func:`clean` makes
+    free), so markup characters inside them stay literal."""
+    held: list[str] = []
+
+    def hold(m):
+        code, esc = m.groups()
+        held.append(
+            "<code>" + _html.escape(code[1:-1], quote=False) + "</code>"
+            if code
+            else _html.escape(esc[1], quote=False)
+        )
+        return f"\x00{len(held) - 1}\x01"
+
+    s = _html.escape(_TOKEN.sub(hold, clean(text)), quote=False)
     s = re.sub(r"\*\*([^*]+)\*\*", r"<strong>\1</strong>", s)
     s = re.sub(r"(?<![*\w])\*([^*]+)\*(?![*\w])", r"<em>\1</em>", s)
-    return s
+    return re.sub("\x00(\\d+)\x01", lambda m: held[int(m.group(1))], s)
 
 
 def data_uri(png: bytes) -> str:
@@ -190,18 +382,14 @@ def raw_html(r: Raw, embedded: dict[str, bytes]) -> str:
     out, para, j = [], [], 0
 
     def img(m):
-        path = m.group(2)
-        data = embedded.get(path)
-        if (
-            data is None
-            and r.base is not None
-            and not re.match(r"^[a-z]+:", path)
-            and (r.base / path).is_file()
-        ):
-            data = (r.base / path).read_bytes()
-        if data is None or not path.lower().endswith(".png"):
-            return _html.escape(f"({m.group(1) or 'figure'}: {path} not embedded)")
-        return f'<img src="{data_uri(data)}" alt="{_html.escape(m.group(1))}">'
+        alt, path = m.group(1), m.group(2)
+        data, why = embedded.get(path), "not found"
+        if data is None:
+            p, why = local_png(r.base, path)
+            data = p.read_bytes() if p else None
+        if data is None:
+            return _html.escape(dropped_note(alt, path, why))
+        return f'<img src="{data_uri(data)}" alt="{_html.escape(alt)}">'
 
     def inl(text):
         parts, pos = [], 0

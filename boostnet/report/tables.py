@@ -3,28 +3,13 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
 
 import numpy as np
 import pandas as pd
 
 from .claims import PAPER, Claim
+from .render import Table, md_text  # Table lives with the renderers; imported from here too
 from .view import PAPER_FIGURE, EvalView, fmt_ohm, label
-
-
-@dataclass
-class Table:
-    columns: list[str]
-    rows: list[list[str]]
-    align: list[str] = field(default_factory=list)  # "l" / "r" per column; default: first l, rest r
-    caption: str = ""
-    marks: list[str] = field(default_factory=list)  # per row: "" or a CSS class (e.g. "bad")
-
-    def __post_init__(self):
-        if not self.align:
-            self.align = ["l"] + ["r"] * (len(self.columns) - 1)
-        if not self.marks:
-            self.marks = [""] * len(self.rows)
 
 
 def num(x, nd=2, scale=1.0) -> str:
@@ -65,12 +50,12 @@ def dataset_table(art) -> Table:
         ["switch OFF (class 0)", f"{n0} ({num(100 * n0 / max(rows, 1), 1)} %)"],
         [
             "episode",
-            f"{sc.get('name', '?')}, {num(sc.get('duration_s'), 3)} s, a sample every {num(1e6 * T, 1)} µs",
+            f"{md_text(sc.get('name', '?'))}, {num(sc.get('duration_s'), 3)} s, a sample every {num(1e6 * T, 1)} µs",
         ],
         ["Vref (V)", ", ".join(f"{v:g}" for v in sorted(s["vref_v"].unique()))],
         ["Vc range (V)", f"{num(s['vc_v'].min())} … {num(s['vc_v'].max())}"],
         ["iL range (A)", f"{num(s['il_a'].min())} … {num(s['il_a'].max())}"],
-        ["seed", str(m.get("seed", "?"))],
+        ["seed", md_text(m.get("seed", "?"))],
     ]
     for k, d in art.splits.items():
         share = 100 * float(d["s_opt"].mean()) if len(d) else float("nan")
@@ -127,10 +112,11 @@ def search_table(art) -> Table:
     hs = sorted(summ["hidden"].unique())
     cols = ["hidden"]
     for m in models:
-        cols += [f"{m} val acc (%)", f"{m} train acc (%)"]
+        t = md_text(m)
+        cols += [f"{t} val acc (%)", f"{t} train acc (%)"]
         if m == "br" and "gamma_mean" in summ:
             cols += ["br γ / params"]
-        cols += [f"{m} fit (s)"]
+        cols += [f"{t} fit (s)"]
     rows, marks = [], []
     idx = summ.set_index(["model", "hidden"])
     for h in hs:
@@ -160,13 +146,17 @@ def search_table(art) -> Table:
     n_seeds = int(summ["val_accuracy_count"].max()) if len(summ) else 0
     budget = sel.get("budget") if isinstance(sel.get("budget"), dict) else {}
     bud = (
-        ("; iteration budget per fit: " + ", ".join(f"{k} {v}" for k, v in sorted(budget.items())))
+        (
+            "; iteration budget per fit: "
+            + ", ".join(f"{md_text(k)} {md_text(v)}" for k, v in sorted(budget.items(), key=str))
+        )
         if budget
         else ""
     )
     cap = (
         f"Validation accuracy per hidden size, mean ± sd over {n_seeds} seed(s); selection rule "
-        f"'{sel.get('rule', '?')}' on the {sel.get('select_by', '?')} curve picked {sel['hidden']}{bud}."
+        f"'{md_text(sel.get('rule', '?'))}' on the {md_text(sel.get('select_by', '?'))} curve picked "
+        f"{md_text(sel['hidden'])}{bud}."
     )
     return Table(cols, rows, caption=cap, marks=marks)
 
@@ -188,12 +178,12 @@ def models_table(art) -> Table:
         acc_cm = float(np.trace(cm) / cm.sum()) if cm.sum() else float("nan")
         rows.append(
             [
-                m,
-                str(t.get("hidden", "–")),
+                md_text(m),
+                md_text(t.get("hidden", "–")),
                 num(n_params_of(art, m), 0),
                 num(t.get("gamma"), 1) if "gamma" in t else "–",
-                str(t.get("epochs", "–")),
-                str(t.get("stop_reason", "–")),
+                md_text(t.get("epochs", "–")),
+                md_text(t.get("stop_reason", "–")),
                 num(t.get("train_accuracy"), 2, 100),
                 num(t.get("val_accuracy"), 2, 100),
                 num(t.get("test_accuracy"), 2, 100),
@@ -241,7 +231,7 @@ def regulation_table(ev: EvalView, band: float) -> Table:
     Cell: ✓/✗ and the worst |steady-state error| over the segments."""
     rows, marks = [], []
     for s in ev.scenarios:
-        row = [s]
+        row = [md_text(s)]
         for c in ev.controllers:
             if not ev.has(c, s):
                 row.append("–")
@@ -252,7 +242,7 @@ def regulation_table(ev: EvalView, band: float) -> Table:
         rows.append(row)
         marks.append("")
     return Table(
-        ["scenario"] + list(ev.controllers),
+        ["scenario"] + [md_text(c) for c in ev.controllers],
         rows,
         ["l"] + ["r"] * len(ev.controllers),
         f"Regulation over all scenarios: ✓ = every segment ends within ±{100 * band:g} % of Vref; "
@@ -261,7 +251,8 @@ def regulation_table(ev: EvalView, band: float) -> Table:
     )
 
 
-def scenario_metrics_table(ev: EvalView, scenario: str) -> Table:
+def scenario_metrics_table(ev: EvalView, scenario: str, paper: bool = True) -> Table:
+    """``paper=False``: no "(paper Fig. n)" in the caption (a paper name on other content)."""
     sc = ev.scenario[scenario]
     cols = ["controller", "segment"] + [h for _, h, _, _ in KEY_METRICS]
     rows, marks = [], []
@@ -274,15 +265,15 @@ def scenario_metrics_table(ev: EvalView, scenario: str) -> Table:
         if ev.failed_to_boost(c, scenario):
             flags.append("⚠ no boost")
         for g in ev.segments(scenario):
-            name = c + (" " + " ".join(flags) if flags and g == 0 else "")
+            name = md_text(c) + (" " + " ".join(flags) if flags and g == 0 else "")
             rows.append(
                 [name, sc.segment_label(g)]
                 + [num(ev.get(c, scenario, g, k), d, s) for k, _, s, d in KEY_METRICS]
             )
             marks.append("bad" if flags else "")
-    fig = PAPER_FIGURE.get(scenario)
+    fig = PAPER_FIGURE.get(scenario) if paper else None
     cap = (
-        f"{scenario}"
+        md_text(scenario)
         + (f" (paper {fig})" if fig else "")
         + ": metrics per segment (boostnet.metrics definitions)."
     )
@@ -308,7 +299,10 @@ def claims_table(claims: list[Claim]) -> Table:
 
 def environment_table(env: dict) -> Table:
     return Table(
-        ["item", "value"], [[k, str(v)] for k, v in env.items()], ["l", "l"], "Software and run settings."
+        ["item", "value"],
+        [[md_text(k), md_text(v)] for k, v in env.items()],
+        ["l", "l"],
+        "Software and run settings.",
     )
 
 
@@ -339,5 +333,5 @@ def controller_legend_table(ev: EvalView, art=None) -> Table:
                 st += ", " + _settings(extra)
         else:
             st = _settings(ctrl_cfg.get(c) or {})
-        rows.append([c, label(c), st or "–"])
+        rows.append([md_text(c), md_text(label(c)), md_text(st or "–")])
     return Table(["controller", "description", "settings"], rows, ["l", "l", "l"])

@@ -3,10 +3,13 @@
 from __future__ import annotations
 
 import math
+import re
 
 import numpy as np
 import pandas as pd
 
+from boostnet import artifact_io
+from boostnet.pipeline.paths import SCENARIO_DIR
 from boostnet.pipeline.registry import CONTROLLERS
 from boostnet.scenario import PAPER_SCENARIOS
 
@@ -20,6 +23,18 @@ CONTROLLER_LABELS = {
     "fixed_duty": "open-loop duty (fixed_duty)",
 }
 PAPER_FIGURE = {"paper_normal": "Fig. 7", "paper_load_disconnect": "Fig. 8", "paper_load_double": "Fig. 9"}
+
+
+_PLAIN_NAME = re.compile(r"[A-Za-z0-9_][A-Za-z0-9_.-]*")
+
+
+def shipped_sha256(name) -> str | None:
+    """sha256 of the shipped scenario file ``conf/scenario/<name>.yaml``; None when there is none
+    (or ``name`` could not be a file name there: no folders, no leading dot)."""
+    if not isinstance(name, str) or not _PLAIN_NAME.fullmatch(name):
+        return None
+    path = SCENARIO_DIR / f"{name}.yaml"
+    return artifact_io.file_sha256(path) if path.is_file() else None
 
 
 def label(controller: str) -> str:
@@ -106,6 +121,7 @@ class EvalView:
             )
         }
         self.meta = evaluate_meta
+        self._foreign: dict[str, str] = {}
         self.scenario = {n: Scenario(n, d) for n, d in (evaluate_meta.get("scenarios") or {}).items()}
         self.controllers = ordered(metrics["controller"], CONTROLLER_ORDER)
         present = list(dict.fromkeys(metrics["scenario"]))
@@ -115,6 +131,35 @@ class EvalView:
         )
         for s in self.scenarios:  # a scenario without meta still gets a (load-less) description
             self.scenario.setdefault(s, Scenario(s, {}))
+
+    def foreign(self, scenario: str) -> str:
+        """Why ``scenario`` as evaluated is not the shipped file of that name ("" when it is): a
+        shipped scenario is known by the sha256 that evaluate recorded of the bytes it read
+        (``scenario_sha256`` in evaluate/meta.json), never by its name alone."""
+        if scenario not in self._foreign:
+            from .render import md_text  # the reason is report text; the name is data
+
+            name = md_text(scenario)
+            shipped = shipped_sha256(scenario)
+            recorded = self.meta.get("scenario_sha256")
+            sha = recorded.get(scenario) if isinstance(recorded, dict) else None
+            if shipped is None:
+                why = f"{name} is not a shipped scenario (no conf/scenario/{name}.yaml)"
+            elif not isinstance(recorded, dict):
+                why = (
+                    f"evaluate/meta.json records no scenario_sha256, so {name} cannot be shown to be "
+                    "the shipped one (re-run evaluate)"
+                )
+            elif sha != shipped:
+                got = f"sha256 {md_text(sha[:12])}…" if isinstance(sha, str) else "no sha256 recorded"
+                why = f"{name} is not the shipped one ({got}, shipped {shipped[:12]}…)"
+            else:
+                why = ""
+            self._foreign[scenario] = why
+        return self._foreign[scenario]
+
+    def shipped(self, scenario: str) -> bool:
+        return not self.foreign(scenario)
 
     def has(self, controller: str, scenario: str | None = None) -> bool:
         if scenario is None:

@@ -1,0 +1,344 @@
+"""The report on hostile input (issue #15, items 6-7): names from data cannot break report.md or
+inject HTML; bench.md embeds only PNG files inside reports_dir; a re-run removes the figures it no
+longer makes (and nothing else); report.max_html_bytes is not exceeded in silence; a user's file
+named like a paper scenario does not stand in for it in the claims.
+
+Figures are replaced by one tiny PNG where their pixels do not matter (the test stays fast).
+"""
+
+from __future__ import annotations
+
+import json
+import re
+
+import pandas as pd
+import pytest
+
+from boostnet import artifact_io
+from boostnet.report import figures, output, stage
+from boostnet.report.artifacts import load_artifacts
+from boostnet.report.build import Report, build_report
+from boostnet.report.claims import TOLERANCES, Context, evaluate_claims
+from boostnet.report.view import EvalView, shipped_sha256
+
+from .report_fixture import EXPERT, PLANT, write_fixtures
+from .stagehelp import make_cfg
+
+HOSTILE = "a|b<script>alert(1)</script>\r\nx`y*z*_w_ [l](javascript:alert(2)) \\ \x00\u2028end"
+PNG = b"\x89PNG\r\n\x1a\n" + b"\x00" * 16  # the signature is all local_png looks at
+OPTS = {"dpi": 30, "decision_grid": 30}
+
+
+@pytest.fixture(scope="module")
+def arts(tmp_path_factory):
+    return write_fixtures(tmp_path_factory.mktemp("artifacts"))
+
+
+@pytest.fixture(scope="module")
+def tiny_png():
+    mp = pytest.MonkeyPatch()
+    mp.setattr(figures, "png", lambda fig, dpi: PNG)
+    yield
+    mp.undo()
+
+
+def _hostile(art):
+    """The fixture with data strings replaced by HOSTILE: a PI controller (it reaches the claims), a
+    further scenario, free text of the artifacts and config."""
+    for df in (art.metrics, art.traces):
+        df.loc[df["controller"] == "pi_paper", "controller"] = "pi_" + HOSTILE
+    extra = art.metrics[art.metrics["scenario"] == "paper_normal"].copy()
+    art.metrics = pd.concat([art.metrics, extra.assign(scenario=HOSTILE)], ignore_index=True)
+    meta = art.evaluate_meta
+    meta["scenarios"][HOSTILE] = dict(meta["scenarios"]["paper_normal"], name=HOSTILE)
+    meta["diverged"]["pi_" + HOSTILE] = meta["diverged"].pop("pi_paper")
+    art.simulate_meta["config"]["plant"]["name"] = HOSTILE
+    art.simulate_meta["scenario"]["name"] = HOSTILE
+    art.selected["rule"] = HOSTILE
+    art.train["br"]["stop_reason"] = HOSTILE
+    art.train["br"]["hidden_source"] = HOSTILE
+    art.train["br"]["hidden"] = 7  # != selected: the artifact check prints hidden_source
+    art.literal["scenario"] = HOSTILE
+    return art
+
+
+@pytest.fixture(scope="module")
+def hostile(arts, tmp_path_factory, tiny_png):
+    """One report of hostile artifacts, with a bench.md that references images in and out of
+    reports_dir, rendered with report.max_html_bytes = 1."""
+    base = tmp_path_factory.mktemp("hostile")
+    reports = base / "reports"
+    (reports / "figures").mkdir(parents=True)
+    artifact_io.write_bytes(PNG + b"inside", reports / "figures" / "ok.png")
+    artifact_io.write_bytes(b"GIF89a not a png", reports / "figures" / "fake.png")
+    artifact_io.write_bytes(PNG + b"outside", base / "outside.png")
+    (reports / "figures" / "link.png").symlink_to(base / "outside.png")
+    (reports / "mpc_decision_cost_out.png").symlink_to(base / "outside.png")
+    bench = (
+        "# Benchmarks\n\n## Cost <b>bold</b>\n\n| case | ns |\n|---|---:|\n| `x<y` | 4 |\n\n"
+        "![in](figures/ok.png) ![up](../outside.png) "
+        f"![abs]({base / 'outside.png'}) ![link](figures/link.png) ![fake](figures/fake.png)\n\n"
+        "<script>alert(3)</script> [j](javascript:alert(4))\n"
+    )
+    artifact_io.write_text(bench, reports / "bench.md")
+    art = _hostile(load_artifacts(arts, reports, ("br", "mlp")))
+    env = {"python": "3", HOSTILE: HOSTILE}
+    rep = build_report(art, dict(OPTS, max_html_bytes=1), env, EXPERT, PLANT)
+    return rep, reports, base
+
+
+# ---------------------------------------------------------------------------------------------
+# 1. names from data in report.md / report.html
+# ---------------------------------------------------------------------------------------------
+def _cells(line: str) -> list[str]:
+    """A Markdown table row split on its unescaped pipes (a backslash escapes the next character)."""
+    cells, cur, i = [], "", 0
+    body = line.strip()[1:-1] if line.strip().endswith("|") else line.strip()[1:]
+    while i < len(body):
+        if body[i] == "\\" and i + 1 < len(body):
+            cur += body[i : i + 2]
+            i += 2
+            continue
+        if body[i] == "|":
+            cells.append(cur)
+            cur = ""
+        else:
+            cur += body[i]
+        i += 1
+    return cells + [cur]
+
+
+def test_hostile_names_cannot_break_report_md(hostile):
+    rep, _, _ = hostile
+    md = rep.markdown
+    assert "<" not in md and ">" not in md  # no tag of any kind: every < and > is an entity
+    assert not re.search(r"[\x00-\x09\x0b-\x1f\x7f\u2028\u2029]", md)  # \n is the only control character
+    assert not re.search(r"(?<!\\)\]\(javascript:", md)  # no link to a script: its brackets are escaped
+    # the names are there, escaped, not dropped
+    assert "pi_a\\|b&lt;script&gt;alert(1)&lt;/script&gt;" in md
+    assert md.count("a\\|b&lt;script&gt;") >= 8  # claims, tables, prose, checks, environment
+    tables, run = [], []
+    for line in md.splitlines() + [""]:
+        if line.startswith("|"):
+            run.append(line)
+        elif run:
+            tables.append(run)
+            run = []
+    assert len(tables) >= 10
+    for t in tables:
+        n = len(_cells(t[0]))
+        assert all(len(_cells(r)) == n for r in t), t[0]
+    # the hostile controller has its row in the regulation table, its column in the legend, ...
+    assert sum(HOSTILE[:1] in ln and "&lt;script" in ln for t in tables for ln in t) >= 4
+
+
+def test_hostile_names_escaped_in_report_html(hostile):
+    rep, _, _ = hostile
+    html = rep.html
+    assert "<script" not in html.lower() and "javascript:alert(2)" in html  # as text, not as a link
+    assert "<b>" not in html and "&lt;script&gt;alert(1)&lt;/script&gt;" in html
+    assert "\r" not in html and "\x00" not in html
+    assert all(a.startswith('<a href="#') for a in re.findall(r"<a\b[^>]*>", html))  # the contents only
+
+
+def test_dollar_in_a_name_is_no_formula():
+    """matplotlib reads $...$ as mathtext; a malformed one raised while the figure was drawn."""
+    res = pd.DataFrame(
+        {"model": ["m$\\frac{$"] * 2, "hidden": [2, 4], "seed": [0, 0], "val_accuracy": [0.9, 0.95]}
+        | {"train_accuracy": [0.9, 0.95], "fit_time_s": [0.1, 0.2]}
+    )
+    out = figures.search_figure(res, {"hidden": 4, "rule": "$\\frac{$"}, 15, {"dpi": 20})
+    assert out.startswith(b"\x89PNG") and figures.plain("a$b\n") == "a\\$b "
+
+
+def test_md_code_and_md_text_round_trip():
+    from boostnet.report.render import inline_html, inline_md, md_code, md_text
+
+    assert md_code("paper_normal") == "`paper_normal`"
+    assert md_code("a|b") == md_text("a|b") == "a\\|b"
+    assert inline_html(md_text("*x* `y` a_b _c_")) == "*x* `y` a_b _c_"  # shown as itself
+    assert inline_md("`a<b` **bold**") == "a&lt;b **bold**"  # no code span could hold the <
+
+
+# ---------------------------------------------------------------------------------------------
+# 2. bench.md images only from inside reports_dir
+# ---------------------------------------------------------------------------------------------
+def test_bench_images_only_from_inside_reports_dir(hostile):
+    rep, _, base = hostile
+    md, html = rep.markdown, rep.html
+    assert "![in](figures/ok.png)" in md
+    for alt, why in (
+        ("up", "outside reports_dir"),
+        ("abs", "outside reports_dir"),
+        ("link", "outside reports_dir"),
+        ("fake", "not a PNG file"),
+    ):
+        assert f"(image {alt}: " in md and f"(image {alt}: " in html, alt
+        assert any(f"image {alt}:" in w and why in w for w in rep.warnings), (alt, rep.warnings)
+    refs = re.findall(r"!\[[^\]]*\]\(([^)]+)\)", md)
+    assert "figures/ok.png" in refs and not any("outside" in r or "link" in r for r in refs)
+    import base64
+
+    assert base64.b64encode(PNG + b"inside").decode() in html
+    assert base64.b64encode(PNG + b"outside").decode() not in html  # the file outside is never read in
+    checks = md.split("## 9. Artifact checks")[1]
+    assert "mpc_decision_cost_out.png left out of the benchmarks section: outside reports_dir" in checks
+    assert checks.count("bench.md: (image ") == 4
+    assert "Cost &lt;b&gt;bold&lt;/b&gt;" in md and "&lt;script&gt;alert(3)" in md
+
+
+# ---------------------------------------------------------------------------------------------
+# 3. stale figures
+# ---------------------------------------------------------------------------------------------
+def _rep(names):
+    return Report("# r\n", "<html></html>\n", {n: PNG for n in names}, {"x": 1})
+
+
+def test_rerun_removes_its_stale_figures_only(tmp_path):
+    out, fig = tmp_path / "reports", tmp_path / "reports" / "figures"
+    output.write_report(_rep(["a.png", "b.png", "c.png"]), out)
+    artifact_io.write_bytes(PNG, fig / "mpc_decision_cost.png")  # bench's, never listed
+    artifact_io.write_bytes(b"mine", fig / "notes.txt")
+    artifact_io.write_bytes(PNG, tmp_path / "elsewhere.png")
+    (fig / "c.png").unlink()
+    (fig / "c.png").symlink_to(tmp_path / "elsewhere.png")  # listed, but now a link: left alone
+    output.write_report(_rep(["a.png"]), out)
+    assert sorted(p.name for p in fig.iterdir()) == [
+        ".manifest.json",
+        "a.png",
+        "c.png",
+        "mpc_decision_cost.png",
+        "notes.txt",
+    ]
+    assert (tmp_path / "elsewhere.png").read_bytes() == PNG
+    assert json.loads((fig / ".manifest.json").read_text()) == {"figures": ["a.png"]}
+
+
+def test_tampered_manifest_removes_nothing_outside(tmp_path):
+    out, fig = tmp_path / "reports", tmp_path / "reports" / "figures"
+    output.write_report(_rep(["a.png"]), out)
+    artifact_io.write_bytes(PNG, tmp_path / "victim.png")
+    for names in (["../../victim.png", "../report.md", "/etc/hostname", ".manifest.json"], "a.png", {}):
+        artifact_io.write_json({"figures": names}, fig / ".manifest.json")
+        output.write_report(_rep(["a.png"]), out)
+        assert (tmp_path / "victim.png").is_file() and (out / "report.md").is_file()
+    artifact_io.write_text("not json", fig / ".manifest.json")
+    output.write_report(_rep(["a.png"]), out)
+    assert (fig / "a.png").is_file()
+
+
+def test_failure_midway_keeps_what_the_old_report_shows(tmp_path, monkeypatch):
+    out, fig = tmp_path / "reports", tmp_path / "reports" / "figures"
+    output.write_report(_rep(["old.png"]), out)
+    real = artifact_io.write_text
+
+    def fail_on_md(text, path):
+        if str(path).endswith("report.md"):
+            raise OSError(28, "No space left on device")
+        return real(text, path)
+
+    monkeypatch.setattr(output.artifact_io, "write_text", fail_on_md)
+    with pytest.raises(OSError):
+        output.write_report(_rep(["new.png"]), out)
+    assert (fig / "old.png").is_file()  # the old report.md still points at it
+    assert json.loads((fig / ".manifest.json").read_text()) == {"figures": ["new.png", "old.png"]}
+    monkeypatch.setattr(output.artifact_io, "write_text", real)
+    output.write_report(_rep(["new.png"]), out)
+    assert sorted(p.name for p in fig.glob("*.png")) == ["new.png"]
+
+
+def test_stage_rerun_drops_figures_of_an_earlier_run(arts, tmp_path, tiny_png):
+    out = tmp_path / "reports"
+    fig = out / "figures"
+    artifact_io.write_bytes(PNG, fig / "traces_my_old_scenario.png")  # made by an earlier report
+    artifact_io.write_json({"figures": ["traces_my_old_scenario.png"]}, fig / ".manifest.json")
+    artifact_io.write_bytes(PNG, fig / "traces_users_own.png")  # never listed: someone else's
+    rep = stage.run(make_cfg(f"paths.data_dir={arts}", f"paths.reports_dir={out}", "++report.dpi=30"))
+    have = {p.name for p in fig.glob("*.png")}
+    assert have == set(rep.figures) | {"traces_users_own.png"}
+    assert set(json.loads((fig / ".manifest.json").read_text())["figures"]) == set(rep.figures)
+    refs = set(re.findall(r"\]\(figures/([^)]+)\)", (out / "report.md").read_text()))
+    assert refs == set(rep.figures)
+
+
+def test_figure_named_after_data_stays_in_figures(tmp_path):
+    from boostnet.report.render import Fig
+
+    assert Fig("general_traces_../../x<y>.png", PNG, "").name == "general_traces_.._.._x_y_.png"
+    with pytest.raises(ValueError, match="plain PNG file names"):
+        output.write_report(Report("", "", {"../x.png": PNG}, {}), tmp_path)
+
+
+# ---------------------------------------------------------------------------------------------
+# 4. report.max_html_bytes
+# ---------------------------------------------------------------------------------------------
+def test_max_html_bytes_exceeded_is_said(hostile, tmp_path, capsys):
+    rep, _, _ = hostile
+    size = len(rep.html.encode())
+    line = (
+        f"warning: report.max_html_bytes=1 exceeded: report.html is {size} bytes with the figures at 30 dpi; "
+        "written anyway"
+    )
+    assert line in rep.warnings
+    assert f"⚠ report.html is {size} bytes, over `report.max_html_bytes` = 1" in rep.markdown
+    assert f"report.html is {size} bytes" in rep.html  # the stated size is the file's own
+    output.write_report(rep, tmp_path)
+    err = capsys.readouterr().err.splitlines()
+    assert line in err and all(x.startswith("warning: ") for x in err)
+    assert (tmp_path / "report.html").stat().st_size == size
+
+
+def test_within_max_html_bytes_no_warning(arts, tmp_path, tiny_png):
+    art = load_artifacts(arts, tmp_path, ("br", "mlp"))
+    rep = build_report(art, OPTS, {"python": "3"}, EXPERT, PLANT)
+    assert rep.warnings == [] and "max_html_bytes" not in rep.markdown
+
+
+# ---------------------------------------------------------------------------------------------
+# 5. claims only on the shipped scenarios
+# ---------------------------------------------------------------------------------------------
+SCENARIO_CLAIMS = ("settle", "disconnect", "reconnect", "double", "pi_overshoot_pi_paper")
+
+
+def _claims(art) -> dict:
+    ev = EvalView(art.metrics, art.evaluate_meta)
+    cx = Context(art=art, ev=ev, expert=EXPERT, plant=PLANT, tol=TOLERANCES)
+    return {c.key: c for c in evaluate_claims(cx)}
+
+
+def test_tampered_paper_normal_does_not_count(arts, tmp_path):
+    art = load_artifacts(arts, tmp_path, ("br", "mlp"))
+    assert _claims(art)["settle"].verdict == "differs"  # the fixture: shipped, measured
+    art.evaluate_meta["scenario_sha256"]["paper_normal"] = "f" * 64  # a user file named paper_normal
+    c = _claims(art)
+    assert c["settle"].verdict == "not measured"
+    assert "paper_normal is not the shipped one (sha256 ffffffffffff…" in c["settle"].reason
+    assert c["disconnect"].verdict == "reproduced"  # the other scenarios still count
+    assert "left out: paper_normal is not the shipped one" in c["like_mpc"].reason
+    assert "left out" in c["better_than_pi"].reason and "left out" in c["fsw"].reason
+
+
+def test_scenario_claims_need_the_recorded_sha(arts, tmp_path):
+    art = load_artifacts(arts, tmp_path, ("br", "mlp"))
+    del art.evaluate_meta["scenario_sha256"]  # artifacts from before the field: strict
+    c = _claims(art)
+    for k in SCENARIO_CLAIMS + ("better_than_pi", "like_mpc", "fsw"):
+        assert c[k].verdict == "not measured", k
+    assert "records no scenario_sha256" in c["settle"].reason
+    assert c["accuracy"].verdict == "reproduced"  # claims on the data set are unaffected
+
+
+def test_foreign_paper_scenario_not_shown_as_the_papers(arts, tmp_path, tiny_png):
+    art = load_artifacts(arts, tmp_path, ("br", "mlp"))
+    art.evaluate_meta["scenario_sha256"]["paper_load_double"] = "0" * 64
+    md = build_report(art, OPTS, {"python": "3"}, EXPERT, PLANT).markdown
+    assert "### paper_load_double (paper Fig. 9)" not in md and "### paper_normal (paper Fig. 7)" in md
+    further = md.split("### Further scenarios")[1]
+    assert "Not the paper's scenario: paper_load_double is not the shipped one" in further
+    assert "*paper_load_double: metrics per segment" in further
+
+
+def test_shipped_sha256_reads_only_shipped_files():
+    assert shipped_sha256("paper_normal") and shipped_sha256("nope") is None
+    for name in ("../../pyproject", "/etc/hostname", ".hidden", "", None, "a/b"):
+        assert shipped_sha256(name) is None, name
