@@ -325,6 +325,7 @@ def test_scenario_claims_need_the_recorded_sha(arts, tmp_path):
     for k in SCENARIO_CLAIMS + ("better_than_pi", "like_mpc", "fsw"):
         assert c[k].verdict == "not measured", k
     assert "records no scenario_sha256" in c["settle"].reason
+    assert c["fsw"].reason.count("records no scenario_sha256") == 1  # said once, not per scenario
     assert c["accuracy"].verdict == "reproduced"  # claims on the data set are unaffected
 
 

@@ -305,10 +305,9 @@ def c_settle(cx: Context) -> Claim:
 
 
 def _shipped(cx: Context, scenarios) -> tuple[list[str], list[str]]:
-    """(the shipped ones among ``scenarios``, why each other one is left out)."""
-    return [s for s in scenarios if not cx.ev.foreign(s)], [
-        cx.ev.foreign(s) for s in scenarios if cx.ev.foreign(s)
-    ]
+    """(the shipped ones among ``scenarios``, why the others are left out: each reason once)."""
+    why = list(dict.fromkeys(cx.ev.foreign(s) for s in scenarios if cx.ev.foreign(s)))
+    return [s for s in scenarios if not cx.ev.foreign(s)], why
 
 
 def _left_out(foreign: list[str]) -> list[str]:
@@ -674,7 +673,7 @@ def c_fsw(cx: Context) -> Claim:
         f"where it regulates (|steady-state error| ≤ {fmt_num(100 * cx.band, 0)} % of Vref)"
     )
     vals, skipped = _fsw(cx, ANN)
-    foreign = [cx.ev.foreign(s) for s in cx.ev.scenarios if cx.ev.has(ANN, s) and cx.ev.foreign(s)]
+    foreign = _shipped(cx, [s for s in cx.ev.scenarios if cx.ev.has(ANN, s)])[1]
     if not vals:
         why = f"no regulating loaded segment of {ANN} recorded on a shipped scenario"
         return _missing("fsw", claim, src, paper, crit, "; ".join([why] + _left_out(foreign)))

@@ -146,8 +146,8 @@ class EvalView:
             if shipped is None:
                 why = f"{name} is not a shipped scenario (no conf/scenario/{name}.yaml)"
             elif not isinstance(recorded, dict):
-                why = (
-                    f"evaluate/meta.json records no scenario_sha256, so {name} cannot be shown to be "
+                why = (  # the same words for every scenario: the claims say it once
+                    "evaluate/meta.json records no scenario_sha256, so no scenario can be shown to be "
                     "the shipped one (re-run evaluate)"
                 )
             elif sha != shipped:
