@@ -10,6 +10,7 @@ import pandas as pd
 import pytest
 
 from boostnet import network
+from boostnet.errors import ConfigError
 from boostnet.learning import search as fits
 from boostnet.learning.dagger import fit_br
 from boostnet.learning.search import RESULT_COLUMNS, select_hidden
@@ -236,3 +237,21 @@ def test_bad_input_one_line_exit_2_nothing_written(samples_dir, tmp_path, stage,
     lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
     assert len(lines) == 1 and lines[0].startswith("error: ") and needle in lines[0], r.stderr
     assert {p: p.read_bytes() for p in files_under(d)} == before
+
+
+def test_blocked_split_is_contiguous_and_has_no_time_neighbours():
+    from boostnet.learning.split import neighbour_share
+
+    n, T = 1001, 50e-6
+    t = np.arange(n) * T
+    fr = {"train": 0.6, "val": 0.2, "test": 0.2}
+    b = split_indices(n, fr, seed=0, method="blocked")
+    assert b["train"].tolist() == list(range(601)) and b["test"][0] == 801 and b["test"][-1] == n - 1
+    r = split_indices(n, fr, seed=0)
+    # a random split of a time series: most test samples sit one period from a training sample
+    assert neighbour_share(t[r["train"]], t[r["test"]], T) > 0.8
+    assert neighbour_share(t[b["train"]], t[b["test"]], T) == 0.0
+    # groups (episodes): a neighbour in another episode does not count
+    assert neighbour_share([0.0], [0.0], T, group_train=[0], group_test=[1]) == 0.0
+    with pytest.raises(ConfigError):
+        split_indices(n, fr, seed=0, method="shuffled")
