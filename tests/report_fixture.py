@@ -112,7 +112,7 @@ def _trace(controller, sc, T=1e-3):
     )
 
 
-def write_fixtures(d, test_accuracy=0.98, hidden=5):
+def write_fixtures(d, test_accuracy=0.973, hidden=5):
     rng = np.random.default_rng(0)
     s = _samples()
     artifact_io.write_parquet(s, d / "simulate" / "samples.parquet")

@@ -22,11 +22,11 @@ ANN = "ann_br"
 FIXTURE_VERDICTS = {
     "dataset_rows": "differs",  # 2 001 rows, the paper has 30 001
     "class_balance": "differs",  # minority 3.4 %, the paper's 23.9 % (tolerance 3 pt)
-    "split": "reproduced",  # 60 / 20 / 20
+    "split": "setup",  # 60 / 20 / 20: a configuration fact
     "hidden": "differs",  # 5 selected, the paper 15
-    "accuracy": "reproduced",  # 98 % >= 97 - 0.5
+    "accuracy": "reproduced",  # 97.3 % within Fig. 6's 97.3 +- 0.5 pt
     "literal": "not reproduced",  # boosted: false
-    "settle": "differs",  # 78 ms vs 20 +- 10 ms, finite
+    "settle": "not reproduced",  # 78 ms vs 20 +- 10 ms
     "disconnect": "reproduced",  # 0.53 % <= 1 %
     "reconnect": "reproduced",  # load current 4.75 A within 5 % of 4.9 A
     "double": "reproduced",  # 0.53 % <= 1 %
@@ -93,7 +93,7 @@ def test_every_verdict_of_the_fixture(art):
 # ---------------------------------------------------------------------------------------------
 def test_dataset_rows_rule(art):
     art.simulate_meta["rows"] = 30001
-    assert verdict(art, "dataset_rows") == "reproduced"
+    assert verdict(art, "dataset_rows") == "setup"  # a setting, not a result
     art.simulate_meta["rows"] = 30002
     assert verdict(art, "dataset_rows") == "differs"
 
@@ -122,7 +122,7 @@ def test_split_rule(art):
     assert verdict(art, "split") == "differs"
     # 8 rows (0.4 pt): within
     art.splits["val"], art.splits["test"] = val.iloc[list(range(400)) + [0] * 8], test.iloc[8:]
-    assert verdict(art, "split") == "reproduced"
+    assert verdict(art, "split") == "setup"
 
 
 def test_hidden_rule(art):
@@ -133,10 +133,16 @@ def test_hidden_rule(art):
 
 
 def test_accuracy_rule(art):
-    art.train["br"]["test_accuracy"] = 0.966  # 96.6 % >= 96.5 %
+    """Two-sided around Fig. 6's 97.3 % (+- 0.5 pt): 100 % is not the paper's 97.3 %."""
+    art.train["br"]["test_accuracy"] = 0.969  # 96.9 % >= 96.8 %
     assert verdict(art, "accuracy") == "reproduced"
-    art.train["br"]["test_accuracy"] = 0.964
+    art.train["br"]["test_accuracy"] = 0.9775
+    assert verdict(art, "accuracy") == "reproduced"
+    art.train["br"]["test_accuracy"] = 0.967
     assert verdict(art, "accuracy") == "not reproduced"
+    art.train["br"]["test_accuracy"], art.train["br"]["train_accuracy"] = 1.0, 0.9995
+    c = claims(art)["accuracy"]
+    assert c.verdict == "differs" and "99.95 % of its training split" in c.reason
 
 
 def test_literal_rule(art):
@@ -151,8 +157,8 @@ def test_literal_rule(art):
     [
         (0.025, "reproduced"),
         (0.0105, "reproduced"),
-        (0.031, "differs"),
-        (0.009, "differs"),
+        (0.031, "not reproduced"),
+        (0.009, "not reproduced"),
         (float("nan"), "not reproduced"),
     ],
 )
@@ -193,16 +199,15 @@ def test_reconnect_rule(art):
     tr.loc[w, "vc_v"] = v * (4.9 * 1.06 / np.mean(v / 20.0))
     tr.loc[w, "il_a"] = 8.0
     c = claims(art)["reconnect"]
-    assert c.verdict == "differs" and "neither current matches" in c.reason
-    # the inductor current within 5 %: reproduced by the inductor current
+    assert c.verdict == "differs" and "load current does not match" in c.reason
+    # the inductor current within 5 % does not count: only the load current is the paper's figure
     tr.loc[w, "il_a"] = 4.9 * 0.96
-    c = claims(art)["reconnect"]
-    assert c.verdict == "reproduced" and "inductor" in c.reason
-    # the load current within 5 % (the inductor's not): reproduced by the load current
+    assert claims(art)["reconnect"].verdict == "differs"
+    # the load current within 5 %: reproduced, and said to follow from regulation (Vref/R)
     tr.loc[w, "il_a"] = 8.0
     tr.loc[w, "vc_v"] = 20.0 * 4.9 * 1.04
     c = claims(art)["reconnect"]
-    assert c.verdict == "reproduced" and "load (output) current" in c.reason
+    assert c.verdict == "reproduced" and "implied by regulation" in c.reason and "4.75 A" in c.reason
     assert c.numbers["measured"] == pytest.approx(4.9 * 1.04)
 
 

@@ -71,7 +71,7 @@ def test_report_renders_self_contained(rendered):
     metrics = json.loads((out / "metrics.json").read_text())
     assert metrics and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in metrics.values())
     assert all(not isinstance(v, (dict, list)) for v in metrics.values())
-    assert metrics["train.br.test_accuracy"] == pytest.approx(0.98)
+    assert metrics["train.br.test_accuracy"] == pytest.approx(0.973)
     assert "git" not in " ".join(metrics)
 
     # the content: reproduction table, errata with the literal failure, every paper scenario

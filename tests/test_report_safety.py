@@ -308,7 +308,7 @@ def _claims(art) -> dict:
 
 def test_tampered_paper_normal_does_not_count(arts, tmp_path):
     art = load_artifacts(arts, tmp_path, ("br", "mlp"))
-    assert _claims(art)["settle"].verdict == "differs"  # the fixture: shipped, measured
+    assert _claims(art)["settle"].verdict == "not reproduced"  # the fixture: shipped, measured
     art.evaluate_meta["scenario_sha256"]["paper_normal"] = "f" * 64  # a user file named paper_normal
     c = _claims(art)
     assert c["settle"].verdict == "not measured"

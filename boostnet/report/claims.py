@@ -25,7 +25,8 @@ from .render import md_text
 from .view import PAPER_SCENARIOS, EvalView, fmt_ohm
 
 REPRODUCED, DIFFERS, NOT_REPRODUCED, NOT_MEASURED = "reproduced", "differs", "not reproduced", "not measured"
-VERDICTS = (REPRODUCED, DIFFERS, NOT_REPRODUCED, NOT_MEASURED)
+SETUP = "setup"  # a configuration fact (the data set's size, the split): checked, but nothing to reproduce
+VERDICTS = (REPRODUCED, DIFFERS, NOT_REPRODUCED, NOT_MEASURED, SETUP)
 
 #: Quotes of the paper (Khan et al., eGrid 2021) - the "paper" column, nothing else.
 PAPER = {
@@ -136,8 +137,8 @@ def c_rows(cx: Context) -> Claim:
         "Fig. 6 (sum of the matrix)",
         fmt_num(p["total"], 0),
         fmt_num(rows, 0),
-        "equal",
-        REPRODUCED if ok else DIFFERS,
+        "equal (a setting: the training episode's length)",
+        SETUP if ok else DIFFERS,
         reason,
         {"measured": rows},
     )
@@ -192,8 +193,8 @@ def c_split(cx: Context) -> Claim:
         "Sec. III, Fig. 5",
         paper,
         meas,
-        f"each within ±{fmt_num(tol)} pt",
-        REPRODUCED if ok else DIFFERS,
+        f"each within ±{fmt_num(tol)} pt (a setting: split.*)",
+        SETUP if ok else DIFFERS,
         "" if ok else "different split fractions",
         {"measured": pct["train"]},
     )
@@ -232,7 +233,8 @@ def c_hidden(cx: Context) -> Claim:
 def c_accuracy(cx: Context) -> Claim:
     br = cx.art.train.get("br")
     tol = cx.tol["accuracy_pt"]
-    crit = f"test accuracy ≥ {fmt_num(PAPER['accuracy_pct'] - tol)} %"
+    lo, hi = PAPER["accuracy_fig_pct"] - tol, PAPER["accuracy_fig_pct"] + tol
+    crit = f"test accuracy in [{fmt_num(lo)}, {fmt_num(hi)}] % (Fig. 6's {fmt_num(PAPER['accuracy_fig_pct'])} % ± {fmt_num(tol)} pt)"
     paper = f"≈ {fmt_num(PAPER['accuracy_pct'], 0)} % ({fmt_num(PAPER['accuracy_fig_pct'])} % in Fig. 6)"
     if br is None:
         return _missing(
@@ -244,8 +246,15 @@ def c_accuracy(cx: Context) -> Claim:
             "train/br was not produced",
         )
     acc = 100.0 * float(br["test_accuracy"])
-    ok = acc >= PAPER["accuracy_pct"] - tol
+    verdict = REPRODUCED if lo <= acc <= hi else (DIFFERS if acc > hi else NOT_REPRODUCED)
     extra = []
+    train_acc = 100.0 * float(br.get("train_accuracy", float("nan")))
+    if verdict == DIFFERS:  # better than the paper: say what the data shows about why
+        extra.append(
+            f"the network also fits {fmt_num(train_acc, 2)} % of its training split: here the expert's "
+            "decisions are (nearly) a deterministic function of the inputs, while the paper's 825 "
+            "false positives and 0 false negatives say its labels were not"
+        )
     mlp = cx.art.train.get("mlp")
     if mlp is not None:
         extra.append(f"MLP baseline: {fmt_num(100 * float(mlp['test_accuracy']), 2)} %")
@@ -257,7 +266,7 @@ def c_accuracy(cx: Context) -> Claim:
         paper,
         f"{fmt_num(acc, 2)} % (hidden {md_text(br.get('hidden', '?'))})",
         crit,
-        REPRODUCED if ok else NOT_REPRODUCED,
+        verdict,
         "; ".join(extra),
         {"measured": acc},
     )
@@ -301,7 +310,8 @@ def c_settle(cx: Context) -> Claim:
     )
     if cx.expert.get("cost") == "current_reference" and "i_max_a" in cx.expert:
         reason += f"; the expert limits its current reference to {fmt_num(float(cx.expert['i_max_a']), 0)} A"
-    return Claim("settle", claim, src, paper, meas, crit, DIFFERS, reason, {"measured": t})
+    reason = f"{fmt_num(t / PAPER['settle_ms'])} × the paper's time; " + reason
+    return Claim("settle", claim, src, paper, meas, crit, NOT_REPRODUCED, reason, {"measured": t})
 
 
 def _shipped(cx: Context, scenarios) -> tuple[list[str], list[str]]:
@@ -412,7 +422,7 @@ def _steady_mean(traces, controller, scenario, t0, t1, window, fn):
 def c_reconnect(cx: Context) -> Claim:
     sc = "paper_load_disconnect"
     tol = cx.tol["current_rel"]
-    crit = f"within ±{fmt_num(100 * tol, 0)} % (load or inductor current)"
+    crit = f"load current within ±{fmt_num(100 * tol, 0)} %"
     claim, src = "Current after the load is reconnected", "Sec. IV, Fig. 8"
     paper = f"{fmt_num(PAPER['reconnect_current_a'], 1, 'A')}"
     event = _load_event(
@@ -437,10 +447,9 @@ def c_reconnect(cx: Context) -> Claim:
     i_l = _steady_mean(cx.art.traces, ANN, sc, t0, t1, cx.steady_window_s, lambda d: d["il_a"].to_numpy())
     target = PAPER["reconnect_current_a"]
     meas = f"load {fmt_num(i_out, 2, 'A')}, inductor {fmt_num(i_l, 2, 'A')} (mean, {fmt_ohm(r)})"
+    implied = cx.ev.vref(sc, g) / r
     ok_out = np.isfinite(i_out) and abs(i_out - target) <= tol * target
-    ok_l = np.isfinite(i_l) and abs(i_l - target) <= tol * target
-    if ok_out or ok_l:
-        which = "load (output) current" if ok_out else "inductor current"
+    if ok_out:
         return Claim(
             "reconnect",
             claim,
@@ -449,8 +458,9 @@ def c_reconnect(cx: Context) -> Claim:
             meas,
             crit,
             REPRODUCED,
-            f"matches the {which}",
-            {"measured": i_out if ok_out else i_l},
+            f"implied by regulation: any controller that holds Vref gives Vref/R = {fmt_num(implied, 2, 'A')} "
+            f"here, so this tests only that {ANN} regulates after the reconnection",
+            {"measured": i_out},
         )
     note = _startup_note(cx, sc)
     return Claim(
@@ -461,7 +471,7 @@ def c_reconnect(cx: Context) -> Claim:
         meas,
         crit,
         DIFFERS,
-        f"Vref/R = {fmt_num(cx.ev.vref(sc, g) / r, 2, 'A')} at the output; neither current matches"
+        f"Vref/R = {fmt_num(implied, 2, 'A')} at the output; the load current does not match"
         + (f"; {note}" if note else ""),
         {"measured": i_out},
     )
@@ -491,7 +501,13 @@ def c_double(cx: Context) -> Claim:
     ok = np.isfinite(dev) and dev <= tol and not cx.ev.diverged(ANN, sc)
     reason = "" if ok else _startup_note(cx, sc)
     if ok and np.isfinite(sse) and abs(sse) > 1e-3 * abs(cx.ev.vref(sc, g)):
-        reason = "the small offset is the expert's: a constant current bias without load feed-forward"
+        sse_mpc = cx.ev.get("mpc", sc, g, "steady_state_error_v") if cx.ev.has("mpc", sc) else float("nan")
+        ff = cx.expert.get("load_feedforward")
+        reason = f"the offset of {fmt_num(sse, 2, 'V')}" + (
+            f" is the expert's too (MPC {fmt_num(sse_mpc, 2, 'V')})" if np.isfinite(sse_mpc) else ""
+        )
+        if cx.expert.get("cost") == "current_reference" and ff is False:
+            reason += ": a current reference with a constant bias, no load feed-forward (expert.load_feedforward=false)"
     return Claim(
         "double",
         claim,
@@ -826,7 +842,8 @@ def c_literal(cx: Context) -> Claim:
         if ok
         else (
             "turning the switch on lowers v(k+1) (non-minimum phase), so a one-step voltage "
-            "cost always prefers OFF; the expert here uses a current-reference cost"
+            f"cost always prefers OFF; the expert here uses the '{md_text(cx.expert.get('cost', '?'))}' cost "
+            f"with N = {md_text(cx.expert.get('horizon', '?'))}"
         )
     )
     return Claim(
