@@ -15,15 +15,25 @@ Extensions of this project (all optional):
 ``delay_periods: 1`` the decision taken at sample k is applied in period k+1 (computation delay);
 ``random_load: {levels: 10, p_min_w: 0, p_max_w: 1500}`` replaces ``load_ohm`` by ``levels``
 equal-length segments whose powers are drawn one per equal-width power bin (so the whole range is
-covered) in a seeded random order; R = Vref^2 / P.
+covered) in a seeded random order; R = Vref^2 / P;
+``variant_of: <name>`` the shipped scenario ``name`` on another true plant (see below).
 
-Events take effect at the period boundary nearest to their time.
+Events take effect at the period boundary nearest to their time; :meth:`Scenario.check_timing`
+refuses events closer than one period (one would be lost). A ``name`` is 1-64 letters, digits,
+``_ . + -`` (it reaches file names and report tables); a ``description`` one line of at most 500
+characters. A shipped name (``conf/scenario/<name>.yaml``) means that file's content: a file
+elsewhere that reuses one must equal it, or declare ``variant_of`` and change only ``plant`` and
+``description``; :func:`shipped_sha256` gives the hash results claimed for it should record.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import hashlib
 import math
+import numbers
+import re
+import unicodedata
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -46,8 +56,22 @@ SCENARIO_KEYS = {
     "delay_periods",
     "random_load",
     "description",
+    "variant_of",
 }
 PLANT_OVERRIDE_KEYS = {"l_h", "c_f", "rl_ohm"}
+#: A scenario name reaches file names, tables in report.md and HTML: letters, digits and _ . + -
+#: only, so nothing in it can break a path, a table row or the markup.
+NAME_PATTERN = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.+-]{0,63}")
+NAME_ALLOWED = "a name of 1-64 letters, digits, '_', '.', '+' or '-', starting with a letter or digit"
+MAX_DESCRIPTION = 500  # characters: one line of prose in the report
+MAX_EVENTS = 10_000  # [time, value] pairs per signal: a scenario is a few steps, not a waveform
+MAX_PERIODS = 2_000_000  # switching periods of one run (100 s at 20 kHz), checked before allocation
+BYTES_PER_PERIOD = 400  # memory one simulated period takes (measured ~280 B for simulate; margin)
+#: Measurement noise (standard deviation): beyond 100 V / 100 A it exceeds the converter's whole
+#: range (95 V, tens of A), and a huge sigma overflows the squares of the metrics.
+MAX_NOISE = {"vc_v": 100.0, "il_a": 100.0}
+#: What a variant of a shipped scenario may change (variant_of: the mismatch sweep's true plant).
+VARIANT_KEYS = {"plant", "description", "variant_of"}
 
 
 @dataclass(frozen=True)
@@ -74,6 +98,33 @@ class Scenario:
     noise: dict = field(default_factory=dict)
     delay_periods: int = 0
     description: str = ""
+    variant_of: str = ""  # a shipped scenario's name: this is it on another true plant
+
+    def periods(self, fs_hz: float) -> int:
+        """Switching periods of one run at ``fs_hz`` (what a simulation allocates rows for)."""
+        return int(round(self.duration_s * float(fs_hz)))
+
+    def check_timing(self, fs_hz: float, where: str) -> int:
+        """The run's periods at ``fs_hz``, refused (naming ``where``) beyond :data:`MAX_PERIODS`,
+        below one, or where two events (or an event and the end) are closer than one period:
+        both would take effect at the same period boundary and one of them would be lost."""
+        n = self.duration_s * float(fs_hz)
+        if not 1 <= n <= MAX_PERIODS:
+            raise ConfigError(
+                f"{where}: duration_s*plant.fs_hz",
+                float(f"{n:.6g}"),
+                f"1..{MAX_PERIODS} switching periods per run (MAX_PERIODS; {BYTES_PER_PERIOD} B each)",
+            )
+        t_s = 1.0 / float(fs_hz)
+        marks = [0.0, *self.event_times(), self.duration_s]
+        for a, b in zip(marks, marks[1:]):
+            if b - a < t_s * (1 - 1e-9):
+                raise ConfigError(
+                    f"{where}: event times",
+                    [a, b],
+                    f"events (and the end) at least one switching period apart (1/plant.fs_hz = {t_s:g} s)",
+                )
+        return int(round(n))
 
     def event_times(self) -> list[float]:
         """Times > 0 at which any input of the scenario changes (segment boundaries)."""
@@ -116,6 +167,7 @@ class Scenario:
             "initial": dict(self.initial),
             "noise": dict(self.noise),
             "delay_periods": self.delay_periods,
+            **({"variant_of": self.variant_of} if self.variant_of else {}),
         }
 
 
@@ -123,14 +175,20 @@ def _steps(raw, key: str, name: str, duration: float, positive_or_inf=False) -> 
     where = f"scenario {name}: {key}"
     if not isinstance(raw, (list, tuple)) or not raw:
         raise ConfigError(where, raw, "a non-empty list of [time_s, value] pairs")
+    if len(raw) > MAX_EVENTS:
+        raise ConfigError(
+            where, f"<{len(raw)} steps>", f"at most {MAX_EVENTS} [time_s, value] steps (MAX_EVENTS)"
+        )
     times, values = [], []
     for pair in raw:
         if not isinstance(pair, (list, tuple)) or len(pair) != 2:
-            raise ConfigError(where, raw, "a list of [time_s, value] pairs")
+            raise ConfigError(where, pair, "a list of [time_s, value] pairs")
+        if any(isinstance(x, bool) or not isinstance(x, numbers.Real) for x in pair):  # true, "95": no
+            raise ConfigError(where, pair, "numbers in each [time_s, value] pair")
         try:
             t, v = float(pair[0]), float(pair[1])
-        except (TypeError, ValueError):
-            raise ConfigError(where, pair, "numbers in each [time_s, value] pair") from None
+        except OverflowError:  # an integer too large for a float
+            raise ConfigError(where, pair, "finite numbers in each [time_s, value] pair") from None
         times.append(t)
         values.append(v)
     if times[0] != 0.0:
@@ -179,10 +237,12 @@ def _float_map(raw, where: str, allowed: set[str], positive: bool) -> dict:
     for k, v in raw.items():
         if k not in allowed:
             raise ConfigError(f"{where}.{k}", v, f"one of the keys {sorted(allowed)}")
+        if isinstance(v, bool) or not isinstance(v, numbers.Real):  # true is no number, nor is "1"
+            raise ConfigError(f"{where}.{k}", v, "a number")
         try:
             x = float(v)
-        except (TypeError, ValueError):
-            raise ConfigError(f"{where}.{k}", v, "a number") from None
+        except OverflowError:
+            raise ConfigError(f"{where}.{k}", v, "a finite number") from None
         if not math.isfinite(x) or (x <= 0 if positive else x < 0):
             raise ConfigError(
                 f"{where}.{k}", v, "a finite number > 0" if positive else "a finite number >= 0"
@@ -197,9 +257,9 @@ def parse_scenario(
     """Validate a scenario mapping and build a :class:`Scenario` (one clear error otherwise)."""
     if not isinstance(raw, dict):
         raise ConfigError("scenario", raw, "a YAML mapping (see the scenario schema in README)")
-    name = raw.get("name", "<unnamed>")
-    if not isinstance(name, str) or not name.strip():
-        raise ConfigError("scenario: name", name, "a non-empty string")
+    name = raw.get("name", "unnamed")
+    if not isinstance(name, str) or not NAME_PATTERN.fullmatch(name):
+        raise ConfigError("scenario: name", name, NAME_ALLOWED)
     unknown = set(raw) - SCENARIO_KEYS
     if unknown:
         raise ConfigError(
@@ -239,6 +299,11 @@ def parse_scenario(
             raise ConfigError(f"scenario {name}: plant.{k}", plant[k], "a finite number > 0")
     initial = _float_map(raw.get("initial"), f"scenario {name}: initial", {"vc_v", "il_a"}, positive=False)
     noise = _float_map(raw.get("noise"), f"scenario {name}: noise", {"vc_v", "il_a"}, positive=False)
+    for k, v in noise.items():
+        if v > MAX_NOISE[k]:
+            raise ConfigError(
+                f"scenario {name}: noise.{k}", v, f"a standard deviation in [0, {MAX_NOISE[k]:g}]"
+            )
     delay = raw.get("delay_periods", 0)
     if not isinstance(delay, int) or isinstance(delay, bool) or delay not in (0, 1):
         raise ConfigError(f"scenario {name}: delay_periods", delay, "0 or 1")
@@ -252,8 +317,28 @@ def parse_scenario(
         initial=initial,
         noise=noise,
         delay_periods=delay,
-        description=str(raw.get("description", "")),
+        description=_description(raw.get("description", ""), name),
+        variant_of=_variant_of(raw.get("variant_of", ""), name),
     )
+
+
+def _description(v, name: str) -> str:
+    where = f"scenario {name}: description"
+    if not isinstance(v, str) or len(v) > MAX_DESCRIPTION:
+        shown = v if not isinstance(v, str) else f"<{len(v)} characters>"
+        raise ConfigError(where, shown, f"a string of at most {MAX_DESCRIPTION} characters")
+    # Control characters (line breaks, escapes) would break the one-line report text it lands in.
+    if any(unicodedata.category(c) in ("Cc", "Cf", "Zl", "Zp") for c in v):
+        raise ConfigError(where, v, "one line of text without control characters")
+    return v
+
+
+def _variant_of(v, name: str) -> str:
+    if v != "" and v != name:
+        raise ConfigError(
+            f"scenario {name}: variant_of", v, f"the scenario's own (shipped) name '{name}', or no variant_of"
+        )
+    return v
 
 
 def shipped_names(scenario_dir: Path) -> list[str]:
@@ -276,7 +361,7 @@ def resolve_scenario_path(ref: str, scenario_dir: Path, root: Path | None = None
     return path
 
 
-MAX_FILE_BYTES = 1_000_000  # a scenario is a few lines; a larger file is refused before it is parsed
+MAX_FILE_BYTES = 256_000  # a scenario is a few lines (10 000 steps: 160 kB); parsing takes ~1 s per 200 kB
 MAX_RANDOM_LEVELS = 10_000  # random_load levels (one load step each)
 
 
@@ -318,10 +403,54 @@ def load_scenario(
         raise ConfigError(
             "scenario", f"{path} ({size} bytes)", f"a scenario file of at most {MAX_FILE_BYTES} bytes"
         )
+    raw = _read(path)
+    if isinstance(raw, dict):
+        _check_identity(raw, path, Path(scenario_dir))
+    return parse_scenario(raw, rng=rng, default_vin_v=default_vin_v)
+
+
+def _read(path: Path):
     try:
-        raw = yaml.load(path.read_bytes().decode("utf-8"), Loader=_StrictLoader)  # noqa: S506 - a SafeLoader
+        return yaml.load(path.read_bytes().decode("utf-8"), Loader=_StrictLoader)  # noqa: S506 - a SafeLoader
     except UnicodeDecodeError:
         raise ConfigError("scenario", str(path), "a UTF-8 text file") from None
     except yaml.YAMLError as exc:
         raise ConfigError("scenario", str(path), f"valid YAML ({str(exc).splitlines()[0]})") from None
-    return parse_scenario(raw, rng=rng, default_vin_v=default_vin_v)
+
+
+def _check_identity(raw: dict, path: Path, scenario_dir: Path) -> None:
+    """A shipped name means the shipped scenario: a file elsewhere that reuses one must have the
+    same content, or declare ``variant_of: <name>`` and differ only in :data:`VARIANT_KEYS` (the
+    mismatch sweep's scaled true plant). Otherwise its results would pass for the shipped one's."""
+    name = raw.get("name")
+    shipped = (
+        scenario_dir / f"{name}.yaml" if isinstance(name, str) and NAME_PATTERN.fullmatch(name) else None
+    )
+    if shipped is None or not shipped.is_file() or path.resolve() == shipped.resolve():
+        return
+    base = _read(shipped)
+    if raw == base:
+        return
+    if raw.get("variant_of") == name:
+        changed = sorted(
+            k for k in set(raw) | set(base) if raw.get(k) != base.get(k) and k not in VARIANT_KEYS
+        )
+        if not changed:
+            return
+        allowed = f"a variant of {shipped.name} that changes only {sorted(VARIANT_KEYS - {'variant_of'})}"
+        raise ConfigError(f"scenario {path}: {changed[0]}", raw.get(changed[0]), allowed)
+    raise ConfigError(
+        f"scenario {path}: name",
+        name,
+        f"another name: it reuses the shipped name '{name}' but differs from {shipped}",
+    )
+
+
+def shipped_sha256(name: str, scenario_dir: Path) -> str | None:
+    """sha256 of the shipped scenario file ``name`` (conf/scenario/<name>.yaml), None if none is.
+
+    What a shipped scenario is, by content: results claimed for it should record this hash."""
+    if not isinstance(name, str) or not NAME_PATTERN.fullmatch(name):
+        return None
+    path = Path(scenario_dir) / f"{name}.yaml"
+    return hashlib.sha256(path.read_bytes()).hexdigest() if path.is_file() else None

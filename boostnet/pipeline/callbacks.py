@@ -216,7 +216,7 @@ class MismatchScenarios(Callback):
         targets = [Path(str(s)) for s in config.evaluate.scenarios]
         targets = [t for t in targets if t.is_absolute() and out in t.resolve().parents]
         try:
-            write_mismatch_scenarios(
+            written = write_mismatch_scenarios(
                 targets,
                 SCENARIO_DIR,
                 to_dict(config.plant),
@@ -225,3 +225,20 @@ class MismatchScenarios(Callback):
             )
         except ConfigError as exc:  # Hydra would turn an exception in a callback into a warning
             _refuse(str(exc))
+        for path in written:
+            mark_variant(path)
+
+
+def mark_variant(path: Path) -> None:
+    """Declare a written mismatch scenario a variant of the shipped one it keeps the name of.
+
+    The sweep compares like with like by name; the loader accepts a shipped name on another
+    file only with ``variant_of`` (and then only a changed plant and description), and
+    records it, so its results can never pass for the shipped scenario's."""
+    import yaml
+
+    raw = yaml.safe_load(path.read_text())
+    raw["variant_of"] = raw["name"]
+    tmp = path.with_name(f".{path.name}.tmp")
+    tmp.write_text(yaml.safe_dump(raw, sort_keys=False))
+    os.replace(tmp, path)
