@@ -96,8 +96,8 @@ def _list(item, allowed, nonempty=True, unique=False):
 
 
 def _n_jobs(key, v):
-    if isinstance(v, bool) or not isinstance(v, numbers.Integral) or v == 0:
-        raise ConfigError(key, v, "an integer != 0 (-1 = all cores)")
+    if isinstance(v, bool) or not isinstance(v, numbers.Integral) or not (v == -1 or 1 <= v <= MAX_JOBS):
+        raise ConfigError(key, v, f"an integer in 1..{MAX_JOBS}, or -1 (all cores)")
     return int(v)
 
 
@@ -107,6 +107,15 @@ def kind(check):
 
 
 MAX_DURATION_S = 100.0  # 2 M periods at 20 kHz: what one simulate run may allocate before it starts
+# Sizes that allocate, bounded before any work (the runner checks periods x memory on top).
+MAX_FS_HZ = 1e6  # 50x the paper's 20 kHz: beyond it a period is shorter than the model's time scales
+MAX_HIDDEN = 1000  # neurons: BR's Gauss-Newton matrix grows as weights^2 (~300 MB at 1000)
+MAX_HIDDEN_SIZES = 100  # sizes in one search grid (each is fitted search.seeds times per model)
+MAX_JOBS = 64  # worker processes: each holds a copy of the data (and leaves a memmap folder if killed)
+# The report's largest figure is 12.2 x 9.2 in: at 600 dpi that is 40 Mpx (160 MB as RGBA).
+MIN_DPI, MAX_DPI = 10, 600
+MAX_DECISION_GRID = 1000  # points per axis: n^2 MPC evaluations per decision map
+MIN_HTML_BYTES = 100_000  # smaller than the text of any report: a budget no dpi can meet
 POSITIVE = _num(lambda x: x > 0, "a finite number > 0")
 NONNEG = _num(lambda x: x >= 0, "a finite number >= 0")
 FRACTION = _num(lambda x: 0 < x < 1, "a fraction in (0, 1)")
@@ -143,7 +152,10 @@ def _model(key, v):
 
 
 def _hidden_list(key, v):
-    return _list(_int(1), "a non-empty list of distinct integers >= 1", unique=True)(key, v)
+    allowed = f"a non-empty list of at most {MAX_HIDDEN_SIZES} distinct integers in 1..{MAX_HIDDEN}"
+    if isinstance(v, (list, tuple)) and len(v) > MAX_HIDDEN_SIZES:
+        raise ConfigError(key, f"<{len(v)} sizes>", allowed)
+    return _list(_int(1, MAX_HIDDEN), allowed, unique=True)(key, v)
 
 
 def _controllers(key, v):
@@ -155,7 +167,7 @@ def _controllers(key, v):
 
 
 def _scenarios(key, v):
-    return _list(_scenario_ref, "a non-empty list of scenario names or paths", unique=True)(key, v)
+    return _list(_scenario_ref, "a non-empty list of distinct scenario names or paths", unique=True)(key, v)
 
 
 # --- The sections ---------------------------------------------------------------------------------
@@ -173,7 +185,7 @@ class Plant:
     l_h: float = kind(POSITIVE)
     rl_ohm: float = kind(NONNEG)
     c_f: float = kind(POSITIVE)
-    fs_hz: float = kind(POSITIVE)
+    fs_hz: float = kind(_num(lambda x: 0 < x <= MAX_FS_HZ, f"a number in (0, {MAX_FS_HZ:g}] Hz"))
 
 
 @dataclass(frozen=True)
@@ -278,7 +290,7 @@ class Search:
 @dataclass(frozen=True)
 class Train:
     models: list = kind(_models)
-    hidden: int | None = kind(_int(1, allow_none=True))
+    hidden: int | None = kind(_int(1, MAX_HIDDEN, allow_none=True))
     restarts: int = kind(_int(1))
 
 
@@ -300,10 +312,10 @@ class Report:
     zoom_pre_s: float = kind(NONNEG)
     zoom_post_s: float = kind(POSITIVE)
     zoom_clip: float = kind(POSITIVE)
-    dpi: int = kind(_int(1))
-    max_html_bytes: int = kind(_int(1))
+    dpi: int = kind(_int(MIN_DPI, MAX_DPI))
+    max_html_bytes: int = kind(_int(MIN_HTML_BYTES))
     decision_load_ohm: float = kind(POSITIVE)
-    decision_grid: int = kind(_int(1))
+    decision_grid: int = kind(_int(2, MAX_DECISION_GRID))
     tolerances: dict = kind(ANY)  # boostnet.report.claims checks its own keys
 
 
@@ -324,7 +336,7 @@ class Dagger:
             v if v is None or isinstance(v, dict) else _fail(k, v, "null or a mapping of dataset.* keys")
         )
     )
-    hidden: int | None = kind(_int(1, allow_none=True))
+    hidden: int | None = kind(_int(1, MAX_HIDDEN, allow_none=True))
     epochs: int = kind(_int(1))
     restarts: int = kind(_int(1))
     replicates: int = kind(_int(1))
