@@ -9,9 +9,12 @@ one line on stderr and exit status 2, no traceback and nothing written.
 
 from __future__ import annotations
 
+import errno
 import importlib
+import os
 import sys
 from dataclasses import asdict
+from pathlib import Path
 
 import numpy as np
 
@@ -19,11 +22,14 @@ from boostnet.errors import CheckFailed, ConfigError, MissingArtifactError, Simu
 
 from . import settings as settings_schema
 from .graph import STAGES
-from .paths import ROOT, SCENARIO_DIR
+from .paths import ROOT, SCENARIO_DIR, project_path
 
 
-def validate(cfg) -> settings_schema.Settings:
-    """The whole config, checked; returns the typed settings."""
+def validate(cfg, stage: str | None = None) -> settings_schema.Settings:
+    """The whole config, checked; returns the typed settings.
+
+    With ``stage``, also the folder that stage writes: it must be (or be creatable as) a
+    writable folder inside its ``paths.*_dir``."""
     from boostnet.controllers import make_expert
     from boostnet.scenario import load_scenario
 
@@ -37,9 +43,136 @@ def validate(cfg) -> settings_schema.Settings:
             CONTROLLERS[name](s, None)  # the controllers check their own gains (ranges, shapes)
     # Every scenario a stage may load (each with its own generator: validating draws nothing the stage uses).
     refs = [s.simulate.scenario, *s.evaluate.scenarios, *s.export.closed_loop, *s.dagger.heldout]
-    for ref in dict.fromkeys(refs):
-        load_scenario(ref, SCENARIO_DIR, ROOT, rng=np.random.default_rng(s.seed), default_vin_v=s.plant.vin_v)
+    loaded = {
+        ref: load_scenario(
+            ref, SCENARIO_DIR, ROOT, rng=np.random.default_rng(s.seed), default_vin_v=s.plant.vin_v
+        )
+        for ref in dict.fromkeys(refs)
+    }
+    for key in ("evaluate.scenarios", "export.closed_loop", "dagger.heldout"):
+        _distinct_names(key, [(ref, loaded[ref].name) for ref in _select(s, key)])
+    check_sizes(s, loaded)
+    data, reports = _folders(s)
+    if stage is not None:
+        kind = STAGES[stage].target.partition(":")[0]
+        sub = STAGES[stage].target.partition(":")[2].split("/")[0] if kind == "data" else ""
+        _writable(f"paths.{kind}_dir", data if kind == "data" else reports, sub)
     return s
+
+
+def _select(s, key: str):
+    section, _, name = key.partition(".")
+    return getattr(getattr(s, section), name)
+
+
+def _distinct_names(key: str, refs_names: list) -> None:
+    """Two references to one scenario (a name and its path, two files of one name) would give
+    rows that cannot be told apart."""
+    seen = {}
+    for ref, name in refs_names:
+        if name in seen:
+            raise ConfigError(
+                key, [seen[name], ref], f"scenarios with distinct names (both are named '{name}')"
+            )
+        seen[name] = ref
+
+
+def memory_bytes() -> int:
+    """This machine's physical memory (what the size checks compare against)."""
+    try:
+        return os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    except (ValueError, OSError, AttributeError):  # not POSIX: assume a small machine
+        return 4 * 2**30
+
+
+def check_sizes(s: settings_schema.Settings, loaded: dict) -> None:
+    """What the simulations will allocate, refused before they start: each run within
+    :data:`~boostnet.scenario.MAX_PERIODS` with its events a period apart, each stage's total
+    within half this machine's memory at :data:`~boostnet.scenario.BYTES_PER_PERIOD` a period."""
+    from boostnet.scenario import BYTES_PER_PERIOD, MAX_PERIODS
+
+    fs = s.plant.fs_hz
+    budget = memory_bytes() // 2
+
+    def fits(key: str, periods: float) -> None:
+        if periods * BYTES_PER_PERIOD > budget:
+            raise ConfigError(
+                key,
+                float(f"{periods:.6g}"),
+                f"at most {budget // BYTES_PER_PERIOD} periods in all ({BYTES_PER_PERIOD} B each within half "
+                f"this machine's {memory_bytes() / 2**30:.1f} GiB of memory)",
+            )
+
+    for ref, sc in loaded.items():
+        sc.check_timing(fs, f"scenario {ref}")
+    if s.simulate.duration_s is not None:  # simulate runs the first duration_s seconds only
+        sim = loaded[s.simulate.scenario].truncated(s.simulate.duration_s)
+        sim.check_timing(fs, f"scenario {s.simulate.scenario} (simulate.duration_s)")
+    if s.dataset["name"] != "general":
+        sim = loaded[s.simulate.scenario]
+        duration = s.simulate.duration_s or sim.duration_s
+        fits("simulate.duration_s x plant.fs_hz", duration * fs)
+    total = sum(loaded[ref].periods(fs) for ref in s.evaluate.scenarios)
+    fits("evaluate.controllers x evaluate.scenarios x plant.fs_hz", len(s.evaluate.controllers) * total)
+    if s.dataset["name"] == "general":
+        duration = s.simulate.duration_s or s.dataset.get("duration_s")
+        if isinstance(duration, (int, float)) and not isinstance(duration, bool) and duration > 0:
+            one = duration * fs
+            if one > MAX_PERIODS:
+                raise ConfigError(
+                    "dataset.duration_s*plant.fs_hz",
+                    float(f"{one:.6g}"),
+                    f"at most {MAX_PERIODS} switching periods per episode (MAX_PERIODS)",
+                )
+            episodes = s.dataset.get("episodes")
+            if isinstance(episodes, int) and not isinstance(episodes, bool):
+                fits("dataset.episodes x dataset.duration_s x plant.fs_hz", episodes * one)
+                fits("dagger.episodes x dataset.duration_s x plant.fs_hz", s.dagger.episodes * one)
+
+
+def _folders(s: settings_schema.Settings) -> tuple[Path, Path]:
+    """The data and reports folders, resolved: neither a file, nor a symlink loop, nor one inside
+    the other (a stage would overwrite the report's files, or the report a stage's)."""
+    out = []
+    for key in ("data_dir", "reports_dir"):
+        raw = getattr(s.paths, key)
+        try:
+            p = project_path(raw).resolve()
+        except (OSError, RuntimeError):  # RuntimeError: a symlink loop (Python < 3.13)
+            raise ConfigError(f"paths.{key}", raw, "a folder path without a symlink loop") from None
+        if p.exists() and not p.is_dir():
+            raise ConfigError(f"paths.{key}", raw, "a folder (this is a file)")
+        out.append(p)
+    data, reports = out
+    if data == reports or data in reports.parents or reports in data.parents:
+        raise ConfigError(
+            "paths.reports_dir",
+            s.paths.reports_dir,
+            f"a folder apart from paths.data_dir={s.paths.data_dir} (neither inside the other): "
+            "the stages and the report would overwrite each other's files",
+        )
+    return data, reports
+
+
+def _writable(key: str, folder: Path, sub: str) -> None:
+    """``folder`` (and the stage's ``sub`` folder in it) can be written: created if missing, and
+    inside ``folder`` (a stage folder that is a symlink elsewhere would write outside it)."""
+    target = folder / sub if sub else folder
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        if sub and (target.exists() or target.is_symlink()):
+            real = target.resolve(strict=True)
+            if folder not in real.parents or not real.is_dir():
+                raise ConfigError(
+                    key, str(target), f"a stage folder inside {folder} (this one leads to {real})"
+                )
+    except ConfigError:
+        raise
+    except (OSError, RuntimeError) as exc:
+        why = getattr(exc, "strerror", None) or str(exc)
+        raise ConfigError(key, str(target), f"a folder that can be created and written ({why})") from None
+    if not os.access(target if target.exists() else folder, os.W_OK | os.X_OK):
+        raise ConfigError(key, str(target), "a writable folder (this one is read-only)")
 
 
 def body(stage: str):
@@ -49,7 +182,7 @@ def body(stage: str):
 
 def run(stage: str, cfg):
     """Validate, then run the stage's body (in-process; errors propagate)."""
-    validate(cfg)
+    validate(cfg, stage)
     return body(stage)(cfg)
 
 
@@ -66,6 +199,19 @@ def main(stage: str, cfg) -> None:
     except CheckFailed as exc:  # the stage wrote its evidence, but a check it ran did not pass
         print(f"error: {exc}", file=sys.stderr)
         sys.exit(1)
+    except OSError as exc:  # the machine refused a write or read: full disk, read-only, permissions, loops
+        print(f"error: {os_error_line(exc)}", file=sys.stderr)
+        sys.exit(2)
+
+
+def os_error_line(exc: OSError) -> str:
+    """One line for an OSError: the path, the system's reason (and its errno name), what to do."""
+    code = errno.errorcode.get(exc.errno, "") if exc.errno else ""
+    why = exc.strerror or str(exc) or type(exc).__name__
+    where = exc.filename if exc.filename is not None else "<unknown path>"
+    line = f"{where}: {why}" + (f" [{code}]" if code else "")
+    line += ": expected a readable input and a writable folder with free space (paths.data_dir, paths.reports_dir)"
+    return line.replace("\r", "\\r").replace("\n", "\\n")
 
 
 COLLECT_KEYS = ("sweep_dir", "out", "dpi")
@@ -86,7 +232,29 @@ def _collect_args(cfg) -> dict:
     dpi = args["dpi"]
     if isinstance(dpi, bool) or not isinstance(dpi, int) or not 10 <= dpi <= 1000:
         raise ConfigError("dpi", dpi, "an integer in 10..1000")
+    check_sweep_records(Path(args["sweep_dir"]))
     return args
+
+
+def check_sweep_records(sweep_dir: Path) -> None:
+    """Every JSON record in a job's data and reports folders is a JSON object (what collect reads):
+    a broken or truncated ``meta.json`` (a killed job) is named, not a traceback."""
+    import json
+
+    for overrides in sorted(sweep_dir.rglob(".hydra/overrides.yaml")):
+        job = overrides.parent.parent
+        for sub in ("data", "reports"):
+            for f in sorted((job / sub).rglob("*.json")) if (job / sub).is_dir() else []:
+                try:
+                    ok = isinstance(json.loads(f.read_text(encoding="utf-8")), dict)
+                except (ValueError, UnicodeDecodeError, RecursionError):
+                    ok = False
+                if not ok:
+                    raise ConfigError(
+                        "sweep_dir",
+                        str(sweep_dir),
+                        f"job records that are JSON objects ({f} is not: re-run that job)",
+                    )
 
 
 def collect_main(cfg) -> None:
