@@ -65,8 +65,78 @@ CASES = [
     ("search", [], "split", "missing input (split files): names the stage to run"),
     ("evaluate", ["evaluate.controllers=[ann_br]"], "train", "missing trained network: names the stage"),
     ("plots", [], "evaluate", "plot data from an empty data folder: names the stage to run"),
+    # Sizes that allocate: refused before any work, the limit named.
+    ("simulate", ["plant.fs_hz=1e9"], "plant.fs_hz", "a switching frequency above 1 MHz"),
+    (
+        "simulate",
+        ["simulate.duration_s=100", "plant.fs_hz=100000"],
+        "switching periods per run",
+        "more periods than one run may allocate (2 M)",
+    ),
+    (
+        "simulate",
+        ["plant.fs_hz=5"],
+        "one switching period apart",
+        "a period longer than the gap between events",
+    ),
+    ("search", ["search.hidden=[100000000]"], "search.hidden", "a hidden size beyond 1000 neurons"),
+    ("search", ["search.n_jobs=1000"], "search.n_jobs", "1000 worker processes"),
+    ("report", ["report.dpi=100000"], "report.dpi", "figures at 100 000 dpi (pixels beyond the cap)"),
+    ("report", ["report.decision_grid=1000000"], "report.decision_grid", "a 10^12-point decision map"),
+    ("report", ["report.max_html_bytes=1"], "report.max_html_bytes", "an HTML budget no report can meet"),
+    ("simulate", ["simulate.scenario=@manysteps"], "at most 10000", "scenario file with 10 001 load steps"),
+    ("simulate", ["simulate.scenario=@closeevents"], "one switching period apart", "two events 10 us apart"),
+    ("simulate", ["simulate.scenario=@noise"], "noise.vc_v", "measurement noise of 1e200 V"),
+    # Silent acceptance: refused.
+    ("evaluate", ["evaluate.controllers=[mpc,mpc]"], "distinct", "a controller listed twice"),
+    ("evaluate", ["evaluate.scenarios=[noise,noise]"], "distinct", "a scenario listed twice"),
+    (
+        "evaluate",
+        ["evaluate.scenarios=[paper_normal,conf/scenario/paper_normal.yaml]"],
+        "distinct names",
+        "one scenario by its name and by its path",
+    ),
+    ("train", ["train.models=[br,br]"], "train.models", "a model listed twice"),
+    ("evaluate", ["evaluate.scenarios=[]"], "evaluate.scenarios", "no scenario to evaluate"),
+    ("evaluate", ["evaluate.controllers=[]"], "evaluate.controllers", "no controller to evaluate"),
+    (
+        "simulate",
+        ["paths.data_dir="],
+        "paths.data_dir",
+        "an empty data folder name (would be the project root)",
+    ),
+    ("simulate", ["paths.data_dir=null"], "paths.data_dir", "a null data folder (would be ./None)"),
+    (
+        "simulate",
+        ["paths.data_dir=@tmp/d", "paths.reports_dir=@tmp/d/reports"],
+        "paths.reports_dir",
+        "the reports folder inside the data folder",
+    ),
+    ("simulate", ["simulate.scenario=@boolduration"], "duration_s", "scenario file with duration_s: true"),
+    ("simulate", ["simulate.scenario=@listname"], "scenario: name", "scenario file whose name is a list"),
+    # Names and text that reach report.md and file names.
+    ("simulate", ["simulate.scenario=@script"], "scenario: name", "scenario named <script>...</script>"),
+    (
+        "simulate",
+        ["simulate.scenario=@pipename"],
+        "scenario: name",
+        "scenario name with '|' and a line break",
+    ),
+    ("simulate", ["simulate.scenario=@ctrldesc"], "control characters", "description with a carriage return"),
+    # Identity: a shipped name means the shipped content.
+    (
+        "evaluate",
+        ["evaluate.scenarios=[@impostor]"],
+        "reuses the shipped name 'paper_normal'",
+        "user file named paper_normal that starts at 90 V",
+    ),
+    # Tracebacks that are now one line.
+    ("simulate", ["simulate.scenario=@binary"], "UTF-8", "binary scenario file"),
+    ("simulate", ["paths.data_dir=@negload"], "paths.data_dir", "data folder that is a file"),
+    ("simulate", ["paths.data_dir=@loop"], "symlink loop", "data folder that is a symlink loop"),
 ]
 
+_BODY = "name: bad\nduration_s: 0.1\nvref_v: [[0.0, 95.0]]\n"
 SCENARIO_FILES = {
     "@unsorted": "name: bad\nduration_s: 0.1\nvref_v: [[0.0, 95.0]]\nload_ohm: [[0.0, 20.0], [0.05, 10.0], [0.02, 5.0]]\n",
     "@negload": "name: bad\nduration_s: 0.1\nvref_v: [[0.0, 95.0]]\nload_ohm: [[0.0, -20.0]]\n",
@@ -74,18 +144,46 @@ SCENARIO_FILES = {
     + "".join(f"{c}: &{c} [{', '.join(['*' + p] * 9)}]\n" for p, c in zip("abcdefgh", "bcdefghi"))
     + "name: *i\nduration_s: 0.1\n",
     "@dupkey": "name: bad\nname: worse\nduration_s: 0.1\nvref_v: [[0.0, 95.0]]\nload_ohm: [[0.0, 20.0]]\n",
+    "@manysteps": "name: bad\nduration_s: 0.2\nvref_v: [[0.0, 95.0]]\nload_ohm: ["
+    + ", ".join(f"[{j * 1e-5:.5f}, 20.0]" for j in range(10_001))
+    + "]\n",
+    "@closeevents": _BODY + "load_ohm: [[0.0, 20.0], [0.05, 10.0], [0.05001, 5.0]]\n",
+    "@noise": _BODY + "load_ohm: [[0.0, 20.0]]\nnoise: {vc_v: 1.0e+200}\n",
+    "@boolduration": "name: bad\nduration_s: true\nvref_v: [[0.0, 95.0]]\nload_ohm: [[0.0, 20.0]]\n",
+    "@listname": "name: [a, b]\nduration_s: 0.1\nvref_v: [[0.0, 95.0]]\nload_ohm: [[0.0, 20.0]]\n",
+    "@script": "name: <script>alert(1)</script>\n" + _BODY.split("\n", 1)[1] + "load_ohm: [[0.0, 20.0]]\n",
+    "@pipename": 'name: "a|b\\nc"\n' + _BODY.split("\n", 1)[1] + "load_ohm: [[0.0, 20.0]]\n",
+    "@ctrldesc": _BODY + 'load_ohm: [[0.0, 20.0]]\ndescription: "fine\\rforged"\n',
+    "@impostor": "name: paper_normal\nduration_s: 0.8\nvref_v: [[0.0, 95.0]]\nload_ohm: [[0.0, 20.0]]\n"
+    + "vin_v: [[0.0, 70.0]]\ninitial: {vc_v: 90.0, il_a: 0.0}\n",
+    "@binary": b"\x89PNG\r\n\x1a\n\x00\xff\xfe binary",
 }
 
 
 def materialise(overrides: list[str], where: Path) -> list[str]:
-    """Replace @name placeholders by paths of scenario files written into ``where``."""
+    """Replace @name placeholders by paths of scenario files written into ``where`` (also inside
+    a list: ``[@impostor]``), ``@tmp`` by ``where`` and ``@loop`` by a symlink pointing to itself."""
+
+    def one(val: str) -> str:
+        if val in SCENARIO_FILES:
+            p = Path(where) / f"{val[1:]}.yaml"
+            text = SCENARIO_FILES[val]
+            (p.write_bytes if isinstance(text, bytes) else p.write_text)(text)
+            return str(p)
+        if val == "@loop":
+            p = Path(where) / "loop"
+            if not p.is_symlink():
+                p.symlink_to(p)
+            return str(p)
+        return val.replace("@tmp", str(where), 1) if val.startswith("@tmp") else val
+
     out = []
     for o in overrides:
         key, _, val = o.partition("=")
-        if val in SCENARIO_FILES:
-            p = Path(where) / f"{val[1:]}.yaml"
-            p.write_text(SCENARIO_FILES[val])
-            val = str(p)
+        if val.startswith("[") and val.endswith("]") and "@" in val:
+            val = "[" + ",".join(one(v.strip()) for v in val[1:-1].split(",")) + "]"
+        else:
+            val = one(val)
         out.append(f"{key}={val}")
     return out
 

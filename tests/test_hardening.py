@@ -34,6 +34,9 @@ _ON_THE_COMMAND_LINE = {
     "unknown key in a config section (names the known keys)",
     "a seed beyond 31 bits (seed + restart must be a 32-bit seed)",
     "missing input (samples.parquet): names the stage to run",
+    "binary scenario file",
+    "data folder that is a symlink loop",
+    "user file named paper_normal that starts at 90 V",
 }
 SUBPROCESS = {j for j, c in enumerate(CASES) if c[3] in _ON_THE_COMMAND_LINE}
 
@@ -68,7 +71,7 @@ def test_bad_input_in_process(tmp_path, j):
 
 def _ci(d, *extra):
     return make_cfg(
-        f"paths.data_dir={d}", f"paths.reports_dir={d}/reports", "scale=ci", "simulate.progress=false", *extra
+        f"paths.data_dir={d}", f"paths.reports_dir={d}_reports", "scale=ci", "simulate.progress=false", *extra
     )
 
 
@@ -211,11 +214,32 @@ def _integer(v):
     return isinstance(v, int) and not isinstance(v, bool)
 
 
+def _closest_events(scenario_dir) -> float:
+    """The shortest time between two events (or the start or end) of any shipped scenario."""
+    import yaml
+
+    gaps = []
+    for f in sorted(scenario_dir.glob("*.yaml")):
+        raw = yaml.safe_load(f.read_text())
+        times = {0.0, raw["duration_s"]}
+        for k in ("vref_v", "load_ohm", "vin_v"):
+            times |= {p[0] for p in raw.get(k) or []}
+        if "random_load" in raw:
+            n = raw["random_load"]["levels"]
+            times |= {raw["duration_s"] * j / n for j in range(n)}
+        t = sorted(times)
+        gaps += [b - a for a, b in zip(t, t[1:])]
+    return min(gaps)
+
+
+# A switching period must fit between the closest events of the scenarios validated (0.1 s: 10 Hz).
+FS_MIN = 1.0 / _closest_events(ROOT / "conf" / "scenario")
+
 # What each key accepts, written independently of the schema (the paper scenarios have Vref 95 V).
 ORACLE = {
     "plant.l_h": lambda v: _real(v) and v > 0,
     "plant.c_f": lambda v: _real(v) and v > 0,
-    "plant.fs_hz": lambda v: _real(v) and v > 0,
+    "plant.fs_hz": lambda v: _real(v) and FS_MIN <= v <= 1e6,
     "plant.rl_ohm": lambda v: _real(v) and v >= 0,
     "plant.vin_v": lambda v: _real(v) and 0 < v < 95,  # the training scenario: Vref 95 V above Vin
     "split.train": lambda v: _real(v) and abs(v - 0.6) < 1e-9,
@@ -252,6 +276,8 @@ def test_config_values_are_accepted_exactly_when_valid(key, value):
     except Exception:  # noqa: BLE001 - Hydra itself refused the override's syntax (its own message)
         return
     parsed = OmegaConf.select(cfg, key)
+    if key == "plant.fs_hz" and _real(parsed) and abs(parsed - FS_MIN) < 1e-6 * FS_MIN:
+        return  # a period equal to the closest events' gap, within rounding: either answer is right
     if ORACLE[key](parsed):
         validate(cfg)  # a valid value must not be refused
         return
