@@ -405,7 +405,7 @@ def load_scenario(
         )
     raw = _read(path)
     if isinstance(raw, dict):
-        _check_identity(raw, path, Path(scenario_dir))
+        _check_identity(raw, path, Path(scenario_dir), root)
     return parse_scenario(raw, rng=rng, default_vin_v=default_vin_v)
 
 
@@ -418,7 +418,7 @@ def _read(path: Path):
         raise ConfigError("scenario", str(path), f"valid YAML ({str(exc).splitlines()[0]})") from None
 
 
-def _check_identity(raw: dict, path: Path, scenario_dir: Path) -> None:
+def _check_identity(raw: dict, path: Path, scenario_dir: Path, root: Path | None = None) -> None:
     """A shipped name means the shipped scenario: a file elsewhere that reuses one must have the
     same content, or declare ``variant_of: <name>`` and differ only in :data:`VARIANT_KEYS` (the
     mismatch sweep's scaled true plant). Otherwise its results would pass for the shipped one's."""
@@ -431,18 +431,22 @@ def _check_identity(raw: dict, path: Path, scenario_dir: Path) -> None:
     base = _read(shipped)
     if raw == base:
         return
+    try:  # named as the user knows it (conf/scenario/<name>.yaml), not by this machine's path
+        shown = shipped.resolve().relative_to(Path(root).resolve()) if root is not None else shipped
+    except ValueError:
+        shown = shipped
     if raw.get("variant_of") == name:
         changed = sorted(
             k for k in set(raw) | set(base) if raw.get(k) != base.get(k) and k not in VARIANT_KEYS
         )
         if not changed:
             return
-        allowed = f"a variant of {shipped.name} that changes only {sorted(VARIANT_KEYS - {'variant_of'})}"
+        allowed = f"a variant of {shown} that changes only {sorted(VARIANT_KEYS - {'variant_of'})}"
         raise ConfigError(f"scenario {path}: {changed[0]}", raw.get(changed[0]), allowed)
     raise ConfigError(
         f"scenario {path}: name",
         name,
-        f"another name: it reuses the shipped name '{name}' but differs from {shipped}",
+        f"another name: it reuses the shipped name '{name}' but differs from {shown}",
     )
 
 
