@@ -115,12 +115,12 @@ CASES = [
     ("simulate", ["simulate.scenario=@boolduration"], "duration_s", "scenario file with duration_s: true"),
     ("simulate", ["simulate.scenario=@listname"], "scenario: name", "scenario file whose name is a list"),
     # Names and text that reach report.md and file names.
-    ("simulate", ["simulate.scenario=@script"], "scenario: name", "scenario named <script>...</script>"),
+    ("simulate", ["simulate.scenario=@script"], "scenario: name", "scenario named with an HTML script tag"),
     (
         "simulate",
         ["simulate.scenario=@pipename"],
         "scenario: name",
-        "scenario name with '|' and a line break",
+        "scenario name with a pipe and a line break",
     ),
     ("simulate", ["simulate.scenario=@ctrldesc"], "control characters", "description with a carriage return"),
     # Identity: a shipped name means the shipped content.
@@ -204,6 +204,7 @@ def main() -> int:
             msg = re.sub(r"(\d{12})\d{20,}", lambda m: f"{m.group(1)}...({len(m.group(0))} digits)", msg)
             shown = " ".join(o for o in overrides) or "(none)"
             shown = re.sub(r"(\d{12})\d{20,}", lambda m: f"{m.group(1)}...({len(m.group(0))} digits)", shown)
+            what, shown = what.replace("|", "\\|"), shown.replace("|", "\\|")  # a "|" would end the cell
             print(f"| {stage} | {what} | `{shown}` | {r.returncode} | `{msg}` |")
     return 0
 
