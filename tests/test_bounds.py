@@ -128,6 +128,18 @@ def test_general_episodes_beyond_the_memory_are_refused():
         runner.validate(make_cfg("dataset=general", "dataset.episodes=100000000"))
 
 
+@pytest.mark.parametrize(
+    "override, limit",
+    [
+        ("dataset.load_levels=100000000 simulate.duration_s=1", 10_000),  # 20 000 periods: MAX_EVENTS
+        ("dataset.vref_levels=6000", 5000),  # 0.25 s at 20 kHz: 5000 periods, one level each at most
+    ],
+)
+def test_general_levels_are_capped(override, limit):
+    with pytest.raises(ConfigError, match=f"an integer in 1..{limit} "):
+        runner.validate(make_cfg("dataset=general", *override.split()))
+
+
 def test_one_run_is_capped_in_periods():
     sc = parse_scenario({**OK, "duration_s": 100.0})
     assert sc.check_timing(20_000, "s") == MAX_PERIODS

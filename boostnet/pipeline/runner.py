@@ -89,7 +89,7 @@ def check_sizes(s: settings_schema.Settings, loaded: dict) -> None:
     """What the simulations will allocate, refused before they start: each run within
     :data:`~boostnet.scenario.MAX_PERIODS` with its events a period apart, each stage's total
     within half this machine's memory at :data:`~boostnet.scenario.BYTES_PER_PERIOD` a period."""
-    from boostnet.scenario import BYTES_PER_PERIOD, MAX_PERIODS
+    from boostnet.scenario import BYTES_PER_PERIOD, MAX_EVENTS, MAX_PERIODS
 
     fs = s.plant.fs_hz
     budget = memory_bytes() // 2
@@ -124,6 +124,15 @@ def check_sizes(s: settings_schema.Settings, loaded: dict) -> None:
                     float(f"{one:.6g}"),
                     f"at most {MAX_PERIODS} switching periods per episode (MAX_PERIODS)",
                 )
+            for key in ("vref_levels", "load_levels"):  # one step each: events at least a period apart
+                levels = s.dataset.get(key)
+                if isinstance(levels, int) and levels > min(MAX_EVENTS, one):
+                    raise ConfigError(
+                        f"dataset.{key}",
+                        levels,
+                        f"an integer in 1..{int(min(MAX_EVENTS, one))} (at most MAX_EVENTS steps, each at "
+                        "least one switching period long)",
+                    )
             episodes = s.dataset.get("episodes")
             if isinstance(episodes, int) and not isinstance(episodes, bool):
                 fits("dataset.episodes x dataset.duration_s x plant.fs_hz", episodes * one)
