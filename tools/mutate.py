@@ -251,11 +251,11 @@ MUTANTS: list[Mutant] = [
         "settling time starts at the last outside sample",
     ),
     M(
-        "metrics-ripple-whole-segment",
+        "metrics-ripple-with-drift",
         METRICS,
-        [("_mmax(v[w], fv[w]) - _mmin(v[w], fv[w])", "_mmax(v, fv) - _mmin(v, fv)")],
+        [("resid = vw - np.outer(tw, slope)", "resid = vw")],
         T_METRICS,
-        "ripple over the segment, not the steady window",
+        "ripple with the drift left in (issue 16: 3 mV of ripple plus 1 V/s read as 12.8 mV)",
     ),
     M(
         "metrics-switching-no-preceding-sample",
@@ -276,8 +276,8 @@ MUTANTS: list[Mutant] = [
         METRICS,
         [
             (
-                'out["steady_state_error_v"] = _mmean(e[w], fe[w])',
-                'out["steady_state_error_v"] = _mmean(e, fe)',
+                'out["steady_state_error_v"] = np.where(whole, _mmean(e[w], fe[w]), np.nan)',
+                'out["steady_state_error_v"] = np.where(whole, _mmean(e, fe), np.nan)',
             )
         ],
         T_METRICS,

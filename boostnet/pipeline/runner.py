@@ -12,6 +12,7 @@ from __future__ import annotations
 import errno
 import importlib
 import os
+import re
 import sys
 from dataclasses import asdict
 from pathlib import Path
@@ -218,6 +219,8 @@ def os_error_line(exc: OSError) -> str:
     code = errno.errorcode.get(exc.errno, "") if exc.errno else ""
     why = exc.strerror or str(exc) or type(exc).__name__
     where = exc.filename if exc.filename is not None else "<unknown path>"
+    # a stage writes into <data>/.staging/<stage>.<pid>.<tag>/ until its commit: name the destination
+    where = re.sub(r"/\.staging/[^/]+/", "/", str(where))
     line = f"{where}: {why}" + (f" [{code}]" if code else "")
     line += ": expected a readable input and a writable folder with free space (paths.data_dir, paths.reports_dir)"
     return line.replace("\r", "\\r").replace("\n", "\\n")
