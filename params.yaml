@@ -82,6 +82,7 @@ split:
   val: 0.2
   test: 0.2
   stratify: false
+  method: random
 features:
 - vref_v
 - vc_v
@@ -94,6 +95,8 @@ models:
     mu_inc: 10.0
     mu_max: 10000000000.0
     min_grad: 1.0e-07
+    remove_constant: true
+    min_grad_on: data
   mlp:
     solver: lbfgs
     max_iter: 2000

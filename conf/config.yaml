@@ -20,7 +20,8 @@ split:
   train: 0.6                # fractions, each in (0, 1), summing to 1
   val: 0.2
   test: 0.2
-  stratify: false           # true: keep the class balance in each part
+  stratify: false           # true: keep the class balance in each part (random only)
+  method: random            # random | blocked (time blocks: train first, then val, test last)
 
 features: [vref_v, vc_v, il_a]   # network inputs (the paper's three)
 
@@ -32,6 +33,8 @@ models:
     mu_inc: 10.0
     mu_max: 1.0e10
     min_grad: 1.0e-7
+    remove_constant: true   # MATLAB's removeconstantrows before mapminmax (false: keep constant inputs)
+    min_grad_on: data       # data: MATLAB's recorded gradient 2||J'e|| | objective: ||dF/dtheta||
   mlp:                      # scikit-learn MLPClassifier baseline, same size/activation/scaling
     solver: lbfgs
     max_iter: 2000

@@ -192,6 +192,8 @@ def test_simulate_split_search_train_end_to_end(samples_dir, tmp_path):
     br_met = json.loads((d / "train" / "br" / "metrics.json").read_text())
     for k in ("gamma", "n_params", "epochs", "stop_reason"):
         assert k in br_met, k
+    # Vref is constant (95 V) in the paper's data: removeconstantrows leaves 4h + 1 parameters
+    assert br_met["n_params"] == 4 * br_met["hidden"] + 1
     hist = pd.read_parquet(d / "train" / "br" / "history.parquet")
     assert len(hist) == br_met["epochs"] + 1 and {"epoch", "mse", "gamma", "mu"} <= set(hist.columns)
     # ci budgets are tiny (one restart, few epochs): only "no worse than the majority class" here;

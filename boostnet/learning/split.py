@@ -77,6 +77,10 @@ def split_indices(
     if method not in METHODS:
         raise ConfigError("method", method, f"one of {list(METHODS)}")
     if method == "blocked":  # contiguous runs of rows: no shuffling, no stratification
+        if labels is not None:
+            raise ConfigError(
+                "stratify", True, "false with method=blocked (time blocks keep no class balance)"
+            )
         cut = np.cumsum([sizes["train"], sizes["val"]])
         return dict(zip(PARTS, np.split(np.arange(n), cut)))
     rng = np.random.default_rng(seed)

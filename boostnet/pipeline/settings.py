@@ -249,6 +249,7 @@ class Split:
     val: float = kind(FRACTION)
     test: float = kind(FRACTION)
     stratify: bool = kind(_bool)
+    method: str = kind(_str(("random", "blocked")))
 
 
 @dataclass(frozen=True)
@@ -259,6 +260,8 @@ class BRParams:
     mu_inc: float = kind(_num(lambda x: x > 1, "a number > 1"))
     mu_max: float = kind(POSITIVE)
     min_grad: float = kind(NONNEG)
+    remove_constant: bool = kind(_bool)
+    min_grad_on: str = kind(_str(("data", "objective")))
 
 
 @dataclass(frozen=True)

@@ -8,15 +8,27 @@ from __future__ import annotations
 
 from dataclasses import asdict
 
+import numpy as np
+
 import boostnet
 from boostnet import artifact_io
 from boostnet.errors import within
-from boostnet.learning.split import check_fractions, split_indices
+from boostnet.learning.split import check_fractions, neighbour_share, split_indices
 
 from . import settings
 from .config import experiment_config
 from .lineage import StageRun
 from .paths import data_dir
+
+
+def neighbours(df, idx) -> dict:
+    """How many test samples have a training sample one sample period away (per episode)."""
+    group = df["episode"].to_numpy() if "episode" in df.columns else None
+    t = df["t_s"].to_numpy()
+    dt = float(np.median(np.diff(t))) if len(t) > 1 else float("nan")
+    g = (lambda i: None) if group is None else (lambda i: group[i])
+    share = neighbour_share(t[idx["train"]], t[idx["test"]], dt, g(idx["train"]), g(idx["test"]))
+    return {"neighbour_within_s": dt, "test_with_train_neighbour_share": share}
 
 
 def run(cfg) -> dict:
@@ -28,7 +40,9 @@ def run(cfg) -> dict:
     stage = StageRun(cfg, "split")
     df = stage.parquet("simulate/samples.parquet", "simulate", artifact_io.SAMPLE_COLUMNS)
     with within("split"):  # a part that would be empty
-        idx = split_indices(len(df), fractions, seed, df["s_opt"].to_numpy() if stratify else None)
+        idx = split_indices(
+            len(df), fractions, seed, df["s_opt"].to_numpy() if stratify else None, method=st.split.method
+        )
     parts = {p: df.iloc[i].reset_index(drop=True) for p, i in idx.items()}
     meta = {
         "stage": "split",
@@ -37,6 +51,8 @@ def run(cfg) -> dict:
         "config": experiment_config(cfg),
         "fractions": fractions,
         "stratify": stratify,
+        "method": st.split.method,
+        **neighbours(df, idx),
         "source_sha256": stage.read_hashes["simulate/samples.parquet"],
         "rows": {p: len(d) for p, d in parts.items()},
         "switch_on_share": {p: float(d["s_opt"].mean()) for p, d in parts.items()},

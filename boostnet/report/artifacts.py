@@ -73,6 +73,7 @@ class Artifacts:
     extra_figures: list[Path] = field(default_factory=list)
     reports_dir: Path | None = None
     data_dir: Path | None = None
+    split_meta: dict = field(default_factory=dict)
     inputs: object = None  # the lineage reader the artifacts came through (boostnet.pipeline.lineage)
 
 
@@ -103,6 +104,7 @@ def load_artifacts(data_dir, reports_dir, models=("br", "mlp"), inputs=None) -> 
         src.meta("simulate"), ("rows", "rows_per_class"), data_dir / "simulate" / "meta.json", "simulate"
     )
     splits = {k: src.parquet(f"split/{k}.parquet", "split", SAMPLES) for k in SPLITS}
+    split_meta = src.meta("split")
 
     search = src.parquet("search/results.parquet", "search", RESULTS)
     sel_path = data_dir / "search" / "selected.json"
@@ -154,5 +156,6 @@ def load_artifacts(data_dir, reports_dir, models=("br", "mlp"), inputs=None) -> 
         extra_figures=extra,
         reports_dir=reports_dir,
         data_dir=data_dir,
+        split_meta=split_meta,
         inputs=src,
     )

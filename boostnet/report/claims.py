@@ -195,8 +195,20 @@ def c_split(cx: Context) -> Claim:
         meas,
         f"each within ±{fmt_num(tol)} pt (a setting: split.*)",
         SETUP if ok else DIFFERS,
-        "" if ok else "different split fractions",
+        "; ".join(x for x in ("" if ok else "different split fractions", _neighbours(cx)) if x),
         {"measured": pct["train"]},
+    )
+
+
+def _neighbours(cx: Context) -> str:
+    """The split's method and how many test samples sit one sample period from a training one."""
+    sm = getattr(cx.art, "split_meta", None) or {}
+    share, dt = sm.get("test_with_train_neighbour_share"), sm.get("neighbour_within_s")
+    if share is None or dt is None:
+        return ""
+    return (
+        f"{md_text(sm.get('method', 'random'))} split: {fmt_num(100 * float(share))} % of the test samples have a "
+        f"training sample {fmt_num(1e6 * float(dt), 0)} µs away (split.method=blocked tests on a later stretch)"
     )
 
 
