@@ -61,6 +61,8 @@ CASES = [
         "report.tolerances.like_mpc.bogus",
         "an unknown per-metric tolerance",
     ),
+    ("split", ["split.method=shuffled"], "split.method", "unknown split method"),
+    ("search", ["models.br.min_grad_on=F"], "models.br.min_grad_on", "unknown min_grad quantity"),
     ("split", [], "simulate", "missing input (samples.parquet): names the stage to run"),
     ("search", [], "split", "missing input (split files): names the stage to run"),
     ("evaluate", ["evaluate.controllers=[ann_br]"], "train", "missing trained network: names the stage"),
