@@ -331,6 +331,7 @@ stages:
     - boostnet/plant.py
     - boostnet/report/__init__.py
     - boostnet/report/plots.py
+    - boostnet/report/render.py
     - boostnet/report/sweep.py
     - boostnet/scenario.py
     - stages/__init__.py

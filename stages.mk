@@ -40,7 +40,7 @@ TARGET_plots := $(REPORTS)/plots/evaluate.csv
 READS_plots := evaluate train search
 KEYS_plots := 
 CONF_plots := 
-SRC_plots := boostnet/__init__.py boostnet/artifact_io.py boostnet/controllers/__init__.py boostnet/controllers/ann.py boostnet/controllers/base.py boostnet/controllers/fixed.py boostnet/controllers/mpc.py boostnet/errors.py boostnet/network.py boostnet/pipeline/__init__.py boostnet/pipeline/config.py boostnet/pipeline/graph.py boostnet/pipeline/lineage.py boostnet/pipeline/paths.py boostnet/pipeline/registry.py boostnet/pipeline/seeding.py boostnet/plant.py boostnet/report/__init__.py boostnet/report/plots.py boostnet/report/sweep.py boostnet/scenario.py stages/__init__.py stages/plots.py
+SRC_plots := boostnet/__init__.py boostnet/artifact_io.py boostnet/controllers/__init__.py boostnet/controllers/ann.py boostnet/controllers/base.py boostnet/controllers/fixed.py boostnet/controllers/mpc.py boostnet/errors.py boostnet/network.py boostnet/pipeline/__init__.py boostnet/pipeline/config.py boostnet/pipeline/graph.py boostnet/pipeline/lineage.py boostnet/pipeline/paths.py boostnet/pipeline/registry.py boostnet/pipeline/seeding.py boostnet/plant.py boostnet/report/__init__.py boostnet/report/plots.py boostnet/report/render.py boostnet/report/sweep.py boostnet/scenario.py stages/__init__.py stages/plots.py
 simulate: $(TARGET_simulate) ## Simulate the expert MPC on the training scenario
 split: $(TARGET_split) ## Split the samples 60/20/20
 search: $(TARGET_search) ## Grid-search the hidden size (both models)

@@ -343,3 +343,38 @@ def test_shipped_sha256_reads_only_shipped_files():
     assert shipped_sha256("paper_normal") and shipped_sha256("nope") is None
     for name in ("../../pyproject", "/etc/hostname", ".hidden", "", None, "a/b"):
         assert shipped_sha256(name) is None, name
+
+
+def test_sweep_summary_escapes_override_values():
+    """Override values and job names reach the sweep's markdown as text, never as markup."""
+    import pandas as pd
+
+    from boostnet.report.sweep import summary_markdown
+
+    table = pd.DataFrame(
+        {
+            "stage": ["evaluate"],
+            "controller": ["mpc"],
+            "scenario": ["s"],
+            "segment": [0],
+            "metric": ["iae_vs"],
+            "value": [1.0],
+            "job": ["0"],
+            "plant.c_f": ["<script>x</script>|"],
+        }
+    )
+    info = {
+        "jobs": ["0"],
+        "swept": {"plant.c_f": ["<script>x</script>|", "b"]},
+        "fixed": {"seed": "a|b"},
+        "empty": ["j<1>"],
+        "sweep_dir": "/tmp/s`w",
+        "overrides": ["plant.c_f"],
+    }
+    md = summary_markdown(table, info, plot_name=None)
+    import re
+
+    assert re.search(r"(?<!\\)<", md) is None  # every "<" escaped: text, not a tag
+    assert "a\\|b" in md and "a|b" not in md.replace("a\\|b", "")  # a "|" in a value cannot split a cell
+    rows = [ln for ln in md.splitlines() if ln.startswith("|")]
+    assert len({len(re.findall(r"(?<!\\)\|", ln)) for ln in rows}) == 1  # every row as wide as the header

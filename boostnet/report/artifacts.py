@@ -88,6 +88,29 @@ def _read_optional_json(path: Path, stage: str):
     return artifact_io.read_json(path, stage) if path.is_file() else None
 
 
+MAX_BENCH_MD_BYTES = 1_000_000  # make bench writes a few kB
+
+
+def _read_bench_md(path: Path) -> str | None:
+    """``bench.md`` (optional, made by ``make bench``), or None: an unreadable, oversized or
+    non-UTF-8 one is left out with a warning, as the report leaves out a bad image in it."""
+    import sys
+
+    if not path.is_file():
+        return None
+    try:
+        if path.stat().st_size > MAX_BENCH_MD_BYTES:
+            raise ValueError(f"larger than {MAX_BENCH_MD_BYTES} bytes")
+        return path.read_bytes().decode("utf-8")
+    except (OSError, ValueError) as exc:  # UnicodeDecodeError is a ValueError
+        print(
+            f"warning: {path} left out of the report ({type(exc).__name__}: not a UTF-8 text file of at most "
+            f"{MAX_BENCH_MD_BYTES} bytes)",
+            file=sys.stderr,
+        )
+        return None
+
+
 def load_artifacts(data_dir, reports_dir, models=("br", "mlp"), inputs=None) -> Artifacts:
     """Everything the report needs, read through lineage and schema-checked.
 
@@ -129,7 +152,7 @@ def load_artifacts(data_dir, reports_dir, models=("br", "mlp"), inputs=None) -> 
     networks = {m: Network(m, *src.network(f"train/{m}", "train")) for m in models}
 
     bench = _read_optional_json(reports_dir / "bench.json", "bench")
-    bench_md = (reports_dir / "bench.md").read_text() if (reports_dir / "bench.md").is_file() else None
+    bench_md = _read_bench_md(reports_dir / "bench.md")
     extra = sorted(
         {
             p

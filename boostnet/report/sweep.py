@@ -294,24 +294,31 @@ def summary_markdown(table, info, plot_name: str | None = "sweep.png") -> str:
     wide = headline(table, info)
     swept = list(info["swept"])
     name = Path(info["sweep_dir"]).name
-    lines = [f"## Sweep `{name}`", ""]
+    from .render import md_code, md_text  # every name and value from the sweep's config is data
+
+    def cell(v):
+        return md_text(_fmt(v))
+
+    lines = [f"## Sweep {md_code(name)}", ""]
     what = (
-        ", ".join(f"`{k}` ({', '.join(_fmt(v) for v in vals)})" for k, vals in info["swept"].items())
+        ", ".join(f"{md_code(k)} ({', '.join(cell(v) for v in vals)})" for k, vals in info["swept"].items())
         or "nothing"
     )
-    lines.append(f"{len(info['jobs'])} jobs in `{info['sweep_dir']}`; swept: {what}.")
+    lines.append(f"{len(info['jobs'])} jobs in {md_code(info['sweep_dir'])}; swept: {what}.")
     if info["fixed"]:
         lines.append(
-            "Same in every job: " + ", ".join(f"`{k}={_fmt(v)}`" for k, v in info["fixed"].items()) + "."
+            "Same in every job: "
+            + ", ".join(md_code(f"{k}={_fmt(v)}") for k, v in info["fixed"].items())
+            + "."
         )
     if info["empty"]:
-        lines.append(f"**No metrics (failed or not run): {', '.join(f'`{j}`' for j in info['empty'])}.**")
+        lines.append(f"**No metrics (failed or not run): {', '.join(md_code(j) for j in info['empty'])}.**")
     scen = sorted(set(table.loc[table["stage"] == "evaluate", "scenario"]))
     lines += [
         "",
         f"Every number: `collect/sweep.parquet` ({len(table)} rows; columns "
-        f"{', '.join(f'`{c}`' for c in table.columns)}). Scenarios combine by their mean"
-        + (f" ({', '.join(scen)})." if scen else "."),
+        f"{', '.join(md_code(c) for c in table.columns)}). Scenarios combine by their mean"
+        + (f" ({', '.join(md_text(x) for x in scen)})." if scen else "."),
     ]
     if plot_name:
         lines += ["", f"![{name}]({plot_name})"]
@@ -325,13 +332,13 @@ def summary_markdown(table, info, plot_name: str | None = "sweep.png") -> str:
         piv = sub.pivot_table(
             index=swept or ["job"], columns="controller", values=metric, aggfunc="first", dropna=False
         )
-        lines += ["", f"### {labels.get(metric, metric)}", ""]
+        lines += ["", f"### {md_text(labels.get(metric, metric))}", ""]
         head = [*(swept or ["job"]), *piv.columns]
-        lines.append("| " + " | ".join(f"`{h}`" if h in swept else str(h) for h in head) + " |")
+        lines.append("| " + " | ".join(md_code(h) if h in swept else md_text(h) for h in head) + " |")
         lines.append("|" + " --- |" * len(head))
         for idx, row in piv.iterrows():
             idx = idx if isinstance(idx, tuple) else (idx,)
-            lines.append("| " + " | ".join([*(_fmt(i) for i in idx), *(_fmt(v) for v in row.values)]) + " |")
+            lines.append("| " + " | ".join([*(cell(i) for i in idx), *(cell(v) for v in row.values)]) + " |")
     return "\n".join(lines) + "\n"
 
 
