@@ -148,7 +148,8 @@ train:
   - br
   - mlp
   hidden: null
-  restarts: 3
+  restarts: 5
+  select: val_accuracy
 evaluate:
   controllers:
   - mpc

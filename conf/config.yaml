@@ -55,7 +55,8 @@ search:
 train:
   models: [br, mlp]
   hidden: null              # null = search/selected.json
-  restarts: 3               # fits per model; the best validation accuracy is kept
+  restarts: 5               # fits per model (seeds seed .. seed+4): the replicate table of the report
+  select: val_accuracy      # which restart is kept: val_accuracy | evidence (BR's log evidence) | first (MATLAB: one initialisation)
 
 evaluate:
   controllers: [mpc, ann_br, ann_mlp, pi_paper, pi_tuned, fixed_duty]

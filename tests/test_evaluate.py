@@ -108,3 +108,43 @@ def test_missing_network_names_train_stage(tmp_path):
     out = tmp_path / "data"
     r = run_stage("evaluate", f"paths.data_dir={out}", "evaluate.controllers=[ann_br]", cwd=tmp_path)
     assert r.returncode == 2 and "train" in r.stderr and files_under(out) == []
+
+
+def test_every_restart_network_runs_in_closed_loop(tmp_path):
+    """evaluate/replicates.parquet: each train/<model>/restarts/<seed>/ network on the first paper
+    scenario, segment metrics per seed; the kept network's row equals its run in metrics.parquet."""
+    import shutil
+
+    import pandas as pd
+
+    from boostnet.pipeline import evaluate
+
+    from .report_fixture import record_lineage, write_fixtures
+    from .stagehelp import make_cfg
+
+    d = write_fixtures(tmp_path / "data")
+    for seed in (0, 1):  # the kept network as restart 0, and a copy as restart 1
+        shutil.copytree(
+            d / "train" / "br",
+            d / "train" / "br" / "restarts" / str(seed),
+            ignore=shutil.ignore_patterns("restarts"),
+        )
+    record_lineage(d, ("train",))
+    evaluate.run(
+        make_cfg(
+            f"paths.data_dir={d}",
+            f"paths.reports_dir={tmp_path / 'r'}",
+            "evaluate.controllers=[ann_br]",
+            "evaluate.scenarios=[paper_normal]",
+            "evaluate.literal_check=false",
+            "evaluate.progress=false",
+        )
+    )
+    rep = pd.read_parquet(d / "evaluate" / "replicates.parquet")
+    assert sorted(rep.seed.unique()) == [0, 1] and set(rep.model) == {"br"}
+    met = pd.read_parquet(d / "evaluate" / "metrics.parquet")
+    for seed in (0, 1):
+        for metric in ("settling_time_s", "mpc_agreement"):
+            a = rep[(rep.seed == seed) & (rep.metric == metric) & (rep.segment == 0)].value.iloc[0]
+            b = met[(met.controller == "ann_br") & (met.metric == metric) & (met.segment == 0)].value.iloc[0]
+            assert a == b or (a != a and b != b)

@@ -200,6 +200,25 @@ def test_simulate_split_search_train_end_to_end(samples_dir, tmp_path):
     # that the nets learn the data is tested in test_mlp.py and by the full-scale run
     base = max(y.mean(), 1 - y.mean())
     assert min(summary["mlp"]["test_accuracy"], summary["br"]["test_accuracy"]) >= base - 0.02
+    # replicates (issue 16): every restart recorded and saved; the kept one is the selection rule's;
+    # one fit on the split's other method (split/alt/)
+    seeds = [r["seed"] for r in br_met["restarts"]]
+    assert seeds == [0, 1] and all(
+        (d / "train" / "br" / "restarts" / str(k) / "weights.npz").is_file() for k in seeds
+    )
+    best = max(br_met["restarts"], key=lambda r: (r["val_accuracy"], -r["seed"]))
+    assert br_met["seed"] == best["seed"] and br_met["selected_by"] == "val_accuracy"
+    assert all(
+        0 <= r["test_accuracy"] <= 1 and r["n_params"] == br_met["n_params"] for r in br_met["restarts"]
+    )
+    assert br_met["alt_split"]["method"] == "blocked" and 0 <= br_met["alt_split"]["test_accuracy"] <= 1
+    smeta = json.loads((d / "split" / "meta.json").read_text())
+    assert (
+        smeta["test_with_train_neighbour_share"] > 0.5
+        and smeta["alt"]["test_with_train_neighbour_share"] < 0.01
+    )
+    first = train.run(cfg(tmp_path / "data", "train.select=first", "train.models=[br]"))["br"]
+    assert first["seed"] == 0 and first["selected_by"] == "first"  # MATLAB's one initialisation
     # train.hidden overrides selected.json
     d3 = tmp_path / "data3"
     shutil.copytree(d / "split", d3 / "split")
@@ -257,3 +276,18 @@ def test_blocked_split_is_contiguous_and_has_no_time_neighbours():
     assert neighbour_share([0.0], [0.0], T, group_train=[0], group_test=[1]) == 0.0
     with pytest.raises(ConfigError):
         split_indices(n, fr, seed=0, method="shuffled")
+
+
+def test_restart_selection_rules():
+    rows = [
+        {"seed": 0, "val_accuracy": 0.90, "log_evidence": 5.0},
+        {"seed": 1, "val_accuracy": 0.95, "log_evidence": 1.0},
+        {"seed": 2, "val_accuracy": 0.95, "log_evidence": 9.0},
+    ]
+    assert fits.select_fit(rows, "val_accuracy")["seed"] == 1  # ties: the lowest seed
+    assert fits.select_fit(rows, "evidence")["seed"] == 2
+    assert fits.select_fit(rows, "first")["seed"] == 0
+    nan = [dict(r, log_evidence=float("nan")) for r in rows]  # the MLP has no evidence
+    assert fits.select_fit(nan, "evidence")["seed"] == 1
+    with pytest.raises(ConfigError, match="select"):
+        fits.select_fit(rows, "best")

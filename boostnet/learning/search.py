@@ -140,6 +140,26 @@ def best_fit(rows: list[dict]) -> dict:
     return best
 
 
+SELECT_RULES = ("val_accuracy", "evidence", "first")
+
+
+def select_fit(rows: list[dict], rule: str = "val_accuracy") -> dict:
+    """The restart kept by ``rule``: ``val_accuracy`` (highest; lowest seed on ties), ``evidence``
+    (highest log evidence, MacKay's criterion; models without one fall back to val_accuracy) or
+    ``first`` (the first seed's single initialisation, as MATLAB trains one)."""
+    if rule not in SELECT_RULES:
+        raise ConfigError("select", rule, f"one of {list(SELECT_RULES)}")
+    if rule == "first":
+        return rows[0]
+    if rule == "evidence" and all(math.isfinite(r.get("log_evidence", math.nan)) for r in rows):
+        best = None
+        for row in rows:
+            if best is None or row["log_evidence"] > best["log_evidence"]:
+                best = row
+        return best
+    return best_fit(rows)
+
+
 def fit_restarts(
     model: str, hidden: int, seed: int, params: dict, data: dict, restarts: int = 1, keep: bool = False
 ) -> dict:

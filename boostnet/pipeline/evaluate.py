@@ -32,6 +32,52 @@ def scenario_sha256(ref: str) -> str:
     return artifact_io.file_sha256(resolve_scenario_path(ref, SCENARIO_DIR, ROOT))
 
 
+REPLICATE_METRICS = ("settling_time_s", "steady_state_error_v", "overshoot_pct", "mpc_agreement", "diverged")
+
+
+def replicate_metrics(stage, st, names, scenarios, plant, seed, ev) -> pd.DataFrame | None:
+    """Every restart network of the train stage (``train/<model>/restarts/<seed>/``) in closed loop
+    on the first paper scenario evaluated: how much the closed loop depends on the initialisation.
+    Long form: model, seed, segment, metric, value. None when there is nothing to run."""
+    from boostnet.controllers.ann import ANNController
+
+    sc = next((s for s in scenarios if s.name in PAPER_SCENARIOS), None)
+    models = [
+        ANN_CONTROLLERS[n] for n in names if n in ANN_CONTROLLERS and network_folder(n, st)[1] == "train"
+    ]
+    if sc is None or not models:
+        return None
+    rows = []
+    for m in models:
+        seeds = sorted(
+            {r.split("/")[3] for r in stage.meta("train")["outputs"] if r.startswith(f"train/{m}/restarts/")},
+            key=int,
+        )
+        for s in seeds:
+            arrays, meta = stage.network(f"train/{m}/restarts/{s}", "train")
+            ctrl = ANNController(arrays, meta["features"], name=f"ann_{m}")
+            res = simulate(
+                [sc],
+                ctrl,
+                plant,
+                shadow=make_expert(asdict(st.expert)),
+                seed=seed,
+                on_diverge="record",
+                diverge_v=float(ev.diverge_v),
+            )
+            met = res.metrics(
+                pwm=ctrl.pwm,
+                band=float(ev.band),
+                steady_window_s=float(ev.steady_window_s),
+                diverge_v=float(ev.diverge_v),
+            )
+            met = met[met["metric"].isin(REPLICATE_METRICS)]
+            rows.append(
+                met.assign(model=m, seed=int(s))[["model", "seed", "scenario", "segment", "metric", "value"]]
+            )
+    return pd.concat(rows, ignore_index=True) if rows else None
+
+
 def run(cfg) -> dict:
     st = settings.load(cfg)
     seed, ev = st.seed, st.evaluate
@@ -73,6 +119,7 @@ def run(cfg) -> dict:
             )
         )
         summary[ctrl.name] = {sc.name: bool(res.diverged[b]) for b, sc in enumerate(scenarios)}
+    replicates = replicate_metrics(stage, st, names, scenarios, plant, seed, ev)
     traces_df = pd.concat(traces, ignore_index=True)
     metrics_df = pd.concat(metrics, ignore_index=True)[
         ["controller", "scenario", "segment", "metric", "value"]
@@ -108,6 +155,8 @@ def run(cfg) -> dict:
         artifact_io.write_parquet(metrics_df, stage.out() / "metrics.parquet")
         if literal is not None:
             artifact_io.write_json(literal, stage.out() / "paper_literal.json")
+        if replicates is not None:
+            artifact_io.write_parquet(replicates, stage.out() / "replicates.parquet")
         meta = stage.commit(meta)
     out = data_dir(cfg) / "evaluate"
     n_div = sum(v for d in summary.values() for v in d.values())

@@ -294,7 +294,8 @@ class Search:
 class Train:
     models: list = kind(_models)
     hidden: int | None = kind(_int(1, MAX_HIDDEN, allow_none=True))
-    restarts: int = kind(_int(1))
+    restarts: int = kind(_int(1, 100))
+    select: str = kind(_str(("val_accuracy", "evidence", "first")))
 
 
 @dataclass(frozen=True)

@@ -1,7 +1,9 @@
-"""split: random train/val/test parts of ``simulate/samples.parquet`` (seeded, optionally stratified).
+"""split: train/val/test parts of ``simulate/samples.parquet``: random (seeded, optionally stratified) or blocked.
 
-Writes ``split/{train,val,test}.parquet`` (the samples' columns, rows in time order) and
-``split/meta.json`` (deterministic).
+Writes ``split/{train,val,test}.parquet`` (``split.method``; the samples' columns, rows in time
+order), ``split/alt/`` (the same parts by the other method, random <-> blocked) and
+``split/meta.json`` (deterministic; for each, the share of test samples with a training sample
+one sample period away).
 """
 
 from __future__ import annotations
@@ -44,6 +46,11 @@ def run(cfg) -> dict:
             len(df), fractions, seed, df["s_opt"].to_numpy() if stratify else None, method=st.split.method
         )
     parts = {p: df.iloc[i].reset_index(drop=True) for p, i in idx.items()}
+    # The other method too (split/alt/): the train stage fits on it once, so the report can show
+    # what a random split of a time series adds to the test accuracy.
+    alt_method = "blocked" if st.split.method == "random" else "random"
+    alt_idx = split_indices(len(df), fractions, seed, None, method=alt_method)
+    alt_parts = {p: df.iloc[i].reset_index(drop=True) for p, i in alt_idx.items()}
     meta = {
         "stage": "split",
         "boostnet_version": boostnet.__version__,
@@ -57,10 +64,17 @@ def run(cfg) -> dict:
         "rows": {p: len(d) for p, d in parts.items()},
         "switch_on_share": {p: float(d["s_opt"].mean()) for p, d in parts.items()},
         "order": "each part keeps the samples' row (time) order",
+        "alt": {
+            "method": alt_method,
+            "rows": {p: len(d) for p, d in alt_parts.items()},
+            **neighbours(df, alt_idx),
+        },
     }
     with stage:
         for p, d in parts.items():
             artifact_io.write_parquet(d, stage.out() / f"{p}.parquet")
+        for p, d in alt_parts.items():
+            artifact_io.write_parquet(d, stage.out("alt") / f"{p}.parquet")
         meta = stage.commit(meta)
     out = data_dir(cfg) / "split"
     print("split: " + ", ".join(f"{p} {n}" for p, n in meta["rows"].items()) + f" rows -> {out}")

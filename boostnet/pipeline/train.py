@@ -1,8 +1,10 @@
-"""train: the final nets at the selected hidden size, best of ``train.restarts`` by validation accuracy.
+"""train: the final nets at the selected hidden size: ``train.restarts`` fits (seeds seed, seed+1, ...),
+the one kept chosen by ``train.select`` (val_accuracy, evidence, or first: MATLAB's one initialisation).
 
 Writes ``train/<model>/`` for each of ``train.models``: ``weights.npz`` + ``model.json`` (the common
 network format, boostnet.network), ``metrics.json`` (test/val/train accuracy, test confusion
-matrix [[tn, fp], [fn, tp]], ...), and ``train/br/history.parquet`` (trainbr's per-epoch record).
+matrix [[tn, fp], [fn, tp]], every restart, the fit on the split's other method), every restart's
+network in ``restarts/<seed>/``, and ``train/br/history.parquet`` (trainbr's per-epoch record).
 Everything but ``fit_time_s`` in metrics.json is deterministic for a given config.
 """
 
@@ -22,6 +24,18 @@ from . import settings
 from .config import experiment_config
 from .lineage import StageRun
 from .paths import data_dir
+
+RESTART_KEYS = (
+    "seed",
+    "val_accuracy",
+    "train_accuracy",
+    "test_accuracy",
+    "epochs",
+    "stop_reason",
+    "gamma",
+    "n_params",
+    "log_evidence",
+)
 
 
 def train_settings(st: settings.Settings) -> dict:
@@ -59,18 +73,39 @@ def run(cfg) -> dict:
     else:
         hidden, source = selected_hidden(stage)
     data = grid.load_split(frames, c["features"])
+    # The split's other method (random <-> blocked), where the split stage wrote it: one more fit
+    # per model on it, so the report can set the two test accuracies side by side.
+    alt_method = stage.meta("split").get("alt", {}).get("method")
+    alt = None
+    if alt_method and all(stage.has(f"split/alt/{p}.parquet", "split") for p in ("train", "val", "test")):
+        alt = grid.load_split(
+            {
+                p: stage.parquet(f"split/alt/{p}.parquet", "split", artifact_io.SAMPLE_COLUMNS)
+                for p in ("train", "val", "test")
+            },
+            c["features"],
+        )
     tasks = [(m, hidden, c["seed"] + j) for m in c["models"] for j in range(c["restarts"])]
     t0 = time.perf_counter()
     rows = grid.run_fits(
         tasks, c["params"], data, n_jobs=c["n_jobs"], progress=c["progress"], keep=True, desc="train"
     )
+    alt_rows = []
+    if alt is not None:
+        alt_tasks = [(m, hidden, c["seed"]) for m in c["models"]]
+        alt_rows = grid.run_fits(
+            alt_tasks, c["params"], alt, n_jobs=c["n_jobs"], progress=False, keep=True, desc="alt"
+        )
     wall = time.perf_counter() - t0
     Xte, yte = data["test"]
     summary = {}
     outputs = []
     for m in c["models"]:
         mine = [r for r in rows if r["model"] == m]
-        best = grid.best_fit(mine)
+        for r in mine:
+            r["test_accuracy"] = network.accuracy(r["_arrays"], Xte, yte)
+        with within("train"):
+            best = grid.select_fit(mine, c["select"])
         arrays = best["_arrays"]
         metrics = {
             "model": m,
@@ -87,11 +122,20 @@ def run(cfg) -> dict:
             "epochs": best["epochs"],
             "stop_reason": best["stop_reason"],
             "rows": {p: len(y) for p, (_, y) in data.items()},
-            "restarts": [
-                {k: r[k] for k in ("seed", "val_accuracy", "train_accuracy", "epochs", "stop_reason")}
-                for r in mine
-            ],
+            "selected_by": c["select"],
+            "restarts": [{k: r[k] for k in RESTART_KEYS} for r in mine],
         }
+        for r in alt_rows:
+            if r["model"] == m:
+                Xa, ya = alt["test"]
+                metrics["alt_split"] = {
+                    "method": alt_method,
+                    "seed": r["seed"],
+                    "test_accuracy": network.accuracy(r["_arrays"], Xa, ya),
+                    "val_accuracy": r["val_accuracy"],
+                    "epochs": r["epochs"],
+                    "stop_reason": r["stop_reason"],
+                }
         if m == "br":
             metrics.update(gamma=best["gamma"], log_evidence=best["log_evidence"])
         meta = {
@@ -103,12 +147,17 @@ def run(cfg) -> dict:
             "estimator_metadata": best["_meta"],
             "config": experiment_config(cfg),
         }
-        outputs.append((m, arrays, meta, metrics, best["_history"]))
+        restarts = [
+            (r["seed"], r["_arrays"], dict(meta, seed=r["seed"], estimator_metadata=r["_meta"])) for r in mine
+        ]
+        outputs.append((m, arrays, meta, metrics, best["_history"], restarts))
         summary[m] = metrics
     with stage:  # written only after every fit succeeded; committed together
-        for m, arrays, meta, metrics, history in outputs:
+        for m, arrays, meta, metrics, history, restarts in outputs:
             d = stage.out(m)
             network.save_network(d, arrays, meta)
+            for seed, a, rmeta in restarts:  # every restart's network: evaluate runs each in closed loop
+                network.save_network(d / "restarts" / str(seed), a, rmeta)
             artifact_io.write_json(metrics, d / "metrics.json")
             if history is not None:
                 artifact_io.write_parquet(pd.DataFrame(history), d / "history.parquet")

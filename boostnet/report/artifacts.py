@@ -74,6 +74,7 @@ class Artifacts:
     reports_dir: Path | None = None
     data_dir: Path | None = None
     split_meta: dict = field(default_factory=dict)
+    replicates: pd.DataFrame | None = None
     inputs: object = None  # the lineage reader the artifacts came through (boostnet.pipeline.lineage)
 
 
@@ -145,6 +146,8 @@ def load_artifacts(data_dir, reports_dir, models=("br", "mlp"), inputs=None) -> 
     traces = src.parquet("evaluate/traces.parquet", "evaluate", TRACES)
     metrics = src.parquet("evaluate/metrics.parquet", "evaluate", METRICS)
     evaluate_meta = _require_keys(src.meta("evaluate"), ("scenarios",), ev / "meta.json", "evaluate")
+    reps = "evaluate/replicates.parquet"
+    replicates = src.parquet(reps, "evaluate") if src.has(reps, "evaluate") else None
     lit = "evaluate/paper_literal.json"
     literal = src.json(lit, "evaluate") if src.has(lit, "evaluate") else None
 
@@ -180,5 +183,6 @@ def load_artifacts(data_dir, reports_dir, models=("br", "mlp"), inputs=None) -> 
         reports_dir=reports_dir,
         data_dir=data_dir,
         split_meta=split_meta,
+        replicates=replicates,
         inputs=src,
     )

@@ -434,6 +434,9 @@ def _blocks(art, ev, claims, cx, opts, dms, traj, env):
 
     B.append(Heading(2, "5. Trained networks", "models"))
     B.append(Tab(tables.models_table(art)))
+    for t in (tables.replicates_table(art), tables.split_table(art)):
+        if t is not None:
+            B.append(Tab(t))
     fig(
         "confusion.png",
         figures.confusion_figure(art.train, opts),

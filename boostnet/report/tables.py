@@ -335,3 +335,149 @@ def controller_legend_table(ev: EvalView, art=None) -> Table:
             st = _settings(ctrl_cfg.get(c) or {})
         rows.append([md_text(c), md_text(label(c)), md_text(st or "–")])
     return Table(["controller", "description", "settings"], rows, ["l", "l", "l"])
+
+
+# ---------------------------------------------------------------------------------------------
+# replicates and splits (issue 16)
+# ---------------------------------------------------------------------------------------------
+def _f(x) -> float:
+    """A recorded number, or NaN (JSON null: a model without that figure, e.g. the MLP's gamma)."""
+    try:
+        return float(x)
+    except (TypeError, ValueError):
+        return float("nan")
+
+
+def _stats(xs) -> tuple[str, str]:
+    a = np.array([x for x in xs if x is not None and np.isfinite(x)], dtype=float)
+    if a.size == 0:
+        return "–", "–"
+    sd = a.std(ddof=1) if a.size > 1 else float("nan")
+    return f"{a.mean():.4g} ± {sd:.2g}" if a.size > 1 else f"{a.mean():.4g}", f"{a.min():.4g} – {a.max():.4g}"
+
+
+def replicates_table(art) -> Table | None:
+    """Every restart of the train stage (one initialisation each, seeds seed, seed+1, ...): test
+    accuracy, gamma, epochs, stop reason and the closed loop on the first paper scenario; then
+    mean ± sd and min–max over the seeds, MATLAB's single initialisation (the first seed) and the
+    restart the train stage kept (``train.select``)."""
+    rep = getattr(art, "replicates", None)
+    rows = []
+    for m, t in art.train.items():
+        rs = t.get("restarts") or []
+        if not rs:
+            continue
+
+        def closed(seed, metric, _m=m):
+            if rep is None:
+                return float("nan")
+            sel = rep[(rep.model == _m) & (rep.seed == seed) & (rep.metric == metric) & (rep.segment == 0)]
+            return float(sel["value"].iloc[0]) if len(sel) else float("nan")
+
+        per = []
+        for r in rs:
+            per.append(
+                {
+                    "seed": r["seed"],
+                    "test": 100 * _f(r.get("test_accuracy")),
+                    "gamma": _f(r.get("gamma")),
+                    "n_params": r.get("n_params"),
+                    "epochs": r.get("epochs"),
+                    "stop": r.get("stop_reason", "–"),
+                    "settle": 1e3 * closed(r["seed"], "settling_time_s"),
+                    "agree": 100 * closed(r["seed"], "mpc_agreement"),
+                }
+            )
+        for p in per:
+            kept = " (kept)" if p["seed"] == t.get("seed") else ""
+            rows.append(
+                [
+                    md_text(m),
+                    md_text(f"{p['seed']}{kept}"),
+                    num(p["test"], 2),
+                    num(p["gamma"], 1) if np.isfinite(p["gamma"]) else "–",
+                    md_text(p["epochs"]),
+                    md_text(p["stop"]),
+                    num(p["settle"], 1),
+                    num(p["agree"], 1),
+                ]
+            )
+        for label_, pick in (("mean ± sd", 0), ("min – max", 1)):
+            rows.append(
+                [
+                    md_text(m),
+                    label_,
+                    _stats([p["test"] for p in per])[pick],
+                    _stats([p["gamma"] for p in per])[pick],
+                    _stats([_f(p["epochs"]) for p in per])[pick],
+                    md_text(
+                        ", ".join(
+                            f"{s} {sum(p['stop'] == s for p in per)}"
+                            for s in sorted({p["stop"] for p in per})
+                        )
+                    ),
+                    _stats([p["settle"] for p in per])[pick],
+                    _stats([p["agree"] for p in per])[pick],
+                ]
+            )
+        first = per[0]
+        kept = next((p for p in per if p["seed"] == t.get("seed")), first)
+        for label_, p in (
+            (f"MATLAB: one initialisation (seed {first['seed']})", first),
+            (f"best of {len(per)} by {t.get('selected_by', 'val_accuracy')}", kept),
+        ):
+            rows.append(
+                [
+                    md_text(m),
+                    md_text(label_),
+                    num(p["test"], 2),
+                    num(p["gamma"], 1) if np.isfinite(p["gamma"]) else "–",
+                    md_text(p["epochs"]),
+                    md_text(p["stop"]),
+                    num(p["settle"], 1),
+                    num(p["agree"], 1),
+                ]
+            )
+    if not rows:
+        return None
+    return Table(
+        ["model", "seed", "test acc (%)", "γ", "epochs", "stop", "settle on paper_normal (ms)", "agree (%)"],
+        rows,
+        caption="Replicates: each restart of the train stage is one initialisation (its seed); the closed loop is "
+        "each restart's network on the first paper scenario evaluated (evaluate/replicates.parquet), segment 0. "
+        "The kept one is chosen by train.select; MATLAB trains one initialisation (the first row's seed). "
+        "'–' in the settling column: never settles in the band.",
+    )
+
+
+def split_table(art) -> Table | None:
+    """The configured split against the other method: test accuracy (one fit each, same seed and
+    size) and the share of test samples with a training sample one sample period away."""
+    sm = getattr(art, "split_meta", None) or {}
+    if "method" not in sm:
+        return None
+    rows = []
+    alt = sm.get("alt") or {}
+    for method, meta, key in ((sm["method"], sm, None), (alt.get("method"), alt, "alt_split")):
+        if not method:
+            continue
+        accs = []
+        for m, t in art.train.items():
+            acc = t.get("test_accuracy") if key is None else (t.get(key) or {}).get("test_accuracy")
+            accs.append(f"{md_text(m)} {num(acc, 2, 100)} %" if acc is not None else f"{md_text(m)} –")
+        rows.append(
+            [
+                md_text(method) + (" (used)" if key is None else ""),
+                "; ".join(accs),
+                num(meta.get("test_with_train_neighbour_share"), 1, 100),
+                num(1e6 * float(meta.get("neighbour_within_s", float("nan"))), 0),
+            ]
+        )
+    return Table(
+        ["split.method", "test accuracy", "test samples with a training neighbour (%)", "within (µs)"],
+        rows,
+        caption="Random against blocked split of the same samples. 'random' shuffles a time series: most test samples "
+        "then have a training sample one period away, so its test accuracy measures interpolation; 'blocked' tests "
+        "on the last stretch of the run (train first, test last). The used split's row is the kept network; the "
+        "other is one fit (first seed) on split/alt/.",
+    )

@@ -15,7 +15,7 @@ models:
   mlp:
     max_iter: 300
 train:
-  restarts: 1
+  restarts: 2
 evaluate:
   scenarios: [paper_normal, paper_load_disconnect, paper_load_double]
   progress: false
