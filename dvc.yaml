@@ -301,6 +301,7 @@ stages:
     outs:
     - reports/report.md
     - reports/report.html
+    - reports/claims.json
     - reports/figures:
         persist: true
     metrics:

@@ -21,7 +21,7 @@ ANN = "ann_br"
 #: The fixture's verdicts, one per claim (all 15 claims of the table).
 FIXTURE_VERDICTS = {
     "dataset_rows": "differs",  # 2 001 rows, the paper has 30 001
-    "class_balance": "differs",  # minority 3.4 %, the paper's 23.9 % (tolerance 3 pt)
+    "class_balance": "differs",  # minority 3.4 %, the paper's 23.9 % (tolerance 1 pt)
     "split": "setup",  # 60 / 20 / 20: a configuration fact
     "hidden": "differs",  # 5 selected, the paper 15
     "accuracy": "reproduced",  # 97.3 % within Fig. 6's 97.3 +- 0.5 pt
@@ -103,8 +103,9 @@ def test_dataset_rows_rule(art):
     [
         (1520, 481, "reproduced"),  # ON is the minority at 24.0 %, paper 23.9 %
         (481, 1520, "reproduced"),  # OFF is the minority at 24.0 %: the paper's classes are unnamed
-        (1460, 541, "differs"),  # minority 27.0 %: 3.1 pt off
-        (1520 + 64, 481 - 64, "differs"),  # minority 20.8 %: 3.1 pt off the other way
+        (1480, 521, "differs"),  # minority 26.0 %: 2.1 pt off (the default data set's 2.5 pt is a real gap)
+        (1520 + 24, 481 - 24, "differs"),  # minority 22.8 %: 1.1 pt off the other way
+        (1510, 491, "reproduced"),  # minority 24.5 %: 0.6 pt off, within the 1 pt tolerance
     ],
 )
 def test_class_balance_rule(art, n0, n1, expected):

@@ -49,7 +49,7 @@ def test_split_fractions_disjoint_cover_and_deterministic(samples_dir, tmp_path)
         if "seed=1" in extra:  # the seed-0 samples under another split seed: a deliberate import
             adopt(d, "simulate", "the seed-0 samples")
         split.run(cfg(d, *extra))
-        outs.append({f.name: f.read_bytes() for f in (d / "split").iterdir()})
+        outs.append({f.name: f.read_bytes() for f in (d / "split").iterdir() if f.is_file()})
         if j == 0:
             src = pd.read_parquet(d / "simulate" / "samples.parquet")
             parts = {p: pd.read_parquet(d / "split" / f"{p}.parquet") for p in ("train", "val", "test")}

@@ -73,6 +73,11 @@ def test_report_renders_self_contained(rendered):
     assert all(not isinstance(v, (dict, list)) for v in metrics.values())
     assert metrics["train.br.test_accuracy"] == pytest.approx(0.973)
     assert "git" not in " ".join(metrics)
+    # claims.json (README's glance table is rendered from it) holds the report's own verdicts
+    claims = json.loads((out / "claims.json").read_text())["claims"]
+    assert [c["verdict"] for c in claims] == [c.verdict for c in rep.claims] and len(claims) >= 10
+    for c in claims:
+        assert metrics[f"claims.{c['key']}.reproduced"] == (c["verdict"] == "reproduced")
 
     # the content: reproduction table, errata with the literal failure, every paper scenario
     assert "| claim |" in md and "reproduced" in md

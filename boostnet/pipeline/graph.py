@@ -130,7 +130,7 @@ STAGES: dict[str, Stage] = {
             optional=("dagger",),
             keys=("seed", "report", "train", "plant", "expert", "scale"),
             conf=(*BASE_CONF, "group:plant", "group:expert"),
-            outs=("reports/report.md", "reports/report.html", "reports/figures"),
+            outs=("reports/report.md", "reports/report.html", "reports/claims.json", "reports/figures"),
         ),
         Stage(
             "plots",

@@ -42,7 +42,9 @@ PAPER = {
 #: Stated acceptance margins of the verdicts.
 TOLERANCES = {
     "accuracy_pt": 0.5,  # reproduced if test accuracy >= PAPER accuracy - this (points)
-    "class_share_pt": 3.0,  # minority-class share within this many points
+    # minority-class share within this many points: 4 sd of the sampling noise of a share near
+    # 25 % over 30 001 samples (sd 0.25 pt); a larger gap is a different data set, not noise
+    "class_share_pt": 1.0,
     "split_pt": 0.5,  # each split share within this many points
     "settle_ms": 10.0,  # |settling time - PAPER settle_ms| <= this
     "transient_pct": 1.0,  # "no transient": peak deviation <= this % of Vref

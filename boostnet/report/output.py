@@ -107,6 +107,15 @@ def write_report(rep: Report, reports_dir) -> list[Path]:
     written.append(artifact_io.write_text(rep.markdown, reports_dir / "report.md"))
     written.append(artifact_io.write_text(rep.html, reports_dir / "report.html"))
     written.append(artifact_io.write_json(rep.metrics, reports_dir / "metrics.json"))
+    # the claims table as data: README's "Results at a glance" is rendered from it (tools/glance.py)
+    claims = [
+        {
+            k: getattr(c, k)
+            for k in ("key", "claim", "source", "paper", "measured", "criterion", "verdict", "reason")
+        }
+        for c in rep.claims
+    ]
+    written.append(artifact_io.write_json({"claims": claims}, reports_dir / "claims.json"))
     written.append(artifact_io.write_json({"figures": sorted(new)}, fig_dir / MANIFEST))
     _remove_stale(fig_dir, reports_dir, old - new)
     for w in rep.warnings:
