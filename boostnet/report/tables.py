@@ -353,7 +353,7 @@ def _stats(xs) -> tuple[str, str]:
     if a.size == 0:
         return "–", "–"
     sd = a.std(ddof=1) if a.size > 1 else float("nan")
-    return f"{a.mean():.4g} ± {sd:.2g}" if a.size > 1 else f"{a.mean():.4g}", f"{a.min():.4g} – {a.max():.4g}"
+    return f"{a.mean():.4g} ± {sd:.3g}" if a.size > 1 else f"{a.mean():.4g}", f"{a.min():.4g} – {a.max():.4g}"
 
 
 def replicates_table(art) -> Table | None:
