@@ -89,6 +89,8 @@ def test_divergence_is_recorded_not_raised(tmp_path):
     assert meta["diverged"]["fixed_duty"]["short_step"] is True
     me = pd.read_parquet(tmp_path / "evaluate" / "metrics.parquet").set_index(["segment", "metric"])["value"]
     assert me[(0, "diverged")] == 1.0
+    # the run ends non-finite (recorded, not raised): its steady-state figures are NaN, not 0 V
+    assert np.isnan(me[(0, "steady_state_error_v")]) and np.isnan(me[(0, "ripple_pp_v")])
 
 
 @pytest.mark.parametrize(

@@ -289,7 +289,7 @@ def claims_table(claims: list[Claim]) -> Table:
         {"reproduced": "ok", "differs": "warn", "not reproduced": "bad"}.get(c.verdict, "") for c in claims
     ]
     return Table(
-        ["claim", "where", "paper", "measured", "criterion", "verdict", "reason"],
+        ["claim", "where", "paper", "measured", "rule (tolerance)", "verdict", "reason"],
         rows,
         ["l"] * 7,
         "Each claim of the paper beside the measured value; the verdict is computed from the numbers.",
