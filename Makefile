@@ -88,7 +88,7 @@ $(DATA)/.make/%.args:
 	@mkdir -p $(@D) && touch $@
 
 # One rule per stage from the variables of stages.mk. KEEP_FAILED_<stage>: a failed run keeps its
-# output (the evidence, e.g. verification.json) but dates it 1970, so the next make re-runs it.
+# output (the evidence, export/meta.json and verification.json) but dates it 1970, so the next make re-runs it.
 define stage_rule
 $(TARGET_$(1)): $(foreach u,$(READS_$(1)),$(TARGET_$(u))) $(EXTRA_$(1)) $(SRC_$(1)) $(CONF_$(1)) \
                 $(call ARGSTAMP,$(1)) | $(STAMP)

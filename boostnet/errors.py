@@ -43,7 +43,8 @@ class MissingArtifactError(FileNotFoundError):
 
     def __init__(self, path, stage: str, why: str = "missing"):
         self.path, self.stage, self.why = str(path), stage, why
-        super().__init__(f"{path} is {why}: run the '{stage}' stage first")
+        msg = f"{path} is {why}: run the '{stage}' stage first"
+        super().__init__(msg.replace("\r", "\\r").replace("\n", "\\n"))  # one line, whatever a path holds
 
     def __reduce__(self):  # survives pickling (joblib workers send it back to the stage)
         return MissingArtifactError, (self.path, self.stage, self.why)

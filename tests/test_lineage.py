@@ -19,7 +19,7 @@ from omegaconf import OmegaConf
 from boostnet import artifact_io
 from boostnet.errors import MissingArtifactError
 from boostnet.pipeline import lineage
-from boostnet.pipeline.lineage import Inputs, StageRun, content_sha256
+from boostnet.pipeline.lineage import Inputs, StageRun, adopt, content_sha256
 
 from .conftest import ROOT
 from .report_fixture import record_lineage, write_fixtures
@@ -353,3 +353,100 @@ def test_a_stage_folder_that_links_out_or_loops_is_refused_before_work(tmp_path,
         StageRun(_cfg(d), "split")
     assert "\n" not in str(err.value)
     assert list(outside.iterdir()) == []
+
+
+# ---------------------------------------------------------------------------------------------
+# found by the hostile pass
+# ---------------------------------------------------------------------------------------------
+def test_make_targets_are_the_meta_written_last_so_a_killed_commit_is_re_run():
+    from boostnet.pipeline.graph import STAGES
+
+    for s in STAGES.values():
+        if s.target.startswith("data:"):
+            assert s.target == f"data:{s.name}/meta.json", s.name
+
+
+def test_a_commit_killed_midway_is_cleaned_up_by_the_next(data, monkeypatch):
+    """The journal (.commit.json) lists what a commit replaces, so outputs a killed commit moved in
+    are removed by the next commit that does not make them."""
+    d, cfg = data
+    real, calls = os.replace, []
+
+    def dies(a, b):
+        if os.path.dirname(b) == str(d / "split") and not str(b).endswith(".commit.json"):
+            calls.append(b)
+            if len(calls) == 2:
+                raise KeyboardInterrupt
+        return real(a, b)
+
+    monkeypatch.setattr(lineage.os, "replace", dies)
+    with pytest.raises(KeyboardInterrupt):
+        _commit(cfg, "split", {"extra.parquet": b"E", "train.parquet": b"F" * 10})
+    monkeypatch.setattr(lineage.os, "replace", real)
+    assert (d / "split" / "extra.parquet").exists() and (d / "split" / lineage.JOURNAL).exists()
+    _commit(cfg, "split", {"train.parquet": b"G" * 10})
+    assert not (d / "split" / "extra.parquet").exists() and not (d / "split" / lineage.JOURNAL).exists()
+    assert Inputs(d).read("split/train.parquet", "split") == b"G" * 10
+
+
+def test_a_commit_never_runs_unlocked_and_staging_must_be_a_plain_folder(data, tmp_path):
+    from boostnet.errors import ConfigError
+
+    d, cfg = data
+    (d / lineage.LOCK).unlink()
+    (d / lineage.LOCK).mkdir()  # the lock cannot be opened
+    with pytest.raises(OSError):
+        _commit(cfg, "split", {"train.parquet": b"H"})
+    (d / lineage.LOCK).rmdir()
+    shutil.rmtree(d / lineage.STAGING, ignore_errors=True)
+    (tmp_path / "out").mkdir()
+    (d / lineage.STAGING).symlink_to(tmp_path / "out")
+    with pytest.raises(ConfigError, match="staging"):
+        _commit(cfg, "split", {"train.parquet": b"H"})
+
+
+def test_adopt_refuses_links_and_odd_names_in_one_line(tmp_path):
+    d = tmp_path / "data"
+    (tmp_path / "ext").mkdir()
+    d.mkdir()
+    (d / "train").symlink_to(tmp_path / "ext")
+    with pytest.raises(MissingArtifactError, match="link out of the data folder"):
+        adopt(d, "train")
+    assert not (tmp_path / "ext" / "meta.json").exists()
+    (d / "train").unlink()
+    (d / "train").mkdir()
+    (d / "train" / "a\nerror: forged").write_text("x")
+    with pytest.raises(MissingArtifactError) as err:
+        adopt(d, "train")
+    assert "\n" not in str(err.value) and "not a plain path" in str(err.value)
+    r = subprocess.run(
+        [sys.executable, "-m", "boostnet.pipeline.lineage", "adopt", "nope", "--data-dir", str(d)],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+    )
+    assert r.returncode == 2 and r.stderr.count("\n") == 1 and "not a stage" in r.stderr
+
+
+def test_collect_refuses_a_job_whose_artifacts_were_made_with_other_settings(data):
+    """A job folder holding another job's search (made with search.hidden=[2]) under overrides
+    that say [5] is refused, not filed under the wrong overrides; a broken overrides.yaml is one line."""
+    from boostnet.errors import ConfigError
+    from boostnet.report.sweep import _job_overrides, _job_rows
+
+    d, cfg = data
+    job = d.parent / "job"
+    (job / ".hydra").mkdir(parents=True)
+    shutil.copytree(d, job / "data")
+    (job / ".hydra" / "config.yaml").write_text(
+        OmegaConf.to_yaml(_cfg(d, search={"n_jobs": 1, "hidden": [2]}))
+    )
+    assert _job_rows(job)  # matching settings: collected
+    (job / ".hydra" / "config.yaml").write_text(
+        OmegaConf.to_yaml(_cfg(d, search={"n_jobs": 1, "hidden": [5]}))
+    )
+    with pytest.raises(MissingArtifactError, match="search.hidden"):
+        _job_rows(job)
+    (job / ".hydra" / "overrides.yaml").write_text("{[")
+    with pytest.raises(ConfigError, match="not a YAML list of overrides"):
+        _job_overrides(job, d.parent)

@@ -378,3 +378,17 @@ def test_sweep_summary_escapes_override_values():
     assert "a\\|b" in md and "a|b" not in md.replace("a\\|b", "")  # a "|" in a value cannot split a cell
     rows = [ln for ln in md.splitlines() if ln.startswith("|")]
     assert len({len(re.findall(r"(?<!\\)\|", ln)) for ln in rows}) == 1  # every row as wide as the header
+
+
+def test_temporaries_of_a_killed_report_are_removed_and_others_kept(tmp_path):
+    from boostnet.report.build import Report
+    from boostnet.report.output import write_report
+
+    out = tmp_path / "reports"
+    (out / "figures").mkdir(parents=True)
+    left = [out / ".report.md.abc123.tmp", out / "figures" / ".a.png.x_y1.tmp"]
+    kept = [out / ".notes.txt.abc.tmp", out / "mine.tmp"]
+    for p in left + kept:
+        p.write_text("x")
+    write_report(Report(markdown="# r\n", html="<p>r</p>", figures={}, metrics={}), out)
+    assert not any(p.exists() for p in left) and all(p.exists() for p in kept)

@@ -21,7 +21,8 @@ from .paths import ROOT
 class Stage:
     """One stage. ``reads``: upstream stages whose artifacts it needs; ``optional``: upstream
     stages it reads only where they exist (``dagger/`` under ``dataset=general``); ``target``:
-    the file under the data (or reports) folder that make uses as the stage's output; ``keys``:
+    the file under the data (or reports) folder that make uses as the stage's output (a data
+    stage's ``meta.json``: its commit writes it last, so a stage killed mid-commit is re-run); ``keys``:
     the top-level config keys it reads (DVC params; make re-runs it when ARGS changes one);
     ``conf``: config files it reads (``group:<name>``, ``scenario:<key>`` (the file a key names,
     default ``default``), ``scenarios`` (all shipped ones)); ``outs``: what DVC caches."""
@@ -52,7 +53,7 @@ STAGES: dict[str, Stage] = {
             "simulate",
             "boostnet.pipeline.simulate:run",
             "Simulate the expert MPC on the training scenario",
-            target="data:simulate/samples.parquet",
+            target="data:simulate/meta.json",
             keys=("seed", "plant", "expert", "simulate", "dataset", "scale"),
             conf=(*BASE_CONF, "group:plant", "group:expert", "scenario:simulate.scenario=train"),
             outs=("data/simulate",),
@@ -61,7 +62,7 @@ STAGES: dict[str, Stage] = {
             "split",
             "boostnet.pipeline.split:run",
             "Split the samples 60/20/20",
-            target="data:split/train.parquet",
+            target="data:split/meta.json",
             reads=("simulate",),
             keys=("seed", "split", "scale"),
             conf=BASE_CONF,
@@ -71,7 +72,7 @@ STAGES: dict[str, Stage] = {
             "search",
             "boostnet.pipeline.search:run",
             "Grid-search the hidden size (both models)",
-            target="data:search/selected.json",
+            target="data:search/meta.json",
             reads=("split",),
             keys=("seed", "features", "models", "search", "scale"),
             conf=BASE_CONF,
@@ -81,7 +82,7 @@ STAGES: dict[str, Stage] = {
             "train",
             "boostnet.pipeline.train:run",
             "Train the BR network and the MLP baseline",
-            target="data:train/timing.json",
+            target="data:train/meta.json",
             reads=("search", "split"),
             keys=("seed", "features", "models", "train", "search", "scale"),
             conf=BASE_CONF,
@@ -103,7 +104,7 @@ STAGES: dict[str, Stage] = {
             "evaluate",
             "boostnet.pipeline.evaluate:run",
             "Run every controller on every scenario",
-            target="data:evaluate/metrics.parquet",
+            target="data:evaluate/meta.json",
             reads=("train",),
             optional=("dagger",),
             keys=("seed", "plant", "expert", "controllers", "evaluate", "scale"),
@@ -114,7 +115,7 @@ STAGES: dict[str, Stage] = {
             "export",
             "boostnet.export.stage:run",
             "Export the networks to ONNX and C99, verified (data/export/<model>/)",
-            target="data:export/br/verification.json",
+            target="data:export/meta.json",
             reads=("train", "split"),
             keys=("seed", "plant", "train", "export", "evaluate", "scale"),
             conf=(*BASE_CONF, "group:plant", "scenarios"),

@@ -50,6 +50,8 @@ VERSION = 2
 META = "meta.json"
 STAGING = ".staging"
 LOCK = ".lineage.lock"
+MAX_READ_BYTES = 4 << 30  # an input is read whole (hashed from the bytes used): 4 GiB at most
+JOURNAL = ".commit.json"  # in a stage folder while its commit runs: what it may leave behind
 TIMING_KEYS = frozenset({"fit_time_s", "wall_time_s", "fit_time_s_total"})
 UNVOUCHED = frozenset({"timing.json"})  # written with the outputs, read by no stage
 NOT_RESULTS = frozenset({"n_jobs", "progress"})  # config leaves that change no artifact
@@ -122,7 +124,7 @@ def check_meta(meta, path: Path, producer: str) -> dict:
     """A producer's ``meta.json`` as read, checked for shape; anything else is one clear line."""
 
     def bad(why):
-        return MissingArtifactError(path, producer, f"malformed ({why}); re-run that stage")
+        return MissingArtifactError(path, producer, f"malformed ({why})")
 
     if not isinstance(meta, dict):
         raise bad(f"a JSON {type(meta).__name__}, expected an object")
@@ -163,6 +165,8 @@ def _locked(root: Path, exclusive: bool):
     try:
         fd = os.open(root / LOCK, os.O_RDWR | (os.O_CREAT if exclusive else 0), 0o666)
     except OSError:
+        if exclusive:  # a commit never goes unlocked (the lock path is a folder, unwritable, ...)
+            raise
         yield
         return
     try:
@@ -185,8 +189,23 @@ def _diff(a, b, prefix: str):
     return None if a == b else (prefix, a, b)
 
 
+def _override(v) -> str:
+    """``v`` as a Hydra override value (``[a,b]``, ``null``, ``true``), so a suggestion can be pasted."""
+    if v is None:
+        return "null"
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, (list, tuple)):
+        return "[" + ",".join(_override(x) for x in v) + "]"
+    if isinstance(v, dict):
+        return "{" + ",".join(f"{k}:{_override(x)}" for k, x in sorted(v.items())) + "}"
+    if isinstance(v, str) and not re.fullmatch(r"[A-Za-z0-9_.+\-/]+", v):
+        return json.dumps(v)
+    return str(v)
+
+
 def _short(v) -> str:
-    s = json.dumps(v, sort_keys=True, default=str)
+    s = _override(v)
     return s if len(s) <= 60 else s[:57] + "..."
 
 
@@ -211,7 +230,11 @@ class Inputs:
         """``root/rel``, refused unless it resolves inside the data folder."""
         p = self.root / rel
         if not safe_rel(rel):
-            raise MissingArtifactError(p, producer, "not a path inside the data folder")
+            raise MissingArtifactError(
+                p,
+                producer,
+                "not a plain path inside the data folder (no '..'; names of letters, digits, '_.+=-')",
+            )
         try:
             real = Path(os.path.realpath(p, strict=True))
             root = Path(os.path.realpath(self.root, strict=True))
@@ -227,6 +250,10 @@ class Inputs:
         p = self.path(rel, producer)
         if not p.is_file():
             raise MissingArtifactError(p, producer)
+        if p.stat().st_size > MAX_READ_BYTES:
+            raise MissingArtifactError(
+                p, producer, f"larger than {MAX_READ_BYTES} bytes (what one read may hold)"
+            )
         try:
             return p.read_bytes()
         except OSError as exc:
@@ -307,7 +334,9 @@ class Inputs:
         sha = content_sha256(rel, data)
         if sha != meta["outputs"][rel]:
             raise MissingArtifactError(
-                self.root / rel, producer, f"modified since the '{producer}' stage wrote it"
+                self.root / rel,
+                producer,
+                f"modified since the '{producer}' stage wrote it (edited, or rewritten by another run)",
             )
         self.read_hashes[rel] = sha
         return data
@@ -391,6 +420,10 @@ class StageRun(Inputs):
         if self._staging is None:
             base = self.root / STAGING
             base.mkdir(parents=True, exist_ok=True)
+            if base.is_symlink() or not base.is_dir():
+                raise ConfigError(
+                    "paths.data_dir", str(base), "a data folder whose .staging is a plain folder (not a link)"
+                )
             for old in base.glob(f"{self.stage}.*"):  # left by killed runs of this stage
                 pid = old.name.split(".")[1]
                 if pid.isdigit() and not _pid_alive(int(pid)):
@@ -430,12 +463,20 @@ class StageRun(Inputs):
         artifact_io.write_json(record, staged / META)
         dest = self.root / self.stage
         with _locked(self.root, exclusive=True):
-            old = dest / META
+            old, journal = dest / META, dest / JOURNAL
             previous: list[str] = []
+            for f in (old, journal):  # the last run's outputs; a journal: a commit killed midway
+                if f.is_file():
+                    with contextlib.suppress(
+                        ValueError, OSError, UnicodeDecodeError, AttributeError, TypeError
+                    ):
+                        o = json.loads(f.read_bytes())
+                        previous += [
+                            r for r in [*o.get("outputs", {}), *o.get("unvouched", [])] if safe_rel(r)
+                        ]
+            dest.mkdir(parents=True, exist_ok=True)
+            artifact_io.write_json({"outputs": sorted(set(previous) | set(rels))}, journal)
             if old.is_file():
-                with contextlib.suppress(ValueError, OSError, UnicodeDecodeError, AttributeError):
-                    o = json.loads(old.read_bytes())
-                    previous = [r for r in [*o.get("outputs", {}), *o.get("unvouched", [])] if safe_rel(r)]
                 old.unlink()  # from here until the new one is in place nothing vouches for the folder
             for r, p in rels.items():
                 target = self.root / r
@@ -446,6 +487,7 @@ class StageRun(Inputs):
                     with contextlib.suppress(FileNotFoundError, IsADirectoryError):
                         (self.root / r).unlink()
             os.replace(staged / META, dest / META)
+            journal.unlink()
         self.discard()
         self.committed = True
         return record
@@ -467,12 +509,23 @@ def adopt(root, stage: str, source: str = "", extra: dict | None = None) -> dict
     folder = root / stage
     if not folder.is_dir():
         raise MissingArtifactError(folder, stage)
+    real_root = Path(os.path.realpath(root))
+    if folder.is_symlink() or real_root not in Path(os.path.realpath(folder)).parents:
+        raise MissingArtifactError(folder, stage, "a link out of the data folder: adopt a copy")
     reader = Inputs(root)
     rels = []
     for p in sorted(folder.rglob("*")):
         rel = p.relative_to(root).as_posix()
-        if p.is_file() and p.name != META and not any(s.startswith(".") for s in rel.split("/")):
-            reader.path(rel, stage)  # inside the data folder, no odd names
+        if p.name == META or any(s.startswith(".") for s in rel.split("/")):
+            continue
+        if p.is_symlink() or not (p.is_file() or p.is_dir()):  # links, loops, fifos: not artifacts
+            raise MissingArtifactError(p, stage, "not a regular file (adopt records copies, not links)")
+        if p.is_file():
+            reader.path(rel, stage)  # inside the data folder, plain names
+            if p.stat().st_size > MAX_READ_BYTES:
+                raise MissingArtifactError(
+                    p, stage, f"larger than {MAX_READ_BYTES} bytes (what one read may hold)"
+                )
             rels.append(rel)
     record = dict(extra or {})
     record.update(
@@ -505,7 +558,7 @@ def main(argv=None) -> int:
     )
     sub = ap.add_subparsers(dest="cmd", required=True)
     a = sub.add_parser("adopt", help="record artifacts made elsewhere")
-    a.add_argument("stage", choices=sorted(STAGES))
+    a.add_argument("stage", help=f"one of {sorted(STAGES)}")
     a.add_argument("--data-dir", default="data")
     a.add_argument("--source", default="", help="where they came from (recorded)")
     args = ap.parse_args(argv)
@@ -513,6 +566,12 @@ def main(argv=None) -> int:
         rec = adopt(Path(args.data_dir), args.stage, args.source)
     except MissingArtifactError as exc:
         print(f"error: {exc}", file=sys.stderr)
+        return 2
+    except OSError as exc:  # a folder that cannot be read or written
+        print(
+            f"error: {exc.filename}: {exc.strerror}: expected a readable stage folder in a writable data folder",
+            file=sys.stderr,
+        )
         return 2
     print(
         f"adopted {len(rec['outputs'])} files as '{args.stage}' outputs -> {Path(args.data_dir) / args.stage / META}"

@@ -90,6 +90,26 @@ def _remove_stale(fig_dir: Path, reports_dir: Path, names) -> list[Path]:
     return removed
 
 
+_OWN_FILES = ("report.md", "report.html", "metrics.json", "claims.json")
+
+
+def _remove_orphan_temporaries(reports_dir: Path, fig_dir: Path) -> None:
+    """A report killed while writing leaves ``.<name>.<random>.tmp`` (artifact_io's atomic write);
+    remove those of the report's own files, and nothing else."""
+    for d, names in ((reports_dir, _OWN_FILES), (fig_dir, None)):
+        if not d.is_dir() or d.is_symlink():
+            continue
+        for tmp in d.glob(".*.tmp"):
+            m = re.fullmatch(r"\.(.+)\.[A-Za-z0-9_]+\.tmp", tmp.name)
+            own = m and (
+                m.group(1) in names
+                if names
+                else (m.group(1) == MANIFEST or _FIGURE_NAME.fullmatch(m.group(1)))
+            )
+            if own and tmp.is_file() and not tmp.is_symlink():
+                tmp.unlink()
+
+
 def write_report(rep: Report, reports_dir) -> list[Path]:
     """Write the report whole: its figures, then report.md / report.html / metrics.json that show them,
     then remove the figures an earlier run made and this one did not (listed in ``figures/MANIFEST``).
@@ -98,6 +118,7 @@ def write_report(rep: Report, reports_dir) -> list[Path]:
     Warnings of the report (``rep.warnings``) go to stderr, one line each."""
     reports_dir = Path(reports_dir)
     fig_dir = reports_dir / "figures"
+    _remove_orphan_temporaries(reports_dir, fig_dir)
     bad = [n for n in rep.figures if not _FIGURE_NAME.fullmatch(n)]
     if bad:
         raise ValueError(f"figure names must be plain PNG file names: {bad}")

@@ -86,8 +86,48 @@ def _job_dir(job: Path, kind: str) -> Path:
     return default
 
 
+def _job_overrides(job: Path, sweep_dir: Path) -> list[str]:
+    """The job's overrides as Hydra wrote them (a YAML list of strings); anything else is one line."""
+    path = job / ".hydra" / "overrides.yaml"
+    try:
+        raw = yaml.safe_load(path.read_bytes().decode("utf-8"))
+    except (yaml.YAMLError, UnicodeDecodeError, OSError, RecursionError):
+        raw = False
+    raw = [] if raw is None else raw
+    if not isinstance(raw, list) or not all(isinstance(x, str) for x in raw):
+        raise ConfigError(
+            "sweep_dir",
+            str(sweep_dir),
+            f"job records as Hydra writes them ({path} is not a YAML list of overrides: re-run that job)",
+        )
+    return raw
+
+
+def _job_config(job: Path) -> dict | None:
+    """The job's config sections (``.hydra/config.yaml``, ``paths`` and interpolations left out):
+    what lineage compares each stage's recorded config with, so a folder made with other settings
+    is not filed under this job's overrides."""
+    import json as _json
+
+    from omegaconf import OmegaConf
+
+    path = job / ".hydra" / "config.yaml"
+    if not path.is_file():
+        return None
+    try:
+        c = OmegaConf.to_container(OmegaConf.load(path), resolve=False)
+    except Exception:  # noqa: BLE001 - an unreadable record: one line, not a traceback
+        raise ConfigError(
+            "sweep_dir", str(job), f"job records as Hydra writes them ({path} is not a readable config)"
+        ) from None
+    if not isinstance(c, dict):
+        return None
+    return {k: v for k, v in c.items() if k != "paths" and "${" not in _json.dumps(v, default=str)}
+
+
 def _job_rows(job: Path) -> list[dict]:
-    """A job's metrics, read through lineage (a stage that did not run in the job is skipped)."""
+    """A job's metrics, read through lineage (a stage that did not run in the job is skipped); each
+    stage's recorded config must match the job's own, else the job is refused, not mislabelled."""
     from boostnet.pipeline.lineage import Inputs
 
     data, reports = _job_dir(job, "data_dir"), _job_dir(job, "reports_dir")
@@ -97,7 +137,7 @@ def _job_rows(job: Path) -> list[dict]:
         if seeded_file.is_file()
         else set()
     )
-    src = Inputs(data)
+    src = Inputs(data, "collect", _job_config(job))
 
     def ran(stage):
         return stage not in seeded and (data / stage).exists()
@@ -195,7 +235,7 @@ def collect(sweep_dir: Path):
     frames, over, empty = [], {}, []
     for job in jobs:
         name = job.relative_to(sweep_dir).as_posix() if job != sweep_dir else "."
-        ov = parse_overrides(yaml.safe_load((job / ".hydra" / "overrides.yaml").read_text()) or [])
+        ov = parse_overrides(_job_overrides(job, sweep_dir))
         ov = {k: v for k, v in ov.items() if not k.startswith("paths")}
         over[name] = ov
         rows = _job_rows(job)
