@@ -3,15 +3,14 @@
 from __future__ import annotations
 
 import math
-import re
 
 import numpy as np
 import pandas as pd
 
-from boostnet import artifact_io
 from boostnet.pipeline.paths import SCENARIO_DIR
 from boostnet.pipeline.registry import CONTROLLERS
 from boostnet.scenario import PAPER_SCENARIOS
+from boostnet.scenario import shipped_sha256 as scenario_sha256
 
 CONTROLLER_ORDER = tuple(CONTROLLERS)
 CONTROLLER_LABELS = {
@@ -25,16 +24,9 @@ CONTROLLER_LABELS = {
 PAPER_FIGURE = {"paper_normal": "Fig. 7", "paper_load_disconnect": "Fig. 8", "paper_load_double": "Fig. 9"}
 
 
-_PLAIN_NAME = re.compile(r"[A-Za-z0-9_][A-Za-z0-9_.-]*")
-
-
 def shipped_sha256(name) -> str | None:
-    """sha256 of the shipped scenario file ``conf/scenario/<name>.yaml``; None when there is none
-    (or ``name`` could not be a file name there: no folders, no leading dot)."""
-    if not isinstance(name, str) or not _PLAIN_NAME.fullmatch(name):
-        return None
-    path = SCENARIO_DIR / f"{name}.yaml"
-    return artifact_io.file_sha256(path) if path.is_file() else None
+    """sha256 of the shipped scenario file ``conf/scenario/<name>.yaml``, None when there is none."""
+    return scenario_sha256(name, SCENARIO_DIR)
 
 
 def label(controller: str) -> str:
