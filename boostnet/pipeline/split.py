@@ -28,8 +28,10 @@ def neighbours(df, idx) -> dict:
     group = df["episode"].to_numpy() if "episode" in df.columns else None
     t = df["t_s"].to_numpy()
     dt = float(np.median(np.diff(t))) if len(t) > 1 else float("nan")
-    g = (lambda i: None) if group is None else (lambda i: group[i])
-    share = neighbour_share(t[idx["train"]], t[idx["test"]], dt, g(idx["train"]), g(idx["test"]))
+    tr, te = idx["train"], idx["test"]
+    share = neighbour_share(
+        t[tr], t[te], dt, None if group is None else group[tr], None if group is None else group[te]
+    )
     return {"neighbour_within_s": dt, "test_with_train_neighbour_share": share}
 
 

@@ -388,20 +388,13 @@ def replicates_table(art) -> Table | None:
                     "agree": 100 * closed(r["seed"], "mpc_agreement"),
                 }
             )
-        for p in per:
-            kept = " (kept)" if p["seed"] == t.get("seed") else ""
-            rows.append(
-                [
-                    md_text(m),
-                    md_text(f"{p['seed']}{kept}"),
-                    num(p["test"], 2),
-                    num(p["gamma"], 1) if np.isfinite(p["gamma"]) else "–",
-                    md_text(p["epochs"]),
-                    md_text(p["stop"]),
-                    num(p["settle"], 1),
-                    num(p["agree"], 1),
-                ]
-            )
+
+        def row(label_, p, _m=m):
+            gamma = num(p["gamma"], 1) if np.isfinite(p["gamma"]) else "–"
+            return [md_text(_m), md_text(label_), num(p["test"], 2), gamma, md_text(p["epochs"]),
+                    md_text(p["stop"]), num(p["settle"], 1), num(p["agree"], 1)]  # fmt: skip
+
+        rows += [row(f"{p['seed']}{' (kept)' if p['seed'] == t.get('seed') else ''}", p) for p in per]
         for label_, pick in (("mean ± sd", 0), ("min – max", 1)):
             rows.append(
                 [
@@ -422,22 +415,8 @@ def replicates_table(art) -> Table | None:
             )
         first = per[0]
         kept = next((p for p in per if p["seed"] == t.get("seed")), first)
-        for label_, p in (
-            (f"MATLAB: one initialisation (seed {first['seed']})", first),
-            (f"best of {len(per)} by {t.get('selected_by', 'val_accuracy')}", kept),
-        ):
-            rows.append(
-                [
-                    md_text(m),
-                    md_text(label_),
-                    num(p["test"], 2),
-                    num(p["gamma"], 1) if np.isfinite(p["gamma"]) else "–",
-                    md_text(p["epochs"]),
-                    md_text(p["stop"]),
-                    num(p["settle"], 1),
-                    num(p["agree"], 1),
-                ]
-            )
+        rows.append(row(f"MATLAB: one initialisation (seed {first['seed']})", first))
+        rows.append(row(f"best of {len(per)} by {t.get('selected_by', 'val_accuracy')}", kept))
     if not rows:
         return None
     return Table(
