@@ -363,6 +363,29 @@ class Inputs:
 # ---------------------------------------------------------------------------------------------
 # a stage's run: inputs, staged outputs, the commit
 # ---------------------------------------------------------------------------------------------
+def check_stage_folder(key: str, root, name: str) -> None:
+    """``root/name`` must be absent or a folder inside ``root`` (both resolved): a link out of it,
+    a loop or a file there would make a commit write elsewhere. One ConfigError line otherwise."""
+    root = Path(root)
+    dest = root / name
+    if not os.path.lexists(dest):
+        return
+    try:
+        real = Path(os.path.realpath(dest, strict=True))
+        base = Path(os.path.realpath(root, strict=True))
+    except (OSError, RuntimeError) as exc:
+        raise ConfigError(
+            key, str(dest), f"a stage folder that can be resolved ({exc.__class__.__name__})"
+        ) from None
+    if base not in real.parents or not real.is_dir():
+        raise ConfigError(key, str(dest), f"a stage folder inside {root} (this one leads to {real})")
+
+
+def destination(path) -> str:
+    """A path a stage wrote under ``<data>/.staging/<stage>.<pid>.<tag>/``, as the path it commits to."""
+    return re.sub(rf"/{re.escape(STAGING)}/[^/]+/", "/", str(path))
+
+
 def stage_config(cfg, stage: str) -> dict:
     exp = experiment_config(cfg)
     return {k: exp.get(k) for k in STAGES[stage].keys}
@@ -385,28 +408,10 @@ class StageRun(Inputs):
     def __init__(self, cfg, stage: str):
         super().__init__(data_dir(cfg), stage, stage_config(cfg, stage))
         self.stage = stage
-        self._check_destination()
+        check_stage_folder("paths.data_dir", self.root, stage)  # before any work
         self.config_sha256 = artifact_io.config_hash(experiment_config(cfg))
         self._staging: Path | None = None
         self.committed = False
-
-    def _check_destination(self) -> None:
-        """The stage folder must lie inside the data folder: a link out of it (or a loop) would
-        make the commit write elsewhere. Checked before any work."""
-        dest = self.root / self.stage
-        if not os.path.lexists(dest):
-            return
-        try:
-            real = Path(os.path.realpath(dest, strict=True))
-            root = Path(os.path.realpath(self.root, strict=True))
-        except (OSError, RuntimeError) as exc:
-            raise ConfigError(
-                "paths.data_dir", str(dest), f"a stage folder that can be resolved ({exc.__class__.__name__})"
-            ) from None
-        if root not in real.parents or not real.is_dir():
-            raise ConfigError(
-                "paths.data_dir", f"{dest} -> {real}", "stage folders that are folders inside the data folder"
-            )
 
     def __enter__(self):
         return self

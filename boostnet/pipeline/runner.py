@@ -12,7 +12,6 @@ from __future__ import annotations
 import errno
 import importlib
 import os
-import re
 import sys
 from dataclasses import asdict
 from pathlib import Path
@@ -23,6 +22,7 @@ from boostnet.errors import CheckFailed, ConfigError, MissingArtifactError, Simu
 
 from . import settings as settings_schema
 from .graph import STAGES
+from .lineage import check_stage_folder, destination
 from .paths import ROOT, SCENARIO_DIR, project_path
 
 
@@ -170,17 +170,11 @@ def _writable(key: str, folder: Path, sub: str) -> None:
     target = folder / sub if sub else folder
     try:
         folder.mkdir(parents=True, exist_ok=True)
-        if sub and (target.exists() or target.is_symlink()):
-            real = target.resolve(strict=True)
-            if folder not in real.parents or not real.is_dir():
-                raise ConfigError(
-                    key, str(target), f"a stage folder inside {folder} (this one leads to {real})"
-                )
-    except ConfigError:
-        raise
     except (OSError, RuntimeError) as exc:
         why = getattr(exc, "strerror", None) or str(exc)
         raise ConfigError(key, str(target), f"a folder that can be created and written ({why})") from None
+    if sub:
+        check_stage_folder(key, folder, sub)  # the check the stage's commit relies on, made early
     if not os.access(target if target.exists() else folder, os.W_OK | os.X_OK):
         raise ConfigError(key, str(target), "a writable folder (this one is read-only)")
 
@@ -219,8 +213,7 @@ def os_error_line(exc: OSError) -> str:
     code = errno.errorcode.get(exc.errno, "") if exc.errno else ""
     why = exc.strerror or str(exc) or type(exc).__name__
     where = exc.filename if exc.filename is not None else "<unknown path>"
-    # a stage writes into <data>/.staging/<stage>.<pid>.<tag>/ until its commit: name the destination
-    where = re.sub(r"/\.staging/[^/]+/", "/", str(where))
+    where = destination(where)  # a stage writes into a staging folder until its commit
     line = f"{where}: {why}" + (f" [{code}]" if code else "")
     line += ": expected a readable input and a writable folder with free space (paths.data_dir, paths.reports_dir)"
     return line.replace("\r", "\\r").replace("\n", "\\n")
