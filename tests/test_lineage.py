@@ -450,3 +450,11 @@ def test_collect_refuses_a_job_whose_artifacts_were_made_with_other_settings(dat
     (job / ".hydra" / "overrides.yaml").write_text("{[")
     with pytest.raises(ConfigError, match="not a YAML list of overrides"):
         _job_overrides(job, d.parent)
+
+
+def test_a_data_folder_reached_through_a_link_is_not_a_link_out(tmp_path):
+    from boostnet.pipeline.lineage import check_stage_folder
+
+    (tmp_path / "real" / "split").mkdir(parents=True)
+    (tmp_path / "link").symlink_to(tmp_path / "real")
+    check_stage_folder("paths.data_dir", tmp_path / "link", "split")  # inside, seen through the link
