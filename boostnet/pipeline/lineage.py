@@ -292,10 +292,13 @@ class Inputs:
         compared (a data folder that holds only some stages); the producer's own files still are."""
         for rel, sha in meta["inputs"].items():
             up = rel.split("/", 1)[0]
-            p = self.root / rel
-            if not p.is_file():
-                continue
-            if content_sha256(rel, p.read_bytes()) != sha:
+            current = self.read_hashes.get(rel)  # a file this reader has read: its hash is known
+            if current is None:
+                p = self.root / rel
+                if not p.is_file():
+                    continue
+                current = content_sha256(rel, p.read_bytes())
+            if current != sha:
                 raise MissingArtifactError(
                     self.root / producer,
                     producer,
