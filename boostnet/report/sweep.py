@@ -20,6 +20,7 @@ every row), ``train`` (``train/<model>/metrics.json`` scalars, controller ``ann_
 
 from __future__ import annotations
 
+import json
 import math
 import os
 from pathlib import Path
@@ -107,8 +108,6 @@ def _job_config(job: Path) -> dict | None:
     """The job's config sections (``.hydra/config.yaml``, ``paths`` and interpolations left out):
     what lineage compares each stage's recorded config with, so a folder made with other settings
     is not filed under this job's overrides."""
-    import json as _json
-
     from omegaconf import OmegaConf
 
     path = job / ".hydra" / "config.yaml"
@@ -122,7 +121,7 @@ def _job_config(job: Path) -> dict | None:
         ) from None
     if not isinstance(c, dict):
         return None
-    return {k: v for k, v in c.items() if k != "paths" and "${" not in _json.dumps(v, default=str)}
+    return {k: v for k, v in c.items() if k != "paths" and "${" not in json.dumps(v, default=str)}
 
 
 def _job_rows(job: Path) -> list[dict]:
