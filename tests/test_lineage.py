@@ -248,46 +248,24 @@ def test_every_file_the_report_reads_is_checked(tmp_path):
             load_artifacts(e, tmp_path / "r")
 
 
+def _adopt_cli(*args):
+    """``python -m boostnet.pipeline.lineage adopt ARGS`` as a user runs it."""
+    cmd = [sys.executable, "-m", "boostnet.pipeline.lineage", "adopt", *args]
+    return subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True)
+
+
 def test_the_import_step_records_files_made_elsewhere(tmp_path):
     d = tmp_path / "data"
     (d / "train" / "br").mkdir(parents=True)
     (d / "train" / "br" / "weights.npz").write_bytes(b"w")
     with pytest.raises(MissingArtifactError, match="nothing vouches"):
         Inputs(d).read("train/br/weights.npz", "train")
-    r = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "boostnet.pipeline.lineage",
-            "adopt",
-            "train",
-            "--data-dir",
-            str(d),
-            "--source",
-            "lab",
-        ],
-        cwd=ROOT,
-        capture_output=True,
-        text=True,
-    )
+    r = _adopt_cli("train", "--data-dir", str(d), "--source", "lab")
     assert r.returncode == 0, r.stderr
     meta = json.loads((d / "train" / "meta.json").read_text())
     assert meta["imported"] is True and meta["source"] == "lab" and meta["config_read"] is None
     assert Inputs(d).read("train/br/weights.npz", "train") == b"w"
-    r = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "boostnet.pipeline.lineage",
-            "adopt",
-            "train",
-            "--data-dir",
-            str(tmp_path / "none"),
-        ],
-        cwd=ROOT,
-        capture_output=True,
-        text=True,
-    )
+    r = _adopt_cli("train", "--data-dir", str(tmp_path / "none"))
     assert r.returncode == 2 and r.stderr.count("\n") == 1 and "is missing" in r.stderr
 
 
@@ -419,12 +397,7 @@ def test_adopt_refuses_links_and_odd_names_in_one_line(tmp_path):
     with pytest.raises(MissingArtifactError) as err:
         adopt(d, "train")
     assert "\n" not in str(err.value) and "not a plain path" in str(err.value)
-    r = subprocess.run(
-        [sys.executable, "-m", "boostnet.pipeline.lineage", "adopt", "nope", "--data-dir", str(d)],
-        cwd=ROOT,
-        capture_output=True,
-        text=True,
-    )
+    r = _adopt_cli("nope", "--data-dir", str(d))
     assert r.returncode == 2 and r.stderr.count("\n") == 1 and "not a stage" in r.stderr
 
 
