@@ -175,10 +175,11 @@ def _off_current(t, i0, v0, vin, p, g):
     return p11 * i0 + p12 * v0 + vin * e1
 
 
-def _dcm_finish(i0, v0, tau, vin, p: PlantParams, g):
-    """OFF interval in which the diode turns off: find the zero of i(t), then decay in DCM.
+def _zero_crossing(i0, v0, tau, vin, p: PlantParams, g):
+    """OFF interval in which the diode turns off: the time t of the current's zero and the
+    capacitor voltage v_star there (t = 0, v_star = v0 where the diode is blocked at the start).
 
-    All arguments are the subset's arrays. Returns (i_end, v_end) with i_end = 0.
+    All arguments are the subset's arrays. Needs one zero at most inside ``tau`` (w0 tau <= pi/4).
     """
     # Already blocked at the start: no current and output above input.
     t_lo = np.zeros_like(tau)
@@ -203,8 +204,91 @@ def _dcm_finish(i0, v0, tau, vin, p: PlantParams, g):
             break  # Newton has converged to rounding everywhere
     _, _, p21, p22, _, e2 = off_coeffs(t, p, g)
     v_star = np.where(blocked, v0, p21 * i0 + p22 * v0 + vin * e2)
+    return t, v_star
+
+
+def _dcm_finish(i0, v0, tau, vin, p: PlantParams, g):
+    """OFF interval in which the diode turns off: find the zero of i(t), then decay in DCM.
+
+    All arguments are the subset's arrays. Returns (i_end, v_end) with i_end = 0.
+    """
+    t, v_star = _zero_crossing(i0, v0, tau, vin, p, g)
     v_end = v_star * np.exp(-g * (tau - t) / p.c_f)
     return np.zeros_like(v_end), v_end
+
+
+def max_block_periods(p: PlantParams, t_s: float) -> int:
+    """The longest OFF block, in whole periods, inside which the current has one extremum at most
+    (w0 n T <= pi/4), so that its end points tell whether it dipped below zero."""
+    w0 = float(np.max(1.0 / np.sqrt(p.l_h * p.c_f)))
+    return max(1, int(np.floor(np.pi / 4 / (w0 * t_s))))
+
+
+def off_table(n_periods: int, p: PlantParams, g: Array, t_s: float) -> tuple:
+    """:func:`off_coeffs` at every period boundary k T, k = 0..n_periods: six arrays (n+1, B)."""
+    tau = np.arange(n_periods + 1)[:, None] * t_s + np.zeros(p.batch)
+    pp = PlantParams(*(np.broadcast_to(x, tau.shape) for x in (p.l_h, p.c_f, p.rl_ohm)))
+    return off_coeffs(tau, pp, np.broadcast_to(g, tau.shape))
+
+
+def off_block(i, v, n_periods: int, vin, table, p: PlantParams, g, t_s: float):
+    """Switch OFF for ``n_periods`` whole periods from a period boundary, in closed form: the
+    plant's one-period steps (:func:`step_switch` with u = 0) composed, diode included.
+
+    i, v: arrays of shape (B,) or (M, B); vin, g and ``p`` per scenario (B,); ``table`` is
+    :func:`off_table` of at least ``n_periods``. Needs n_periods <= :func:`max_block_periods`.
+    Conducting throughout, the block is one affine map. Otherwise, as the plant does: the period
+    whose end current would be negative ends in DCM (the plant's own zero search); the diode is
+    then examined at each period boundary, blocked while v >= Vin, and the first boundary with
+    v < Vin starts conduction again from i = 0 (no second zero: one extremum per block).
+    """
+    n = n_periods
+    p11, p12, p21, p22, e1, e2 = (x[n] for x in table)
+    i_new = p11 * i + p12 * v + vin * e1
+    v_new = p21 * i + p22 * v + vin * e2
+    blocked = (i <= 0.0) & (v >= vin)
+    # The conducting solution has one extremum at most: a dip below zero inside the block shows
+    # as a negative end current or as a minimum inside (slope negative at the start, positive at the end).
+    dip = (vin - p.rl_ohm * i - v < 0.0) & (vin - p.rl_ohm * i_new - v_new > 0.0)
+    suspect = blocked | (i_new < 0.0) | dip
+    if not suspect.any():
+        return i_new, v_new
+    shape = i_new.shape
+    cols = shape[-1]
+    i_new, v_new = i_new.reshape(-1, cols), v_new.reshape(-1, cols)
+    r, c = np.nonzero(suspect.reshape(-1, cols))
+    i0 = np.broadcast_to(i, shape).reshape(-1, cols)[r, c]
+    v0 = np.broadcast_to(v, shape).reshape(-1, cols)[r, c]
+    vs, gs = vin[c], g[c]
+    # The conducting current at every boundary k = 1..n; the first negative one ends period k in DCM.
+    ik = table[0][1 : n + 1, c] * i0 + table[1][1 : n + 1, c] * v0 + vs * table[4][1 : n + 1, c]
+    neg = ik < 0.0
+    neg[0] |= blocked.reshape(-1, cols)[r, c]
+    hit = neg.any(axis=0)
+    if not hit.any():
+        return i_new.reshape(shape), v_new.reshape(shape)
+    r, c, i0, v0, vs, gs = r[hit], c[hit], i0[hit], v0[hit], vs[hit], gs[hit]
+    k = np.argmax(neg[:, hit], axis=0) + 1  # the period (1..n) that ends in DCM
+    km = k - 1
+    i_s = np.where(km > 0, table[0][km, c] * i0 + table[1][km, c] * v0 + vs * table[4][km, c], i0)
+    v_s = np.where(km > 0, table[2][km, c] * i0 + table[3][km, c] * v0 + vs * table[5][km, c], v0)
+    ps = p.take(c)
+    _, v_k = _dcm_finish(i_s, v_s, np.full(c.size, t_s), vs, ps, gs)
+    # Blocked at boundary k + j while v >= Vin: v(k + j) = v_k exp(-g j T / C).
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t_hit = np.where(gs > 0, ps.c_f / np.where(gs > 0, gs, 1.0) * np.log(v_k / vs), np.inf)
+    j = np.where(v_k < vs, 0, np.floor(np.minimum(t_hit / t_s, n)) + 1).astype(np.int64)
+    b = np.minimum(k + j, n)  # the boundary where conduction starts again (n: never inside the block)
+    v_b = v_k * np.exp(-gs * ((b - k) * t_s) / ps.c_f)
+    i_end, v_end = np.zeros(c.size), v_b
+    re = b < n
+    if re.any():
+        q = n - b[re]
+        cr, vr = c[re], v_b[re]
+        i_end[re] = table[1][q, cr] * vr + vs[re] * table[4][q, cr]
+        v_end[re] = table[3][q, cr] * vr + vs[re] * table[5][q, cr]
+    i_new[r, c], v_new[r, c] = i_end, v_end
+    return i_new.reshape(shape), v_new.reshape(shape)
 
 
 def step_switch(i, v, u, vin, maps: ModeMaps, p: PlantParams, g, t_s: float):

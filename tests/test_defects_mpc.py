@@ -3,8 +3,10 @@
 The oracle is written from the documented rule only (controllers/mpc.py docstring, PAPER-NOTES
 sections 2-3): plain Python recursion over all 2^N switch sequences, the one-period maps of each
 switch state from scipy's matrix exponential of the augmented system [[A, b], [0, 0]] (OFF) and the
-closed-form exponentials of the decoupled ON mode, the predicted current clamped at zero (diode
-blocks: the capacitor then only discharges into the load). Costs:
+closed-form exponentials of the decoupled ON mode, and the diode as the plant model says
+(PAPER-NOTES section 2): a period whose OFF current would end negative ends in DCM. The zero of
+the current is found by scipy's brentq on the OFF solution written with numpy's eigen-decomposition
+of A; the capacitor then only discharges into the load. Costs:
 
 * current_reference: sum_j (i_ref(v(k+j-1)) - i(k+j))^2, i_ref = clip(K (Vref - v) + b, 0, I_max),
   b = i_bias or the load feed-forward v^2 g / Vin, v(k+j-1) the *predicted* voltage;
@@ -22,6 +24,7 @@ import math
 import numpy as np
 import pytest
 from scipy.linalg import expm
+from scipy.optimize import brentq
 
 from boostnet.controllers import MPC
 from boostnet.controllers.base import ControlContext
@@ -47,14 +50,28 @@ class ScalarModel:
             ]
         )
         self.off = [[float(x) for x in row] for row in expm(aug * T)[:2]]
+        self.g, self.c_f = g, c_f
+        lam, vec = np.linalg.eig(aug[:2, :2])  # OFF mode: x(t) = x_eq + V exp(lam t) V^-1 (x0 - x_eq)
+        self.lam, self.vec, self.vec_inv = lam, vec, np.linalg.inv(vec)
+
+    def off_at(self, t, i, v, vin):
+        """The conducting OFF solution at time t (eigen-decomposition; independent of expm)."""
+        ve = vin / (1.0 + RL * self.g)
+        xe = np.array([self.g * ve, ve])
+        x = xe + (self.vec @ (np.exp(self.lam * t) * (self.vec_inv @ (np.array([i, v]) - xe)))).real
+        return float(x[0]), float(x[1])
 
     def step(self, u, i, v, vin):
         if u:
             return self.on_ii * i + self.on_b * vin, self.av * v
+        if i <= 0.0 and v >= vin:  # the diode is blocked: the capacitor discharges into the load
+            return 0.0, self.av * v
         (a, b, c), (d, e, f) = self.off
         i2 = a * i + b * v + c * vin
-        if i2 < 0.0:  # the diode blocks
-            return 0.0, self.av * v
+        if i2 < 0.0:  # the current reaches zero inside the period: DCM from then on
+            t0 = brentq(lambda t: self.off_at(t, i, v, vin)[0], 0.0, T, xtol=1e-16, rtol=1e-14)
+            v0 = self.off_at(t0, i, v, vin)[1]
+            return 0.0, v0 * math.exp(-self.g * (T - t0) / self.c_f)
         return i2, d * i + e * v + f * vin
 
 

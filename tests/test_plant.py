@@ -178,3 +178,31 @@ def test_batched_equals_one_by_one():
             np.testing.assert_array_equal(batch.vc_v[:n, b], one.vc_v[:, 0])
             np.testing.assert_array_equal(batch.il_a[:n, b], one.il_a[:, 0])
             np.testing.assert_array_equal(batch.s[:n, b], one.s[:, 0])
+
+
+@pytest.mark.parametrize("c_f", [0.1, 1e-4])
+def test_off_block_is_the_plants_one_period_steps_composed(c_f):
+    """The m-period OFF map of the long-horizon MPC against the plant itself: m calls of
+    step_switch(u = 0), on states in CCM, crossing into DCM, blocked, and conducting again."""
+    from boostnet.plant import max_block_periods, off_block, off_table
+
+    rng = np.random.default_rng(0)
+    b = 20000
+    p = PlantParams.broadcast(b, 0.01, c_f, 0.08)
+    g = 1.0 / rng.choice([np.inf, 200.0, 20.0, 6.0, 2.0], b)
+    vin = rng.uniform(60.0, 80.0, b)
+    i = np.where(rng.random(b) < 0.3, 0.0, rng.uniform(0.0, 45.0, b))
+    v = np.where(rng.random(b) < 0.2, vin, rng.uniform(60.0, 130.0, b))
+    maps = ModeMaps.build(p, g, T)
+    n_max = max_block_periods(p, T)
+    assert n_max == (496 if c_f == 0.1 else 15)  # floor(pi / 4 / (w0 T))
+    for n in sorted({1, 3, 20, min(n_max, 200)} - {m for m in (20, 200) if m > n_max}):
+        ii, vv = i.copy(), v.copy()
+        for _ in range(n):
+            ii, vv = step_switch(ii, vv, np.zeros(b), vin, maps, p, g, T)
+        ib, vb = off_block(i, v, n, vin, off_table(n, p, g, T), p, g, T)
+        assert 0.05 < np.mean(ii == 0.0) < 0.9  # DCM is well represented
+        assert np.all(np.abs(ib - ii) <= 1e-11 * np.maximum(1.0, np.abs(ii)))
+        assert np.all(np.abs(vb - vv) <= 1e-11 * np.abs(vv))
+        if n == 1:  # one period: the plant's own arithmetic
+            assert np.array_equal(ib, ii) and np.array_equal(vb, vv)

@@ -1,8 +1,8 @@
 """Finite-control-set MPC of the boost converter by enumeration of all 2^N switch sequences.
 
 Prediction uses the controller's own model (``ControlContext.maps``: the exact one-period maps
-of each switch state at the measured load and input voltage), with the predicted inductor
-current clamped at zero in place of the diode's discontinuous mode.
+of each switch state at the measured load and input voltage), the diode's discontinuous mode
+included as the plant handles it (:func:`boostnet.plant.off_block`).
 
 Costs:
 * ``paper_literal`` - eq. (6) read as the text says, J = sum_j (Vref - v(k+j))^2. It never
@@ -19,6 +19,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import ConfigError, check_number
+from ..plant import off_block
 from .base import ControlContext, Controller
 
 COSTS = ("current_reference", "paper_literal")
@@ -55,14 +56,12 @@ class MPC(Controller):
         return np.clip(self.k_a_per_v * (vref - v) + bias, 0.0, self.i_max_a)
 
     def _branches(self, i, v, ctx):
-        """Both successors of each state: (i_off, v_off, i_on, v_on), current clamped at 0."""
+        """Both successors of each state: (i_off, v_off, i_on, v_on), the plant's own steps."""
         m = ctx.maps
         i_on, v_on = m.predict_on(i, v, ctx.vin_v)
-        i_off, v_off = m.predict_off(i, v, ctx.vin_v)
-        # Diode blocks: no negative current; the capacitor then only discharges into the load.
-        blocked = i_off < 0.0
-        i_off = np.where(blocked, 0.0, i_off)
-        v_off = np.where(blocked, m.on_av * v, v_off)
+        # off_block reads row 1 of the table (one period); row 0 is never used for one period.
+        table = tuple(np.stack([x, x]) for x in m.off)
+        i_off, v_off = off_block(i, v, 1, ctx.vin_v, table, ctx.model, ctx.g_s, ctx.t_s)
         return i_off, v_off, i_on, v_on
 
     def _stage(self, i, v, vref, ctx):
