@@ -20,6 +20,9 @@ stages:
     - boostnet/controllers/base.py
     - boostnet/controllers/fixed.py
     - boostnet/controllers/mpc.py
+    - boostnet/controllers/mpc_long.c
+    - boostnet/controllers/mpc_long.py
+    - boostnet/controllers/mpc_long_c.py
     - boostnet/dataset.py
     - boostnet/errors.py
     - boostnet/metrics.py
@@ -54,6 +57,9 @@ stages:
     - boostnet/controllers/base.py
     - boostnet/controllers/fixed.py
     - boostnet/controllers/mpc.py
+    - boostnet/controllers/mpc_long.c
+    - boostnet/controllers/mpc_long.py
+    - boostnet/controllers/mpc_long_c.py
     - boostnet/dataset.py
     - boostnet/errors.py
     - boostnet/learning/__init__.py
@@ -92,6 +98,9 @@ stages:
     - boostnet/controllers/base.py
     - boostnet/controllers/fixed.py
     - boostnet/controllers/mpc.py
+    - boostnet/controllers/mpc_long.c
+    - boostnet/controllers/mpc_long.py
+    - boostnet/controllers/mpc_long_c.py
     - boostnet/dataset.py
     - boostnet/errors.py
     - boostnet/learning/__init__.py
@@ -135,6 +144,9 @@ stages:
     - boostnet/controllers/base.py
     - boostnet/controllers/fixed.py
     - boostnet/controllers/mpc.py
+    - boostnet/controllers/mpc_long.c
+    - boostnet/controllers/mpc_long.py
+    - boostnet/controllers/mpc_long_c.py
     - boostnet/dataset.py
     - boostnet/errors.py
     - boostnet/learning/__init__.py
@@ -178,6 +190,9 @@ stages:
     - boostnet/controllers/base.py
     - boostnet/controllers/fixed.py
     - boostnet/controllers/mpc.py
+    - boostnet/controllers/mpc_long.c
+    - boostnet/controllers/mpc_long.py
+    - boostnet/controllers/mpc_long_c.py
     - boostnet/dataset.py
     - boostnet/errors.py
     - boostnet/metrics.py
@@ -217,6 +232,9 @@ stages:
     - boostnet/controllers/base.py
     - boostnet/controllers/fixed.py
     - boostnet/controllers/mpc.py
+    - boostnet/controllers/mpc_long.c
+    - boostnet/controllers/mpc_long.py
+    - boostnet/controllers/mpc_long_c.py
     - boostnet/dataset.py
     - boostnet/errors.py
     - boostnet/export/__init__.py
@@ -264,6 +282,9 @@ stages:
     - boostnet/controllers/base.py
     - boostnet/controllers/fixed.py
     - boostnet/controllers/mpc.py
+    - boostnet/controllers/mpc_long.c
+    - boostnet/controllers/mpc_long.py
+    - boostnet/controllers/mpc_long_c.py
     - boostnet/dataset.py
     - boostnet/errors.py
     - boostnet/learning/__init__.py
@@ -320,6 +341,9 @@ stages:
     - boostnet/controllers/base.py
     - boostnet/controllers/fixed.py
     - boostnet/controllers/mpc.py
+    - boostnet/controllers/mpc_long.c
+    - boostnet/controllers/mpc_long.py
+    - boostnet/controllers/mpc_long_c.py
     - boostnet/errors.py
     - boostnet/network.py
     - boostnet/pipeline/__init__.py

@@ -195,7 +195,9 @@ def import_closure(*modules: str) -> set[str]:
                     base = pkg.split(".")[: len(pkg.split(".")) - node.level + 1] if node.level else []
                     m = ".".join([*base, *([node.module] if node.module else [])])
                     todo += [m, *(f"{m}.{a.name}" for a in node.names)]
-    return {f.relative_to(ROOT).as_posix() for f in seen.values()}
+    # A module's C source beside it (compiled at run time, e.g. controllers/mpc_long.c) counts too.
+    files = set(seen.values()) | {f.with_suffix(".c") for f in seen.values() if f.with_suffix(".c").is_file()}
+    return {f.relative_to(ROOT).as_posix() for f in files}
 
 
 def sources(stage: str) -> list[str]:

@@ -188,15 +188,35 @@ class Plant:
     fs_hz: float = kind(_num(lambda x: 0 < x <= MAX_FS_HZ, f"a number in (0, {MAX_FS_HZ:g}] Hz"))
 
 
+def _blocking(key, v):
+    from boostnet.controllers.mpc_long import MAX_BLOCK_PERIODS
+
+    allowed = f"a non-empty list of integers in 1..{MAX_BLOCK_PERIODS} (periods per move; the last repeats)"
+    return _list(_int(1, MAX_BLOCK_PERIODS), allowed)(key, v)
+
+
+#: The long-horizon expert's keys (cost ``voltage``, conf/expert/mpc_long.yaml); absent for the others.
+LONG_EXPERT_KEYS = ("blocking", "w_v", "w_i", "w_sw", "i_limit_a", "search", "weight_by_length")
+
+
 @dataclass(frozen=True)
 class Expert:
     name: str = kind(NAME)
-    horizon: int = kind(_int(1, 10))
-    cost: str = kind(_str(("current_reference", "paper_literal")))
+    horizon: int = kind(_int(1, 14))  # moves; the enumeration MPC (cost != voltage) allows 1..10
+    cost: str = kind(_str(("current_reference", "paper_literal", "voltage")))
     k_a_per_v: float = kind(POSITIVE)
     i_bias_a: float = kind(_num())
     i_max_a: float = kind(POSITIVE)
     load_feedforward: bool = kind(_bool)
+    blocking: list | None = kind(_blocking)
+    w_v: float | None = kind(NONNEG)
+    w_i: float | None = kind(NONNEG)
+    w_sw: float | None = kind(NONNEG)
+    i_limit_a: float | None = kind(
+        lambda k, v: None if v is None else _num(lambda x: x > 0, "null or a finite number > 0")(k, v)
+    )
+    search: str | None = kind(_str(("enumerate", "bnb")))
+    weight_by_length: bool | None = kind(_bool)
 
 
 @dataclass(frozen=True)
@@ -416,7 +436,7 @@ class Settings:
 
 
 OPTIONAL_SECTIONS = {"general", "mismatch"}
-OPTIONAL_KEYS = {(Paths, "seed_from")}
+OPTIONAL_KEYS = {(Paths, "seed_from")} | {(Expert, k) for k in LONG_EXPERT_KEYS}
 
 
 def _section_type(tp):
@@ -456,6 +476,38 @@ def _build(cls, raw, prefix: str):
     return cls(**values)
 
 
+def _check_expert(ex: Expert) -> None:
+    """The long keys belong to cost ``voltage`` (the long-horizon MPC), and it needs all of them."""
+    given = [k for k in LONG_EXPERT_KEYS if getattr(ex, k) is not None]
+    if ex.cost == "voltage":
+        for k in LONG_EXPERT_KEYS:
+            if getattr(ex, k) is None and k != "i_limit_a":
+                raise ConfigError(
+                    f"expert.{k}", "<missing>", "a value (cost voltage: see conf/expert/mpc_long.yaml)"
+                )
+        if len(ex.blocking) > ex.horizon:
+            raise ConfigError(
+                "expert.blocking", list(ex.blocking), f"at most expert.horizon = {ex.horizon} entries"
+            )
+        if ex.w_v == 0 and ex.w_i == 0:
+            raise ConfigError(
+                "expert.w_v", ex.w_v, "a number > 0 (or expert.w_i > 0): the cost needs a tracking term"
+            )
+    else:
+        if given:
+            raise ConfigError(
+                f"expert.{given[0]}",
+                getattr(ex, given[0]),
+                "absent unless expert.cost is voltage (expert=mpc_long)",
+            )
+        if ex.horizon > 10:
+            raise ConfigError(
+                "expert.horizon",
+                ex.horizon,
+                "an integer in 1..10 (2^N sequences are enumerated; expert=mpc_long goes further)",
+            )
+
+
 def load(cfg) -> Settings:
     """The composed config (DictConfig or dict), checked against the schema, as :class:`Settings`."""
     from .config import to_dict
@@ -467,6 +519,7 @@ def load(cfg) -> Settings:
         raise ConfigError(
             "split.train+split.val+split.test", float(f"{total:.12g}"), "fractions summing to 1 (within 1e-9)"
         )
+    _check_expert(s.expert)
     if s.search.select_by not in s.search.models:
         raise ConfigError("search.select_by", s.search.select_by, f"one of search.models {s.search.models}")
     return s
