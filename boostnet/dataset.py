@@ -63,6 +63,17 @@ KEYS = (
     "label_model",
 )
 LABEL_MODELS = ("true_plant", "nominal")
+
+
+def load_features(df: pd.DataFrame) -> tuple[np.ndarray, np.ndarray]:
+    """(io_a, iff_a) from a samples frame's vc_v, load_ohm and vin_v, as the closed-loop network
+    measures them (boostnet.controllers.ann.FEATURES): v g and v^2 g / Vin, g = 1/R (0 when open)."""
+    vc, load, vin = (df[c].to_numpy() for c in ("vc_v", "load_ohm", "vin_v"))
+    with np.errstate(divide="ignore"):
+        g = np.where(np.isinf(load), 0.0, 1.0 / load)
+    return vc * g, vc * vc * g / vin
+
+
 #: Columns of a general samples.parquet (CONTRACT's five first, then the extras).
 #: ``io_a`` = v / R_load (load current), ``iff_a`` = v io / Vin (the input current a lossless converter
 #: draws at that load: the general expert's feed-forward term), both from measured quantities.
@@ -259,10 +270,7 @@ def samples_frame(
             b, ("vref_v", "vc_meas_v", "il_meas_a", src, "load_ohm", "vin_v"), every=stride, ids=False
         )
         df = df.rename(columns={"vc_meas_v": "vc_v", "il_meas_a": "il_a", src: "s_opt"})
-        vc, load, vin = (df[c].to_numpy() for c in ("vc_v", "load_ohm", "vin_v"))
-        with np.errstate(divide="ignore"):
-            g = np.where(np.isinf(load), 0.0, 1.0 / load)
-        df["io_a"], df["iff_a"] = vc * g, vc * vc * g / vin
+        df["io_a"], df["iff_a"] = load_features(df)
         df["episode"] = np.full(len(df), b + episode_offset, dtype=np.int64)
         parts.append(df[np.isfinite(df[["vc_v", "il_a", "s_opt"]]).all(axis=1)])
     out = pd.concat(parts, ignore_index=True)

@@ -17,6 +17,7 @@ from threadpoolctl import threadpool_limits
 from tqdm import tqdm
 
 from boostnet import network
+from boostnet.dataset import load_features
 from boostnet.errors import ConfigError
 from boostnet.learning.mlp import MLPNetwork
 from boostnet.learning.trainbr import BRNetwork
@@ -72,6 +73,11 @@ def load_split(frames: dict, features: list[str]) -> dict:
     """{part: (X float64 (n, d), y int64 (n,))} from the split stage's tables ({part: DataFrame})."""
     out = {}
     for part, df in frames.items():
+        if {"io_a", "iff_a"} & set(features) - set(df.columns) and {"vc_v", "load_ohm", "vin_v"} <= set(
+            df.columns
+        ):
+            # the paper dataset's samples carry the load, not the load features: derive them
+            df = df.assign(**dict(zip(("io_a", "iff_a"), load_features(df))))
         missing = [f for f in features if f not in df.columns]
         if missing:
             raise ConfigError("features", features, f"columns of {part}.parquet: {list(df.columns)}")
