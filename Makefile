@@ -143,6 +143,12 @@ clean: ## Remove generated artifacts (data/, reports/ outputs, Hydra outputs)
 	  $(DATA)/.make $(DATA)/.staging $(DATA)/.lineage.lock outputs multirun
 	find $(REPORTS) -mindepth 1 ! -name README.md -delete
 
+LONG_ARGS = variant=long paths.data_dir=data/long paths.reports_dir=reports/long $(OVERRIDES)
+.PHONY: long
+long: | $(STAMP) ## The paper's pipeline on the long-horizon voltage MPC (expert=mpc_long) -> data/long, reports/long
+	@set -e; for s in simulate split search train evaluate report; do \
+	  echo "== long: $$s"; $(PY) -m stages.$$s $(LONG_ARGS); done
+
 GENERAL_ARGS = dataset=general paths.data_dir=data/general paths.reports_dir=reports/general $(OVERRIDES)
 .PHONY: general
 general: $(TARGET_train) | $(STAMP) ## Generalising network (DAgger vs BC, held-out) -> data/general, reports/general

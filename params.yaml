@@ -174,6 +174,8 @@ evaluate:
   steady_window_s: 0.01
   diverge_v: 1000.0
   literal_check: true
+  literal_horizons:
+  - 1
   progress: true
 report:
   clip_v_factor: 1.3

@@ -7,6 +7,7 @@ defaults:
   - dagger: default         # stages/dagger.py (only with dataset=general)
   - _self_
   - dataset: paper          # dataset=general (make general): many randomised episodes; sets expert/features/...
+  - variant: null           # variant=long (make long): the paper's pipeline on expert=mpc_long
   - scale: full             # scale=ci: small and fast (CI)
 
 seed: 0                     # one integer drives every random choice
@@ -66,6 +67,7 @@ evaluate:
   steady_window_s: 0.01     # steady state = the last 10 ms of each segment
   diverge_v: 1000.0         # |v| above this (or non-finite) marks a run diverged
   literal_check: true       # also run eq. (6) as printed on paper_normal (errata evidence)
+  literal_horizons: [1]     # ... at these horizons N (full enumeration; variant=long adds N = 10, a 0.5 ms span)
   progress: true
 
 report:

@@ -18,12 +18,13 @@ from .report_fixture import EXPERT, PLANT, write_fixtures
 
 ANN = "ann_br"
 
-#: The fixture's verdicts, one per claim (all 15 claims of the table).
+#: The fixture's verdicts, one per claim (all claims of the table).
 FIXTURE_VERDICTS = {
     "dataset_rows": "differs",  # 2 001 rows, the paper has 30 001
     "class_balance": "differs",  # minority 3.4 %, the paper's 23.9 % (tolerance 1 pt)
     "split": "setup",  # 60 / 20 / 20: a configuration fact
     "hidden": "differs",  # 5 selected, the paper 15
+    "search_resolves": "reproduced",  # the fixture's search curve (see test_search_resolves_rule)
     "accuracy": "reproduced",  # 97.3 % within Fig. 6's 97.3 +- 0.5 pt
     "literal": "not reproduced",  # boosted: false
     "settle": "not reproduced",  # 78 ms vs 20 +- 10 ms
@@ -54,12 +55,19 @@ def claims(art) -> dict:
         art=art, ev=EvalView(art.metrics, art.evaluate_meta), expert=EXPERT, plant=PLANT, tol=TOLERANCES
     )
     out = {c.key: c for c in evaluate_claims(cx)}
-    assert len(out) == 15
+    assert len(out) == len(FIXTURE_VERDICTS)
     return out
 
 
 def verdict(art, key) -> str:
     return claims(art)[key].verdict
+
+
+def long_claims(art, **expert) -> dict:
+    """The claims as the long-horizon pipeline (expert cost voltage) makes them."""
+    ex = dict(EXPERT, cost="voltage", horizon=10, blocking=[1, 20], w_v=1.0, w_i=0.0, w_sw=0.0, **expert)
+    cx = Context(art=art, ev=EvalView(art.metrics, art.evaluate_meta), expert=ex, plant=PLANT, tol=TOLERANCES)
+    return {c.key: c for c in evaluate_claims(cx)}
 
 
 def set_metric(art, controller, scenario, metric, value, segment=None):
@@ -341,3 +349,95 @@ def _bench(ops_ann, c_ann_us):
 def test_computation_rule(art, ops_ann, c_ann_us, expected):
     art.bench = _bench(ops_ann, c_ann_us)
     assert verdict(art, "computation") == expected
+
+
+def test_search_resolves_rule(art):
+    """Range of the per-size mean validation accuracy against 2 x the median seed spread."""
+    df = art.search
+    sizes = sorted(df["hidden"].unique())
+    base = {h: 0.80 + 0.02 * k for k, h in enumerate(sizes)}
+    seeds = sorted(df["seed"].unique())
+    assert len(seeds) >= 2 and len(sizes) >= 2
+    for j, sd in enumerate(seeds):
+        sel = df["seed"] == sd
+        df.loc[sel, "val_accuracy"] = df.loc[sel, "hidden"].map(base) + (0.001 if j % 2 else -0.001)
+    assert verdict(art, "search_resolves") == "reproduced"  # range 2 pt per size step >> 0.14 pt spread
+    for j, sd in enumerate(seeds):  # a flat curve inside a large seed spread
+        sel = df["seed"] == sd
+        df.loc[sel, "val_accuracy"] = (
+            0.80 + 0.001 * df.loc[sel, "hidden"] / max(sizes) + (0.05 if j % 2 else -0.05)
+        )
+    c = claims(art)["search_resolves"]
+    assert c.verdict == "not reproduced" and "flat" in c.reason
+    df["seed"] = seeds[0]  # one seed per size: no spread to compare with
+    assert verdict(art, "search_resolves") == "not measured"
+
+
+def test_literal_by_horizon_and_over_the_long_span(art):
+    """One row per horizon of paper_literal.json; for the long expert a row on its own span,
+    whose rule is |steady-state error| <= long_sse_v on paper_normal."""
+    run10 = dict(art.literal, horizon=10, span_ms=0.5, boosted=False)
+    art.literal = dict(art.literal, by_horizon=[dict(art.literal), run10])
+    c = long_claims(art)
+    assert c["literal"].verdict == "not reproduced" and c["literal_N10"].verdict == "not reproduced"
+    assert "0.50 ms" in c["literal_N10"].claim
+    set_metric(art, "mpc", "paper_normal", "steady_state_error_v", 0.099, segment=0)
+    assert long_claims(art)["literal_long"].verdict == "reproduced"
+    set_metric(art, "mpc", "paper_normal", "steady_state_error_v", -0.101, segment=0)
+    assert long_claims(art)["literal_long"].verdict == "not reproduced"
+    assert "literal_long" not in {
+        c.key
+        for c in evaluate_claims(
+            Context(
+                art=art,
+                ev=EvalView(art.metrics, art.evaluate_meta),
+                expert=EXPERT,
+                plant=PLANT,
+                tol=TOLERANCES,
+            )
+        )
+    }  # only for the long expert
+    ex = dict(EXPERT, cost="voltage", horizon=10, blocking=[1, 20], w_v=1.0, w_i=0.05, w_sw=0.0)
+    cx = Context(art=art, ev=EvalView(art.metrics, art.evaluate_meta), expert=ex, plant=PLANT, tol=TOLERANCES)
+    assert {x.key: x for x in evaluate_claims(cx)}["literal_long"].verdict == "not measured"
+
+
+def _decision_cost(art, ann_ns, expert_ns, ops_ann=400.0, nodes=400.0, sha=None):
+    have = art.inputs.read_hashes["train/br/weights.npz"]
+    return {
+        "expert_long": {
+            "span_ms": 9.05,
+            "sequences": 1024,
+            "c_bnb_ns": expert_ns,
+            "c_enumerate_ns": 4 * expert_ns,
+            "numpy_batched_ns": 30 * expert_ns,
+            "nodes_bnb": nodes,
+            "ops_bnb": 31 * nodes,
+        },
+        "expert_n1": {"c_ns": 8.0, "ops": 29},
+        "networks": {"br": {"hidden": 10, "weights_sha256": sha or have, "c_ns": ann_ns, "ops": ops_ann}},
+    }
+
+
+@pytest.mark.parametrize(
+    "ann_ns,expert_ns,expected",
+    [
+        (100.0, 5000.0, "reproduced"),  # cheaper in C and in operations
+        (6000.0, 5000.0, "differs"),  # cheaper in operations only
+    ],
+)
+def test_computation_against_both_experts(art, ann_ns, expert_ns, expected):
+    art.decision_cost = _decision_cost(art, ann_ns, expert_ns)
+    c = long_claims(art)
+    assert c["computation"].verdict == expected
+    assert c["computation_n1"].verdict == "not reproduced"  # 8 ns and 29 ops: nothing to lighten
+    ratio = expert_ns / ann_ns
+    assert ("goal ≥ 50×: met" in c["computation"].reason) == (ratio >= 50)
+
+
+def test_computation_long_refuses_a_stale_or_missing_measurement(art):
+    art.decision_cost = _decision_cost(art, 100.0, 5000.0, sha="0" * 64)
+    c = long_claims(art)
+    assert c["computation"].verdict == "not measured" and "another train/br" in c["computation"].reason
+    art.decision_cost = None
+    assert long_claims(art)["computation_n1"].verdict == "not measured"

@@ -78,6 +78,33 @@ def replicate_metrics(stage, st, names, scenarios, plant, seed, ev) -> pd.DataFr
     return pd.concat(rows, ignore_index=True) if rows else None
 
 
+def literal_run(sc, horizon: int, st, plant: dict) -> dict:
+    """Eq. (6) as the text describes it (voltage-only cost) with full enumeration over N periods.
+    N > 1 runs the long-horizon MPC's C search without blocking, which takes the enumeration MPC's
+    decisions exactly (tests/test_mpc_long.py), in a fraction of numpy's time."""
+    from boostnet.controllers import LongHorizonMPC
+
+    lit_cfg = dict(asdict(st.expert), cost="paper_literal", horizon=1)
+    if horizon == 1:
+        ctrl = make_expert(lit_cfg)
+    else:
+        ctrl = LongHorizonMPC(horizon=horizon, blocking=[1], w_v=1.0, w_i=0.0, i_limit_a=None, search="bnb")
+    res = simulate([sc], ctrl, plant, on_diverge="record")
+    v = res.vc_v[:, 0]
+    return {
+        "scenario": sc.name,
+        "cost": "paper_literal",
+        "horizon": horizon,
+        "span_ms": 1e3 * horizon / float(plant["fs_hz"]),
+        "switch_on_share": float(np.mean(res.s[:, 0])),
+        "vc_max_v": float(np.max(v)),
+        "vc_final_v": float(np.mean(v[-200:])),
+        "vin_v": sc.vin_v.value[0],
+        "vref_v": sc.vref_v.value[0],
+        "boosted": bool(np.mean(v[-200:]) > sc.vin_v.value[0] + 1.0),
+    }
+
+
 def run(cfg) -> dict:
     st = settings.load(cfg)
     seed, ev = st.seed, st.evaluate
@@ -126,21 +153,9 @@ def run(cfg) -> dict:
     ]
     literal = None
     if ev.literal_check:
-        lit_cfg = dict(asdict(st.expert), cost="paper_literal", horizon=1)
         sc = load_scenario(PAPER_SCENARIOS[0], SCENARIO_DIR, ROOT, default_vin_v=plant["vin_v"])
-        res = simulate([sc], make_expert(lit_cfg), plant, on_diverge="record")
-        v = res.vc_v[:, 0]
-        literal = {
-            "scenario": sc.name,
-            "cost": "paper_literal",
-            "horizon": 1,
-            "switch_on_share": float(np.mean(res.s[:, 0])),
-            "vc_max_v": float(np.max(v)),
-            "vc_final_v": float(np.mean(v[-200:])),
-            "vin_v": sc.vin_v.value[0],
-            "vref_v": sc.vref_v.value[0],
-            "boosted": bool(np.mean(v[-200:]) > sc.vin_v.value[0] + 1.0),
-        }
+        runs = [literal_run(sc, n, st, plant) for n in ev.literal_horizons]
+        literal = {**runs[0], "by_horizon": runs}
     meta = {
         "stage": "evaluate",
         "boostnet_version": boostnet.__version__,

@@ -326,6 +326,9 @@ class Evaluate:
     steady_window_s: float = kind(POSITIVE)
     diverge_v: float = kind(POSITIVE)
     literal_check: bool = kind(_bool)
+    literal_horizons: list = kind(
+        _list(_int(1, 10), "a non-empty list of distinct integers in 1..10", unique=True)
+    )
     progress: bool = kind(_bool)
 
 

@@ -70,6 +70,7 @@ class Artifacts:
     literal: dict | None = None
     bench: dict | None = None
     bench_md: str | None = None
+    decision_cost: dict | None = None  # <reports_dir>/decision_cost.json (make long: bench.expert_cost)
     extra_figures: list[Path] = field(default_factory=list)
     reports_dir: Path | None = None
     data_dir: Path | None = None
@@ -155,6 +156,7 @@ def load_artifacts(data_dir, reports_dir, models=("br", "mlp"), inputs=None) -> 
     networks = {m: Network(m, *src.network(f"train/{m}", "train")) for m in models}
 
     bench = _read_optional_json(reports_dir / "bench.json", "bench")
+    decision_cost = _read_optional_json(reports_dir / "decision_cost.json", "bench.expert_cost")
     bench_md = _read_bench_md(reports_dir / "bench.md")
     extra = sorted(
         {
@@ -179,6 +181,7 @@ def load_artifacts(data_dir, reports_dir, models=("br", "mlp"), inputs=None) -> 
         literal=literal,
         bench=bench,
         bench_md=bench_md,
+        decision_cost=decision_cost,
         extra_figures=extra,
         reports_dir=reports_dir,
         data_dir=data_dir,

@@ -52,6 +52,13 @@ TOLERANCES = {
     "overshoot_margin_pt": 1.0,  # PI overshoot exceeds the ANN's by at least this (points of Vref)
     "agreement_min": 0.95,  # "ANN like MPC": decision agreement along the closed loop
     "fsw_spread_rel": 0.10,  # "constant switching frequency": (max - min) / max <= this
+    # the long-horizon expert (make long): the network should cost at most 1/this of the expert in C;
+    # reported beside the computation verdict (the paper's claim itself is "less")
+    "computation_ratio_goal": 50.0,
+    "long_sse_v": 0.1,
+    # the grid search "tells sizes apart": the per-size mean validation accuracy ranges over more
+    # than this many times the spread over seeds (median per-size sd); a flat curve fails it
+    "search_resolution_k": 2.0,  # eq. (6) over the long expert's span "regulates": |steady-state error| <= this
     # "ANN like MPC", per metric: |ann - mpc| <= max(rel * |mpc|, abs)
     "like_mpc": {
         "settling_time_s": [0.10, 0.005],
@@ -241,6 +248,46 @@ def c_hidden(cx: Context) -> Claim:
         REPRODUCED if ok else DIFFERS,
         "; ".join(bits) if not ok else "",
         {"measured": h},
+    )
+
+
+def c_search_resolves(cx: Context) -> Claim:
+    """Does the grid search tell hidden sizes apart? Range of the per-size mean validation accuracy
+    against the spread over seeds (median per-size standard deviation)."""
+    claim, src, paper = "A grid search over the hidden size selects the network", "Sec. III", "15 neurons"
+    k = float(cx.tol["search_resolution_k"])
+    crit = f"range of the per-size mean validation accuracy > {fmt_num(k, 0)} × the median sd over seeds"
+    df, sel = cx.art.search, cx.art.selected
+    model = sel.get("select_by", "br")
+    d = df[df["model"] == model] if "model" in df.columns else df.iloc[0:0]
+    g = d.groupby("hidden")["val_accuracy"]
+    means, sds = g.mean(), g.std(ddof=1)
+    if len(means) < 2 or d["seed"].nunique() < 2 or not np.isfinite(sds).any():
+        return _missing(
+            "search_resolves", claim, src, paper, crit, "fewer than two sizes or one seed per size"
+        )
+    spread = float(np.nanmedian(sds.to_numpy()))
+    rng = float(means.max() - means.min())
+    ok = rng > k * spread
+    meas = (
+        f"{model}: mean validation accuracy {fmt_num(100 * means.min(), 2)}–{fmt_num(100 * means.max(), 2)} % over "
+        f"{len(means)} sizes (range {fmt_num(100 * rng, 2)} pt); median sd over seeds {fmt_num(100 * spread, 2)} pt"
+    )
+    h = sel.get("hidden")
+    reason = (
+        f"best mean at {md_text(int(means.idxmax()))} neurons; rule '{md_text(sel.get('rule', '?'))}' selects {md_text(h)}"
+        + ("" if ok else ": the curve is flat within the seed spread, so the selection is noise")
+    )
+    return Claim(
+        "search_resolves",
+        claim,
+        src,
+        paper,
+        meas,
+        crit,
+        REPRODUCED if ok else NOT_REPRODUCED,
+        reason,
+        {"measured": rng / spread if spread > 0 else float("inf")},
     )
 
 
@@ -769,7 +816,8 @@ def bench_decision_cost(bench, horizon: int) -> dict | None:
     return out if out["c_mpc_us"] is not None and out["c_ann_us"] is not None else None
 
 
-def c_computation(cx: Context) -> Claim:
+def _computation_bench(cx: Context) -> Claim:
+    """The N-step enumeration MPC of this pipeline against the ANN, from bench.json (make bench)."""
     claim, src, paper = "ANN has less computational burden than MPC", "abstract, Sec. V", "less"
     horizon = int(cx.expert.get("horizon", 1))
     crit = f"ANN cheaper than the N = {horizon} MPC in operations and in compiled time (bench.json)"
@@ -833,35 +881,129 @@ def c_computation(cx: Context) -> Claim:
     )
 
 
-def c_literal(cx: Context) -> Claim:
-    claim = "MPC with the cost of eq. (6), N = 1, boosts Vin to Vref"
-    src, paper, crit = "Sec. II, eq. (6)", "regulates", "output ends above Vin + 1 V"
-    lit = cx.art.literal
-    if not lit:
-        return _missing(
-            "literal",
+def _stale_cost(cx: Context, dc: dict) -> str | None:
+    """Why decision_cost.json does not measure this folder's networks (None if it does)."""
+    read = getattr(cx.art.inputs, "read_hashes", {}) or {}
+    for model, net in (dc.get("networks") or {}).items():
+        have = read.get(f"train/{model}/weights.npz")
+        if have is None or net.get("weights_sha256") != have:
+            return f"decision_cost.json measured another train/{model} (re-run python -m bench.expert_cost)"
+    return None
+
+
+def _computation_long(cx: Context) -> list[Claim]:
+    """The imitating network against both experts, from decision_cost.json (make long)."""
+    claim, src, paper = "ANN has less computational burden than MPC", "abstract, Sec. V", "less"
+    crit = "ANN cheaper than the expert in operations and in C time (decision_cost.json)"
+    crit_n1 = crit.replace("the expert", "the N = 1 current-reference expert")
+    claim_n1 = claim + " (against the N = 1 current-reference expert)"
+    dc = cx.art.decision_cost
+    why = (
+        None if isinstance(dc, dict) else "no decision_cost.json (make long runs python -m bench.expert_cost)"
+    )
+    why = why or _stale_cost(cx, dc)
+    nets = (dc or {}).get("networks") or {}
+    if why is None and "br" not in nets:
+        why = "decision_cost.json has no train/br network"
+    if why is not None:
+        return [
+            Claim("computation", claim, src, paper, "—", crit, NOT_MEASURED, why),
+            Claim("computation_n1", claim_n1, src, paper, "—", crit_n1, NOT_MEASURED, why),
+        ]
+    goal = float(cx.tol["computation_ratio_goal"])
+    net, ex, n1 = nets["br"], dc["expert_long"], dc["expert_n1"]
+    ann_ns, ann_ops, h = float(net["c_ns"]), float(net["ops"]), md_text(net["hidden"])
+
+    def verdict(ops, ns):
+        cheaper_ops, cheaper_c = ann_ops < ops, ann_ns < ns
+        return (
+            REPRODUCED
+            if cheaper_ops and cheaper_c
+            else NOT_REPRODUCED
+            if not (cheaper_ops or cheaper_c)
+            else DIFFERS
+        )
+
+    ratio = float(ex["c_bnb_ns"]) / ann_ns
+    meas = (
+        f"expert (span {fmt_num(ex['span_ms'], 2, 'ms')}, {md_text(ex['sequences'])} sequences): C branch and bound "
+        f"{fmt_num(ex['c_bnb_ns'], 0)} ns ({fmt_num(ex['nodes_bnb'], 0)} nodes, ≈ {fmt_num(ex['ops_bnb'], 0)} ops), "
+        f"full enumeration {fmt_num(ex['c_enumerate_ns'], 0)} ns, numpy batched {fmt_num(ex['numpy_batched_ns'], 0)} ns; "
+        f"{h}-neuron ANN: C {fmt_num(ann_ns, 0)} ns, {fmt_num(ann_ops, 0)} ops"
+    )
+    reason = (
+        f"the expert costs {fmt_num(ratio, 1)}× the network in C (goal ≥ {fmt_num(goal, 0)}×: "
+        f"{'met' if ratio >= goal else 'not met'}); timings of one machine, median of repeats"
+    )
+    ratio_n1 = float(n1["c_ns"]) / ann_ns
+    meas_n1 = (
+        f"N = 1 expert: C {fmt_num(n1['c_ns'], 1)} ns, {fmt_num(n1['ops'], 0)} ops; "
+        f"{h}-neuron ANN: C {fmt_num(ann_ns, 0)} ns, {fmt_num(ann_ops, 0)} ops"
+    )
+    reason_n1 = (
+        f"the N = 1 law is {fmt_num(1 / ratio_n1, 1)}× cheaper than the network: there is nothing to lighten"
+        if ratio_n1 < 1
+        else ""
+    )
+    return [
+        Claim(
+            "computation",
             claim,
             src,
             paper,
+            meas,
             crit,
-            "evaluate/paper_literal.json absent (evaluate.literal_check=false)",
+            verdict(ex["ops_bnb"], ex["c_bnb_ns"]),
+            reason,
+            {"measured": ratio},
+        ),
+        Claim(
+            "computation_n1",
+            claim_n1,
+            src,
+            paper,
+            meas_n1,
+            crit_n1,
+            verdict(n1["ops"], n1["c_ns"]),
+            reason_n1,
+            {"measured": ratio_n1},
+        ),
+    ]
+
+
+def c_computation(cx: Context) -> list[Claim]:
+    if cx.expert.get("cost") == "voltage":
+        return _computation_long(cx)
+    return [_computation_bench(cx)]
+
+
+def _literal_row(cx: Context, run: dict, first: bool) -> Claim:
+    n = int(run.get("horizon", 1))
+    span = run.get("span_ms", 1e3 * n / float(cx.plant.get("fs_hz", 20000.0)))
+    if first and n == 1:
+        key, claim = "literal", "MPC with the cost of eq. (6), N = 1, boosts Vin to Vref"
+    else:
+        key, claim = (
+            f"literal_N{n}",
+            f"MPC with the cost of eq. (6), N = {n} ({fmt_num(span, 2, 'ms')} span), boosts Vin to Vref",
         )
-    ok = bool(lit.get("boosted"))
+    src, paper, crit = "Sec. II, eq. (6)", "regulates", "output ends above Vin + 1 V"
+    ok = bool(run.get("boosted"))
     meas = (
-        f"switch ON {fmt_num(100 * float(lit['switch_on_share']))} % of periods, max {fmt_num(float(lit['vc_max_v']), 2, 'V')}, "
-        f"final {fmt_num(float(lit['vc_final_v']), 2, 'V')} (Vref {fmt_num(float(lit['vref_v']), 0, 'V')})"
+        f"switch ON {fmt_num(100 * float(run['switch_on_share']))} % of periods, max {fmt_num(float(run['vc_max_v']), 2, 'V')}, "
+        f"final {fmt_num(float(run['vc_final_v']), 2, 'V')} (Vref {fmt_num(float(run['vref_v']), 0, 'V')})"
     )
     reason = (
         ""
         if ok
         else (
-            "turning the switch on lowers v(k+1) (non-minimum phase), so a one-step voltage "
-            f"cost always prefers OFF; the expert here uses the '{md_text(cx.expert.get('cost', '?'))}' cost "
-            f"with N = {md_text(cx.expert.get('horizon', '?'))}"
+            "turning the switch on lowers v(k+1) (non-minimum phase), so a voltage cost over "
+            f"{fmt_num(span, 2, 'ms')} prefers OFF (the response needs ~1 ms to turn); the expert here uses the "
+            f"'{md_text(cx.expert.get('cost', '?'))}' cost with N = {md_text(cx.expert.get('horizon', '?'))}"
         )
     )
     return Claim(
-        "literal",
+        key,
         claim,
         src,
         paper,
@@ -869,8 +1011,80 @@ def c_literal(cx: Context) -> Claim:
         crit,
         REPRODUCED if ok else NOT_REPRODUCED,
         reason,
-        {"measured": float(lit["vc_final_v"])},
+        {"measured": float(run["vc_final_v"])},
     )
+
+
+def _literal_long(cx: Context) -> Claim | None:
+    """The long-horizon expert is eq. (6)'s voltage cost over a long span (when it has no other term):
+    does it regulate paper_normal? Only for cost ``voltage``."""
+    ex = cx.expert
+    if ex.get("cost") != "voltage":
+        return None
+    span = 1e3 * sum(ex["blocking"] + [ex["blocking"][-1]] * (int(ex["horizon"]) - len(ex["blocking"])))
+    span /= float(cx.plant.get("fs_hz", 20000.0))
+    claim = f"MPC with the cost of eq. (6) over a {fmt_num(span, 2, 'ms')} span (the expert) regulates"
+    src, paper = "Sec. II, eq. (6)", "regulates"
+    tol = float(cx.tol["long_sse_v"])
+    crit = f"|steady-state error| <= {fmt_num(tol, 2, 'V')} on paper_normal"
+    if float(ex.get("w_i") or 0) or float(ex.get("w_sw") or 0):
+        return Claim(
+            "literal_long",
+            claim,
+            src,
+            paper,
+            "—",
+            crit,
+            NOT_MEASURED,
+            "the expert adds a current or switching term to the voltage cost (expert.w_i, expert.w_sw)",
+        )
+    sc = "paper_normal"
+    if sc not in cx.ev.scenarios or cx.ev.foreign(sc) or not cx.ev.has("mpc", sc):
+        return _missing(
+            "literal_long", claim, src, paper, crit, "mpc on the shipped paper_normal was not evaluated"
+        )
+    sse = cx.ev.get("mpc", sc, 0, "steady_state_error_v")
+    settle = cx.ev.get("mpc", sc, 0, "settling_time_s")
+    ok = math.isfinite(sse) and abs(sse) <= tol
+    meas = f"steady-state error {fmt_num(sse, 3, 'V')}, settles in {fmt_num(1e3 * settle, 1, 'ms')}"
+    why = (
+        ""
+        if not ok
+        else f"blocking {md_text(ex['blocking'])}, N = {md_text(ex['horizon'])}: the span outlasts the non-minimum-phase dip"
+    )
+    return Claim(
+        "literal_long",
+        claim,
+        src,
+        paper,
+        meas,
+        crit,
+        REPRODUCED if ok else NOT_REPRODUCED,
+        why,
+        {"measured": sse},
+    )
+
+
+def c_literal(cx: Context) -> list[Claim]:
+    claim = "MPC with the cost of eq. (6), N = 1, boosts Vin to Vref"
+    src, paper, crit = "Sec. II, eq. (6)", "regulates", "output ends above Vin + 1 V"
+    lit = cx.art.literal
+    if not lit:
+        out = [
+            _missing(
+                "literal",
+                claim,
+                src,
+                paper,
+                crit,
+                "evaluate/paper_literal.json absent (evaluate.literal_check=false)",
+            )
+        ]
+    else:
+        runs = lit.get("by_horizon") or [lit]
+        out = [_literal_row(cx, r, k == 0) for k, r in enumerate(runs)]
+    long = _literal_long(cx)
+    return out + ([long] if long is not None else [])
 
 
 def evaluate_claims(cx: Context) -> list[Claim]:
@@ -880,15 +1094,16 @@ def evaluate_claims(cx: Context) -> list[Claim]:
         c_balance(cx),
         c_split(cx),
         c_hidden(cx),
+        c_search_resolves(cx),
         c_accuracy(cx),
-        c_literal(cx),
+        *c_literal(cx),
         c_settle(cx),
         c_disconnect(cx),
         c_reconnect(cx),
         c_double(cx),
     ]
     out += [c_pi_overshoot(cx, p) for p in pis] or [c_pi_overshoot(cx, "pi_paper")]
-    out += [c_better_than_pi(cx, pis), c_like_mpc(cx), c_fsw(cx), c_computation(cx)]
+    out += [c_better_than_pi(cx, pis), c_like_mpc(cx), c_fsw(cx), *c_computation(cx)]
     return out
 
 
