@@ -218,6 +218,12 @@ def test_reconnect_rule(art):
     c = claims(art)["reconnect"]
     assert c.verdict == "reproduced" and "implied by regulation" in c.reason and "4.75 A" in c.reason
     assert c.numbers["measured"] == pytest.approx(4.9 * 1.04)
+    # ... unless the inductor current cannot be what carries it (power balance: Vref i_out / (Vin i_L))
+    tr.loc[w, "il_a"] = 95.0 * 4.9 * 1.04 / (70.0 * 0.49)  # efficiency 49 % < 50 %
+    c = claims(art)["reconnect"]
+    assert c.verdict == "not reproduced" and "power balance" in c.reason
+    tr.loc[w, "il_a"] = 95.0 * 4.9 * 1.04 / (70.0 * 0.51)
+    assert claims(art)["reconnect"].verdict == "reproduced"
 
 
 def test_double_rule(art):

@@ -117,6 +117,8 @@ def _baseline(c) -> tuple[dict | None, dict]:
         "hidden": meta["hidden"],
     }
     made = meta.get("config") or {}
+    ex = made.get("expert") or {}
+    info["expert"] = {"name": ex.get("name"), "cost": ex.get("cost")}
     if other.has(f"{folder}/metrics.json", "train"):
         info["test_accuracy"] = other.json(f"{folder}/metrics.json", "train").get("test_accuracy")
     return {"arrays": arrays, "features": list(meta["features"]), "expert": made.get("expert")}, info

@@ -363,12 +363,21 @@ def _blocks(art, ev, claims, cx, opts, dms, traj, env):
         Para(
             "Every number below is read from the pipeline's artifacts (simulate → split → search → train → evaluate"
             + (", bench" if art.bench is not None else "")
+            + (", decision_cost.json" if art.decision_cost is not None else "")
             + "); the only typed-in numbers are the paper's own values "
             "(column *paper*, constant `boostnet.report.claims.PAPER`) and the stated tolerances "
             "(`TOLERANCES`, overridable as `report.tolerances`). "
             f"Plant preset {md_code((sim_cfg.get('plant') or {}).get('name', '?'))}, "
             f"expert {md_code(cx.expert.get('name', '?'))} "
-            f"(cost {md_code(cx.expert.get('cost', '?'))}, N = {md_text(cx.expert.get('horizon', '?'))})."
+            f"(cost {md_code(cx.expert.get('cost', '?'))}, N = {md_text(cx.expert.get('horizon', '?'))}"
+            + (
+                f", move blocking {md_code(cx.expert.get('blocking'))} periods"
+                f"{', stage costs weighted by block length' if cx.expert.get('weight_by_length') else ''}, "
+                f"current limit {md_text(cx.expert.get('i_limit_a'))} A"
+                if cx.expert.get("cost") == "voltage"
+                else ""
+            )
+            + ")."
         )
     )
     B.append(Para("**Verdicts:** " + ", ".join(f"{n} {v}" for v, n in counts.items() if n) + "."))

@@ -49,6 +49,9 @@ TOLERANCES = {
     "settle_ms": 10.0,  # |settling time - PAPER settle_ms| <= this
     "transient_pct": 1.0,  # "no transient": peak deviation <= this % of Vref
     "current_rel": 0.05,  # reconnect current within 5 %
+    # ... and carried by the inductor: Vref i_out / (Vin i_L) at least this (the converter's losses
+    # at 4.75 A are ~1 %; a controller holding v with an absurd inductor current fails it)
+    "efficiency_min": 0.5,
     "overshoot_margin_pt": 1.0,  # PI overshoot exceeds the ANN's by at least this (points of Vref)
     "agreement_min": 0.95,  # "ANN like MPC": decision agreement along the closed loop
     "fsw_spread_rel": 0.10,  # "constant switching frequency": (max - min) / max <= this
@@ -510,6 +513,24 @@ def c_reconnect(cx: Context) -> Claim:
     meas = f"load {fmt_num(i_out, 2, 'A')}, inductor {fmt_num(i_l, 2, 'A')} (mean, {fmt_ohm(r)})"
     implied = cx.ev.vref(sc, g) / r
     ok_out = np.isfinite(i_out) and abs(i_out - target) <= tol * target
+    # The output current follows from the voltage alone; the inductor's must carry that power
+    # (a controller that holds v with hundreds of amps in the inductor does not regulate).
+    vin = float(cx.plant.get("vin_v", 70.0))
+    eff = cx.ev.vref(sc, g) * i_out / (vin * i_l) if np.isfinite(i_l) and i_l > 0 else float("nan")
+    if ok_out and not (np.isfinite(eff) and eff >= cx.tol["efficiency_min"]):
+        return Claim(
+            "reconnect",
+            claim,
+            src,
+            paper,
+            meas,
+            crit
+            + f", inductor current carrying it (efficiency ≥ {fmt_num(100 * cx.tol['efficiency_min'], 0)} %)",
+            NOT_REPRODUCED,
+            f"power balance off: output {fmt_num(i_out, 2, 'A')} at Vref from {fmt_num(i_l, 1, 'A')} in the inductor "
+            f"(efficiency {fmt_num(100 * eff, 1)} %), so {ANN} does not regulate there",
+            {"measured": i_out},
+        )
     if ok_out:
         return Claim(
             "reconnect",

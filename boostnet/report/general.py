@@ -31,6 +31,23 @@ NAMES = {
     "mpc_95v": "MPC the 95 V network imitated (K = 10, b = 6.5 A)",
 }
 ORDER = ("mpc", "dagger", "bc", "train_br", "ann_95v", "mpc_95v")
+
+
+def controller_names(meta: dict) -> dict:
+    """NAMES, with the baseline network's folder and its expert as the dagger stage recorded them
+    (dagger.baseline_network: the default pipeline's 95 V net, or e.g. make long's own)."""
+    base = meta.get("baseline") or {}
+    out = dict(NAMES)
+    if base.get("path"):
+        out["ann_95v"] = f"95 V-only network ({md_code(base['path'])}, dagger.baseline_network)"
+    ex = base.get("expert") or {}
+    if ex.get("cost") and ex.get("cost") != "current_reference":
+        out["mpc_95v"] = (
+            f"MPC the 95 V network imitated ({md_code(ex.get('name', '?'))}, cost {md_code(ex['cost'])})"
+        )
+    return out
+
+
 TOL_PCT, SETTLE_REL = 0.5, 0.10
 
 
@@ -521,7 +538,7 @@ def general_blocks(art, opts: dict) -> list:
         if b95:
             B.append(
                 Para(
-                    f"The 95 V-only network of the default pipeline meets them on "
+                    f"The 95 V-only network ({md_code((g['meta'].get('baseline') or {}).get('path', '?'))}) meets them on "
                     f"{sum(v['ss_ok'] and v['settle_ok'] for v in b95)} of {len(b95)} (worst steady-state error "
                     f"{num(max(v['max_ss_err_pct'] for v in b95), 1)} %): that is what generalisation buys."
                 )
@@ -529,7 +546,7 @@ def general_blocks(art, opts: dict) -> list:
         B.append(
             Bullets(
                 [
-                    f"`{c}`: {NAMES[c]}"
+                    f"`{c}`: {controller_names(g['meta'])[c]}"
                     for c in _controllers(list(dict.fromkeys(g["heldout"]["controller"])))
                     if c in NAMES
                 ]
