@@ -143,11 +143,25 @@ clean: ## Remove generated artifacts (data/, reports/ outputs, Hydra outputs)
 	  $(DATA)/.make $(DATA)/.staging $(DATA)/.lineage.lock outputs multirun
 	find $(REPORTS) -mindepth 1 ! -name README.md -delete
 
-LONG_ARGS = variant=long paths.data_dir=data/long paths.reports_dir=reports/long $(OVERRIDES)
+LONG_DATA ?= data/long
+LONG_REPORTS ?= reports/long
+LONG_ARGS = variant=long paths.data_dir=$(LONG_DATA) paths.reports_dir=$(LONG_REPORTS) $(OVERRIDES)
+LONG_GENERAL_ARGS = dataset=general expert=mpc_long paths.data_dir=$(LONG_DATA)/general \
+  paths.reports_dir=$(LONG_REPORTS)/general train.hidden=10 train.models=[br] train.restarts=1 \
+  search.hidden=[10] search.seeds=2 search.models=[br] \
+  dagger.replicates=1 dagger.baseline_network=$(LONG_DATA)/train/br evaluate.controllers=[mpc,ann_br,pi_tuned] \
+  $(OVERRIDES)
 .PHONY: long
-long: | $(STAMP) ## The paper's pipeline on the long-horizon voltage MPC (expert=mpc_long) -> data/long, reports/long
-	@set -e; for s in simulate split search train evaluate report; do \
+long: | $(STAMP) ## The paper's pipeline on the long-horizon voltage MPC (expert=mpc_long) -> data/long, reports/long (LONG_DATA, LONG_REPORTS)
+	@set -e; for s in simulate split search train evaluate; do \
 	  echo "== long: $$s"; $(PY) -m stages.$$s $(LONG_ARGS); done
+	@echo "== long: decision cost (C)"; $(PY) -m bench.expert_cost --data-dir $(LONG_DATA) \
+	  --out $(LONG_REPORTS)/decision_cost.json
+	@echo "== long: report"; $(PY) -m stages.report $(LONG_ARGS)
+	@# DAgger against behaviour cloning on this expert: the existing dagger stage on randomised
+	@# episodes labelled by it (dataset=general); fixed 10 neurons, one replicate, to fit the budget.
+	@set -e; for s in simulate split search train dagger evaluate report; do \
+	  echo "== long/general: $$s"; $(PY) -m stages.$$s $(LONG_GENERAL_ARGS); done
 
 GENERAL_ARGS = dataset=general paths.data_dir=data/general paths.reports_dir=reports/general $(OVERRIDES)
 .PHONY: general

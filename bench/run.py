@@ -7,7 +7,8 @@
     python -m bench.run --only decision,sim   # a subset, merged into an existing bench.json
     python -m bench.run --render          # rewrite bench.md from bench.json (+ bench_export.json)
 
-Sections: sim (simulator throughput vs the scalar loop), accuracy (exact plant vs Euler),
+Sections: sim (simulator throughput vs the scalar loop), accuracy (exact plant vs Euler), long
+(make long: the long-horizon expert's data generation, and with --full the whole target),
 trainer (BR epoch time, sklearn MLP beside it), decision (MPC horizon vs ANN decision cost, with
 ``reports/figures/decision_cost.png``), pipeline (make all wall time and memory), scaling
 (simulate and BR epoch time vs data size). Each figure is the median of repeated runs with its
@@ -32,7 +33,7 @@ from boostnet import artifact_io
 from . import check_table, fmt, load
 
 ROOT = Path(__file__).resolve().parents[1]
-SECTIONS = ("sim", "accuracy", "trainer", "decision", "pipeline", "scaling")
+SECTIONS = ("sim", "accuracy", "trainer", "decision", "pipeline", "scaling", "long")
 
 
 def environment() -> dict:
@@ -112,6 +113,10 @@ def run_section(name: str, args, out_dir: Path) -> dict:
         return bench_scaling.scaling(
             args.quick, args.repeats, threads=args.threads, max_samples=args.max_samples
         )
+    if name == "long":
+        from . import bench_long
+
+        return bench_long.run(quick=args.quick, full=args.full)
     raise ValueError(name)
 
 

@@ -90,14 +90,16 @@ def test_quick_run_writes_well_formed_tables(quick_run):
     rc, out = quick_run
     assert rc == 0
     doc = json.loads((out / "bench.json").read_text())
-    assert set(doc["sections"]) == {"sim", "accuracy", "trainer", "decision", "pipeline", "scaling"}
+    assert set(doc["sections"]) == {"sim", "accuracy", "trainer", "decision", "pipeline", "scaling", "long"}
     for key, t in doc["sections"].items():
         assert "error" not in t, (key, t.get("error"))
         check_table(t)
         assert len(t["load_after"]) == 3
     assert doc["sections"]["pipeline"]["summary"]["skipped"].startswith("skipped")
-    for key in ("sim", "accuracy", "trainer", "decision", "scaling"):
+    for key in ("sim", "accuracy", "trainer", "decision", "scaling", "long"):
         assert doc["sections"][key]["rows"], key
+    # the long expert's data: the simulate stage's own time, 0.1 s of data in quick mode
+    assert doc["sections"]["long"]["rows"][0][1] == "2001 samples"
     # every timed cell carries its spread
     timed = [c for t in doc["sections"].values() for r in t["rows"] for c in r if is_stat(c)]
     assert timed and all(c["min"] <= c["median"] <= c["max"] for c in timed if c["n"])
