@@ -18,7 +18,7 @@ from .stagehelp import make_cfg
 def test_variant_long_composes_the_long_expert_and_leaves_the_default_alone():
     long = settings.load(make_cfg("variant=long"))
     assert long.expert.cost == "voltage" and long.expert.name == "mpc_long"
-    assert long.expert.blocking == [1, 20] and long.expert.i_limit_a == 40.0
+    assert long.expert.blocking == [1, 25] and long.expert.horizon == 8 and long.expert.i_limit_a == 40.0
     assert long.evaluate.literal_horizons == [1, 10]
     assert long.evaluate.scenarios == ["paper_normal", "paper_load_disconnect", "paper_load_double"]
     default = settings.load(make_cfg())
@@ -75,7 +75,7 @@ def test_eq6_fails_at_short_horizons_and_the_report_says_so_per_horizon(long_ci)
 def test_decision_cost_against_both_experts_is_measured_and_judged(long_ci):
     root, cost = long_ci
     ex = cost["expert_long"]
-    assert ex["nodes_bnb"] < ex["nodes_enumerate"] == 2 ** (10 + 1) - 2
+    assert ex["nodes_bnb"] < ex["nodes_enumerate"] == 2 ** (ex["config"]["horizon"] + 1) - 2
     assert ex["c_bnb_ns"] > 0 and cost["expert_n1"]["c_ns"] > 0 and cost["networks"]["br"]["c_ns"] > 0
     claims = {c["key"]: c for c in json.loads((root / "reports" / "claims.json").read_text())["claims"]}
     assert claims["computation"]["verdict"] != "not measured"

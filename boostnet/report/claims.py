@@ -257,7 +257,7 @@ def c_hidden(cx: Context) -> Claim:
 def c_search_resolves(cx: Context) -> Claim:
     """Does the grid search tell hidden sizes apart? Range of the per-size mean validation accuracy
     against the spread over seeds (median per-size standard deviation)."""
-    claim, src, paper = "A grid search over the hidden size selects the network", "Sec. III", "15 neurons"
+    claim, src, paper = "The grid search tells hidden sizes apart", "Sec. III", "15 neurons chosen by it"
     k = float(cx.tol["search_resolution_k"])
     crit = f"range of the per-size mean validation accuracy > {fmt_num(k, 0)} × the median sd over seeds"
     df, sel = cx.art.search, cx.art.selected

@@ -1,14 +1,15 @@
 # Long-horizon direct voltage MPC (boostnet/controllers/mpc_long.py): the paper's voltage cost
 # over a span long enough for the converter's non-minimum-phase response (~1 ms), by move blocking.
-# Chosen by the expert study (tools/expert_study.py, README "The long-horizon expert").
+# The cheapest configuration of the expert study that regulates 100 mF (python -m bench.expert_study;
+# bench/results/expert_study.md, README "The long-horizon expert").
 name: mpc_long
-horizon: 10                # moves N: 2^N sequences per decision
-blocking: [1, 20]          # periods per move: first 1, then 20 each (the last entry repeats): span 181 T = 9.05 ms
+horizon: 8                 # moves N: 2^N sequences per decision
+blocking: [1, 25]          # periods per move: first 1, then 25 each (the last entry repeats): span 176 T = 8.8 ms
 cost: voltage              # J = sum over block ends j: n_j (w_v (Vref - v)^2 + w_i (i_ref - i)^2) + w_sw * (switch changes)
 weight_by_length: true     # each block's tracking terms x its length in periods (the cost's integral over the span)
 w_v: 1.0                   # 1/V^2
 w_i: 0.0                   # 1/A^2: current-reference term, i_ref = clip(K (Vref - v) + b, 0, i_max_a)
-w_sw: 0.0                  # per change of the switch inside the sequence
+w_sw: 1.0                  # per change of the switch inside the sequence (V^2-equivalent)
 k_a_per_v: 10.0            # K of the current-reference term
 i_bias_a: 6.5              # b of the current-reference term (A)
 i_max_a: 40.0              # clip of the current reference (A)
