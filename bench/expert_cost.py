@@ -14,7 +14,8 @@ Measured side by side in one process, on the states the long-horizon expert visi
   C network (scaling, affine, tanh, threshold).
 
 Operations: the network's analytic count (``bench_decision.ann_ops``); the long expert's estimate
-is nodes x ``OPS_PER_NODE`` (one successor state with its stage cost, read off mpc_long.c).
+is nodes x the study's operations per node for its configuration (``bench.expert_study.ops_per_node``,
+read off mpc_long.c).
 Each time is the median of ``--repeats`` interleaved runs; the machine's load average is recorded.
 The networks' weights are identified by their sha256, so a report can tell a stale measurement.
 """
@@ -39,12 +40,8 @@ from boostnet.network import load_network
 from boostnet.plant import ModeMaps, PlantParams
 
 from . import bench_decision as bd
+from . import expert_study as study
 from . import load
-
-# One successor state of mpc_long.c's visit(): OFF affine map 10, its DCM checks 8, ON 4, stage cost
-# (difference, square, weight) 4, length weight 1, accumulate 1, limit check 2, pruning compare 1 = 31
-# per child, so ~31 per node; a node that enters DCM costs more (its boundary scan and zero search).
-OPS_PER_NODE = 31
 
 
 def _states(data: Path):
@@ -80,6 +77,17 @@ def run(data: Path, repeats: int = 5) -> dict:
     vc, il, vref, load_ohm = _states(data)
     ctx = _context(meta, load_ohm)
     expert = make_expert(expert_cfg)
+    study_cfg = study.Config(
+        horizon=expert.horizon,
+        blocking=tuple(expert.blocking),
+        weight_by_length=expert.weight_by_length,
+        w_v=expert.w_v,
+        w_i=expert.w_i,
+        load_feedforward=expert.load_feedforward,
+        i_limit_a=expert.i_limit_a,
+        w_sw=expert.w_sw,
+    )
+    ops_per_node = study.ops_per_node(study_cfg, expert, ctx)
     lib, compiler = bd.build_c()
     if lib is None:
         raise SystemExit(f"error: {compiler}")
@@ -152,9 +160,9 @@ def run(data: Path, repeats: int = 5) -> dict:
             "numpy_batched_ns": med["numpy"],
             "nodes_bnb": nodes["bnb"],
             "nodes_enumerate": nodes["enumerate"],
-            "ops_bnb": nodes["bnb"] * OPS_PER_NODE,
-            "ops_enumerate": nodes["enumerate"] * OPS_PER_NODE,
-            "ops_per_node": OPS_PER_NODE,
+            "ops_bnb": nodes["bnb"] * ops_per_node,
+            "ops_enumerate": nodes["enumerate"] * ops_per_node,
+            "ops_per_node": ops_per_node,
         },
         "expert_n1": {
             "law": "N = 1 current-reference MPC (K 10 A/V, b 6.5 A, 40 A), hand-written C",

@@ -387,9 +387,22 @@ def test_literal_by_horizon_and_over_the_long_span(art):
     c = long_claims(art)
     assert c["literal"].verdict == "not reproduced" and c["literal_N10"].verdict == "not reproduced"
     assert "0.50 ms" in c["literal_N10"].claim
-    set_metric(art, "mpc", "paper_normal", "steady_state_error_v", 0.099, segment=0)
-    assert long_claims(art)["literal_long"].verdict == "reproduced"
-    set_metric(art, "mpc", "paper_normal", "steady_state_error_v", -0.101, segment=0)
+    assert long_claims(art)["literal_long"].verdict == "not measured"  # no long-span run recorded
+    long = {
+        "span_ms": 8.8,
+        "horizon": 8,
+        "blocking": [1, 25],
+        "weight_by_length": True,
+        "steady_state_error_v": 0.099,
+        "settling_time_s": 0.091,
+        "peak_il_a": 40.0,
+    }
+    art.literal["long"] = long
+    c = long_claims(art)["literal_long"]
+    assert c.verdict == "reproduced" and "8.80 ms" in c.claim
+    art.literal["long"] = dict(long, steady_state_error_v=-0.101)
+    assert long_claims(art)["literal_long"].verdict == "not reproduced"
+    art.literal["long"] = dict(long, steady_state_error_v=None)  # never settled / diverged
     assert long_claims(art)["literal_long"].verdict == "not reproduced"
     assert "literal_long" not in {
         c.key
@@ -403,9 +416,6 @@ def test_literal_by_horizon_and_over_the_long_span(art):
             )
         )
     }  # only for the long expert
-    ex = dict(EXPERT, cost="voltage", horizon=10, blocking=[1, 20], w_v=1.0, w_i=0.05, w_sw=0.0)
-    cx = Context(art=art, ev=EvalView(art.metrics, art.evaluate_meta), expert=ex, plant=PLANT, tol=TOLERANCES)
-    assert {x.key: x for x in evaluate_claims(cx)}["literal_long"].verdict == "not measured"
 
 
 def _decision_cost(art, ann_ns, expert_ns, ops_ann=400.0, nodes=400.0, sha=None):

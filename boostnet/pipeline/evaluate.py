@@ -105,6 +105,33 @@ def literal_run(sc, horizon: int, st, plant: dict) -> dict:
     }
 
 
+def literal_long_run(sc, st, plant: dict, ev) -> dict:
+    """Eq. (6) over the long expert's own span: its blocking and weighting with the voltage term
+    alone (w_i = w_sw = 0), on paper_normal; metrics of the start-up segment."""
+    cfg = dict(asdict(st.expert), w_v=1.0, w_i=0.0, w_sw=0.0)
+    ctrl = make_expert(cfg)
+    res = simulate([sc], ctrl, plant, on_diverge="record")
+    met = res.metrics(
+        pwm=False,
+        band=float(ev.band),
+        steady_window_s=float(ev.steady_window_s),
+        diverge_v=float(ev.diverge_v),
+    )
+    seg0 = {r.metric: float(r.value) for r in met[met["segment"] == 0].itertuples()}
+    return {
+        "scenario": sc.name,
+        "cost": "voltage only (eq. (6)), the expert's blocking and weighting",
+        "horizon": ctrl.horizon,
+        "blocking": list(ctrl.blocking),
+        "weight_by_length": ctrl.weight_by_length,
+        "span_ms": 1e3 * ctrl.span_s(1.0 / float(plant["fs_hz"])),
+        "steady_state_error_v": seg0.get("steady_state_error_v"),
+        "settling_time_s": seg0.get("settling_time_s"),
+        "peak_il_a": seg0.get("peak_il_a"),
+        "vc_final_v": float(np.mean(res.vc_v[-200:, 0])),
+    }
+
+
 def run(cfg) -> dict:
     st = settings.load(cfg)
     seed, ev = st.seed, st.evaluate
@@ -156,6 +183,8 @@ def run(cfg) -> dict:
         sc = load_scenario(PAPER_SCENARIOS[0], SCENARIO_DIR, ROOT, default_vin_v=plant["vin_v"])
         runs = [literal_run(sc, n, st, plant) for n in ev.literal_horizons]
         literal = {**runs[0], "by_horizon": runs}
+        if st.expert.cost == "voltage":
+            literal["long"] = literal_long_run(sc, st, plant, ev)
     meta = {
         "stage": "evaluate",
         "boostnet_version": boostnet.__version__,

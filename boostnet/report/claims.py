@@ -1037,41 +1037,33 @@ def _literal_row(cx: Context, run: dict, first: bool) -> Claim:
 
 
 def _literal_long(cx: Context) -> Claim | None:
-    """The long-horizon expert is eq. (6)'s voltage cost over a long span (when it has no other term):
-    does it regulate paper_normal? Only for cost ``voltage``."""
-    ex = cx.expert
-    if ex.get("cost") != "voltage":
+    """Eq. (6)'s voltage cost over the long expert's span (its blocking and weighting, no other term:
+    ``paper_literal.json`` "long"): does it regulate paper_normal? Only for cost ``voltage``."""
+    if cx.expert.get("cost") != "voltage":
         return None
-    span = 1e3 * sum(ex["blocking"] + [ex["blocking"][-1]] * (int(ex["horizon"]) - len(ex["blocking"])))
-    span /= float(cx.plant.get("fs_hz", 20000.0))
-    claim = f"MPC with the cost of eq. (6) over a {fmt_num(span, 2, 'ms')} span (the expert) regulates"
+    run = (cx.art.literal or {}).get("long")
     src, paper = "Sec. II, eq. (6)", "regulates"
     tol = float(cx.tol["long_sse_v"])
-    crit = f"|steady-state error| <= {fmt_num(tol, 2, 'V')} on paper_normal"
-    if float(ex.get("w_i") or 0) or float(ex.get("w_sw") or 0):
-        return Claim(
-            "literal_long",
-            claim,
-            src,
-            paper,
-            "—",
-            crit,
-            NOT_MEASURED,
-            "the expert adds a current or switching term to the voltage cost (expert.w_i, expert.w_sw)",
-        )
-    sc = "paper_normal"
-    if sc not in cx.ev.scenarios or cx.ev.foreign(sc) or not cx.ev.has("mpc", sc):
+    crit = f"|steady-state error| <= {fmt_num(tol, 2, 'V')} on paper_normal's start-up segment"
+    if not run:
+        claim = "MPC with the cost of eq. (6) over the expert's long span regulates"
         return _missing(
-            "literal_long", claim, src, paper, crit, "mpc on the shipped paper_normal was not evaluated"
+            "literal_long", claim, src, paper, crit, "evaluate/paper_literal.json has no long-span run"
         )
-    sse = cx.ev.get("mpc", sc, 0, "steady_state_error_v")
-    settle = cx.ev.get("mpc", sc, 0, "settling_time_s")
+    span = float(run["span_ms"])
+    claim = f"MPC with the cost of eq. (6) over a {fmt_num(span, 2, 'ms')} span (move blocking) regulates"
+    sse = run.get("steady_state_error_v")
+    sse = float("nan") if sse is None else float(sse)
+    settle = run.get("settling_time_s")
+    settle = float("nan") if settle is None else float(settle)
     ok = math.isfinite(sse) and abs(sse) <= tol
-    meas = f"steady-state error {fmt_num(sse, 3, 'V')}, settles in {fmt_num(1e3 * settle, 1, 'ms')}"
+    meas = (
+        f"steady-state error {fmt_num(sse, 3, 'V')}, settles in {fmt_num(1e3 * settle, 1, 'ms')}, "
+        f"peak {fmt_num(run.get('peak_il_a'), 1, 'A')}"
+    )
     why = (
-        ""
-        if not ok
-        else f"blocking {md_text(ex['blocking'])}, N = {md_text(ex['horizon'])}: the span outlasts the non-minimum-phase dip"
+        f"N = {md_text(run['horizon'])}, blocking {md_text(run['blocking'])}"
+        f"{', length-weighted' if run.get('weight_by_length') else ''}: the span outlasts the non-minimum-phase dip"
     )
     return Claim(
         "literal_long",
