@@ -198,11 +198,23 @@ MUTANTS: list[Mutant] = [
     ),
     # --- MPC ---
     M(
-        "mpc-blocked-voltage-not-clamped",
+        "mpc-no-diode-in-prediction",
         MPC,
-        [("        v_off = np.where(blocked, m.on_av * v, v_off)\n", "")],
+        [
+            (
+                "        i_off, v_off = off_block(i, v, 1, ctx.vin_v, table, ctx.model, ctx.g_s, ctx.t_s)\n",
+                "        i_off, v_off = m.predict_off(i, v, ctx.vin_v)\n",
+            )
+        ],
         T_MPC,
-        "diode blocks in the prediction: current clamped, voltage left on the conducting map",
+        "the prediction ignores the diode: the conducting OFF map, current allowed below zero",
+    ),
+    M(
+        "plant-off-block-no-reconduction",
+        PLANT,
+        [("    re = b < n\n", "    re = b < 0\n")],
+        T_PLANT,
+        "an OFF block never conducts again once the diode has blocked (v falls below Vin regardless)",
     ),
     M(
         "mpc-iref-no-lower-clip",
@@ -428,7 +440,7 @@ MUTANTS: list[Mutant] = [
     M(
         "claims-computation-either",
         CLAIMS,
-        [("        if cheaper_ops and cheaper_c\n", "        if cheaper_ops or cheaper_c\n")],
+        [("    if cheaper_ops and cheaper_c:\n", "    if cheaper_ops or cheaper_c:\n")],
         T_CLAIMS,
         "computation: cheaper in one measure suffices",
     ),

@@ -837,6 +837,13 @@ def bench_decision_cost(bench, horizon: int) -> dict | None:
     return out if out["c_mpc_us"] is not None and out["c_ann_us"] is not None else None
 
 
+def cheaper_verdict(cheaper_ops: bool, cheaper_c: bool) -> str:
+    """The computation claim's rule: cheaper in operations and in C time; in one of them: differs."""
+    if cheaper_ops and cheaper_c:
+        return REPRODUCED
+    return NOT_REPRODUCED if not (cheaper_ops or cheaper_c) else DIFFERS
+
+
 def _computation_bench(cx: Context) -> Claim:
     """The N-step enumeration MPC of this pipeline against the ANN, from bench.json (make bench)."""
     claim, src, paper = "ANN has less computational burden than MPC", "abstract, Sec. V", "less"
@@ -871,13 +878,7 @@ def _computation_bench(cx: Context) -> Claim:
         meas += "; time MPC/ANN " + ", ".join(
             f"{md_text(k)} ×{fmt_num(v, 2)}" for k, v in b["ratios"].items() if v is not None
         )
-    verdict = (
-        REPRODUCED
-        if cheaper_ops and cheaper_c
-        else NOT_REPRODUCED
-        if not (cheaper_ops or cheaper_c)
-        else DIFFERS
-    )
+    verdict = cheaper_verdict(cheaper_ops, cheaper_c)
     bits = []
     if b["crossover_ops"] is not None:
         bits.append(f"the ANN is cheaper in operations from N = {md_text(b['crossover_ops'])}")
@@ -936,14 +937,7 @@ def _computation_long(cx: Context) -> list[Claim]:
     ann_ns, ann_ops, h = float(net["c_ns"]), float(net["ops"]), md_text(net["hidden"])
 
     def verdict(ops, ns):
-        cheaper_ops, cheaper_c = ann_ops < ops, ann_ns < ns
-        return (
-            REPRODUCED
-            if cheaper_ops and cheaper_c
-            else NOT_REPRODUCED
-            if not (cheaper_ops or cheaper_c)
-            else DIFFERS
-        )
+        return cheaper_verdict(ann_ops < ops, ann_ns < ns)
 
     ratio = float(ex["c_bnb_ns"]) / ann_ns
     meas = (
