@@ -87,8 +87,8 @@ def run(quick: bool = False, full: bool = False, repeats: int | None = None) -> 
         ["what", "size", "time"],
         out_rows,
         (
-            f"{n} run(s) of the simulate stage with variant=long (C branch and bound expert, 2^10 blocked "
-            "sequences per decision); `make long` only with --full. "
+            f"{n} run(s) of the simulate stage with variant=long (the C branch and bound expert of "
+            "conf/expert/mpc_long.yaml); `make long` only with --full. "
             + ("Quick mode: 0.1 s of data. " if quick else "")
         ),
         targets={"expert data for 30 001 samples": "<= 60 s", "make long": "<= 900 s (--full)"},
