@@ -150,3 +150,27 @@ def test_every_restart_network_runs_in_closed_loop(tmp_path):
             a = rep[(rep.seed == seed) & (rep.metric == metric) & (rep.segment == 0)].value.iloc[0]
             b = met[(met.controller == "ann_br") & (met.metric == metric) & (met.segment == 0)].value.iloc[0]
             assert a == b or (a != a and b != b)
+
+
+def test_runs_that_end_a_segment_outside_the_band_are_named():
+    """The stage's summary line counts runs that do not regulate, not only diverged ones: a
+    segment whose steady-state error exceeds band x that segment's Vref (or is NaN)."""
+    import pandas as pd
+
+    from boostnet.pipeline.evaluate import unregulated
+    from boostnet.scenario import parse_scenario
+
+    sc = parse_scenario(
+        {"name": "steps", "duration_s": 0.2, "vref_v": [[0.0, 95.0], [0.1, 100.0]], "load_ohm": [[0.0, 20.0]]}
+    )
+    rows = [
+        ("ok", 0, 1.8), ("ok", 1, -1.9),  # within 2 % of 95 V and of 100 V
+        ("off", 0, 0.5), ("off", 1, -2.1),  # 2.1 V > 2 % of 100 V
+        ("nan", 0, float("nan")), ("nan", 1, 0.0),
+    ]  # fmt: skip
+    m = pd.DataFrame(
+        [{"controller": c, "scenario": "steps", "segment": g, "metric": "steady_state_error_v", "value": v}
+         for c, g, v in rows]
+    )  # fmt: skip
+    assert unregulated(m, [sc], 0.02) == ["off on steps", "nan on steps"]
+    assert unregulated(m, [sc], 0.03) == ["nan on steps"]

@@ -90,6 +90,9 @@ def test_report_renders_self_contained(rendered):
     assert _claim(rep, "literal").verdict == "not reproduced"
     assert _claim(rep, "computation").verdict == "not measured"  # no bench.json in the fixture
     assert _claim(rep, "pi_overshoot_pi_paper").verdict in ("reproduced", "differs")
+    # no benchmarks section here: the sections are still numbered 1, 2, 3, ... without a gap
+    nums = [int(n) for n in re.findall(r"^## (\d+)\. ", md, re.M)]
+    assert nums == list(range(1, len(nums) + 1)) and "Benchmarks" not in md
 
 
 def test_same_artifacts_same_bytes(arts, rendered, tmp_path):
@@ -227,6 +230,8 @@ def test_bench_section_and_computation_claim(arts, tmp_path):
     assert "trained 5-neuron net: C 70 ns" in c.reason
     md = (out / "report.md").read_text()
     assert "\n### Decision cost\n" in md and "| mpc | 4.0 |" in md and "# Benchmarks" not in md
+    nums = [int(n) for n in re.findall(r"^## (\d+)\. ", md, re.M)]
+    assert nums == list(range(1, len(nums) + 1)) and "## 8. Benchmarks" in md
     html = (out / "report.html").read_text()
     assert "<h3>Decision cost</h3>" in html and '<td class="l">mpc</td>' in html
     assert json.loads((out / "metrics.json").read_text())["bench.decision_cost.mpc_c_us.1"] == 0.012

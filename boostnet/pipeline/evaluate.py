@@ -132,6 +132,22 @@ def literal_long_run(sc, st, plant: dict, ev) -> dict:
     }
 
 
+def unregulated(metrics: pd.DataFrame, scenarios, band: float) -> list[str]:
+    """'controller on scenario' for every run with a segment whose steady-state error lies outside
+    the settling band (|error| > band x the segment's Vref), or is NaN (a diverged run)."""
+    vref = {}
+    for sc in scenarios:
+        starts = [0.0, *sc.event_times()]
+        vref.update({(sc.name, g): float(sc.vref_v.at(t0)) for g, t0 in enumerate(starts)})
+    m = metrics[metrics["metric"] == "steady_state_error_v"]
+    out = []
+    for (c, s), d in m.groupby(["controller", "scenario"], sort=False):
+        lim = np.array([band * abs(vref.get((s, int(g)), np.nan)) for g in d["segment"]])
+        if not np.all(np.abs(d["value"].to_numpy()) <= lim):
+            out.append(f"{c} on {s}")
+    return out
+
+
 def run(cfg) -> dict:
     st = settings.load(cfg)
     seed, ev = st.seed, st.evaluate
@@ -204,7 +220,15 @@ def run(cfg) -> dict:
         meta = stage.commit(meta)
     out = data_dir(cfg) / "evaluate"
     n_div = sum(v for d in summary.values() for v in d.values())
+    off = unregulated(metrics_df, scenarios, float(ev.band))
+    off_txt = (
+        f"; {len(off)} run(s) end a segment outside the ±{100 * float(ev.band):g} % band: "
+        + ", ".join(off[:5])
+        + (" ..." if len(off) > 5 else "")
+        if off
+        else ""
+    )
     print(
-        f"evaluate: {len(controllers)} controllers x {len(scenarios)} scenarios ({n_div} diverged) -> {out}"
+        f"evaluate: {len(controllers)} controllers x {len(scenarios)} scenarios ({n_div} diverged{off_txt}) -> {out}"
     )
     return meta

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -544,7 +545,18 @@ def _blocks(art, ev, claims, cx, opts, dms, traj, env):
 
     B.append(Heading(2, "10. Environment", "env"))
     B.append(Tab(tables.environment_table(env)))
-    return B
+    return number_sections(B)
+
+
+def number_sections(blocks: list) -> list:
+    """Number the level-2 headings in order (optional sections such as the benchmarks or the DAgger
+    part come and go, so the written numbers are only placeholders)."""
+    k = 0
+    for b in blocks:
+        if isinstance(b, Heading) and b.level == 2:
+            k += 1
+            b.text = f"{k}. " + re.sub(r"^\d+\.\s+", "", b.text)
+    return blocks
 
 
 __all__ = ["ANN", "TITLE", "Report", "build_report", "flat_metrics", "options"]
