@@ -85,6 +85,7 @@ def test_report_renders_self_contained(rendered):
     for s in SCENARIOS:
         assert md.count(f"traces_{s}.png") == 1 and md.count(f"*{s} (paper Fig.") == 1
     assert "off scale" in md  # pi_paper's ~230 V peak is clipped and said so
+    assert "nan V" not in md and "nan A" not in md  # a caption names only the peaks it has
     assert _claim(rep, "accuracy").verdict == "reproduced"
     assert _claim(rep, "hidden").verdict == "differs"  # 5 selected, paper 15
     assert _claim(rep, "literal").verdict == "not reproduced"

@@ -256,7 +256,7 @@ def trace_figure(traces, ev: EvalView, scenario: str, opts: dict) -> tuple[bytes
             f"Voltage axis clipped at {v_lim[1]:.1f} V ({opts['clip_v_factor']:g} × Vref), current axis at "
             f"{i_lim[1]:.1f} A ({opts['clip_i_factor']:g} × the median controller peak); off scale: "
             + ", ".join(
-                f"{c} (peak {off_v.get(c, float('nan')):.1f} V, {peaks_i[c]:.1f} A)"
+                f"{c} (peak " + (f"{off_v[c]:.1f} V, " if c in off_v else "") + f"{peaks_i[c]:.1f} A)"
                 for c in ctrls
                 if c in off_v or c in off_i
             )
@@ -264,7 +264,8 @@ def trace_figure(traces, ev: EvalView, scenario: str, opts: dict) -> tuple[bytes
         )
     if off_zoom:
         notes.append(
-            f"Zooms show Vref ± {100 * opts['zoom_clip']:g} %; "
+            f"Zooms after load and reference events show Vref ± {100 * opts['zoom_clip']:g} % (the start-up "
+            "zoom shows the whole rise); "
             + ", ".join(sorted(off_zoom, key=ctrls.index))
             + " leave(s) that range there."
         )
