@@ -291,3 +291,33 @@ def test_restart_selection_rules():
     assert fits.select_fit(nan, "evidence")["seed"] == 1
     with pytest.raises(ConfigError, match="select"):
         fits.select_fit(rows, "best")
+
+
+def test_the_progress_bar_advances_by_each_fits_cost(monkeypatch):
+    """The search runs its longest fits first; counting fits, 1/180 done after a minute read as a
+    3-hour run. The bar's total is the summed cost and each finished fit adds its own cost."""
+    from boostnet.learning import search
+
+    seen = {}
+
+    class Bar:
+        def __init__(self, total, **kw):
+            seen["total"], seen["updates"] = total, []
+
+        def __enter__(self):
+            return self
+
+        def __exit__(self, *exc):
+            return False
+
+        def set_postfix_str(self, s, refresh=True):
+            seen["postfix"] = s
+
+        def update(self, n):
+            seen["updates"].append(n)
+
+    monkeypatch.setattr(search, "tqdm", Bar)
+    out = search.fan_out(lambda x: 10 * x, [(1,), (3,), (2,)], 1, cost=[1.0, 3.0, 2.0], progress=True)
+    assert out == [10, 30, 20]  # results in call order
+    assert seen["total"] == 6.0 and seen["updates"] == [3.0, 2.0, 1.0]  # longest first, by cost
+    assert seen["postfix"] == "3/3 fits"

@@ -192,15 +192,21 @@ def fan_out(
     if cost is not None:
         order.sort(key=lambda i: -cost[i])
     out: list = [None] * len(calls)
-    with tqdm(total=len(calls), desc=desc, disable=not progress, leave=False) as bar:
+    # The bar advances by each call's share of the total cost, so that its rate and ETA stay true
+    # while the longest fits run first (counting calls, 1/180 after a minute read as a 3-hour run).
+    total = float(sum(cost)) if cost is not None else float(len(calls))
+    share = [float(c) for c in cost] if cost is not None else [1.0] * len(calls)
+    fmt = "{desc}: {percentage:3.0f}%|{bar}| [{elapsed}<{remaining}{postfix}]"
+    with tqdm(total=total, desc=desc, disable=not progress, leave=False, bar_format=fmt) as bar:
         if n_jobs == 1 or len(calls) == 1:
             results = (fn(*calls[i]) for i in order)
         else:
             workers = min(n_jobs, len(calls)) if n_jobs > 0 else n_jobs
             results = Parallel(n_jobs=workers, return_as="generator")(delayed(fn)(*calls[i]) for i in order)
-        for i, result in zip(order, results):
+        for k, (i, result) in enumerate(zip(order, results), 1):
             out[i] = result
-            bar.update(1)
+            bar.set_postfix_str(f"{k}/{len(calls)} fits", refresh=False)
+            bar.update(share[i])
     return out
 
 
