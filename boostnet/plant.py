@@ -149,11 +149,15 @@ class ModeMaps:
     on_bi: Array
     on_av: Array
     off: tuple
+    #: The OFF coefficients as :func:`off_block`'s table for one period (its row 1; row 0 is never
+    #: used at one period). ``off`` are views of row 1, so :meth:`update` keeps both in step.
+    table: tuple = ()
 
     @classmethod
     def build(cls, p: PlantParams, g: Array, t_s: float) -> ModeMaps:
         tau = np.full(p.batch, t_s)
-        return cls(*on_coeffs(tau, p, g), off=off_coeffs(tau, p, g))
+        table = tuple(np.stack([x, x]) for x in off_coeffs(tau, p, g))
+        return cls(*on_coeffs(tau, p, g), off=tuple(x[1] for x in table), table=table)
 
     def update(self, idx: Array, p: PlantParams, g: Array, t_s: float) -> None:
         """Recompute the maps of scenarios ``idx`` (after a load event)."""
@@ -247,10 +251,12 @@ def off_block(i, v, n_periods: int, vin, table, p: PlantParams, g, t_s: float):
     i_new = p11 * i + p12 * v + vin * e1
     v_new = p21 * i + p22 * v + vin * e2
     blocked = (i <= 0.0) & (v >= vin)
-    # The conducting solution has one extremum at most: a dip below zero inside the block shows
-    # as a negative end current or as a minimum inside (slope negative at the start, positive at the end).
-    dip = (vin - p.rl_ohm * i - v < 0.0) & (vin - p.rl_ohm * i_new - v_new > 0.0)
-    suspect = blocked | (i_new < 0.0) | dip
+    suspect = blocked | (i_new < 0.0)
+    if n > 1:
+        # The conducting solution has one extremum at most: a dip below zero at an inner boundary
+        # shows as a minimum inside (slope negative at the start, positive at the end). One period
+        # has no inner boundary, and the plant itself looks at the end current only.
+        suspect |= (vin - p.rl_ohm * i - v < 0.0) & (vin - p.rl_ohm * i_new - v_new > 0.0)
     if not suspect.any():
         return i_new, v_new
     shape = i_new.shape

@@ -202,7 +202,7 @@ MUTANTS: list[Mutant] = [
         MPC,
         [
             (
-                "        i_off, v_off = off_block(i, v, 1, ctx.vin_v, table, ctx.model, ctx.g_s, ctx.t_s)\n",
+                "        i_off, v_off = off_block(i, v, 1, ctx.vin_v, m.table, ctx.model, ctx.g_s, ctx.t_s)\n",
                 "        i_off, v_off = m.predict_off(i, v, ctx.vin_v)\n",
             )
         ],

@@ -59,9 +59,7 @@ class MPC(Controller):
         """Both successors of each state: (i_off, v_off, i_on, v_on), the plant's own steps."""
         m = ctx.maps
         i_on, v_on = m.predict_on(i, v, ctx.vin_v)
-        # off_block reads row 1 of the table (one period); row 0 is never used for one period.
-        table = tuple(np.stack([x, x]) for x in m.off)
-        i_off, v_off = off_block(i, v, 1, ctx.vin_v, table, ctx.model, ctx.g_s, ctx.t_s)
+        i_off, v_off = off_block(i, v, 1, ctx.vin_v, m.table, ctx.model, ctx.g_s, ctx.t_s)
         return i_off, v_off, i_on, v_on
 
     def _stage(self, i, v, vref, ctx):
