@@ -24,24 +24,16 @@ PY = (
 )
 
 
+def _quiet(cmd: list[str]) -> None:
+    subprocess.run(cmd, cwd=ROOT, check=True, capture_output=True, text=True)
+
+
 def _simulate(tmp: Path, quick: bool) -> tuple[float, float, int]:
     extra = ["simulate.duration_s=0.1"] if quick else []
     t0 = time.perf_counter()
-    subprocess.run(
-        [
-            PY,
-            "-m",
-            "stages.simulate",
-            "variant=long",
-            f"paths.data_dir={tmp}/data",
-            "simulate.progress=false",
-            f"hydra.run.dir={tmp}/hydra",
-            *extra,
-        ],
-        cwd=ROOT,
-        check=True,
-        capture_output=True,
-        text=True,
+    _quiet(
+        [PY, "-m", "stages.simulate", "variant=long", f"paths.data_dir={tmp}/data", "simulate.progress=false"]
+        + [f"hydra.run.dir={tmp}/hydra", *extra]
     )
     wall = time.perf_counter() - t0
     timing = json.loads((tmp / "data" / "simulate" / "timing.json").read_text())
@@ -66,18 +58,14 @@ def run(quick: bool = False, full: bool = False, repeats: int | None = None) -> 
     if full and not quick:
         with tempfile.TemporaryDirectory(prefix="bench_long_make_") as d:
             t0 = time.perf_counter()
-            subprocess.run(
+            _quiet(
                 [
                     "make",
                     "long",
                     f"LONG_DATA={d}/data",
                     f"LONG_REPORTS={d}/reports",
                     f"ARGS=hydra.run.dir={d}/hydra",
-                ],
-                cwd=ROOT,
-                check=True,
-                capture_output=True,
-                text=True,
+                ]
             )
             make_wall = time.perf_counter() - t0
         out_rows.append(["make long (one run)", "paper pipeline + DAgger part", stats([make_wall], "s")])

@@ -14,7 +14,7 @@ Measured side by side in one process, on the states the long-horizon expert visi
   C network (scaling, affine, tanh, threshold).
 
 Operations: the network's analytic count (``bench_decision.ann_ops``); the long expert's estimate
-is nodes x the study's operations per node for its configuration (``bench.expert_study.ops_per_node``,
+is nodes x the study's operations per node for it (``bench.expert_study.ops_per_node``,
 read off mpc_long.c).
 Each time is the median of ``--repeats`` interleaved runs; the machine's load average is recorded.
 The networks' weights are identified by their sha256, so a report can tell a stale measurement.
@@ -77,17 +77,7 @@ def run(data: Path, repeats: int = 5) -> dict:
     vc, il, vref, load_ohm = _states(data)
     ctx = _context(meta, load_ohm)
     expert = make_expert(expert_cfg)
-    study_cfg = study.Config(
-        horizon=expert.horizon,
-        blocking=tuple(expert.blocking),
-        weight_by_length=expert.weight_by_length,
-        w_v=expert.w_v,
-        w_i=expert.w_i,
-        load_feedforward=expert.load_feedforward,
-        i_limit_a=expert.i_limit_a,
-        w_sw=expert.w_sw,
-    )
-    ops_per_node = study.ops_per_node(study_cfg, expert, ctx)
+    ops_per_node = study.ops_per_node(expert, ctx)
     lib, compiler = bd.build_c()
     if lib is None:
         raise SystemExit(f"error: {compiler}")

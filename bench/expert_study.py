@@ -230,27 +230,28 @@ OPS_DOC = (
 )
 
 
-def ops_per_pair(cfg: Config, pieces: list[int]) -> float:
+def ops_per_pair(ctrl: LongHorizonMPC, pieces: int) -> float:
     """Operations of one visit() (both children) at a move whose OFF block has ``pieces`` pieces."""
     stage = 0
-    if cfg.w_v:
+    if ctrl.w_v:
         stage += 4
-    if cfg.w_i:
+    if ctrl.w_i:
         stage += 4
-    if cfg.weight_by_length:
+    if ctrl.weight_by_length:
         stage += 1
-    if cfg.w_sw:
+    if ctrl.w_sw:
         stage += 3  # compare with the parent's move, multiply, add
     stage += 1
-    if cfg.i_limit_a is not None:
+    if ctrl.i_limit_a is not None:
         stage += 2
-    i_ref = (8 if cfg.load_feedforward else 5) if cfg.w_i else 0
+    i_ref = (8 if ctrl.load_feedforward else 5) if ctrl.w_i else 0
     return OPS_OFF_PIECE * pieces + OPS_ON + 2 * stage + i_ref + OPS_SEARCH
 
 
-def ops_per_node(cfg: Config, ctrl: LongHorizonMPC, ctx: ControlContext) -> float:
+def ops_per_node(ctrl: LongHorizonMPC, ctx: ControlContext) -> float:
+    """Operations per node of ``ctrl``'s search (its block pieces at the load of ``ctx``)."""
     pieces = ctrl.block_maps(ctx)["pieces"]
-    per = np.array([ops_per_pair(cfg, len(pieces[m])) for m in ctrl.blocks])
+    per = np.array([ops_per_pair(ctrl, len(pieces[m])) for m in ctrl.blocks])
     w = 2.0 ** np.arange(len(ctrl.blocks))
     return float(np.sum(per * w) / np.sum(w) / 2.0)
 
@@ -331,7 +332,7 @@ def decision_cost(cfg: Config, plant: dict, states, quick: bool) -> dict:
     enum = c_timing(cfg, plant, vc, il, "enumerate", 3 if quick else C_REPEATS)
     npy = numpy_timing(cfg, plant, vc, il, 2 if quick else NUMPY_REPEATS)
     ctx, _ = state_context(plant, vc[:10], il[:10])
-    opn = ops_per_node(cfg, cfg.controller(), ctx)
+    opn = ops_per_node(cfg.controller(), ctx)
     return {
         "nodes_bnb": bnb["nodes"],
         "nodes_enumerate": enum["nodes"],

@@ -134,7 +134,7 @@ def test_reference_config_is_mpc_n1():
 def test_ops_count_and_pareto_front():
     cfg = expert_study.Config(10, (1, 20), weight_by_length=True)
     # one OFF piece: 21 + 4 ON + 2 x (4 + 1 + 1 + 2) + 5 search = 46 per pair
-    assert expert_study.ops_per_pair(cfg, 1) == 46
-    assert expert_study.ops_per_pair(cfg, 2) == 67
+    assert expert_study.ops_per_pair(cfg.controller(), 1) == 46
+    assert expert_study.ops_per_pair(cfg.controller(), 2) == 67
     front = expert_study.pareto_front([(1, 5.0), (2, 3.0), (3, 4.0), (4, float("nan")), (5, 1.0)])
     assert front == [(1, 5.0), (2, 3.0), (5, 1.0)]
