@@ -40,7 +40,7 @@ import numpy as np
 from boostnet.controllers import MPC
 from boostnet.controllers.ann import ANNController
 from boostnet.controllers.base import ControlContext
-from boostnet.plant import ModeMaps, PlantParams
+from boostnet.plant import PlantParams
 
 from . import load, per_call, ratio_stats, stats, table
 
@@ -93,7 +93,7 @@ def crossover(mpc: dict, ann: float):
 def context(batch: int) -> ControlContext:
     p = PlantParams.broadcast(batch, PLANT["l_h"], PLANT["c_f"], PLANT["rl_ohm"])
     g = np.full(batch, 1.0 / R_LOAD)
-    return ControlContext(t_s=T_S, model=p, maps=ModeMaps.build(p, g, T_S), g_s=g, vin_v=np.full(batch, VIN))
+    return ControlContext.at(p, g, np.full(batch, VIN), T_S)
 
 
 def states(n: int, seed: int = 0):

@@ -37,7 +37,7 @@ from boostnet import artifact_io
 from boostnet.controllers import make_expert
 from boostnet.controllers.base import ControlContext
 from boostnet.network import load_network
-from boostnet.plant import ModeMaps, PlantParams
+from boostnet.plant import PlantParams
 
 from . import bench_decision as bd
 from . import expert_study as study
@@ -60,9 +60,7 @@ def _context(meta: dict, load_ohm: np.ndarray) -> ControlContext:
     p = PlantParams.broadcast(b, pl["l_h"], pl["c_f"], pl["rl_ohm"])
     g = np.where(np.isfinite(load_ohm), 1.0 / load_ohm, 0.0)
     t_s = 1.0 / float(pl["fs_hz"])
-    return ControlContext(
-        t_s=t_s, model=p, maps=ModeMaps.build(p, g, t_s), g_s=g, vin_v=np.full(b, pl["vin_v"])
-    )
+    return ControlContext.at(p, g, np.full(b, pl["vin_v"]), t_s)
 
 
 def run(data: Path, repeats: int = 5) -> dict:

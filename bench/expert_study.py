@@ -45,7 +45,7 @@ from boostnet.controllers.base import ControlContext
 from boostnet.controllers.mpc_long import LongHorizonMPC
 from boostnet.controllers.mpc_long_c import time_decisions
 from boostnet.pipeline.paths import ROOT, SCENARIO_DIR
-from boostnet.plant import ModeMaps, PlantParams
+from boostnet.plant import PlantParams
 from boostnet.scenario import PAPER_SCENARIOS, load_scenario, parse_scenario
 from boostnet.simulation import simulate
 
@@ -275,7 +275,7 @@ def state_context(plant: dict, vc, il):
     p = PlantParams.broadcast(n, plant["l_h"], plant["c_f"], plant["rl_ohm"])
     g = np.full(n, 1.0 / 20.0)
     t_s = 1.0 / plant["fs_hz"]
-    ctx = ControlContext(t_s=t_s, model=p, maps=ModeMaps.build(p, g, t_s), g_s=g, vin_v=np.full(n, 70.0))
+    ctx = ControlContext.at(p, g, np.full(n, 70.0), t_s)
     return ctx, np.full(n, 95.0)
 
 

@@ -170,7 +170,7 @@ def simulate(
     rng = np.random.default_rng(seed)
 
     true_maps = ModeMaps.build(true_p, g, t_s)
-    ctx = ControlContext(t_s=t_s, model=model_p, maps=ModeMaps.build(model_p, g, t_s), g_s=g, vin_v=vin)
+    ctx = ControlContext.at(model_p, g, vin, t_s)
     controller.reset(ctx)
     if shadow is not None:
         shadow.reset(ctx)

@@ -24,6 +24,11 @@ class ControlContext:
     g_s: np.ndarray
     vin_v: np.ndarray
 
+    @classmethod
+    def at(cls, model: PlantParams, g_s, vin_v, t_s: float) -> ControlContext:
+        """The context of ``model`` at load conductances ``g_s`` and input voltages ``vin_v`` (B,)."""
+        return cls(t_s=t_s, model=model, maps=ModeMaps.build(model, g_s, t_s), g_s=g_s, vin_v=vin_v)
+
     @property
     def batch(self) -> int:
         return self.model.batch
