@@ -3,13 +3,17 @@
 import hydra
 from omegaconf import DictConfig
 
-from boostnet.pipeline.runner import main as run_stage
+from boostnet.pipeline.entry import check_overrides
 
 
 @hydra.main(version_base="1.3", config_path="../conf", config_name="config")
 def main(cfg: DictConfig) -> None:
+    # Imported here, after check_overrides: a refused command line imports nothing heavy.
+    from boostnet.pipeline.runner import main as run_stage
+
     run_stage("simulate", cfg)
 
 
 if __name__ == "__main__":
+    check_overrides()  # Hydra's composition errors as one line, exit 2
     main()
