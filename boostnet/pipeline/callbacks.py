@@ -213,7 +213,8 @@ class MismatchScenarios(Callback):
         from .seeding import write_mismatch_scenarios
 
         out = Path(str(config.hydra.runtime.output_dir)).resolve()
-        targets = [Path(str(s)) for s in config.evaluate.scenarios]
+        refs = config.evaluate.scenarios
+        targets = [Path(str(s)) for s in ([refs] if isinstance(refs, str) else refs)]
         targets = [t for t in targets if t.is_absolute() and out in t.resolve().parents]
         try:
             written = write_mismatch_scenarios(

@@ -158,15 +158,23 @@ def _hidden_list(key, v):
     return _list(_int(1, MAX_HIDDEN), allowed, unique=True)(key, v)
 
 
+def _one_or_list(v):
+    """A single name or path given where a list is expected (``evaluate.scenarios=x.yaml`` on the
+    command line, without brackets) is a one-element list, not a sequence of characters."""
+    return [v] if isinstance(v, str) else v
+
+
 def _controllers(key, v):
     from .registry import CONTROLLERS
 
+    v = _one_or_list(v)
     return _list(
         _str(tuple(CONTROLLERS)), f"a non-empty list of distinct names from {list(CONTROLLERS)}", unique=True
     )(key, v)
 
 
 def _scenarios(key, v):
+    v = _one_or_list(v)
     return _list(_scenario_ref, "a non-empty list of distinct scenario names or paths", unique=True)(key, v)
 
 
@@ -175,7 +183,7 @@ def _scenarios(key, v):
 class Paths:
     data_dir: str = kind(NAME)
     reports_dir: str = kind(NAME)
-    seed_from: str | None = kind(_str(allow_none=True))  # paths=sweep only
+    seed_from: str | None = kind(_str(allow_none=True))  # a data folder to link the inputs from
 
 
 @dataclass(frozen=True)

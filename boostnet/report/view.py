@@ -118,6 +118,7 @@ class EvalView:
         self.controllers = ordered(metrics["controller"], CONTROLLER_ORDER)
         present = list(dict.fromkeys(metrics["scenario"]))
         configured = ((evaluate_meta.get("config") or {}).get("evaluate") or {}).get("scenarios") or []
+        configured = [configured] if isinstance(configured, str) else configured  # scenarios=x.yaml
         self.scenarios = ordered(
             present, PAPER_SCENARIOS + tuple(str(x) for x in configured) + tuple(self.scenario)
         )
