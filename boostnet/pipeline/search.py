@@ -17,7 +17,6 @@ from dataclasses import asdict
 import boostnet
 from boostnet import artifact_io
 from boostnet.errors import within
-from boostnet.learning import search as grid
 
 from . import settings
 from .config import experiment_config
@@ -27,6 +26,8 @@ from .paths import data_dir
 
 def search_settings(st: settings.Settings) -> dict:
     """What the search needs from the settings, with each model's hyperparameters at the search budget."""
+    from boostnet.learning import search as grid  # torch: imported once the inputs are known to exist
+
     c = {"seed": st.seed, "features": list(st.features), **asdict(st.search)}
     with within("models"):
         c["params"] = {m: grid.model_params(asdict(st.models), m, c["epochs"]) for m in c["models"]}
@@ -34,11 +35,15 @@ def search_settings(st: settings.Settings) -> dict:
 
 
 def run(cfg) -> dict:
-    c = search_settings(settings.load(cfg))
+    st = settings.load(cfg)
     stage = StageRun(cfg, "search")
+    # The inputs first: a missing or broken split is refused before torch is imported (seconds).
     frames = {
         p: stage.parquet(f"split/{p}.parquet", "split", artifact_io.SAMPLE_COLUMNS) for p in ("train", "val")
     }
+    from boostnet.learning import search as grid
+
+    c = search_settings(st)
     data = grid.load_split(frames, c["features"])
     tasks = [(m, h, c["seed"] + j) for m in c["models"] for h in c["hidden"] for j in range(c["seeds"])]
     t0 = time.perf_counter()

@@ -18,7 +18,6 @@ import pandas as pd
 import boostnet
 from boostnet import artifact_io, network
 from boostnet.errors import MissingArtifactError, within
-from boostnet.learning import search as grid
 
 from . import settings
 from .config import experiment_config
@@ -40,6 +39,8 @@ RESTART_KEYS = (
 
 def train_settings(st: settings.Settings) -> dict:
     """What the final fits need: the full ``models.*`` budgets; workers and progress from ``search``."""
+    from boostnet.learning import search as grid  # torch: imported once the inputs are known to exist
+
     c = {
         "seed": st.seed,
         "features": list(st.features),
@@ -62,16 +63,20 @@ def selected_hidden(inputs) -> tuple[int, str]:
 
 
 def run(cfg) -> dict:
-    c = train_settings(settings.load(cfg))
+    st = settings.load(cfg)
     stage = StageRun(cfg, "train")
+    # The inputs first: a missing split or search is refused before torch is imported (seconds).
     frames = {
         p: stage.parquet(f"split/{p}.parquet", "split", artifact_io.SAMPLE_COLUMNS)
         for p in ("train", "val", "test")
     }
-    if c["hidden"] is not None:
-        hidden, source = c["hidden"], "train.hidden"
+    if st.train.hidden is not None:
+        hidden, source = st.train.hidden, "train.hidden"
     else:
         hidden, source = selected_hidden(stage)
+    from boostnet.learning import search as grid
+
+    c = train_settings(st)
     data = grid.load_split(frames, c["features"])
     # The split's other method (random <-> blocked), where the split stage wrote it: one more fit
     # per model on it, so the report can set the two test accuracies side by side.
