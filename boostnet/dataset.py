@@ -323,8 +323,8 @@ def episodes_table(scenarios: list[Scenario], model: dict) -> pd.DataFrame:
                     ),
                     default=0.0,
                 ),
-                "l_h": sc.plant.get("l_h", model["l_h"]),
-                "c_f": sc.plant.get("c_f", model["c_f"]),
+                "l_h": sc.true_plant(model)["l_h"],
+                "c_f": sc.true_plant(model)["c_f"],
                 "vc0_v": sc.initial.get("vc_v"),
                 "il0_a": sc.initial.get("il_a"),
             }

@@ -8,6 +8,8 @@ A scenario file is YAML::
     load_ohm: [[0.0, 20.0], [0.4, .inf]]       # .inf = open circuit
     vin_v: [[0.0, 70.0]]
     plant: {}                                  # true plant parameters differing from the model
+                                               # (l_h, c_f, rl_ohm; or l_scale, c_scale, rl_scale:
+                                               # factors of the model's, whatever plant= is)
     initial: {vc_v: 70.0, il_a: 0.0}
 
 Extensions of this project (all optional):
@@ -59,6 +61,24 @@ SCENARIO_KEYS = {
     "variant_of",
 }
 PLANT_OVERRIDE_KEYS = {"l_h", "c_f", "rl_ohm"}
+#: Relative overrides: the true value is the controllers' model's times the factor, so a "+20 %"
+#: scenario stays +20 % under any plant= (an absolute l_h / c_f would not).
+PLANT_SCALE_KEYS = {"l_scale": "l_h", "c_scale": "c_f", "rl_scale": "rl_ohm"}
+
+
+def true_plant(overrides: dict, model: dict) -> dict:
+    """The true ``l_h``, ``c_f``, ``rl_ohm`` of a scenario's ``plant:`` entries on the controllers'
+    ``model``: an absolute entry as given, a ``*_scale`` one times the model's value (keys the
+    model lacks and no entry gives are left out)."""
+    out = {}
+    for scale, key in PLANT_SCALE_KEYS.items():
+        if key in overrides:
+            out[key] = float(overrides[key])
+        elif key in model:
+            out[key] = float(model[key]) * float(overrides.get(scale, 1.0))
+    return out
+
+
 #: A scenario name reaches file names, tables in report.md and HTML: letters, digits and _ . + -
 #: only, so nothing in it can break a path, a table row or the markup.
 NAME_PATTERN = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.+-]{0,63}")
@@ -99,6 +119,10 @@ class Scenario:
     delay_periods: int = 0
     description: str = ""
     variant_of: str = ""  # a shipped scenario's name: this is it on another true plant
+
+    def true_plant(self, model: dict) -> dict:
+        """The true plant (``l_h``, ``c_f``, ``rl_ohm``) of this scenario on the controllers' ``model``."""
+        return true_plant(self.plant, model)
 
     def periods(self, fs_hz: float) -> int:
         """Switching periods of one run at ``fs_hz`` (what a simulation allocates rows for)."""
@@ -293,10 +317,22 @@ def parse_scenario(
                 vref.at(t),
                 f"a reference above the input voltage ({vin.at(t)} V at t={t} s): a boost converter cannot step down",
             )
-    plant = _float_map(raw.get("plant"), f"scenario {name}: plant", PLANT_OVERRIDE_KEYS, positive=False)
-    for k in ("l_h", "c_f"):
+    plant = _float_map(
+        raw.get("plant"),
+        f"scenario {name}: plant",
+        PLANT_OVERRIDE_KEYS | set(PLANT_SCALE_KEYS),
+        positive=False,
+    )
+    for k in ("l_h", "c_f", *PLANT_SCALE_KEYS):
         if k in plant and plant[k] <= 0:
             raise ConfigError(f"scenario {name}: plant.{k}", plant[k], "a finite number > 0")
+    for scale, key in PLANT_SCALE_KEYS.items():
+        if scale in plant and key in plant:
+            raise ConfigError(
+                f"scenario {name}: plant.{scale}",
+                plant[scale],
+                f"either plant.{key} (absolute) or plant.{scale} (a factor of the model's {key}), not both",
+            )
     initial = _float_map(raw.get("initial"), f"scenario {name}: initial", {"vc_v", "il_a"}, positive=False)
     noise = _float_map(raw.get("noise"), f"scenario {name}: noise", {"vc_v", "il_a"}, positive=False)
     for k, v in noise.items():

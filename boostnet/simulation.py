@@ -120,10 +120,12 @@ def _conductance(ohm: np.ndarray) -> np.ndarray:
 
 
 def plant_batch(scenarios: list[Scenario], model: dict) -> tuple[PlantParams, PlantParams]:
-    """(true, model) parameters per scenario: the scenario's ``plant:`` overrides the model's."""
+    """(true, model) parameters per scenario: the scenario's ``plant:`` overrides the model's
+    (absolute values, or ``*_scale`` factors of the model's)."""
     b = len(scenarios)
     keys = ("l_h", "c_f", "rl_ohm")
-    true = {k: np.array([sc.plant.get(k, model[k]) for sc in scenarios], dtype=np.float64) for k in keys}
+    plants = [sc.true_plant(model) for sc in scenarios]
+    true = {k: np.array([p[k] for p in plants], dtype=np.float64) for k in keys}
     return PlantParams(**true), PlantParams.broadcast(b, *(model[k] for k in keys))
 
 

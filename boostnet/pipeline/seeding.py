@@ -16,6 +16,7 @@ from pathlib import Path
 import yaml
 
 from boostnet.errors import ConfigError
+from boostnet.scenario import true_plant
 
 from .graph import STAGES, upstream
 
@@ -76,8 +77,8 @@ def write_mismatch_scenarios(
 ) -> list[Path]:
     """Write each ``targets[i]`` as the shipped scenario of the same stem, true L and C scaled.
 
-    The true plant of the written scenario is the shipped one's (its ``plant:`` entries, else the
-    controllers' model ``model``) with ``l_h`` times ``l_scale`` and ``c_f`` times ``c_scale``. The
+    The true plant of the written scenario is the shipped one's (its ``plant:`` entries, absolute
+    or relative, on the controllers' model ``model``) with ``l_h`` times ``l_scale`` and ``c_f`` times ``c_scale``. The
     name stays the shipped one, so the jobs of a sweep compare like with like.
     """
     for key, v in (("mismatch.l_scale", l_scale), ("mismatch.c_scale", c_scale)):
@@ -95,8 +96,11 @@ def write_mismatch_scenarios(
             )
         raw = yaml.safe_load(base.read_text())
         plant = dict(raw.get("plant") or {})
-        plant["l_h"] = float(plant.get("l_h", model["l_h"])) * float(l_scale)
-        plant["c_f"] = float(plant.get("c_f", model["c_f"])) * float(c_scale)
+        true = true_plant(plant, model)  # the shipped scenario's own (absolute or relative) entries
+        for scale in ("l_scale", "c_scale"):
+            plant.pop(scale, None)
+        plant["l_h"] = true["l_h"] * float(l_scale)
+        plant["c_f"] = true["c_f"] * float(c_scale)
         raw["plant"] = plant
         raw["description"] = (
             f"{raw.get('description', raw.get('name', ''))} - true L x {l_scale:g}, "

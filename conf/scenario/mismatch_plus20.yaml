@@ -4,5 +4,5 @@ duration_s: 0.8
 vref_v: [[0.0, 95.0]]
 load_ohm: [[0.0, 20.0], [0.5, 10.0]]
 vin_v: [[0.0, 70.0]]
-plant: {l_h: 0.012, c_f: 0.12}
+plant: {l_scale: 1.2, c_scale: 1.2}   # factors of the controllers' model (plant=...)
 initial: {vc_v: 70.0, il_a: 0.0}
