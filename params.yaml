@@ -1,6 +1,7 @@
 paths:
   data_dir: data
   reports_dir: reports
+  seed_from: null
 plant:
   name: paper
   vin_v: 70.0

@@ -9,6 +9,7 @@ defaults:
   - dataset: paper          # dataset=general (make general): many randomised episodes; sets expert/features/...
   - variant: null           # variant=long (make long): the paper's pipeline on expert=mpc_long
   - scale: full             # scale=ci: small and fast (CI)
+  - override hydra/job_logging: none   # the stages print; Hydra's per-run log file stayed empty
 
 seed: 0                     # one integer drives every random choice
 
@@ -91,9 +92,9 @@ hydra:
   callbacks:
     isolated_jobs:          # a multirun whose jobs would share data/ or reports/ is refused (use paths=sweep)
       _target_: boostnet.pipeline.callbacks.IsolatedJobs
+    seed_inputs:            # paths.seed_from: link the upstream stage folders into paths.data_dir first
+      _target_: boostnet.pipeline.callbacks.SeedInputs
   job:
     chdir: false
-  run:
-    dir: outputs/${now:%Y-%m-%d}/${now:%H-%M-%S}
   sweep:
     dir: multirun/${now:%Y-%m-%d}/${now:%H-%M-%S}

@@ -195,7 +195,11 @@ def main(stage: str, cfg) -> None:
     try:
         run(stage, cfg)
     except MissingArtifactError as exc:  # the library names the stage; how to run it is ours to say
-        print(f"error: {exc} (make {exc.stage})", file=sys.stderr)
+        seed = cfg.paths.get("seed_from") if "paths" in cfg else None
+        how = f"make {exc.stage}"
+        if seed is not None and not (project_path(seed) / exc.stage).is_dir():  # the source lacks it too
+            how += f", or a paths.seed_from with a {exc.stage}/ folder (paths.seed_from={seed} has none)"
+        print(f"error: {exc} ({how})", file=sys.stderr)
         sys.exit(2)
     except (ConfigError, SimulationError) as exc:
         print(f"error: {exc}", file=sys.stderr)

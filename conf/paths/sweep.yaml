@@ -10,12 +10,12 @@ paths:
   reports_dir: ${hydra:runtime.output_dir}/reports
   seed_from: null           # null: copy nothing (every stage of the sweep runs in the job folder)
 hydra:
+  run:
+    dir: outputs/${now:%Y-%m-%d}/${now:%H-%M-%S}   # a single run with paths=sweep: its own folder
+  output_subdir: .hydra     # each job's overrides.yaml and config.yaml: what stages.collect reads
   sweep:
     subdir: ${hydra.job.override_dirname}
   job:
     config:
       override_dirname:
         exclude_keys: [paths, paths.seed_from, sweep]
-  callbacks:
-    seed_inputs:
-      _target_: boostnet.pipeline.callbacks.SeedInputs
