@@ -148,15 +148,49 @@ def unregulated(metrics: pd.DataFrame, scenarios, band: float) -> list[str]:
     return out
 
 
+def closed_loop(ctrl, scenarios, st: settings.Settings, *, progress: bool = False):
+    """One controller on every scenario as the evaluate stage runs it: (RunResult, long-form metrics).
+
+    ANN controllers run with the expert as a shadow (``mpc_agreement``); the metrics take the
+    evaluate section's band, steady window and divergence threshold. Also what
+    :mod:`boostnet.trial` runs, so a quick try gives the stage's numbers."""
+    ev = st.evaluate
+    shadow = make_expert(asdict(st.expert)) if ctrl.name in ANN_CONTROLLERS else None
+    res = simulate(
+        scenarios,
+        ctrl,
+        asdict(st.plant),
+        shadow=shadow,
+        seed=st.seed,
+        on_diverge="record",
+        diverge_v=float(ev.diverge_v),
+        progress=progress,
+    )
+    # failed_to_boost (eq. (6) as printed): segment 0 ends below Vin + 1 V (or diverged).
+    met = res.metrics(
+        pwm=ctrl.pwm,
+        band=float(ev.band),
+        steady_window_s=float(ev.steady_window_s),
+        diverge_v=float(ev.diverge_v),
+        failed_to_boost=True,
+    )
+    return res, met
+
+
+def load_scenarios(st: settings.Settings, refs) -> list:
+    """The scenarios ``refs`` names, each drawn with the config's seed (as evaluate loads them)."""
+    return [
+        load_scenario(s, SCENARIO_DIR, ROOT, rng=np.random.default_rng(st.seed), default_vin_v=st.plant.vin_v)
+        for s in refs
+    ]
+
+
 def run(cfg) -> dict:
     st = settings.load(cfg)
     seed, ev = st.seed, st.evaluate
     plant = asdict(st.plant)
     names = list(ev.controllers)
-    scenarios = [
-        load_scenario(s, SCENARIO_DIR, ROOT, rng=np.random.default_rng(seed), default_vin_v=plant["vin_v"])
-        for s in ev.scenarios
-    ]
+    scenarios = load_scenarios(st, ev.scenarios)
     if len({s.name for s in scenarios}) != len(scenarios):
         raise ConfigError("evaluate.scenarios", list(ev.scenarios), "scenarios with distinct names")
     stage = StageRun(cfg, "evaluate")
@@ -166,28 +200,9 @@ def run(cfg) -> dict:
     controllers = [make_controller(n, st, stage) for n in names]  # every input read before any work
     traces, metrics, summary = [], [], {}
     for ctrl in controllers:
-        shadow = make_expert(asdict(st.expert)) if ctrl.name in ANN_CONTROLLERS else None
-        res = simulate(
-            scenarios,
-            ctrl,
-            plant,
-            shadow=shadow,
-            seed=seed,
-            on_diverge="record",
-            diverge_v=float(ev.diverge_v),
-            progress=bool(ev.progress),
-        )
+        res, met = closed_loop(ctrl, scenarios, st, progress=bool(ev.progress))
         traces.append(res.traces())
-        # failed_to_boost (eq. (6) as printed): segment 0 ends below Vin + 1 V (or diverged).
-        metrics.append(
-            res.metrics(
-                pwm=ctrl.pwm,
-                band=float(ev.band),
-                steady_window_s=float(ev.steady_window_s),
-                diverge_v=float(ev.diverge_v),
-                failed_to_boost=True,
-            )
-        )
+        metrics.append(met)
         summary[ctrl.name] = {sc.name: bool(res.diverged[b]) for b, sc in enumerate(scenarios)}
     replicates = replicate_metrics(stage, st, names, scenarios, plant, seed, ev)
     traces_df = pd.concat(traces, ignore_index=True)

@@ -139,7 +139,8 @@ def trace_figure(traces, ev: EvalView, scenario: str, opts: dict) -> tuple[bytes
     else:
         settle = [ev.get(c, scenario, 0, "settling_time_s") for c in ("mpc", "ann_br", "ann_mlp")]
         settle = [s for s in settle if np.isfinite(s)]
-        t_up = min(t_end, 1.6 * max(settle)) if settle else 0.25 * t_end
+        # a run that starts settled (settling time 0) still gets a window of its own
+        t_up = min(t_end, 1.6 * max(settle)) if settle and max(settle) > 0 else 0.25 * t_end
         sw = opts["steady_window_s"]
         windows = [
             (0.0, t_up, None, "start-up"),

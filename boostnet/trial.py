@@ -1,0 +1,203 @@
+"""Try controllers on one scenario in a few lines: the evaluate stage's closed loop, no files needed.
+
+    from boostnet.trial import run
+    trial = run(["mpc", "ann_br", "pi_tuned"], "paper_load_double", "plant=paper_100uF")
+    print(trial.table())          # the report's metrics per controller and segment, as text
+    trial.plot("fig.png")         # the report's figure: voltage, current, zooms around each event
+
+``run`` composes the project's config (``conf/``) with the given Hydra overrides, checks it as
+every stage does, builds the controllers from it (the networks from ``<data_dir>/train/``, read
+through lineage) and runs each with :func:`boostnet.pipeline.evaluate.closed_loop`, which the
+evaluate stage runs too: the same config gives the same metrics as ``evaluate/metrics.parquet``.
+``python -m boostnet.try`` is the command line around it.
+
+This module sits at the top, beside ``stages/``: it reads the config and the data folder
+(pipeline) and draws the report's figure (report).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import pandas as pd
+
+from boostnet.errors import ConfigError
+
+#: Controllers tried when none are named: the MPC, the paper's BR network and the tuned PI.
+DEFAULT_CONTROLLERS = ("mpc", "ann_br", "pi_tuned")
+
+
+def compose(overrides=(), data_dir: str | Path = "data"):
+    """The project's config with ``overrides`` (Hydra syntax), checked; ConfigError otherwise."""
+    from hydra import compose as hydra_compose
+    from hydra import initialize_config_dir
+    from hydra.core.global_hydra import GlobalHydra
+
+    from boostnet.pipeline.entry import composition_error
+    from boostnet.pipeline.paths import CONF_DIR
+
+    overrides = [f"paths.data_dir={data_dir}", *overrides]
+    line = composition_error("config", overrides)
+    if line is not None:
+        raise ConfigError("overrides", list(overrides), f"overrides that compose ({line})")
+    GlobalHydra.instance().clear()
+    try:
+        with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+            return hydra_compose("config", overrides=overrides)
+    finally:
+        GlobalHydra.instance().clear()
+
+
+@dataclass
+class Trial:
+    """Controllers run on one scenario: traces (long form, full resolution), metrics (long form:
+    controller, scenario, segment, metric, value) and what they were run with."""
+
+    scenario: object  # boostnet.scenario.Scenario
+    controllers: list[str]
+    traces: pd.DataFrame
+    metrics: pd.DataFrame
+    settings: object  # boostnet.pipeline.settings.Settings
+    notes: list[str] = field(default_factory=list)
+
+    def view(self):
+        """The report's view of these metrics (boostnet.report.view.EvalView)."""
+        from boostnet.report.view import EvalView
+
+        meta = {"scenarios": {self.scenario.name: self.scenario.to_dict()}}
+        return EvalView(self.metrics, meta)
+
+    def to_pandas(self) -> pd.DataFrame:
+        """The traces: controller, scenario, t_s, vref_v, vc_v, il_a, s, load_ohm."""
+        return self.traces
+
+    def metric(self, controller: str, name: str, segment: int = 0) -> float:
+        m = self.metrics
+        sel = m[(m["controller"] == controller) & (m["segment"] == segment) & (m["metric"] == name)]
+        if sel.empty:
+            raise KeyError(f"no metric {name!r} for {controller!r} in segment {segment}")
+        return float(sel["value"].iloc[0])
+
+    def regulates(self, controller: str) -> bool:
+        """Every segment ends within the evaluate band of its reference, without divergence."""
+        return self.view().regulates(controller, self.scenario.name, float(self.settings.evaluate.band))[0]
+
+    def table(self) -> str:
+        """The report's per-segment metrics table of this scenario, as aligned plain text."""
+        from boostnet.report.tables import scenario_metrics_table
+
+        t = scenario_metrics_table(self.view(), self.scenario.name)
+        band = float(self.settings.evaluate.band)
+        cols = [*t.columns, "regulates"]
+        ok = {c: self.regulates(c) for c in self.controllers}
+        rows = []
+        for r in t.rows:
+            name = r[0].split(" ")[0].replace("\\_", "_")
+            rows.append([r[0].replace("\\_", "_"), *r[1:], ("yes" if ok.get(name) else "no") if r[1] else ""])
+        width = [max(len(str(x)) for x in col) for col in zip(cols, *rows)]
+        fmt = lambda row: "  ".join(  # noqa: E731
+            str(x).ljust(w) if j < 2 else str(x).rjust(w) for j, (x, w) in enumerate(zip(row, width))
+        )
+        lines = [fmt(cols), "  ".join("-" * w for w in width), *(fmt(r) for r in rows)]
+        lines.append(f"regulates: every segment ends within ±{100 * band:g} % of Vref, no divergence")
+        return "\n".join(lines)
+
+    def figure(self, dpi: int | None = None) -> tuple[bytes, str]:
+        """(PNG bytes, caption note) of the report's trace figure for this scenario."""
+        from dataclasses import asdict
+
+        from boostnet.report.figures import trace_figure
+
+        opts = dict(
+            asdict(self.settings.report), steady_window_s=float(self.settings.evaluate.steady_window_s)
+        )
+        if dpi is not None:
+            opts["dpi"] = int(dpi)
+        return trace_figure(self.traces, self.view(), self.scenario.name, opts)
+
+    def plot(self, path: str | Path, dpi: int | None = None) -> Path:
+        """Write :meth:`figure` to ``path`` (PNG; folders created; replaced whole)."""
+        from boostnet import artifact_io
+
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        artifact_io.write_bytes(self.figure(dpi)[0], path)
+        return path
+
+
+def run(
+    controllers=None, scenario: str = "paper_normal", *overrides: str, data_dir: str | Path = "data"
+) -> Trial:
+    """Run ``controllers`` (names of the evaluate stage's registry; default
+    :data:`DEFAULT_CONTROLLERS`) on ``scenario`` (a shipped name or a YAML path) under the config
+    with ``overrides``. An ANN controller needs its network in ``data_dir`` (``make train``): a
+    named one that is missing raises MissingArtifactError; left to the default, it is skipped
+    with a note. Bad input raises ConfigError (one line)."""
+    from boostnet.errors import MissingArtifactError
+    from boostnet.pipeline.evaluate import closed_loop, load_scenarios
+    from boostnet.pipeline.lineage import Inputs
+    from boostnet.pipeline.paths import project_path
+    from boostnet.pipeline.registry import ANN_CONTROLLERS, CONTROLLERS, make_controller, network_folder
+    from boostnet.pipeline.runner import validate
+
+    named = controllers is not None
+    if isinstance(controllers, str):
+        controllers = [controllers]
+    names = list(controllers) if named else list(DEFAULT_CONTROLLERS)
+    for n in names:
+        if n not in CONTROLLERS:
+            raise ConfigError("controller", n, f"one of {list(CONTROLLERS)}")
+    if not names or len(set(names)) != len(names):
+        raise ConfigError("controllers", names, f"distinct names from {list(CONTROLLERS)}")
+    if not isinstance(scenario, (str, Path)) or not str(scenario).strip():
+        raise ConfigError(
+            "scenario", scenario, "a shipped scenario name (conf/scenario/) or a path to a YAML file"
+        )
+    listed = "[" + ",".join(names) + "]"
+    cfg = compose(
+        [
+            *overrides,
+            f"evaluate.controllers={listed}",
+            f"evaluate.scenarios=[{_quoted(str(scenario))}]",
+        ],
+        data_dir,
+    )
+    st = validate(cfg)  # every check a stage makes (schema, scenario files, gains, sizes)
+    inputs = Inputs(project_path(st.paths.data_dir))
+    built, notes = [], []
+    for n in names:
+        try:
+            built.append(make_controller(n, st, inputs))
+        except MissingArtifactError as exc:
+            if named or n not in ANN_CONTROLLERS:
+                raise
+            folder, stage = network_folder(n, st)
+            notes.append(
+                f"{n} skipped: no network in {exc.path} (make {stage}, or data_dir= a data folder with {folder}/)"
+            )
+    if not built:
+        raise ConfigError("controllers", names, "at least one controller that can run")
+    (sc,) = load_scenarios(st, [str(scenario)])
+    traces, metrics = [], []
+    for ctrl in built:
+        res, met = closed_loop(ctrl, [sc], st)
+        traces.append(res.traces())
+        metrics.append(met)
+    return Trial(
+        scenario=sc,
+        controllers=[c.name for c in built],
+        traces=pd.concat(traces, ignore_index=True),
+        metrics=pd.concat(metrics, ignore_index=True)[
+            ["controller", "scenario", "segment", "metric", "value"]
+        ],
+        settings=st,
+        notes=notes,
+    )
+
+
+def _quoted(ref: str) -> str:
+    """A scenario path as one element of a Hydra list (quoted when it holds grammar characters)."""
+    if any(ch in ref for ch in " ,[]{}()='\"\\:$"):
+        return "'" + ref.replace("\\", "\\\\").replace("'", "\\'") + "'"
+    return ref

@@ -1,0 +1,69 @@
+"""python -m boostnet.try: controllers on one scenario, in seconds; a metrics table and a figure.
+
+    python -m boostnet.try paper_load_double                      # mpc, ann_br, pi_tuned
+    python -m boostnet.try my_scenario.yaml mpc pi_tuned plant=paper_100uF expert.horizon=2
+    python -m boostnet.try vref_step mpc ann_br --out /tmp/step.png --data-dir data
+
+Arguments: a scenario (a shipped name, conf/scenario/<name>.yaml, or a path to a YAML file), then
+any controller names (the evaluate stage's: mpc, ann_br, ann_mlp, pi_paper, pi_tuned,
+fixed_duty), then any Hydra overrides (key=value) of the project's config. The networks come from
+<data-dir>/train/ (``make train``); left to the default controllers, a missing one is skipped with
+a note. Prints the report's metrics table and writes the report's figure (default
+<reports>/try/<scenario>.png). Bad input: one line, exit 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(
+        prog="python -m boostnet.try",
+        description="Run controllers on one scenario: metrics table and figure (the evaluate stage's closed loop).",
+    )
+    ap.add_argument("scenario", help="a shipped scenario name (conf/scenario/) or a path to a YAML file")
+    ap.add_argument("rest", nargs="*", help="controller names, then Hydra overrides key=value")
+    ap.add_argument(
+        "--out", default=None, help="the figure's path (default <paths.reports_dir>/try/<scenario>.png)"
+    )
+    ap.add_argument("--data-dir", default="data", help="where the trained networks are (default data)")
+    ap.add_argument("--dpi", type=int, default=None, help="figure resolution (default report.dpi)")
+    args = ap.parse_args(argv)
+    controllers = [a for a in args.rest if "=" not in a]
+    overrides = [a for a in args.rest if "=" in a]
+
+    from boostnet.errors import ConfigError, MissingArtifactError, SimulationError
+    from boostnet.pipeline.paths import project_path
+    from boostnet.trial import run
+
+    try:
+        trial = run(controllers or None, args.scenario, *overrides, data_dir=args.data_dir)
+        out = (
+            args.out or project_path(trial.settings.paths.reports_dir) / "try" / f"{trial.scenario.name}.png"
+        )
+        written = trial.plot(out, args.dpi)
+    except MissingArtifactError as exc:
+        print(f"error: {exc} (make {exc.stage}, or --data-dir a data folder that has it)", file=sys.stderr)
+        return 2
+    except (ConfigError, SimulationError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    except OSError as exc:
+        print(
+            f"error: {exc.filename or ''}: {exc.strerror or exc}: expected a writable path (--out)",
+            file=sys.stderr,
+        )
+        return 2
+    sc = trial.scenario
+    print(f"{sc.name}: {sc.description}" if sc.description else sc.name)
+    print(trial.table())
+    for note in trial.notes:
+        print(f"note: {note}")
+    print(f"figure: {written}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
