@@ -132,11 +132,17 @@ params: | $(STAMP) ## Compose conf/ + ARGS into params.yaml (what the DVC stages
 	$(PY) -m stages.simulate --cfg job --resolve $(filter-out hydra%,$(OVERRIDES)) > params.yaml.tmp
 	@if cmp -s params.yaml.tmp params.yaml; then rm params.yaml.tmp; else mv params.yaml.tmp params.yaml; fi
 
+# make and DVC write the same data/ and reports/: dvc_guard refuses to let dvc repro replace what
+# another config made (make all at full scale, then dvc-repro ARGS=scale=ci). dvc init stages its
+# files in git: they are unstaged again, and what dvc-repro changed in git is listed at the end.
 dvc-repro: params ## Reproduce the pipeline with DVC (dvc.yaml; params.yaml from conf/ + ARGS)
 	@command -v $(DVC) >/dev/null || { echo "error: no dvc: $(PY) -m pip install -e '.[dvc]'" >&2; exit 2; }
-	@test -d .dvc || $(DVC) init -q $(if $(wildcard .git),,--no-scm)
+	@$(PY) -m boostnet.pipeline.dvc_guard params.yaml data
+	@test -d .dvc || { $(DVC) init -q $(if $(wildcard .git),,--no-scm) $(if $(wildcard .git),&& git reset -q -- .dvc .dvcignore); }
 	@$(DVC) config hydra.enabled true
 	PATH="$(abspath $(VENV))/bin:$$PATH" $(DVC) repro
+	@$(if $(wildcard .git),c=$$(git status --porcelain --untracked-files=all -- params.yaml dvc.lock .dvc .dvcignore | \
+	  grep -v '^?? .dvc/' | sed 's/^...//' | tr '\n' ' '); test -z "$$c" || echo "dvc-repro changed in git: $$c(git checkout params.yaml restores conf/'s params; .dvc/ is DVC's own, untracked)",true)
 
 clean: ## Remove generated artifacts (data/, reports/ outputs, Hydra outputs)
 	rm -rf $(DATA)/simulate $(DATA)/split $(DATA)/search $(DATA)/train $(DATA)/evaluate $(DATA)/export \
