@@ -64,7 +64,7 @@ endif
 
 .DEFAULT_GOAL := help
 .DELETE_ON_ERROR:
-.PHONY: help install all test bench sweep collect pipeline-sweep params dvc-repro clean
+.PHONY: help install all test bench try sweep collect pipeline-sweep params dvc-repro clean
 
 help: ## List the targets
 	@awk 'BEGIN {FS = ":.*## "} /^[a-zA-Z_-]+:.*## / {printf "  %-16s %s\n", $$1, $$2}' $(MAKEFILE_LIST)
@@ -104,6 +104,11 @@ bench: | $(STAMP) ## Run the benchmarks -> reports/bench.{json,md}, bench_export
 	@# The export latencies first: bench.md includes bench_export.json's table when it is written.
 	$(PY) bench/bench_export.py --out $(REPORTS)/bench_export.json --data-dir $(DATA)
 	$(PY) -m bench.run --out $(REPORTS) $(BENCH_ARGS)
+
+# --- A quick look: controllers on one scenario (boostnet/try.py) ------------------------------------
+TRY ?= paper_load_double
+try: | $(STAMP) ## Controllers on one scenario in seconds: TRY="vref_step mpc ann_br plant=paper_100uF" -> table, $(REPORTS)/try/<scenario>.png
+	$(PY) -m boostnet.try $(TRY) paths.reports_dir=$(REPORTS) $(OVERRIDES) --data-dir $(DATA)
 
 # --- Sweeps (Hydra multirun; each point in its own folder, data/ untouched) -----------------------
 SWEEP_OVERRIDES := $(filter-out hydra.run.dir=%,$(OVERRIDES))
