@@ -235,7 +235,8 @@ def test_bench_section_and_computation_claim(arts, tmp_path):
     assert nums == list(range(1, len(nums) + 1)) and "## 8. Benchmarks" in md
     html = (out / "report.html").read_text()
     assert "<h3>Decision cost</h3>" in html and '<td class="l">mpc</td>' in html
-    assert json.loads((out / "metrics.json").read_text())["bench.decision_cost.mpc_c_us.1"] == 0.012
+    metrics = json.loads((out / "metrics.json").read_text())  # compact: the claim's numbers, not bench.json's
+    assert not any(k.startswith("bench.") for k in metrics) and "claims.computation.reproduced" in metrics
     refs = re.findall(r"!\[[^\]]*\]\(([^)]+)\)", md)
     assert "figures/mpc_decision_cost.png" in refs and "mpc_decision_cost_batch.png" in refs
     assert all((out / r).is_file() for r in refs)
@@ -258,3 +259,56 @@ def test_bad_report_options(opts, key):
     with pytest.raises(ConfigError, match=key.replace(".", r"\.")):
         options(opts)
     assert options({"tolerances": {"accuracy_pt": 2.0}})["tolerances"]["accuracy_pt"] == 2.0
+
+
+def test_every_scenario_has_a_figure_and_metrics_json_is_compact(arts, tmp_path):
+    """Issue 18: the further scenarios get a compact figure each (names that map to one file name
+    get two files); metrics.json keeps the paper scenarios' headline metrics only (for
+    dvc metrics show), every metric stays in evaluate/metrics.parquet."""
+    import pandas as pd
+
+    from boostnet.report.build import COMPACT_METRICS, build_report, flat_metrics
+    from boostnet.report.view import EvalView
+    from boostnet.scenario import PAPER_SCENARIOS
+
+    art = load_artifacts(arts, tmp_path, ("br", "mlp"))
+    extra = ["vref_step", "a+b", "a_b"]
+    for name in extra:
+        for attr in ("metrics", "traces"):
+            df = getattr(art, attr)
+            setattr(art, attr, pd.concat([df, df[df["scenario"] == "paper_normal"].assign(scenario=name)]))
+        art.evaluate_meta["scenarios"][name] = dict(art.evaluate_meta["scenarios"]["paper_normal"], name=name)
+    rep = build_report(art, {"dpi": 40, "decision_grid": 60}, {"python": "3"}, EXPERT, PLANT)
+    names = set(rep.figures)
+    for f in ("traces_vref_step.png", "traces_a_b.png", "traces_a_b_.png"):
+        assert f in names, sorted(names)
+    assert "vref_step: " in rep.markdown and "over the whole run" in rep.markdown
+    metrics = rep.metrics
+    assert metrics == flat_metrics(art, EvalView(art.metrics, art.evaluate_meta), rep.claims)
+    ev = {k.split(".")[2] for k in metrics if k.startswith("evaluate.")}
+    assert ev == set(PAPER_SCENARIOS)  # not vref_step, a+b, a_b
+    assert {k.split(".")[-1] for k in metrics if k.startswith("evaluate.")} <= set(COMPACT_METRICS)
+    assert not any(k.startswith("bench.") for k in metrics) and len(metrics) < 1000
+
+
+def test_the_sweep_summary_gives_agreement_in_percent_and_panels_with_units(tmp_path):
+    import pandas as pd
+
+    from boostnet.report.sweep import PANEL, headline, summary_markdown
+
+    table = pd.DataFrame(
+        {
+            "stage": ["evaluate"] * 2,
+            "controller": ["ann_br"] * 2,
+            "scenario": ["s"] * 2,
+            "segment": [0, 1],
+            "metric": ["mpc_agreement"] * 2,
+            "value": [0.9, 0.8],
+            "job": ["0"] * 2,
+        }
+    )
+    info = {"jobs": ["0"], "swept": {}, "fixed": {}, "empty": [], "sweep_dir": "/tmp/s", "overrides": []}
+    assert headline(table, info)["mpc_agreement"].iloc[0] == pytest.approx(85.0)  # % (mean of 90, 80)
+    md = summary_markdown(table, info, plot_name=None)
+    assert "### agreement with the MPC (%), mean over the segments" in md and "| 85 |" in md
+    assert all("(" in label for label in PANEL.values())  # every panel title carries its unit

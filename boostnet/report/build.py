@@ -24,6 +24,7 @@ from .render import (
     md_code,
     md_text,
     raw_images,
+    safe_file_name,
     to_html,
     to_markdown,
 )
@@ -127,7 +128,14 @@ def _put(out: dict, key: str, v):
         out[key] = float(v) if not isinstance(v, (int, np.integer)) else int(v)
 
 
+#: The closed-loop metrics metrics.json keeps (per controller, paper scenario and segment).
+COMPACT_METRICS = ("settling_time_s", "steady_state_error_v", "overshoot_pct", "mpc_agreement", "diverged")
+
+
 def flat_metrics(art, ev: EvalView, claims) -> dict:
+    """reports/metrics.json: flat key -> number, compact enough for `dvc metrics show` (a few
+    hundred keys): dataset, search, train, eq. (6) as printed, the claims and their numbers, and
+    the paper scenarios' headline metrics."""
     out: dict = {}
     m = art.simulate_meta
     _put(out, "dataset.rows", int(m["rows"]))
@@ -144,9 +152,10 @@ def flat_metrics(art, ev: EvalView, claims) -> dict:
         (tn, fp), (fn, tp) = t["confusion_matrix"]
         for k, v in (("tn", tn), ("fp", fp), ("fn", fn), ("tp", tp)):
             _put(out, f"train.{mname}.confusion.{k}", int(v))
-    for c, s, g, k, v in ev.df[["controller", "scenario", "segment", "metric", "value"]].itertuples(
-        index=False
-    ):
+    # Compact (what `dvc metrics show` lists): the paper's scenarios and their headline metrics only;
+    # every metric of every scenario stays in evaluate/metrics.parquet, the benchmarks in bench.json.
+    df = ev.df[ev.df["scenario"].isin(PAPER_SCENARIOS) & ev.df["metric"].isin(COMPACT_METRICS)]
+    for c, s, g, k, v in df[["controller", "scenario", "segment", "metric", "value"]].itertuples(index=False):
         _put(out, f"evaluate.{c}.{s}.{int(g)}.{k}", float(v))
     for k, v in (art.literal or {}).items():
         _put(out, f"paper_literal.{k}", v)
@@ -158,16 +167,6 @@ def flat_metrics(art, ev: EvalView, claims) -> dict:
             _put(out, f"claims.{c.key}.{k}", v)
     for v, n in counts.items():
         out[f"claims.count.{v.replace(' ', '_')}"] = n
-
-    def walk(prefix, obj):
-        if isinstance(obj, dict):
-            for k, v in obj.items():
-                walk(f"{prefix}.{k}", v)
-        else:
-            _put(out, prefix, obj)
-
-    if isinstance(art.bench, dict):
-        walk("bench", art.bench)
     return dict(sorted(out.items()))
 
 
@@ -506,9 +505,23 @@ def _blocks(art, ev, claims, cx, opts, dms, traj, env):
     others = [s for s in ev.scenarios if s not in PAPER_SCENARIOS or not ev.shipped(s)]
     if others:
         B.append(Heading(3, "Further scenarios", "further"))
+        used = {f"traces_{s}.png" for s in PAPER_SCENARIOS}
         for s in others:
             if s in PAPER_SCENARIOS:  # a paper name on other content: shown, but not as the paper's
                 B.append(Para(f"Not the paper's scenario: {ev.foreign(s)}."))
+            if (art.traces["scenario"] == s).any():
+                png, note = figures.compact_trace_figure(art.traces, ev, s, opts)
+                desc = ev.scenario[s].d.get("description") or ""
+                name = f"traces_{safe_file_name(s)}.png"
+                while name in used:  # two names that map to one file name ("a+b", "a_b")
+                    name = name[: -len(".png")] + "_.png"
+                used.add(name)
+                fig(
+                    name,
+                    png,
+                    f"{md_text(s)}: " + (f"{md_text(desc)}. " if desc else "") + "Output voltage (left) and "
+                    "inductor current (right) of every controller over the whole run. " + note,
+                )
             B.append(Tab(tables.scenario_metrics_table(ev, s, paper=False)))
 
     if art.bench_md or art.extra_figures:

@@ -273,6 +273,86 @@ def trace_figure(traces, ev: EvalView, scenario: str, opts: dict) -> tuple[bytes
     return data, " ".join(notes)
 
 
+def compact_trace_figure(traces, ev: EvalView, scenario: str, opts: dict) -> tuple[bytes, str]:
+    """A small figure of one scenario for the report's further scenarios: the whole run, voltage
+    left and current right, every controller, Vref dashed, events dotted; the axes clipped as in
+    :func:`trace_figure` (off-scale controllers named in the caption note)."""
+    d = traces[traces["scenario"] == scenario]
+    ctrls = [c for c in ev.controllers if c in set(d["controller"])]
+    ctrls += sorted(set(d["controller"]) - set(ctrls))
+    runs = {}
+    for c in ctrls:
+        r = d[d["controller"] == c].sort_values("t_s")
+        runs[c] = tuple(
+            np.where(np.isfinite(a), a, np.nan)
+            for a in (r[k].to_numpy(dtype=float) for k in ("t_s", "vc_v", "il_a", "vref_v"))
+        )
+    vref_all = np.concatenate([_finite(r[3]) for r in runs.values()])
+    vref_max = float(vref_all.max()) if vref_all.size else 1.0
+    v_all = np.concatenate([_finite(r[1]) for r in runs.values()])
+    v_cap = opts["clip_v_factor"] * vref_max
+    v_lo = max(0.0, float(v_all.min())) if v_all.size else 0.0
+    v_lim = _pad(v_lo, min(max(float(v_all.max()) if v_all.size else 1.0, vref_max), v_cap))
+    peaks = {c: float(_finite(r[2]).max()) if _finite(r[2]).size else float("nan") for c, r in runs.items()}
+    fin = [p for p in peaks.values() if np.isfinite(p)]
+    i_cap = opts["clip_i_factor"] * float(np.median(fin)) if fin else 1.0
+    i_all = np.concatenate([_finite(r[2]) for r in runs.values()])
+    i_lo = min(0.0, float(i_all.min()) if i_all.size else 0.0)
+    i_lim = _pad(i_lo, min(max(fin) if fin else 1.0, i_cap))
+    off = [
+        c
+        for c, r in runs.items()
+        if (_finite(r[1]).size and _finite(r[1]).max() > v_lim[1])
+        or (np.isfinite(peaks[c]) and peaks[c] > i_lim[1])
+    ]
+    t_end = max(float(np.nanmax(r[0])) for r in runs.values())
+    events = [t for t in ev.scenario[scenario].event_times() if t < t_end]
+    with matplotlib.rc_context({**RC, "font.size": 8, "axes.labelsize": 8, "legend.fontsize": 7.5}):
+        fig = Figure(figsize=(9.5, 2.6))
+        axv, axi = fig.subplots(1, 2)
+        handles = []
+        for n, c in enumerate(ctrls):
+            t, v, i, _ = runs[c]
+            st = style(c, n)
+            lw = 0.6 * st["lw"]
+            axv.plot(t, v, color=st["color"], ls=st["ls"], lw=lw, zorder=st["zorder"])
+            axi.plot(t, i, color=st["color"], ls=st["ls"], lw=lw, zorder=st["zorder"])
+            lab = (
+                plain(c)
+                + (" (off scale)" if c in off else "")
+                + (" – diverged" if ev.diverged(c, scenario) else "")
+            )
+            handles.append(Line2D([], [], color=st["color"], ls=st["ls"], lw=lw, label=lab))
+        t0, _, _, r0 = runs[ctrls[0]]
+        axv.plot(t0, r0, color="tab:green", lw=0.8, ls=(0, (4, 2)), zorder=8)
+        handles.append(Line2D([], [], color="tab:green", lw=0.8, ls=(0, (4, 2)), label="Vref"))
+        for ax, lim, lab in ((axv, v_lim, "$v_C$ (V)"), (axi, i_lim, "$i_L$ (A)")):
+            ax.set_ylim(*lim)
+            ax.set_xlim(0, t_end)
+            ax.set_ylabel(lab)
+            ax.set_xlabel("t (s)")
+            for te in events:
+                ax.axvline(te, color="0.3", lw=0.7, ls=":", zorder=1)
+        fig.suptitle(plain(scenario), fontsize=9, y=1.0)
+        fig.legend(
+            handles=handles,
+            loc="upper center",
+            ncol=min(7, len(handles)),
+            bbox_to_anchor=(0.5, 0.93),
+            frameon=False,
+        )
+        fig.subplots_adjust(top=0.74, wspace=0.22)
+        data = png(fig, min(int(opts["dpi"]), 80))
+    note = (
+        f"Axes clipped at {v_lim[1]:.1f} V and {i_lim[1]:.1f} A; off scale: "
+        + ", ".join(f"{c} (peak {peaks[c]:.1f} A)" for c in off)
+        + "."
+        if off
+        else ""
+    )
+    return data, note
+
+
 # ---------------------------------------------------------------------------------------------
 # Fig. 2: confusion matrices, paper style (MATLAB plotconfusion)
 # ---------------------------------------------------------------------------------------------

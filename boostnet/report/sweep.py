@@ -39,9 +39,19 @@ HEADLINE = (
     ("iae_vs", "sum", "IAE (V s), summed over the segments"),
     ("overshoot_pct", "max", "overshoot (%), worst segment"),
     ("settling_time_s", "max", "settling time (s), worst segment (blank: did not settle)"),
-    ("mpc_agreement", "mean", "agreement with the MPC, mean over the segments"),
+    ("mpc_agreement", "mean", "agreement with the MPC (%), mean over the segments"),
     ("diverged", "max", "diverged (1 = in at least one scenario)"),
 )
+#: Headline metrics shown in % (the report's unit for them); stored as fractions.
+PERCENT = ("mpc_agreement", "test_accuracy")
+#: Panel titles of sweep.png: the metric with its unit.
+PANEL = {
+    "iae_vs": "IAE (V·s)",
+    "overshoot_pct": "overshoot (%)",
+    "settling_time_s": "settling time (s)",
+    "mpc_agreement": "agreement with the MPC (%)",
+    "test_accuracy": "test accuracy (%)",
+}
 TRAIN_SCALARS = ("test_accuracy", "val_accuracy", "train_accuracy", "gamma", "n_params", "epochs", "hidden")
 TABLE_COLUMNS = ("job", "stage", "controller", "scenario", "segment", "metric", "value")
 
@@ -283,7 +293,8 @@ def collect(sweep_dir: Path):
 def headline(table, info):
     """Per job and controller: the HEADLINE numbers (evaluate) and test accuracy (train), wide.
 
-    One row per (swept values..., controller); columns = metric names present.
+    One row per (swept values..., controller); columns = metric names present. The metrics of
+    :data:`PERCENT` are in % here (fractions in sweep.parquet).
     """
     import numpy as np
     import pandas as pd
@@ -315,6 +326,9 @@ def headline(table, info):
     if keys is not None:
         wide = wide.join(keys, on="job")
     wide = wide.replace([np.inf, -np.inf], np.nan)
+    for m in PERCENT:
+        if m in wide.columns:
+            wide[m] = 100.0 * wide[m]
     return wide[
         ["job", *swept, "controller", *[c for c in wide.columns if c not in ("job", "controller", *swept)]]
     ]
@@ -362,7 +376,7 @@ def summary_markdown(table, info, plot_name: str | None = "sweep.png") -> str:
     if plot_name:
         lines += ["", f"![{name}]({plot_name})"]
     labels = {m: label for m, _, label in HEADLINE}
-    labels["test_accuracy"] = "test accuracy of the trained network"
+    labels["test_accuracy"] = "test accuracy of the trained network (%)"
     labels["hidden"] = "hidden size selected by the search"
     for metric in [c for c in wide.columns if c not in ("job", "controller", *swept)]:
         sub = wide[["job", *swept, "controller", metric]]
@@ -437,7 +451,7 @@ def plot_sweep(table, info, path: Path, dpi: int = 100) -> Path:
                     )
                 ax.set_xticks(range(len(xs)), [_fmt(x) for x in xs])
                 ax.set_yticks(range(len(ys)), [_fmt(y) for y in ys])
-                ax.set_title(f"{c}: {m}", fontsize=8)
+                ax.set_title(f"{c}: {PANEL.get(m, m)}", fontsize=8)
                 if i == len(shown) - 1:
                     ax.set_xlabel(kx, fontsize=8)
                 if j == 0:
@@ -461,7 +475,7 @@ def plot_sweep(table, info, path: Path, dpi: int = 100) -> Path:
                     label = c + "".join(f", {o}={_fmt(v)}" for o, v in zip(others, key))
                     ax.plot(x, g[m].to_numpy(dtype=float), marker="o", label=label)
             ax.set_xlabel(kx)
-            ax.set_title(m, fontsize=9)
+            ax.set_title(PANEL.get(m, m), fontsize=9)
             ax.grid(alpha=0.3)
         if metrics and controllers:
             axes[0][0].legend(fontsize=7)
