@@ -135,7 +135,7 @@ def netlist(
     vc0_v: float,
     il0_a: float,
     models: DeviceModels = MODELS,
-    steps_per_period: int = 200,
+    steps_per_period: int = 100,
     reltol: float = 1e-6,
     out_file: str = "out.txt",
 ) -> str:
@@ -248,7 +248,7 @@ def simulate_ngspice(
     vc0_v: float,
     il0_a: float,
     models: DeviceModels = MODELS,
-    steps_per_period: int = 200,
+    steps_per_period: int = 100,
     reltol: float = 1e-6,
     timeout_s: float = 60.0,
     binary: str = "ngspice",
