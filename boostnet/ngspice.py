@@ -137,14 +137,14 @@ def netlist(
     models: DeviceModels = MODELS,
     steps_per_period: int = 100,
     reltol: float = 1e-6,
-    out_file: str = "out.txt",
 ) -> str:
     """The netlist text: ``n_periods`` of open-loop PWM at ``duty`` from (il0_a, vc0_v).
 
     plant: ``vin_v, l_h, rl_ohm, c_f, fs_hz`` (a conf/plant/*.yaml mapping). ``load_ohm`` = inf
     leaves the load out. Tolerances: ``reltol`` (ngspice's default is 1e-3), abstol 1e-12 A,
-    vntol 1e-9 V; integration by Gear order 2 (trapezoidal rings on the stiff L / ROFF mode in
-    DCM). ``wrdata`` writes time, v(out), i(L1) to ``out_file``.
+    vntol 1e-9 V; integration by Gear order 2 (L-stable on the stiff L / ROFF mode while the diode
+    blocks; trapezoidal gives the same waveforms to 2e-4 V here). ``wrdata`` writes time, v(out),
+    i(L1) to out.txt.
     """
     _check_inputs(plant, duty, load_ohm, n_periods)
     period_s = 1.0 / plant["fs_hz"]
@@ -169,7 +169,7 @@ def netlist(
         "set wr_vecnames\n"
         "option numdgt=15\n"
         "run\n"
-        f"wrdata {out_file} v(out) l1#branch\n"
+        "wrdata out.txt v(out) l1#branch\n"
         "quit\n"
         ".endc\n"
         ".end\n"

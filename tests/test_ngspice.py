@@ -31,12 +31,17 @@ T_S = 1.0 / PLANT_100UF["fs_hz"]
 # CCM: D = 0.3, 20 ohm, 100 uF from (0 A, 70 V): the capacitor first discharges to ~51 V while the
 # 10 mH current builds up, rings up to ~114 V (LC at 159 Hz, damping time ~4 ms), and has settled
 # (to ripple level) well before 600 periods = 30 ms.
-CCM = dict(plant=PLANT_100UF, duty=0.3, load_ohm=20.0, n=600, vc0_v=70.0, il0_a=0.0)
+# ngspice's maximum step T / steps: its Gear-2 error is second order in it; against T / 2000 it is
+# 8e-6 V at the sampling instants with T / 100 here (CCM), 7e-5 V with T / 200 in DCM (2.6e-4 V with
+# T / 100): far below the tolerances, so the comparison is not limited by ngspice's step control.
+CCM = dict(plant=PLANT_100UF, duty=0.3, load_ohm=20.0, n=600, vc0_v=70.0, il0_a=0.0, steps=100)
 # DCM: the boost is in DCM when 2L / (R T) < D (1-D)^2, i.e. R > 2.7 kOhm at D = 0.3 with L = 10 mH.
 # At 5 kOhm the DCM output is ~117 V. With C = 100 uF the DCM pole (~RC/2 = 0.25 s) would need
 # ~10^4 periods to settle; C = 2 uF (w0 T = 0.35 < pi/4, boostnet's resolvability limit) settles in a
 # few hundred periods, after a start-up of ~11 CCM periods from (0 A, 70 V).
-DCM = dict(plant=dict(PLANT_100UF, c_f=2e-6), duty=0.3, load_ohm=5000.0, n=400, vc0_v=70.0, il0_a=0.0)
+DCM = dict(
+    plant=dict(PLANT_100UF, c_f=2e-6), duty=0.3, load_ohm=5000.0, n=400, vc0_v=70.0, il0_a=0.0, steps=200
+)
 
 STEADY = 50  # periods averaged for the steady state (both runs have settled well before)
 # The steady-state shift's closed forms are first order in Vd and RON on the averaged model; they leave
@@ -66,7 +71,7 @@ def ngspice():
 def _runs(case: dict, vd_current_a: float):
     kw = dict(vc0_v=case["vc0_v"], il0_a=case["il0_a"])
     args = (case["plant"], case["duty"], case["load_ohm"], case["n"])
-    ng = ns.simulate_ngspice(*args, **kw, steps_per_period=100)
+    ng = ns.simulate_ngspice(*args, **kw, steps_per_period=case["steps"])
     bn = ns.boostnet_waveform(*args, **kw)
     vd = float(ns.measure_diode_drop([vd_current_a])[0])
     dm = ns.drop_model_waveform(*args, **kw, vd_v=vd, ron_ohm=ns.MODELS.switch_ron_ohm)
