@@ -75,9 +75,11 @@ def run(quick: bool = False, repeats: int | None = None) -> dict:
             summary={"available": False},
             load_before=before,
         )
-    n = 600  # 30 ms: the start-up transient and the steady state (damping time ~4 ms)
+    # 30 ms: the start-up transient and the steady state (damping time ~4 ms); quick: 10 ms, not
+    # settled (no steady-state figure)
+    n = 200 if quick else 600
     batch = 2 if quick else 8
-    reps = repeats or (2 if quick else 3)
+    reps = repeats or (1 if quick else 3)
     loads = batch_loads(batch)
     sc1, scb = _scenarios([R_SINGLE], n), _scenarios(loads, n)
     times = {k: [] for k in ("ng_start", "ng_1", "bn_1", "bn_grid_1", "ng_b", "bn_b")}
@@ -117,9 +119,10 @@ def run(quick: bool = False, repeats: int | None = None) -> dict:
     rg = ratio_stats(times["ng_1"], times["bn_grid_1"])
     rb = ratio_stats(times["ng_b"], times["bn_b"])
     dv1, di1 = c1["max_abs_dv_v"], c1["max_abs_di_a"]
+    steady = None if quick else c1["steady_rel_dv"]
     rows = [
-        ["one scenario (20 ohm, CCM)", 1, n, s["ng_1"], s["bn_1"], r1, dv1, di1, c1["steady_rel_dv"]],
-        ["one scenario, boostnet + grid", 1, n, s["ng_1"], s["bn_grid_1"], rg, dv1, di1, c1["steady_rel_dv"]],
+        ["one scenario (20 ohm, CCM)", 1, n, s["ng_1"], s["bn_1"], r1, dv1, di1, steady],
+        ["one scenario, boostnet + grid", 1, n, s["ng_1"], s["bn_grid_1"], rg, dv1, di1, steady],
         [
             "batched (10-5000 ohm, ngspice sequential)",
             batch,
@@ -159,9 +162,14 @@ def run(quick: bool = False, repeats: int | None = None) -> dict:
         f"batched, ngspice's time is {s['ng_b']['median'] / s['ng_1']['median']:.2g}x its single run "
         f"(B = {batch} sequential processes), boostnet's vectorised call "
         f"{s['bn_b']['median'] / s['bn_1']['median']:.2g}x. The errors are the circuits' difference, not "
-        f"numerical error: ngspice's diode drops {vd:.4f} V at {i_op:.2f} A, so its steady-state v is "
-        f"{100 * c1['steady_rel_dv']:.4f} % off boostnet's where -(1-D) Vd / Vin - D RON / ((1-D)^2 R + rL) "
-        f"predicts {100 * shift:.4f} %; its step refinement T/100 -> T/1000 moves it by "
+        f"numerical error: ngspice's diode drops {vd:.4f} V at {i_op:.2f} A, so "
+        + (
+            f"(quick: {n} periods, not settled, no steady-state figure) "
+            if quick
+            else f"its steady-state v is {100 * c1['steady_rel_dv']:.4f} % off boostnet's where "
+        )
+        + f"-(1-D) Vd / Vin - D RON / ((1-D)^2 R + rL) predicts {100 * shift:.4f} %; its step refinement "
+        f"T/100 -> T/1000 moves it by "
         f"{step_dv:.1e} V / {step_di:.1e} A only."
     )
     return table(
