@@ -143,8 +143,8 @@ def netlist(
     plant: ``vin_v, l_h, rl_ohm, c_f, fs_hz`` (a conf/plant/*.yaml mapping). ``load_ohm`` = inf
     leaves the load out. Tolerances: ``reltol`` (ngspice's default is 1e-3), abstol 1e-12 A,
     vntol 1e-9 V; integration by Gear order 2 (L-stable on the stiff L / ROFF mode while the diode
-    blocks; trapezoidal gives the same waveforms to 2e-4 V here). ``wrdata`` writes time, v(out),
-    i(L1) to out.txt.
+    blocks; trapezoidal changes the test's waveforms by at most 1.3e-4 V). ``wrdata`` writes time,
+    v(out), i(L1) to out.txt.
     """
     _check_inputs(plant, duty, load_ohm, n_periods)
     period_s = 1.0 / plant["fs_hz"]
