@@ -31,14 +31,14 @@ T_S = 1.0 / PLANT_100UF["fs_hz"]
 # CCM: D = 0.3, 20 ohm, 100 uF from (0 A, 70 V): the capacitor first discharges to ~51 V while the
 # 10 mH current builds up, rings up to ~114 V (LC at 159 Hz, damping time ~4 ms), and has settled
 # (to ripple level) well before 600 periods = 30 ms.
-# ngspice's maximum step T / steps: its Gear-2 error is second order in it; against T / 2000 it is
-# 8e-6 V at the sampling instants with T / 100 here (CCM), 7e-5 V with T / 200 in DCM (2.6e-4 V with
-# T / 100): far below the tolerances, so the comparison is not limited by ngspice's step control.
+# ngspice's maximum step T / steps: its Gear-2 error is second order in it. At the sampling instants
+# T / 100 differs from T / 1000 by 8e-6 V in CCM; in DCM T / 200 differs from T / 2000 by 7e-5 V
+# (T / 100: 2.6e-4 V): far below the tolerances, so ngspice's step control does not limit the test.
 CCM = dict(plant=PLANT_100UF, duty=0.3, load_ohm=20.0, n=600, vc0_v=70.0, il0_a=0.0, steps=100)
 # DCM: the boost is in DCM when 2L / (R T) < D (1-D)^2, i.e. R > 2.7 kOhm at D = 0.3 with L = 10 mH.
 # At 5 kOhm the DCM output is ~117 V. With C = 100 uF the DCM pole (~RC/2 = 0.25 s) would need
 # ~10^4 periods to settle; C = 2 uF (w0 T = 0.35 < pi/4, boostnet's resolvability limit) settles in a
-# few hundred periods, after a start-up of ~11 CCM periods from (0 A, 70 V).
+# few hundred periods, after a start-up of 12 CCM periods from (0 A, 70 V).
 DCM = dict(
     plant=dict(PLANT_100UF, c_f=2e-6), duty=0.3, load_ohm=5000.0, n=400, vc0_v=70.0, il0_a=0.0, steps=200
 )
