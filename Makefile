@@ -132,17 +132,24 @@ pipeline-sweep: | $(STAMP) ## Every stage per point: SWEEP="plant.c_f=0.08,0.1,0
 	$(PY) -m stages.collect sweep_dir=$(PIPELINE_SWEEP_DIR)
 
 # --- DVC (optional: pip install -e '.[dvc]') -------------------------------------------------------
+PARAMS_CHECK = @test "$(DATA)" = data -a "$(REPORTS)" = reports || { echo "error: dvc.yaml's paths are data/ and reports/" >&2; exit 2; }
+PARAMS_COMPOSE = $(PY) -m stages.simulate --cfg job --resolve $(filter-out hydra%,$(OVERRIDES)) > params.yaml.tmp
+PARAMS_MOVE = @if cmp -s params.yaml.tmp params.yaml; then rm params.yaml.tmp; else mv params.yaml.tmp params.yaml; fi
 params: | $(STAMP) ## Compose conf/ + ARGS into params.yaml (what the DVC stages read)
-	@test "$(DATA)" = data -a "$(REPORTS)" = reports || { echo "error: dvc.yaml's paths are data/ and reports/" >&2; exit 2; }
-	$(PY) -m stages.simulate --cfg job --resolve $(filter-out hydra%,$(OVERRIDES)) > params.yaml.tmp
-	@if cmp -s params.yaml.tmp params.yaml; then rm params.yaml.tmp; else mv params.yaml.tmp params.yaml; fi
+	$(PARAMS_CHECK)
+	$(PARAMS_COMPOSE)
+	$(PARAMS_MOVE)
 
 # make and DVC write the same data/ and reports/: dvc_guard refuses to let dvc repro replace what
 # another config made (make all at full scale, then dvc-repro ARGS=scale=ci). dvc init stages its
 # files in git: they are unstaged again, and what dvc-repro changed in git is listed at the end.
-dvc-repro: params ## Reproduce the pipeline with DVC (dvc.yaml; params.yaml from conf/ + ARGS)
+# The guard reads the composed params before they replace params.yaml: a refusal changes nothing.
+dvc-repro: | $(STAMP) ## Reproduce the pipeline with DVC (dvc.yaml; params.yaml from conf/ + ARGS)
 	@command -v $(DVC) >/dev/null || { echo "error: no dvc: $(PY) -m pip install -e '.[dvc]'" >&2; exit 2; }
-	@$(PY) -m boostnet.pipeline.dvc_guard params.yaml data
+	$(PARAMS_CHECK)
+	$(PARAMS_COMPOSE)
+	@$(PY) -m boostnet.pipeline.dvc_guard params.yaml.tmp data || { rm -f params.yaml.tmp; exit 2; }
+	$(PARAMS_MOVE)
 	@test -d .dvc || { $(DVC) init -q $(if $(wildcard .git),,--no-scm) $(if $(wildcard .git),&& git reset -q -- .dvc .dvcignore); }
 	@$(DVC) config hydra.enabled true
 	PATH="$(abspath $(VENV))/bin:$$PATH" $(DVC) repro
