@@ -147,6 +147,26 @@ CASES = [
     ("simulate", ["simulate.scenario=@binary"], "UTF-8", "binary scenario file"),
     ("simulate", ["paths.data_dir=@negload"], "paths.data_dir", "data folder that is a file"),
     ("simulate", ["paths.data_dir=@loop"], "symlink loop", "data folder that is a symlink loop"),
+    # Hydra's composition errors, once several lines and exit 1 (issue 18).
+    (
+        "evaluate",
+        ["evaluate.controler=[mpc]"],
+        "did you mean evaluate.controllers?",
+        "a mistyped key (Hydra)",
+    ),
+    (
+        "simulate",
+        ["plant=paper_1uF"],
+        "plant=paper_1uF is not allowed: expected one of",
+        "an unknown plant preset",
+    ),
+    ("simulate", ["seed=1,2"], "expected one value", "a sweep (a,b) without -m"),
+    (
+        "simulate",
+        ["simulate.scenario=@bothplant"],
+        "either plant.c_f",
+        "scenario with c_f and c_scale at once",
+    ),
 ]
 
 _BODY = "name: bad\nduration_s: 0.1\nvref_v: [[0.0, 95.0]]\n"
@@ -162,6 +182,7 @@ SCENARIO_FILES = {
     + "]\n",
     "@closeevents": _BODY + "load_ohm: [[0.0, 20.0], [0.05, 10.0], [0.05001, 5.0]]\n",
     "@noise": _BODY + "load_ohm: [[0.0, 20.0]]\nnoise: {vc_v: 1.0e+200}\n",
+    "@bothplant": _BODY + "load_ohm: [[0.0, 20.0]]\nplant: {c_f: 0.1, c_scale: 1.2}\n",
     "@boolduration": "name: bad\nduration_s: true\nvref_v: [[0.0, 95.0]]\nload_ohm: [[0.0, 20.0]]\n",
     "@listname": "name: [a, b]\nduration_s: 0.1\nvref_v: [[0.0, 95.0]]\nload_ohm: [[0.0, 20.0]]\n",
     "@script": "name: <script>alert(1)</script>\n" + _BODY.split("\n", 1)[1] + "load_ohm: [[0.0, 20.0]]\n",

@@ -38,6 +38,9 @@ _ON_THE_COMMAND_LINE = {
     "binary scenario file",
     "data folder that is a symlink loop",
     "user file named paper_normal that starts at 90 V",
+    "a mistyped key (Hydra)",
+    "an unknown plant preset",
+    "a sweep (a,b) without -m",
 }
 SUBPROCESS = {j for j, c in enumerate(CASES) if c[3] in _ON_THE_COMMAND_LINE}
 
