@@ -9,7 +9,7 @@ Usage (from the repository root):
 Each part runs once per torch thread count in --threads. The machine's load average is printed
 with the timings: other processes on the same cores slow multi-threaded torch a lot.
 Synthetic data shaped like the MPC log: vref ~ 95 V, vc in 70..100 V, il in 0..40 A, target
-S = il < 10 (vref - vc) + 6.5 (the current-reference law of PAPER-NOTES section 3).
+S = il < 10 (vref - vc) + 6.5 (the current-reference law of docs/paper-notes.md section 3).
 Not run by the tests.
 """
 

@@ -4,7 +4,7 @@ Everything here is ``math`` on Python floats: no numpy in the loop. It is the re
 vectorised simulator's throughput is compared with (bench_sim) and a second, independent
 transcription of the plant (``tests/test_bench_smoke.py`` checks both agree to rounding).
 
-Model (PAPER-NOTES section 2, see boostnet/plant.py): state (i_L, v_C), load conductance g,
+Model (docs/paper-notes.md section 2, see boostnet/plant.py): state (i_L, v_C), load conductance g,
 * ON:  L di/dt = Vin - rL i,      C dv/dt = -g v
 * OFF: L di/dt = Vin - rL i - v,  C dv/dt = i - g v   while the diode conducts (i > 0)
 * DCM: i = 0,                     C dv/dt = -g v      once the current reached zero.

@@ -74,7 +74,7 @@ def load_features(df: pd.DataFrame) -> tuple[np.ndarray, np.ndarray]:
     return vc * g, vc * vc * g / vin
 
 
-#: Columns of a general samples.parquet (CONTRACT's five first, then the extras).
+#: Columns of a general samples.parquet (docs/contract.md: the five first, then the extras).
 #: ``io_a`` = v / R_load (load current), ``iff_a`` = v io / Vin (the input current a lossless converter
 #: draws at that load: the general expert's feed-forward term), both from measured quantities.
 COLUMNS = ("t_s", "vref_v", "vc_v", "il_a", "s_opt", "load_ohm", "vin_v", "io_a", "iff_a", "episode")

@@ -1,6 +1,6 @@
 """Switched DC/DC boost converter: exact zero-order-hold flows of each conduction mode.
 
-State x = (i_L, v_C). The corrected model of PAPER-NOTES.md section 2 (series resistance
+State x = (i_L, v_C). The corrected model of docs/paper-notes.md section 2 (series resistance
 ``rl_ohm`` and load kept apart, diode included) has three modes:
 
 * switch ON:                       L di/dt = Vin - rL i,       C dv/dt = -g v

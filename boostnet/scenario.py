@@ -1,4 +1,4 @@
-"""Scenarios: piecewise-constant reference, load and input voltage over time (CONTRACT.md schema).
+"""Scenarios: piecewise-constant reference, load and input voltage over time (docs/contract.md, section 5).
 
 A scenario file is YAML::
 

@@ -1,10 +1,10 @@
 """The MPC's decisions, state by state, against an independent scalar MPC (issue #21).
 
-The oracle is written from the documented rule only (controllers/mpc.py docstring, PAPER-NOTES
+The oracle is written from the documented rule only (controllers/mpc.py docstring, docs/paper-notes.md
 sections 2-3): plain Python recursion over all 2^N switch sequences, the one-period maps of each
 switch state from scipy's matrix exponential of the augmented system [[A, b], [0, 0]] (OFF) and the
 closed-form exponentials of the decoupled ON mode, and the diode as the plant model says
-(PAPER-NOTES section 2): a period whose OFF current would end negative ends in DCM. The zero of
+(docs/paper-notes.md section 2): a period whose OFF current would end negative ends in DCM. The zero of
 the current is found by scipy's brentq on the OFF solution written with numpy's eigen-decomposition
 of A; the capacitor then only discharges into the load. Costs:
 

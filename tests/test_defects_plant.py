@@ -3,7 +3,7 @@
 step_pwm has two code paths: every duty fractional (one vectorised ON-then-OFF flow), or a mix
 (one-period maps for the saturated ones, the flows for the subset of fractional ones). Each
 scenario of a mixed batch must equal the same scenario advanced alone, and both must equal an
-independent reference: scipy's solve_ivp of the switched model (PAPER-NOTES section 2) with the
+independent reference: scipy's solve_ivp of the switched model (docs/paper-notes.md section 2) with the
 diode's turn-off as an integration event, and the closed form of the decoupled ON mode.
 """
 

@@ -42,7 +42,7 @@ def test_mpc_regulates_paper_normal(paper_runs):
     m = metrics_of(res, 0)
     assert abs(m[(0, "steady_state_error_v")]) <= 0.1
     assert m[(0, "settling_time_s")] <= 0.100
-    # PAPER-NOTES section 3: ~86 ms to the 2 % band with the 40 A current limit.
+    # docs/paper-notes.md section 3: ~86 ms to the 2 % band with the 40 A current limit.
     assert 0.080 <= m[(0, "settling_time_s")] <= 0.092
 
 
@@ -55,7 +55,7 @@ def test_mpc_holds_load_disconnect_within_1v(paper_runs):
     assert np.max(np.abs(v[reached] - 95.0)) <= 1.0
     for seg in (1, 2, 3):  # each load event: no overshoot or undershoot beyond 1 V
         assert m[(seg, "overshoot_pct")] * 0.95 <= 1.0 and m[(seg, "undershoot_pct")] * 0.95 <= 1.0
-    # Measured in PAPER-NOTES: 95.63 V with no load; 94.36 V at 10 ohm (K = 10, no feed-forward).
+    # Measured in docs/paper-notes.md: 95.63 V with no load; 94.36 V at 10 ohm (K = 10, no feed-forward).
     assert 95.5 < np.max(v[(t > 0.4) & (t < 0.5)]) < 95.7
     assert 94.3 < np.mean(v[t > 0.75]) < 94.45
 

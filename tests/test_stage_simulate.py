@@ -1,4 +1,4 @@
-"""The simulate stage: artifacts per CONTRACT.md, determinism, one-line errors that write nothing."""
+"""The simulate stage: artifacts per docs/contract.md, determinism, one-line errors that write nothing."""
 
 import json
 

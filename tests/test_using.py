@@ -336,3 +336,23 @@ def test_a_stage_file_of_another_project_refuses_in_one_line(tmp_path):
         check=False,
     )
     assert r.returncode == 2 and "is not the project of the boostnet package it imports" in one_line(r)
+
+
+def test_the_docs_the_code_cites_are_in_the_repository():
+    """Issue 18: the notes the README, the report and the code point to ship with the repository."""
+    import re
+
+    assert (ROOT / "docs" / "paper-notes.md").is_file() and (ROOT / "docs" / "contract.md").is_file()
+    notes = (ROOT / "docs" / "paper-notes.md").read_text()
+    sections = set(re.findall(r"^##+ (\d+(?:\.\d+)?)[. ]", notes, flags=re.M))
+    files = [
+        p for d in ("boostnet", "bench", "conf", "stages", "tests", "tools") for p in (ROOT / d).rglob("*.py")
+    ]
+    files += [*(ROOT / "conf").rglob("*.yaml"), ROOT / "README.md"]
+    for path in files:
+        text = path.read_text(encoding="utf-8")
+        if path.name == "test_using.py":
+            continue
+        assert "PAPER-NOTES" not in text and "CONTRACT.md" not in text, path
+        for sec in re.findall(r"docs/paper-notes\.md,? sections? (\d+(?:\.\d+)?)", text):
+            assert sec in sections, (path, sec)

@@ -1,6 +1,6 @@
 """A hand-built network and data for tests and benchmarks that run without trained weights.
 
-``law_network`` encodes the current-reference law of PAPER-NOTES section 3 in the common network
+``law_network`` encodes the current-reference law of docs/paper-notes.md section 3 in the common network
 format: switch ON while ``il < min(K (vref - vc) + b, I_max)`` (K = 10 A/V, b = 6.5 A,
 I_max = 40 A), as the AND of two steep tanh units; further hidden units get small random weights
 so that every weight of the export is exercised. On the paper plant it regulates like the MPC

@@ -10,7 +10,7 @@ Parameter vector ordering (``theta``, length Np = h*d + 2h + 1, d the inputs tha
 
 i.e. ``theta[j*d + k] = W1[j, k]``. This is the column order of the Jacobian too.
 
-Algorithm (Foresee & Hagan 1997, as in MATLAB's trainbr, see PAPER-NOTES section 4):
+Algorithm (Foresee & Hagan 1997, as in MATLAB's trainbr, see docs/paper-notes.md section 4):
     F = beta * E_D + alpha * E_W,   E_D = sum (t - y)^2 (scaled target units), E_W = theta'theta
     start: gamma = Np, beta = (N - gamma) / (2 E_D) (1 if <= 0), alpha = gamma / (2 E_W), mu = 0.005
     epoch: dX = (beta J'J + (mu + alpha) I)^-1 (beta J'e - alpha theta), J = dy/dtheta, e = t - y;

@@ -413,7 +413,9 @@ def _blocks(art, ev, claims, cx, opts, dms, traj, env):
                 f"{fmt_num(float(lit['vc_final_v']), 2, 'V')} with Vin = {fmt_num(float(lit['vin_v']), 0, 'V')} and Vref = "
                 f"{fmt_num(float(lit['vref_v']), 0, 'V')}: the formulation {verdict}. Turning the switch on first lowers "
                 "v(k+1) (the boost converter is non-minimum phase), so a one-step voltage cost always prefers OFF. "
-                "The expert used for the data therefore tracks a current reference (PAPER-NOTES section 3)."
+                "The expert used for the data therefore tracks a current reference i_ref = clip(K (Vref - v) + b, 0, "
+                "I_max) with a cost on the predicted current, which a one-step horizon can follow (the derivation "
+                "and the measurements: docs/paper-notes.md, sections 2-3, in the repository)."
             )
         )
     else:

@@ -1114,7 +1114,7 @@ def evaluate_claims(cx: Context) -> list[Claim]:
     return out
 
 
-#: PAPER-NOTES.md section 2 - where the printed equations must not be implemented as printed.
+#: docs/paper-notes.md section 2 - where the printed equations must not be implemented as printed.
 ERRATA = [
     (
         "Eqs. (1)–(2) use one symbol R for both the inductor's series resistance and the load; "

@@ -1,4 +1,4 @@
-# Default expert: FCS-MPC with a current-reference cost (PAPER-NOTES.md section 3); it regulates.
+# Default expert: FCS-MPC with a current-reference cost (docs/paper-notes.md section 3); it regulates.
 name: mpc
 horizon: 1                 # N, 1..10 (2^N sequences enumerated)
 cost: current_reference    # current_reference | paper_literal
