@@ -173,3 +173,22 @@ def test_both_estimators_check_their_hyperparameters_alike():
     for est in (BRNetwork(hidden=True), MLPNetwork(hidden=True)):
         with pytest.raises(ConfigError, match="hidden=True"):
             est.fit(X, y)
+
+
+def test_stop_reason_is_the_fits_own_when_fits_run_in_threads():
+    """Convergence comes from sklearn's warnings, whose filters are process-wide: fits in threads
+    (joblib inside a Hydra joblib job) once recorded each other's, so a fit said 'converged' or
+    'max_iter' depending on its neighbour (found by the SLURM-vs-joblib sweep comparison)."""
+    from joblib import Parallel, delayed
+
+    rng = np.random.default_rng(0)
+    X = rng.normal(size=(400, 3))
+    y = (X[:, 0] + 0.3 * rng.normal(size=400) > 0).astype(int)
+
+    def fit(h, it):
+        return MLPNetwork(hidden=h, max_iter=it, random_state=0).fit(X, y).stop_reason_
+
+    calls = [(2, 5), (4, 2000), (2, 2000), (4, 5)] * 3
+    alone = [fit(*c) for c in calls]
+    assert set(alone) == {"max_iter", "converged"}  # both outcomes present: the check can fail
+    assert Parallel(n_jobs=2, backend="threading")(delayed(fit)(*c) for c in calls) == alone

@@ -13,6 +13,7 @@ h = 2: 75.6 %), hence several seeds per size.
 from __future__ import annotations
 
 import numbers
+import threading
 import time
 import warnings
 
@@ -28,6 +29,10 @@ from boostnet.learning.scaling import MapMinMax
 
 SOLVERS = ("lbfgs", "adam", "sgd")
 FORMAT_NAME = "boostnet.MLPNetwork"
+
+
+#: Serialises the warnings capture of fits run in threads (see MLPNetwork.fit).
+_WARNINGS_LOCK = threading.Lock()
 
 
 class MLPNetwork(ClassifierMixin, BaseEstimator):
@@ -73,7 +78,15 @@ class MLPNetwork(ClassifierMixin, BaseEstimator):
         )
         # One BLAS thread: the (n x 3) @ (3 x h) products are too thin to share (measured 5x faster
         # than two threads on 2 cores), and sums no longer depend on the machine's thread count.
-        with warnings.catch_warnings(record=True) as caught, threadpool_limits(limits=1, user_api="blas"):
+        # Convergence is read from sklearn's ConvergenceWarning, and the warnings filters are
+        # process-wide: two fits in threads would record each other's warnings (one said
+        # "converged" under joblib's threads and "max_iter" alone). The lock makes the capture
+        # per fit; the search's parallel fits run in processes (search.fan_out), not threads.
+        with (
+            _WARNINGS_LOCK,
+            warnings.catch_warnings(record=True) as caught,
+            threadpool_limits(limits=1, user_api="blas"),
+        ):
             warnings.simplefilter("always", ConvergenceWarning)
             clf.fit(self.x_scaler_.transform(X), y.astype(np.int64))
         self.converged_ = not any(issubclass(w.category, ConvergenceWarning) for w in caught)

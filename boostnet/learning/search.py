@@ -202,7 +202,11 @@ def fan_out(
             results = (fn(*calls[i]) for i in order)
         else:
             workers = min(n_jobs, len(calls)) if n_jobs > 0 else n_jobs
-            results = Parallel(n_jobs=workers, return_as="generator")(delayed(fn)(*calls[i]) for i in order)
+            # Processes, also inside a joblib worker (a Hydra joblib job), where joblib would
+            # otherwise fall back to threads: fits share no global state then (warnings, BLAS).
+            results = Parallel(n_jobs=workers, backend="loky", return_as="generator")(
+                delayed(fn)(*calls[i]) for i in order
+            )
         for k, (i, result) in enumerate(zip(order, results), 1):
             out[i] = result
             bar.set_postfix_str(f"{k}/{len(calls)} fits", refresh=False)
