@@ -187,9 +187,10 @@ OVERRIDES = {
     "report.decision_grid": (["2", "240", "1000"], ["1", "1001", "1000000", "false"]),
     "report.max_html_bytes": (["100000", "2000000"], ["1", "99999", "0", "true", "-5"]),
     "seed": (["0", "2147483647"], ["-1", "2147483648", "4294967296", "true", "1.0"]),
-    "evaluate.controllers": (["[mpc]", "[mpc,pi_tuned]"], ["[mpc,mpc]", "[]", "[bogus]", "mpc"]),
+    # a single name is a one-element list (issue 18)
+    "evaluate.controllers": (["[mpc]", "[mpc,pi_tuned]", "mpc"], ["[mpc,mpc]", "[]", "[bogus]", "bogus"]),
     "evaluate.scenarios": (
-        ["[paper_normal]", "[noise,delay]"],
+        ["[paper_normal]", "[noise,delay]", "paper_normal"],
         ["[noise,noise]", "[]", "[nope]", "[paper_normal,conf/scenario/paper_normal.yaml]"],
     ),
     "train.models": (["[br]", "[br,mlp]"], ["[br,br]", "[]", "[svm]"]),
