@@ -9,6 +9,7 @@
 
 Sections: sim (simulator throughput vs the scalar loop), accuracy (exact plant vs Euler), long
 (make long: the long-horizon expert's data generation, and with --full the whole target),
+peers_ngspice (ngspice against boostnet's simulator: wall time and error, one run and batched),
 trainer (BR epoch time, sklearn MLP beside it), decision (MPC horizon vs ANN decision cost, with
 ``reports/figures/decision_cost.png``), pipeline (make all wall time and memory), scaling
 (simulate and BR epoch time vs data size). Each figure is the median of repeated runs with its
@@ -33,7 +34,7 @@ from boostnet import artifact_io
 from . import check_table, fmt, load
 
 ROOT = Path(__file__).resolve().parents[1]
-SECTIONS = ("sim", "accuracy", "trainer", "decision", "pipeline", "scaling", "long")
+SECTIONS = ("sim", "accuracy", "trainer", "decision", "pipeline", "scaling", "long", "peers_ngspice")
 
 
 def environment() -> dict:
@@ -117,6 +118,10 @@ def run_section(name: str, args, out_dir: Path) -> dict:
         from . import bench_long
 
         return bench_long.run(quick=args.quick, full=args.full)
+    if name == "peers_ngspice":
+        from . import bench_peers_ngspice
+
+        return bench_peers_ngspice.run(args.quick, args.repeats)
     raise ValueError(name)
 
 

@@ -90,7 +90,16 @@ def test_quick_run_writes_well_formed_tables(quick_run):
     rc, out = quick_run
     assert rc == 0
     doc = json.loads((out / "bench.json").read_text())
-    assert set(doc["sections"]) == {"sim", "accuracy", "trainer", "decision", "pipeline", "scaling", "long"}
+    assert set(doc["sections"]) == {
+        "sim",
+        "accuracy",
+        "trainer",
+        "decision",
+        "pipeline",
+        "scaling",
+        "long",
+        "peers_ngspice",
+    }
     for key, t in doc["sections"].items():
         assert "error" not in t, (key, t.get("error"))
         check_table(t)
@@ -98,6 +107,9 @@ def test_quick_run_writes_well_formed_tables(quick_run):
     assert doc["sections"]["pipeline"]["summary"]["skipped"].startswith("skipped")
     for key in ("sim", "accuracy", "trainer", "decision", "scaling", "long"):
         assert doc["sections"][key]["rows"], key
+    from boostnet import ngspice
+
+    assert bool(doc["sections"]["peers_ngspice"]["rows"]) == ngspice.available()  # rows where ngspice runs
     # the long expert's data: the simulate stage's own time, 0.1 s of data in quick mode
     assert doc["sections"]["long"]["rows"][0][1] == "2001 samples"
     # every timed cell carries its spread
