@@ -233,6 +233,27 @@ def test_make_reruns_only_what_depends_on_a_change(pipeline):
     assert make(project, "-q", "all", *args, check=False).returncode == 0
 
 
+def test_dvc_repro_refuses_to_replace_what_make_made_with_another_config(pipeline):
+    """Issue 18: make all, then make dvc-repro with another config: refused in one line before
+    anything runs; the report, the artifacts and params.yaml stay as they were, no .dvc/ appears."""
+    project, args, _, _ = pipeline
+    dvc = shutil.which("dvc", path=str(Path(sys.executable).parent)) or shutil.which("dvc")
+    if dvc is None:
+        pytest.skip("dvc is not installed (pip install -e '.[dvc]')")
+    before = {**mtimes(project / "data"), **mtimes(project / "reports")}
+    params = (project / "params.yaml").read_bytes()
+    r = make(project, "dvc-repro", f"DVC={dvc}", f"ARGS={' '.join(CI)} seed=1", check=False)
+    lines = [ln for ln in r.stderr.splitlines() if ln.startswith("error:")]
+    assert r.returncode != 0 and len(lines) == 1, r.stdout + r.stderr
+    assert (
+        "was made with seed=0, params.yaml has seed=1" in lines[0]
+        and "dvc repro would replace them" in lines[0]
+    )
+    assert {**mtimes(project / "data"), **mtimes(project / "reports")} == before
+    assert (project / "params.yaml").read_bytes() == params and not (project / ".dvc").exists()
+    assert not (project / "params.yaml.tmp").exists()
+
+
 # --- Hydra multirun ------------------------------------------------------------------------------
 def hydra(project: Path, stage: str, *overrides: str, timeout: int = 300) -> subprocess.CompletedProcess:
     r = subprocess.run(
