@@ -33,6 +33,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import time
 from pathlib import Path
 
@@ -44,7 +45,9 @@ ANN_DIR = ROOT / "data" / "uppaal" / "train" / "br"
 RESULTS = ROOT / "bench" / "results" / "peers_gym.md"
 #: The MPC of conf/expert/mpc.yaml with these changes for 10 -> 15 V (its gain of 10 A/V leaves the
 #: safe set: its one-period current steps of ~1.1 A ON / ~0.55 A OFF overshoot the 1 V band). K from
-#: a scan on seeds 0-9 (1.5-5 A/V never left the set in 10 000 steps, 6 did); the bias is the
+#: a scan on seeds 0-9 at 2.5 A (1.5-5 A/V never left the set in 10 000 steps; 6 left it in 5 of 10
+#: episodes, 8 in all 10; 10 A/V at 3 A in all 10), the middle of the safe range rather than its
+#: cheapest (4 A/V); the bias is the
 #: environment's il_ref; 2.5 A keeps a one-period ON step from the limit below the 4 A bound.
 EXPERT = {"k_a_per_v": 3.0, "i_bias_a": 0.35, "i_max_a": 2.5}
 #: Hysteresis baseline, from a 4 x 4 scan on seeds 0-5 (3000 steps): the lowest cost per step
@@ -284,6 +287,9 @@ def _dist_version(name: str) -> str:
 def run(quick: bool) -> dict:
     n_ep, n_steps = (3, 300) if quick else (100, 10_000)
     seeds = list(range(SEED0, SEED0 + n_ep))
+    from bench import load
+
+    load_start = load()
     t0 = time.perf_counter()
     policies = {
         "mpc": mpc_policy,
@@ -315,6 +321,9 @@ def run(quick: bool) -> dict:
         "facts": facts(),
         "ann": _ann_meta(),
         "wall_s": time.perf_counter() - t0,
+        "cpu_count": os.cpu_count(),
+        "load_start": load_start,
+        "load_end": load(),
     }
     return out
 
@@ -349,7 +358,8 @@ def markdown(result: dict) -> list[str]:
         (
             f"{r['episodes']} seeded episodes (seeds {r['seeds'][0]}-{r['seeds'][1]}) of {r['steps']} steps "
             f"per policy, uppaal-gym {r['facts']['version']}, gymnasium {r['facts']['gymnasium']}; "
-            f"wall time {r['wall_s']:.0f} s{' (quick)' if r['quick'] else ''}."
+            f"wall time {r['wall_s']:.0f} s{' (quick)' if r['quick'] else ''} on {r['cpu_count']} CPUs "
+            f"(one process; load average 1/5/15 min {r['load_start']} at start, {r['load_end']} at end)."
         ),
         "",
         "| policy | episodes leaving the safe set | violating steps (share) | episode length mean / median / min "
@@ -396,7 +406,8 @@ def markdown(result: dict) -> list[str]:
         "Each policy's action sequence of its first episode, replayed open loop from the reset state "
         "(0.35 A, 15 V) with that episode's load sequence. |di| (A) / |dv| (V) after k steps; "
         "exact = boostnet.plant.step_switch, env = the environment's own float32 trajectory, "
-        "euler64 = its Euler equations in float64.",
+        "euler64 = its Euler equations in float64. "
+        "di = 0 where both models are in discontinuous conduction (il = 0) at that step.",
         "",
     ]
     marks = [m for m in DRIFT_AT if m <= r["steps"]]
