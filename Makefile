@@ -176,3 +176,17 @@ MUTATE_ARGS ?=
 .PHONY: mutate
 mutate: | $(STAMP) ## Mutation check (tens of minutes) -> reports/mutation.{md,json} (MUTATE_ARGS=...)
 	$(PY) tools/mutate.py --out $(REPORTS) $(MUTATE_ARGS)
+
+# --- A single-node SLURM cluster on this machine (tools/slurm_cluster.py; root, apt-get install -y slurm-wlm munge)
+# Its files live in SLURM_DIR (default .slurm/); the clients find it by SLURM_CONF=$(SLURM_DIR)/slurm.conf.
+SLURM_DIR ?= .slurm
+SLURM_PY := $(if $(wildcard $(PY)),$(PY),$(PYTHON))
+.PHONY: slurm-up slurm-down slurm-status
+slurm-up: ## Start munged, slurmctld, slurmd in SLURM_DIR (.slurm/); prints the SLURM_CONF to export
+	@SLURM_DIR=$(SLURM_DIR) $(SLURM_PY) tools/slurm_cluster.py up
+
+slurm-down: ## Cancel its jobs, stop the cluster of slurm-up (by its pid files)
+	@SLURM_DIR=$(SLURM_DIR) $(SLURM_PY) tools/slurm_cluster.py down
+
+slurm-status: ## Its daemons and node state (exit 0 when up)
+	@SLURM_DIR=$(SLURM_DIR) $(SLURM_PY) tools/slurm_cluster.py status
