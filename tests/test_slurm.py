@@ -1,0 +1,282 @@
+"""SLURM for real: a scale=ci pipeline sweep through hydra/launcher=slurm, against the joblib launcher.
+
+Needs a running cluster: `make slurm-up` (tools/slurm_cluster.py, root, Debian's slurm-wlm and
+munge) or a real one (SLURM_CONF, sbatch on PATH). Without one the test skips with the reason;
+with BOOSTNET_REQUIRE_SLURM=1 (CI) that reason is a failure instead. Both sweeps are the same
+`make pipeline-sweep` of two points (plant.c_f=0.09,0.11), every stage one job array: 12 SLURM
+jobs, each of which must end COMPLETED with exit code 0:0 as SLURM itself records it (sacct where
+accounting runs, else the jobcomp/filetxt file that slurmctld writes at each job's end). Then the
+collected results and every per-point artifact must equal the joblib sweep's, timing aside.
+
+search.n_jobs=1 in both sweeps (and cpus_per_task=1): under the joblib launcher a stage runs in a
+loky worker, where joblib turns the search's nested Parallel into threads, and MLPNetwork.fit's
+warnings.catch_warnings (how it tells "converged" from "max_iter") is not thread-safe. With two
+workers the MLP's stop_reason can then differ between the launchers (seen: search/results.parquet,
+train/mlp/metrics.json). With one worker both are sequential. About 3 minutes on 2 cores.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import shutil
+import signal
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+from .stagehelp import ROOT
+
+pytestmark = pytest.mark.slurm
+
+REQUIRE = os.environ.get("BOOSTNET_REQUIRE_SLURM") == "1"
+POINTS = "plant.c_f=0.09,0.11"
+N_POINTS = 2
+STAGES = ("simulate", "split", "search", "train", "evaluate", "report")
+ARGS = "scale=ci search.hidden=[2,4] search.seeds=1 search.n_jobs=1"
+SLURM_ARGS = "hydra.launcher.cpus_per_task=1 hydra.launcher.mem_gb=2 hydra.launcher.timeout_min=15"
+SWEEP_TIMEOUT_S = 900
+# The documented timing fields (README "Determinism"; tools/artifact_diff.py): the only values
+# allowed to differ. timing.json files are skipped whole; in JSON a key, in Parquet a column, in the
+# collected table a row whose metric ends in one of these (report's train.<model>.fit_time_s).
+TIMING = {"fit_time_s", "wall_time_s", "fit_time_s_total"}
+
+
+def unavailable(reason: str):
+    if REQUIRE:
+        pytest.fail(f"BOOSTNET_REQUIRE_SLURM=1 but {reason}", pytrace=False)
+    pytest.skip(reason)
+
+
+def slurm_env() -> dict:
+    """The environment whose SLURM_CONF reaches a cluster that answers; else skip (fail under REQUIRE)."""
+    env = dict(os.environ, PYTHONDONTWRITEBYTECODE="1")
+    local = Path(os.environ.get("SLURM_DIR") or ROOT / ".slurm") / "slurm.conf"
+    if "SLURM_CONF" not in env and local.is_file():
+        env["SLURM_CONF"] = str(local)
+    for exe in ("sbatch", "sinfo", "scontrol", "scancel"):
+        if shutil.which(exe) is None:
+            unavailable(
+                f"no `{exe}` on PATH (apt-get install -y slurm-wlm munge, then `make slurm-up` as root)"
+            )
+    try:
+        import hydra_plugins.hydra_submitit_launcher  # noqa: F401
+    except ImportError:
+        unavailable("hydra-submitit-launcher is not installed")
+    ctld = controller(Path(env.get("SLURM_CONF", "/etc/slurm/slurm.conf")))
+    root = "" if os.geteuid() == 0 else f" (it needs root; this is uid {os.geteuid()})"
+    if ctld is not None:  # a closed port answers at once; sinfo would retry for 10 s
+        try:
+            socket.create_connection(ctld, timeout=3).close()
+        except OSError as e:
+            unavailable(
+                f"no slurmctld answers at {ctld[0]}:{ctld[1]} (SLURM_CONF={env.get('SLURM_CONF', 'unset')}: "
+                f"{e.strerror or e}): run `make slurm-up`{root}"
+            )
+    try:
+        r = subprocess.run(
+            ["sinfo", "-h", "-o", "%a %T"], env=env, capture_output=True, text=True, timeout=15
+        )
+    except subprocess.TimeoutExpired:
+        unavailable("sinfo did not answer within 15 s")
+    if r.returncode != 0 or not r.stdout.strip():
+        said = (r.stderr or r.stdout).strip().splitlines()
+        unavailable(
+            f"no SLURM cluster answers (SLURM_CONF={env.get('SLURM_CONF', 'unset')}: "
+            f"{said[-1][:160] if said else 'sinfo printed nothing'}): run `make slurm-up`{root}"
+        )
+    return env
+
+
+def controller(conf: Path) -> tuple[str, int] | None:
+    """slurmctld's host and port from slurm.conf (SlurmctldHost, SlurmctldPort); None without a readable file."""
+    try:
+        text = conf.read_text()
+    except OSError:
+        return None
+    keys = {}
+    for line in text.splitlines():
+        k, _, v = line.split("#", 1)[0].strip().partition("=")
+        keys.setdefault(k.strip().lower(), v.strip())
+    host = keys.get("slurmctldhost") or keys.get("controlmachine")
+    if not host:
+        return None
+    m = re.fullmatch(r"([^(\s]+)(?:\(([^)]+)\))?", host)
+    port = keys.get("slurmctldport", "6817").split("-")[0]
+    return ((m.group(2) or m.group(1)) if m else host, int(port) if port.isdigit() else 6817)
+
+
+def slurm_config(env: dict) -> dict:
+    out = subprocess.run(["scontrol", "show", "config"], env=env, capture_output=True, text=True, check=True)
+    return dict(
+        (k.strip(), v.strip()) for k, _, v in (line.partition("=") for line in out.stdout.splitlines()) if _
+    )
+
+
+def final_states(env: dict, conf: dict, ids: list[str]) -> dict[str, dict]:
+    """SLURM's own record of each finished job: {"<array>_<task>": {name, state, exit, elapsed}}."""
+    if conf.get("AccountingStorageType", "accounting_storage/none") != "accounting_storage/none":
+        out = subprocess.run(
+            [
+                "sacct",
+                "-X",
+                "-P",
+                "-n",
+                "-o",
+                "JobID,JobName,State,ExitCode,Elapsed",
+                *(f"-j{i}" for i in ids),
+            ],
+            env=env,
+            capture_output=True,
+            text=True,
+            check=True,
+        ).stdout
+        rows = [line.split("|") for line in out.splitlines() if line.strip()]
+        return {r[0]: {"name": r[1], "state": r[2], "exit": r[3], "elapsed": r[4]} for r in rows}
+    records = {}
+    for line in Path(conf["JobCompLoc"]).read_text().splitlines():
+        f = dict(tok.split("=", 1) for tok in line.split() if "=" in tok)
+        key = f"{f['ArrayJobId']}_{f['ArrayTaskId']}" if f.get("ArrayJobId") else f.get("JobId")
+        try:
+            elapsed = f"{(pd.Timestamp(f['EndTime']) - pd.Timestamp(f['StartTime'])).total_seconds():.0f}s"
+        except (KeyError, ValueError):
+            elapsed = ""
+        records[key] = {
+            "name": f.get("Name"),
+            "state": f.get("JobState"),
+            "exit": f.get("ExitCode"),
+            "elapsed": elapsed,
+        }
+    return records
+
+
+def pipeline_sweep(sweep: Path, launcher: str, env: dict, extra: str = "") -> float:
+    """`make pipeline-sweep` of POINTS into ``sweep``; its wall time. Killed (and its jobs cancelled) past the timeout."""
+    cmd = [
+        "make",
+        "--no-print-directory",
+        "-o",
+        ".venv/.installed",
+        f"PY={sys.executable}",
+        "pipeline-sweep",
+        f"LAUNCHER={launcher}",
+        f"PIPELINE_SWEEP_DIR={sweep}",
+        f"SWEEP={POINTS}",
+        f"ARGS={ARGS} {extra}".strip(),
+    ]
+    log = sweep.parent / f"{launcher}.log"
+    t0 = time.monotonic()
+    with log.open("w") as fh:
+        p = subprocess.Popen(
+            cmd, cwd=ROOT, env=env, stdout=fh, stderr=subprocess.STDOUT, start_new_session=True
+        )
+        try:
+            rc = p.wait(timeout=SWEEP_TIMEOUT_S)
+        except subprocess.TimeoutExpired:
+            os.killpg(p.pid, signal.SIGKILL)
+            p.wait()
+            rc = "killed after timeout"
+            jobs = sorted({d.name.split("_")[0] for d in (sweep / ".submitit").glob("*_*")})
+            if jobs:
+                subprocess.run(["scancel", *jobs], env=env, check=False)
+    wall = time.monotonic() - t0
+    assert rc == 0, f"{' '.join(cmd)}: {rc} after {wall:.0f} s\n{log.read_text()[-4000:]}"
+    return wall
+
+
+def tree(folder: Path) -> dict[str, Path]:
+    """A point's artifacts (what tools/artifact_diff.py compares): Parquet, JSON, npz; no .make stamps."""
+    return {
+        p.relative_to(folder).as_posix(): p
+        for p in sorted(folder.rglob("*"))
+        if p.is_file() and p.suffix in (".parquet", ".json", ".npz") and ".make" not in p.parts
+    }
+
+
+def strip(o):
+    if isinstance(o, dict):
+        return {k: strip(v) for k, v in o.items() if k.rsplit(".", 1)[-1] not in TIMING}
+    if isinstance(o, list):
+        return [strip(v) for v in o]
+    return o
+
+
+def same_but_timing(a: Path, b: Path) -> bool:
+    if a.read_bytes() == b.read_bytes() or a.name == "timing.json":
+        return True
+    if a.suffix == ".json":
+        return strip(json.loads(a.read_text())) == strip(json.loads(b.read_text()))
+    if a.suffix == ".parquet":
+        da, db = pd.read_parquet(a), pd.read_parquet(b)
+        drop = [c for c in da.columns if c in TIMING]
+        return da.drop(columns=drop).equals(db.drop(columns=drop, errors="ignore"))
+    return False  # .npz: byte for byte
+
+
+def collected(sweep: Path) -> tuple[pd.DataFrame, dict]:
+    table = pd.read_parquet(sweep / "collect" / "sweep.parquet")
+    timing = table["metric"].map(lambda m: m.rsplit(".", 1)[-1] in TIMING)
+    info = json.loads((sweep / "collect" / "info.json").read_text())
+    info.pop("sweep_dir")  # the folder's own path
+    return table[~timing].reset_index(drop=True), info
+
+
+def test_pipeline_sweep_on_slurm_equals_joblib(tmp_path):
+    env = slurm_env()
+    conf = slurm_config(env)
+    acct = conf.get("AccountingStorageType", "accounting_storage/none") != "accounting_storage/none"
+    if not acct and conf.get("JobCompType") != "jobcomp/filetxt":
+        unavailable(
+            f"the cluster records no final job states: AccountingStorageType={conf.get('AccountingStorageType')}, "
+            f"JobCompType={conf.get('JobCompType')} (expected slurmdbd accounting or jobcomp/filetxt)"
+        )
+    on_slurm, on_joblib = tmp_path / "slurm" / "sweep", tmp_path / "joblib" / "sweep"
+    on_slurm.parent.mkdir()
+    on_joblib.parent.mkdir()
+    wall_slurm = pipeline_sweep(on_slurm, "slurm", env, SLURM_ARGS)
+
+    ids = sorted(
+        (d.name for d in (on_slurm / ".submitit").iterdir() if re.fullmatch(r"\d+_\d+", d.name)),
+        key=lambda s: tuple(map(int, s.split("_"))),
+    )
+    deadline = time.monotonic() + 30  # slurmctld writes a job's record as the job ends, after its result
+    while not set(ids) <= (states := final_states(env, conf, ids)).keys() and time.monotonic() < deadline:
+        time.sleep(1)
+    lines = [
+        f"{i:>8s} {states.get(i, {}).get('name', '?'):9s} {states.get(i, {}).get('state', 'NO RECORD'):10s} "
+        f"exit {states.get(i, {}).get('exit', '?'):4s} {states.get(i, {}).get('elapsed', '')}"
+        for i in ids
+    ]
+    source = "sacct" if acct else f"jobcomp/filetxt {conf['JobCompLoc']}"
+    report = f"SLURM's final job states ({source}); sweep {wall_slurm:.0f} s:\n" + "\n".join(lines)
+    print(report)
+    assert len(ids) == len(STAGES) * N_POINTS, report
+    assert sorted(states[i]["name"] for i in ids) == sorted(STAGES * N_POINTS), report
+    assert all(states[i]["state"] == "COMPLETED" and states[i]["exit"] == "0:0" for i in ids), report
+
+    wall_joblib = pipeline_sweep(on_joblib, "joblib", env)
+    print(f"wall time: slurm {wall_slurm:.0f} s, joblib {wall_joblib:.0f} s")
+
+    table_s, info_s = collected(on_slurm)
+    table_j, info_j = collected(on_joblib)
+    assert info_s == info_j and len(info_s["jobs"]) == N_POINTS and not info_s["empty"]
+    assert len(table_s) > 0
+    pd.testing.assert_frame_equal(table_s, table_j)
+
+    points = sorted(p.name for p in on_slurm.iterdir() if (p / ".hydra").is_dir())
+    assert points == sorted(p.name for p in on_joblib.iterdir() if (p / ".hydra").is_dir())
+    assert len(points) == N_POINTS
+    for point in points:
+        for part in ("data", "reports"):
+            a, b = tree(on_slurm / point / part), tree(on_joblib / point / part)
+            assert a and a.keys() == b.keys(), (
+                f"{point}/{part}: {sorted(a.keys() ^ b.keys()) or 'no artifacts'}"
+            )
+            differ = [k for k in a if not same_but_timing(a[k], b[k])]
+            assert not differ, f"{point}/{part}: differ beyond timing between slurm and joblib: {differ}"
