@@ -14,5 +14,10 @@ tasks_per_node: 1
 cpus_per_task: 2            # = search.n_jobs
 mem_gb: 8
 array_parallelism: 64       # at most this many points at once
-setup:                      # shell lines run before each job, e.g. activate the environment
+# The job runs `<the submitting python> -u -m submitit.core._submit` (sys.executable, e.g.
+# /path/to/repo/.venv/bin/python: no activation needed) in the submitting directory, so `stages`
+# and `boostnet` are imported from that checkout, with the submitting shell's environment
+# (sbatch's default --export=ALL). The checkout, its .venv and hydra.sweep.dir must be on a
+# filesystem the compute nodes share. setup: shell lines run before each job, e.g. `module load`.
+setup:
   - export OMP_NUM_THREADS=${hydra.launcher.cpus_per_task}
