@@ -147,6 +147,8 @@ def final_states(env: dict, conf: dict, ids: list[str]) -> dict[str, dict]:
             elapsed = f"{(pd.Timestamp(f['EndTime']) - pd.Timestamp(f['StartTime'])).total_seconds():.0f}s"
         except (KeyError, ValueError):
             elapsed = ""
+        if key not in ids:
+            continue
         records[key] = {
             "name": f.get("Name"),
             "state": f.get("JobState"),
@@ -156,8 +158,22 @@ def final_states(env: dict, conf: dict, ids: list[str]) -> dict[str, dict]:
     return records
 
 
-def pipeline_sweep(sweep: Path, launcher: str, env: dict, extra: str = "") -> float:
-    """`make pipeline-sweep` of POINTS into ``sweep``; its wall time. Killed (and its jobs cancelled) past the timeout."""
+def submitted(sweep: Path) -> list[str]:
+    """The SLURM array tasks the sweep submitted ("<array>_<task>"; submitit's folders), in order."""
+    return sorted(
+        (d.name for d in (sweep / ".submitit").glob("*") if re.fullmatch(r"\d+_\d+", d.name)),
+        key=lambda s: tuple(map(int, s.split("_"))),
+    )
+
+
+def pipeline_sweep(sweep: Path, launcher: str, env: dict, extra: str = "", conf: dict | None = None):
+    """`make pipeline-sweep` of POINTS into ``sweep``: (exit status, wall time, command and log tail).
+
+    With ``conf`` (a SLURM sweep) SLURM's records are polled meanwhile: a job that ended other than
+    COMPLETED stops make at once. Without slurmdbd submitit cannot learn that a job died without a
+    result (a stage refusing its config exits 2: no result pickle) and would wait forever.
+    Past SWEEP_TIMEOUT_S make is killed too; the sweep's jobs are then cancelled.
+    """
     cmd = [
         "make",
         "--no-print-directory",
@@ -172,22 +188,29 @@ def pipeline_sweep(sweep: Path, launcher: str, env: dict, extra: str = "") -> fl
     ]
     log = sweep.parent / f"{launcher}.log"
     t0 = time.monotonic()
+    rc = None
     with log.open("w") as fh:
         p = subprocess.Popen(
             cmd, cwd=ROOT, env=env, stdout=fh, stderr=subprocess.STDOUT, start_new_session=True
         )
-        try:
-            rc = p.wait(timeout=SWEEP_TIMEOUT_S)
-        except subprocess.TimeoutExpired:
-            os.killpg(p.pid, signal.SIGKILL)
-            p.wait()
-            rc = "killed after timeout"
-            jobs = sorted({d.name.split("_")[0] for d in (sweep / ".submitit").glob("*_*")})
-            if jobs:
-                subprocess.run(["scancel", *jobs], env=env, check=False)
+        while rc is None:
+            try:
+                rc = p.wait(timeout=3)
+            except subprocess.TimeoutExpired:
+                ids = submitted(sweep) if conf else []
+                states = final_states(env, conf, ids) if ids else {}
+                bad = {
+                    i: states[i]["state"] for i in ids if i in states and states[i]["state"] != "COMPLETED"
+                }
+                if bad or time.monotonic() - t0 > SWEEP_TIMEOUT_S:
+                    os.killpg(p.pid, signal.SIGKILL)
+                    p.wait()
+                    rc = f"stopped: jobs ended {bad}" if bad else f"killed after {SWEEP_TIMEOUT_S} s"
+                    jobs = sorted({i.split("_")[0] for i in submitted(sweep)})
+                    if jobs:
+                        subprocess.run(["scancel", *jobs], env=env, check=False)
     wall = time.monotonic() - t0
-    assert rc == 0, f"{' '.join(cmd)}: {rc} after {wall:.0f} s\n{log.read_text()[-4000:]}"
-    return wall
+    return rc, wall, f"{' '.join(cmd)}: {rc} after {wall:.0f} s\n{log.read_text()[-4000:]}"
 
 
 def tree(folder: Path) -> dict[str, Path]:
@@ -239,12 +262,9 @@ def test_pipeline_sweep_on_slurm_equals_joblib(tmp_path):
     on_slurm, on_joblib = tmp_path / "slurm" / "sweep", tmp_path / "joblib" / "sweep"
     on_slurm.parent.mkdir()
     on_joblib.parent.mkdir()
-    wall_slurm = pipeline_sweep(on_slurm, "slurm", env, SLURM_ARGS)
+    rc, wall_slurm, said = pipeline_sweep(on_slurm, "slurm", env, SLURM_ARGS, conf)
 
-    ids = sorted(
-        (d.name for d in (on_slurm / ".submitit").iterdir() if re.fullmatch(r"\d+_\d+", d.name)),
-        key=lambda s: tuple(map(int, s.split("_"))),
-    )
+    ids = submitted(on_slurm)
     deadline = time.monotonic() + 30  # slurmctld writes a job's record as the job ends, after its result
     while not set(ids) <= (states := final_states(env, conf, ids)).keys() and time.monotonic() < deadline:
         time.sleep(1)
@@ -256,11 +276,13 @@ def test_pipeline_sweep_on_slurm_equals_joblib(tmp_path):
     source = "sacct" if acct else f"jobcomp/filetxt {conf['JobCompLoc']}"
     report = f"SLURM's final job states ({source}); sweep {wall_slurm:.0f} s:\n" + "\n".join(lines)
     print(report)
+    assert rc == 0, f"{said}\n{report}"
     assert len(ids) == len(STAGES) * N_POINTS, report
     assert sorted(states[i]["name"] for i in ids) == sorted(STAGES * N_POINTS), report
     assert all(states[i]["state"] == "COMPLETED" and states[i]["exit"] == "0:0" for i in ids), report
 
-    wall_joblib = pipeline_sweep(on_joblib, "joblib", env)
+    rc, wall_joblib, said = pipeline_sweep(on_joblib, "joblib", env)
+    assert rc == 0, said
     print(f"wall time: slurm {wall_slurm:.0f} s, joblib {wall_joblib:.0f} s")
 
     table_s, info_s = collected(on_slurm)
