@@ -159,7 +159,7 @@ def test_a_hydra_typo_is_one_line_exit_2_before_anything_heavy_is_imported():
 @pytest.mark.parametrize(
     "overrides, multirun, says",
     [
-        (["plant=nope"], False, "plant=nope is not allowed: expected one of ['paper', 'paper_100uF']"),
+        (["plant=nope"], False, "plant=nope is not allowed: expected one of ['paper', 'paper_100uF', "),
         (["seed=1,2"], False, "seed=1,2 is not allowed: expected one value"),
         (["evaluate.scenarios=[a,"], False, "'evaluate.scenarios=[a,' is not a valid override"),
         (["seed=0,1", "plant.lh=1"], True, "plant.lh=1 is not allowed"),
