@@ -356,3 +356,17 @@ def test_the_docs_the_code_cites_are_in_the_repository():
         assert "PAPER-NOTES" not in text and "CONTRACT.md" not in text, path
         for sec in re.findall(r"docs/paper-notes\.md,? sections? (\d+(?:\.\d+)?)", text):
             assert sec in sections, (path, sec)
+
+
+def test_a_refusal_inside_a_submitit_job_raises_so_the_submitting_side_sees_it(tmp_path, monkeypatch):
+    """Without SLURM accounting a job that exits without a result looks unfinished forever
+    (submitit polls sacct): inside a submitit job the one-line refusal is raised instead."""
+    from boostnet.pipeline.runner import StageRefused, main
+
+    cfg = make_cfg(f"paths.data_dir={tmp_path / 'd'}")
+    with pytest.raises(SystemExit) as e:
+        main("split", cfg)  # no simulate/: refused
+    assert e.value.code == 2
+    monkeypatch.setenv("SUBMITIT_EXECUTOR", "slurm")
+    with pytest.raises(StageRefused, match=r"simulate is missing.*\(exit status 2\)"):
+        main("split", cfg)

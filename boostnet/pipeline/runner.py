@@ -190,6 +190,19 @@ def run(stage: str, cfg):
     return body(stage)(cfg)
 
 
+class StageRefused(RuntimeError):
+    """A refusal inside a submitit job (``hydra/launcher=slurm`` or ``submitit_local``): raised
+    instead of exiting, so that the job records a failure the submitting side sees. A SystemExit
+    leaves no result behind, and without SLURM accounting the job then looks unfinished forever."""
+
+
+def _exit(code: int, line: str) -> None:
+    print(line, file=sys.stderr)
+    if os.environ.get("SUBMITIT_EXECUTOR"):
+        raise StageRefused(f"{line} (exit status {code})")
+    sys.exit(code)
+
+
 def main(stage: str, cfg) -> None:
     """The Hydra entry's whole work: :func:`run` with bad input turned into one line and exit 2."""
     try:
@@ -199,17 +212,13 @@ def main(stage: str, cfg) -> None:
         how = f"make {exc.stage}"
         if seed is not None and not (project_path(seed) / exc.stage).is_dir():  # the source lacks it too
             how += f", or a paths.seed_from with a {exc.stage}/ folder (paths.seed_from={seed} has none)"
-        print(f"error: {exc} ({how})", file=sys.stderr)
-        sys.exit(2)
+        _exit(2, f"error: {exc} ({how})")
     except (ConfigError, SimulationError) as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        sys.exit(2)
+        _exit(2, f"error: {exc}")
     except CheckFailed as exc:  # the stage wrote its evidence, but a check it ran did not pass
-        print(f"error: {exc}", file=sys.stderr)
-        sys.exit(1)
+        _exit(1, f"error: {exc}")
     except OSError as exc:  # the machine refused a write or read: full disk, read-only, permissions, loops
-        print(f"error: {os_error_line(exc)}", file=sys.stderr)
-        sys.exit(2)
+        _exit(2, f"error: {os_error_line(exc)}")
 
 
 def os_error_line(exc: OSError) -> str:
