@@ -478,5 +478,85 @@ def main() -> None:
     print(text)
 
 
+def ensure_network() -> None:
+    """Run the pipeline that makes :data:`ANN_DIR` (simulate, split, search, train; about 70 s on
+    2 cores) where it is missing, so that ``make bench`` measures the network too."""
+    import subprocess
+    import sys
+
+    if (ANN_DIR / "weights.npz").is_file():
+        return
+    for stage in ("simulate", "split", "search", "train"):
+        subprocess.run(
+            [sys.executable, "-m", f"stages.{stage}", *PIPELINE_ARGS.split()], cwd=ROOT, check=True
+        )
+
+
+def section(quick: bool) -> dict:
+    """The ``peers_gym`` section of bench.run: one row per policy (the whole result, drift and the
+    environment's facts included, under ``result``). Without the ``peers`` extra: no rows, a note."""
+    from bench import load, table
+
+    before = load()
+    cols = [
+        "policy",
+        "episodes leaving the safe set",
+        "violating steps",
+        "mean episode length",
+        "env cost per episode",
+        "cost per step",
+    ]
+    title = "Peers: boostnet in uppaal-gym's DCDCBoostConverter-v0"
+    try:
+        import gymnasium  # noqa: F401
+        import uppaal_gym  # noqa: F401
+    except ImportError as exc:
+        return table(
+            "peers_gym",
+            title,
+            cols,
+            [],
+            f"not measured: {exc.name} is not installed (pip install -e '.[peers]').",
+            summary={"available": False},
+            load_before=before,
+        )
+    if not quick:
+        ensure_network()
+    r = run(quick)
+    rows = [
+        [
+            name,
+            f"{p['left_safe_set']} / {p['episodes']}",
+            p["violating_steps"],
+            round(p["length_mean"], 1),
+            f"{p['cost_mean']:.1f} ± {p['cost_sd']:.1f}",
+            round(p["cost_per_step_mean"], 4),
+        ]
+        for name, p in r["policies"].items()
+    ]
+    drift = r["drift"].get("mpc", {}).get("exact_vs_env")
+    note = (
+        f"{r['episodes']} seeded episodes of {r['steps']} steps per policy (python -m bench.bench_peers_gym "
+        "writes the full table, the drift and the environment's facts to bench/results/peers_gym.md). "
+        + (" ".join(f"{k}: {v}." for k, v in r["notes"].items()) + " " if r["notes"] else "")
+        + (
+            f"Drift of boostnet's exact plant from the environment's Euler model on the MPC's actions: "
+            f"max {drift['max_dv_v']:.3g} V / {drift['max_di_a']:.3g} A over the episode."
+            if drift
+            else ""
+        )
+    )
+    return table(
+        "peers_gym",
+        title,
+        cols,
+        rows,
+        note,
+        summary={"available": True},
+        load_before=before,
+        extra={"result": r},
+    )
+
+
 if __name__ == "__main__":
     main()

@@ -10,6 +10,7 @@
 Sections: sim (simulator throughput vs the scalar loop), accuracy (exact plant vs Euler), long
 (make long: the long-horizon expert's data generation, and with --full the whole target),
 peers_ngspice (ngspice against boostnet's simulator: wall time and error, one run and batched),
+peers_gym (boostnet's MPC and network in uppaal-gym's DCDCBoostConverter-v0: safety, length, cost),
 trainer (BR epoch time, sklearn MLP beside it), decision (MPC horizon vs ANN decision cost, with
 ``reports/figures/decision_cost.png``), pipeline (make all wall time and memory), scaling
 (simulate and BR epoch time vs data size). Each figure is the median of repeated runs with its
@@ -34,7 +35,17 @@ from boostnet import artifact_io
 from . import check_table, fmt, load
 
 ROOT = Path(__file__).resolve().parents[1]
-SECTIONS = ("sim", "accuracy", "trainer", "decision", "pipeline", "scaling", "long", "peers_ngspice")
+SECTIONS = (
+    "sim",
+    "accuracy",
+    "trainer",
+    "decision",
+    "pipeline",
+    "scaling",
+    "long",
+    "peers_ngspice",
+    "peers_gym",
+)
 
 
 def environment() -> dict:
@@ -122,6 +133,10 @@ def run_section(name: str, args, out_dir: Path) -> dict:
         from . import bench_peers_ngspice
 
         return bench_peers_ngspice.run(args.quick, args.repeats)
+    if name == "peers_gym":
+        from . import bench_peers_gym
+
+        return bench_peers_gym.section(args.quick)
     raise ValueError(name)
 
 

@@ -99,6 +99,7 @@ def test_quick_run_writes_well_formed_tables(quick_run):
         "scaling",
         "long",
         "peers_ngspice",
+        "peers_gym",
     }
     for key, t in doc["sections"].items():
         assert "error" not in t, (key, t.get("error"))
