@@ -528,7 +528,7 @@ def section(quick: bool) -> dict:
             name,
             f"{p['left_safe_set']} / {p['episodes']}",
             p["violating_steps"],
-            round(p["length_mean"], 1),
+            int(p["length_mean"]) if float(p["length_mean"]).is_integer() else round(p["length_mean"], 1),
             f"{p['cost_mean']:.1f} ± {p['cost_sd']:.1f}",
             round(p["cost_per_step_mean"], 4),
         ]
