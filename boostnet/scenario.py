@@ -280,7 +280,12 @@ def parse_scenario(
 ) -> Scenario:
     """Validate a scenario mapping and build a :class:`Scenario` (one clear error otherwise)."""
     if not isinstance(raw, dict):
-        raise ConfigError("scenario", raw, "a YAML mapping (see the scenario schema in README)")
+        shown = (
+            raw
+            if len(repr(raw)) <= 80
+            else f"{repr(raw)[:60]}... ({type(raw).__name__}, {len(repr(raw))} characters)"
+        )
+        raise ConfigError("scenario", shown, "a YAML mapping (see the scenario schema in README)")
     name = raw.get("name", "unnamed")
     if not isinstance(name, str) or not NAME_PATTERN.fullmatch(name):
         raise ConfigError("scenario: name", name, NAME_ALLOWED)

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from pathlib import Path
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -39,6 +40,12 @@ def main(argv: list[str] | None = None) -> int:
     from boostnet.trial import run
 
     try:
+        from boostnet.pipeline.settings import MAX_DPI, MIN_DPI
+
+        if args.dpi is not None and not MIN_DPI <= args.dpi <= MAX_DPI:
+            raise ConfigError("--dpi", args.dpi, f"an integer in {MIN_DPI}..{MAX_DPI}")
+        if args.out is not None and Path(args.out).is_dir():
+            raise ConfigError("--out", args.out, "a file path for the PNG (this is a folder)")
         trial = run(controllers or None, args.scenario, *overrides, data_dir=args.data_dir)
         out = (
             args.out or project_path(trial.settings.paths.reports_dir) / "try" / f"{trial.scenario.name}.png"

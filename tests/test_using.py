@@ -129,11 +129,14 @@ def test_try_uses_the_trained_networks_when_there_and_says_how_to_make_them_when
         (["@", "mpc", "plant=nope"], "plant=nope is not allowed: expected one of"),
         (["@", "mpc", "expert.horizon=0"], "expert.horizon"),
         (["@", "mpc", "mpc"], "distinct"),
+        (["@", "mpc", "--dpi", "0"], "--dpi=0 is not allowed: expected an integer in 10..600"),
+        (["@", "mpc", "--out", "/"], "--out='/' is not allowed: expected a file path"),
     ],
 )
 def test_try_refuses_bad_input_in_one_line(tiny, tmp_path, args, says):
     args = [str(tiny) if a == "@" else a for a in args]
-    r = py("-m", "boostnet.try", *args, "--out", str(tmp_path / "f.png"))
+    out = [] if "--out" in args else ["--out", str(tmp_path / "f.png")]
+    r = py("-m", "boostnet.try", *args, *out)
     assert r.returncode == 2 and says in one_line(r), r.stderr
     assert not (tmp_path / "f.png").exists()
 
