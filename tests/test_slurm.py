@@ -8,11 +8,11 @@ jobs, each of which must end COMPLETED with exit code 0:0 as SLURM itself record
 accounting runs, else the jobcomp/filetxt file that slurmctld writes at each job's end). Then the
 collected results and every per-point artifact must equal the joblib sweep's, timing aside.
 
-search.n_jobs=1 in both sweeps (and cpus_per_task=1): under the joblib launcher a stage runs in a
-loky worker, where joblib turns the search's nested Parallel into threads, and MLPNetwork.fit's
-warnings.catch_warnings (how it tells "converged" from "max_iter") is not thread-safe. With two
-workers the MLP's stop_reason can then differ between the launchers (seen: search/results.parquet,
-train/mlp/metrics.json). With one worker both are sequential. About 3 minutes on 2 cores.
+search.n_jobs=2 (the default) in both sweeps, cpus_per_task=2 under SLURM: under the joblib launcher
+a stage runs in a loky worker, where joblib once turned the search's nested Parallel into threads,
+and the MLP's convergence flag (read from sklearn's process-wide warnings) then differed between
+the launchers (search/results.parquet, train/mlp/metrics.json). This test found it; the fits now
+run in processes and the capture is serialised (tests/test_mlp.py). About 3 minutes on 2 cores.
 """
 
 from __future__ import annotations
@@ -39,8 +39,8 @@ REQUIRE = os.environ.get("BOOSTNET_REQUIRE_SLURM") == "1"
 POINTS = "plant.c_f=0.09,0.11"
 N_POINTS = 2
 STAGES = ("simulate", "split", "search", "train", "evaluate", "report")
-ARGS = "scale=ci search.hidden=[2,4] search.seeds=1 search.n_jobs=1"
-SLURM_ARGS = "hydra.launcher.cpus_per_task=1 hydra.launcher.mem_gb=2 hydra.launcher.timeout_min=15"
+ARGS = "scale=ci search.hidden=[2,4] search.seeds=1 search.n_jobs=2"
+SLURM_ARGS = "hydra.launcher.cpus_per_task=2 hydra.launcher.mem_gb=2 hydra.launcher.timeout_min=15"
 SWEEP_TIMEOUT_S = 900
 # The documented timing fields (README "Determinism"; tools/artifact_diff.py): the only values
 # allowed to differ. timing.json files are skipped whole; in JSON a key, in Parquet a column, in the
