@@ -30,23 +30,13 @@ DEFAULT_CONTROLLERS = ("mpc", "ann_br", "pi_tuned")
 
 def compose(overrides=(), data_dir: str | Path = "data"):
     """The project's config with ``overrides`` (Hydra syntax), checked; ConfigError otherwise."""
-    from hydra import compose as hydra_compose
-    from hydra import initialize_config_dir
-    from hydra.core.global_hydra import GlobalHydra
-
-    from boostnet.pipeline.entry import composition_error
-    from boostnet.pipeline.paths import CONF_DIR
+    from boostnet.pipeline.entry import compose_config
 
     overrides = [f"paths.data_dir={data_dir}", *overrides]
-    line = composition_error("config", overrides)
+    cfg, line = compose_config("config", overrides)
     if line is not None:
         raise ConfigError("overrides", list(overrides), f"overrides that compose ({line})")
-    GlobalHydra.instance().clear()
-    try:
-        with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
-            return hydra_compose("config", overrides=overrides)
-    finally:
-        GlobalHydra.instance().clear()
+    return cfg
 
 
 @dataclass
@@ -60,13 +50,16 @@ class Trial:
     metrics: pd.DataFrame
     settings: object  # boostnet.pipeline.settings.Settings
     notes: list[str] = field(default_factory=list)
+    _view: object = field(default=None, init=False, repr=False, compare=False)
 
     def view(self):
-        """The report's view of these metrics (boostnet.report.view.EvalView)."""
-        from boostnet.report.view import EvalView
+        """The report's view of these metrics (boostnet.report.view.EvalView), built once."""
+        if self._view is None:
+            from boostnet.report.view import EvalView
 
-        meta = {"scenarios": {self.scenario.name: self.scenario.to_dict()}}
-        return EvalView(self.metrics, meta)
+            meta = {"scenarios": {self.scenario.name: self.scenario.to_dict()}}
+            self._view = EvalView(self.metrics, meta)
+        return self._view
 
     def to_pandas(self) -> pd.DataFrame:
         """The traces: controller, scenario, t_s, vref_v, vc_v, il_a, s, load_ohm."""

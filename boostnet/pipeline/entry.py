@@ -104,29 +104,35 @@ def check_package(stage_file: str) -> None:
 
 def composition_error(config_name: str, overrides: list[str], multirun: bool = False) -> str | None:
     """None when the overrides compose, else the one line that says why not."""
+    return compose_config(config_name, overrides, multirun)[1]
+
+
+def compose_config(config_name: str, overrides: list[str], multirun: bool = False):
+    """(the composed config, None), or (None, the one line that says why it does not compose).
+    With ``multirun`` each sweep is taken at its first value."""
     from hydra import compose, initialize_config_dir
     from hydra.core.global_hydra import GlobalHydra
     from hydra.errors import HydraException, OverrideParseException
     from omegaconf.errors import OmegaConfBaseException
 
+    GlobalHydra.instance().clear()
     try:
         try:
             checked = _first_values(overrides, multirun)
         except OverrideParseException as exc:
-            return _parse_line(overrides, exc)
+            return None, _parse_line(overrides, exc)
         except _SweepWithoutMultirun as exc:
-            return (
+            return None, (
                 f"{exc} is not allowed: expected one value (key=[a,b] for a list, key='a,b' for a "
                 "string, or -m to sweep over the values)"
             )
         with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
             try:
-                compose(config_name, overrides=checked)
+                return compose(config_name, overrides=checked), None
             except (HydraException, OmegaConfBaseException, ValueError) as exc:
-                return _line(config_name, checked, exc)
+                return None, _line(config_name, checked, exc)
     finally:
         GlobalHydra.instance().clear()
-    return None
 
 
 def _parse_line(overrides: list[str], exc) -> str:
