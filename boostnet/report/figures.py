@@ -81,7 +81,9 @@ def _finite(x):
 # ---------------------------------------------------------------------------------------------
 # Fig. 1: closed-loop traces of one scenario
 # ---------------------------------------------------------------------------------------------
-def trace_figure(traces, ev: EvalView, scenario: str, opts: dict) -> tuple[bytes, str]:
+def _runs(traces, ev: EvalView, scenario: str) -> tuple[list[str], dict]:
+    """The controllers of ``scenario`` (report order, then the rest) and each one's
+    (t_s, vc_v, il_a, vref_v) arrays in time order, non-finite values as NaN."""
     d = traces[traces["scenario"] == scenario]
     ctrls = [c for c in ev.controllers if c in set(d["controller"])]
     ctrls += sorted(set(d["controller"]) - set(ctrls))
@@ -92,6 +94,11 @@ def trace_figure(traces, ev: EvalView, scenario: str, opts: dict) -> tuple[bytes
             np.where(np.isfinite(a), a, np.nan)
             for a in (r[k].to_numpy(dtype=float) for k in ("t_s", "vc_v", "il_a", "vref_v"))
         )
+    return ctrls, runs
+
+
+def trace_figure(traces, ev: EvalView, scenario: str, opts: dict) -> tuple[bytes, str]:
+    ctrls, runs = _runs(traces, ev, scenario)
     sc = ev.scenario[scenario]
     t_end = max(float(np.nanmax(r[0])) for r in runs.values())
     vref_all = np.concatenate([_finite(r[3]) for r in runs.values()])
@@ -277,16 +284,7 @@ def compact_trace_figure(traces, ev: EvalView, scenario: str, opts: dict) -> tup
     """A small figure of one scenario for the report's further scenarios: the whole run, voltage
     left and current right, every controller, Vref dashed, events dotted; the axes clipped as in
     :func:`trace_figure` (off-scale controllers named in the caption note)."""
-    d = traces[traces["scenario"] == scenario]
-    ctrls = [c for c in ev.controllers if c in set(d["controller"])]
-    ctrls += sorted(set(d["controller"]) - set(ctrls))
-    runs = {}
-    for c in ctrls:
-        r = d[d["controller"] == c].sort_values("t_s")
-        runs[c] = tuple(
-            np.where(np.isfinite(a), a, np.nan)
-            for a in (r[k].to_numpy(dtype=float) for k in ("t_s", "vc_v", "il_a", "vref_v"))
-        )
+    ctrls, runs = _runs(traces, ev, scenario)
     vref_all = np.concatenate([_finite(r[3]) for r in runs.values()])
     vref_max = float(vref_all.max()) if vref_all.size else 1.0
     v_all = np.concatenate([_finite(r[1]) for r in runs.values()])
