@@ -308,6 +308,7 @@ def episodes_table(scenarios: list[Scenario], model: dict) -> pd.DataFrame:
     rows = []
     for e, sc in enumerate(scenarios):
         finite = [r for r in sc.load_ohm.value if math.isfinite(r)]
+        true = sc.true_plant(model)
         rows.append(
             {
                 "episode": e,
@@ -323,8 +324,8 @@ def episodes_table(scenarios: list[Scenario], model: dict) -> pd.DataFrame:
                     ),
                     default=0.0,
                 ),
-                "l_h": sc.true_plant(model)["l_h"],
-                "c_f": sc.true_plant(model)["c_f"],
+                "l_h": true["l_h"],
+                "c_f": true["c_f"],
                 "vc0_v": sc.initial.get("vc_v"),
                 "il0_a": sc.initial.get("il_a"),
             }

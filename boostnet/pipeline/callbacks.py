@@ -213,8 +213,9 @@ class MismatchScenarios(Callback):
         from .seeding import write_mismatch_scenarios
 
         out = Path(str(config.hydra.runtime.output_dir)).resolve()
-        refs = config.evaluate.scenarios
-        targets = [Path(str(s)) for s in ([refs] if isinstance(refs, str) else refs)]
+        from .settings import one_or_list
+
+        targets = [Path(str(s)) for s in one_or_list(config.evaluate.scenarios)]
         targets = [t for t in targets if t.is_absolute() and out in t.resolve().parents]
         try:
             written = write_mismatch_scenarios(

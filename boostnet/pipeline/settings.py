@@ -158,7 +158,7 @@ def _hidden_list(key, v):
     return _list(_int(1, MAX_HIDDEN), allowed, unique=True)(key, v)
 
 
-def _one_or_list(v):
+def one_or_list(v):
     """A single name or path given where a list is expected (``evaluate.scenarios=x.yaml`` on the
     command line, without brackets) is a one-element list, not a sequence of characters."""
     return [v] if isinstance(v, str) else v
@@ -167,14 +167,14 @@ def _one_or_list(v):
 def _controllers(key, v):
     from .registry import CONTROLLERS
 
-    v = _one_or_list(v)
+    v = one_or_list(v)
     return _list(
         _str(tuple(CONTROLLERS)), f"a non-empty list of distinct names from {list(CONTROLLERS)}", unique=True
     )(key, v)
 
 
 def _scenarios(key, v):
-    v = _one_or_list(v)
+    v = one_or_list(v)
     return _list(_scenario_ref, "a non-empty list of distinct scenario names or paths", unique=True)(key, v)
 
 

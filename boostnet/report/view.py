@@ -9,6 +9,7 @@ import pandas as pd
 
 from boostnet.pipeline.paths import SCENARIO_DIR
 from boostnet.pipeline.registry import CONTROLLERS
+from boostnet.pipeline.settings import one_or_list
 from boostnet.scenario import PAPER_SCENARIOS
 from boostnet.scenario import shipped_sha256 as scenario_sha256
 
@@ -118,7 +119,7 @@ class EvalView:
         self.controllers = ordered(metrics["controller"], CONTROLLER_ORDER)
         present = list(dict.fromkeys(metrics["scenario"]))
         configured = ((evaluate_meta.get("config") or {}).get("evaluate") or {}).get("scenarios") or []
-        configured = [configured] if isinstance(configured, str) else configured  # scenarios=x.yaml
+        configured = one_or_list(configured)  # evaluate.scenarios=x.yaml, without brackets
         self.scenarios = ordered(
             present, PAPER_SCENARIOS + tuple(str(x) for x in configured) + tuple(self.scenario)
         )
