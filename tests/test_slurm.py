@@ -42,10 +42,6 @@ STAGES = ("simulate", "split", "search", "train", "evaluate", "report")
 ARGS = "scale=ci search.hidden=[2,4] search.seeds=1 search.n_jobs=2"
 SLURM_ARGS = "hydra.launcher.cpus_per_task=2 hydra.launcher.mem_gb=2 hydra.launcher.timeout_min=15"
 SWEEP_TIMEOUT_S = 900
-# The documented timing fields (README "Determinism"; tools/artifact_diff.py): the only values
-# allowed to differ. timing.json files are skipped whole; in JSON a key, in Parquet a column, in the
-# collected table a row whose metric ends in one of these (report's train.<model>.fit_time_s).
-TIMING = {"fit_time_s", "wall_time_s", "fit_time_s_total"}
 
 
 def unavailable(reason: str):
@@ -213,38 +209,21 @@ def pipeline_sweep(sweep: Path, launcher: str, env: dict, extra: str = "", conf:
     return rc, wall, f"{' '.join(cmd)}: {rc} after {wall:.0f} s\n{log.read_text()[-4000:]}"
 
 
-def tree(folder: Path) -> dict[str, Path]:
-    """A point's artifacts (what tools/artifact_diff.py compares): Parquet, JSON, npz; no .make stamps."""
-    return {
-        p.relative_to(folder).as_posix(): p
-        for p in sorted(folder.rglob("*"))
-        if p.is_file() and p.suffix in (".parquet", ".json", ".npz") and ".make" not in p.parts
-    }
+def _artifact_diff():
+    """tools/artifact_diff.py (a script, not a package): its tree listing and timing-aware compare."""
+    import importlib.util
 
-
-def strip(o):
-    if isinstance(o, dict):
-        return {k: strip(v) for k, v in o.items() if k.rsplit(".", 1)[-1] not in TIMING}
-    if isinstance(o, list):
-        return [strip(v) for v in o]
-    return o
-
-
-def same_but_timing(a: Path, b: Path) -> bool:
-    if a.read_bytes() == b.read_bytes() or a.name == "timing.json":
-        return True
-    if a.suffix == ".json":
-        return strip(json.loads(a.read_text())) == strip(json.loads(b.read_text()))
-    if a.suffix == ".parquet":
-        da, db = pd.read_parquet(a), pd.read_parquet(b)
-        drop = [c for c in da.columns if c in TIMING]
-        return da.drop(columns=drop).equals(db.drop(columns=drop, errors="ignore"))
-    return False  # .npz: byte for byte
+    spec = importlib.util.spec_from_file_location("artifact_diff", ROOT / "tools" / "artifact_diff.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
 
 
 def collected(sweep: Path) -> tuple[pd.DataFrame, dict]:
+    """The collected table without the documented timing fields (tools/artifact_diff.py's TIMING:
+    a row whose metric ends in one, e.g. the report's train.<model>.fit_time_s), and info.json."""
     table = pd.read_parquet(sweep / "collect" / "sweep.parquet")
-    timing = table["metric"].map(lambda m: m.rsplit(".", 1)[-1] in TIMING)
+    timing = table["metric"].map(lambda m: m.rsplit(".", 1)[-1] in _artifact_diff().TIMING)
     info = json.loads((sweep / "collect" / "info.json").read_text())
     info.pop("sweep_dir")  # the folder's own path
     return table[~timing].reset_index(drop=True), info
@@ -294,11 +273,12 @@ def test_pipeline_sweep_on_slurm_equals_joblib(tmp_path):
     points = sorted(p.name for p in on_slurm.iterdir() if (p / ".hydra").is_dir())
     assert points == sorted(p.name for p in on_joblib.iterdir() if (p / ".hydra").is_dir())
     assert len(points) == N_POINTS
+    diff = _artifact_diff()  # timing.json skipped whole; its TIMING keys (JSON) and columns (Parquet)
     for point in points:
         for part in ("data", "reports"):
-            a, b = tree(on_slurm / point / part), tree(on_joblib / point / part)
+            a, b = diff.files(on_slurm / point / part), diff.files(on_joblib / point / part)
             assert a and a.keys() == b.keys(), (
                 f"{point}/{part}: {sorted(a.keys() ^ b.keys()) or 'no artifacts'}"
             )
-            differ = [k for k in a if not same_but_timing(a[k], b[k])]
+            differ = [k for k in a if not diff.same_but_timing(a[k], b[k])]
             assert not differ, f"{point}/{part}: differ beyond timing between slurm and joblib: {differ}"

@@ -52,20 +52,32 @@ def normalised_equal(a, b):
     return False
 
 
-A, B = files(sys.argv[1]), files(sys.argv[2])
-counts = {}
-for k in sorted(set(A) | set(B)):
-    if k not in B:
-        r = "only in A"
-    elif k not in A:
-        r = "only in B"
-    elif sha(A[k]) == sha(B[k]):
-        r = "same"
-    elif normalised_equal(A[k], B[k]):
-        r = "same but timing"
-    else:
-        r = "DIFF"
-    counts[r] = counts.get(r, 0) + 1
-    if r != "same" or "-v" in sys.argv:
-        print(f"{r:16s} {k}")
-print("summary:", ", ".join(f"{v} {k}" for k, v in sorted(counts.items())))
+def same_but_timing(a, b) -> bool:
+    """Equal byte for byte, or once the documented timing fields are removed (tests/test_slurm.py
+    compares a SLURM sweep's artifacts with joblib's through this)."""
+    return sha(a) == sha(b) or normalised_equal(a, b)
+
+
+def main(argv) -> int:
+    A, B = files(argv[1]), files(argv[2])
+    counts = {}
+    for k in sorted(set(A) | set(B)):
+        if k not in B:
+            r = "only in A"
+        elif k not in A:
+            r = "only in B"
+        elif sha(A[k]) == sha(B[k]):
+            r = "same"
+        elif normalised_equal(A[k], B[k]):
+            r = "same but timing"
+        else:
+            r = "DIFF"
+        counts[r] = counts.get(r, 0) + 1
+        if r != "same" or "-v" in argv:
+            print(f"{r:16s} {k}")
+    print("summary:", ", ".join(f"{v} {k}" for k, v in sorted(counts.items())))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv))
