@@ -11,6 +11,7 @@ import pytest
 
 from bench import check_table, is_stat
 from bench import scalar_plant as sp
+from bench.run import SECTIONS
 from boostnet.controllers import MPC
 from boostnet.plant import ModeMaps, PlantParams, step_switch
 from boostnet.scenario import parse_scenario
@@ -90,17 +91,7 @@ def test_quick_run_writes_well_formed_tables(quick_run):
     rc, out = quick_run
     assert rc == 0
     doc = json.loads((out / "bench.json").read_text())
-    assert set(doc["sections"]) == {
-        "sim",
-        "accuracy",
-        "trainer",
-        "decision",
-        "pipeline",
-        "scaling",
-        "long",
-        "peers_ngspice",
-        "peers_gym",
-    }
+    assert set(doc["sections"]) == set(SECTIONS)  # every section ran and wrote its table
     for key, t in doc["sections"].items():
         assert "error" not in t, (key, t.get("error"))
         check_table(t)

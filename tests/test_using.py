@@ -51,6 +51,22 @@ def one_line(r) -> str:
     return lines[0]
 
 
+def evaluate(tmp_path, scenarios: str, controllers: str, *extra: str, data: str = "data") -> pd.DataFrame:
+    """The evaluate stage as a user runs it, into ``tmp_path/data``; its metrics.parquet."""
+    r = run_stage(
+        "evaluate",
+        f"evaluate.scenarios={scenarios}",
+        f"evaluate.controllers={controllers}",
+        "evaluate.literal_check=false",
+        f"paths.data_dir={tmp_path / data}",
+        f"paths.reports_dir={tmp_path / 'reports'}",
+        *extra,
+        cwd=tmp_path,
+    )
+    assert r.returncode == 0, r.stderr
+    return pd.read_parquet(tmp_path / data / "evaluate" / "metrics.parquet")
+
+
 @pytest.fixture
 def tiny(tmp_path) -> Path:
     p = tmp_path / "my scenario.yaml"  # a space: the path must survive the Hydra list it is put in
@@ -83,18 +99,7 @@ def test_try_prints_the_table_writes_the_figure_and_gives_the_evaluate_stages_nu
     assert fig.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and fig.stat().st_size > 20_000
 
     # The oracle: the evaluate stage on the same scenario and controllers writes the same metrics.
-    data = tmp_path / "data"
-    ev = run_stage(
-        "evaluate",
-        f"evaluate.scenarios=['{tiny}']",
-        "evaluate.controllers=[mpc,pi_tuned]",
-        "evaluate.literal_check=false",
-        f"paths.data_dir={data}",
-        f"paths.reports_dir={tmp_path / 'reports'}",
-        cwd=tmp_path,
-    )
-    assert ev.returncode == 0, ev.stderr
-    stage = pd.read_parquet(data / "evaluate" / "metrics.parquet")
+    stage = evaluate(tmp_path, f"['{tiny}']", "[mpc,pi_tuned]")
     from boostnet.trial import run
 
     trial = run(["mpc", "pi_tuned"], str(tiny), data_dir=tmp_path / "none")
@@ -201,17 +206,7 @@ def test_a_single_scenario_path_is_a_one_element_list(tiny, tmp_path):
     assert st.evaluate.scenarios == [tiny.name] and st.evaluate.controllers == ["mpc"]
     plain = tmp_path / "plain.yaml"  # no brackets and no quoting: a path Hydra takes as one string
     plain.write_text(tiny.read_text())
-    r = run_stage(
-        "evaluate",
-        f"evaluate.scenarios={plain}",
-        "evaluate.controllers=mpc",
-        "evaluate.literal_check=false",
-        f"paths.data_dir={tmp_path / 'd'}",
-        f"paths.reports_dir={tmp_path / 'r'}",
-        cwd=tmp_path,
-    )
-    assert r.returncode == 0, r.stderr
-    m = pd.read_parquet(tmp_path / "d" / "evaluate" / "metrics.parquet")
+    m = evaluate(tmp_path, str(plain), "mpc", data="d")
     assert set(m["scenario"]) == {"tiny_step"} and set(m["controller"]) == {"mpc"}
 
 
