@@ -14,6 +14,15 @@ discriminant), for any interval length and vectorised over a batch of B scenario
 own parameters. The diode turning off inside an OFF interval is found by a bracketed Newton
 search on the closed-form current, then the rest of the interval runs in DCM.
 
+Loads other than a resistor (a constant current ``I`` and a constant power ``P``, the ZIP load of
+a DC microgrid) add ``- I - P/v`` to the capacitor's current. ``P/v`` is not affine, so the
+simulator linearises it per period about the period's starting voltage v0 (the tangent
+``P/v ~ 2P/v0 - (P/v0^2) v``: a conductance ``g - P/v0^2``, negative for a CPL, and a current sink
+``j = I + 2P/v0``) and integrates that affine system exactly; the functions below take the sink
+``j`` (A, per scenario) as an optional last argument and are the resistor-only code when it is
+None. The neglected term is ``P (v - v0)^2 / (v0^2 v)``: second order in the change of v inside
+one period (see :func:`zip_tangent`; the error is measured against ``solve_ivp`` in the tests).
+
 Assumption (checked by :func:`check_resolvable`): the LC natural frequency is far below the
 switching frequency, so inside one period the current crosses zero at most once; a period's
 end-point sign therefore tells whether the diode turned off.
@@ -141,6 +150,37 @@ def off_coeffs(tau: Array, p: PlantParams, g: Array):
     return p11, p12, p21, p22, e1, e2
 
 
+def _expm1_ratio(x: Array) -> Array:
+    """(1 - exp(-x)) / x, cancellation-free near 0 (1 there); x of either sign."""
+    return np.where(np.abs(x) > 1e-12, -np.expm1(-x) / np.where(x != 0, x, 1.0), 1.0 - x / 2.0)
+
+
+def on_sink_coeff(tau: Array, p: PlantParams, g: Array) -> Array:
+    """Switch ON: the capacitor voltage's change per ampere of load sink over tau.
+
+    C v' = -g v - j gives v(tau) = a_v v0 - j (1 - a_v) / g, and (1 - a_v)/g -> tau/C at g = 0.
+    """
+    return -(tau / p.c_f) * _expm1_ratio(g * tau / p.c_f)
+
+
+def off_sink_coeffs(p11, p12, p21, p22, p: PlantParams, g: Array) -> tuple[Array, Array]:
+    """Switch OFF, diode conducting: the state's change per ampere of load sink, from the same
+    exp(A tau) (p11..p22). The equilibrium per ampere drawn is (1, -rL) / (1 + rL g): the inductor
+    carries it and the output drops by rL times it; e = (I - P) x_eq as for Vin."""
+    ij = 1.0 / (1.0 + p.rl_ohm * g)
+    vj = -p.rl_ohm * ij
+    return ij - (p11 * ij + p12 * vj), vj - (p21 * ij + p22 * vj)
+
+
+def zip_tangent(v: Array, g: Array, i_a: Array, p_w: Array) -> tuple[Array, Array]:
+    """The ZIP load current ``g v + I + P/v`` linearised at ``v`` (> 0): ``g_eff v + j``.
+
+    Returns (g_eff, j) = (g - P/v^2, I + 2P/v), exact at v; the current's error at v + dv is
+    P dv^2 / (v^2 (v + dv)), second order in the change of v inside the period.
+    """
+    return g - p_w / (v * v), i_a + 2.0 * p_w / v
+
+
 @dataclass
 class ModeMaps:
     """Affine one-period maps of both switch states, for fixed (params, load, period)."""
@@ -152,34 +192,62 @@ class ModeMaps:
     #: The OFF coefficients as :func:`off_block`'s table for one period (its row 1; row 0 is never
     #: used at one period). ``off`` are views of row 1, so :meth:`update` keeps both in step.
     table: tuple = ()
+    #: Per ampere of load sink j (ZIP loads; None for resistor-only batches): ON (v) and OFF (i, v).
+    on_cv: Array | None = None
+    off_j: tuple | None = None
 
     @classmethod
-    def build(cls, p: PlantParams, g: Array, t_s: float) -> ModeMaps:
+    def build(cls, p: PlantParams, g: Array, t_s: float, sink: bool = False) -> ModeMaps:
         tau = np.full(p.batch, t_s)
         table = tuple(np.stack([x, x]) for x in off_coeffs(tau, p, g))
-        return cls(*on_coeffs(tau, p, g), off=tuple(x[1] for x in table), table=table)
+        off = tuple(x[1] for x in table)
+        extra = {}
+        if sink:
+            extra = dict(on_cv=on_sink_coeff(tau, p, g), off_j=off_sink_coeffs(*off[:4], p, g))
+        return cls(*on_coeffs(tau, p, g), off=off, table=table, **extra)
 
     def update(self, idx: Array, p: PlantParams, g: Array, t_s: float) -> None:
         """Recompute the maps of scenarios ``idx`` (after a load event)."""
-        sub = ModeMaps.build(p.take(idx), g[idx], t_s)
+        sub = ModeMaps.build(p.take(idx), g[idx], t_s, sink=self.on_cv is not None)
         self.on_ai[idx], self.on_bi[idx], self.on_av[idx] = sub.on_ai, sub.on_bi, sub.on_av
         for full, part in zip(self.off, sub.off):
             full[idx] = part
+        if self.on_cv is not None:
+            self.on_cv[idx] = sub.on_cv
+            for full, part in zip(self.off_j, sub.off_j):
+                full[idx] = part
 
-    def predict_on(self, i, v, vin):
-        return self.on_ai * i + vin * self.on_bi, self.on_av * v
+    def predict_on(self, i, v, vin, j=None):
+        if j is None:
+            return self.on_ai * i + vin * self.on_bi, self.on_av * v
+        return self.on_ai * i + vin * self.on_bi, self.on_av * v + j * self.on_cv
 
-    def predict_off(self, i, v, vin):
+    def predict_off(self, i, v, vin, j=None):
         p11, p12, p21, p22, e1, e2 = self.off
-        return p11 * i + p12 * v + vin * e1, p21 * i + p22 * v + vin * e2
+        if j is None:
+            return p11 * i + p12 * v + vin * e1, p21 * i + p22 * v + vin * e2
+        f1, f2 = self.off_j
+        return p11 * i + p12 * v + vin * e1 + j * f1, p21 * i + p22 * v + vin * e2 + j * f2
 
 
-def _off_current(t, i0, v0, vin, p, g):
+def _off_state(t, i0, v0, vin, p, g, j=None):
+    """The conducting OFF flow from (i0, v0) over t: (i, v)."""
+    p11, p12, p21, p22, e1, e2 = off_coeffs(t, p, g)
+    i, v = p11 * i0 + p12 * v0 + vin * e1, p21 * i0 + p22 * v0 + vin * e2
+    if j is not None:
+        f1, f2 = off_sink_coeffs(p11, p12, p21, p22, p, g)
+        i, v = i + j * f1, v + j * f2
+    return i, v
+
+
+def _off_current(t, i0, v0, vin, p, g, j=None):
+    if j is not None:
+        return _off_state(t, i0, v0, vin, p, g, j)[0]
     p11, p12, _, _, e1, _ = off_coeffs(t, p, g)
     return p11 * i0 + p12 * v0 + vin * e1
 
 
-def _zero_crossing(i0, v0, tau, vin, p: PlantParams, g):
+def _zero_crossing(i0, v0, tau, vin, p: PlantParams, g, j=None):
     """OFF interval in which the diode turns off: the time t of the current's zero and the
     capacitor voltage v_star there (t = 0, v_star = v0 where the diode is blocked at the start).
 
@@ -189,14 +257,17 @@ def _zero_crossing(i0, v0, tau, vin, p: PlantParams, g):
     t_lo = np.zeros_like(tau)
     t_hi = tau.copy()
     blocked = (i0 <= 0.0) & (v0 >= vin)
-    i_hi = _off_current(tau, i0, v0, vin, p, g)
+    i_hi = _off_current(tau, i0, v0, vin, p, g, j)
     # Secant first guess, then bracketed Newton (the current is smooth and nearly linear).
     denom = i0 - i_hi
     t = np.where(blocked, 0.0, np.clip(tau * i0 / np.where(denom > 0, denom, 1.0), 0.0, tau))
     for _ in range(8):
-        p11, p12, p21, p22, e1, e2 = off_coeffs(t, p, g)
-        it = p11 * i0 + p12 * v0 + vin * e1
-        vt = p21 * i0 + p22 * v0 + vin * e2
+        if j is None:
+            p11, p12, p21, p22, e1, e2 = off_coeffs(t, p, g)
+            it = p11 * i0 + p12 * v0 + vin * e1
+            vt = p21 * i0 + p22 * v0 + vin * e2
+        else:
+            it, vt = _off_state(t, i0, v0, vin, p, g, j)
         t_lo = np.where(it > 0, t, t_lo)
         t_hi = np.where(it <= 0, t, t_hi)
         didt = (vin - p.rl_ohm * it - vt) / p.l_h
@@ -206,18 +277,24 @@ def _zero_crossing(i0, v0, tau, vin, p: PlantParams, g):
         t = np.where(blocked, 0.0, np.where(bad, 0.5 * (t_lo + t_hi), t_new))
         if not bad.any() and np.all(np.abs(step) <= 1e-13 * tau):
             break  # Newton has converged to rounding everywhere
-    _, _, p21, p22, _, e2 = off_coeffs(t, p, g)
-    v_star = np.where(blocked, v0, p21 * i0 + p22 * v0 + vin * e2)
+    if j is None:
+        _, _, p21, p22, _, e2 = off_coeffs(t, p, g)
+        vt = p21 * i0 + p22 * v0 + vin * e2
+    else:
+        vt = _off_state(t, i0, v0, vin, p, g, j)[1]
+    v_star = np.where(blocked, v0, vt)
     return t, v_star
 
 
-def _dcm_finish(i0, v0, tau, vin, p: PlantParams, g):
+def _dcm_finish(i0, v0, tau, vin, p: PlantParams, g, j=None):
     """OFF interval in which the diode turns off: find the zero of i(t), then decay in DCM.
 
     All arguments are the subset's arrays. Returns (i_end, v_end) with i_end = 0.
     """
-    t, v_star = _zero_crossing(i0, v0, tau, vin, p, g)
+    t, v_star = _zero_crossing(i0, v0, tau, vin, p, g, j)
     v_end = v_star * np.exp(-g * (tau - t) / p.c_f)
+    if j is not None:
+        v_end = v_end + j * on_sink_coeff(tau - t, p, g)
     return np.zeros_like(v_end), v_end
 
 
@@ -297,11 +374,13 @@ def off_block(i, v, n_periods: int, vin, table, p: PlantParams, g, t_s: float):
     return i_new.reshape(shape), v_new.reshape(shape)
 
 
-def step_switch(i, v, u, vin, maps: ModeMaps, p: PlantParams, g, t_s: float):
-    """Advance one period with the switch held at u in {0, 1} (finite-control-set control)."""
+def step_switch(i, v, u, vin, maps: ModeMaps, p: PlantParams, g, t_s: float, j=None):
+    """Advance one period with the switch held at u in {0, 1} (finite-control-set control).
+
+    ``j``: the load's current sink per scenario (ZIP loads; ``maps`` built with ``sink=True``)."""
     on = u > 0.5
-    i_on, v_on = maps.predict_on(i, v, vin)
-    i_off, v_off = maps.predict_off(i, v, vin)
+    i_on, v_on = maps.predict_on(i, v, vin, j)
+    i_off, v_off = maps.predict_off(i, v, vin, j)
     i_new = np.where(on, i_on, i_off)
     v_new = np.where(on, v_on, v_off)
     off = ~on
@@ -314,29 +393,41 @@ def step_switch(i, v, u, vin, maps: ModeMaps, p: PlantParams, g, t_s: float):
     if dcm.any():
         idx = np.flatnonzero(dcm)
         i_new[idx], v_new[idx] = _dcm_finish(
-            i[idx], v[idx], np.full(idx.size, t_s), vin[idx], p.take(idx), g[idx]
+            i[idx],
+            v[idx],
+            np.full(idx.size, t_s),
+            vin[idx],
+            p.take(idx),
+            g[idx],
+            None if j is None else j[idx],
         )
     return i_new, v_new
 
 
-def flow_off(i, v, tau, vin, p: PlantParams, g):
+def flow_off(i, v, tau, vin, p: PlantParams, g, j=None):
     """OFF interval of arbitrary length tau per scenario, diode turn-off included."""
-    p11, p12, p21, p22, e1, e2 = off_coeffs(tau, p, g)
-    i_new = p11 * i + p12 * v + vin * e1
-    v_new = p21 * i + p22 * v + vin * e2
+    if j is None:
+        p11, p12, p21, p22, e1, e2 = off_coeffs(tau, p, g)
+        i_new = p11 * i + p12 * v + vin * e1
+        v_new = p21 * i + p22 * v + vin * e2
+    else:
+        i_new, v_new = _off_state(tau, i, v, vin, p, g, j)
     dcm = (tau > 0) & ((i_new < 0.0) | ((i <= 0.0) & (v >= vin)))
     if dcm.any():
         idx = np.flatnonzero(dcm)
-        i_new[idx], v_new[idx] = _dcm_finish(i[idx], v[idx], tau[idx], vin[idx], p.take(idx), g[idx])
+        js = None if j is None else j[idx]
+        i_new[idx], v_new[idx] = _dcm_finish(i[idx], v[idx], tau[idx], vin[idx], p.take(idx), g[idx], js)
     return i_new, v_new
 
 
-def flow_on(i, v, tau, vin, p: PlantParams, g):
+def flow_on(i, v, tau, vin, p: PlantParams, g, j=None):
     a_i, b_i, a_v = on_coeffs(tau, p, g)
-    return a_i * i + vin * b_i, a_v * v
+    if j is None:
+        return a_i * i + vin * b_i, a_v * v
+    return a_i * i + vin * b_i, a_v * v + j * on_sink_coeff(tau, p, g)
 
 
-def step_pwm(i, v, duty, vin, maps: ModeMaps, p: PlantParams, g, t_s: float):
+def step_pwm(i, v, duty, vin, maps: ModeMaps, p: PlantParams, g, t_s: float, j=None):
     """Advance one period of trailing-edge PWM: ON for duty*T, then OFF for (1-duty)*T.
 
     The switching instant inside the period is exact (each mode's flow is evaluated for its
@@ -348,15 +439,16 @@ def step_pwm(i, v, duty, vin, maps: ModeMaps, p: PlantParams, g, t_s: float):
     frac = ~(full_on | full_off)
     if frac.all():
         tau_on = d * t_s
-        i_m, v_m = flow_on(i, v, tau_on, vin, p, g)
-        return flow_off(i_m, v_m, t_s - tau_on, vin, p, g)
-    i_new, v_new = step_switch(i, v, full_on.astype(np.float64), vin, maps, p, g, t_s)
+        i_m, v_m = flow_on(i, v, tau_on, vin, p, g, j)
+        return flow_off(i_m, v_m, t_s - tau_on, vin, p, g, j)
+    i_new, v_new = step_switch(i, v, full_on.astype(np.float64), vin, maps, p, g, t_s, j)
     if frac.any():
         idx = np.flatnonzero(frac)
         ps, gs, vs = p.take(idx), g[idx], vin[idx]
+        js = None if j is None else j[idx]
         tau_on = d[idx] * t_s
-        i_m, v_m = flow_on(i[idx], v[idx], tau_on, vs, ps, gs)
-        i_new[idx], v_new[idx] = flow_off(i_m, v_m, t_s - tau_on, vs, ps, gs)
+        i_m, v_m = flow_on(i[idx], v[idx], tau_on, vs, ps, gs, js)
+        i_new[idx], v_new[idx] = flow_off(i_m, v_m, t_s - tau_on, vs, ps, gs, js)
     return i_new, v_new
 
 

@@ -20,6 +20,25 @@ equal-length segments whose powers are drawn one per equal-width power bin (so t
 covered) in a seeded random order; R = Vref^2 / P;
 ``variant_of: <name>`` the shipped scenario ``name`` on another true plant (see below).
 
+DC-microgrid loads and sources (docs/contract.md, section 5)::
+
+    load_ohm: [[0.0, 40.0]]                    # Z: a resistor (optional beside load_a / load_w)
+    load_a: [[0.0, 2.0]]                       # I: a constant current, A >= 0
+    load_w: [[0.0, 500.0], [0.02, 1000.0]]     # P: a constant power (CPL), W >= 0
+    load_cutout_v: 50.0                        # the I and P parts drop out below this voltage
+    source:
+      r_ohm: 0.2                               # series resistance of the source (battery, cable)
+      vin_ramp: true                           # vin_v is piecewise linear between its points
+      pv_iv: [[0.0, 85.0], [8.0, 78.0], [10.0, 0.0]]   # PV I-V curve [current A, voltage V]
+      irradiance: [[0.0, 1.0], [0.02, 0.5]]    # scales the PV curve's currents
+
+The load draws ``v/R + I + P/v``. A load with an I or P part needs ``load_cutout_v`` (0 < it <
+every Vref): held ON, the switch leaves the capacitor alone with the load and ``C dv/dt = -P/v``
+reaches 0 in finite time, so a CPL without an undervoltage cut-out cannot be simulated (or built).
+Below the cut-out the I and P parts are switched off (the run records when) until that part's next
+scheduled step re-arms them. ``pv_iv`` replaces ``vin_v``: currents increasing from 0, voltages
+falling (the open-circuit voltage first); beyond the last point the last segment extends.
+
 Events take effect at the period boundary nearest to their time; :meth:`Scenario.check_timing`
 refuses events closer than one period (one would be lost). A ``name`` is 1-64 letters, digits,
 ``_ . + -`` (it reaches file names and report tables); a ``description`` one line of at most 500
@@ -59,7 +78,13 @@ SCENARIO_KEYS = {
     "random_load",
     "description",
     "variant_of",
+    "load_a",
+    "load_w",
+    "load_cutout_v",
+    "source",
 }
+SOURCE_KEYS = {"r_ohm", "vin_ramp", "pv_iv", "irradiance"}
+MAX_IRRADIANCE = 2.0  # PV irradiance factor: 2 x the curve's (standard-test-condition) current at most
 PLANT_OVERRIDE_KEYS = {"l_h", "c_f", "rl_ohm"}
 #: Relative overrides: the true value is the controllers' model's times the factor, so a "+20 %"
 #: scenario stays +20 % under any plant= (an absolute l_h / c_f would not).
@@ -107,6 +132,29 @@ class Steps:
 
 
 @dataclass(frozen=True)
+class Source:
+    """The input source: a series resistance, a ramped vin_v, or a PV I-V curve (volts falling as
+    the current rises) scaled in current by ``irradiance``."""
+
+    r_ohm: float = 0.0
+    vin_ramp: bool = False
+    pv_iv: tuple[tuple[float, float], ...] = ()
+    irradiance: Steps | None = None
+
+    def to_dict(self) -> dict:
+        out: dict = {}
+        if self.r_ohm:
+            out["r_ohm"] = self.r_ohm
+        if self.vin_ramp:
+            out["vin_ramp"] = True
+        if self.pv_iv:
+            out["pv_iv"] = [list(p) for p in self.pv_iv]
+        if self.irradiance is not None:
+            out["irradiance"] = [[t, v] for t, v in zip(self.irradiance.time_s, self.irradiance.value)]
+        return out
+
+
+@dataclass(frozen=True)
 class Scenario:
     name: str
     duration_s: float
@@ -119,6 +167,23 @@ class Scenario:
     delay_periods: int = 0
     description: str = ""
     variant_of: str = ""  # a shipped scenario's name: this is it on another true plant
+    load_a: Steps | None = None  # constant-current part of the load (A)
+    load_w: Steps | None = None  # constant-power part (W)
+    load_cutout_v: float | None = None  # the I and P parts drop out below this
+    source: Source | None = None
+
+    @property
+    def zip_load(self) -> bool:
+        """True where the load has a constant-current or constant-power part anywhere in the run."""
+        return any(s is not None and any(v > 0 for v in s.value) for s in (self.load_a, self.load_w))
+
+    @property
+    def pv(self) -> bool:
+        return self.source is not None and bool(self.source.pv_iv)
+
+    def _signals(self) -> tuple:
+        extra = (self.load_a, self.load_w, self.source.irradiance if self.source else None)
+        return (self.vref_v, self.load_ohm, self.vin_v, *(s for s in extra if s is not None))
 
     def true_plant(self, model: dict) -> dict:
         """The true plant (``l_h``, ``c_f``, ``rl_ohm``) of this scenario on the controllers' ``model``."""
@@ -153,7 +218,7 @@ class Scenario:
     def event_times(self) -> list[float]:
         """Times > 0 at which any input of the scenario changes (segment boundaries)."""
         times = set()
-        for s in (self.vref_v, self.load_ohm, self.vin_v):
+        for s in self._signals():
             times.update(t for t in s.time_s if t > 0)
         return sorted(times)
 
@@ -167,12 +232,16 @@ class Scenario:
             keep = [j for j, t in enumerate(s.time_s) if t < duration_s]
             return Steps(tuple(s.time_s[j] for j in keep), tuple(s.value[j] for j in keep))
 
+        extra = {k: cut(getattr(self, k)) for k in ("load_a", "load_w") if getattr(self, k) is not None}
+        if self.source is not None and self.source.irradiance is not None:
+            extra["source"] = dataclasses.replace(self.source, irradiance=cut(self.source.irradiance))
         return dataclasses.replace(
             self,
             duration_s=float(duration_s),
             vref_v=cut(self.vref_v),
             load_ohm=cut(self.load_ohm),
             vin_v=cut(self.vin_v),
+            **extra,
         )
 
     def to_dict(self) -> dict:
@@ -192,10 +261,15 @@ class Scenario:
             "noise": dict(self.noise),
             "delay_periods": self.delay_periods,
             **({"variant_of": self.variant_of} if self.variant_of else {}),
+            # The microgrid keys only where used, so a resistor-only scenario's record is unchanged.
+            **{k: pairs(getattr(self, k)) for k in ("load_a", "load_w") if getattr(self, k) is not None},
+            **({"load_cutout_v": self.load_cutout_v} if self.load_cutout_v is not None else {}),
+            **({"source": self.source.to_dict()} if self.source is not None else {}),
         }
 
 
-def _steps(raw, key: str, name: str, duration: float, positive_or_inf=False) -> Steps:
+def _steps(raw, key: str, name: str, duration: float, positive_or_inf=False, nonneg: str = "") -> Steps:
+    """``nonneg``: values finite and >= 0, the text saying what is allowed (a power, a current)."""
     where = f"scenario {name}: {key}"
     if not isinstance(raw, (list, tuple)) or not raw:
         raise ConfigError(where, raw, "a non-empty list of [time_s, value] pairs")
@@ -222,7 +296,10 @@ def _steps(raw, key: str, name: str, duration: float, positive_or_inf=False) -> 
     if any(not (0.0 <= t < duration) for t in times):
         raise ConfigError(where, times, f"step times inside [0, duration_s={duration})")
     for v in values:
-        if positive_or_inf:
+        if nonneg:
+            if not math.isfinite(v) or v < 0:
+                raise ConfigError(where, v, nonneg)
+        elif positive_or_inf:
             if math.isnan(v) or v <= 0:
                 raise ConfigError(where, v, "a load > 0 ohm or .inf (open circuit)")
         elif not math.isfinite(v) or v <= 0:
@@ -301,7 +378,27 @@ def parse_scenario(
     if not (math.isfinite(duration) and duration > 0):
         raise ConfigError(f"scenario {name}: duration_s", duration, "a finite number > 0")
     vref = _steps(raw.get("vref_v"), "vref_v", name, duration)
-    vin = _steps(raw.get("vin_v", [[0.0, default_vin_v]]), "vin_v", name, duration)
+    source = _source(raw.get("source"), name, duration, raw.get("vin_v"))
+    if source is not None and source.pv_iv:
+        vin = Steps((0.0,), (source.pv_iv[0][1],))  # the open-circuit voltage: the input's nominal
+    else:
+        vin = _steps(raw.get("vin_v", [[0.0, default_vin_v]]), "vin_v", name, duration)
+    load_a = (
+        _steps(raw["load_a"], "load_a", name, duration, nonneg="a current >= 0 A (finite)")
+        if "load_a" in raw
+        else None
+    )
+    load_w = (
+        _steps(
+            raw["load_w"],
+            "load_w",
+            name,
+            duration,
+            nonneg="a power >= 0 W (finite; a load draws power, sources go under source:)",
+        )
+        if "load_w" in raw
+        else None
+    )
     if "random_load" in raw:
         if "load_ohm" in raw:
             raise ConfigError(
@@ -312,15 +409,24 @@ def parse_scenario(
         if rng is None:
             rng = np.random.default_rng(0)
         load = _random_load(raw["random_load"], name, duration, vref, rng)
+    elif "load_ohm" not in raw and (load_a is not None or load_w is not None):
+        load = Steps((0.0,), (math.inf,))  # an I and/or P load alone
     else:
         load = _steps(raw.get("load_ohm"), "load_ohm", name, duration, positive_or_inf=True)
-    # A boost converter cannot step down: Vref must exceed Vin at every change of either.
-    for t in sorted(set(vref.time_s) | set(vin.time_s)):
-        if vref.at(t) <= vin.at(t):
+    # A boost converter cannot step down: Vref must exceed Vin at every change of either (with a
+    # ramp, Vin is linear between its points: also at the end of each reference's segment).
+    ramp = source is not None and source.vin_ramp
+    marks = sorted(set(vref.time_s) | set(vin.time_s))
+    checks = [(t, vref.at(t)) for t in marks]
+    if ramp:
+        checks += [(b, vref.at(a)) for a, b in zip(marks, [*marks[1:], duration])]
+    for t, ref in checks:
+        v_in = float(np.interp(t, vin.time_s, vin.value)) if ramp else vin.at(t)
+        if ref <= v_in:
             raise ConfigError(
                 f"scenario {name}: vref_v",
-                vref.at(t),
-                f"a reference above the input voltage ({vin.at(t)} V at t={t} s): a boost converter cannot step down",
+                ref,
+                f"a reference above the input voltage ({v_in} V at t={t} s): a boost converter cannot step down",
             )
     plant = _float_map(
         raw.get("plant"),
@@ -345,6 +451,7 @@ def parse_scenario(
             raise ConfigError(
                 f"scenario {name}: noise.{k}", v, f"a standard deviation in [0, {MAX_NOISE[k]:g}]"
             )
+    cutout = _cutout(raw, name, load_a, load_w, vref)
     delay = raw.get("delay_periods", 0)
     if not isinstance(delay, int) or isinstance(delay, bool) or delay not in (0, 1):
         raise ConfigError(f"scenario {name}: delay_periods", delay, "0 or 1")
@@ -360,7 +467,95 @@ def parse_scenario(
         delay_periods=delay,
         description=_description(raw.get("description", ""), name),
         variant_of=_variant_of(raw.get("variant_of", ""), name),
+        load_a=load_a,
+        load_w=load_w,
+        load_cutout_v=cutout,
+        source=source,
     )
+
+
+def _cutout(raw: dict, name: str, load_a, load_w, vref: Steps) -> float | None:
+    where = f"scenario {name}: load_cutout_v"
+    drawn = any(s is not None and any(v > 0 for v in s.value) for s in (load_a, load_w))
+    if "load_cutout_v" not in raw or raw["load_cutout_v"] is None:
+        if drawn:
+            raise ConfigError(
+                where,
+                raw.get("load_cutout_v"),
+                "a cut-out voltage in (0, min Vref) beside load_w / load_a: held ON, the switch leaves "
+                "the load alone on the capacitor and C dv/dt = -P/v reaches 0 in finite time",
+            )
+        return None
+    v = raw["load_cutout_v"]
+    lo = min(vref.value)
+    if isinstance(v, bool) or not isinstance(v, numbers.Real) or not (0.0 < float(v) < lo):
+        raise ConfigError(where, v, f"a voltage in (0, {lo:g}) (the lowest Vref): a cut-out above 0 V")
+    return float(v)
+
+
+def _source(raw, name: str, duration: float, vin_raw) -> Source | None:
+    where = f"scenario {name}: source"
+    if raw is None:
+        return None
+    if not isinstance(raw, dict) or not raw:
+        raise ConfigError(where, raw, f"a mapping with keys from {sorted(SOURCE_KEYS)}")
+    for k in raw:
+        if k not in SOURCE_KEYS:
+            raise ConfigError(f"{where}.{k}", raw[k], f"one of the keys {sorted(SOURCE_KEYS)}")
+    r = raw.get("r_ohm", 0.0)
+    if isinstance(r, bool) or not isinstance(r, numbers.Real) or not (math.isfinite(float(r)) and r >= 0):
+        raise ConfigError(f"{where}.r_ohm", r, "a series resistance >= 0 ohm (finite)")
+    ramp = raw.get("vin_ramp", False)
+    if not isinstance(ramp, bool):
+        raise ConfigError(f"{where}.vin_ramp", ramp, "true or false")
+    pv = _pv_curve(raw["pv_iv"], f"{where}.pv_iv") if "pv_iv" in raw else ()
+    # vin_v beside a curve only as Scenario.to_dict writes it: the curve's open-circuit voltage.
+    has_vin = vin_raw is not None and vin_raw != [[0.0, pv[0][1]]] if pv else False
+    if pv and (has_vin or ramp):
+        key = "vin_ramp" if ramp else "vin_v"
+        raise ConfigError(
+            f"{where}.pv_iv", "given", f"no {key} beside source.pv_iv (the curve is the input voltage)"
+        )
+    irr = None
+    if "irradiance" in raw:
+        if not pv:
+            raise ConfigError(
+                f"{where}.irradiance", raw["irradiance"], "source.pv_iv beside it (it scales the curve)"
+            )
+        irr = _steps(raw["irradiance"], "source.irradiance", name, duration)
+        if any(v > MAX_IRRADIANCE for v in irr.value):
+            raise ConfigError(f"{where}.irradiance", max(irr.value), f"factors in (0, {MAX_IRRADIANCE:g}]")
+    return Source(r_ohm=float(r), vin_ramp=ramp, pv_iv=pv, irradiance=irr)
+
+
+def _pv_curve(raw, where: str) -> tuple[tuple[float, float], ...]:
+    shape = "a list of >= 2 [current A, voltage V] points, currents rising from 0, voltages falling"
+    if not isinstance(raw, (list, tuple)) or not 2 <= len(raw) <= MAX_EVENTS:
+        raise ConfigError(where, raw if not isinstance(raw, (list, tuple)) else f"<{len(raw)} points>", shape)
+    pts = []
+    for p in raw:
+        if (
+            not isinstance(p, (list, tuple))
+            or len(p) != 2
+            or any(isinstance(x, bool) or not isinstance(x, numbers.Real) for x in p)
+            or not all(math.isfinite(float(x)) for x in p)
+        ):
+            raise ConfigError(where, p, shape)
+        pts.append((float(p[0]), float(p[1])))
+    i, v = zip(*pts)
+    if i[0] != 0.0 or any(b <= a for a, b in zip(i, i[1:])):
+        raise ConfigError(
+            where, list(i), "currents strictly increasing from 0.0 (the first point is open circuit)"
+        )
+    if any(b > a for a, b in zip(v, v[1:])) or v[-1] < 0 or not v[0] > 0:
+        raise ConfigError(
+            where,
+            list(v),
+            "a monotone curve: voltages falling (never rising) as the current rises, >= 0 V, the first > 0",
+        )
+    if v[0] == v[-1]:
+        raise ConfigError(where, list(v), "a curve that falls somewhere (a flat one is vin_v)")
+    return tuple(pts)
 
 
 def _description(v, name: str) -> str:

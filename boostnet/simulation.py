@@ -4,6 +4,12 @@ Every scenario of the batch advances in lock-step, one switching period per loop
 loop body is a fixed number of numpy operations on arrays of shape (B,), so the cost per
 scenario-period falls as B grows. Scenario inputs (reference, load, input voltage) change only
 at event steps, where the affected scenarios' one-period mode maps are recomputed.
+
+DC-microgrid scenarios (a constant-current or constant-power load part, or a PV source) are the
+batch's *dynamic* rows: their maps are rebuilt every period, the load linearised at the period's
+starting voltage (:func:`boostnet.plant.zip_tangent`) and a PV curve replaced by the Thevenin
+equivalent of the segment the inductor current is on. A batch without them runs the code of a
+resistor-only batch, operation for operation.
 """
 
 from __future__ import annotations
@@ -16,7 +22,7 @@ from tqdm.auto import tqdm
 
 from .controllers.base import ControlContext, Controller
 from .errors import SimulationError
-from .plant import ModeMaps, PlantParams, check_resolvable, step_pwm, step_switch
+from .plant import ModeMaps, PlantParams, check_resolvable, step_pwm, step_switch, zip_tangent
 from .scenario import Scenario
 
 #: The columns of the evaluate stage's ``traces.parquet`` (after controller, scenario, t_s).
@@ -50,6 +56,9 @@ class RunResult:
     agree: np.ndarray | None = None
     shadow_decision: np.ndarray | None = None
     final: dict = field(default_factory=dict)
+    #: Per scenario: when its load's I/P part first cut out (undervoltage; NaN: never), and how often.
+    load_cut_at_s: np.ndarray | None = None
+    load_cuts: np.ndarray | None = None
 
     def samples(self, b: int) -> int:
         """Number of samples of scenario ``b`` (``n_steps[b] + 1``; the batch's longer rows are NaN)."""
@@ -97,13 +106,23 @@ class RunResult:
         return result_metrics(self, b, **options)
 
 
+def _signal(sc: Scenario, signal: str):
+    if signal == "irradiance":
+        return sc.source.irradiance if sc.source is not None else None
+    if signal == "vin_v" and sc.source is not None and sc.source.vin_ramp:
+        return None  # ramped: set every period, not stepped
+    return getattr(sc, signal)
+
+
 def _schedule(scenarios: list[Scenario], t_s: float):
     """Per-step changes: {k: [(signal, scenario index array, values array)]}."""
     changes: dict[int, list] = {}
-    for signal in ("vref_v", "load_ohm", "vin_v"):
+    for signal in ("vref_v", "load_ohm", "vin_v", "load_a", "load_w", "irradiance"):
         per_k: dict[int, tuple[list, list]] = {}
         for b, sc in enumerate(scenarios):
-            steps = getattr(sc, signal)
+            steps = _signal(sc, signal)
+            if steps is None:
+                continue
             for t, val in zip(steps.time_s[1:], steps.value[1:]):
                 k = int(round(t / t_s))
                 per_k.setdefault(k, ([], []))
@@ -117,6 +136,114 @@ def _schedule(scenarios: list[Scenario], t_s: float):
 def _conductance(ohm: np.ndarray) -> np.ndarray:
     with np.errstate(divide="ignore"):
         return np.where(np.isinf(ohm), 0.0, 1.0 / ohm)
+
+
+def _first(steps, batch_default: float = 0.0) -> float:
+    return batch_default if steps is None else steps.value[0]
+
+
+class _Microgrid:
+    """The dynamic rows of a batch (ZIP loads, PV sources, ramped or resistive sources): their
+    per-period linearisation, cut-outs and what the controllers measure of them."""
+
+    def __init__(self, scenarios: list[Scenario], true_p: PlantParams, t_s: float, n: int):
+        b = len(scenarios)
+        self.zip = np.flatnonzero([sc.zip_load for sc in scenarios])
+        self.pv = np.flatnonzero([sc.pv for sc in scenarios])
+        self.dyn = np.union1d(self.zip, self.pv)
+        src = [sc.source for sc in scenarios]
+        self.r_src = np.array([s.r_ohm if s is not None else 0.0 for s in src])
+        self.ramp = np.flatnonzero([s is not None and s.vin_ramp for s in src])
+        #: rows whose input terminal voltage differs from the EMF (a resistance or a PV curve)
+        self.src = np.union1d(np.flatnonzero(self.r_src > 0), self.pv)
+        self.active = bool(self.dyn.size or self.src.size or self.ramp.size)
+        if not self.active:
+            return
+        self.t_s = t_s
+        self.rl_base = true_p.rl_ohm + self.r_src  # a series source resistance adds to the inductor's
+        self.p = PlantParams(true_p.l_h, true_p.c_f, self.rl_base.copy())
+        self.r_series = self.r_src.copy()  # source resistance seen at the terminals (+ the PV segment's)
+        self.i_a = np.array([_first(sc.load_a) for sc in scenarios])
+        self.p_w = np.array([_first(sc.load_w) for sc in scenarios])
+        self.cutout = np.array([sc.load_cutout_v or 0.0 for sc in scenarios])
+        self.cut = np.zeros(b, dtype=bool)
+        self.cut_at = np.full(b, np.nan)
+        self.cuts = np.zeros(b, dtype=np.int64)
+        self.j = np.zeros(b) if self.zip.size else None
+        # PV curves padded to one length (the last segment repeated): E_k, R_k and the breakpoints.
+        if self.pv.size:
+            m = max(len(scenarios[r].source.pv_iv) for r in self.pv)
+            cur = np.zeros((self.pv.size, m))
+            vol = np.zeros((self.pv.size, m))
+            for q, r in enumerate(self.pv):
+                pts = np.array(scenarios[r].source.pv_iv)
+                extra = np.arange(1, m - len(pts) + 1)
+                di, dv = pts[-1] - pts[-2]
+                cur[q] = np.r_[pts[:, 0], pts[-1, 0] + extra * di]
+                vol[q] = np.r_[pts[:, 1], pts[-1, 1] + extra * dv]
+            self.pv_r = (vol[:, :-1] - vol[:, 1:]) / (cur[:, 1:] - cur[:, :-1])  # >= 0 per segment
+            self.pv_e = vol[:, :-1] + self.pv_r * cur[:, :-1]  # open-circuit intercept of each
+            self.pv_i = cur[:, 1:-1]  # inner breakpoints (at irradiance 1)
+            self.irr = np.array([_first(scenarios[r].source.irradiance, 1.0) for r in self.pv])
+        if self.ramp.size:
+            mid = (np.arange(n) + 0.5) * t_s  # a ramp's value at the period's midpoint
+            self.vin_ramp = np.stack(
+                [np.interp(mid, scenarios[r].vin_v.time_s, scenarios[r].vin_v.value) for r in self.ramp]
+            )
+
+    def event(self, signal: str, idx, vals) -> None:
+        if signal == "load_a":
+            self.i_a[idx] = vals
+            self.cut[idx] = False  # a scheduled step re-arms the cut-out
+        elif signal == "load_w":
+            self.p_w[idx] = vals
+            self.cut[idx] = False
+        elif signal == "irradiance":
+            self.irr[np.searchsorted(self.pv, idx)] = vals
+
+    def period(self, k: int, vc, il, vin, g, g_true, vm) -> tuple:
+        """Before period k: the plant's inputs (EMF in ``vin``, ``g_true``, ``self.j``, ``self.p``)
+        and the controllers' view (load conductance at the measured ``vm``) of the dynamic rows."""
+        if self.ramp.size:
+            vin[self.ramp] = self.vin_ramp[:, min(k, self.vin_ramp.shape[1] - 1)]
+        if self.pv.size:
+            seg = (il[self.pv, None] >= self.pv_i * self.irr[:, None]).sum(axis=1)
+            q = np.arange(self.pv.size)
+            r_k = self.pv_r[q, seg] / self.irr
+            vin[self.pv] = self.pv_e[q, seg]
+            self.r_series[self.pv] = self.r_src[self.pv] + r_k
+            self.p.rl_ohm[self.pv] = self.rl_base[self.pv] + r_k
+        g_ctx = None
+        if self.zip.size:
+            z = self.zip
+            v = vc[z]
+            drawn = (self.i_a[z] > 0) | (self.p_w[z] > 0)
+            new = drawn & ~self.cut[z] & (v < self.cutout[z])
+            if new.any():
+                rows = z[new]
+                self.cut[rows] = True
+                self.cuts[rows] += 1
+                first = rows[np.isnan(self.cut_at[rows])]
+                self.cut_at[first] = k * self.t_s
+            on = ~self.cut[z]
+            i_a, p_w = np.where(on, self.i_a[z], 0.0), np.where(on, self.p_w[z], 0.0)
+            g_true[z], self.j[z] = zip_tangent(np.where(on, v, 1.0), g[z], i_a, p_w)
+            # The controllers see the load as the conductance of the current they measure.
+            vmz = np.maximum(vm[z], np.where(on, self.cutout[z], 1.0))
+            g_ctx = g[z] + (i_a + p_w / vmz) / vmz
+        return g_ctx
+
+    def load_now(self, vc, g, load) -> np.ndarray:
+        """The load as the resistance it presents at ``vc`` (traces' load_ohm), per row."""
+        out = load.copy()
+        z = self.zip
+        if z.size:
+            on = ~self.cut[z]
+            v = np.maximum(vc[z], 1e-9)
+            gz = g[z] + np.where(on, (self.i_a[z] + self.p_w[z] / v) / v, 0.0)
+            with np.errstate(divide="ignore"):
+                out[z] = np.where(gz > 0, 1.0 / gz, np.inf)
+        return out
 
 
 def plant_batch(scenarios: list[Scenario], model: dict) -> tuple[PlantParams, PlantParams]:
@@ -171,8 +298,16 @@ def simulate(
     any_delay = bool(delayed.any())
     rng = np.random.default_rng(seed)
 
-    true_maps = ModeMaps.build(true_p, g, t_s)
-    ctx = ControlContext.at(model_p, g, vin, t_s)
+    mg = _Microgrid(scenarios, true_p, t_s, n)
+    if mg.active:
+        true_p = mg.p
+        g_true = g.copy() if mg.zip.size else g
+        g_ctx = g.copy() if mg.zip.size else g
+        vin_ctx = vin.copy() if mg.src.size else vin
+    else:
+        g_true, g_ctx, vin_ctx = g, g, vin
+    true_maps = ModeMaps.build(true_p, g_true, t_s, sink=mg.active and mg.j is not None)
+    ctx = ControlContext.at(model_p, g_ctx, vin_ctx, t_s)
     controller.reset(ctx)
     if shadow is not None:
         shadow.reset(ctx)
@@ -205,25 +340,46 @@ def simulate(
                         vref[idx] = vals
                     elif signal == "vin_v":
                         vin[idx] = vals
-                    else:
+                        if vin_ctx is not vin:
+                            vin_ctx[idx] = vals
+                    elif signal == "load_ohm":
                         load[idx] = vals
                         g[idx] = _conductance(vals)
+                        if g_true is not g:
+                            g_true[idx] = g[idx]
+                            g_ctx[idx] = g[idx]
                         touched.append(idx)
+                    else:
+                        mg.event(signal, idx, vals)
                 if touched:
                     idx = np.unique(np.concatenate(touched))
-                    true_maps.update(idx, true_p, g, t_s)
-                    ctx.maps.update(idx, model_p, g, t_s)
+                    true_maps.update(idx, true_p, g_true, t_s)
+                    ctx.maps.update(idx, model_p, g_ctx, t_s)
             if noisy:
                 vm = vc + sig_v * rng.standard_normal(batch)
                 im = il + sig_i * rng.standard_normal(batch)
             else:
                 vm, im = vc, il
+            if mg.active:
+                gz = mg.period(k, vc, il, vin, g, g_true, vm)
+                if mg.dyn.size:
+                    true_maps.update(mg.dyn, true_p, g_true, t_s)
+                if gz is not None:
+                    g_ctx[mg.zip] = gz
+                    ctx.maps.update(mg.zip, model_p, g_ctx, t_s)
+                if mg.src.size:
+                    vin_ctx[mg.src] = vin[mg.src] - mg.r_series[mg.src] * im[mg.src]
+                elif vin_ctx is not vin:
+                    vin_ctx[:] = vin
             d = controller.decide(vm, im, vref, ctx)
             u = np.where(delayed, pending, d) if any_delay else d
             r = k if record else 0
             if record or k == n:
                 tr["vref_v"][r], tr["vc_v"][r], tr["il_a"][r] = vref, vc, il
                 tr["s"][r], tr["decision"][r], tr["load_ohm"][r], tr["vin_v"][r] = u, d, load, vin
+                if mg.active:  # the load as it is, and the input at its terminals
+                    tr["load_ohm"][r] = mg.load_now(vc, g, load)
+                    tr["vin_v"][r] = vin - mg.r_series * il
                 tr["vc_meas_v"][r], tr["il_meas_a"][r] = vm, im
             if shadow is not None:
                 shadow_d[r] = shadow.decide(vm, im, vref, ctx)
@@ -232,7 +388,10 @@ def simulate(
                 break
             if any_delay:
                 pending = d
-            il, vc = step(il, vc, u, vin, true_maps, true_p, g, t_s)
+            if mg.active:
+                il, vc = step(il, vc, u, vin, true_maps, true_p, g_true, t_s, mg.j)
+            else:
+                il, vc = step(il, vc, u, vin, true_maps, true_p, g, t_s)
             bad = ~(np.abs(vc) <= diverge_v) | ~(np.abs(il) <= 100 * diverge_v)
             if bad.any():
                 new = bad & ~diverged
@@ -273,5 +432,7 @@ def simulate(
         agree=agree,
         shadow_decision=shadow_d,
         final={"vc_v": vc, "il_a": il},
+        load_cut_at_s=mg.cut_at if mg.active else None,
+        load_cuts=mg.cuts if mg.active else None,
         **tr,
     )
