@@ -61,7 +61,12 @@ KEYS = (
     "startup_share",
     "i0_max_a",
     "label_model",
+    "cpl_share",
+    "pulsed_share",
 )
+#: Microgrid episodes (issue 20): a pulse train of constant power, PULSE_S long every PULSE_EVERY_S
+#: (the shipped pulsed_load's), and the cut-out of an episode's I/P load at this fraction of its Vin.
+PULSE_S, PULSE_EVERY_S, CUTOUT_OF_VIN = 0.005, 0.05, 0.6
 LABEL_MODELS = ("true_plant", "nominal")
 
 
@@ -136,6 +141,12 @@ def check_spec(raw: dict) -> dict:
     if spec["label_model"] not in LABEL_MODELS:
         raise ConfigError("label_model", spec["label_model"], f"one of {list(LABEL_MODELS)}")
     out["label_model"] = spec["label_model"]
+    for k in ("cpl_share", "pulsed_share"):
+        out[k] = _num(k, spec[k], lambda x: 0 <= x <= 1, "a number in [0, 1]")
+    if out["cpl_share"] + out["pulsed_share"] > 1:
+        raise ConfigError(
+            "cpl_share+pulsed_share", out["cpl_share"] + out["pulsed_share"], "shares summing to at most 1"
+        )
     if out["vref_v"][1] < out["vin_v"][0] + out["min_boost_v"]:
         raise ConfigError(
             "vref_v",
@@ -154,7 +165,11 @@ def draw_episode_dicts(
     """``spec['episodes']`` scenario mappings (the YAML schema), drawn from ``rng`` in a fixed order.
 
     Per episode the draws are: Vin, the Vref levels, the load powers, L and C factors, then the
-    initial state (the order is part of the seeding contract: the same seed gives the same data).
+    initial state (the order is part of the seeding contract: the same seed gives the same data);
+    then, only where ``cpl_share`` or ``pulsed_share`` is > 0, the episode's kind and for a pulsed one
+    its pulse power. A CPL episode draws its load powers as constant power (no resistor); a pulsed
+    one adds constant-power pulses to its resistor steps. With both shares 0 the draws, and the
+    data, are those of the resistor-only generator.
     """
     spec = check_spec(spec)
     dur = spec["duration_s"]
@@ -177,17 +192,29 @@ def draw_episode_dicts(
         ohms = [v**2 / p if p > 0 else math.inf for v, p in zip(at_load, powers)]
         vc0 = vin if startup else vin + u_v * (1.02 * vrefs[0] - vin)
         il0 = 0.0 if startup else u_i * spec["i0_max_a"]
-        out.append(
-            {
-                "name": f"{prefix}_{e:03d}",
-                "duration_s": dur,
-                "vref_v": [[t, v] for t, v in zip(vr_t, vrefs)],
-                "load_ohm": [[t, r] for t, r in zip(ld_t, ohms)],
-                "vin_v": [[0.0, vin]],
-                "plant": {"l_h": float(model["l_h"] * f_l), "c_f": float(model["c_f"] * f_c)},
-                "initial": {"vc_v": float(vc0), "il_a": float(il0)},
-            }
-        )
+        ep = {
+            "name": f"{prefix}_{e:03d}",
+            "duration_s": dur,
+            "vref_v": [[t, v] for t, v in zip(vr_t, vrefs)],
+            "load_ohm": [[t, r] for t, r in zip(ld_t, ohms)],
+            "vin_v": [[0.0, vin]],
+            "plant": {"l_h": float(model["l_h"] * f_l), "c_f": float(model["c_f"] * f_c)},
+            "initial": {"vc_v": float(vc0), "il_a": float(il0)},
+        }
+        if spec["cpl_share"] or spec["pulsed_share"]:
+            kind = float(rng.uniform())
+            if kind < spec["cpl_share"]:
+                ep["load_ohm"] = [[0.0, math.inf]]
+                ep["load_w"] = [[t, float(p)] for t, p in zip(ld_t, powers)]
+                ep["load_cutout_v"] = CUTOUT_OF_VIN * vin
+            elif kind < spec["cpl_share"] + spec["pulsed_share"]:
+                p = float(rng.uniform(*spec["load_w"]))
+                starts = np.arange(PULSE_EVERY_S, dur - PULSE_S - 1e-9, PULSE_EVERY_S)
+                ep["load_w"] = [[0.0, 0.0]] + [
+                    x for t0 in starts for x in ([float(t0), p], [float(t0 + PULSE_S), 0.0])
+                ]
+                ep["load_cutout_v"] = CUTOUT_OF_VIN * vin
+        out.append(ep)
     return out
 
 

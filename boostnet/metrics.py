@@ -459,6 +459,19 @@ def _scenario_rows(
         rows.append(
             {"segment": 0, "metric": "failed_to_boost", "value": float(not v_ss > sc.vin_v.value[0] + 1.0)}
         )
+    if sc.zip_load or sc.source is not None:
+        # DC-microgrid scenarios: whole-run rows on segment 0 (the stability verdict's inputs).
+        cuts = 0 if res.load_cuts is None else int(res.load_cuts[b])
+        cut_at = np.nan if res.load_cut_at_s is None else float(res.load_cut_at_s[b])
+        rows += [
+            {"segment": 0, "metric": "load_cuts", "value": float(cuts)},
+            {"segment": 0, "metric": "load_cut_at_s", "value": cut_at},
+            {
+                "segment": 0,
+                "metric": "v_min_v",
+                "value": float(np.nanmin(vc)) if np.isfinite(vc).any() else np.nan,
+            },
+        ]
     if segment_vref:
         rows += [
             {"segment": g, "metric": "vref_v", "value": float(sc.vref_v.at(t[a]))}
@@ -492,6 +505,10 @@ def result_metrics(
       reference plus its ``steady_state_error_v`` is not above the scenario's initial input
       voltage + 1 V (NaN, i.e. diverged, counts as failed); else 0.0.
     * ``segment_vref``: one ``vref_v`` row per segment, the reference at the segment's first sample.
+    * DC-microgrid scenarios (a constant-current or constant-power load part, or a ``source:``), on
+      segment 0 for the whole run: ``load_cuts`` (how often the load's I/P part cut out below
+      ``load_cutout_v``), ``load_cut_at_s`` (the first time, NaN: never) and ``v_min_v`` (the lowest
+      capacitor voltage).
 
     ``controller`` names the rows (default: the run's controller). ``agree_until_diverged``: in a
     diverged scenario, ``mpc_agreement`` counts only the samples before the divergence (where the

@@ -208,13 +208,17 @@ class ModeMaps:
 
     def update(self, idx: Array, p: PlantParams, g: Array, t_s: float) -> None:
         """Recompute the maps of scenarios ``idx`` (after a load event)."""
-        sub = ModeMaps.build(p.take(idx), g[idx], t_s, sink=self.on_cv is not None)
-        self.on_ai[idx], self.on_bi[idx], self.on_av[idx] = sub.on_ai, sub.on_bi, sub.on_av
-        for full, part in zip(self.off, sub.off):
+        # The coefficients as build() computes them, without its table (called every period for
+        # the dynamic rows of a microgrid batch).
+        ps, gs = p.take(idx), g[idx]
+        tau = np.full(idx.size, t_s)
+        self.on_ai[idx], self.on_bi[idx], self.on_av[idx] = on_coeffs(tau, ps, gs)
+        off = off_coeffs(tau, ps, gs)
+        for full, part in zip(self.off, off):
             full[idx] = part
         if self.on_cv is not None:
-            self.on_cv[idx] = sub.on_cv
-            for full, part in zip(self.off_j, sub.off_j):
+            self.on_cv[idx] = on_sink_coeff(tau, ps, gs)
+            for full, part in zip(self.off_j, off_sink_coeffs(*off[:4], ps, gs)):
                 full[idx] = part
 
     def predict_on(self, i, v, vin, j=None):

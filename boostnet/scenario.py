@@ -37,7 +37,8 @@ every Vref): held ON, the switch leaves the capacitor alone with the load and ``
 reaches 0 in finite time, so a CPL without an undervoltage cut-out cannot be simulated (or built).
 Below the cut-out the I and P parts are switched off (the run records when) until that part's next
 scheduled step re-arms them. ``pv_iv`` replaces ``vin_v``: currents increasing from 0, voltages
-falling (the open-circuit voltage first); beyond the last point the last segment extends.
+falling (the open-circuit voltage first); beyond the last point the voltage stays at its value
+(a bypass diode's clamp, 0 V for a curve ending at the short-circuit current).
 
 Events take effect at the period boundary nearest to their time; :meth:`Scenario.check_timing`
 refuses events closer than one period (one would be lost). A ``name`` is 1-64 letters, digits,
@@ -481,7 +482,7 @@ def _cutout(raw: dict, name: str, load_a, load_w, vref: Steps) -> float | None:
         if drawn:
             raise ConfigError(
                 where,
-                raw.get("load_cutout_v"),
+                raw.get("load_cutout_v", "(missing)"),
                 "a cut-out voltage in (0, min Vref) beside load_w / load_a: held ON, the switch leaves "
                 "the load alone on the capacitor and C dv/dt = -P/v reaches 0 in finite time",
             )
@@ -514,7 +515,9 @@ def _source(raw, name: str, duration: float, vin_raw) -> Source | None:
     if pv and (has_vin or ramp):
         key = "vin_ramp" if ramp else "vin_v"
         raise ConfigError(
-            f"{where}.pv_iv", "given", f"no {key} beside source.pv_iv (the curve is the input voltage)"
+            f"scenario {name}: {key}",
+            vin_raw if key == "vin_v" else ramp,
+            f"no {key} beside source.pv_iv (the curve is the input voltage)",
         )
     irr = None
     if "irradiance" in raw:

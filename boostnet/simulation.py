@@ -106,6 +106,15 @@ class RunResult:
         return result_metrics(self, b, **options)
 
 
+def _microgrid_rows(scenarios: list[Scenario]) -> list[int]:
+    """The scenarios with a microgrid key (an I/P load part or a source), in one cheap pass."""
+    return [
+        b
+        for b, sc in enumerate(scenarios)
+        if sc.load_a is not None or sc.load_w is not None or sc.source is not None
+    ]
+
+
 def _signal(sc: Scenario, signal: str):
     if signal == "irradiance":
         return sc.source.irradiance if sc.source is not None else None
@@ -114,13 +123,19 @@ def _signal(sc: Scenario, signal: str):
     return getattr(sc, signal)
 
 
-def _schedule(scenarios: list[Scenario], t_s: float):
-    """Per-step changes: {k: [(signal, scenario index array, values array)]}."""
+def _schedule(scenarios: list[Scenario], t_s: float, mg_rows: list[int] | None = None):
+    """Per-step changes: {k: [(signal, scenario index array, values array)]}.
+
+    ``mg_rows``: the scenarios with microgrid keys (:func:`_microgrid_rows`); only they are looked
+    at for the microgrid signals, so a resistor-only batch costs what it did."""
     changes: dict[int, list] = {}
+    mg = set(_microgrid_rows(scenarios) if mg_rows is None else mg_rows)
     for signal in ("vref_v", "load_ohm", "vin_v", "load_a", "load_w", "irradiance"):
         per_k: dict[int, tuple[list, list]] = {}
-        for b, sc in enumerate(scenarios):
-            steps = _signal(sc, signal)
+        base = signal in ("vref_v", "load_ohm", "vin_v")
+        rows = enumerate(scenarios) if base else ((b, scenarios[b]) for b in sorted(mg))
+        for b, sc in rows:
+            steps = _signal(sc, signal) if b in mg else getattr(sc, signal)
             if steps is None:
                 continue
             for t, val in zip(steps.time_s[1:], steps.value[1:]):
@@ -146,14 +161,22 @@ class _Microgrid:
     """The dynamic rows of a batch (ZIP loads, PV sources, ramped or resistive sources): their
     per-period linearisation, cut-outs and what the controllers measure of them."""
 
-    def __init__(self, scenarios: list[Scenario], true_p: PlantParams, t_s: float, n: int):
+    def __init__(self, scenarios: list[Scenario], true_p: PlantParams, t_s: float, n: int, rows: list[int]):
+        """``rows``: :func:`_microgrid_rows` of the batch (none: inactive, nothing else is set)."""
         b = len(scenarios)
-        self.zip = np.flatnonzero([sc.zip_load for sc in scenarios])
-        self.pv = np.flatnonzero([sc.pv for sc in scenarios])
+        self.active = False
+        if not rows:
+            return
+        self.zip = np.array([r for r in rows if scenarios[r].zip_load], dtype=np.int64)
+        self.pv = np.array([r for r in rows if scenarios[r].pv], dtype=np.int64)
         self.dyn = np.union1d(self.zip, self.pv)
-        src = [sc.source for sc in scenarios]
-        self.r_src = np.array([s.r_ohm if s is not None else 0.0 for s in src])
-        self.ramp = np.flatnonzero([s is not None and s.vin_ramp for s in src])
+        self.r_src = np.zeros(b)
+        for r in rows:
+            if scenarios[r].source is not None:
+                self.r_src[r] = scenarios[r].source.r_ohm
+        self.ramp = np.array(
+            [r for r in rows if scenarios[r].source and scenarios[r].source.vin_ramp], dtype=np.int64
+        )
         #: rows whose input terminal voltage differs from the EMF (a resistance or a PV curve)
         self.src = np.union1d(np.flatnonzero(self.r_src > 0), self.pv)
         self.active = bool(self.dyn.size or self.src.size or self.ramp.size)
@@ -170,17 +193,17 @@ class _Microgrid:
         self.cut_at = np.full(b, np.nan)
         self.cuts = np.zeros(b, dtype=np.int64)
         self.j = np.zeros(b) if self.zip.size else None
-        # PV curves padded to one length (the last segment repeated): E_k, R_k and the breakpoints.
+        # PV curves padded to one length with flat segments past the last point (the voltage stays
+        # at the last point's beyond it, as a bypass diode clamps): E_k, R_k and the breakpoints.
         if self.pv.size:
-            m = max(len(scenarios[r].source.pv_iv) for r in self.pv)
+            m = 1 + max(len(scenarios[r].source.pv_iv) for r in self.pv)
             cur = np.zeros((self.pv.size, m))
             vol = np.zeros((self.pv.size, m))
             for q, r in enumerate(self.pv):
                 pts = np.array(scenarios[r].source.pv_iv)
-                extra = np.arange(1, m - len(pts) + 1)
-                di, dv = pts[-1] - pts[-2]
-                cur[q] = np.r_[pts[:, 0], pts[-1, 0] + extra * di]
-                vol[q] = np.r_[pts[:, 1], pts[-1, 1] + extra * dv]
+                extra = np.arange(1, m - len(pts) + 1, dtype=np.float64)
+                cur[q] = np.r_[pts[:, 0], pts[-1, 0] + extra]
+                vol[q] = np.r_[pts[:, 1], np.full(extra.size, pts[-1, 1])]
             self.pv_r = (vol[:, :-1] - vol[:, 1:]) / (cur[:, 1:] - cur[:, :-1])  # >= 0 per segment
             self.pv_e = vol[:, :-1] + self.pv_r * cur[:, :-1]  # open-circuit intercept of each
             self.pv_i = cur[:, 1:-1]  # inner breakpoints (at irradiance 1)
@@ -298,7 +321,8 @@ def simulate(
     any_delay = bool(delayed.any())
     rng = np.random.default_rng(seed)
 
-    mg = _Microgrid(scenarios, true_p, t_s, n)
+    mg_rows = _microgrid_rows(scenarios)
+    mg = _Microgrid(scenarios, true_p, t_s, n, mg_rows)
     if mg.active:
         true_p = mg.p
         g_true = g.copy() if mg.zip.size else g
@@ -312,7 +336,7 @@ def simulate(
     if shadow is not None:
         shadow.reset(ctx)
     step = step_pwm if controller.pwm else step_switch
-    changes = _schedule(scenarios, t_s)
+    changes = _schedule(scenarios, t_s, mg_rows)
 
     rows = n + 1 if record else 1
     names = ("vref_v", "vc_v", "il_a", "s", "decision", "load_ohm", "vin_v", "vc_meas_v", "il_meas_a")

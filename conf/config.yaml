@@ -63,7 +63,8 @@ train:
 evaluate:
   controllers: [mpc, ann_br, ann_mlp, pi_paper, pi_tuned, fixed_duty]
   scenarios: [paper_normal, paper_load_disconnect, paper_load_double, light_load_dcm, full_load,
-              vin_sag, vref_step, noise, mismatch_plus20, mismatch_minus20, delay]
+              vin_sag, vref_step, noise, mismatch_plus20, mismatch_minus20, delay,
+              cpl_step, zip_mixed, pulsed_load, pv_sag, cpl_startup]   # the last five: DC-microgrid loads and sources
   band: 0.02                # settling band (2 %)
   steady_window_s: 0.01     # steady state = the last 10 ms of each segment
   diverge_v: 1000.0         # |v| above this (or non-finite) marks a run diverged

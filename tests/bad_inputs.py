@@ -167,6 +167,19 @@ CASES = [
         "either plant.c_f",
         "scenario with c_f and c_scale at once",
     ),
+    # DC-microgrid loads and sources (issue 20).
+    ("simulate", ["simulate.scenario=@negpower"], "load_w=-500.0", "a negative constant power"),
+    ("simulate", ["simulate.scenario=@nocutout"], "load_cutout_v", "a CPL without an undervoltage cut-out"),
+    ("simulate", ["simulate.scenario=@cutout0"], "load_cutout_v=0", "a CPL with a cut-out at 0 V"),
+    ("simulate", ["simulate.scenario=@pvrising"], "a monotone curve", "a PV curve whose voltage rises"),
+    (
+        "simulate",
+        ["simulate.scenario=@pvcurrents"],
+        "currents strictly increasing",
+        "a PV curve with unsorted currents",
+    ),
+    ("simulate", ["simulate.scenario=@pvvin"], "no vin_v beside", "a PV curve and a vin_v at once"),
+    ("simulate", ["simulate.scenario=@negsource"], "source.r_ohm", "a negative source resistance"),
 ]
 
 _BODY = "name: bad\nduration_s: 0.1\nvref_v: [[0.0, 95.0]]\n"
@@ -191,6 +204,16 @@ SCENARIO_FILES = {
     "@impostor": "name: paper_normal\nduration_s: 0.8\nvref_v: [[0.0, 95.0]]\nload_ohm: [[0.0, 20.0]]\n"
     + "vin_v: [[0.0, 70.0]]\ninitial: {vc_v: 90.0, il_a: 0.0}\n",
     "@binary": b"\x89PNG\r\n\x1a\n\x00\xff\xfe binary",
+    "@negpower": _BODY + "load_w: [[0.0, -500.0]]\nload_cutout_v: 50.0\n",
+    "@nocutout": _BODY + "load_w: [[0.0, 500.0]]\n",
+    "@cutout0": _BODY + "load_w: [[0.0, 500.0]]\nload_cutout_v: 0\n",
+    "@pvrising": _BODY
+    + "load_ohm: [[0.0, 20.0]]\nsource: {pv_iv: [[0.0, 85.0], [6.0, 88.0], [10.0, 0.0]]}\n",
+    "@pvcurrents": _BODY
+    + "load_ohm: [[0.0, 20.0]]\nsource: {pv_iv: [[0.0, 85.0], [8.0, 80.0], [6.0, 0.0]]}\n",
+    "@pvvin": _BODY
+    + "load_ohm: [[0.0, 20.0]]\nvin_v: [[0.0, 60.0]]\nsource: {pv_iv: [[0.0, 85.0], [10.0, 0.0]]}\n",
+    "@negsource": _BODY + "load_ohm: [[0.0, 20.0]]\nsource: {r_ohm: -0.5}\n",
 }
 
 

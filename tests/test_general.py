@@ -54,13 +54,27 @@ def test_generator_ranges_and_seeding():
     eps = D.draw_episode_dicts(spec, PAPER, np.random.default_rng(7))
     assert len(eps) == 200 and len({e["name"] for e in eps}) == 200
     starts = 0
+    kinds = {"cpl": 0, "pulsed": 0}
     for e in eps:
         vin = e["vin_v"][0][1]
         assert 60.0 <= vin <= 80.0
-        assert len(e["vref_v"]) == spec["vref_levels"] and len(e["load_ohm"]) == spec["load_levels"]
+        assert len(e["vref_v"]) == spec["vref_levels"]
         for _, v in e["vref_v"]:
             assert 80.0 <= v <= 120.0 and v >= vin + spec["min_boost_v"]
         sc = parse_scenario(e)  # the schema accepts every draw (Vref above Vin, sorted steps, ...)
+        if "load_w" in e and e["load_ohm"] == [[0.0, math.inf]]:  # a CPL episode: the powers as load_w
+            kinds["cpl"] += 1
+            assert len(e["load_w"]) == spec["load_levels"]
+            assert all(0.0 <= p <= 1500.0 for _, p in e["load_w"])
+            assert e["load_cutout_v"] == pytest.approx(D.CUTOUT_OF_VIN * vin)
+            continue
+        assert len(e["load_ohm"]) == spec["load_levels"]
+        if "load_w" in e:  # pulsed: 5 ms constant-power pulses every 50 ms on the resistor steps
+            kinds["pulsed"] += 1
+            on = [(t, p) for t, p in e["load_w"] if p > 0]
+            assert on and np.allclose([t for t, _ in on], D.PULSE_EVERY_S * np.arange(1, len(on) + 1))
+            assert len({p for _, p in on}) == 1 and 0.0 < on[0][1] <= 1500.0
+            assert sc.load_w.at(on[0][0] + D.PULSE_S) == 0.0
         for t, r in e["load_ohm"]:
             p = 0.0 if math.isinf(r) else sc.vref_v.at(t) ** 2 / r
             assert 0.0 <= p <= 1500.0 + 1e-9
@@ -72,6 +86,8 @@ def test_generator_ranges_and_seeding():
         else:
             assert vin <= vc0 <= 1.02 * e["vref_v"][0][1] and 0.0 <= il0 <= spec["i0_max_a"]
     assert 0.1 < starts / len(eps) < 0.4  # startup_share 0.25
+    for k in kinds:  # cpl_share, pulsed_share 0.2 each: 40 of 200 expected, sd 5.7
+        assert 0.1 < kinds[k] / len(eps) < 0.3, kinds
     # spread: the draws cover the ranges, not one corner
     vins = [e["vin_v"][0][1] for e in eps]
     assert min(vins) < 62 and max(vins) > 78
@@ -80,9 +96,31 @@ def test_generator_ranges_and_seeding():
     assert D.draw_episode_dicts(spec, PAPER, np.random.default_rng(8)) != eps
 
 
+def test_microgrid_shares_zero_draw_the_resistor_only_episodes():
+    """With cpl_share = pulsed_share = 0 no extra number is drawn: the episodes are the resistor-only
+    generator's. Its draws, in its order, rebuilt here: Vin, Vrefs, powers, L/C factors, start, (u_v, u_i)."""
+    spec = dict(GENERAL, episodes=20, cpl_share=0.0, pulsed_share=0.0)
+    eps = D.draw_episode_dicts(spec, PAPER, np.random.default_rng(3))
+    assert not any("load_w" in e for e in eps)
+    rng = np.random.default_rng(3)
+    for e in eps:
+        vin = float(rng.uniform(*spec["vin_v"]))
+        lo = max(spec["vref_v"][0], vin + spec["min_boost_v"])
+        vrefs = [float(rng.uniform(lo, spec["vref_v"][1])) for _ in range(spec["vref_levels"])]
+        rng.uniform(*spec["load_w"], size=spec["load_levels"])
+        rng.uniform(size=2)
+        rng.uniform()
+        rng.uniform(size=2)
+        assert e["vin_v"] == [[0.0, vin]] and [v for _, v in e["vref_v"]] == vrefs
+    with_cpl = D.draw_episode_dicts(dict(spec, cpl_share=0.5), PAPER, np.random.default_rng(3))
+    assert with_cpl[0]["vin_v"] == eps[0]["vin_v"] and with_cpl != eps
+
+
 @pytest.mark.parametrize(
     "bad",
     [
+        {"cpl_share": 0.7, "pulsed_share": 0.5},
+        {"cpl_share": -0.1},
         {"episodes": 0},
         {"vref_v": [120.0, 80.0]},
         {"lc_spread": 1.0},

@@ -229,8 +229,9 @@ def _closest_events(scenario_dir) -> float:
     for f in sorted(scenario_dir.glob("*.yaml")):
         raw = yaml.safe_load(f.read_text())
         times = {0.0, raw["duration_s"]}
-        for k in ("vref_v", "load_ohm", "vin_v"):
+        for k in ("vref_v", "load_ohm", "vin_v", "load_a", "load_w"):
             times |= {p[0] for p in raw.get(k) or []}
+        times |= {p[0] for p in (raw.get("source") or {}).get("irradiance") or []}
         if "random_load" in raw:
             n = raw["random_load"]["levels"]
             times |= {raw["duration_s"] * j / n for j in range(n)}

@@ -321,6 +321,24 @@ def build_report(art, user_opts: dict | None, env: dict, expert_cfg: dict, plant
     return Report(md, html, figs, flat_metrics(art, ev, claims), claims, warnings)
 
 
+MICROGRID_TEXT = (
+    "Scenarios with a constant-current or constant-power load (CPL) part, or a modelled source "
+    "(series resistance, PV I-V curve, ramp): the load draws v/R + I + P/v, linearised per switching "
+    "period at the period's starting voltage and integrated exactly (`boostnet.plant.zip_tangent`; "
+    "tested against `solve_ivp`). Below `load_cutout_v` the I and P parts switch off, as a downstream "
+    "converter's undervoltage lockout does, and the run records it. The controllers see the load as "
+    "the conductance of the current they measure, and the input voltage at the source's terminals. "
+    "A CPL's incremental conductance is negative, −P/V²: alone on C = {c_mf} it makes the output grow "
+    "away from equilibrium at P/(C V²) = {rate} at 1 kW and 95 V (time constant {tau}), which a loop "
+    "much faster than that holds."
+)
+
+
+def _cpl_pole(plant: dict) -> dict:
+    rate = 1000.0 / (float(plant["c_f"]) * 95.0**2)
+    return {"rate": f"{rate:.3g} 1/s", "tau": f"{1e3 / rate:.3g} ms"}
+
+
 def _extra_figures(art) -> tuple[list, list[str]]:
     """([(path, relative path, PNG bytes)] of the benchmarks' decision-cost figures that bench.md does
     not embed itself, [why each other one is left out]): only regular PNG files inside reports_dir."""
@@ -493,6 +511,12 @@ def _blocks(art, ev, claims, cx, opts, dms, traj, env):
     )
     B.append(Tab(tables.controller_legend_table(ev, art)))
     B.append(Tab(tables.regulation_table(ev, cx.band)))
+    mg = tables.stability_table(ev, cx.band)
+    if mg is not None:
+        B.append(Heading(3, "DC-microgrid loads and sources", "microgrid"))
+        pl = cx.plant
+        B.append(Para(MICROGRID_TEXT.format(c_mf=f"{1e3 * float(pl['c_f']):g} mF", **_cpl_pole(pl))))
+        B.append(Tab(mg))
     for s in [s for s in PAPER_SCENARIOS if s in ev.scenarios and ev.shipped(s)]:
         B.append(Heading(3, f"{s} (paper {PAPER_FIGURE[s]})", f"sc-{s}"))
         if (art.traces["scenario"] == s).any():

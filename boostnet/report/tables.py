@@ -251,6 +251,61 @@ def regulation_table(ev: EvalView, band: float) -> Table:
     )
 
 
+#: Stability verdict on DC-microgrid scenarios: a sustained oscillation is a peak-to-peak voltage
+#: ripple in the last segment's steady window above this fraction of Vref (regulating runs here
+#: measure 0.000-0.01 V, about 1e-4 of Vref; a limit cycle around a CPL swings volts).
+STABILITY_RIPPLE = 0.01
+
+
+def stability(ev: EvalView, c: str, s: str, band: float) -> tuple[bool, str]:
+    """(stable, why): not diverged, the load's I/P part never cut out, and the last segment ends
+    within +-band of its Vref without a sustained oscillation (ripple <= STABILITY_RIPPLE x Vref)."""
+    last = max(ev.segments(s), default=0)
+    vref = abs(ev.vref(s, last))
+    err = ev.get(c, s, last, "steady_state_error_v")
+    ripple = ev.get(c, s, last, "ripple_pp_v")
+    cuts = ev.get(c, s, 0, "load_cuts")
+    if ev.diverged(c, s):
+        return False, "diverged"
+    if cuts > 0:
+        return False, f"load cut out at {num(1e3 * ev.get(c, s, 0, 'load_cut_at_s'), 1)} ms ({int(cuts)}x)"
+    if not np.isfinite(err):
+        return False, "no steady state"
+    if not abs(err) <= band * vref:
+        return False, f"ends {num(err, 2)} V off Vref"
+    if not (np.isfinite(ripple) and ripple <= STABILITY_RIPPLE * vref):
+        return False, f"oscillates ({num(ripple, 2)} V p-p)"
+    return True, f"min {num(ev.get(c, s, 0, 'v_min_v'), 1)} V"
+
+
+def stability_table(ev: EvalView, band: float) -> Table | None:
+    """DC-microgrid scenario x controller: the stability verdict, with the lowest voltage of the run."""
+    scen = [s for s in ev.scenarios if ev.scenario[s].microgrid]
+    if not scen:
+        return None
+    rows, marks = [], []
+    for s in scen:
+        row = [md_text(s)]
+        for c in ev.controllers:
+            if not ev.has(c, s):
+                row.append("–")
+                continue
+            ok, why = stability(ev, c, s, band)
+            row.append(("✓ stable, " if ok else "✗ ") + why)
+        rows.append(row)
+        marks.append("")
+    return Table(
+        ["scenario"] + [md_text(c) for c in ev.controllers],
+        rows,
+        ["l"] + ["l"] * len(ev.controllers),
+        "Stability on the DC-microgrid scenarios: ✓ = no divergence, the load's constant-current/power part "
+        f"never cut out (undervoltage), and the last segment ends within ±{100 * band:g} % of Vref with a "
+        f"steady-window ripple ≤ {100 * STABILITY_RIPPLE:g} % of Vref (no sustained oscillation); "
+        'otherwise the first rule broken. "min" is the lowest output voltage of the run.',
+        marks,
+    )
+
+
 def scenario_metrics_table(ev: EvalView, scenario: str, paper: bool = True) -> Table:
     """``paper=False``: no "(paper Fig. n)" in the caption (a paper name on other content)."""
     sc = ev.scenario[scenario]

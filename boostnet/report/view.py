@@ -55,8 +55,18 @@ class Scenario:
         self.name, self.d = name, d
         self.duration_s = float(d.get("duration_s", float("nan")))
         self.steps = {
-            k: [(float(t), _num(v)) for t, v in d.get(k) or []] for k in ("vref_v", "load_ohm", "vin_v")
+            k: [(float(t), _num(v)) for t, v in d.get(k) or []]
+            for k in ("vref_v", "load_ohm", "vin_v", "load_a", "load_w")
         }
+        irr = (d.get("source") or {}).get("irradiance")
+        if irr:
+            self.steps["irradiance"] = [(float(t), float(v)) for t, v in irr]
+
+    @property
+    def microgrid(self) -> bool:
+        """A DC-microgrid scenario: a constant-current or constant-power load part, or a source model."""
+        drawn = any(v > 0 for k in ("load_a", "load_w") for _, v in self.steps.get(k, []))
+        return drawn or bool(self.d.get("source"))
 
     def value_at(self, key: str, t: float) -> float:
         val = float("nan")
@@ -83,7 +93,15 @@ class Scenario:
 
     def event_label(self, t: float) -> str:
         parts = []
-        for key, unit in (("load_ohm", None), ("vref_v", "V"), ("vin_v", "V")):
+        names = {
+            "vref_v": "Vref",
+            "vin_v": "Vin",
+            "load_a": "I load",
+            "load_w": "P load",
+            "irradiance": "irradiance",
+        }
+        units = (("load_ohm", None), ("vref_v", "V"), ("vin_v", "V"), ("load_a", "A"), ("load_w", "W"))
+        for key, unit in (*units, ("irradiance", "")):
             before, after = self.value_at(key, t - 1e-9), self.value_at(key, t)
             if any(abs(ts - t) < 1e-12 for ts, _ in self.steps.get(key, [])) and not (
                 before == after or (math.isinf(before) and math.isinf(after))
@@ -91,13 +109,20 @@ class Scenario:
                 if key == "load_ohm":
                     parts.append(f"load {fmt_ohm(before)} → {fmt_ohm(after)}")
                 else:
-                    name = "Vref" if key == "vref_v" else "Vin"
-                    parts.append(f"{name} {before:g} → {after:g} {unit}")
+                    parts.append(f"{names[key]} {before:g} → {after:g} {unit}".rstrip())
         return ", ".join(parts) or "event"
 
     def segment_label(self, seg: int) -> str:
         if seg == 0:
-            return f"0: start-up, load {fmt_ohm(self.value_at('load_ohm', 0.0))}"
+            load = fmt_ohm(self.value_at("load_ohm", 0.0))
+            extra = [
+                f"{self.value_at(k, 0.0):g} {u}"
+                for k, u in (("load_a", "A"), ("load_w", "W"))
+                if self.value_at(k, 0.0) > 0
+            ]
+            if extra:
+                load = " + ".join(([] if load == "open" else [load]) + extra)
+            return f"0: start-up, load {load}"
         t = self.segment_start(seg)
         return f"{seg}: {t:g} s, {self.event_label(t)}"
 

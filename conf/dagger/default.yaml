@@ -14,6 +14,7 @@ ablation:                 # feature sets for the ablation (behaviour cloning on 
   - [vref_v, vc_v, il_a, io_a]
   - [vref_v, vc_v, il_a, vin_v, io_a]
   - [vref_v, vc_v, il_a, iff_a]   # iff_a = v io / Vin, the expert's load feed-forward current
-heldout: [heldout_vref85, heldout_vref100, heldout_vref110, heldout_vref115, heldout_vref_steps]
+heldout: [heldout_vref85, heldout_vref100, heldout_vref110, heldout_vref115, heldout_vref_steps,
+          cpl_step, pulsed_load]   # the last two: a CPL step and a pulsed load (DC-microgrid loads)
 baseline_network: data/train/br   # the 95 V-only network of the default pipeline (project-relative); null = skip
 progress: true

@@ -17,6 +17,8 @@ dataset:
   startup_share: 0.25       # share of episodes starting at (Vin, 0 A); others from a random state
   i0_max_a: 20.0            # ... with i uniform in [0, i0_max_a] and v uniform in [Vin, 1.02 Vref]
   label_model: true_plant   # the expert labels with each episode's true L, C (nominal: the preset)
+  cpl_share: 0.2            # share of episodes whose load powers are constant power (a CPL), not resistors
+  pulsed_share: 0.2         # ... and with 5 ms constant-power pulses every 50 ms on top of the resistors
 # The expert of the paper's data (K = 10 A/V, constant b = 6.5 A) only suits 95 V / 20 ohm. Across
 # the range: load feed-forward b = v^2 / (R Vin), and K = 3 A/V, the largest gain without a start-up
 # overshoot at the smallest boost ratio (measured: K = 5 overshoots 4.7 %, K = 10 10 % at Vref 80 V /
@@ -37,4 +39,4 @@ general:
 evaluate:
   scenarios: [heldout_vref85, heldout_vref100, heldout_vref110, heldout_vref115, heldout_vref_steps,
               paper_normal, paper_load_disconnect, paper_load_double, vref_step, full_load, light_load_dcm,
-              vin_sag, mismatch_plus20, mismatch_minus20]
+              vin_sag, mismatch_plus20, mismatch_minus20, cpl_step, zip_mixed, pulsed_load, pv_sag, cpl_startup]
