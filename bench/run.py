@@ -7,7 +7,9 @@
     python -m bench.run --only decision,sim   # a subset, merged into an existing bench.json
     python -m bench.run --render          # rewrite bench.md from bench.json (+ bench_export.json)
 
-Sections: sim (simulator throughput vs the scalar loop), accuracy (exact plant vs Euler), long
+Sections: sim (simulator throughput vs the scalar loop), microgrid (resistor-only throughput against
+the commit before the DC-microgrid loads, in fresh processes; the ZIP loads' cost and their
+integrator's error against solve_ivp), accuracy (exact plant vs Euler), long
 (make long: the long-horizon expert's data generation, and with --full the whole target),
 peers_ngspice (ngspice against boostnet's simulator: wall time and error, one run and batched),
 peers_gym (boostnet's MPC and network in uppaal-gym's DCDCBoostConverter-v0: safety, length, cost),
@@ -37,6 +39,7 @@ from . import check_table, fmt, load
 ROOT = Path(__file__).resolve().parents[1]
 SECTIONS = (
     "sim",
+    "microgrid",
     "accuracy",
     "trainer",
     "decision",
@@ -99,6 +102,10 @@ def run_section(name: str, args, out_dir: Path) -> dict:
         from . import bench_sim
 
         return bench_sim.run(args.quick, args.repeats)
+    if name == "microgrid":
+        from . import bench_microgrid
+
+        return bench_microgrid.run(args.quick, args.repeats)
     if name == "accuracy":
         from . import bench_accuracy
 
