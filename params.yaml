@@ -71,6 +71,8 @@ dagger:
   - heldout_vref110
   - heldout_vref115
   - heldout_vref_steps
+  - cpl_step
+  - pulsed_load
   baseline_network: data/train/br
   progress: true
 seed: 0
@@ -171,6 +173,11 @@ evaluate:
   - mismatch_plus20
   - mismatch_minus20
   - delay
+  - cpl_step
+  - zip_mixed
+  - pulsed_load
+  - pv_sag
+  - cpl_startup
   band: 0.02
   steady_window_s: 0.01
   diverge_v: 1000.0

@@ -74,9 +74,12 @@ from boostnet import simulation as S
 t_s = 1.0 / bs.MODEL["fs_hz"]
 true_p = S.plant_batch(sc, bs.MODEL)[0]  # the same in both: outside the setup's timing
 t0 = time.perf_counter()
-S._schedule(sc, t_s)
-if hasattr(S, "_Microgrid"):
-    S._Microgrid(sc, true_p, t_s, n)
+if hasattr(S, "_microgrid_rows"):
+    rows = S._microgrid_rows(sc)
+    S._schedule(sc, t_s, rows)
+    S._Microgrid(sc, true_p, t_s, n, rows)
+else:
+    S._schedule(sc, t_s)
 setup = time.perf_counter() - t0
 print(json.dumps({"wall_s": dt, "setup_s": setup, "sha256": h.hexdigest(), "boostnet": boostnet.__file__}))
 """
