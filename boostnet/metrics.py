@@ -460,18 +460,17 @@ def _scenario_rows(
             {"segment": 0, "metric": "failed_to_boost", "value": float(not v_ss > sc.vin_v.value[0] + 1.0)}
         )
     if sc.zip_load or sc.source is not None:
-        # DC-microgrid scenarios: whole-run rows on segment 0 (the stability verdict's inputs).
+        # DC-microgrid scenarios: the stability verdict's inputs (the cut-outs: whole run, segment 0).
         cuts = 0 if res.load_cuts is None else int(res.load_cuts[b])
         cut_at = np.nan if res.load_cut_at_s is None else float(res.load_cut_at_s[b])
         rows += [
             {"segment": 0, "metric": "load_cuts", "value": float(cuts)},
             {"segment": 0, "metric": "load_cut_at_s", "value": cut_at},
-            {
-                "segment": 0,
-                "metric": "v_min_v",
-                "value": float(np.nanmin(vc)) if np.isfinite(vc).any() else np.nan,
-            },
         ]
+        for g, (a, z) in enumerate(segment_bounds(t, events)):
+            seg = vc[a:z]
+            low = float(np.nanmin(seg)) if np.isfinite(seg).any() else np.nan
+            rows.append({"segment": g, "metric": "v_min_v", "value": low})
     if segment_vref:
         rows += [
             {"segment": g, "metric": "vref_v", "value": float(sc.vref_v.at(t[a]))}
@@ -507,8 +506,8 @@ def result_metrics(
     * ``segment_vref``: one ``vref_v`` row per segment, the reference at the segment's first sample.
     * DC-microgrid scenarios (a constant-current or constant-power load part, or a ``source:``), on
       segment 0 for the whole run: ``load_cuts`` (how often the load's I/P part cut out below
-      ``load_cutout_v``), ``load_cut_at_s`` (the first time, NaN: never) and ``v_min_v`` (the lowest
-      capacitor voltage).
+      ``load_cutout_v``) and ``load_cut_at_s`` (the first time, NaN: never); and per segment
+      ``v_min_v``, the segment's lowest capacitor voltage.
 
     ``controller`` names the rows (default: the run's controller). ``agree_until_diverged``: in a
     diverged scenario, ``mpc_agreement`` counts only the samples before the divergence (where the

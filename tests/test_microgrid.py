@@ -194,11 +194,11 @@ def _rows(c, err=0.0, ripple=0.005, cuts=0.0, div=0.0):
             (c, "cpl", g, "steady_state_error_v", err if g == 2 else 0.0),
             (c, "cpl", g, "ripple_pp_v", ripple if g == 2 else 0.0),
             (c, "cpl", g, "diverged", div),
+            (c, "cpl", g, "v_min_v", (70.0, 94.1, 93.2)[g]),
         ]
     return out + [
         (c, "cpl", 0, "load_cuts", cuts),
         (c, "cpl", 0, "load_cut_at_s", 0.3012 if cuts else float("nan")),
-        (c, "cpl", 0, "v_min_v", 93.2),
     ]
 
 
@@ -213,19 +213,24 @@ def test_stability_verdict_each_rule_can_fail():
         + _rows("cut", cuts=1)
         + _rows("div", div=1.0)
         + _rows("nan", err=float("nan"))
+        + _rows("offosc", err=30.0, ripple=5.0)  # an oscillation is unstable, wherever it sits
     )
-    got = {c: stability(ev, c, "cpl", band) for c in ("ok", "off", "osc", "edge", "cut", "div", "nan")}
-    assert got["ok"] == (True, "min 93.2 V")
-    assert got["edge"][0] is True
-    assert got["off"] == (False, "ends -1.95 V off Vref")
-    assert got["osc"][0] is False and got["osc"][1].startswith("oscillates")
-    assert got["cut"] == (False, "load cut out at 301.2 ms (1x)")
-    assert got["div"] == (False, "diverged")
-    assert got["nan"][0] is False
+    got = {
+        c: stability(ev, c, "cpl", band) for c in ("ok", "off", "osc", "edge", "cut", "div", "nan", "offosc")
+    }
+    assert got["ok"] == ("stable", "min 93.2 V")  # after start-up: segment 0's 70 V is left out
+    assert got["edge"][0] == "stable"
+    assert got["off"] == ("off", "ends -1.95 V off Vref")
+    assert got["osc"][0] == "unstable" and got["osc"][1].startswith("oscillates")
+    assert got["offosc"][0] == "unstable"
+    assert got["cut"] == ("unstable", "load cut out at 301.2 ms (1x)")
+    assert got["div"] == ("unstable", "diverged")
+    assert got["nan"] == ("off", "no steady state")
     table = stability_table(ev, band)
     assert table is not None and len(table.rows) == 1
     cells = dict(zip(table.columns, table.rows[0]))
-    assert cells["ok"].startswith("✓ stable") and cells["cut"].startswith("✗ load cut out")
+    assert cells["ok"].startswith("✓ stable") and cells["cut"].startswith("✗ unstable: load cut out")
+    assert cells["off"].startswith("○ ends")
 
 
 def test_no_stability_table_without_microgrid_scenarios():
@@ -245,4 +250,8 @@ def test_microgrid_metrics_rows():
     assert set(mg["scenario"]) == {"m"} or len(set(mg["scenario"])) == 1
     vals = dict(zip(mg["metric"], mg["value"]))
     assert vals["load_cuts"] == 0.0 and math.isnan(vals["load_cut_at_s"])
-    assert vals["v_min_v"] == np.nanmin(r.vc_v[:, 0])
+    assert vals["v_min_v"] == np.nanmin(r.vc_v[:, 0])  # one segment: its minimum is the run's
+    two = simulate([sc(load_w=[[0.0, 400.0], [0.01, 800.0]], load_cutout_v=50)], MPC(), PAPER).metrics()
+    lows = two[two["metric"] == "v_min_v"].sort_values("segment")["value"].to_numpy()
+    res_v = simulate([sc(load_w=[[0.0, 400.0], [0.01, 800.0]], load_cutout_v=50)], MPC(), PAPER).vc_v[:, 0]
+    assert lows.tolist() == [res_v[:200].min(), res_v[200:].min()]

@@ -329,14 +329,27 @@ MICROGRID_TEXT = (
     "converter's undervoltage lockout does, and the run records it. The controllers see the load as "
     "the conductance of the current they measure, and the input voltage at the source's terminals. "
     "A CPL's incremental conductance is negative, −P/V²: alone on C = {c_mf} it makes the output grow "
-    "away from equilibrium at P/(C V²) = {rate} at 1 kW and 95 V (time constant {tau}), which a loop "
-    "much faster than that holds."
+    "away from equilibrium at P/(C V²) = {rate} at 1 kW and 95 V (time constant {tau}). The "
+    "inductor's series resistance damps at rL/L = {damp}. The averaged model at a fixed duty D with "
+    "a CPL alone is stable while its Jacobian's trace −rL/L + P/(C V²) is negative, up to "
+    "P = rL C V²/L = {p_max} at 95 V (its determinant, ((1−D)² − rL P/V²)/(LC), stays positive at "
+    "1 kW for any duty below {d_max}), so on this plant the shipped CPLs (at most 1 kW) cannot destabilise even "
+    "the open loop (`fixed_duty`); at C = 100 µF that limit is {p_small}."
 )
 
 
 def _cpl_pole(plant: dict) -> dict:
-    rate = 1000.0 / (float(plant["c_f"]) * 95.0**2)
-    return {"rate": f"{rate:.3g} 1/s", "tau": f"{1e3 / rate:.3g} ms"}
+    """The numbers of MICROGRID_TEXT, from the plant (CPL 1 kW at 95 V)."""
+    c, l_h, rl = float(plant["c_f"]), float(plant["l_h"]), float(plant["rl_ohm"])
+    rate = 1000.0 / (c * 95.0**2)
+    return {
+        "rate": f"{rate:.3g} 1/s",
+        "tau": f"{1e3 / rate:.3g} ms",
+        "damp": f"{rl / l_h:.3g} 1/s",
+        "p_max": f"{rl * c * 95.0**2 / l_h / 1e3:.3g} kW",
+        "p_small": f"{rl * 100e-6 * 95.0**2 / l_h:.3g} W",
+        "d_max": f"{1.0 - (rl * 1000.0 / 95.0**2) ** 0.5:.3g}",
+    }
 
 
 def _extra_figures(art) -> tuple[list, list[str]]:

@@ -257,29 +257,46 @@ def regulation_table(ev: EvalView, band: float) -> Table:
 STABILITY_RIPPLE = 0.01
 
 
-def stability(ev: EvalView, c: str, s: str, band: float) -> tuple[bool, str]:
-    """(stable, why): not diverged, the load's I/P part never cut out, and the last segment ends
-    within +-band of its Vref without a sustained oscillation (ripple <= STABILITY_RIPPLE x Vref)."""
-    last = max(ev.segments(s), default=0)
+def stability(ev: EvalView, c: str, s: str, band: float) -> tuple[str, str]:
+    """(verdict, why) of ``c`` on DC-microgrid scenario ``s``, the rules in this order:
+
+    * ``unstable``: it diverged, the load's I/P part cut out (the bus collapsed below
+      ``load_cutout_v``), or the last segment's steady window swings more than
+      STABILITY_RIPPLE x Vref peak to peak (a sustained oscillation);
+    * ``off``: none of that, but the last segment does not end within +-band of its Vref (or has no
+      steady state): it does not regulate, and the run does not show an instability;
+    * ``stable``: it ends within the band, without oscillation or cut-out. ``why`` then gives the
+      lowest voltage after start-up (segments 1..; the only segment when there is one).
+    """
+    segs = ev.segments(s) or [0]
+    last = max(segs)
     vref = abs(ev.vref(s, last))
     err = ev.get(c, s, last, "steady_state_error_v")
     ripple = ev.get(c, s, last, "ripple_pp_v")
     cuts = ev.get(c, s, 0, "load_cuts")
     if ev.diverged(c, s):
-        return False, "diverged"
+        return "unstable", "diverged"
     if cuts > 0:
-        return False, f"load cut out at {num(1e3 * ev.get(c, s, 0, 'load_cut_at_s'), 1)} ms ({int(cuts)}x)"
+        return (
+            "unstable",
+            f"load cut out at {num(1e3 * ev.get(c, s, 0, 'load_cut_at_s'), 1)} ms ({int(cuts)}x)",
+        )
+    if np.isfinite(ripple) and ripple > STABILITY_RIPPLE * vref:
+        return "unstable", f"oscillates ({num(ripple, 2)} V p-p)"
     if not np.isfinite(err):
-        return False, "no steady state"
+        return "off", "no steady state"
     if not abs(err) <= band * vref:
-        return False, f"ends {num(err, 2)} V off Vref"
-    if not (np.isfinite(ripple) and ripple <= STABILITY_RIPPLE * vref):
-        return False, f"oscillates ({num(ripple, 2)} V p-p)"
-    return True, f"min {num(ev.get(c, s, 0, 'v_min_v'), 1)} V"
+        return "off", f"ends {num(err, 2)} V off Vref"
+    lows = [ev.get(c, s, g, "v_min_v") for g in (segs[1:] or segs)]
+    lows = [v for v in lows if np.isfinite(v)]
+    return "stable", f"min {num(min(lows), 1)} V" if lows else "stable"
+
+
+MARK = {"stable": "✓ stable, ", "off": "○ ", "unstable": "✗ unstable: "}
 
 
 def stability_table(ev: EvalView, band: float) -> Table | None:
-    """DC-microgrid scenario x controller: the stability verdict, with the lowest voltage of the run."""
+    """DC-microgrid scenario x controller: the stability verdict (:func:`stability`)."""
     scen = [s for s in ev.scenarios if ev.scenario[s].microgrid]
     if not scen:
         return None
@@ -290,18 +307,20 @@ def stability_table(ev: EvalView, band: float) -> Table | None:
             if not ev.has(c, s):
                 row.append("–")
                 continue
-            ok, why = stability(ev, c, s, band)
-            row.append(("✓ stable, " if ok else "✗ ") + why)
+            verdict, why = stability(ev, c, s, band)
+            row.append(MARK[verdict] + why)
         rows.append(row)
         marks.append("")
     return Table(
         ["scenario"] + [md_text(c) for c in ev.controllers],
         rows,
         ["l"] + ["l"] * len(ev.controllers),
-        "Stability on the DC-microgrid scenarios: ✓ = no divergence, the load's constant-current/power part "
-        f"never cut out (undervoltage), and the last segment ends within ±{100 * band:g} % of Vref with a "
-        f"steady-window ripple ≤ {100 * STABILITY_RIPPLE:g} % of Vref (no sustained oscillation); "
-        'otherwise the first rule broken. "min" is the lowest output voltage of the run.',
+        "Stability on the DC-microgrid scenarios. ✗ unstable: diverged, the load's constant-current/power "
+        "part cut out (the output fell below its undervoltage cut-out), or the last segment's steady window "
+        f"swings more than {100 * STABILITY_RIPPLE:g} % of Vref peak to peak (a sustained oscillation). "
+        f"○: none of these, but the run does not end within ±{100 * band:g} % of Vref (it does not "
+        'regulate). ✓ stable: it ends inside that band; "min" is the lowest output voltage after '
+        "start-up (segments 1, 2, ...).",
         marks,
     )
 
