@@ -169,10 +169,9 @@ LONG_GENERAL_ARGS = dataset=general expert=mpc_long paths.data_dir=$(LONG_DATA)/
   search.hidden=[10] search.seeds=2 search.models=[br] \
   dagger.replicates=1 dagger.baseline_network=$(LONG_DATA)/train/br evaluate.controllers=[mpc,ann_br,pi_tuned] \
   dataset.cpl_share=0 dataset.pulsed_share=0 $(LONG_HELDOUT) $(OVERRIDES)
-# The long expert rebuilds its block maps whenever the load changes, every period under a CPL: its
-# general part keeps the resistor-only episodes and held-out scenarios (the microgrid ones: make general).
-LONG_HELDOUT = dagger.heldout=[heldout_vref85,heldout_vref100,heldout_vref110,heldout_vref115,heldout_vref_steps] \
-  evaluate.scenarios=[heldout_vref85,heldout_vref100,heldout_vref110,heldout_vref115,heldout_vref_steps,paper_normal,paper_load_disconnect,paper_load_double,vref_step,full_load,light_load_dcm,vin_sag,mismatch_plus20,mismatch_minus20]
+# The long expert's DAgger part keeps the episodes and held-out scenarios it was measured on (README,
+# "The paper's pipeline on this expert"); the microgrid ones are make general's.
+LONG_HELDOUT = dagger.heldout=[heldout_vref85,heldout_vref100,heldout_vref110,heldout_vref115,heldout_vref_steps]
 .PHONY: long
 long: | $(STAMP) ## The paper's pipeline on the long-horizon voltage MPC (expert=mpc_long) -> data/long, reports/long (LONG_DATA, LONG_REPORTS)
 	@set -e; for s in simulate split search train evaluate; do \
