@@ -226,6 +226,9 @@ def test_rewards_by_name(gym, envs):
         ({"plant": dict(PAPER, r=1)}, "plant.r=1 is not allowed: expected one of the keys"),
         ({"safe_set": {"vc_v": [2, 1]}}, "safe_set.vc_v=[2, 1] is not allowed"),
         ({"observe_load": 1}, "observe_load=1 is not allowed"),
+        # DC-microgrid loads and sources are the simulator's, not the environment's (issue 20)
+        ({"scenario": "cpl_step"}, "scenario cpl_step: load_w='given' is not allowed"),
+        ({"scenario": "pv_sag"}, "scenario pv_sag: source='given' is not allowed"),
     ],
 )
 def test_bad_config_is_one_line_naming_key_value_allowed(envs, kwargs, needle):
@@ -255,8 +258,10 @@ def test_reset_seed_draws_the_random_load_as_the_simulate_stage(gym, envs):
         (random_ann(), EVENTS),
         (random_ann(("vref_v", "vc_v", "il_a", "io_a"), seed=2), EVENTS),
         (MPC(), {**EVENTS, "name": "env_delay", "delay_periods": 1}),
+        # a relative true-plant mismatch (l_scale, c_scale) is the simulator's true plant too
+        (MPC(), {**EVENTS, "name": "env_scaled", "plant": {"l_scale": 1.2, "c_scale": 0.8}}),
     ],
-    ids=["mpc", "mpc_n3_ff", "ann", "ann_io", "mpc_delay"],
+    ids=["mpc", "mpc_n3_ff", "ann", "ann_io", "mpc_delay", "mpc_scaled"],
 )
 def test_adapter_in_the_env_gives_the_simulators_trajectory(gym, envs, controller, scenario):
     """Independent check: the environment's own loop and the adapter against boostnet.simulation."""

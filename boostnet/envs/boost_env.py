@@ -162,7 +162,8 @@ class BoostConverterEnv(gym.Env):
         super().reset(seed=seed)
         sc = self.scenario = self._scenario(self.np_random)
         keys = ("l_h", "c_f", "rl_ohm")
-        self._true = PlantParams.broadcast(1, *(sc.plant.get(k, self.plant[k]) for k in keys))
+        true = sc.true_plant(self.plant)  # absolute entries, or *_scale factors of the plant's
+        self._true = PlantParams.broadcast(1, *(true[k] for k in keys))
         check_resolvable(self._true, self.t_s)
         self._schedule = self._events(sc)
         self._inputs = {s: float(getattr(sc, s).value[0]) for s in SIGNALS}

@@ -53,11 +53,24 @@ def load_plant(spec) -> dict:
 
 
 def resolve_scenario(spec, rng: np.random.Generator, default_vin_v: float) -> Scenario:
-    """The scenario of ``spec``; ``random_load`` is drawn from ``rng`` (the environment's)."""
+    """The scenario of ``spec``; ``random_load`` is drawn from ``rng`` (the environment's).
+
+    Resistor loads and ideal sources only: a scenario with a constant-current or constant-power
+    load part or a ``source:`` is refused (the environment steps the resistor-only plant)."""
     if isinstance(spec, Scenario):
-        return spec
-    if isinstance(spec, (str, Path)):
-        return load_scenario(str(spec), SCENARIO_DIR, ROOT, rng=rng, default_vin_v=default_vin_v)
-    if isinstance(spec, dict):
-        return parse_scenario(dict(spec), rng=rng, default_vin_v=default_vin_v)
-    raise ConfigError("scenario", spec, "a shipped scenario name, a YAML path, a mapping or a Scenario")
+        sc = spec
+    elif isinstance(spec, (str, Path)):
+        sc = load_scenario(str(spec), SCENARIO_DIR, ROOT, rng=rng, default_vin_v=default_vin_v)
+    elif isinstance(spec, dict):
+        sc = parse_scenario(dict(spec), rng=rng, default_vin_v=default_vin_v)
+    else:
+        raise ConfigError("scenario", spec, "a shipped scenario name, a YAML path, a mapping or a Scenario")
+    extra = [k for k in ("load_a", "load_w", "source") if getattr(sc, k) is not None]
+    if extra:
+        raise ConfigError(
+            f"scenario {sc.name}: {extra[0]}",
+            "given",
+            "a resistor-only scenario here (the environment simulates load_ohm and an ideal vin_v; "
+            "DC-microgrid loads and sources run in boostnet.simulation.simulate)",
+        )
+    return sc
