@@ -330,6 +330,14 @@ def label_disagreement(scenarios: list[Scenario], mpc: Controller, model: dict, 
     return float(np.mean(~res.agree[ok]))
 
 
+def episode_kind(sc: Scenario) -> str:
+    """``cpl`` (constant-power load steps, no resistor), ``pulsed`` (constant-power pulses on
+    resistor steps) or ``resistor``: the kinds :func:`draw_episode_dicts` draws."""
+    if sc.load_w is None or not any(p > 0 for p in sc.load_w.value):
+        return "resistor"
+    return "cpl" if all(math.isinf(r) for r in sc.load_ohm.value) else "pulsed"
+
+
 def episodes_table(scenarios: list[Scenario], model: dict) -> pd.DataFrame:
     """One row per episode: its draws (for meta.json, the report and the tests)."""
     rows = []
@@ -351,6 +359,7 @@ def episodes_table(scenarios: list[Scenario], model: dict) -> pd.DataFrame:
                     ),
                     default=0.0,
                 ),
+                "constant_power_max_w": max(sc.load_w.value) if sc.load_w is not None else 0.0,
                 "l_h": true["l_h"],
                 "c_f": true["c_f"],
                 "vc0_v": sc.initial.get("vc_v"),
@@ -369,6 +378,7 @@ __all__ = [
     "draw_episode_dicts",
     "draw_episodes",
     "episodes_table",
+    "episode_kind",
     "expert_rollouts",
     "label_disagreement",
     "labelling_expert",

@@ -348,3 +348,19 @@ def test_closed_loop_features_equal_the_dataset_columns():
     assert set(FEATURES) <= set(df.columns)
     for name, f in FEATURES.items():
         np.testing.assert_allclose(f(v, i, vref, ctx), df[name].to_numpy(), rtol=1e-12, err_msg=name)
+
+
+def test_episode_kinds_are_counted_and_reported():
+    from boostnet.report.general import _kinds
+
+    spec = dict(GENERAL, episodes=40)
+    eps = D.draw_episodes(spec, PAPER, np.random.default_rng(5))
+    kinds = [D.episode_kind(e) for e in eps]
+    assert set(kinds) == {"resistor", "cpl", "pulsed"}
+    table = D.episodes_table(eps, PAPER)
+    for k, e, top in zip(kinds, eps, table["constant_power_max_w"]):
+        assert (top > 0) == (k != "resistor") and (top == 0 or top == max(e.load_w.value))
+    counts = {k: kinds.count(k) for k in ("resistor", "cpl", "pulsed")}
+    text = _kinds({"episode_kinds": counts, "episode_ranges": {"constant_power_max_w": [0.0, 1234.4]}})
+    assert f"{counts['cpl']} episodes draw them as constant-power loads" in text and "1234 W" in text
+    assert _kinds({"episode_kinds": {"resistor": 64, "cpl": 0, "pulsed": 0}}) == ""

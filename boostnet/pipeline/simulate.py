@@ -149,6 +149,9 @@ def run_general(cfg, st: settings.Settings) -> dict:
             for c in table.columns
             if c not in ("episode", "name")
         },
+        "episode_kinds": {
+            k: sum(dataset.episode_kind(sc) == k for sc in episodes) for k in ("resistor", "cpl", "pulsed")
+        },
         "label_model": spec["label_model"],
         "label_disagreement_true_vs_nominal": disagreement,
         "units": GENERAL_UNITS,

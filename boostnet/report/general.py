@@ -98,6 +98,19 @@ def deployed_source(meta: dict) -> str:
 # ---------------------------------------------------------------------------------------------
 # tables
 # ---------------------------------------------------------------------------------------------
+def _kinds(sm: dict) -> str:
+    """The episodes' load kinds (DC-microgrid episodes, issue 20), "" when all are resistors."""
+    k = sm.get("episode_kinds") or {}
+    if not (k.get("cpl") or k.get("pulsed")):
+        return ""
+    rng = sm.get("episode_ranges") or {}
+    top = (rng.get("constant_power_max_w") or [0, 0])[1]
+    return (
+        f"; {k.get('cpl', 0)} episodes draw them as constant-power loads and {k.get('pulsed', 0)} add "
+        f"constant-power pulses (5 ms every 50 ms) to the resistors, up to {num(top, 0)} W"
+    )
+
+
 def dataset_table(g: dict) -> Table:
     sm = g["simulate_meta"]
     spec = sm.get("dataset") or (g["meta"].get("config") or {}).get("dataset") or {}
@@ -134,7 +147,8 @@ def dataset_table(g: dict) -> Table:
         ["Vin (V)", f"{spec.get('vin_v')} / {span('vin_v')}"],
         [
             "load (W)",
-            f"{spec.get('load_w')} in {spec.get('load_levels')} steps per episode; largest realised {span('power_max_w', 0)}",
+            f"{spec.get('load_w')} in {spec.get('load_levels')} steps per episode; largest realised {span('power_max_w', 0)}"
+            + _kinds(sm),
         ],
         [
             "L, C (true, per episode)",
