@@ -161,8 +161,8 @@ MUTANTS: list[Mutant] = [
         PLANT,
         [
             (
-                "i_new[idx], v_new[idx] = flow_off(i_m, v_m, t_s - tau_on, vs, ps, gs)",
-                "i_new[idx], v_new[idx] = flow_off(i_m, v_m, tau_on, vs, ps, gs)",
+                "i_new[idx], v_new[idx] = flow_off(i_m, v_m, t_s - tau_on, vs, ps, gs, js)",
+                "i_new[idx], v_new[idx] = flow_off(i_m, v_m, tau_on, vs, ps, gs, js)",
             )
         ],
         T_PLANT,
