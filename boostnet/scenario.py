@@ -86,6 +86,9 @@ SCENARIO_KEYS = {
 }
 SOURCE_KEYS = {"r_ohm", "vin_ramp", "pv_iv", "irradiance"}
 MAX_IRRADIANCE = 2.0  # PV irradiance factor: 2 x the curve's (standard-test-condition) current at most
+#: A source's series resistance: a battery's or cable's is milliohms to ohms; at 1 kOhm a 70 V source
+#: delivers 1.2 W at most (and far beyond it the plant's coefficients overflow).
+MAX_SOURCE_OHM = 1000.0
 PLANT_OVERRIDE_KEYS = {"l_h", "c_f", "rl_ohm"}
 #: Relative overrides: the true value is the controllers' model's times the factor, so a "+20 %"
 #: scenario stays +20 % under any plant= (an absolute l_h / c_f would not).
@@ -504,8 +507,8 @@ def _source(raw, name: str, duration: float, vin_raw) -> Source | None:
         if k not in SOURCE_KEYS:
             raise ConfigError(f"{where}.{k}", raw[k], f"one of the keys {sorted(SOURCE_KEYS)}")
     r = raw.get("r_ohm", 0.0)
-    if isinstance(r, bool) or not isinstance(r, numbers.Real) or not (math.isfinite(float(r)) and r >= 0):
-        raise ConfigError(f"{where}.r_ohm", r, "a series resistance >= 0 ohm (finite)")
+    if isinstance(r, bool) or not isinstance(r, numbers.Real) or not (0 <= float(r) <= MAX_SOURCE_OHM):
+        raise ConfigError(f"{where}.r_ohm", r, f"a series resistance in [0, {MAX_SOURCE_OHM:g}] ohm")
     ramp = raw.get("vin_ramp", False)
     if not isinstance(ramp, bool):
         raise ConfigError(f"{where}.vin_ramp", ramp, "true or false")
