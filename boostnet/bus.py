@@ -114,6 +114,10 @@ CONVERTER_KEYS = ("l_scale", "c_scale", "rl_scale", "cable_ohm", "droop_ohm")
 N_CONVERTERS = 2
 #: The largest coupling number T / (C_k (r_1 + r_2)) simulated (see the module docstring).
 MAX_COUPLING = 0.05
+#: Cable and droop resistances: a cable of 0.1 mOhm is a busbar (below, 1/r overflows the bus node's
+#: arithmetic: 1e-300 ohm gave NaN); a droop above 100 ohm moves the reference by kilovolts per ampere.
+CABLE_OHM = (1e-4, 1e3)
+MAX_DROOP_OHM = 100.0
 DEFAULT_CONTROLLERS = ("mpc", "mpc")
 
 
@@ -189,16 +193,17 @@ def _converter(raw, where: str) -> Converter:
     for key in raw:
         if key not in CONVERTER_KEYS:
             raise ConfigError(f"{where}.{key}", raw[key], f"one of the keys {list(CONVERTER_KEYS)}")
+    lo, hi = CABLE_OHM
+    cable = f"a cable resistance in [{lo:g}, {hi:g}] ohm"
     if "cable_ohm" not in raw:
-        raise ConfigError(f"{where}.cable_ohm", "(missing)", "a cable resistance > 0 ohm (finite)")
-    out = {
-        "cable_ohm": _number(
-            f"{where}.cable_ohm", raw["cable_ohm"], lambda x: x > 0, "a cable resistance > 0 ohm (finite)"
-        )
-    }
+        raise ConfigError(f"{where}.cable_ohm", "(missing)", cable)
+    out = {"cable_ohm": _number(f"{where}.cable_ohm", raw["cable_ohm"], lambda x: lo <= x <= hi, cable)}
     if "droop_ohm" in raw:
         out["droop_ohm"] = _number(
-            f"{where}.droop_ohm", raw["droop_ohm"], lambda x: x >= 0, "a droop resistance >= 0 ohm (finite)"
+            f"{where}.droop_ohm",
+            raw["droop_ohm"],
+            lambda x: 0 <= x <= MAX_DROOP_OHM,
+            f"a droop resistance in [0, {MAX_DROOP_OHM:g}] ohm",
         )
     for key in ("l_scale", "c_scale", "rl_scale"):
         if key in raw:
