@@ -62,12 +62,17 @@ class PlantParams:
         return self.l_h.shape[0]
 
 
+#: The inductor's series resistance: milliohms to ohms in a converter; 1 kOhm already stops any
+#: power, and far above it (1e300) the mode maps overflow into warnings and NaN.
+MAX_RL_OHM = 1000.0
+
+
 def validate_params(l_h, c_f, rl_ohm, fs_hz, prefix: str = "plant") -> None:
     """Reject physically meaningless parameters with one clear line."""
     for key, val, ok, allowed in (
         ("l_h", l_h, lambda x: x > 0, "> 0"),
         ("c_f", c_f, lambda x: x > 0, "> 0"),
-        ("rl_ohm", rl_ohm, lambda x: x >= 0, ">= 0"),
+        ("rl_ohm", rl_ohm, lambda x: (x >= 0) & (x <= MAX_RL_OHM), f"in [0, {MAX_RL_OHM:g}]"),
         ("fs_hz", fs_hz, lambda x: x > 0, "> 0"),
     ):
         try:

@@ -17,6 +17,12 @@ CASES = [
     ("simulate", ["plant.c_f=0"], "plant.c_f", "zero capacitance"),
     ("simulate", ["plant.fs_hz=-20000"], "plant.fs_hz", "negative switching frequency"),
     ("simulate", ["plant.rl_ohm=-0.1"], "plant.rl_ohm", "negative series resistance"),
+    (
+        "simulate",
+        ["plant.rl_ohm=1e300"],
+        "plant.rl_ohm",
+        "a series resistance of 1e300 ohm (once numpy warnings and NaN)",
+    ),
     ("simulate", ["plant.vin_v=120"], "cannot step down", "Vin above Vref (a boost cannot step down)"),
     ("simulate", ["simulate.scenario=nonexistent"], "paper_normal", "unknown scenario name"),
     ("simulate", ["simulate.scenario=@unsorted"], "sorted", "scenario file with unsorted step times"),

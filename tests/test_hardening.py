@@ -248,7 +248,7 @@ ORACLE = {
     "plant.l_h": lambda v: _real(v) and v > 0,
     "plant.c_f": lambda v: _real(v) and v > 0,
     "plant.fs_hz": lambda v: _real(v) and FS_MIN <= v <= 1e6,
-    "plant.rl_ohm": lambda v: _real(v) and v >= 0,
+    "plant.rl_ohm": lambda v: _real(v) and 0 <= v <= 1000,
     "plant.vin_v": lambda v: _real(v) and 0 < v < 95,  # the training scenario: Vref 95 V above Vin
     "split.train": lambda v: _real(v) and abs(v - 0.6) < 1e-9,
     "split.test": lambda v: _real(v) and abs(v - 0.2) < 1e-9,

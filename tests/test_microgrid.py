@@ -118,6 +118,17 @@ def test_refusals_name_the_key_and_what_is_allowed(kw, key, allowed):
     assert key in msg and allowed in msg and "\n" not in msg, msg
 
 
+@pytest.mark.parametrize("plant", [{"rl_scale": 1e300}, {"rl_ohm": 1e300}, {"rl_scale": 12501.0}])
+def test_a_true_series_resistance_beyond_1_kohm_is_refused(plant):
+    """rl_ohm = 1e300 overflowed the mode maps into numpy warnings and NaN; a *_scale factor is checked
+    on the model it scales (0.08 ohm x 12 501 = 1000.08 ohm)."""
+    with pytest.raises(ConfigError) as err:
+        simulate([sc(load_ohm=[[0.0, 20.0]], plant=plant)], MPC(), PAPER)
+    msg = str(err.value)
+    assert f"plant.{next(iter(plant))}" in msg and "[0, 1000] ohm" in msg and "\n" not in msg
+    simulate([sc(duration_s=0.001, load_ohm=[[0.0, 20.0]], plant={"rl_scale": 12500.0})], MPC(), PAPER)
+
+
 def test_a_ramp_is_linear_and_a_step_schedule_is_not():
     ramp = sc(load_ohm=[[0.0, 20.0]], vin_v=[[0.0, 70.0], [0.01, 60.0]], source={"vin_ramp": True})
     steps = sc(load_ohm=[[0.0, 20.0]], vin_v=[[0.0, 70.0], [0.01, 60.0]])

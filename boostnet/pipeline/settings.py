@@ -16,6 +16,7 @@ from dataclasses import dataclass, field, fields, is_dataclass
 from typing import get_args, get_type_hints
 
 from boostnet.errors import ConfigError, within
+from boostnet.plant import MAX_RL_OHM
 
 
 # --- Value kinds: field(metadata=...) says what a value may be ------------------------------------
@@ -191,7 +192,7 @@ class Plant:
     name: str = kind(NAME)
     vin_v: float = kind(POSITIVE)
     l_h: float = kind(POSITIVE)
-    rl_ohm: float = kind(NONNEG)
+    rl_ohm: float = kind(_num(lambda x: 0 <= x <= MAX_RL_OHM, f"a finite number in [0, {MAX_RL_OHM:g}]"))
     c_f: float = kind(POSITIVE)
     fs_hz: float = kind(_num(lambda x: 0 < x <= MAX_FS_HZ, f"a number in (0, {MAX_FS_HZ:g}] Hz"))
 
