@@ -240,20 +240,13 @@ class ModeMaps:
 
 
 def _off_state(t, i0, v0, vin, p, g, j=None):
-    """The conducting OFF flow from (i0, v0) over t: (i, v)."""
+    """The conducting OFF flow from (i0, v0) over t: (i, v), with the load's sink ``j`` if given."""
     p11, p12, p21, p22, e1, e2 = off_coeffs(t, p, g)
     i, v = p11 * i0 + p12 * v0 + vin * e1, p21 * i0 + p22 * v0 + vin * e2
     if j is not None:
         f1, f2 = off_sink_coeffs(p11, p12, p21, p22, p, g)
         i, v = i + j * f1, v + j * f2
     return i, v
-
-
-def _off_current(t, i0, v0, vin, p, g, j=None):
-    if j is not None:
-        return _off_state(t, i0, v0, vin, p, g, j)[0]
-    p11, p12, _, _, e1, _ = off_coeffs(t, p, g)
-    return p11 * i0 + p12 * v0 + vin * e1
 
 
 def _zero_crossing(i0, v0, tau, vin, p: PlantParams, g, j=None):
@@ -266,17 +259,12 @@ def _zero_crossing(i0, v0, tau, vin, p: PlantParams, g, j=None):
     t_lo = np.zeros_like(tau)
     t_hi = tau.copy()
     blocked = (i0 <= 0.0) & (v0 >= vin)
-    i_hi = _off_current(tau, i0, v0, vin, p, g, j)
+    i_hi = _off_state(tau, i0, v0, vin, p, g, j)[0]
     # Secant first guess, then bracketed Newton (the current is smooth and nearly linear).
     denom = i0 - i_hi
     t = np.where(blocked, 0.0, np.clip(tau * i0 / np.where(denom > 0, denom, 1.0), 0.0, tau))
     for _ in range(8):
-        if j is None:
-            p11, p12, p21, p22, e1, e2 = off_coeffs(t, p, g)
-            it = p11 * i0 + p12 * v0 + vin * e1
-            vt = p21 * i0 + p22 * v0 + vin * e2
-        else:
-            it, vt = _off_state(t, i0, v0, vin, p, g, j)
+        it, vt = _off_state(t, i0, v0, vin, p, g, j)
         t_lo = np.where(it > 0, t, t_lo)
         t_hi = np.where(it <= 0, t, t_hi)
         didt = (vin - p.rl_ohm * it - vt) / p.l_h
@@ -286,12 +274,7 @@ def _zero_crossing(i0, v0, tau, vin, p: PlantParams, g, j=None):
         t = np.where(blocked, 0.0, np.where(bad, 0.5 * (t_lo + t_hi), t_new))
         if not bad.any() and np.all(np.abs(step) <= 1e-13 * tau):
             break  # Newton has converged to rounding everywhere
-    if j is None:
-        _, _, p21, p22, _, e2 = off_coeffs(t, p, g)
-        vt = p21 * i0 + p22 * v0 + vin * e2
-    else:
-        vt = _off_state(t, i0, v0, vin, p, g, j)[1]
-    v_star = np.where(blocked, v0, vt)
+    v_star = np.where(blocked, v0, _off_state(t, i0, v0, vin, p, g, j)[1])
     return t, v_star
 
 
@@ -415,12 +398,7 @@ def step_switch(i, v, u, vin, maps: ModeMaps, p: PlantParams, g, t_s: float, j=N
 
 def flow_off(i, v, tau, vin, p: PlantParams, g, j=None):
     """OFF interval of arbitrary length tau per scenario, diode turn-off included."""
-    if j is None:
-        p11, p12, p21, p22, e1, e2 = off_coeffs(tau, p, g)
-        i_new = p11 * i + p12 * v + vin * e1
-        v_new = p21 * i + p22 * v + vin * e2
-    else:
-        i_new, v_new = _off_state(tau, i, v, vin, p, g, j)
+    i_new, v_new = _off_state(tau, i, v, vin, p, g, j)
     dcm = (tau > 0) & ((i_new < 0.0) | ((i <= 0.0) & (v >= vin)))
     if dcm.any():
         idx = np.flatnonzero(dcm)
