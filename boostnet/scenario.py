@@ -63,6 +63,7 @@ import numpy as np
 import yaml
 
 from .errors import ConfigError
+from .plant import MAX_RL_OHM
 
 #: The paper's three scenarios (Figs. 7-9), shipped in conf/scenario/.
 PAPER_SCENARIOS = ("paper_normal", "paper_load_disconnect", "paper_load_double")
@@ -190,8 +191,18 @@ class Scenario:
         return (self.vref_v, self.load_ohm, self.vin_v, *(s for s in extra if s is not None))
 
     def true_plant(self, model: dict) -> dict:
-        """The true plant (``l_h``, ``c_f``, ``rl_ohm``) of this scenario on the controllers' ``model``."""
-        return true_plant(self.plant, model)
+        """The true plant (``l_h``, ``c_f``, ``rl_ohm``) of this scenario on the controllers' ``model``;
+        a true series resistance above MAX_RL_OHM is refused here, where a ``*_scale`` factor meets
+        the model it scales (every simulator asks for the true plant through this)."""
+        out = true_plant(self.plant, model)
+        if not out.get("rl_ohm", 0.0) <= MAX_RL_OHM:
+            key = "rl_scale" if "rl_scale" in self.plant else "rl_ohm"
+            raise ConfigError(
+                f"scenario {self.name}: plant.{key}",
+                self.plant.get(key),
+                f"a true series resistance in [0, {MAX_RL_OHM:g}] ohm (here {out['rl_ohm']:g})",
+            )
+        return out
 
     def periods(self, fs_hz: float) -> int:
         """Switching periods of one run at ``fs_hz`` (what a simulation allocates rows for)."""

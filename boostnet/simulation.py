@@ -21,8 +21,8 @@ import pandas as pd
 from tqdm.auto import tqdm
 
 from .controllers.base import ControlContext, Controller
-from .errors import ConfigError, SimulationError
-from .plant import MAX_RL_OHM, ModeMaps, PlantParams, check_resolvable, step_pwm, step_switch, zip_tangent
+from .errors import SimulationError
+from .plant import ModeMaps, PlantParams, check_resolvable, step_pwm, step_switch, zip_tangent
 from .scenario import Scenario
 
 #: The columns of the evaluate stage's ``traces.parquet`` (after controller, scenario, t_s).
@@ -275,14 +275,6 @@ def plant_batch(scenarios: list[Scenario], model: dict) -> tuple[PlantParams, Pl
     b = len(scenarios)
     keys = ("l_h", "c_f", "rl_ohm")
     plants = [sc.true_plant(model) for sc in scenarios]
-    for sc, p in zip(scenarios, plants):  # a *_scale factor is checked here, on the model it scales
-        if not p["rl_ohm"] <= MAX_RL_OHM:
-            key = "rl_scale" if "rl_scale" in sc.plant else "rl_ohm"
-            raise ConfigError(
-                f"scenario {sc.name}: plant.{key}",
-                sc.plant.get(key),
-                f"a true series resistance in [0, {MAX_RL_OHM:g}] ohm (here {p['rl_ohm']:g})",
-            )
     true = {k: np.array([p[k] for p in plants], dtype=np.float64) for k in keys}
     return PlantParams(**true), PlantParams.broadcast(b, *(model[k] for k in keys))
 
@@ -399,10 +391,8 @@ def simulate(
                 if gz is not None:
                     g_ctx[mg.zip] = gz
                     ctx.maps.update(mg.zip, model_p, g_ctx, t_s)
-                if mg.src.size:
+                if mg.src.size:  # (without such rows vin_ctx is vin itself)
                     vin_ctx[mg.src] = vin[mg.src] - mg.r_series[mg.src] * im[mg.src]
-                elif vin_ctx is not vin:
-                    vin_ctx[:] = vin
             d = controller.decide(vm, im, vref, ctx)
             u = np.where(delayed, pending, d) if any_delay else d
             r = k if record else 0

@@ -238,6 +238,14 @@ def test_bad_config_is_one_line_naming_key_value_allowed(envs, kwargs, needle):
     assert needle in str(err.value) and "\n" not in str(err.value)
 
 
+def test_a_true_series_resistance_beyond_1_kohm_is_refused_at_reset(envs):
+    """The environment asks for the true plant as the simulator does (Scenario.true_plant)."""
+    env = envs.BoostConverterEnv(plant="paper", scenario={**EVENTS, "plant": {"rl_scale": 1e300}})
+    with pytest.raises(ConfigError) as err:
+        env.reset(seed=0)
+    assert "plant.rl_scale=1e+300 is not allowed" in str(err.value) and "\n" not in str(err.value)
+
+
 def test_reset_seed_draws_the_random_load_as_the_simulate_stage(gym, envs):
     env = gym.make("boostnet/BoostConverter-v0", plant="paper", scenario="train")
     loads = {}
