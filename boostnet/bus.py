@@ -777,32 +777,22 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--data-dir", default="data", help="where the trained networks are (default data)")
     ap.add_argument("--out", default=None, help="write a PNG of the bus voltage and output currents here")
     args = ap.parse_args(argv)
-    names = [a for a in args.rest if "=" not in a]
-    overrides = [a for a in args.rest if "=" in a]
+    from .trial import check_out, refusal_line, split_args
 
-    from .errors import MissingArtifactError
-
+    names, overrides = split_args(args.rest)
     try:
-        if args.out is not None and Path(args.out).is_dir():
-            raise ConfigError("--out", args.out, "a file path for the PNG (this is a folder)")
+        check_out(args.out)
         res, st, notes = run(args.bus, names or None, *overrides, data_dir=args.data_dir)
         ev = st.evaluate
         table = res.table(
             band=float(ev.band), steady_window_s=float(ev.steady_window_s), diverge_v=float(ev.diverge_v)
         )
         written = res.plot(args.out, dpi=int(st.report.dpi)) if args.out is not None else None
-    except MissingArtifactError as exc:
-        print(f"error: {exc} (make {exc.stage}, or --data-dir a data folder that has it)", file=sys.stderr)
-        return 2
-    except (ConfigError, SimulationError) as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
-    except OSError as exc:
-        print(
-            f"error: {exc.filename or ''}: {exc.strerror or exc}: expected a readable bus file and a "
-            "writable path (--out)",
-            file=sys.stderr,
-        )
+    except Exception as exc:  # noqa: BLE001 - a refusal is one line; anything else propagates
+        line = refusal_line(exc, "a readable bus file and a writable path (--out)")
+        if line is None:
+            raise
+        print(line, file=sys.stderr)
         return 2
     bus = res.buses[0]
     print(f"{bus.name}: {bus.description}" if bus.description else bus.name)

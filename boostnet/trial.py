@@ -39,6 +39,32 @@ def compose(overrides=(), data_dir: str | Path = "data"):
     return cfg
 
 
+def split_args(rest) -> tuple[list[str], list[str]]:
+    """A command line's positional words: (names, Hydra overrides key=value), in their order."""
+    return [a for a in rest if "=" not in a], [a for a in rest if "=" in a]
+
+
+def check_out(out) -> None:
+    """A figure path given on the command line must not be a folder (one line otherwise)."""
+    if out is not None and Path(out).is_dir():
+        raise ConfigError("--out", out, "a file path for the PNG (this is a folder)")
+
+
+def refusal_line(exc: BaseException, expected: str) -> str | None:
+    """The one ``error:`` line a command prints for a refused input (exit 2), None for anything else.
+
+    ``expected``: what an OSError means the user should give (e.g. "a writable path (--out)")."""
+    from boostnet.errors import MissingArtifactError, SimulationError
+
+    if isinstance(exc, MissingArtifactError):
+        return f"error: {exc} (make {exc.stage}, or --data-dir a data folder that has it)"
+    if isinstance(exc, (ConfigError, SimulationError)):
+        return f"error: {exc}"
+    if isinstance(exc, OSError):
+        return f"error: {exc.filename or ''}: {exc.strerror or exc}: expected {expected}"
+    return None
+
+
 @dataclass
 class Trial:
     """Controllers run on one scenario: traces (long form, full resolution), metrics (long form:

@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import argparse
 import sys
-from pathlib import Path
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -32,36 +31,27 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--data-dir", default="data", help="where the trained networks are (default data)")
     ap.add_argument("--dpi", type=int, default=None, help="figure resolution (default report.dpi)")
     args = ap.parse_args(argv)
-    controllers = [a for a in args.rest if "=" not in a]
-    overrides = [a for a in args.rest if "=" in a]
-
-    from boostnet.errors import ConfigError, MissingArtifactError, SimulationError
+    from boostnet.errors import ConfigError
     from boostnet.pipeline.paths import project_path
-    from boostnet.trial import run
+    from boostnet.trial import check_out, refusal_line, run, split_args
 
+    controllers, overrides = split_args(args.rest)
     try:
         from boostnet.pipeline.settings import MAX_DPI, MIN_DPI
 
         if args.dpi is not None and not MIN_DPI <= args.dpi <= MAX_DPI:
             raise ConfigError("--dpi", args.dpi, f"an integer in {MIN_DPI}..{MAX_DPI}")
-        if args.out is not None and Path(args.out).is_dir():
-            raise ConfigError("--out", args.out, "a file path for the PNG (this is a folder)")
+        check_out(args.out)
         trial = run(controllers or None, args.scenario, *overrides, data_dir=args.data_dir)
         out = (
             args.out or project_path(trial.settings.paths.reports_dir) / "try" / f"{trial.scenario.name}.png"
         )
         written = trial.plot(out, args.dpi)
-    except MissingArtifactError as exc:
-        print(f"error: {exc} (make {exc.stage}, or --data-dir a data folder that has it)", file=sys.stderr)
-        return 2
-    except (ConfigError, SimulationError) as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
-    except OSError as exc:
-        print(
-            f"error: {exc.filename or ''}: {exc.strerror or exc}: expected a writable path (--out)",
-            file=sys.stderr,
-        )
+    except Exception as exc:  # noqa: BLE001 - a refusal is one line; anything else propagates
+        line = refusal_line(exc, "a writable path (--out)")
+        if line is None:
+            raise
+        print(line, file=sys.stderr)
         return 2
     sc = trial.scenario
     print(f"{sc.name}: {sc.description}" if sc.description else sc.name)
