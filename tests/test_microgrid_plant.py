@@ -294,6 +294,15 @@ CASES = {
         0.3,
         400,
     ),
+    # 3b. a whole ZIP load in DCM: 10 kOhm + 4 mA + 0.3 W on 2.2 uF.
+    "zip_dcm": (
+        dict(
+            vref_v=[[0, 150]], load_ohm=[[0, 1e4]], load_a=[[0, 0.004]], load_w=[[0, 0.3]], load_cutout_v=40.0
+        ),
+        DCM_PLANT,
+        0.3,
+        400,
+    ),
     # 4. source resistance, CCM (resistor load) and DCM (with the CPL).
     "src_ccm": (dict(vref_v=[[0, 150]], load_ohm=[[0, 20.0]], source=dict(r_ohm=0.5)), P100U, 0.4, 400),
     "src_dcm": (
@@ -368,6 +377,7 @@ INITIAL = {  # near each operating point, with a transient left to settle
     "cpl_ccm_paper": dict(vc_v=95.0, il_a=20.0),
     "zip_ccm": dict(vc_v=95.0, il_a=20.0),
     "cpl_dcm": dict(vc_v=110.0, il_a=0.0),
+    "zip_dcm": dict(vc_v=110.0, il_a=0.0),
     "src_ccm": dict(vc_v=100.0, il_a=8.0),
     "src_dcm": dict(vc_v=110.0, il_a=0.0),
     "pv_one": dict(vc_v=169.4, il_a=4.235),
@@ -517,6 +527,14 @@ def test_cpl_dcm():
     0.996 (B at the end 4.4e-5 V)."""
     check("cpl_dcm", n_off=lambda n: n == 400, big=lambda n: n == 400)
     assert np.all(compare("cpl_dcm").il == 0.0)
+
+
+def test_zip_load_dcm():
+    """The whole ZIP load (R, I and P) in DCM: the diode turns off inside every period and the
+    simulated current is 0 at every sample; the tangent's error within its bound, as for the CPL
+    (measured max|e_v| = 5.2e-6 V over 400 periods)."""
+    check("zip_dcm", n_off=lambda n: n == 400, big=lambda n: n == 400)
+    assert np.all(compare("zip_dcm").il == 0.0)
 
 
 @pytest.mark.parametrize("name", ["src_ccm", "src_dcm"])
