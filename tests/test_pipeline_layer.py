@@ -122,6 +122,7 @@ CORE = (
     "boostnet.controllers",
     "boostnet.simulation",
     "boostnet.metrics",
+    "boostnet.imitation",
     "boostnet.errors",
     "boostnet.artifact_io",
     "boostnet.dataset",

@@ -52,3 +52,37 @@ class ANNController(FeatureController):
     def decide(self, vc_v, il_a, vref_v, ctx: ControlContext) -> np.ndarray:
         x = np.column_stack(self.feature_values(vc_v, il_a, vref_v, ctx))
         return (self._forward(self.arrays, x) >= self.arrays["threshold"]).astype(np.float64)
+
+
+class NetworkBatch(FeatureController):
+    """Several networks as one controller, each on its own block of rows: rows
+    ``[k S, (k + 1) S)`` of the batch are network ``k``'s (candidate-major, ``S = rows_each``).
+
+    The closed-loop selection runs every candidate on the validation scenarios in one batched
+    simulation this way. Each network decides its rows with the same forward pass and threshold
+    as :class:`ANNController`.
+    """
+
+    def __init__(self, networks: list[dict], features: list[str], rows_each: int, name: str = "candidates"):
+        super().__init__(features, name)
+        from ..network import forward
+
+        if not networks or rows_each < 1:
+            raise ValueError("need at least one network and one row each")
+        self._forward = forward
+        self.networks = list(networks)
+        self.rows_each = int(rows_each)
+
+    def reset(self, ctx: ControlContext) -> None:
+        if ctx.batch != len(self.networks) * self.rows_each:
+            raise ValueError(
+                f"{ctx.batch} rows for {len(self.networks)} networks x {self.rows_each} scenarios"
+            )
+
+    def decide(self, vc_v, il_a, vref_v, ctx: ControlContext) -> np.ndarray:
+        x = np.column_stack(self.feature_values(vc_v, il_a, vref_v, ctx))
+        out = np.empty(x.shape[0])
+        s = self.rows_each
+        for k, a in enumerate(self.networks):
+            out[k * s : (k + 1) * s] = self._forward(a, x[k * s : (k + 1) * s]) >= a["threshold"]
+        return out
