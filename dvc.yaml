@@ -88,9 +88,17 @@ stages:
     - features
     - models
     - search
+    - train.restarts
+    - imitation
+    - plant
+    - expert
+    - evaluate.band
+    - evaluate.steady_window_s
+    - evaluate.diverge_v
     - scale
     deps:
     - data/split
+    - conf/scenario/select
     - boostnet/__init__.py
     - boostnet/artifact_io.py
     - boostnet/controllers/__init__.py
@@ -103,7 +111,9 @@ stages:
     - boostnet/controllers/mpc_long_c.py
     - boostnet/dataset.py
     - boostnet/errors.py
+    - boostnet/imitation.py
     - boostnet/learning/__init__.py
+    - boostnet/learning/feature_sets.py
     - boostnet/learning/mlp.py
     - boostnet/learning/scaling.py
     - boostnet/learning/search.py
@@ -112,11 +122,13 @@ stages:
     - boostnet/network.py
     - boostnet/pipeline/__init__.py
     - boostnet/pipeline/config.py
+    - boostnet/pipeline/evaluate.py
     - boostnet/pipeline/graph.py
     - boostnet/pipeline/lineage.py
     - boostnet/pipeline/paths.py
     - boostnet/pipeline/registry.py
     - boostnet/pipeline/search.py
+    - boostnet/pipeline/selection.py
     - boostnet/pipeline/settings.py
     - boostnet/plant.py
     - boostnet/scenario.py
@@ -133,10 +145,17 @@ stages:
     - models
     - train
     - search
+    - imitation
+    - plant
+    - expert
+    - evaluate.band
+    - evaluate.steady_window_s
+    - evaluate.diverge_v
     - scale
     deps:
     - data/search
     - data/split
+    - conf/scenario/select
     - boostnet/__init__.py
     - boostnet/artifact_io.py
     - boostnet/controllers/__init__.py
@@ -149,6 +168,7 @@ stages:
     - boostnet/controllers/mpc_long_c.py
     - boostnet/dataset.py
     - boostnet/errors.py
+    - boostnet/imitation.py
     - boostnet/learning/__init__.py
     - boostnet/learning/mlp.py
     - boostnet/learning/scaling.py
@@ -158,10 +178,12 @@ stages:
     - boostnet/network.py
     - boostnet/pipeline/__init__.py
     - boostnet/pipeline/config.py
+    - boostnet/pipeline/evaluate.py
     - boostnet/pipeline/graph.py
     - boostnet/pipeline/lineage.py
     - boostnet/pipeline/paths.py
     - boostnet/pipeline/registry.py
+    - boostnet/pipeline/selection.py
     - boostnet/pipeline/settings.py
     - boostnet/pipeline/train.py
     - boostnet/plant.py
@@ -287,6 +309,7 @@ stages:
     - boostnet/controllers/mpc_long_c.py
     - boostnet/dataset.py
     - boostnet/errors.py
+    - boostnet/imitation.py
     - boostnet/learning/__init__.py
     - boostnet/learning/dagger.py
     - boostnet/learning/mlp.py

@@ -49,8 +49,11 @@ search:
   seeds: 3                  # restarts per size (seed, seed+1, ...)
   epochs: 300               # per-fit budget in the search, both models (BR LM epochs, MLP max_iter); null = models.*.
                             # Measured: full grid 235 s on 2 idle cores; 1000 would take > 12 min
-  select_by: br             # whose validation curve picks the hidden size
-  rule: one_se              # one_se: smallest size within one standard error of the best mean; best: argmax
+  select_by: br             # whose networks pick the hidden size
+  rule: closed_loop         # closed_loop: the smallest size whose best single restart (train.restarts fits at the
+                            # training budget, models.*) meets imitation.margins on imitation.scenarios;
+                            # one_se: smallest size within one standard error of the best mean val accuracy;
+                            # best: the best mean val accuracy (the paper's criterion). All three are reported.
   n_jobs: 2
   progress: true
 
@@ -58,7 +61,22 @@ train:
   models: [br, mlp]
   hidden: null              # null = search/selected.json
   restarts: 5               # fits per model (seeds seed .. seed+4): the replicate table of the report
-  select: val_accuracy      # which restart is kept: val_accuracy | evidence (BR's log evidence) | first (MATLAB: one initialisation)
+  select: closed_loop       # which restart is kept: closed_loop (within imitation.margins, the smallest worst use) |
+                            # val_accuracy | evidence (BR's log evidence) | first (MATLAB: one initialisation)
+
+imitation:                  # "the network performs like its expert", judged in closed loop (boostnet.imitation)
+  # Validation scenarios of the closed-loop selection: start-ups at three loads, load steps both ways,
+  # an open circuit and a reconnect; disjoint from every scenario the report scores.
+  scenarios: [conf/scenario/select/startup_light.yaml, conf/scenario/select/startup_heavy.yaml,
+              conf/scenario/select/open_reconnect.yaml]
+  margins:                  # per segment, network against expert; fixed before any result was seen
+    settling_rel: 0.05      # settling time <= expert's x 1.05 + settling_abs_s
+    settling_abs_s: 0.001   # ... + 1 ms (20 periods: a step the expert rides out inside the band)
+    sse_v: 0.1              # |steady-state error - expert's| <= 0.1 V
+    overshoot_pt: 0.5       # overshoot and undershoot <= expert's + 0.5 pt of Vref
+    peak_il_rel: 0.05       # peak inductor current <= min(expert's x 1.05, max(i_max_a, expert's)) + peak_il_abs_a
+    peak_il_abs_a: 1.0      # (the expert's own start-up peak is 40.23 A: one period's ripple above its 40 A clip)
+    i_max_a: 40.0
 
 evaluate:
   controllers: [mpc, ann_br, ann_mlp, pi_paper, pi_tuned, fixed_duty]

@@ -140,7 +140,9 @@ def test_make_keys_are_dvc_params():
     keys = make_vars(*(f"KEYS_{s}" for s in STAGES))
     dvc = yaml.safe_load((ROOT / "dvc.yaml").read_text())["stages"]
     for s in STAGES:
-        assert sorted(dvc[s].get("params", [])) == sorted(keys[f"KEYS_{s}"]), s
+        # make re-runs a stage on a change anywhere in a section it reads one key of (train.restarts)
+        roots = dict.fromkeys(p.split(".")[0] for p in dvc[s].get("params", []))
+        assert sorted(roots) == sorted(keys[f"KEYS_{s}"]), s
 
 
 def test_params_yaml_is_the_composed_config():

@@ -206,8 +206,14 @@ def test_simulate_split_search_train_end_to_end(samples_dir, tmp_path):
     assert seeds == [0, 1] and all(
         (d / "train" / "br" / "restarts" / str(k) / "weights.npz").is_file() for k in seeds
     )
-    best = max(br_met["restarts"], key=lambda r: (r["val_accuracy"], -r["seed"]))
-    assert br_met["seed"] == best["seed"] and br_met["selected_by"] == "val_accuracy"
+    # train.select=closed_loop: the passing restart with the smallest margin use on the validation
+    # scenarios (every restart's closed-loop result recorded)
+    ok = [r for r in br_met["restarts"] if r["cl_passed"]] or br_met["restarts"]
+    best = min(
+        ok, key=lambda r: (r["cl_worst_use"] if r["cl_worst_use"] is not None else float("inf"), r["seed"])
+    )
+    assert br_met["seed"] == best["seed"] and br_met["selected_by"] == "closed_loop"
+    assert br_met["closed_loop"]["passed"] == best["cl_passed"]
     assert all(
         0 <= r["test_accuracy"] <= 1 and r["n_params"] == br_met["n_params"] for r in br_met["restarts"]
     )

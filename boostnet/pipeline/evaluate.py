@@ -167,14 +167,19 @@ def closed_loop(ctrl, scenarios, st: settings.Settings, *, progress: bool = Fals
         progress=progress,
     )
     # failed_to_boost (eq. (6) as printed): segment 0 ends below Vin + 1 V (or diverged).
-    met = res.metrics(
-        pwm=ctrl.pwm,
-        band=float(ev.band),
-        steady_window_s=float(ev.steady_window_s),
-        diverge_v=float(ev.diverge_v),
-        failed_to_boost=True,
-    )
+    met = res.metrics(pwm=ctrl.pwm, **metric_options(st), failed_to_boost=True)
     return res, met
+
+
+def metric_options(st: settings.Settings) -> dict:
+    """The metric options of the evaluate section (band, steady window, divergence threshold): what
+    every closed loop of the pipeline is measured with, the selection's validation runs included."""
+    ev = st.evaluate
+    return {
+        "band": float(ev.band),
+        "steady_window_s": float(ev.steady_window_s),
+        "diverge_v": float(ev.diverge_v),
+    }
 
 
 def load_scenarios(st: settings.Settings, refs) -> list:

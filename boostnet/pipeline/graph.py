@@ -23,9 +23,11 @@ class Stage:
     stages it reads only where they exist (``dagger/`` under ``dataset=general``); ``target``:
     the file under the data (or reports) folder that make uses as the stage's output (a data
     stage's ``meta.json``: its commit writes it last, so a stage killed mid-commit is re-run); ``keys``:
-    the top-level config keys it reads (DVC params; make re-runs it when ARGS changes one);
+    the config keys it reads, top-level or one key of a section (``train.restarts``: lineage compares
+    that key alone; make re-runs the stage when ARGS changes anything in its section; DVC params);
     ``conf``: config files it reads (``group:<name>``, ``scenario:<key>`` (the file a key names,
-    default ``default``), ``scenarios`` (all shipped ones)); ``outs``: what DVC caches."""
+    default ``default``), ``scenarios`` (all shipped ones), ``imitation`` (the validation scenarios,
+    conf/scenario/select/)); ``outs``: what DVC caches."""
 
     name: str
     body: str
@@ -74,8 +76,21 @@ STAGES: dict[str, Stage] = {
             "Grid-search the hidden size (both models)",
             target="data:search/meta.json",
             reads=("split",),
-            keys=("seed", "features", "models", "search", "scale"),
-            conf=BASE_CONF,
+            keys=(
+                "seed",
+                "features",
+                "models",
+                "search",
+                "train.restarts",
+                "imitation",
+                "plant",
+                "expert",
+                "evaluate.band",
+                "evaluate.steady_window_s",
+                "evaluate.diverge_v",
+                "scale",
+            ),
+            conf=(*BASE_CONF, "group:plant", "group:expert", "imitation"),
             outs=("data/search",),
         ),
         Stage(
@@ -84,8 +99,21 @@ STAGES: dict[str, Stage] = {
             "Train the BR network and the MLP baseline",
             target="data:train/meta.json",
             reads=("search", "split"),
-            keys=("seed", "features", "models", "train", "search", "scale"),
-            conf=BASE_CONF,
+            keys=(
+                "seed",
+                "features",
+                "models",
+                "train",
+                "search",
+                "imitation",
+                "plant",
+                "expert",
+                "evaluate.band",
+                "evaluate.steady_window_s",
+                "evaluate.diverge_v",
+                "scale",
+            ),
+            conf=(*BASE_CONF, "group:plant", "group:expert", "imitation"),
             outs=("data/train",),
         ),
         Stage(
@@ -227,6 +255,8 @@ def _make_conf(token: str) -> str:
         return f"$(call _group,{arg})"
     if kind == "scenarios":
         return "$(wildcard conf/scenario/*.yaml)"
+    if kind == "imitation":  # the closed-loop selection's validation scenarios
+        return "$(wildcard conf/scenario/select/*.yaml)"
     key, _, default = arg.partition("=")
     return f"$(call _scenario,$(or $(call _arg,{key}),{default}))"
 
@@ -241,7 +271,7 @@ def make_include() -> str:
         out += [
             f"TARGET_{n} := {_make_target(s)}",
             f"READS_{n} := {' '.join(u for u in s.reads if STAGES[u].in_make)}",
-            f"KEYS_{n} := {' '.join(s.keys)}",
+            f"KEYS_{n} := {' '.join(dict.fromkeys(k.split('.')[0] for k in s.keys))}",  # make: whole sections
             f"CONF_{n} := {' '.join(_make_conf(c) for c in s.conf)}",
             f"SRC_{n} := {' '.join(sources(n))}",
         ]
@@ -266,6 +296,8 @@ def dvc_yaml() -> str:
             kind, _, arg = c.partition(":")
             if kind == "scenarios":
                 deps.append("conf/scenario")
+            elif kind == "imitation":
+                deps.append("conf/scenario/select")
             elif kind == "scenario":
                 deps.append(f"conf/scenario/${{{arg.partition('=')[0]}}}.yaml")
         deps += sources(s.name)

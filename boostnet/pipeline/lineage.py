@@ -390,8 +390,15 @@ def destination(path) -> str:
 
 
 def stage_config(cfg, stage: str) -> dict:
+    """The config a stage reads: its top-level keys, or one key of a section (``train.restarts``)."""
     exp = experiment_config(cfg)
-    return {k: exp.get(k) for k in STAGES[stage].keys}
+    out = {}
+    for k in STAGES[stage].keys:
+        v = exp
+        for part in k.split("."):
+            v = v.get(part) if isinstance(v, dict) else None
+        out[k] = v
+    return out
 
 
 def _pid_alive(pid: int) -> bool:

@@ -14,6 +14,8 @@ from __future__ import annotations
 import time
 from dataclasses import asdict
 
+import pandas as pd
+
 import boostnet
 from boostnet import artifact_io
 from boostnet.errors import within
@@ -47,10 +49,27 @@ def run(cfg) -> dict:
     data = grid.load_split(frames, c["features"])
     tasks = [(m, h, c["seed"] + j) for m in c["models"] for h in c["hidden"] for j in range(c["seeds"])]
     t0 = time.perf_counter()
-    rows = grid.run_fits(tasks, c["params"], data, n_jobs=c["n_jobs"], progress=c["progress"], desc="search")
+    rows = grid.run_fits(
+        tasks, c["params"], data, n_jobs=c["n_jobs"], progress=c["progress"], keep=True, desc="search"
+    )
     wall = time.perf_counter() - t0
     results = grid.results_frame(rows)
-    sel = grid.select_hidden(results, c["select_by"], c["rule"])
+    offline = "best" if c["rule"] == "best" else "one_se"
+    sel = grid.select_hidden(results, c["select_by"], offline)
+    from boostnet.learning.feature_sets import knn_errors
+
+    both = pd.concat([frames["train"], frames["val"]], ignore_index=True)
+    if {"io_a", "iff_a"} - set(both.columns) and {"vc_v", "load_ohm", "vin_v"} <= set(both.columns):
+        from boostnet.dataset import load_features
+
+        both = both.assign(**dict(zip(("io_a", "iff_a"), load_features(both))))
+    feature_sets = knn_errors(both, c["features"])
+    t1 = time.perf_counter()
+    cl_rows, rules = closed_loop_selection(st, c, data, rows, sel)
+    cl_wall = time.perf_counter() - t1
+    sel["hidden"] = rules[c["rule"]]["hidden"]
+    sel["rule"] = c["rule"]
+    sel["rules"] = rules
     sel.update(
         {
             "stage": "search",
@@ -63,9 +82,12 @@ def run(cfg) -> dict:
     with stage:
         artifact_io.write_parquet(results, stage.out() / "results.parquet")
         artifact_io.write_json(sel, stage.out() / "selected.json")
+        artifact_io.write_parquet(cl_rows, stage.out() / "closed_loop.parquet")
+        artifact_io.write_json(feature_sets, stage.out() / "feature_sets.json")
         artifact_io.write_json(
             {
                 "wall_time_s": wall,
+                "closed_loop_s": cl_wall,
                 "fits": len(tasks),
                 "n_jobs": c["n_jobs"],
                 "fit_time_s_total": float(results["fit_time_s"].sum()),
@@ -75,7 +97,109 @@ def run(cfg) -> dict:
         stage.commit()
     out = data_dir(cfg) / "search"
     print(
-        f"search: {len(tasks)} fits in {wall:.1f} s; selected hidden={sel['hidden']} ({c['rule']} on "
-        f"{c['select_by']}, best {sel['best_hidden']}, paper {grid.PAPER_HIDDEN}) -> {out}"
+        f"search: {len(tasks)} fits in {wall:.1f} s, closed-loop selection in {cl_wall:.1f} s; selected "
+        f"hidden={sel['hidden']} ({c['rule']} on {c['select_by']}; one_se {rules['one_se']['hidden']}, "
+        f"best {rules['best']['hidden']}, paper {grid.PAPER_HIDDEN}) -> {out}"
     )
     return sel
+
+
+CL_COLUMNS = (
+    "phase",
+    "model",
+    "hidden",
+    "seed",
+    "budget",
+    "val_accuracy",
+    "train_accuracy",
+    "passed",
+    "worst_use",
+    "n_failed",
+    "failures",
+)
+
+
+def closed_loop_selection(st, c: dict, data: dict, grid_rows: list[dict], offline: dict):
+    """Every candidate in closed loop on the validation scenarios, and each rule's pick.
+
+    Candidates: the grid's fits (phase ``grid``, the search budget) and, for the closed-loop rule,
+    ``train.restarts`` fits per size at the training budget (phase ``train_budget``, the seeds and
+    budget the train stage uses), size by size from the smallest until one restart meets
+    ``imitation.margins``. The offline rules' sizes (one_se, best) are fitted the same way, their
+    restart kept by validation accuracy as the paper's pipeline keeps it. Returns (the candidates'
+    table, ``{rule: {hidden, seed, passed, worst_use, ...}}``)."""
+    from boostnet.learning import search as grid
+
+    from . import selection
+
+    scen = selection.validation_scenarios(st)
+    expert = selection.expert_metrics(st, scen)
+    feats = c["features"]
+    frames = []
+
+    def judge(rows, phase, params):
+        _, summ = selection.judge([r["_arrays"] for r in rows], feats, st, scen, expert)
+        keep = ("model", "hidden", "seed", "val_accuracy", "train_accuracy")
+        df = pd.DataFrame([{k: r[k] for k in keep} for r in rows])
+        df["budget"] = [_budget(params, r["model"]) for r in rows]
+        df = pd.concat([df, summ.drop(columns="candidate")], axis=1).assign(phase=phase)
+        frames.append(df[list(CL_COLUMNS)])
+        return df
+
+    judge(grid_rows, "grid", c["params"])
+    by = c["select_by"]
+    params = {by: grid.model_params(asdict(st.models), by)}  # the training budget
+    fitted: dict[int, pd.DataFrame] = {}
+
+    def fit_size(h):
+        if h not in fitted:
+            tasks = [(by, h, c["seed"] + j) for j in range(st.train.restarts)]
+            rows = grid.run_fits(
+                tasks, params, data, n_jobs=c["n_jobs"], keep=True, desc=f"closed loop h={h}"
+            )
+            fitted[h] = judge(rows, "train_budget", params)
+        return fitted[h]
+
+    chosen = None
+    for h in sorted(c["hidden"]):
+        df = fit_size(h)
+        if df["passed"].any():
+            chosen = h
+            break
+    rules = {}
+    if chosen is None:  # nothing met the margins: the size of the candidate closest to them
+        allc = pd.concat(list(fitted.values()), ignore_index=True)
+        chosen = int(allc.sort_values(["worst_use", "hidden"], kind="stable")["hidden"].iloc[0])
+    df = fitted[chosen].reset_index(drop=True)
+    k, ok = selection.pick(df.assign(candidate=range(len(df))))
+    rules["closed_loop"] = _rule_row(df.iloc[k], ok, "the smallest size whose best restart meets the margins")
+    for rule, h in (("one_se", offline["hidden"]), ("best", offline["best_hidden"])):
+        df = fit_size(int(h)).reset_index(drop=True)
+        k = int(df["val_accuracy"].to_numpy().argmax())  # the first best: lowest seed on ties
+        rules[rule] = _rule_row(df.iloc[k], bool(df["passed"].iloc[k]), "restart kept by val_accuracy")
+    # The same closed-loop rule on the grid's fits (search budget, search.seeds restarts): does the
+    # shorter budget change the choice?
+    g = frames[0]
+    g = g[g["model"] == by]
+    ok_sizes = sorted(g.loc[g["passed"], "hidden"].unique())
+    rules["closed_loop_search_budget"] = {
+        "hidden": int(ok_sizes[0]) if ok_sizes else None,
+        "note": "the closed-loop rule on the grid's own fits (search.epochs, search.seeds restarts)",
+    }
+    return pd.concat(frames, ignore_index=True), rules
+
+
+def _budget(params: dict, model: str) -> int:
+    return int(params[model]["epochs" if model == "br" else "max_iter"])
+
+
+def _rule_row(r, passed: bool, how: str) -> dict:
+    return {
+        "hidden": int(r["hidden"]),
+        "seed": int(r["seed"]),
+        "val_accuracy": float(r["val_accuracy"]),
+        "passed": bool(passed),
+        "worst_use": float(r["worst_use"]),
+        "failures": str(r["failures"]),
+        "how": how,
+    }

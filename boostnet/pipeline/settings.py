@@ -314,7 +314,7 @@ class Search:
     seeds: int = kind(_int(1))
     epochs: int | None = kind(_int(1, allow_none=True))
     select_by: str = kind(_model)
-    rule: str = kind(_str(("one_se", "best")))
+    rule: str = kind(_str(("closed_loop", "one_se", "best")))
     n_jobs: int = kind(_n_jobs)
     progress: bool = kind(_bool)
 
@@ -324,7 +324,24 @@ class Train:
     models: list = kind(_models)
     hidden: int | None = kind(_int(1, MAX_HIDDEN, allow_none=True))
     restarts: int = kind(_int(1, 100))
-    select: str = kind(_str(("val_accuracy", "evidence", "first")))
+    select: str = kind(_str(("closed_loop", "val_accuracy", "evidence", "first")))
+
+
+@dataclass(frozen=True)
+class ImitationMargins:
+    settling_rel: float = kind(NONNEG)
+    settling_abs_s: float = kind(POSITIVE)
+    sse_v: float = kind(POSITIVE)
+    overshoot_pt: float = kind(POSITIVE)
+    peak_il_rel: float = kind(NONNEG)
+    peak_il_abs_a: float = kind(POSITIVE)
+    i_max_a: float = kind(POSITIVE)
+
+
+@dataclass(frozen=True)
+class Imitation:
+    scenarios: list = kind(_scenarios)
+    margins: ImitationMargins
 
 
 @dataclass(frozen=True)
@@ -438,6 +455,7 @@ class Settings:
     models: Models = field()
     search: Search = field()
     train: Train = field()
+    imitation: Imitation = field()
     evaluate: Evaluate = field()
     report: Report = field()
     export: Export = field()

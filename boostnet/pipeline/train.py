@@ -26,6 +26,8 @@ from .paths import data_dir
 
 RESTART_KEYS = (
     "seed",
+    "cl_passed",
+    "cl_worst_use",
     "val_accuracy",
     "train_accuracy",
     "test_accuracy",
@@ -51,6 +53,18 @@ def train_settings(st: settings.Settings) -> dict:
     with within("models"):
         c["params"] = {m: grid.model_params(asdict(st.models), m) for m in c["models"]}
     return c
+
+
+def closed_loop_scores(st, rows: list[dict], features: list[str]) -> None:
+    """Each fit's closed loop on the validation scenarios against the expert (boostnet.pipeline.selection):
+    ``cl_passed``, ``cl_worst_use`` and ``cl_failures`` added to its row."""
+    from . import selection
+
+    scen = selection.validation_scenarios(st)
+    expert = selection.expert_metrics(st, scen)
+    _, summ = selection.judge([r["_arrays"] for r in rows], features, st, scen, expert)
+    for r, s in zip(rows, summ.itertuples()):
+        r["cl_passed"], r["cl_worst_use"], r["cl_failures"] = bool(s.passed), float(s.worst_use), s.failures
 
 
 def selected_hidden(inputs) -> tuple[int, str]:
@@ -103,14 +117,33 @@ def run(cfg) -> dict:
         )
     wall = time.perf_counter() - t0
     Xte, yte = data["test"]
+    cl_wall = 0.0
+    if c["select"] == "closed_loop":
+        t1 = time.perf_counter()
+        closed_loop_scores(st, rows, c["features"])
+        cl_wall = time.perf_counter() - t1
     summary = {}
     outputs = []
     for m in c["models"]:
         mine = [r for r in rows if r["model"] == m]
         for r in mine:
             r["test_accuracy"] = network.accuracy(r["_arrays"], Xte, yte)
-        with within("train"):
-            best = grid.select_fit(mine, c["select"])
+        if c["select"] == "closed_loop":
+            from . import selection
+
+            k, _ = selection.pick(
+                pd.DataFrame(
+                    {
+                        "candidate": range(len(mine)),
+                        "passed": [r["cl_passed"] for r in mine],
+                        "worst_use": [r["cl_worst_use"] for r in mine],
+                    }
+                )
+            )
+            best = mine[k]
+        else:
+            with within("train"):
+                best = grid.select_fit(mine, c["select"])
         arrays = best["_arrays"]
         metrics = {
             "model": m,
@@ -128,8 +161,15 @@ def run(cfg) -> dict:
             "stop_reason": best["stop_reason"],
             "rows": {p: len(y) for p, (_, y) in data.items()},
             "selected_by": c["select"],
-            "restarts": [{k: r[k] for k in RESTART_KEYS} for r in mine],
+            "restarts": [{k: r[k] for k in RESTART_KEYS if k in r} for r in mine],
         }
+        if c["select"] == "closed_loop":
+            metrics["closed_loop"] = {
+                "passed": best["cl_passed"],
+                "worst_use": best["cl_worst_use"],
+                "failures": best["cl_failures"],
+                "scenarios": list(st.imitation.scenarios),
+            }
         for r in alt_rows:
             if r["model"] == m:
                 Xa, ya = alt["test"]
@@ -167,7 +207,8 @@ def run(cfg) -> dict:
             if history is not None:
                 artifact_io.write_parquet(pd.DataFrame(history), d / "history.parquet")
         artifact_io.write_json(
-            {"wall_time_s": wall, "fits": len(tasks), "n_jobs": c["n_jobs"]}, stage.out() / "timing.json"
+            {"wall_time_s": wall, "closed_loop_s": cl_wall, "fits": len(tasks), "n_jobs": c["n_jobs"]},
+            stage.out() / "timing.json",
         )
         stage.commit()
     out = data_dir(cfg) / "train"
