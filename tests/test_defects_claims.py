@@ -33,7 +33,7 @@ FIXTURE_VERDICTS = {
     "double": "reproduced",  # 0.53 % <= 1 %
     "pi_overshoot_pi_paper": "differs",  # overshoots by far, but never settles
     "better_than_pi": "reproduced",  # ANN IAE far below the PI's on every scenario
-    "like_mpc": "reproduced",  # agreement 97.9 % >= 95 %, metrics within tolerance
+    "like_mpc": "reproduced",  # every closed-loop metric within imitation's margins of the MPC's
     "fsw": "not reproduced",  # 200-300 Hz: spread 33 % > 10 %
     "computation": "not measured",  # no bench.json
 }
@@ -273,39 +273,36 @@ def test_better_than_pi_needs_a_pi(art):
     assert verdict(art, "better_than_pi") == "not measured"
 
 
-def test_like_mpc_rule_agreement(art):
-    set_metric(art, ANN, "paper_normal", "mpc_agreement", 0.949)
-    set_metric(art, ANN, "paper_load_disconnect", "mpc_agreement", 0.949)
-    set_metric(art, ANN, "paper_load_double", "mpc_agreement", 0.949)
-    c = claims(art)["like_mpc"]
-    assert c.verdict == "not reproduced" and c.numbers["measured"] == pytest.approx(94.9)
+def test_like_mpc_agreement_is_a_diagnostic_not_the_verdict(art):
+    """A chattering expert reaches the same average through many switch sequences: low agreement with
+    every closed-loop metric inside the margins is still "performs like"."""
     for s in ("paper_normal", "paper_load_disconnect", "paper_load_double"):
-        set_metric(art, ANN, s, "mpc_agreement", 0.951)
-    assert verdict(art, "like_mpc") == "reproduced"
+        set_metric(art, ANN, s, "mpc_agreement", 0.56)
+    c = claims(art)["like_mpc"]
+    assert c.verdict == "reproduced" and c.numbers["agreement_pct"] == pytest.approx(56.0)
+    assert "a diagnostic" in c.measured
 
 
 def test_like_mpc_agreement_is_weighted_by_segment_duration(art):
-    # paper_normal is one 0.8 s segment; paper_load_double has 0.5 s + 0.3 s. Low agreement in the
-    # short segment only: weighted mean over the three scenarios (2.4 s) stays above 95 %.
+    # paper_normal is one 0.8 s segment; paper_load_double has 0.5 s + 0.3 s.
     for s in ("paper_normal", "paper_load_disconnect", "paper_load_double"):
         set_metric(art, ANN, s, "mpc_agreement", 1.0)
     set_metric(art, ANN, "paper_load_double", "mpc_agreement", 0.80, segment=1)
     c = claims(art)["like_mpc"]
-    assert c.numbers["measured"] == pytest.approx(100 * (2.4 - 0.3 * 0.2) / 2.4)
-    assert c.verdict == "reproduced"
-    set_metric(art, ANN, "paper_load_double", "mpc_agreement", 0.50, segment=1)  # 93.75 %
-    assert verdict(art, "like_mpc") == "not reproduced"
+    assert c.numbers["agreement_pct"] == pytest.approx(100 * (2.4 - 0.3 * 0.2) / 2.4)
 
 
 @pytest.mark.parametrize(
     "metric,delta_ok,delta_bad",
     [
-        ("steady_state_error_v", 0.09, 0.11),  # absolute 0.1 V
-        ("overshoot_pct", 0.45, 0.55),  # absolute 0.5 pt
-        ("peak_il_a", 1.2, 1.4),  # max(10 % of 12.9 A, 1 A)
+        ("steady_state_error_v", 0.09, 0.11),  # |difference| <= 0.1 V
+        ("steady_state_error_v", -0.09, -0.11),
+        ("overshoot_pct", 0.45, 0.55),  # the MPC's + 0.5 pt
+        ("undershoot_pct", 0.45, 0.55),
+        ("peak_il_a", 1.5, 1.8),  # min(MPC x 1.05, max(40 A, MPC)) + 1 A: 12.9 A -> +1.645 A
     ],
 )
-def test_like_mpc_rule_metric_tolerance(art, metric, delta_ok, delta_bad):
+def test_like_mpc_rule_metric_margins(art, metric, delta_ok, delta_bad):
     sc, g = "paper_load_double", 1
     y = get_metric(art, "mpc", sc, metric, g)
     set_metric(art, ANN, sc, metric, y + delta_ok, segment=g)
@@ -313,6 +310,18 @@ def test_like_mpc_rule_metric_tolerance(art, metric, delta_ok, delta_bad):
     set_metric(art, ANN, sc, metric, y + delta_bad, segment=g)
     c = claims(art)["like_mpc"]
     assert c.verdict == "not reproduced" and f"{metric} on {sc} seg {g}" in c.reason
+
+
+def test_like_mpc_rule_settling_and_divergence(art):
+    sc = "paper_normal"
+    y = get_metric(art, "mpc", sc, "settling_time_s", 0)
+    set_metric(art, ANN, sc, "settling_time_s", y * 1.05 + 0.001 - 1e-6)
+    assert verdict(art, "like_mpc") == "reproduced"
+    set_metric(art, ANN, sc, "settling_time_s", y * 1.05 + 0.001 + 1e-4)
+    assert verdict(art, "like_mpc") == "not reproduced"
+    set_metric(art, ANN, sc, "settling_time_s", y)
+    set_metric(art, ANN, sc, "diverged", 1.0)
+    assert verdict(art, "like_mpc") == "not reproduced"
 
 
 def test_fsw_rule(art):

@@ -76,6 +76,8 @@ class Artifacts:
     data_dir: Path | None = None
     split_meta: dict = field(default_factory=dict)
     replicates: pd.DataFrame | None = None
+    closed_loop: pd.DataFrame | None = None  # search/closed_loop.parquet: every candidate in closed loop
+    feature_sets: dict | None = None  # search/feature_sets.json: k-NN error of the labels per feature set
     inputs: object = None  # the lineage reader the artifacts came through (boostnet.pipeline.lineage)
 
 
@@ -134,6 +136,10 @@ def load_artifacts(data_dir, reports_dir, models=("br", "mlp"), inputs=None) -> 
     search = src.parquet("search/results.parquet", "search", RESULTS)
     sel_path = data_dir / "search" / "selected.json"
     selected = _require_keys(src.json("search/selected.json", "search"), ("hidden",), sel_path, "search")
+    cl = "search/closed_loop.parquet"
+    closed_loop = src.parquet(cl, "search") if src.has(cl, "search") else None
+    fs = "search/feature_sets.json"
+    feature_sets = src.json(fs, "search") if src.has(fs, "search") else None
 
     train, history = {}, None
     for m in models:
@@ -172,6 +178,8 @@ def load_artifacts(data_dir, reports_dir, models=("br", "mlp"), inputs=None) -> 
         splits=splits,
         search=search,
         selected=selected,
+        closed_loop=closed_loop,
+        feature_sets=feature_sets,
         train=train,
         history=history,
         networks=networks,

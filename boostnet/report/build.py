@@ -8,6 +8,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from boostnet import imitation
+
 from ..errors import ConfigError
 from . import figures, tables
 from .claims import ANN, ERRATA, PAPER, TOLERANCES, VERDICTS, Context, evaluate_claims, fmt_num
@@ -278,6 +280,7 @@ def build_report(art, user_opts: dict | None, env: dict, expert_cfg: dict, plant
         tol=opts["tolerances"],
         band=band,
         steady_window_s=window,
+        margins=((art.selected.get("config") or {}).get("imitation") or {}).get("margins"),
     )
     claims = evaluate_claims(cx)
 
@@ -473,6 +476,38 @@ def _blocks(art, ev, claims, cx, opts, dms, traj, env):
         )
         + "Last panel: wall time of one fit.",
     )
+    sel_t = tables.selection_table(art)
+    if sel_t is not None:
+        B.append(Heading(3, "Selection in closed loop", "selection"))
+        B.append(
+            Para(
+                "A network is chosen by how it drives the converter, not by an offline score: every candidate "
+                "runs in the evaluate stage's closed loop on validation scenarios that no verdict of this report "
+                "uses, beside the expert, and is compared with it segment by segment. Margins, fixed before any "
+                f"result was seen: {md_text(imitation.Margins.of(cx.margins or {}).describe())}."
+            )
+        )
+        B.append(Tab(sel_t))
+    if art.closed_loop is not None and len(art.closed_loop):
+        cl = art.closed_loop
+        fin = cl[np.isfinite(cl["worst_use"].to_numpy(dtype=float))]
+        corr = (
+            fin["val_accuracy"].corr(np.log10(fin["worst_use"].clip(lower=1e-3)))
+            if len(fin) > 2
+            else float("nan")
+        )
+        fig(
+            "selection_scatter.png",
+            figures.selection_scatter(cl, opts),
+            f"Every candidate ({len(cl)} fits: the grid's at the search budget, circles; the closed-loop rule's "
+            "at the training budget, squares): validation accuracy against the worst margin use in closed loop "
+            f"(log scale; ≤ 1 meets every margin). {int(cl['passed'].sum())} of {len(cl)} meet the margins; "
+            f"correlation of accuracy with log margin use over the {len(fin)} finite ones: {fmt_num(corr, 2)}.",
+        )
+    fs_t = tables.feature_set_table(art)
+    if fs_t is not None:
+        B.append(Heading(3, "Is the expert's decision a function of the inputs?", "feature-sets"))
+        B.append(Tab(fs_t))
 
     B.append(Heading(2, "5. Trained networks", "models"))
     B.append(Tab(tables.models_table(art)))

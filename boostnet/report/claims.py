@@ -21,6 +21,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from boostnet import imitation
+
 from .render import md_text
 from .view import PAPER_SCENARIOS, EvalView, fmt_ohm
 
@@ -53,7 +55,6 @@ TOLERANCES = {
     # at 4.75 A are ~1 %; a controller holding v with an absurd inductor current fails it)
     "efficiency_min": 0.5,
     "overshoot_margin_pt": 1.0,  # PI overshoot exceeds the ANN's by at least this (points of Vref)
-    "agreement_min": 0.95,  # "ANN like MPC": decision agreement along the closed loop
     "fsw_spread_rel": 0.10,  # "constant switching frequency": (max - min) / max <= this
     # the long-horizon expert (make long): the network should cost at most 1/this of the expert in C;
     # reported beside the computation verdict (the paper's claim itself is "less")
@@ -62,14 +63,6 @@ TOLERANCES = {
     # the grid search "tells sizes apart": the per-size mean validation accuracy ranges over more
     # than this many times the spread over seeds (median per-size sd); a flat curve fails it
     "search_resolution_k": 2.0,  # eq. (6) over the long expert's span "regulates": |steady-state error| <= this
-    # "ANN like MPC", per metric: |ann - mpc| <= max(rel * |mpc|, abs)
-    "like_mpc": {
-        "settling_time_s": [0.10, 0.005],
-        "steady_state_error_v": [0.0, 0.1],
-        "overshoot_pct": [0.0, 0.5],
-        "undershoot_pct": [0.0, 0.5],
-        "peak_il_a": [0.10, 1.0],
-    },
 }
 
 ANN = "ann_br"  # the paper's network (Bayesian regularisation)
@@ -120,6 +113,7 @@ class Context:
     tol: dict
     band: float = 0.02
     steady_window_s: float = 0.01
+    margins: dict | None = None  # imitation.margins the network was selected with ("performs like")
 
 
 def _missing(key, claim, source, paper, criterion, why) -> Claim:
@@ -695,15 +689,20 @@ def c_better_than_pi(cx: Context, pis: list[str]) -> Claim:
 
 
 def c_like_mpc(cx: Context) -> Claim:
+    """Judged in closed loop (boostnet.imitation): the ANN's metrics within the margins of the
+    expert's on every segment of the paper's scenarios, which the network was not selected on.
+    Decision agreement is reported beside it as a diagnostic, never as the verdict."""
     claim, src, paper = "ANN performs like the MPC it imitates", "Sec. V", "similar"
-    amin = cx.tol["agreement_min"]
-    crit = f"agreement ≥ {fmt_num(100 * amin, 0)} % and key metrics within tolerance"
+    m = imitation.Margins.of(cx.margins or {})
+    crit = "closed-loop metrics within the margins of the MPC's on every segment of the paper's scenarios"
     scs, foreign = _shipped(cx, [s for s in PAPER_SCENARIOS if cx.ev.has(ANN, s) and cx.ev.has("mpc", s)])
     if not scs:
         why = "; ".join(foreign) or f"{ANN} and mpc not both evaluated"
         return _missing("like_mpc", claim, src, paper, crit, why)
+    met = cx.art.metrics[cx.art.metrics["scenario"].isin(scs)]
+    cand = met[met["controller"] == ANN].assign(candidate=0)
+    checks = imitation.compare(cand, met[met["controller"] == "mpc"], m)
     num = den = 0.0
-    fails = []
     for s in scs:
         sc = cx.ev.scenario[s]
         for g in cx.ev.segments(s):
@@ -711,24 +710,23 @@ def c_like_mpc(cx: Context) -> Claim:
             w = sc.segment_end(g) - sc.segment_start(g)
             if np.isfinite(a) and np.isfinite(w):
                 num, den = num + a * w, den + w
-            for metric, (rel, ab) in cx.tol["like_mpc"].items():
-                x, y = cx.ev.get(ANN, s, g, metric), cx.ev.get("mpc", s, g, metric)
-                if np.isnan(x) and np.isnan(y):
-                    continue
-                if not (np.isfinite(x) and np.isfinite(y) and abs(x - y) <= max(rel * abs(y), ab)):
-                    fails.append(f"{metric} on {s} seg {g} ({fmt_num(x, 3)} vs {fmt_num(y, 3)})")
     agree = num / den if den else float("nan")
-    meas = f"decision agreement {fmt_num(100 * agree, 2)} %; {len(fails)} metric(s) outside tolerance"
-    ok = np.isfinite(agree) and agree >= amin and not fails
-    tol_txt = ", ".join(
-        f"{k} ±max({fmt_num(100 * r, 0)} %, {ab:g})" for k, (r, ab) in cx.tol["like_mpc"].items()
+    bad = checks[~checks["ok"]]
+    fails = [
+        f"{r.check} on {r.scenario} seg {int(r.segment)} ({fmt_num(r.value, 3)} vs {fmt_num(r.expert, 3)})"
+        for r in bad.itertuples()
+    ]
+    worst = float(checks["use"].max()) if len(checks) else float("nan")
+    ok = bool(len(checks)) and bad.empty
+    meas = (
+        f"{len(bad)} of {len(checks)} checks outside the margins (worst margin use {fmt_num(worst, 2)}); "
+        f"decision agreement {fmt_num(100 * agree, 2)} % (a diagnostic)"
     )
-    reason = ("; ".join(fails[:3]) + (" …" if len(fails) > 3 else "")) if fails else ""
-    if not np.isfinite(agree):
-        reason = "no mpc_agreement recorded; " + reason
-    elif agree < amin:
-        reason = f"agreement below {fmt_num(100 * amin, 0)} %; " + reason
-    reason = "; ".join([x for x in (reason,) if x] + _left_out(foreign) + [f"tolerances: {tol_txt}"])
+    reason = "; ".join(
+        ([("; ".join(fails[:3]) + (" …" if len(fails) > 3 else ""))] if fails else [])
+        + _left_out(foreign)
+        + [f"margins: {m.describe()}"]
+    )
     return Claim(
         "like_mpc",
         claim,
@@ -738,7 +736,7 @@ def c_like_mpc(cx: Context) -> Claim:
         crit,
         REPRODUCED if ok else NOT_REPRODUCED,
         reason,
-        {"measured": 100 * agree if np.isfinite(agree) else float("nan")},
+        {"measured": worst, "agreement_pct": 100 * agree if np.isfinite(agree) else float("nan")},
     )
 
 

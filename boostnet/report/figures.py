@@ -626,3 +626,39 @@ def decision_figure(maps, samples, trajectory, opts: dict) -> tuple[bytes, str]:
 
 
 __all__ = ["confusion_figure", "decision_figure", "history_figure", "label", "search_figure", "trace_figure"]
+
+
+def selection_scatter(cl, opts: dict) -> bytes:
+    """Every candidate: offline validation accuracy against its closed-loop margin use on the
+    validation scenarios (search/closed_loop.parquet). Why offline scores are not enough."""
+    with matplotlib.rc_context(RC):
+        fig = Figure(figsize=(7.5, 4.6))
+        ax = fig.add_subplot(1, 1, 1)
+        use = cl["worst_use"].to_numpy(dtype=float)
+        finite = np.isfinite(use)
+        top = max(10.0, float(np.nanmax(use[finite])) * 1.5) if finite.any() else 10.0
+        y = np.where(finite, np.maximum(use, 1e-3), top)
+        marker = {"grid": "o", "train_budget": "s"}
+        for (model, phase), d in cl.groupby(["model", "phase"], sort=True):
+            idx = d.index.to_numpy()
+            ax.scatter(
+                100 * d["val_accuracy"],
+                y[idx],
+                s=22,
+                marker=marker.get(phase, "^"),
+                color=MODEL_COLOR.get(model, "0.4"),
+                alpha=0.7,
+                lw=0,
+                label=f"{plain(model)}, {'search budget' if phase == 'grid' else 'training budget'}",
+            )
+        ax.axhline(1.0, color="tab:green", lw=1.2, ls="--", label="margin use 1 (passes below)")
+        if (~finite).any():
+            ax.axhline(
+                top, color="tab:red", lw=0.8, ls=":", label=f"diverged or never settles ({(~finite).sum()})"
+            )
+        ax.set_yscale("log")
+        ax.set_xlabel("validation accuracy (%)")
+        ax.set_ylabel("closed-loop margin use (worst check)")
+        ax.set_title("Every candidate: offline accuracy against closed loop")
+        ax.legend(loc="upper left", fontsize=8)
+        return png(fig, int(opts["dpi"]))

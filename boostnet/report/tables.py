@@ -534,3 +534,81 @@ def split_table(art) -> Table | None:
         "on the last stretch of the run (train first, test last). The used split's row is the kept network; the "
         "other is one fit (first seed) on split/alt/.",
     )
+
+
+RULE_LABELS = {
+    "closed_loop": "closed loop (default): smallest size whose best restart meets the margins",
+    "one_se": "one-SE rule on the mean validation accuracy",
+    "best": "best mean validation accuracy (the paper's criterion)",
+}
+
+
+def selection_table(art) -> Table | None:
+    """Which network each selection rule picks, and how it drives the converter on the validation
+    scenarios (search/selected.json's ``rules``)."""
+    rules = art.selected.get("rules") or {}
+    if not rules:
+        return None
+    rows, marks = [], []
+    for key, lab in RULE_LABELS.items():
+        r = rules.get(key)
+        if not r:
+            continue
+        tag = " (used)" if key == art.selected.get("rule") else ""
+        rows.append(
+            [
+                md_text(lab) + tag,
+                str(r["hidden"]),
+                str(r["seed"]),
+                num(r["val_accuracy"], 2, 100),
+                "yes" if r["passed"] else "no",
+                num(r["worst_use"], 2),
+                md_text(r.get("failures") or "–"),
+            ]
+        )
+        marks.append("hl" if tag else ("bad" if not r["passed"] else ""))
+    sb = rules.get("closed_loop_search_budget") or {}
+    cap = (
+        "Each rule's network (train.restarts fits at the training budget; the offline rules keep the restart "
+        "with the best validation accuracy) in closed loop on the validation scenarios (imitation.scenarios), "
+        "beside the expert. Margin use: the worst over every check and segment, ≤ 1 passes."
+    )
+    if "hidden" in sb:
+        cl = rules.get("closed_loop", {}).get("hidden")
+        same = "the same size" if sb["hidden"] == cl else f"{sb['hidden']} instead of {cl}"
+        cap += (
+            f" The closed-loop rule on the grid's own fits (search budget, fewer restarts) picks "
+            f"{'no size' if sb['hidden'] is None else same}."
+        )
+    return Table(
+        ["rule", "hidden", "seed", "val acc (%)", "meets margins", "margin use", "first failures"],
+        rows,
+        align=["l", "r", "r", "r", "l", "r", "l"],
+        caption=cap,
+        marks=marks,
+    )
+
+
+def feature_set_table(art) -> Table | None:
+    """Is the expert's decision a function of the network's inputs? search/feature_sets.json."""
+    fs = art.feature_sets
+    if not fs:
+        return None
+    rows = [
+        [
+            md_text(", ".join(r["features"])) + (" (used)" if r.get("used") else ""),
+            *(num(r["error"][str(k)], 2, 100) for k in fs["k"]),
+        ]
+        for r in fs["sets"]
+    ]
+    return Table(
+        ["features", *(f"{k}-NN error (%)" for k in fs["k"])],
+        rows,
+        caption=(
+            f"Leave-one-{md_text(fs['group'])}-out k-nearest-neighbour error of the expert's labels on each feature "
+            f"set ({fs['groups']} groups, {fs['rows']} samples, features scaled to unit variance on the training "
+            f"folds), beside the base rate (always the majority class): {num(fs['base_rate'], 2, 100)} %. An error "
+            "near the base rate means the labels are not a function of those inputs; no network of any size "
+            "could learn them from them."
+        ),
+    )
