@@ -13,6 +13,7 @@ integrator's error against solve_ivp), accuracy (exact plant vs Euler), long
 (make long: the long-horizon expert's data generation, and with --full the whole target),
 peers_ngspice (ngspice against boostnet's simulator: wall time and error, one run and batched),
 peers_gym (boostnet's MPC and network in uppaal-gym's DCDCBoostConverter-v0: safety, length, cost),
+embedded (instructions per decision of the network and both experts on an emulated Cortex-M4),
 trainer (BR epoch time, sklearn MLP beside it), decision (MPC horizon vs ANN decision cost, with
 ``reports/figures/decision_cost.png``), pipeline (make all wall time and memory), scaling
 (simulate and BR epoch time vs data size). Each figure is the median of repeated runs with its
@@ -48,6 +49,7 @@ SECTIONS = (
     "long",
     "peers_ngspice",
     "peers_gym",
+    "embedded",
 )
 
 
@@ -144,6 +146,10 @@ def run_section(name: str, args, out_dir: Path) -> dict:
         from . import bench_peers_gym
 
         return bench_peers_gym.section(args.quick)
+    if name == "embedded":
+        from . import bench_embedded
+
+        return bench_embedded.run(args.quick)
     raise ValueError(name)
 
 
@@ -354,6 +360,9 @@ def main(argv: list[str] | None = None) -> int:
     dec = doc["sections"].get("decision", {})
     if "summary" in dec:
         doc["decision_cost"] = dec["summary"]  # read by the report stage (claim: ANN cheaper than MPC)
+    emb = doc["sections"].get("embedded", {})
+    if "summary" in emb and "skipped" not in emb["summary"]:
+        doc["embedded_cost"] = emb["summary"]  # the same claim on the emulated Cortex-M4
     artifact_io.write_json(doc, json_path)
     artifact_io.write_text(markdown(doc), out_dir / "bench.md")
     print(f"[bench] wrote {json_path} and {out_dir / 'bench.md'}" + (f"; failed: {failed}" if failed else ""))

@@ -498,11 +498,18 @@ def network_program(
     )
 
 
-def source_program(name: str, source: str, glue_body: str, k: int, states: dict[str, np.ndarray]) -> Program:
+def source_program(
+    name: str,
+    source: str,
+    glue_body: str,
+    k: int,
+    states: dict[str, np.ndarray],
+    defines: tuple[str, ...] = (),
+) -> Program:
     """C ``source`` (its own translation unit, sized as the controller) and a glue body that reads
     the ``states`` arrays ``BN_<NAME>[k]`` (name upper-cased)."""
     glue = "#include <math.h>\n#include <stdint.h>\n\n" + _states_c(states) + "\n" + glue_body
-    return Program(name, k, glue, {f"{name}.c": source}, measured=(f"{name}.c",))
+    return Program(name, k, glue, {f"{name}.c": source}, measured=(f"{name}.c",), defines=tuple(defines))
 
 
 def long_expert_program(
