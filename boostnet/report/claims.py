@@ -837,6 +837,38 @@ def bench_decision_cost(bench, horizon: int) -> dict | None:
     return out if out["c_mpc_us"] is not None and out["c_ann_us"] is not None else None
 
 
+def embedded_cost_text(bench) -> str:
+    """The emulated Cortex-M4 figures of ``bench.json`` (section ``embedded`` of ``make bench``): the
+    network against each expert in instructions per decision and as a share of the period ("" if none)."""
+    ec = bench.get("embedded_cost") if isinstance(bench, dict) else None
+    if not isinstance(ec, dict):
+        return ""
+    ann = (ec.get("networks") or {}).get("ann_f32_tansig")
+    if not isinstance(ann, dict):
+        return ""
+    clock = fmt_num(float(ec.get("clock_hz", 168e6)) / 1e6, 0)
+
+    def part(label, d):
+        i = d["instructions"]
+        return (
+            f"{label} {fmt_num(i['median'], 0)} (worst {fmt_num(i['worst'], 0)}, "
+            f"{fmt_num(100 * i['period_share_worst'], 1)} % of {fmt_num(ec.get('period_us', 50), 0)} µs)"
+        )
+
+    bits = [part("float32 ANN", ann)]
+    for key, label in (("expert_n1", "N = 1 expert"), ("expert_long", "long expert")):
+        ex = ec.get(key)
+        if isinstance(ex, dict):
+            side = "cheaper" if ec.get(f"ann_f32_cheaper_than_{key}_target") else "dearer"
+            host = ec.get(f"ann_f64_cheaper_than_{key}_host")
+            host_txt = "" if host is None else f", on the host {'cheaper' if host else 'dearer'}"
+            bits.append(f"{part(label, ex)}: the ANN is {side} on the target{host_txt}")
+    return (
+        f"on an emulated Cortex-M4 (instructions per decision, at {clock} MHz assuming one cycle per "
+        "instruction): " + "; ".join(bits)
+    )
+
+
 def cheaper_verdict(cheaper_ops: bool, cheaper_c: bool) -> str:
     """The computation claim's rule: cheaper in operations and in C time; in one of them: differs."""
     if cheaper_ops and cheaper_c:
@@ -866,7 +898,10 @@ def _computation_bench(cx: Context) -> Claim:
             if n_par
             else ""
         )
-        return Claim("computation", claim, src, paper, "—", crit, NOT_MEASURED, why + ops)
+        emb = embedded_cost_text(cx.art.bench)
+        return Claim(
+            "computation", claim, src, paper, "—", crit, NOT_MEASURED, why + ops + (f"; {emb}" if emb else "")
+        )
     cheaper_ops = b["ops_ann"] is not None and b["ops_mpc"] is not None and b["ops_ann"] < b["ops_mpc"]
     cheaper_c = b["c_ann_us"] < b["c_mpc_us"]
     h = md_text(b["hidden"])
@@ -890,6 +925,8 @@ def _computation_bench(cx: Context) -> Claim:
         bits.append(
             f"the trained {own}-neuron net: C {fmt_num(1e3 * b['by_hidden'][str(own)].get('c', float('nan')), 0)} ns"
         )
+    if embedded_cost_text(cx.art.bench):
+        bits.append(embedded_cost_text(cx.art.bench))
     return Claim(
         "computation",
         claim,
@@ -950,6 +987,8 @@ def _computation_long(cx: Context) -> list[Claim]:
         f"the expert costs {fmt_num(ratio, 1)}× the network in C (goal ≥ {fmt_num(goal, 0)}×: "
         f"{'met' if ratio >= goal else 'not met'}); timings of one machine, median of repeats"
     )
+    emb = embedded_cost_text(cx.art.bench)
+    reason += f"; {emb}" if emb else ""
     ratio_n1 = float(n1["c_ns"]) / ann_ns
     meas_n1 = (
         f"N = 1 expert: C {fmt_num(n1['c_ns'], 1)} ns, {fmt_num(n1['ops'], 0)} ops; "
