@@ -105,6 +105,19 @@ bench: | $(STAMP) ## Run the benchmarks -> reports/bench.{json,md}, bench_export
 	$(PY) bench/bench_export.py --out $(REPORTS)/bench_export.json --data-dir $(DATA)
 	$(PY) -m bench.run --out $(REPORTS) $(BENCH_ARGS)
 
+# --- The decision cost on an emulated Cortex-M4 (bench/bench_embedded.py) --------------------------
+EMBEDDED_ARGS ?=
+EMBEDDED_APT := gcc-arm-none-eabi libnewlib-arm-none-eabi qemu-system-arm
+.PHONY: embedded
+embedded: | $(STAMP) ## Instructions per decision on an emulated Cortex-M4 -> $(REPORTS)/embedded.json (EMBEDDED_ARGS=--ci)
+	@if ! command -v arm-none-eabi-gcc >/dev/null || ! command -v qemu-system-arm >/dev/null; then \
+	  if [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null; then \
+	    echo "== embedded: apt-get install $(EMBEDDED_APT)"; \
+	    DEBIAN_FRONTEND=noninteractive apt-get install -y -qq $(EMBEDDED_APT) >/dev/null 2>&1 || \
+	    { apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq $(EMBEDDED_APT) >/dev/null; }; \
+	  else echo "error: the Cortex-M4 toolchain is missing: apt-get install -y $(EMBEDDED_APT) (as root)"; exit 2; fi; fi
+	$(PY) -m bench.bench_embedded --out $(REPORTS)/embedded.json --data-dir $(DATA) $(EMBEDDED_ARGS)
+
 # --- A quick look: controllers on one scenario (boostnet/try.py) ------------------------------------
 TRY ?= paper_load_double
 try: | $(STAMP) ## Controllers on one scenario in seconds: TRY="vref_step mpc ann_br plant=paper_100uF" -> table, $(REPORTS)/try/<scenario>.png

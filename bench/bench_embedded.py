@@ -242,8 +242,9 @@ def run(
     work: Path | None = None,
 ) -> dict:
     before = load()
-    n_states = n_states or (40 if quick else 100 if ci else 200)
-    n_long = 0 if ci else (n_long if n_long is not None else (3 if quick else 40))
+    n_states = n_states or (20 if quick else 100 if ci else 200)
+    # --quick (the smoke run of make bench) leaves the long expert to tests/test_embedded.py
+    n_long = 0 if ci else (n_long if n_long is not None else (0 if quick else 40))
     cols = [
         "controller",
         "instructions median",

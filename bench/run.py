@@ -149,7 +149,7 @@ def run_section(name: str, args, out_dir: Path) -> dict:
     if name == "embedded":
         from . import bench_embedded
 
-        return bench_embedded.run(args.quick)
+        return bench_embedded.run(args.quick, data_dir=ROOT / "data")
     raise ValueError(name)
 
 
