@@ -164,3 +164,28 @@ def test_network_batch_rows_equal_single_network_runs():
         one = simulate(scen, ANNController(a, feats), asdict(st.plant), on_diverge="record")
         assert np.array_equal(both.vc_v[:, k * 2 : (k + 1) * 2], one.vc_v, equal_nan=True)
         assert np.array_equal(both.s[:, k * 2 : (k + 1) * 2], one.s, equal_nan=True)
+
+
+def test_first_move_costs_give_the_experts_own_decisions():
+    """The cost gap's costs: each expert's decision is the argmin of its two first-move costs (ties
+    OFF), so the gap of its own decision is 0 and that of the other is >= 0."""
+    from boostnet.controllers import make_expert
+    from boostnet.controllers.base import ControlContext
+    from boostnet.plant import PlantParams
+
+    rng = np.random.default_rng(4)
+    n = 300
+    v, i = rng.uniform(60, 110, n), rng.uniform(0, 45, n)
+    g = np.where(rng.random(n) < 0.2, 0.0, 1.0 / rng.uniform(8, 40, n))
+    ctx = ControlContext.at(PlantParams.broadcast(n, 2e-3, 0.1, 0.2), g, np.full(n, 70.0), 5e-5)
+    st = settings.load(make_cfg())
+    from dataclasses import asdict
+
+    long = settings.load(make_cfg("variant=long"))
+    for cfg in (asdict(st.expert), dict(asdict(st.expert), horizon=3), asdict(long.expert)):
+        ex = make_expert(cfg)
+        J = ex.first_move_costs(v, i, np.full(n, 95.0), ctx)
+        d = ex.decide(v, i, np.full(n, 95.0), ctx).astype(int)
+        best = np.where(J[:, 1] < J[:, 0], 1, 0)
+        assert np.array_equal(d, best), cfg.get("name")
+        assert np.all(J[np.arange(n), d] <= J[np.arange(n), 1 - d])

@@ -76,9 +76,18 @@ class MPC(Controller):
             return (j_on < j_off).astype(np.float64)
         return self._enumerate(vc_v, il_a, vref_v, ctx)
 
-    def _enumerate(self, vc_v, il_a, vref_v, ctx):
-        # States of all sequences so far, shape (M, B); a child's index is parent + M * branch
-        # (branch 0 = OFF, 1 = ON), so the first move of final sequence m is m % 2.
+    def first_move_costs(self, vc_v, il_a, vref_v, ctx: ControlContext) -> np.ndarray:
+        """(B, 2): the cost of the best sequence that starts OFF (column 0) and ON (column 1): what a
+        decision other than the expert's own costs it (the report's cost gap of an imitator)."""
+        if self.horizon == 1:
+            *_, j_off, j_on = self._stage(il_a, vc_v, vref_v, ctx)
+            return np.column_stack([j_off, j_on])
+        cost = self._costs(vc_v, il_a, vref_v, ctx)
+        return np.column_stack([cost[0::2].min(axis=0), cost[1::2].min(axis=0)])
+
+    def _costs(self, vc_v, il_a, vref_v, ctx):
+        """Costs of all 2^N sequences, shape (M, B); a child's index is parent + M * branch
+        (branch 0 = OFF, 1 = ON)."""
         i, v = il_a[None, :], vc_v[None, :]
         cost = np.zeros_like(i)
         for _ in range(self.horizon):
@@ -86,5 +95,9 @@ class MPC(Controller):
             cost = np.concatenate([cost + c_off, cost + c_on])
             i = np.concatenate([i_off, i_on])
             v = np.concatenate([v_off, v_on])
-        best = np.argmin(cost, axis=0)  # lowest index on ties -> OFF first
+        return cost
+
+    def _enumerate(self, vc_v, il_a, vref_v, ctx):
+        # The first move of final sequence m is m % 2 (see _costs).
+        best = np.argmin(self._costs(vc_v, il_a, vref_v, ctx), axis=0)  # lowest index on ties -> OFF first
         return (best % 2).astype(np.float64)

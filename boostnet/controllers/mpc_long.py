@@ -168,11 +168,17 @@ class LongHorizonMPC(Controller):
             return decide_bnb(self, vc_v, il_a, vref_v, ctx)
         return self.enumerate(vc_v, il_a, vref_v, ctx)[0]
 
-    def enumerate(self, vc_v, il_a, vref_v, ctx: ControlContext):
-        """Full enumeration: (decision, cost of the chosen sequence, its index, sequences evaluated).
+    def first_move_costs(self, vc_v, il_a, vref_v, ctx: ControlContext) -> np.ndarray:
+        """(B, 2): the cost of the best sequence that starts OFF (column 0) and ON (column 1), a
+        sequence over the current limit counting as infinite (by full enumeration): what a decision
+        other than the expert's own costs it (the report's cost gap of an imitator)."""
+        cost, excess = self._sequences(vc_v, il_a, vref_v, ctx)
+        key = cost if excess is None else np.where(excess > 0.0, np.inf, cost)
+        return np.column_stack([key[0::2].min(axis=0), key[1::2].min(axis=0)])
 
-        States of all sequences so far have shape (M, B); a child's index is parent + M * branch
-        (branch 0 = OFF, 1 = ON), so the first move of final sequence m is m % 2."""
+    def _sequences(self, vc_v, il_a, vref_v, ctx: ControlContext):
+        """(cost, excess over the current limit or None) of every sequence, shape (M, B); a child's
+        index is parent + M * branch (branch 0 = OFF, 1 = ON), so the first move of sequence m is m % 2."""
         maps = self.block_maps(ctx)
         i, v = il_a[None, :], vc_v[None, :]
         cost = np.zeros_like(i)
@@ -194,7 +200,12 @@ class LongHorizonMPC(Controller):
             last = np.concatenate([np.zeros(i.shape[0]), np.ones(i.shape[0])])[:, None]
             i = np.concatenate([i_off, i_on])
             v = np.concatenate([v_off, v_on])
-        if self.i_limit_a is not None:
+        return cost, (excess if self.i_limit_a is not None else None)
+
+    def enumerate(self, vc_v, il_a, vref_v, ctx: ControlContext):
+        """Full enumeration: (decision, cost of the chosen sequence, its index, sequences evaluated)."""
+        cost, excess = self._sequences(vc_v, il_a, vref_v, ctx)
+        if excess is not None:
             key = np.where(excess > 0.0, np.inf, cost)
             best = np.argmin(key, axis=0)  # lowest index on ties -> OFF first
             none = ~np.isfinite(key[best, np.arange(key.shape[1])])

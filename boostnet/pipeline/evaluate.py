@@ -168,7 +168,63 @@ def closed_loop(ctrl, scenarios, st: settings.Settings, *, progress: bool = Fals
     )
     # failed_to_boost (eq. (6) as printed): segment 0 ends below Vin + 1 V (or diverged).
     met = res.metrics(pwm=ctrl.pwm, **metric_options(st), failed_to_boost=True)
+    if shadow is not None and hasattr(shadow, "first_move_costs"):
+        met = pd.concat([met, cost_gap_rows(res, shadow, st)], ignore_index=True)
     return res, met
+
+
+def cost_gap_rows(res, expert, st: settings.Settings) -> pd.DataFrame:
+    """Per segment: ``cost_gap``, the expert's own cost of the controller's decision minus that of its
+    own decision (the best sequence starting with each), averaged over the visited states, and
+    ``cost_gap_rel``, that mean over the mean cost of the expert's decision. A diagnostic of "how much
+    worse by the expert's measure" beside decision agreement: 0 where they agree, and small where a
+    chattering expert was nearly indifferent. Resistive scenarios only (NaN rows elsewhere)."""
+    from boostnet.controllers.base import ControlContext
+    from boostnet.metrics import segment_bounds
+    from boostnet.plant import PlantParams
+
+    rows = []
+    p = st.plant
+    for b, sc in enumerate(res.scenarios):
+        n = res.samples(b)
+        bounds = segment_bounds(res.t_s[:n], sc.event_times())
+        ok = np.isfinite(res.vc_meas_v[:n, b]) & np.isfinite(res.decision[:n, b])
+        if sc.zip_load or sc.source is not None or not ok.any():
+            rows += [
+                {"scenario": sc.name, "segment": g, "metric": m, "value": np.nan}
+                for g in range(len(bounds))
+                for m in GAP
+            ]
+            continue
+        k = np.flatnonzero(ok)
+        load = res.load_ohm[k, b]
+        g_s = np.where(np.isinf(load), 0.0, 1.0 / load)
+        model = PlantParams.broadcast(k.size, p.l_h, p.c_f, p.rl_ohm)
+        ctx = ControlContext.at(model, g_s, res.vin_v[k, b].copy(), 1.0 / float(p.fs_hz))
+        J = expert.first_move_costs(res.vc_meas_v[k, b], res.il_meas_a[k, b], res.vref_v[k, b], ctx)
+        cols = np.arange(k.size)
+        mine = J[cols, res.decision[k, b].astype(int)]
+        theirs = J[cols, res.shadow_decision[k, b].astype(int)]
+        for g, (a, z) in enumerate(bounds):
+            sel = (k >= a) & (k < z)
+            gap = mine[sel] - theirs[sel]
+            fin = np.isfinite(gap)
+            mean = float(gap[fin].mean()) if fin.any() else np.nan
+            base = float(theirs[sel][fin].mean()) if fin.any() else np.nan
+            rows += [
+                {"scenario": sc.name, "segment": g, "metric": "cost_gap", "value": mean},
+                {
+                    "scenario": sc.name,
+                    "segment": g,
+                    "metric": "cost_gap_rel",
+                    "value": mean / base if base > 0 else np.nan,
+                },
+            ]
+    out = pd.DataFrame(rows).assign(controller=res.controller)
+    return out[["controller", "scenario", "segment", "metric", "value"]]
+
+
+GAP = ("cost_gap", "cost_gap_rel")
 
 
 def metric_options(st: settings.Settings) -> dict:

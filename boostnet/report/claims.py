@@ -702,15 +702,19 @@ def c_like_mpc(cx: Context) -> Claim:
     met = cx.art.metrics[cx.art.metrics["scenario"].isin(scs)]
     cand = met[met["controller"] == ANN].assign(candidate=0)
     checks = imitation.compare(cand, met[met["controller"] == "mpc"], m)
-    num = den = 0.0
-    for s in scs:
-        sc = cx.ev.scenario[s]
-        for g in cx.ev.segments(s):
-            a = cx.ev.get(ANN, s, g, "mpc_agreement")
-            w = sc.segment_end(g) - sc.segment_start(g)
-            if np.isfinite(a) and np.isfinite(w):
-                num, den = num + a * w, den + w
-    agree = num / den if den else float("nan")
+
+    def weighted(metric):  # a per-segment diagnostic, averaged over the paper scenarios by duration
+        num = den = 0.0
+        for s in scs:
+            sc = cx.ev.scenario[s]
+            for g in cx.ev.segments(s):
+                a = cx.ev.get(ANN, s, g, metric)
+                w = sc.segment_end(g) - sc.segment_start(g)
+                if np.isfinite(a) and np.isfinite(w):
+                    num, den = num + a * w, den + w
+        return num / den if den else float("nan")
+
+    agree, gap = weighted("mpc_agreement"), weighted("cost_gap_rel")
     bad = checks[~checks["ok"]]
     fails = [
         f"{r.check} on {r.scenario} seg {int(r.segment)} ({fmt_num(r.value, 3)} vs {fmt_num(r.expert, 3)})"
@@ -721,6 +725,7 @@ def c_like_mpc(cx: Context) -> Claim:
     meas = (
         f"{len(bad)} of {len(checks)} checks outside the margins (worst margin use {fmt_num(worst, 2)}); "
         f"decision agreement {fmt_num(100 * agree, 2)} % (a diagnostic)"
+        + (f"; the expert's cost gap {fmt_num(100 * gap, 3)} % of its own cost" if np.isfinite(gap) else "")
     )
     reason = "; ".join(
         ([("; ".join(fails[:3]) + (" …" if len(fails) > 3 else ""))] if fails else [])
@@ -736,7 +741,11 @@ def c_like_mpc(cx: Context) -> Claim:
         crit,
         REPRODUCED if ok else NOT_REPRODUCED,
         reason,
-        {"measured": worst, "agreement_pct": 100 * agree if np.isfinite(agree) else float("nan")},
+        {
+            "measured": worst,
+            "agreement_pct": 100 * agree if np.isfinite(agree) else float("nan"),
+            "cost_gap_pct": 100 * gap if np.isfinite(gap) else float("nan"),
+        },
     )
 
 
