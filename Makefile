@@ -177,7 +177,9 @@ clean: ## Remove generated artifacts (data/, reports/ outputs, Hydra outputs)
 LONG_DATA ?= data/long
 LONG_REPORTS ?= reports/long
 LONG_ARGS = variant=long paths.data_dir=$(LONG_DATA) paths.reports_dir=$(LONG_REPORTS) $(OVERRIDES)
-LONG_GENERAL_ARGS = dataset=general expert=mpc_long paths.data_dir=$(LONG_DATA)/general \
+# The same inputs as the long chain's network (conf/variant/long.yaml: the measured output current io_a),
+# so that DAgger's effect is measured apart from the input's.
+LONG_GENERAL_ARGS = dataset=general expert=mpc_long features=[vref_v,vc_v,il_a,io_a] paths.data_dir=$(LONG_DATA)/general \
   paths.reports_dir=$(LONG_REPORTS)/general train.hidden=10 train.models=[br] train.restarts=1 \
   search.hidden=[10] search.seeds=2 search.models=[br] \
   dagger.replicates=1 dagger.baseline_network=$(LONG_DATA)/train/br evaluate.controllers=[mpc,ann_br,pi_tuned] \
