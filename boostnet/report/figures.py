@@ -632,7 +632,7 @@ def selection_scatter(cl, opts: dict) -> bytes:
     """Every candidate: offline validation accuracy against its closed-loop margin use on the
     validation scenarios (search/closed_loop.parquet). Why offline scores are not enough."""
     with matplotlib.rc_context(RC):
-        fig = Figure(figsize=(7.5, 4.6))
+        fig = Figure(figsize=(9.5, 4.6))
         ax = fig.add_subplot(1, 1, 1)
         use = cl["worst_use"].to_numpy(dtype=float)
         finite = np.isfinite(use)
@@ -660,5 +660,5 @@ def selection_scatter(cl, opts: dict) -> bytes:
         ax.set_xlabel("validation accuracy (%)")
         ax.set_ylabel("closed-loop margin use (worst check)")
         ax.set_title("Every candidate: offline accuracy against closed loop")
-        ax.legend(loc="upper left", fontsize=8)
+        ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, borderaxespad=0.0)
         return png(fig, int(opts["dpi"]))
