@@ -10,6 +10,7 @@ import re
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 import pytest
 
 from boostnet import artifact_io
@@ -383,3 +384,46 @@ def test_stage_without_compiler_writes_sources_and_skips_c_checks(tmp_path, net)
         ver["checks"]["c_float32"]["status"] == "skipped"
         and (out / "export" / "mlp" / "boostnet_ann.c").is_file()
     )
+
+
+@needs_cc
+def test_feature_list_reaches_training_export_c_and_the_closed_loop(tmp_path):
+    """Issue 29: a network on (vref, vc, il, io_a) -- the measured output current, derived from the
+    paper samples' load for training -- is trained with those inputs, exported with them (C and its
+    header name io_a), and the compiled C controller drives the closed loop exactly as numpy does."""
+    from boostnet.learning import search as grid
+    from boostnet.learning.trainbr import BRNetwork
+
+    feats = ["vref_v", "vc_v", "il_a", "io_a"]
+    from boostnet.controllers.mpc import MPC
+    from boostnet.simulation import simulate
+
+    res = simulate([parse_scenario(SHORT)], MPC(), PAPER)
+    df = pd.DataFrame(
+        {
+            "t_s": res.t_s,
+            "vref_v": res.vref_v[:, 0],
+            "vc_v": res.vc_v[:, 0],
+            "il_a": res.il_a[:, 0],
+            "s_opt": res.decision[:, 0].astype(np.int64),
+            "load_ohm": res.load_ohm[:, 0],
+            "vin_v": res.vin_v[:, 0],
+        }
+    )
+    data = grid.load_split({"train": df, "val": df}, feats)  # io_a derived: v / R
+    X, y = data["train"]
+    assert X.shape[1] == 4 and np.allclose(X[:, 3], df["vc_v"] / df["load_ohm"])
+    est = BRNetwork(hidden=3, random_state=0, epochs=30).fit(X, y)
+    from boostnet import network
+
+    arrays = network.br_to_network(est)
+    assert arrays["W1"].shape[1] == 4 and np.any(arrays["W1"][:, 3] != 0)  # io_a is an input
+    out = tmp_path / "export"
+    deploy.write_export(arrays, feats, out, model="br", onnx=False)
+    src = (out / "boostnet_ann.c").read_text()
+    assert "double io_a" in src and "double io_a" in (out / "boostnet_ann.h").read_text()
+    ctrl = CtypesANNController.from_export(out, feats)
+    scenarios = [parse_scenario(SHORT)]
+    loop = deploy.closed_loop_check(ANNController(arrays, feats, name="ann_br"), ctrl, scenarios, PAPER)
+    r = loop["short_step"]
+    assert r["decisions_equal"] and r["metrics_equal"], r
