@@ -180,6 +180,7 @@ evaluate:
   - cpl_startup
   band: 0.02
   steady_window_s: 0.01
+  osc_window_s: 0.2
   diverge_v: 1000.0
   literal_check: true
   literal_horizons:

@@ -33,16 +33,39 @@ Definitions (per segment; ``e = v - vref`` per sample)
 * steady window: the last ``m = max(1, round(steady_window_s / T))`` samples
   of the segment (``steady_window_s = 10 ms``), or the whole segment if it is
   shorter; its duration is ``m * T``.
+* oscillation window: the last ``mo`` samples, ``osc_window_s`` long
+  (``evaluate.osc_window_s``, 200 ms) but at most half the segment, and never
+  shorter than the steady window: it spans the slowest oscillation a segment
+  can show (a 45 ms limit cycle is invisible in 10 ms).
+* slow part: the moving average of ``v`` over ``q = round(osc_min_period_s / T)``
+  samples (1 ms) inside the oscillation window; it removes the switching ripple
+  and measurement-like noise and keeps anything slower.
+* swings of the slow part: crossings of its mid-range ``(max + min) / 2`` with a
+  hysteresis of a quarter of its peak-to-peak (from below ``mid - pp/4`` to
+  above ``mid + pp/4`` or back). With ``n >= 2`` swings at samples
+  ``c_1 .. c_n`` the period is ``2 (c_k - c_1) T / (k - 1)`` with ``k`` the
+  largest odd count ``<= n`` (whole periods, exact for any periodic wave), and
+  ``2 (c_2 - c_1) T`` for ``n = 2`` (exact for a symmetric wave). A window with fewer than two swings shows a trend (or
+  nothing); one with two or more has seen an oscillation return.
+* step direction: a segment whose first sample is at least ``STEP_MIN`` (1 %) of
+  ``|vref_seg|`` off its reference is a reference step (a start-up, a ``vref``
+  step) with direction ``sgn = sign(vref_seg - v[start])``; otherwise it is a
+  load step (``sgn = +1``: above / below the reference).
 
 | metric | definition |
 |---|---|
 | ``settling_time_s`` | ``t[j] - t[start]`` where ``j`` is the first sample from which the output stays inside the band until the segment's end; 0 if inside throughout; NaN if outside at the segment's last sample (never settles). Sample resolution. |
-| ``overshoot_pct`` | ``100 * max(0, max(e)) / |vref_seg|`` over the segment: relative to the reference. |
-| ``overshoot_step_pct`` | ``100 * max(0, max(e)) / |vref_seg - v[start]|`` over the segment: relative to the step, the classical definition (a second-order step response with zeta = 0.3 gives 37.2 %); NaN when the step is below ``0.01 * |vref_seg|`` (a load step). |
-| ``undershoot_pct`` | A segment that starts inside the band (a load step): ``100 * max(0, max(-e)) / |vref_seg|`` over the segment, measured from the reference. One that starts outside it (a start-up, a reference step): ``100 * max(0, max(-e) - band * |vref_seg|) / |vref_seg|`` over the samples from the first entry into the band onwards (the whole segment if it never enters), measured from the band's lower edge, so a monotone start-up has none. |
+| ``overshoot_pct`` | ``100 * max(0, max(sgn * e)) / |vref_seg|`` over the segment: beyond the reference in the step's direction (a monotone fall 100 -> 95 V has none), relative to the reference. A load step: above the reference. |
+| ``overshoot_step_pct`` | the same peak ``/ |vref_seg - v[start]|``: relative to the step, the classical definition (a second-order step response with zeta = 0.3 gives 37.2 %); NaN for a load step. |
+| ``undershoot_pct`` | A load step: ``100 * max(0, max(-e)) / |vref_seg|`` over the segment, below the reference. A reference step: ``100 * max(0, max(-sgn * e) - band * |vref_seg|) / |vref_seg|`` over the samples from the first entry into the band onwards (the whole segment if it never enters): against the step's direction, from the band's far edge, so a monotone start-up has none. |
 | ``steady_state_error_v`` | ``mean(e)`` over the steady window (signed); NaN if any sample of the window is non-finite (a run that ended diverged). |
-| ``ripple_pp_v`` | peak-to-peak of ``v - drift * t`` over the steady window (the trend removed); NaN as above. |
-| ``drift_v_per_s`` | ``(mean(v) of the window's second half - mean(v) of its first half) / (mean(t) of the second - mean(t) of the first)`` (V/s): what is left of the transient, or a slow runaway. Exact for a straight line plus a ripple with whole periods in each half (a least-squares line would tilt on a square wave); NaN as above. |
+| ``ripple_pp_v`` | peak-to-peak over the oscillation window of ``v - slope * t``, where ``slope`` is the window's half-means slope (as ``drift_v_per_s``) if its slow part has fewer than two swings (a trend: the rest of a transient), else 0 (a trend that is one half of a cycle is not removed); NaN if any sample of the window is non-finite. |
+| ``drift_v_per_s`` | ``(mean(v) of the steady window's second half - mean(v) of its first half) / (mean(t) of the second - mean(t) of the first)`` (V/s): what is left of the transient, or a slow runaway. Exact for a straight line plus a ripple with whole periods in each half (a least-squares line would tilt on a square wave); NaN as above. |
+| ``osc_period_s`` | the period of the slow part's swings where an oscillation is seen: at least two swings and a slow-part peak-to-peak above ``osc_pp_frac * |vref_seg|`` (0.5 %, 0.475 V at 95 V); else NaN. Sustained or decaying. |
+| ``limit_cycle`` | 1.0 where an oscillation is seen (as ``osc_period_s``) and sustained: the slow part's peak-to-peak over the window's second half is at least half that over its first half; else 0.0. |
+| ``regulates`` | 1.0 where every sample of the oscillation window is finite and inside the band, there is no limit cycle and the segment did not diverge; else 0.0. Per segment; a scenario regulates when all its segments do. |
+| ``transient_pct`` | with ``vf`` the mean of ``v`` over the steady window (the segment's own final value): ``100 * max(0, max(v) - max(v[start], vf), min(v[start], vf) - min(v)) / |vref_seg|``: how far the trace leaves the span between its start and its final value. A monotone move to a new resting point (a droop) has none; NaN when ``vf`` is. |
+| ``settling_final_s`` | as ``settling_time_s``, to ``vf`` within ``max(final_band * |vref_seg|, ripple_pp_v)`` (``final_band`` = 0.1 %) instead of the band around the reference. |
 | ``iae_vs`` | ``sum(|e|) * T`` over the segment's samples (rectangle rule). |
 | ``rmse_v`` | ``sqrt(mean(e**2))`` over the segment. |
 | ``rise_time_s`` | 10-90 % rise time of the step from ``v0 = v[start]`` to ``vref_seg``: ``t[i90] - t[i10]``, with ``i_p`` the first sample where ``(v - v0) / (vref_seg - v0) >= p``; NaN if ``|vref_seg - v0| < 0.01 * |vref_seg|`` or the 90 % level is never reached. Sample resolution. |
@@ -65,6 +88,10 @@ from collections.abc import Iterable, Sequence
 
 import numpy as np
 import pandas as pd
+
+#: A segment is a reference step when its start is at least this share of Vref off the reference
+#: (else a load step): the rise time, the step-relative overshoot and the step's direction need one.
+STEP_MIN = 0.01
 
 __all__ = [
     "METRICS",
@@ -93,6 +120,11 @@ METRICS: tuple[str, ...] = (
     "duty_mean",
     "mpc_agreement",
     "diverged",
+    "transient_pct",
+    "settling_final_s",
+    "osc_period_s",
+    "limit_cycle",
+    "regulates",
 )
 
 #: Columns of :func:`result_metrics` (the evaluate stage's ``metrics.parquet``).
@@ -179,6 +211,41 @@ def _last_true(c: np.ndarray) -> np.ndarray:
     return c.shape[0] - 1 - np.argmax(c[::-1], axis=0)
 
 
+def _half_slope(tw: np.ndarray, vw: np.ndarray) -> np.ndarray:
+    """Slope between the means of the window's two halves (zeros for a one-sample window)."""
+    mw = tw.size
+    h = mw // 2
+    if h < 1:
+        return np.zeros(vw.shape[1])
+    dt = tw[mw - h :].mean() - tw[:h].mean()
+    return (vw[mw - h :].mean(axis=0) - vw[:h].mean(axis=0)) / dt
+
+
+def _swings(vw: np.ndarray, T: float) -> tuple[np.ndarray, np.ndarray]:
+    """(number of swings, period) of each column: a swing is a crossing of the window's mid-range
+    ``(max + min) / 2`` with hysteresis of a quarter of the peak-to-peak (from below ``mid - pp/4``
+    to above ``mid + pp/4`` or back); period ``2 (t_k - t_1) / (k - 1)`` over whole periods (``k``
+    the largest odd count <= n; ``k = 2`` for two swings, exact for a symmetric wave); NaN with
+    fewer than two."""
+    mw, B = vw.shape
+    if mw < 2:
+        return np.zeros(B, dtype=np.int64), np.full(B, np.nan)
+    hi, lo = vw.max(axis=0), vw.min(axis=0)
+    mid, h = (hi + lo) / 2.0, (hi - lo) / 4.0
+    state = np.where(vw >= mid + h, 1, np.where(vw <= mid - h, -1, 0)).astype(np.int8)
+    idx = np.where(state != 0, np.arange(mw)[:, None], 0)
+    np.maximum.accumulate(idx, axis=0, out=idx)
+    filled = np.take_along_axis(state, idx, axis=0)
+    sw = (filled[1:] != filled[:-1]) & (filled[:-1] != 0) & (filled[1:] != 0) & (h > 0)
+    n = sw.sum(axis=0)
+    # whole periods where there are: up to the last swing in the first one's direction (an odd count)
+    k = np.where(n >= 3, n - 1 + n % 2, n)
+    upto = np.argmax(np.cumsum(sw, axis=0) >= np.maximum(k, 1)[None, :], axis=0)
+    span = (upto - _first_true(sw)).astype(float) * T
+    period = np.where(n >= 2, 2.0 * span / np.maximum(k - 1, 1), np.nan)
+    return n, period
+
+
 # ---------------------------------------------------------------------------
 # core: all runs at once, shape (n+1, B)
 # ---------------------------------------------------------------------------
@@ -215,6 +282,10 @@ def _segment_metrics(
     band: float,
     steady_window_s: float,
     diverge_v: float,
+    osc_window_s: float,
+    osc_pp_frac: float,
+    osc_min_period_s: float,
+    final_band: float,
 ) -> dict[str, np.ndarray]:
     L = b - a
     B = V.shape[1]
@@ -239,17 +310,19 @@ def _segment_metrics(
     j = np.where(outside.any(axis=0), _last_true(outside) + 1, 0)
     out["settling_time_s"] = np.where(inside[-1], tt[np.minimum(j, L - 1)], np.nan)
 
-    # overshoot / undershoot
-    peak = np.maximum(0.0, _mmax(e, fe))
-    out["overshoot_pct"] = 100.0 * peak / scale
+    # overshoot / undershoot in the direction of the step: a reference step (|vref - v[start]| at
+    # least STEP_MIN of vref) has the direction sign(vref - v[start]); a load step (a smaller
+    # start offset) has none, so above / below the reference
     step = np.abs(vref - v[0])
-    out["overshoot_step_pct"] = np.where(
-        np.isfinite(step) & (step >= 0.01 * scale), 100.0 * peak / np.where(step > 0, step, 1.0), np.nan
-    )
-    starts_inside = inside[0]
-    f = np.where(starts_inside | ~inside.any(axis=0), 0, _first_true(inside))
+    is_step = np.isfinite(step) & (step >= STEP_MIN * scale)
+    sgn = np.where(is_step, np.sign(vref - v[0]), 1.0)
+    ed = e * sgn  # > 0: beyond the reference in the step's direction
+    peak = np.maximum(0.0, _mmax(ed, fe))
+    out["overshoot_pct"] = 100.0 * peak / scale
+    out["overshoot_step_pct"] = np.where(is_step, 100.0 * peak / np.where(step > 0, step, 1.0), np.nan)
+    f = np.where(~is_step | ~inside.any(axis=0), 0, _first_true(inside))
     after = np.arange(L)[:, None] >= f[None, :]
-    under = _mmax(-e, fe & after) - np.where(starts_inside, 0.0, band * scale)  # from the band edge
+    under = _mmax(-ed, fe & after) - np.where(is_step, band * scale, 0.0)  # a step: from the band edge
     out["undershoot_pct"] = 100.0 * np.maximum(0.0, under) / scale
 
     # steady window: a non-finite sample there (the run ended diverged) makes its metrics NaN
@@ -258,18 +331,52 @@ def _segment_metrics(
     w = slice(L - m, L)
     whole = fe[w].all(axis=0) & fv[w].all(axis=0)
     out["steady_state_error_v"] = np.where(whole, _mmean(e[w], fe[w]), np.nan)
-    # drift from the two half-window means; ripple around that trend
     tw = tt[w]
     vw = np.where(fv[w], v[w], 0.0)
-    h = m // 2
-    if h >= 1:
-        dt = tw[m - h :].mean() - tw[:h].mean()
-        slope = (vw[m - h :].mean(axis=0) - vw[:h].mean(axis=0)) / dt
-    else:
-        slope = np.zeros(B)
-    resid = vw - np.outer(tw, slope)
-    out["ripple_pp_v"] = np.where(whole, resid.max(axis=0) - resid.min(axis=0), np.nan)
-    out["drift_v_per_s"] = np.where(whole, slope, np.nan)
+    out["drift_v_per_s"] = np.where(whole, _half_slope(tw, vw), np.nan)
+
+    # oscillation window: the last mo samples, osc_window_s long but at most half the segment
+    # (never shorter than the steady window): it spans the slowest oscillation the segment can show
+    mo = int(round(osc_window_s / T)) if np.isfinite(osc_window_s) else L
+    mo = min(max(min(mo, L // 2), m), L)
+    wo = slice(L - mo, L)
+    whole_o = fe[wo].all(axis=0) & fv[wo].all(axis=0)
+    to = tt[wo]
+    vo = np.where(fv[wo], v[wo], 0.0)
+    # the slow part: a moving average over osc_min_period_s removes the switching ripple and noise
+    q = min(max(int(round(osc_min_period_s / T)), 1), mo)
+    cs = np.cumsum(np.vstack([np.zeros((1, B)), vo]), axis=0)
+    slow = (cs[q:] - cs[:-q]) / q
+    n_swing, period = _swings(slow, T)
+    slow_pp = slow.max(axis=0) - slow.min(axis=0)
+    # ripple: peak-to-peak around the trend, where the window shows a trend (at most one swing
+    # of its slow part through the mid-range); with a return swing it is (part of) a cycle and no
+    # trend is removed
+    slope_o = np.where(n_swing >= 2, 0.0, _half_slope(to, vo))
+    resid = vo - np.outer(to, slope_o)
+    ripple = resid.max(axis=0) - resid.min(axis=0)
+    out["ripple_pp_v"] = np.where(whole_o, ripple, np.nan)
+    seen = whole_o & (slow_pp > osc_pp_frac * scale) & (n_swing >= 2)
+    out["osc_period_s"] = np.where(seen, period, np.nan)
+    # sustained: the slow part's second half swings at least half as far as its first half
+    hs = slow.shape[0] // 2
+    pp1 = slow[:hs].max(axis=0, initial=-np.inf) - slow[:hs].min(axis=0, initial=np.inf)
+    pp2 = slow[hs:].max(axis=0) - slow[hs:].min(axis=0)
+    cycle = seen & (pp2 >= 0.5 * pp1)
+    out["limit_cycle"] = cycle.astype(float)
+
+    # transient against the segment's own final value vf (the steady window's mean): how far the
+    # trace leaves the span between its start and vf (a monotone move to a new resting point: 0)
+    vf = np.where(whole, _mmean(v[w], fv[w]), np.nan)
+    hi_ = np.maximum(v[0], vf)
+    lo_ = np.minimum(v[0], vf)
+    beyond = np.maximum(_mmax(v, fv) - hi_, lo_ - _mmin(v, fv))
+    out["transient_pct"] = np.where(np.isfinite(vf), 100.0 * np.maximum(0.0, beyond) / scale, np.nan)
+    # settling to vf within its own ripple (at least final_band of vref)
+    tolf = np.maximum(final_band * scale, np.where(np.isfinite(ripple), ripple, 0.0))
+    near = fv & (np.abs(v - vf) <= tolf)
+    jf = np.where((~near).any(axis=0), _last_true(~near) + 1, 0)
+    out["settling_final_s"] = np.where(np.isfinite(vf) & near[-1], tt[np.minimum(jf, L - 1)], np.nan)
 
     # integral errors
     out["iae_vs"] = _msum(np.abs(e), fe) * T
@@ -278,7 +385,7 @@ def _segment_metrics(
     # 10-90 % rise time
     v0 = v[0]
     d = vref - v0
-    ok = np.isfinite(d) & (np.abs(d) >= 0.01 * scale) & (d != 0)
+    ok = np.isfinite(d) & (np.abs(d) >= STEP_MIN * scale) & (d != 0)
     y = (v - v0) / np.where(ok, d, 1.0)
     c10 = y >= 0.1
     c90 = y >= 0.9
@@ -304,6 +411,7 @@ def _segment_metrics(
 
     bad = ~fv | ~fil | (np.abs(np.where(fv, v, 0.0)) > diverge_v)
     out["diverged"] = bad.any(axis=0).astype(float)
+    out["regulates"] = (whole_o & inside[wo].all(axis=0) & ~cycle & ~bad.any(axis=0)).astype(float)
 
     return {k: np.asarray(out[k], dtype=float) for k in METRICS if k in out}
 
@@ -321,6 +429,10 @@ def _compute(
     band: float,
     steady_window_s: float,
     diverge_v: float,
+    osc_window_s: float,
+    osc_pp_frac: float,
+    osc_min_period_s: float,
+    final_band: float,
     batch: bool,
 ) -> tuple[list[str], np.ndarray]:
     """Return metric names and values of shape (n_segments, n_metrics, B)."""
@@ -361,6 +473,10 @@ def _compute(
                 band=band,
                 steady_window_s=steady_window_s,
                 diverge_v=diverge_v,
+                osc_window_s=osc_window_s,
+                osc_pp_frac=osc_pp_frac,
+                osc_min_period_s=osc_min_period_s,
+                final_band=final_band,
             )
             for k, name in enumerate(names):
                 vals[i, k] = seg[name]
@@ -385,6 +501,10 @@ def run_metrics(
     band: float = 0.02,
     steady_window_s: float = 0.01,
     diverge_v: float = 1000.0,
+    osc_window_s: float = 0.2,
+    osc_pp_frac: float = 0.005,
+    osc_min_period_s: float = 1e-3,
+    final_band: float = 0.001,
 ) -> list[dict]:
     """Metrics of one run as long-form rows ``{"segment", "metric", "value"}``.
 
@@ -404,6 +524,10 @@ def run_metrics(
         band=band,
         steady_window_s=steady_window_s,
         diverge_v=diverge_v,
+        osc_window_s=osc_window_s,
+        osc_pp_frac=osc_pp_frac,
+        osc_min_period_s=osc_min_period_s,
+        final_band=final_band,
         batch=False,
     )
     return [
@@ -421,7 +545,7 @@ def batch_metrics(
     ``vc_v`` has shape ``(n+1, B)``; ``il_a``, ``s``, ``vref_v``, ``agree``
     have shape ``(n+1, B)`` or ``(n+1,)`` (shared by all runs); ``options``
     are the keyword arguments of :func:`run_metrics` (``pwm``, ``agree``,
-    ``band``, ``steady_window_s``, ``diverge_v``). Returns a DataFrame with
+    ``band``, ``steady_window_s``, ``diverge_v``, ``osc_window_s``, ...). Returns a DataFrame with
     columns run, segment, metric, value (run-major order; for each run the
     rows equal :func:`run_metrics` of that column).
     """
@@ -487,6 +611,7 @@ def result_metrics(
     band: float = 0.02,
     steady_window_s: float = 0.01,
     diverge_v: float = 1000.0,
+    osc_window_s: float = 0.2,
     controller: str | None = None,
     agree_until_diverged: bool = False,
     failed_to_boost: bool = False,
@@ -524,6 +649,7 @@ def result_metrics(
                 band=band,
                 steady_window_s=steady_window_s,
                 diverge_v=diverge_v,
+                osc_window_s=osc_window_s,
                 agree_until_diverged=agree_until_diverged,
                 failed_to_boost=failed_to_boost,
                 segment_vref=segment_vref,

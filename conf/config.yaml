@@ -67,6 +67,7 @@ evaluate:
               cpl_step, zip_mixed, pulsed_load, pv_sag, cpl_startup]   # the last five: DC-microgrid loads and sources
   band: 0.02                # settling band (2 %)
   steady_window_s: 0.01     # steady state = the last 10 ms of each segment
+  osc_window_s: 0.2         # limit cycles: ripple, period, "regulates" over the last 200 ms (at most half the segment)
   diverge_v: 1000.0         # |v| above this (or non-finite) marks a run diverged
   literal_check: true       # also run eq. (6) as printed on paper_normal (errata evidence)
   literal_horizons: [1]     # ... at these horizons N (full enumeration; variant=long adds N = 10, a 0.5 ms span)

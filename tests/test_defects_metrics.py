@@ -15,6 +15,7 @@ from boostnet.metrics import batch_metrics, run_metrics
 
 T = 50e-6
 WINDOW = 200  # steady_window_s = 10 ms at T = 50 us
+OSC_WINDOW = 4000  # osc_window_s = 200 ms
 
 
 def as_dict(rows):
@@ -48,12 +49,53 @@ def oracle(t, v, il, s, vref, agree, a, b):
     drift = (sum(v[k] for k in second) / h - sum(v[k] for k in first) / h) / (
         sum(t[k] for k in second) / h - sum(t[k] for k in first) / h
     )
-    detrended = [v[k] - drift * (t[k] - t[a]) for k in win]
+    # issue 28: ripple, period and the limit-cycle flag over the oscillation window (100 ms, at
+    # most half the segment, at least the steady window), the trend removed only without a swing
+    mo = max(min(OSC_WINDOW, (b - a) // 2), m)
+    owin = list(range(b - mo, b))
+    q = 20  # osc_min_period_s = 1 ms: the slow part is the 20-sample moving average
+    slow = [sum(v[k - q + 1 : k + 1]) / q for k in owin[q - 1 :]]
+    hi, lo = max(slow), min(slow)
+    mid, hy = (hi + lo) / 2, (hi - lo) / 4
+    state, swings = 0, []
+    for i, x in enumerate(slow):
+        new = 1 if x >= mid + hy else (-1 if x <= mid - hy else state)
+        if state and new != state:
+            swings.append(i)
+        state = new
+    h2 = mo // 2
+    o1, o2 = owin[:h2], owin[mo - h2 :]
+    slope = (sum(v[k] for k in o2) / h2 - sum(v[k] for k in o1) / h2) / (
+        sum(t[k] for k in o2) / h2 - sum(t[k] for k in o1) / h2
+    )
+    if len(swings) >= 2:
+        slope = 0.0
+    detrended = [v[k] - slope * (t[k] - t[a]) for k in owin]
+    ripple = max(detrended) - min(detrended)
+    seen = (hi - lo) > 0.005 * abs(r) and len(swings) >= 2
+    k = len(swings) if len(swings) % 2 or len(swings) == 2 else len(swings) - 1
+    period = 2 * (swings[k - 1] - swings[0]) * T / (k - 1) if seen else math.nan
+    half = len(slow) // 2
+    cycle = seen and max(slow[half:]) - min(slow[half:]) >= 0.5 * (max(slow[:half]) - min(slow[:half]))
+    # direction of the step: a reference step when the start is >= 1 % of vref off
+    sgn = -1.0 if abs(r - v[a]) >= 0.01 * abs(r) and r < v[a] else 1.0
+    vf = sum(v[k] for k in win) / m
+    beyond = max(max(v[k] for k in seg) - max(v[a], vf), min(v[a], vf) - min(v[k] for k in seg))
+    tolf = max(0.001 * abs(r), ripple)
+    near = [abs(v[k] - vf) <= tolf for k in seg]
+    j = len(near)
+    while j > 0 and near[j - 1]:
+        j -= 1
     return {
         "settling_time_s": settle,
-        "overshoot_pct": 100.0 * max(0.0, max(e)) / abs(r),
+        "overshoot_pct": 100.0 * max(0.0, max(sgn * x for x in e)) / abs(r),
+        "ripple_pp_v": ripple,
+        "osc_period_s": period,
+        "limit_cycle": float(cycle),
+        "regulates": float(all(abs(v[k] - vref[k]) <= 0.02 * abs(r) for k in owin) and not cycle),
+        "transient_pct": 100.0 * max(0.0, beyond) / abs(r),
+        "settling_final_s": (t[a + j] - t[a]) if near[-1] else math.nan,
         "steady_state_error_v": sum(v[k] - vref[k] for k in win) / m,
-        "ripple_pp_v": max(detrended) - min(detrended),
         "drift_v_per_s": drift,
         "iae_vs": sum(abs(x) for x in e) * T,
         "rmse_v": math.sqrt(sum(x * x for x in e) / len(e)),
@@ -95,7 +137,7 @@ def test_metrics_on_long_segments_equal_the_definitions():
         for key, x in want.items():
             got = m[(g, key)]
             # drift and ripple divide or subtract nearly equal sums: rounding of another summation order
-            rel = 1e-9 if key in ("drift_v_per_s", "ripple_pp_v") else 1e-12
+            rel = 1e-9 if key in ("drift_v_per_s", "ripple_pp_v", "transient_pct") else 1e-12
             assert (math.isnan(x) and math.isnan(got)) or got == pytest.approx(x, rel=rel, abs=1e-12), (
                 g,
                 key,

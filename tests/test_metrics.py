@@ -120,7 +120,7 @@ def test_step_down_rise_time_and_small_step():
     v = vref - (vref - v0) * np.exp(-t / tau)
     m = metrics_of(v, vref)
     assert abs(m[0, "rise_time_s"] - tau * math.log(9.0)) <= T + 1e-12
-    assert m[0, "overshoot_pct"] == pytest.approx(100 * 12 / 48)  # starts above
+    assert m[0, "overshoot_pct"] == 0.0  # a monotone fall to the reference (issue 28: was 25 %)
     # step smaller than 1 % of vref -> no rise time
     v_small = vref - 0.3 * np.exp(-t / tau)
     m = metrics_of(v_small, vref)
@@ -604,3 +604,145 @@ def test_overshoot_is_given_relative_to_vref_and_relative_to_the_step():
     assert m[0, "overshoot_pct"] == pytest.approx(mp * 25.0 / 95.0, abs=0.02)
     # no reference step (a load step): the step-relative figure is undefined
     assert math.isnan(metrics_of(np.full(400, 95.0), 95.0)[0, "overshoot_step_pct"])
+
+
+# ---------------------------------------------------------------------------
+# issue 28: limit cycles seen, steps measured in their direction, a per-segment verdict
+# ---------------------------------------------------------------------------
+
+
+def _triangle(t, period, amp):
+    """A symmetric triangle of period ``period``, +-amp, zero mean (peak at t = 0)."""
+    ph = (t / period) % 1.0
+    return amp * (4.0 * np.abs(ph - 0.5) - 1.0)
+
+
+@pytest.mark.parametrize("shift_ms", [0.0, 11.0, 30.0])
+def test_a_slow_triangle_limit_cycle_is_not_regulation(shift_ms):
+    """The hysteresis controller's case: +-1.5 V around 95 V with a 45 ms period, inside the +-2 %
+    band (+-1.9 V) throughout. The old 10 ms detrended window read ripple ~0 and 'regulates'."""
+    t = tgrid(8001)  # 0.4 s, one segment: the oscillation window is the last 100 ms
+    v = 95.0 + _triangle(t + 1e-3 * shift_ms, 0.045, 1.5)
+    m = metrics_of(v, 95.0)
+    assert m[0, "limit_cycle"] == 1.0 and m[0, "regulates"] == 0.0
+    assert m[0, "osc_period_s"] == pytest.approx(0.045, abs=2 * T)
+    assert m[0, "ripple_pp_v"] == pytest.approx(3.0, abs=0.01)  # no half cycle taken for a trend
+    assert m[0, "settling_time_s"] == 0.0  # inside the band throughout: the band alone misses it
+
+
+def test_the_oscillation_window_is_at_most_half_the_segment():
+    """A 100 ms segment: the window is its last 50 ms, which still holds one 45 ms cycle."""
+    t = tgrid(4000)
+    v = 95.0 + _triangle(t, 0.045, 1.5)
+    v[:2000] = 95.0  # the first segment is flat
+    m = metrics_of(v, 95.0, events=[2000 * T])
+    assert m[0, "regulates"] == 1.0 and m[0, "limit_cycle"] == 0.0
+    assert m[1, "limit_cycle"] == 1.0 and m[1, "regulates"] == 0.0
+    assert m[1, "osc_period_s"] == pytest.approx(0.045, abs=2 * T)
+    # the window is a config: 10 ms is too short to see the cycle
+    m = metrics_of(v, 95.0, events=[2000 * T], osc_window_s=0.01)
+    assert m[1, "limit_cycle"] == 0.0
+
+
+def test_clean_pwm_ripple_and_noise_still_regulate():
+    t = tgrid(8001)
+    k = np.arange(t.size)
+    ripple = 0.01 * (((k % 4) < 2) - 0.5)  # 10 mV p-p at 5 kHz: the switching ripple
+    m = metrics_of(95.0 + ripple, 95.0, s=((k % 4) < 2).astype(float))
+    assert m[0, "regulates"] == 1.0 and m[0, "limit_cycle"] == 0.0
+    assert math.isnan(m[0, "osc_period_s"])
+    assert m[0, "ripple_pp_v"] == pytest.approx(0.01)
+    # a 3 V p-p ripple at the switching rate (the 100 uF plant) is ripple, not a slow cycle
+    m = metrics_of(95.0 + 300 * ripple, 95.0)
+    assert m[0, "limit_cycle"] == 0.0 and m[0, "ripple_pp_v"] == pytest.approx(3.0)
+    # white noise of 0.2 V sd: no slow oscillation either
+    noise = np.random.default_rng(3).normal(0.0, 0.2, t.size)
+    m = metrics_of(95.0 + noise, 95.0)
+    assert m[0, "limit_cycle"] == 0.0 and m[0, "regulates"] == 1.0
+
+
+def test_a_decaying_oscillation_is_not_a_limit_cycle_but_its_period_shows():
+    t = tgrid(8001)
+    v = 95.0 + 1.5 * np.exp(-(t - t[-1] + 0.1) / 0.06) * np.cos(2 * np.pi * t / 0.02)  # halves: 0.43
+    m = metrics_of(v, 95.0)
+    assert m[0, "limit_cycle"] == 0.0
+    assert m[0, "osc_period_s"] == pytest.approx(0.02, rel=0.05)
+
+
+def test_regulates_needs_the_whole_last_window_inside_the_band():
+    t = tgrid(8001)
+    v = np.full(t.size, 95.0)
+    v[-1500] = 95.0 * 1.021  # one sample outside, 75 ms before the end: inside the 100 ms window
+    m = metrics_of(v, 95.0)
+    assert m[0, "regulates"] == 0.0 and m[0, "steady_state_error_v"] == 0.0  # the 10 ms window misses it
+    v[-1500] = 95.0 * 1.019
+    assert metrics_of(v, 95.0)[0, "regulates"] == 1.0
+
+
+def test_regulates_is_per_segment():
+    """A start-up that settles regulates in its own segment, whatever the next segment does."""
+    t = tgrid(8000)
+    v = 95.0 - 25.0 * np.exp(-t / 2e-3)
+    v[4000:] = 95.0 + _triangle(t[4000:], 0.045, 1.5)
+    m = metrics_of(v, 95.0, events=[4000 * T])
+    assert m[0, "regulates"] == 1.0 and m[1, "regulates"] == 0.0
+
+
+def test_a_monotone_fall_has_no_overshoot():
+    """vref_step's 100 -> 95 V segment: the start above the reference is not an overshoot."""
+    t = tgrid(4001)
+    v = 95.0 + 5.0 * np.exp(-t / 2e-3)
+    m = metrics_of(v, 95.0)
+    assert m[0, "overshoot_pct"] == 0.0 and m[0, "undershoot_pct"] == 0.0
+    assert m[0, "overshoot_step_pct"] == 0.0
+
+
+@pytest.mark.parametrize("direction", [1.0, -1.0])
+def test_overshoot_in_the_step_direction_and_undershoot_against_it(direction):
+    """A step of 5 V (up or down) to 95 V that passes the reference by 1 V, then comes back 3 V
+    beyond the band's other edge: overshoot 1 V, undershoot 3 V - 1.9 V (the band edge)."""
+    n = 4000
+    v = np.full(n, 95.0)
+    v[:100] = 95.0 - direction * 5.0 * (1 - np.arange(100) / 100)
+    v[100:200] = 95.0 + direction * 1.0  # past the reference in the step's direction
+    v[2000:2010] = 95.0 - direction * 3.0  # against it
+    m = metrics_of(v, 95.0)
+    assert m[0, "overshoot_pct"] == pytest.approx(100 * 1.0 / 95.0)
+    assert m[0, "overshoot_step_pct"] == pytest.approx(100 * 1.0 / 5.0)
+    assert m[0, "undershoot_pct"] == pytest.approx(100 * (3.0 - 1.9) / 95.0)
+    # load steps (no reference step) are measured from the reference both ways
+    v = np.full(n, 95.0)
+    v[2010:2100] = 94.0  # a dip (load added)
+    v[3010:3100] = 95.5  # a rise (load removed)
+    m = metrics_of(v, 95.0, events=[2000 * T, 3000 * T])
+    assert m[1, "undershoot_pct"] == pytest.approx(100 / 95) and m[1, "overshoot_pct"] == 0.0
+    assert m[2, "overshoot_pct"] == pytest.approx(50 / 95) and m[2, "undershoot_pct"] == 0.0
+
+
+def test_transient_against_the_segments_own_final_value():
+    """A droop 95 -> 94.36 V (no integral action): no transient when it is monotone; a dip to
+    93.5 V on the way counts 0.86 V beyond the final value."""
+    t = tgrid(4000)
+    v = 94.36 + 0.64 * np.exp(-t / 2e-3)
+    m = metrics_of(v, 95.0)
+    assert m[0, "transient_pct"] == pytest.approx(0.0, abs=1e-9)
+    assert m[0, "undershoot_pct"] == pytest.approx(100 * 0.64 / 95, rel=1e-3)  # the droop, from vref
+    assert m[0, "steady_state_error_v"] == pytest.approx(-0.64, abs=1e-6)
+    # settles to 94.36 within 0.1 % of vref (0.095 V): 0.64 exp(-t/tau) <= 0.095
+    ts = 2e-3 * math.log(0.64 / 0.095)
+    assert -1e-12 <= m[0, "settling_final_s"] - ts <= T + 1e-12
+    v2 = v.copy()
+    v2[40:60] = 93.5
+    m = metrics_of(v2, 95.0)
+    assert m[0, "transient_pct"] == pytest.approx(100 * 0.86 / 95, rel=1e-6)
+
+
+def test_the_period_of_an_asymmetric_limit_cycle_counts_whole_periods():
+    """A sawtooth (rise 5 ms, fall 25 ms, period 30 ms, 3 V p-p): the swings alternate 5-ish and
+    25-ish ms apart; the period is taken over whole periods, not twice one interval."""
+    t = tgrid(8001)
+    ph = (t / 0.03) % 1.0
+    saw = np.where(ph < 1 / 6, ph * 6, (1 - ph) / (5 / 6)) * 3.0 - 1.5
+    m = metrics_of(95.0 + saw, 95.0)
+    assert m[0, "limit_cycle"] == 1.0
+    assert m[0, "osc_period_s"] == pytest.approx(0.03, abs=2 * T)

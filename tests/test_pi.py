@@ -229,9 +229,13 @@ def test_meter_cost_terms_match_metrics_of_recorded_traces():
                 a, z = starts[seg], starts[seg + 1]
                 itae = np.sum((t[a:z] - t[a]) * np.abs(e[a:z])) * 50e-6
                 assert ev["itae"][seg, j] == pytest.approx(itae, rel=1e-9, abs=1e-15)
-                assert ev["overshoot_pct"][seg, j] == pytest.approx(
-                    m[(seg, "overshoot_pct")], rel=1e-9, abs=1e-12
-                )
+                # the tuner's cost term is the peak above the reference (boostnet.metrics measures
+                # overshoot in the step's direction since issue 28: the same wherever the segment
+                # is not a downward step)
+                above = 100.0 * max(0.0, float(np.max(e[a:z]))) / abs(res.vref_v[z - 1, j])
+                assert ev["overshoot_pct"][seg, j] == pytest.approx(above, rel=1e-9, abs=1e-12)
+                if not res.vc_v[a, j] >= 1.01 * res.vref_v[z - 1, j]:
+                    assert above == pytest.approx(m[(seg, "overshoot_pct")], rel=1e-9, abs=1e-12)
                 assert ev["settled"][seg, j] == np.isfinite(m[(seg, "settling_time_s")])
 
 

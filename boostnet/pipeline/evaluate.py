@@ -69,6 +69,7 @@ def replicate_metrics(stage, st, names, scenarios, plant, seed, ev) -> pd.DataFr
                 pwm=ctrl.pwm,
                 band=float(ev.band),
                 steady_window_s=float(ev.steady_window_s),
+                osc_window_s=float(ev.osc_window_s),
                 diverge_v=float(ev.diverge_v),
             )
             met = met[met["metric"].isin(REPLICATE_METRICS)]
@@ -115,6 +116,7 @@ def literal_long_run(sc, st, plant: dict, ev) -> dict:
         pwm=False,
         band=float(ev.band),
         steady_window_s=float(ev.steady_window_s),
+        osc_window_s=float(ev.osc_window_s),
         diverge_v=float(ev.diverge_v),
     )
     seg0 = {r.metric: float(r.value) for r in met[met["segment"] == 0].itertuples()}
@@ -171,6 +173,7 @@ def closed_loop(ctrl, scenarios, st: settings.Settings, *, progress: bool = Fals
         pwm=ctrl.pwm,
         band=float(ev.band),
         steady_window_s=float(ev.steady_window_s),
+        osc_window_s=float(ev.osc_window_s),
         diverge_v=float(ev.diverge_v),
         failed_to_boost=True,
     )

@@ -333,6 +333,7 @@ class Evaluate:
     scenarios: list = kind(_scenarios)
     band: float = kind(POSITIVE)
     steady_window_s: float = kind(POSITIVE)
+    osc_window_s: float = kind(POSITIVE)
     diverge_v: float = kind(POSITIVE)
     literal_check: bool = kind(_bool)
     literal_horizons: list = kind(
