@@ -99,27 +99,30 @@ class Trial:
         return float(sel["value"].iloc[0])
 
     def regulates(self, controller: str) -> bool:
-        """Every segment ends within the evaluate band of its reference, without divergence."""
+        """The whole scenario: every segment regulates (its own verdict, ``regulates`` per segment)."""
         return self.view().regulates(controller, self.scenario.name, float(self.settings.evaluate.band))[0]
 
     def table(self) -> str:
-        """The report's per-segment metrics table of this scenario, as aligned plain text."""
+        """The report's per-segment metrics table of this scenario, as aligned plain text: each
+        segment's own "regulates" verdict in the last column, the whole scenario's below the table."""
         from boostnet.report.tables import scenario_metrics_table
 
-        t = scenario_metrics_table(self.view(), self.scenario.name)
         band = float(self.settings.evaluate.band)
-        cols = [*t.columns, "regulates"]
-        ok = {c: self.regulates(c) for c in self.controllers}
-        rows = []
-        for r in t.rows:
-            name = r[0].split(" ")[0].replace("\\_", "_")
-            rows.append([r[0].replace("\\_", "_"), *r[1:], ("yes" if ok.get(name) else "no") if r[1] else ""])
+        t = scenario_metrics_table(self.view(), self.scenario.name, band=band)
+        cols = list(t.columns)
+        rows = [[r[0].replace("\\_", "_"), *r[1:]] for r in t.rows]
         width = [max(len(str(x)) for x in col) for col in zip(cols, *rows)]
         fmt = lambda row: "  ".join(  # noqa: E731
-            str(x).ljust(w) if j < 2 else str(x).rjust(w) for j, (x, w) in enumerate(zip(row, width))
-        )
+            str(x).ljust(w) if j < 2 or j == len(row) - 1 else str(x).rjust(w)
+            for j, (x, w) in enumerate(zip(row, width))
+        ).rstrip()
         lines = [fmt(cols), "  ".join("-" * w for w in width), *(fmt(r) for r in rows)]
-        lines.append(f"regulates: every segment ends within ±{100 * band:g} % of Vref, no divergence")
+        whole = ", ".join(f"{c} {'yes' if self.regulates(c) else 'no'}" for c in self.controllers)
+        lines.append(
+            f"regulates (per segment): the whole last {1e3 * float(self.settings.evaluate.osc_window_s):g} ms "
+            f"(at most half the segment) within ±{100 * band:g} % of Vref, no limit cycle, no divergence"
+        )
+        lines.append(f"regulates (whole scenario, every segment): {whole}")
         return "\n".join(lines)
 
     def figure(self, dpi: int | None = None) -> tuple[bytes, str]:

@@ -312,3 +312,29 @@ def test_the_sweep_summary_gives_agreement_in_percent_and_panels_with_units(tmp_
     md = summary_markdown(table, info, plot_name=None)
     assert "### agreement with the MPC (%), mean over the segments" in md and "| 85 |" in md
     assert all("(" in label for label in PANEL.values())  # every panel title carries its unit
+
+
+def test_regulates_is_per_segment_in_the_tables_and_whole_scenario_apart(arts, tmp_path):
+    """Issue 28, item 3: a start-up segment that settles reads "yes" although a later segment of the
+    same run limit-cycles; the scenario's verdict (every segment) is given apart."""
+    from boostnet.report.tables import regulation_table, scenario_metrics_table
+    from boostnet.report.view import EvalView
+
+    art = load_artifacts(arts, tmp_path, ("br", "mlp"))
+    m = art.metrics
+    sc = "paper_load_double"
+    at = (m.controller == "ann_br") & (m.scenario == sc)
+    m.loc[at & (m.segment == 1) & (m.metric == "regulates"), "value"] = 0.0
+    m.loc[at & (m.segment == 1) & (m.metric == "limit_cycle"), "value"] = 1.0
+    ev = EvalView(m, art.evaluate_meta)
+    t = scenario_metrics_table(ev, sc)
+    assert t.columns[-1] == "regulates"
+    rows = [r for r in t.rows if r[0].replace("\\_", "_").split()[0] == "ann_br"]
+    assert [r[-1] for r in rows] == ["yes", "no (limit cycle)"]
+    assert ev.segment_regulates("ann_br", sc, 0, 0.02) and not ev.regulates("ann_br", sc, 0.02)[0]
+    reg = regulation_table(ev, 0.02)
+    row = next(r for r in reg.rows if r[0].replace("\\_", "_") == sc)
+    assert row[1 + ev.controllers.index("ann_br")].startswith("✗")
+    # metrics written before the per-segment metric existed: the steady-state error decides
+    old = m[m.metric != "regulates"]
+    assert EvalView(old, art.evaluate_meta).segment_regulates("ann_br", sc, 1, 0.02)

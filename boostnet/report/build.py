@@ -43,7 +43,7 @@ def defaults() -> dict:
 
 
 #: boostnet.metrics' defaults, used only where evaluate/meta.json does not record the evaluate config
-FALLBACK_EVALUATE = {"band": 0.02, "steady_window_s": 0.01}
+FALLBACK_EVALUATE = {"band": 0.02, "steady_window_s": 0.01, "osc_window_s": 0.2}
 
 
 @dataclass
@@ -270,6 +270,7 @@ def build_report(art, user_opts: dict | None, env: dict, expert_cfg: dict, plant
     band = float(ecfg.get("band", FALLBACK_EVALUATE["band"]))
     window = float(ecfg.get("steady_window_s", FALLBACK_EVALUATE["steady_window_s"]))
     opts["steady_window_s"] = window
+    osc = float(ecfg.get("osc_window_s", FALLBACK_EVALUATE["osc_window_s"]))
     cx = Context(
         art=art,
         ev=ev,
@@ -278,6 +279,7 @@ def build_report(art, user_opts: dict | None, env: dict, expert_cfg: dict, plant
         tol=opts["tolerances"],
         band=band,
         steady_window_s=window,
+        osc_window_s=osc,
     )
     claims = evaluate_claims(cx)
 
@@ -518,8 +520,9 @@ def _blocks(art, ev, claims, cx, opts, dms, traj, env):
         Para(
             f"Controllers evaluated: {', '.join(md_code(c) for c in ev.controllers)}. Metrics follow "
             f"`boostnet.metrics` (settling in a ±{fmt_num(100 * cx.band, 0)} % band, steady state = the last "
-            f"{fmt_num(1e3 * cx.steady_window_s, 0)} ms of each segment). ⚠ marks diverged runs and runs that "
-            "fail to boost."
+            f"{fmt_num(1e3 * cx.steady_window_s, 0)} ms of each segment; ripple, slow oscillations and "
+            f"each segment's 'regulates' over its last {fmt_num(1e3 * cx.osc_window_s, 0)} ms, at most half "
+            "the segment). ⚠ marks diverged runs and runs that fail to boost."
         )
     )
     B.append(Tab(tables.controller_legend_table(ev, art)))
@@ -540,7 +543,7 @@ def _blocks(art, ev, claims, cx, opts, dms, traj, env):
                 f"{s}: output voltage and inductor current of every controller (top: whole run; below: zooms "
                 "(a), (b), … on the shaded windows). " + note,
             )
-        B.append(Tab(tables.scenario_metrics_table(ev, s)))
+        B.append(Tab(tables.scenario_metrics_table(ev, s, band=cx.band)))
     others = [s for s in ev.scenarios if s not in PAPER_SCENARIOS or not ev.shipped(s)]
     if others:
         B.append(Heading(3, "Further scenarios", "further"))
@@ -561,7 +564,7 @@ def _blocks(art, ev, claims, cx, opts, dms, traj, env):
                     f"{md_text(s)}: " + (f"{md_text(desc)}. " if desc else "") + "Output voltage (left) and "
                     "inductor current (right) of every controller over the whole run. " + note,
                 )
-            B.append(Tab(tables.scenario_metrics_table(ev, s, paper=False)))
+            B.append(Tab(tables.scenario_metrics_table(ev, s, paper=False, band=cx.band)))
 
     if art.bench_md or art.extra_figures:
         B.append(Heading(2, "8. Benchmarks", "bench"))

@@ -120,6 +120,7 @@ class Context:
     tol: dict
     band: float = 0.02
     steady_window_s: float = 0.01
+    osc_window_s: float = 0.2
 
 
 def _missing(key, claim, source, paper, criterion, why) -> Claim:

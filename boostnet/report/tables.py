@@ -222,12 +222,20 @@ KEY_METRICS = [  # (metric, header, scale, digits)
     ("iae_vs", "IAE (V·s)", 1, 3),
     ("peak_il_a", "peak iL (A)", 1, 1),
     ("switching_freq_hz", "f_sw (kHz)", 1e-3, 2),
+    ("osc_period_s", "osc (ms)", 1e3, 1),
     ("mpc_agreement", "agree (%)", 100, 1),
 ]
 
 
+def segment_verdict(ev: EvalView, c: str, s: str, g: int, band: float) -> str:
+    """The per-segment "regulates" cell: yes / no, and why not where the metrics say (a limit cycle)."""
+    if ev.segment_regulates(c, s, g, band):
+        return "yes"
+    return "no (limit cycle)" if ev.get(c, s, g, "limit_cycle") == 1.0 else "no"
+
+
 def regulation_table(ev: EvalView, band: float) -> Table:
-    """Scenario x controller: does it regulate (every segment ends inside the band, no divergence)?
+    """Scenario x controller: does it regulate (every segment regulates, no divergence)?
     Cell: ✓/✗ and the worst |steady-state error| over the segments."""
     rows, marks = [], []
     for s in ev.scenarios:
@@ -245,7 +253,8 @@ def regulation_table(ev: EvalView, band: float) -> Table:
         ["scenario"] + [md_text(c) for c in ev.controllers],
         rows,
         ["l"] + ["r"] * len(ev.controllers),
-        f"Regulation over all scenarios: ✓ = every segment ends within ±{100 * band:g} % of Vref; "
+        f"Regulation over all scenarios: ✓ = every segment regulates (its whole last window "
+        f"within ±{100 * band:g} % of Vref, no limit cycle, no divergence); "
         "the value is the worst |steady-state error| over the segments.",
         marks,
     )
@@ -325,10 +334,11 @@ def stability_table(ev: EvalView, band: float) -> Table | None:
     )
 
 
-def scenario_metrics_table(ev: EvalView, scenario: str, paper: bool = True) -> Table:
-    """``paper=False``: no "(paper Fig. n)" in the caption (a paper name on other content)."""
+def scenario_metrics_table(ev: EvalView, scenario: str, paper: bool = True, band: float = 0.02) -> Table:
+    """``paper=False``: no "(paper Fig. n)" in the caption (a paper name on other content). The last
+    column is the segment's own verdict (:func:`segment_verdict`); the scenario's is apart."""
     sc = ev.scenario[scenario]
-    cols = ["controller", "segment"] + [h for _, h, _, _ in KEY_METRICS]
+    cols = ["controller", "segment"] + [h for _, h, _, _ in KEY_METRICS] + ["regulates"]
     rows, marks = [], []
     for c in ev.controllers:
         if not ev.has(c, scenario):
@@ -343,15 +353,18 @@ def scenario_metrics_table(ev: EvalView, scenario: str, paper: bool = True) -> T
             rows.append(
                 [name, sc.segment_label(g)]
                 + [num(ev.get(c, scenario, g, k), d, s) for k, _, s, d in KEY_METRICS]
+                + [segment_verdict(ev, c, scenario, g, band)]
             )
             marks.append("bad" if flags else "")
     fig = PAPER_FIGURE.get(scenario) if paper else None
     cap = (
         md_text(scenario)
         + (f" (paper {fig})" if fig else "")
-        + ": metrics per segment (boostnet.metrics definitions)."
+        + ": metrics per segment (boostnet.metrics definitions); 'osc' is the period of a visible "
+        "slow oscillation, 'regulates' the segment's own verdict (the whole last window inside the "
+        f"±{100 * band:g} % band, no limit cycle, no divergence)."
     )
-    return Table(cols, rows, ["l", "l"] + ["r"] * len(KEY_METRICS), cap, marks)
+    return Table(cols, rows, ["l", "l"] + ["r"] * len(KEY_METRICS) + ["l"], cap, marks)
 
 
 # ---------------------------------------------------------------------------------------------

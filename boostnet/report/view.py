@@ -209,15 +209,29 @@ class EvalView:
     def failed_to_boost(self, controller: str, scenario: str) -> bool:
         return self.get(controller, scenario, 0, "failed_to_boost") == 1.0
 
+    def segment_regulates(self, controller: str, scenario: str, segment: int, band: float) -> bool:
+        """The segment's own verdict: the ``regulates`` metric (the whole oscillation window inside
+        the band, no limit cycle, not diverged); metrics written before it existed fall back to
+        "the steady-state error is within +-band of Vref"."""
+        r = self.get(controller, scenario, segment, "regulates")
+        if np.isfinite(r):
+            return r == 1.0
+        e = self.get(controller, scenario, segment, "steady_state_error_v")
+        lim = band * abs(self.vref(scenario, segment))
+        return (
+            bool(np.isfinite(e) and abs(e) <= lim)
+            and self.get(controller, scenario, segment, "diverged") != 1.0
+        )
+
     def regulates(self, controller: str, scenario: str, band: float) -> tuple[bool, float]:
-        """(every segment ends within +-band of its Vref and no divergence, worst |steady-state error|)."""
+        """(the whole scenario: every segment regulates (:meth:`segment_regulates`) and no divergence,
+        worst |steady-state error|)."""
         errs = [abs(e) for e in self.seg_values(controller, scenario, "steady_state_error_v")]
-        lims = [band * abs(self.vref(scenario, g)) for g in self.segments(scenario)]
+        segs = self.segments(scenario)
         ok = (
             bool(errs)
             and not self.diverged(controller, scenario)
-            and all(np.isfinite(e) for e in errs)
-            and all(e <= lim for e, lim in zip(errs, lims))
+            and all(self.segment_regulates(controller, scenario, g, band) for g in segs)
         )
         return ok, max((e for e in errs if np.isfinite(e)), default=float("nan"))
 
