@@ -28,13 +28,15 @@ FIXTURE_VERDICTS = {
     "accuracy": "reproduced",  # 97.3 % within Fig. 6's 97.3 +- 0.5 pt
     "literal": "not reproduced",  # boosted: false
     "settle": "not reproduced",  # 78 ms vs 20 +- 10 ms
-    "disconnect": "reproduced",  # 0.53 % <= 1 %
+    "disconnect": "reproduced",  # transient 0.01 % <= 1 %, settles to its final value, no limit cycle
     "reconnect": "reproduced",  # load current 4.75 A within 5 % of 4.9 A
-    "double": "reproduced",  # 0.53 % <= 1 %
+    "reconnect_transient": "reproduced",  # transient 0.01 % <= 1 %
+    "double": "reproduced",  # transient 0.02 % <= 1 %
+    "offset": "reproduced",  # worst |steady-state error| 0.07 V <= 0.5 % of Vref
     "pi_overshoot_pi_paper": "differs",  # overshoots by far, but never settles
     "better_than_pi": "reproduced",  # ANN IAE far below the PI's on every scenario
     "like_mpc": "reproduced",  # agreement 97.9 % >= 95 %, metrics within tolerance
-    "fsw": "not reproduced",  # 200-300 Hz: spread 33 % > 10 %
+    "fsw": "not reproduced",  # 200-300 Hz: spread 33 % > 10 % (first half fails)
     "computation": "not measured",  # no bench.json
 }
 
@@ -176,18 +178,68 @@ def test_settle_rule(art, t_s, expected):
     assert verdict(art, "settle") == expected
 
 
+def _transient_rule(art, key, sc, g):
+    """The "no transient" rule (issue 28, item 5) moved across each of its boundaries at segment g."""
+    tol = TOLERANCES["transient_pct"]
+    assert verdict(art, key) == "reproduced"
+    # the deviation from the reference (a permanent droop) no longer counts: only the transient
+    set_metric(art, ANN, sc, "undershoot_pct", 5.0, segment=g)
+    set_metric(art, ANN, sc, "overshoot_pct", 5.0, segment=g)
+    assert verdict(art, key) == "reproduced"
+    set_metric(art, ANN, sc, "transient_pct", tol + 0.01, segment=g)
+    c = claims(art)[key]
+    assert c.verdict == "not reproduced" and "leaves the span to its final value" in c.reason
+    set_metric(art, ANN, sc, "transient_pct", tol - 0.01, segment=g)
+    c = claims(art)[key]
+    assert c.verdict == "reproduced" and "from flipping" in c.reason  # 0.01 pt from the boundary
+    set_metric(art, ANN, sc, "transient_pct", tol / 2, segment=g)
+    assert "from flipping" not in claims(art)[key].reason
+    # never settling to its final value, or a limit cycle, fails it too
+    set_metric(art, ANN, sc, "settling_final_s", float("nan"), segment=g)
+    assert "does not settle" in claims(art)[key].reason and verdict(art, key) == "not reproduced"
+    set_metric(art, ANN, sc, "settling_final_s", 0.02, segment=g)
+    set_metric(art, ANN, sc, "limit_cycle", 1.0, segment=g)
+    assert "limit-cycles" in claims(art)[key].reason and verdict(art, key) == "not reproduced"
+    set_metric(art, ANN, sc, "limit_cycle", 0.0, segment=g)
+    assert verdict(art, key) == "reproduced"
+    # another segment's transient is not the event's
+    set_metric(art, ANN, sc, "transient_pct", 5.0, segment=0)
+    assert verdict(art, key) == "reproduced"
+
+
 def test_disconnect_rule(art):
     # segment 1 of paper_load_disconnect is the disconnection (0.4 s)
-    set_metric(art, ANN, "paper_load_disconnect", "undershoot_pct", 1.2, segment=1)
-    assert verdict(art, "disconnect") == "not reproduced"
-    set_metric(art, ANN, "paper_load_disconnect", "undershoot_pct", 0.9, segment=1)
-    assert verdict(art, "disconnect") == "reproduced"
-    set_metric(art, ANN, "paper_load_disconnect", "overshoot_pct", 1.1, segment=1)
-    assert verdict(art, "disconnect") == "not reproduced"
-    # another segment's overshoot is not the disconnection's
-    set_metric(art, ANN, "paper_load_disconnect", "overshoot_pct", 0.5, segment=1)
-    set_metric(art, ANN, "paper_load_disconnect", "overshoot_pct", 5.0, segment=2)
-    assert verdict(art, "disconnect") == "reproduced"
+    _transient_rule(art, "disconnect", "paper_load_disconnect", 1)
+    c = claims(art)["disconnect"]
+    # the reason is read from the trace: the climb to the no-load resting point, not an energy spike
+    assert "no-load resting point" in c.reason and "inductor's energy at the disconnection" not in c.reason
+
+
+def test_reconnect_transient_rule(art):
+    # segment 2 of paper_load_disconnect is the reconnection (0.5 s); the MPC's recovery beside it
+    _transient_rule(art, "reconnect_transient", "paper_load_disconnect", 2)
+    c = claims(art)["reconnect_transient"]
+    assert "MPC" in c.measured and "dip below Vref" in c.reason
+
+
+def test_offset_rule(art):
+    """The steady-state offset after the load changes is its own row, for the ANN and the MPC."""
+    tol = TOLERANCES["offset_pct"]
+    sc, g = "paper_load_double", 1
+    assert verdict(art, "offset") == "reproduced"
+    over = tol / 100 * 95.0 * 1.02
+    set_metric(art, ANN, sc, "steady_state_error_v", -over, segment=g)
+    c = claims(art)["offset"]
+    assert c.verdict == "not reproduced" and "where the MPC is not: double 20 Ω→10 Ω" in c.reason
+    # ... the MPC's own droop as well: the ANN imitates it (no integral action)
+    set_metric(art, "mpc", sc, "steady_state_error_v", -over, segment=g)
+    c = claims(art)["offset"]
+    assert c.verdict == "differs" and "no integral action" in c.reason and "mpc" in c.measured
+    set_metric(art, ANN, sc, "steady_state_error_v", -tol / 100 * 95.0 * 0.98, segment=g)
+    assert verdict(art, "offset") == "reproduced"
+    # the disconnection's offset counts too
+    set_metric(art, ANN, "paper_load_disconnect", "steady_state_error_v", over, segment=1)
+    assert verdict(art, "offset") == "not reproduced"
 
 
 def _reconnect_window(art):
@@ -228,13 +280,7 @@ def test_reconnect_rule(art):
 
 def test_double_rule(art):
     # segment 1 of paper_load_double is the load step 20 -> 10 ohm at 0.5 s
-    set_metric(art, ANN, "paper_load_double", "undershoot_pct", 1.5, segment=1)
-    assert verdict(art, "double") == "not reproduced"
-    set_metric(art, ANN, "paper_load_double", "undershoot_pct", 0.95, segment=1)
-    assert verdict(art, "double") == "reproduced"
-    set_metric(art, ANN, "paper_load_double", "undershoot_pct", 0.2, segment=0)  # not the event's
-    set_metric(art, ANN, "paper_load_double", "overshoot_pct", 3.0, segment=0)
-    assert verdict(art, "double") == "reproduced"
+    _transient_rule(art, "double", "paper_load_double", 1)
 
 
 def test_pi_overshoot_rule(art):
@@ -248,7 +294,16 @@ def test_pi_overshoot_rule(art):
     set_metric(art, "pi_paper", sc, "overshoot_pct", os_ann + 0.9)
     assert verdict(art, key) == "not reproduced"
     set_metric(art, "pi_paper", sc, "overshoot_pct", os_ann + 1.1)
-    assert verdict(art, key) == "reproduced"
+    c = claims(art)[key]
+    assert c.verdict == "reproduced" and "half the ±2 % band" in c.reason  # the margin's origin
+    assert "from flipping" not in c.reason
+    # 0.07 pt above the margin (the landed pi_tuned case): it says so
+    set_metric(art, "pi_paper", sc, "overshoot_pct", os_ann + 1.07)
+    c = claims(art)[key]
+    assert c.verdict == "reproduced" and "0.07 pt from flipping" in c.reason
+    set_metric(art, "pi_paper", sc, "overshoot_pct", os_ann + 0.95)
+    c = claims(art)[key]
+    assert c.verdict == "not reproduced" and "0.05 pt from flipping" in c.reason
 
 
 def test_better_than_pi_rule(art):
@@ -329,6 +384,21 @@ def test_fsw_rule(art):
     # the open-circuit segment (disconnection) does not count either
     set_metric(art, ANN, "paper_load_disconnect", "switching_freq_hz", 1000.0, segment=1)
     assert verdict(art, "fsw") == "reproduced"
+
+
+def test_fsw_rule_judges_both_halves(art):
+    """ "constant (unlike the MPC)": the ANN's spread within 10 % AND the MPC's above it."""
+    for c in (ANN, "mpc"):
+        for sc in ("paper_normal", "paper_load_disconnect", "paper_load_double"):
+            set_metric(art, c, sc, "switching_freq_hz", 250.0)
+    set_metric(art, "mpc", "paper_load_double", "switching_freq_hz", 224.0, segment=1)  # MPC 10.4 %
+    c = claims(art)["fsw"]
+    assert c.verdict == "reproduced" and "second half (unlike the MPC): holds" in c.reason
+    # the MPC's frequencies as constant as the ANN's: the second half fails, and with it the claim
+    set_metric(art, "mpc", "paper_load_double", "switching_freq_hz", 226.0, segment=1)  # 9.6 %
+    c = claims(art)["fsw"]
+    assert c.verdict == "not reproduced" and "first half (ANN constant): holds" in c.reason
+    assert "second half (unlike the MPC): fails" in c.reason and c.numbers["mpc"] == pytest.approx(9.6)
 
 
 def _bench(ops_ann, c_ann_us):

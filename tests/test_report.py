@@ -134,7 +134,7 @@ def test_verdicts_follow_the_numbers(arts, rendered, tmp_path):
 
 
 def test_disconnect_verdict_from_the_metric(arts, tmp_path):
-    """Raise the overshoot after the load disconnection above the 1 % tolerance: the verdict flips."""
+    """Raise the transient after the load disconnection above the 1 % tolerance: the verdict flips."""
     from boostnet.report.claims import TOLERANCES, Context, c_disconnect
     from boostnet.report.view import EvalView
 
@@ -152,11 +152,11 @@ def test_disconnect_verdict_from_the_metric(arts, tmp_path):
         (m.controller == "ann_br")
         & (m.scenario == "paper_load_disconnect")
         & (m.segment == 1)
-        & (m.metric == "overshoot_pct")
+        & (m.metric == "transient_pct")
     )
     m.loc[sel, "value"] = 3.0
     c = verdict()
-    assert c.verdict == "not reproduced" and c.measured.startswith("3.00 %")
+    assert c.verdict == "not reproduced" and c.measured.startswith("ann_br 3.00 %")
 
 
 @pytest.mark.parametrize(

@@ -297,7 +297,15 @@ def test_within_max_html_bytes_no_warning(arts, tmp_path, tiny_png):
 # ---------------------------------------------------------------------------------------------
 # 5. claims only on the shipped scenarios
 # ---------------------------------------------------------------------------------------------
-SCENARIO_CLAIMS = ("settle", "disconnect", "reconnect", "double", "pi_overshoot_pi_paper")
+SCENARIO_CLAIMS = (
+    "settle",
+    "disconnect",
+    "reconnect",
+    "reconnect_transient",
+    "double",
+    "offset",
+    "pi_overshoot_pi_paper",
+)
 
 
 def _claims(art) -> dict:

@@ -47,12 +47,24 @@ TOLERANCES = {
     "class_share_pt": 1.0,
     "split_pt": 0.5,  # each split share within this many points
     "settle_ms": 10.0,  # |settling time - PAPER settle_ms| <= this
-    "transient_pct": 1.0,  # "no transient": peak deviation <= this % of Vref
+    # "no transient" / "no distortion" at a load change: the segment's transient_pct (how far v leaves
+    # the span from its start to its own final value: a permanent droop is no transient) <= this % of
+    # Vref, it settles to that final value and shows no limit cycle. Origin: Figs. 8-9 are not in the
+    # source, so no figure resolution can be read; 1 % of Vref (0.95 V) is half the ±2 % band
+    "transient_pct": 1.0,
+    # "keeping track of the reference value" (Sec. IV, Fig. 8) after a load change: |steady-state
+    # error| <= this % of Vref (0.475 V at 95 V: a quarter of the ±2 % band, for the same reason)
+    "offset_pct": 0.5,
+    # a verdict whose measured value lies within this share of its rule's margin from the boundary
+    # says so in its reason (it would flip on a small change of the data)
+    "fragile_share": 0.1,
     "current_rel": 0.05,  # reconnect current within 5 %
     # ... and carried by the inductor: Vref i_out / (Vin i_L) at least this (the converter's losses
     # at 4.75 A are ~1 %; a controller holding v with an absurd inductor current fails it)
     "efficiency_min": 0.5,
-    "overshoot_margin_pt": 1.0,  # PI overshoot exceeds the ANN's by at least this (points of Vref)
+    # PI overshoot exceeds the ANN's by at least this (points of Vref): the paper's Fig. 9 is not in
+    # the source, so no figure resolution can be read; 1 pt (0.95 V) is half the ±2 % band
+    "overshoot_margin_pt": 1.0,
     "agreement_min": 0.95,  # "ANN like MPC": decision agreement along the closed loop
     "fsw_spread_rel": 0.10,  # "constant switching frequency": (max - min) / max <= this
     # the long-horizon expert (make long): the network should cost at most 1/this of the expert in C;
@@ -397,16 +409,64 @@ def _segment_where(sc, pred) -> int | None:
     return None
 
 
-def _deviation_pct(ev: EvalView, c: str, sc: str, g: int) -> float:
-    return max(ev.get(c, sc, g, "overshoot_pct"), ev.get(c, sc, g, "undershoot_pct"))
+def fragile_note(cx: Context, distance: float, margin: float, unit: str) -> str:
+    """A note for a verdict whose value lies within ``fragile_share`` of its margin from the boundary."""
+    share = cx.tol.get("fragile_share", TOLERANCES["fragile_share"])
+    if np.isfinite(distance) and abs(distance) < share * margin:
+        return f"⚠ {fmt_num(abs(distance), 2)} {unit} from flipping (under {fmt_num(100 * share, 0)} % of the margin)"
+    return ""
 
 
-def _deviation_text(ev: EvalView, c: str, sc: str, g: int) -> str:
-    o, u = ev.get(c, sc, g, "overshoot_pct"), ev.get(c, sc, g, "undershoot_pct")
-    vref = ev.vref(sc, g)
-    return (
-        f"{c}: +{fmt_num(o, 2)} % / −{fmt_num(u, 2)} % ({fmt_num(vref * (1 + o / 100), 2)} … "
-        f"{fmt_num(vref * (1 - u / 100), 2)} V)"
+def _transient_text(ev: EvalView, c: str, sc: str, g: int) -> str:
+    """One controller's transient at segment ``g``: beyond its own final value, settling to it."""
+    tr = ev.get(c, sc, g, "transient_pct")
+    vf = ev.vref(sc, g) + ev.get(c, sc, g, "steady_state_error_v")
+    ts = ev.get(c, sc, g, "settling_final_s")
+    cyc = " limit cycle" if ev.get(c, sc, g, "limit_cycle") == 1.0 else ""
+    return f"{c} {fmt_num(tr, 2)} % to {fmt_num(vf, 2, 'V')} in {fmt_num(1e3 * ts, 1, 'ms')}{cyc}"
+
+
+def _transient_ok(cx: Context, c: str, sc: str, g: int) -> tuple[bool, str]:
+    """(the segment's transient passes, why not): transient_pct within the tolerance, settled to its
+    final value, no limit cycle, not diverged."""
+    ev, tol = cx.ev, cx.tol["transient_pct"]
+    tr = ev.get(c, sc, g, "transient_pct")
+    if ev.diverged(c, sc):
+        return False, f"{c} diverges"
+    if ev.get(c, sc, g, "limit_cycle") == 1.0:
+        return False, f"{c} limit-cycles (period {fmt_num(1e3 * ev.get(c, sc, g, 'osc_period_s'), 1, 'ms')})"
+    if not np.isfinite(ev.get(c, sc, g, "settling_final_s")):
+        return False, f"{c} does not settle to a final value in the segment"
+    if not (np.isfinite(tr) and tr <= tol):
+        return False, f"{c} leaves the span to its final value by {fmt_num(tr, 2)} % > {fmt_num(tol)} %"
+    return True, ""
+
+
+TRANSIENT_RULE = (
+    "transient beyond the move to its own final value ≤ {tol} % of Vref, settles to it, no limit cycle"
+)
+
+
+def _transient_claim(cx: Context, key, claim, src, paper, sc, pred, what, explain) -> Claim:
+    """The "no transient" rule at the first load change ``pred`` of ``sc`` (TOLERANCES transient_pct);
+    ``explain(g)`` gives the reason of a pass, from the trace's figures."""
+    tol = cx.tol["transient_pct"]
+    crit = TRANSIENT_RULE.format(tol=fmt_num(tol))
+    event = _load_event(cx, key, claim, src, paper, crit, sc, pred, what)
+    if isinstance(event, Claim):
+        return event
+    _, g = event
+    tr = cx.ev.get(ANN, sc, g, "transient_pct")
+    meas = _transient_text(cx.ev, ANN, sc, g)
+    if cx.ev.has("mpc", sc):
+        meas += "; MPC " + _transient_text(cx.ev, "mpc", sc, g).removeprefix("mpc ")
+    ok, why = _transient_ok(cx, ANN, sc, g)
+    if ok:
+        reason = "; ".join(x for x in (explain(g), fragile_note(cx, tol - tr, tol, "pt")) if x)
+    else:
+        reason = "; ".join(x for x in (why, _startup_note(cx, sc)) if x)
+    return Claim(
+        key, claim, src, paper, meas, crit, REPRODUCED if ok else NOT_REPRODUCED, reason, {"measured": tr}
     )
 
 
@@ -431,48 +491,141 @@ def _load_event(cx: Context, key, claim, source, paper, criterion, sc: str, pred
     return s, g
 
 
-def _mpc_deviation_note(cx: Context, sc: str, g: int) -> str:
-    return f"; MPC {fmt_num(_deviation_pct(cx.ev, 'mpc', sc, g), 2)} %" if cx.ev.has("mpc", sc) else ""
+def _resting_text(cx: Context, c: str, sc: str, g: int) -> str:
+    e = cx.ev.get(c, sc, g, "steady_state_error_v")
+    return f"{fmt_num(cx.ev.vref(sc, g) + e, 2, 'V')} ({'+' if e >= 0 else ''}{fmt_num(e, 2, 'V')})"
 
 
 def c_disconnect(cx: Context) -> Claim:
     sc = "paper_load_disconnect"
-    tol = cx.tol["transient_pct"]
-    crit = f"peak |v − Vref| ≤ {fmt_num(tol)} % of Vref"
-    claim, src, paper = "No transient when the load is disconnected", "Sec. IV, Fig. 8", "no transient"
-    event = _load_event(
+
+    def explain(g):
+        ts = cx.ev.get(ANN, sc, g, "settling_final_s")
+        mpc = f" (the MPC's: {_resting_text(cx, 'mpc', sc, g)})" if cx.ev.has("mpc", sc) else ""
+        tr = cx.ev.get(ANN, sc, g, "transient_pct")
+        return (
+            f"from the trace: with no load the output moves in {fmt_num(1e3 * ts, 1, 'ms')} to "
+            f"{_resting_text(cx, ANN, sc, g)}, the controller's no-load resting point{mpc}, and stays there, "
+            f"passing it by {fmt_num(tr, 2)} % of Vref on the way: no spike of the inductor's energy; "
+            "the offset is its own row"
+        )
+
+    return _transient_claim(
         cx,
         "disconnect",
-        claim,
-        src,
-        paper,
-        crit,
+        "No transient when the load is disconnected",
+        "Sec. IV, Fig. 8",
+        "no transient",
         sc,
         lambda a, b: math.isfinite(a) and math.isinf(b),
         "load disconnection",
+        explain,
     )
-    if isinstance(event, Claim):
-        return event
-    _, g = event
-    dev = _deviation_pct(cx.ev, ANN, sc, g)
-    meas = f"{fmt_num(dev, 2)} %; " + _deviation_text(cx.ev, ANN, sc, g) + _mpc_deviation_note(cx, sc, g)
-    ok = np.isfinite(dev) and dev <= tol and not cx.ev.diverged(ANN, sc)
-    reason = (
-        "with no load nothing discharges the output: the inductor's energy at the disconnection "
-        "stays on the capacitor"
-        if ok
-        else _startup_note(cx, sc)
+
+
+def c_reconnect_transient(cx: Context) -> Claim:
+    sc = "paper_load_disconnect"
+
+    def explain(g):
+        dip = cx.ev.get(ANN, sc, g, "undershoot_pct")
+        return f"the dip below Vref is {fmt_num(dip, 2)} % of Vref; the recovery times are beside the MPC's"
+
+    return _transient_claim(
+        cx,
+        "reconnect_transient",
+        "No transient when the load is reconnected",
+        "Sec. IV, Fig. 8",
+        "no transient",
+        sc,
+        lambda a, b: math.isinf(a) and math.isfinite(b),
+        "load reconnection",
+        explain,
     )
+
+
+def _load_change_segments(cx: Context) -> list[tuple[str, int, str]]:
+    """(scenario, segment, label) of every load change of the shipped paper load scenarios."""
+    out = []
+    for sc in ("paper_load_disconnect", "paper_load_double"):
+        if sc not in cx.ev.scenario or cx.ev.foreign(sc) or not cx.ev.has(ANN, sc):
+            continue
+        s = cx.ev.scenario[sc]
+        for g in range(1, len(s.event_times()) + 1):
+            t = s.segment_start(g)
+            a, b = s.value_at("load_ohm", t - 1e-9), s.value_at("load_ohm", t)
+            if a != b:
+                out.append((sc, g, f"{sc.removeprefix('paper_load_')} {fmt_ohm(a)}→{fmt_ohm(b)}"))
+    return out
+
+
+def c_offset(cx: Context) -> Claim:
+    """The steady-state offset after each load change, for the ANN and the MPC (issue 28, item 5)."""
+    tol = cx.tol["offset_pct"]
+    claim, src, paper = (
+        "Keeps track of the reference after each load change",
+        "Sec. IV, Figs. 8-9",
+        "tracks Vref",
+    )
+    crit = f"|steady-state error| ≤ {fmt_num(tol)} % of Vref after every load change"
+    segs = _load_change_segments(cx)
+    if not segs:
+        return _missing(
+            "offset", claim, src, paper, crit, f"{ANN} was not evaluated on a shipped paper load scenario"
+        )
+
+    def worst(c):
+        vals = [
+            (abs(cx.ev.get(c, s, g, "steady_state_error_v")) / abs(cx.ev.vref(s, g)), s, g)
+            for s, g, _ in segs
+        ]
+        vals = [v for v in vals if np.isfinite(v[0])]
+        return max(vals) if len(vals) == len(segs) else (float("nan"), "", 0)
+
+    def row(c):
+        return f"{c} " + ", ".join(
+            f"{lab} {'+' if (e := cx.ev.get(c, s, g, 'steady_state_error_v')) >= 0 else ''}{fmt_num(e, 2, 'V')}"
+            for s, g, lab in segs
+        )
+
+    meas = row(ANN) + (
+        f"; mpc {row('mpc').removeprefix('mpc ')}" if all(cx.ev.has("mpc", s) for s, _, _ in segs) else ""
+    )
+    w_ann, w_mpc = (
+        worst(ANN)[0],
+        worst("mpc")[0] if all(cx.ev.has("mpc", s) for s, _, _ in segs) else float("nan"),
+    )
+
+    def off_pct(c, s, g):
+        return 100 * abs(cx.ev.get(c, s, g, "steady_state_error_v")) / abs(cx.ev.vref(s, g))
+
+    # the segments where the ANN is off (a NaN counts as off); the MPC off at each of them too: the
+    # ANN's offset is the expert's
+    off = [(s, g, lab) for s, g, lab in segs if not off_pct(ANN, s, g) <= tol]
+    has_mpc = all(cx.ev.has("mpc", s) for s, _, _ in segs)
+    if not off:
+        verdict, reason = REPRODUCED, fragile_note(cx, tol - 100 * w_ann, tol, "pt")
+    elif has_mpc and all(off_pct("mpc", s, g) > tol for s, g, _ in off):
+        verdict = DIFFERS
+        reason = (
+            f"the expert's own offset (MPC worst {fmt_num(100 * w_mpc, 2)} % of Vref): the MPC has no integral "
+            f"action, and {ANN} imitates its droop; the transient rows judge the load changes without it"
+        )
+        if cx.expert.get("cost") == "current_reference" and cx.expert.get("load_feedforward") is False:
+            reason += " (a current reference with a constant bias, expert.load_feedforward=false)"
+    else:
+        verdict = NOT_REPRODUCED
+        alone = [lab for s, g, lab in off if not (has_mpc and off_pct("mpc", s, g) > tol)]
+        reason = f"{ANN} off by more than {fmt_num(tol)} % where the MPC is not: " + ", ".join(alone)
     return Claim(
-        "disconnect",
+        "offset",
         claim,
         src,
         paper,
         meas,
         crit,
-        REPRODUCED if ok else NOT_REPRODUCED,
+        verdict,
         reason,
-        {"measured": dev},
+        {"measured": 100 * w_ann, "mpc": 100 * w_mpc},
     )
 
 
@@ -562,45 +715,24 @@ def c_reconnect(cx: Context) -> Claim:
 
 def c_double(cx: Context) -> Claim:
     sc = "paper_load_double"
-    tol = cx.tol["transient_pct"]
-    crit = f"peak |v − Vref| ≤ {fmt_num(tol)} % of Vref"
-    claim, src, paper = (
+
+    def explain(g):
+        ts = cx.ev.get(ANN, sc, g, "settling_final_s")
+        return (
+            f"the output moves in {fmt_num(1e3 * ts, 1, 'ms')} to {_resting_text(cx, ANN, sc, g)} at the doubled "
+            "load and stays there; the offset is its own row"
+        )
+
+    return _transient_claim(
+        cx,
+        "double",
         "Voltage stable without distortion when the load doubles",
         "Sec. IV, Fig. 9",
         "no distortion",
-    )
-    event = _load_event(cx, "double", claim, src, paper, crit, sc, lambda a, b: b < a, "load increase")
-    if isinstance(event, Claim):
-        return event
-    _, g = event
-    dev = _deviation_pct(cx.ev, ANN, sc, g)
-    sse = cx.ev.get(ANN, sc, g, "steady_state_error_v")
-    meas = (
-        f"{fmt_num(dev, 2)} %; "
-        + _deviation_text(cx.ev, ANN, sc, g)
-        + f", steady-state error {fmt_num(sse, 2, 'V')}"
-        + _mpc_deviation_note(cx, sc, g)
-    )
-    ok = np.isfinite(dev) and dev <= tol and not cx.ev.diverged(ANN, sc)
-    reason = "" if ok else _startup_note(cx, sc)
-    if ok and np.isfinite(sse) and abs(sse) > 1e-3 * abs(cx.ev.vref(sc, g)):
-        sse_mpc = cx.ev.get("mpc", sc, g, "steady_state_error_v") if cx.ev.has("mpc", sc) else float("nan")
-        ff = cx.expert.get("load_feedforward")
-        reason = f"the offset of {fmt_num(sse, 2, 'V')}" + (
-            f" is the expert's too (MPC {fmt_num(sse_mpc, 2, 'V')})" if np.isfinite(sse_mpc) else ""
-        )
-        if cx.expert.get("cost") == "current_reference" and ff is False:
-            reason += ": a current reference with a constant bias, no load feed-forward (expert.load_feedforward=false)"
-    return Claim(
-        "double",
-        claim,
-        src,
-        paper,
-        meas,
-        crit,
-        REPRODUCED if ok else NOT_REPRODUCED,
-        reason,
-        {"measured": dev},
+        sc,
+        lambda a, b: b < a,
+        "load increase",
+        explain,
     )
 
 
@@ -635,11 +767,30 @@ def c_pi_overshoot(cx: Context, pi: str) -> Claim:
             meas,
             crit,
             NOT_REPRODUCED,
-            "the PI does not overshoot more than the ANN",
+            "; ".join(
+                x
+                for x in (
+                    "the PI does not overshoot more than the ANN",
+                    fragile_note(cx, os_pi - os_ann - m, m, "pt"),
+                )
+                if x
+            ),
             nums,
         )
     if settles:
-        return Claim(f"pi_overshoot_{pi}", claim, src, paper, meas, crit, REPRODUCED, "", nums)
+        note = fragile_note(cx, os_pi - os_ann - m, m, "pt")
+        origin = f"margin {fmt_num(m)} pt: half the ±2 % band (Fig. 9 is not in the source to read a resolution from)"
+        return Claim(
+            f"pi_overshoot_{pi}",
+            claim,
+            src,
+            paper,
+            meas,
+            crit,
+            REPRODUCED,
+            "; ".join(x for x in (note, origin) if x),
+            nums,
+        )
     why = (
         "diverges"
         if cx.ev.diverged(pi, sc)
@@ -779,32 +930,56 @@ def c_fsw(cx: Context) -> Claim:
     lo, hi = min(vals), max(vals)
     spread = (hi[0] - lo[0]) / hi[0] if hi[0] > 0 else 0.0
     mv, _ = _fsw(cx, "mpc")
-    mpc = f"; MPC {fmt_num(min(mv)[0] / 1e3, 2)}–{fmt_num(max(mv)[0] / 1e3, 2)} kHz" if mv else ""
-    meas = f"{fmt_num(lo[0] / 1e3, 2)}–{fmt_num(hi[0] / 1e3, 2)} kHz (spread {fmt_num(100 * spread)} %, {len(vals)} segments){mpc}"
-    ok = spread <= tol and hi[0] > 0
-    reason = (
-        ""
-        if ok
-        else (
-            f"min at {lo[1]}, max at {hi[1]}: the network imitates a variable-frequency "
-            "FCS-MPC, so its frequency follows the operating point"
-        )
+    mspread = float("nan")
+    if mv:
+        mspread = (max(mv)[0] - min(mv)[0]) / max(mv)[0] if max(mv)[0] > 0 else 0.0
+    mpc = (
+        f"; MPC {fmt_num(min(mv)[0] / 1e3, 2)}–{fmt_num(max(mv)[0] / 1e3, 2)} kHz (spread {fmt_num(100 * mspread)} %, "
+        f"{len(mv)} segments)"
+        if mv
+        else ""
     )
+    meas = f"{fmt_num(lo[0] / 1e3, 2)}–{fmt_num(hi[0] / 1e3, 2)} kHz (spread {fmt_num(100 * spread)} %, {len(vals)} segments){mpc}"
+    # two halves, a verdict on each: the ANN's frequency is constant; the MPC's is not ("unlike")
+    first = spread <= tol and hi[0] > 0
+    second = bool(mv) and mspread > tol
+    halves = [
+        f"first half (ANN constant): {'holds' if first else 'fails'}"
+        + (
+            ""
+            if first
+            else f", min at {lo[1]}, max at {hi[1]}: the network imitates a variable-frequency FCS-MPC"
+        ),
+        "second half (unlike the MPC): "
+        + (
+            "not measured (no MPC run)"
+            if not mv
+            else (
+                "holds"
+                if second
+                else f"fails, the MPC's spread is {fmt_num(100 * mspread)} % ≤ {fmt_num(100 * tol, 0)} % too"
+            )
+        ),
+    ]
+    if first and second:
+        verdict = REPRODUCED
+    elif first and not mv:
+        verdict = DIFFERS
+    else:
+        verdict = NOT_REPRODUCED
     if skipped:
-        reason = (
-            reason + "; " if reason else ""
-        ) + f"{skipped} segment(s) left out where {ANN} does not regulate"
-    reason = "; ".join([x for x in (reason,) if x] + _left_out(foreign))
+        halves.append(f"{skipped} segment(s) left out where {ANN} does not regulate")
+    reason = "; ".join(halves + _left_out(foreign))
     return Claim(
         "fsw",
         claim,
         src,
         paper,
         meas,
-        crit,
-        REPRODUCED if ok else NOT_REPRODUCED,
+        crit + f"; and the MPC's spread > {fmt_num(100 * tol, 0)} % (unlike the MPC)",
+        verdict,
         reason,
-        {"measured": 100 * spread},
+        {"measured": 100 * spread, "mpc": 100 * mspread},
     )
 
 
@@ -1108,7 +1283,9 @@ def evaluate_claims(cx: Context) -> list[Claim]:
         c_settle(cx),
         c_disconnect(cx),
         c_reconnect(cx),
+        c_reconnect_transient(cx),
         c_double(cx),
+        c_offset(cx),
     ]
     out += [c_pi_overshoot(cx, p) for p in pis] or [c_pi_overshoot(cx, "pi_paper")]
     out += [c_better_than_pi(cx, pis), c_like_mpc(cx), c_fsw(cx), *c_computation(cx)]
