@@ -165,6 +165,21 @@ def preflight() -> str | None:
     return None
 
 
+def glance_check(claims: Path) -> dict:
+    """``tools/glance.py --check README.md <claims>``: does README quote this run's verdicts?"""
+    r = subprocess.run(
+        [sys.executable, str(ROOT / "tools" / "glance.py"), "--check", str(ROOT / "README.md"), str(claims)],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    lines = (r.stdout + r.stderr).strip().splitlines()
+    return {
+        "rc": r.returncode,
+        "lines": [ln.replace(str(claims.parent.parent), "<tmp>") for ln in lines][:60],
+    }
+
+
 def repeated(name: str, scale: str | None, timeout: float, repeats: int) -> tuple[list[dict], list[dict]]:
     """``repeats`` x (a fresh ``make all`` into its own temporary folder, then the no-op re-run there)."""
     firsts, noops = [], []
@@ -173,6 +188,8 @@ def repeated(name: str, scale: str | None, timeout: float, repeats: int) -> tupl
         try:
             first = run_make(tmp, scale, timeout)
             firsts.append(first)
+            if first["rc"] == 0 and scale is None:  # full scale: README's glance table against this run
+                first["glance_check"] = glance_check(tmp / "reports" / "claims.json")
             if first["rc"] == 0:
                 reasons = why_rebuild(tmp, scale)
                 noop = run_make(tmp, scale, 600.0)
@@ -280,6 +297,18 @@ def run(quick: bool = False, full: bool = False, skip: bool = False, repeats: in
         f"wall time: {stage_txt}. The no-op re-run is make's timestamp check only, and re-runs stages if any "
         "source or config changed in between. " + ("" if full else "Full scale not run (pass --full).")
     )
+    gc = summary.get("full", {}).get("glance_check")
+    if gc is not None:
+        note += (
+            " README's glance table (tools/glance.py --check) "
+            + {0: "matches", 1: "differs from"}.get(gc["rc"], "could not be compared with")
+            + " this full-scale run's claims.json"
+            + (
+                "."
+                if gc["rc"] == 0
+                else f": {len([x for x in gc['lines'] if x.startswith('+|')])} row(s) differ."
+            )
+        )
     for name in ("ci", "full"):
         redone = [r for r in summary.get(f"{name}_noop_runs", []) if r["stages_run"]]
         nz = redone[0] if redone else None
