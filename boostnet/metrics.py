@@ -47,10 +47,12 @@ Definitions (per segment; ``e = v - vref`` per sample)
   largest odd count ``<= n`` (whole periods, exact for any periodic wave), and
   ``2 (c_2 - c_1) T`` for ``n = 2`` (exact for a symmetric wave). A window with fewer than two swings shows a trend (or
   nothing); one with two or more has seen an oscillation return.
-* step direction: a segment whose first sample is at least ``STEP_MIN`` (1 %) of
-  ``|vref_seg|`` off its reference is a reference step (a start-up, a ``vref``
-  step) with direction ``sgn = sign(vref_seg - v[start])``; otherwise it is a
-  load step (``sgn = +1``: above / below the reference).
+* step direction: a reference step is segment 0 when its first sample is at
+  least ``STEP_MIN`` (1 %) of ``|vref_seg|`` off the reference (a start-up), or a
+  later segment whose reference moved by at least that much at its start (a
+  ``vref`` step); its direction is ``sgn = sign(vref_seg - v[start])``. Any other
+  segment is a load step (``sgn = +1``: above / below the reference), however far
+  its first sample lies off (a 100 uF ripple, an unsettled previous segment).
 
 | metric | definition |
 |---|---|
@@ -310,11 +312,12 @@ def _segment_metrics(
     j = np.where(outside.any(axis=0), _last_true(outside) + 1, 0)
     out["settling_time_s"] = np.where(inside[-1], tt[np.minimum(j, L - 1)], np.nan)
 
-    # overshoot / undershoot in the direction of the step: a reference step (|vref - v[start]| at
-    # least STEP_MIN of vref) has the direction sign(vref - v[start]); a load step (a smaller
-    # start offset) has none, so above / below the reference
+    # overshoot / undershoot in the direction of the step: a reference step (the start-up: v[0] at
+    # least STEP_MIN of vref off it; a later segment: the reference itself moved by that much at its
+    # start) has the direction sign(vref - v[start]); a load step has none: above / below vref
     step = np.abs(vref - v[0])
-    is_step = np.isfinite(step) & (step >= STEP_MIN * scale)
+    moved = step if a == 0 else np.abs(vref - R[a - 1])
+    is_step = np.isfinite(step) & np.isfinite(moved) & (moved >= STEP_MIN * scale) & (step > 0)
     sgn = np.where(is_step, np.sign(vref - v[0]), 1.0)
     ed = e * sgn  # > 0: beyond the reference in the step's direction
     peak = np.maximum(0.0, _mmax(ed, fe))

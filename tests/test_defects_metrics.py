@@ -77,8 +77,10 @@ def oracle(t, v, il, s, vref, agree, a, b):
     period = 2 * (swings[k - 1] - swings[0]) * T / (k - 1) if seen else math.nan
     half = len(slow) // 2
     cycle = seen and max(slow[half:]) - min(slow[half:]) >= 0.5 * (max(slow[:half]) - min(slow[:half]))
-    # direction of the step: a reference step when the start is >= 1 % of vref off
-    sgn = -1.0 if abs(r - v[a]) >= 0.01 * abs(r) and r < v[a] else 1.0
+    # direction of the step: a reference step when the reference moved by >= 1 % at the segment's
+    # start (segment 0: when v starts >= 1 % off it)
+    moved = abs(r - v[a]) if a == 0 else abs(r - vref[a - 1])
+    sgn = -1.0 if moved >= 0.01 * abs(r) and r < v[a] else 1.0
     vf = sum(v[k] for k in win) / m
     beyond = max(max(v[k] for k in seg) - max(v[a], vf), min(v[a], vf) - min(v[k] for k in seg))
     tolf = max(0.001 * abs(r), ripple)

@@ -746,3 +746,15 @@ def test_the_period_of_an_asymmetric_limit_cycle_counts_whole_periods():
     m = metrics_of(95.0 + saw, 95.0)
     assert m[0, "limit_cycle"] == 1.0
     assert m[0, "osc_period_s"] == pytest.approx(0.03, abs=2 * T)
+
+
+def test_a_load_step_that_starts_on_a_ripple_peak_is_still_a_load_step():
+    """100 uF: the event sample can sit 1.6 % above vref on a ripple peak; the open-circuit rise that
+    follows is an overshoot (above vref), not an undershoot of a 'downward step'."""
+    n = 4000
+    v = np.full(n, 95.0)
+    v[2000] = 96.5  # the ripple peak at the event
+    v[2001:] = 137.0  # the inductor's energy on the capacitor, no load to take it
+    m = metrics_of(v, 95.0, events=[2000 * T])
+    assert m[1, "overshoot_pct"] == pytest.approx(100 * 42 / 95)
+    assert m[1, "undershoot_pct"] == 0.0 and math.isnan(m[1, "overshoot_step_pct"])
