@@ -1,5 +1,7 @@
 """The expert MPC on the paper's scenarios, and its documented failure with the literal cost."""
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -101,3 +103,28 @@ def test_bad_expert_settings(kwargs):
         MPC(**kwargs)
     with pytest.raises(ConfigError, match=f"^expert\\.{key}="), within("expert"):
         MPC(**kwargs)
+
+
+def test_the_100uF_expert_regulates_its_20_ohm_segments():
+    """conf/expert/mpc_100uF.yaml on plant=paper_100uF (issue 28, item 10): the 20 ohm segments
+    regulate with the scheme's ~3 V ripple (i T / C = 3.5 V at 7 A); the open circuit cannot."""
+    import yaml
+
+    from boostnet.controllers import MPC
+    from boostnet.scenario import load_scenario
+    from boostnet.simulation import simulate
+
+    root = Path(__file__).resolve().parents[1]
+    cfg = yaml.safe_load((root / "conf" / "expert" / "mpc_100uF.yaml").read_text())
+    plant = yaml.safe_load((root / "conf" / "plant" / "paper_100uF.yaml").read_text())
+    plant.pop("name")
+    ctrl = MPC(
+        **{k: cfg[k] for k in ("horizon", "cost", "k_a_per_v", "i_bias_a", "i_max_a", "load_feedforward")}
+    )
+    sc = load_scenario("paper_load_disconnect", root / "conf" / "scenario")
+    m = simulate([sc], ctrl, plant, on_diverge="record").metrics()
+    get = m.set_index(["segment", "metric"])["value"]
+    assert [get[(g, "regulates")] for g in range(4)] == [1.0, 0.0, 1.0, 0.0]
+    assert 2.5 < get[(0, "ripple_pp_v")] < 3.5 and abs(get[(0, "steady_state_error_v")]) < 0.5
+    assert get[(1, "steady_state_error_v")] > 118.0 - 95.0  # 1/2 L i^2 at 7 A lifts 100 uF to >= 118 V
+    assert get[(0, "limit_cycle")] == 0.0 and get[(0, "settling_time_s")] < 0.02
