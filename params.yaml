@@ -143,7 +143,7 @@ search:
   seeds: 3
   epochs: 300
   select_by: br
-  rule: one_se
+  rule: closed_loop
   n_jobs: 2
   progress: true
 train:
@@ -152,7 +152,20 @@ train:
   - mlp
   hidden: null
   restarts: 5
-  select: val_accuracy
+  select: closed_loop
+imitation:
+  scenarios:
+  - conf/scenario/select/startup_light.yaml
+  - conf/scenario/select/startup_heavy.yaml
+  - conf/scenario/select/open_reconnect.yaml
+  margins:
+    settling_rel: 0.05
+    settling_abs_s: 0.001
+    sse_v: 0.1
+    overshoot_pt: 0.5
+    peak_il_rel: 0.05
+    peak_il_abs_a: 1.0
+    i_max_a: 40.0
 evaluate:
   controllers:
   - mpc
