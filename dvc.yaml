@@ -25,6 +25,8 @@ stages:
     - boostnet/controllers/mpc_long_c.py
     - boostnet/dataset.py
     - boostnet/errors.py
+    - boostnet/learning/__init__.py
+    - boostnet/learning/feature_sets.py
     - boostnet/metrics.py
     - boostnet/network.py
     - boostnet/pipeline/__init__.py
@@ -113,7 +115,6 @@ stages:
     - boostnet/errors.py
     - boostnet/imitation.py
     - boostnet/learning/__init__.py
-    - boostnet/learning/feature_sets.py
     - boostnet/learning/mlp.py
     - boostnet/learning/scaling.py
     - boostnet/learning/search.py

@@ -189,3 +189,41 @@ def test_first_move_costs_give_the_experts_own_decisions():
         best = np.where(J[:, 1] < J[:, 0], 1, 0)
         assert np.array_equal(d, best), cfg.get("name")
         assert np.all(J[np.arange(n), d] <= J[np.arange(n), 1 - d])
+
+
+def test_knn_learnability_tells_a_function_of_the_inputs_from_one_of_a_hidden_variable():
+    """boostnet.learning.feature_sets on hand-made episodes: a label that is a function of (v, i) has
+    a small leave-one-episode-out error on (v, i); one that depends on the load too sits near the base
+    rate on (v, i) and falls once io_a is given."""
+    from boostnet.learning.feature_sets import knn_errors
+
+    rng = np.random.default_rng(1)
+    rows = []
+    for e in range(6):
+        n = 2000
+        v, i = rng.uniform(90, 100, n), rng.uniform(0, 20, n)
+        load = rng.choice([10.0, 40.0], n)
+        io = v / load
+        rows.append(
+            pd.DataFrame(
+                {
+                    "vref_v": 95.0,
+                    "vc_v": v,
+                    "il_a": i,
+                    "io_a": io,
+                    "iff_a": v * io / 70.0,
+                    "episode": e,
+                    "load_ohm": load,
+                    "s_f": (i < 10.0 * (95.0 - v) + 5.0).astype(int),
+                    "s_h": (i < 10.0 * (95.0 - v) + 5.0).astype(int) ^ (io > 5.0).astype(int),
+                }
+            )
+        )
+    df = pd.concat(rows, ignore_index=True)
+    f = knn_errors(df.assign(s_opt=df["s_f"]), ks=(1,))
+    h = knn_errors(df.assign(s_opt=df["s_h"]), ks=(1,))
+    err = lambda r, feats: next(x["error"]["1"] for x in r["sets"] if x["features"] == feats)  # noqa: E731
+    paper, with_io = ["vref_v", "vc_v", "il_a"], ["vref_v", "vc_v", "il_a", "io_a"]
+    assert f["group"] == "episode" and f["groups"] == 6
+    assert err(f, paper) < 0.05
+    assert err(h, paper) > 0.8 * h["base_rate"] and err(h, with_io) < 0.25 * err(h, paper)

@@ -13,12 +13,11 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-#: The feature sets tested (the configured one is added when it is not among them).
+#: The feature sets tested (``used``, when given and not among them, is added).
 FEATURE_SETS = (
-    ("vc_v", "il_a"),
-    ("vref_v", "vc_v", "il_a"),
-    ("vc_v", "il_a", "io_a"),
-    ("vref_v", "vc_v", "il_a", "io_a"),
+    ("vref_v", "vc_v", "il_a"),  # the paper's (a constant Vref adds nothing to a distance)
+    ("vref_v", "vc_v", "il_a", "io_a"),  # ... and the measured output current
+    ("vref_v", "vc_v", "il_a", "iff_a"),  # ... and the expert's feed-forward current v io / Vin
 )
 KS = (1, 15)
 
@@ -30,7 +29,7 @@ def groups_of(df: pd.DataFrame) -> tuple[np.ndarray, str]:
     return df["load_ohm"].to_numpy(), "load level"
 
 
-def knn_errors(df: pd.DataFrame, used: list[str], ks=KS) -> dict:
+def knn_errors(df: pd.DataFrame, used: list[str] | None = None, ks=KS) -> dict:
     """Leave-one-group-out k-NN error per feature set, on ``df`` (samples with the feature columns,
     ``s_opt`` and ``episode`` or ``load_ohm``). Features scaled to unit variance on each training fold
     (a constant column keeps scale 1)."""
@@ -40,7 +39,7 @@ def knn_errors(df: pd.DataFrame, used: list[str], ks=KS) -> dict:
     g, what = groups_of(df)
     levels = np.unique(g)
     sets = [tuple(s) for s in FEATURE_SETS]
-    if tuple(used) not in sets:
+    if used is not None and tuple(used) not in sets:
         sets.append(tuple(used))
     out = []
     for fs in sets:
@@ -60,7 +59,6 @@ def knn_errors(df: pd.DataFrame, used: list[str], ks=KS) -> dict:
         out.append(
             {
                 "features": list(fs),
-                "used": list(fs) == list(used),
                 "error": {str(k): wrong[k] / len(y) for k in ks},
             }
         )

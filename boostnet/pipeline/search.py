@@ -56,14 +56,6 @@ def run(cfg) -> dict:
     results = grid.results_frame(rows)
     offline = "best" if c["rule"] == "best" else "one_se"
     sel = grid.select_hidden(results, c["select_by"], offline)
-    from boostnet.learning.feature_sets import knn_errors
-
-    both = pd.concat([frames["train"], frames["val"]], ignore_index=True)
-    if {"io_a", "iff_a"} - set(both.columns) and {"vc_v", "load_ohm", "vin_v"} <= set(both.columns):
-        from boostnet.dataset import load_features
-
-        both = both.assign(**dict(zip(("io_a", "iff_a"), load_features(both))))
-    feature_sets = knn_errors(both, c["features"])
     t1 = time.perf_counter()
     cl_rows, rules = closed_loop_selection(st, c, data, rows, sel)
     cl_wall = time.perf_counter() - t1
@@ -83,7 +75,6 @@ def run(cfg) -> dict:
         artifact_io.write_parquet(results, stage.out() / "results.parquet")
         artifact_io.write_json(sel, stage.out() / "selected.json")
         artifact_io.write_parquet(cl_rows, stage.out() / "closed_loop.parquet")
-        artifact_io.write_json(feature_sets, stage.out() / "feature_sets.json")
         artifact_io.write_json(
             {
                 "wall_time_s": wall,

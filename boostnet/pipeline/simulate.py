@@ -31,18 +31,18 @@ from .lineage import StageRun
 from .paths import ROOT, SCENARIO_DIR, data_dir
 
 
-def samples_frame(res) -> pd.DataFrame:
-    """The logged (reference, measured state) -> decision pairs of scenario 0 of a run."""
-    n = res.n_steps[0] + 1
+def samples_frame(res, b: int = 0) -> pd.DataFrame:
+    """The logged (reference, measured state) -> decision pairs of scenario ``b`` of a run."""
+    n = res.n_steps[b] + 1
     return pd.DataFrame(
         {
             "t_s": res.t_s[:n],
-            "vref_v": res.vref_v[:n, 0],
-            "vc_v": res.vc_meas_v[:n, 0],
-            "il_a": res.il_meas_a[:n, 0],
-            "s_opt": res.decision[:n, 0].astype(np.int64),
-            "load_ohm": res.load_ohm[:n, 0],
-            "vin_v": res.vin_v[:n, 0],
+            "vref_v": res.vref_v[:n, b],
+            "vc_v": res.vc_meas_v[:n, b],
+            "il_a": res.il_meas_a[:n, b],
+            "s_opt": res.decision[:n, b].astype(np.int64),
+            "load_ohm": res.load_ohm[:n, b],
+            "vin_v": res.vin_v[:n, b],
         }
     )
 
@@ -65,7 +65,39 @@ GENERAL_UNITS = {
 }
 
 
-def _write(cfg, st: settings.Settings, df: pd.DataFrame, meta: dict, timing: dict):
+#: Extra episodes of the training scenario (fresh load draws) for the feature-set table, and the
+#: stride over their samples (20 kHz neighbours are near-duplicates).
+FEATURE_EPISODES, FEATURE_STRIDE = 8, 1
+
+
+def feature_sets(sc_ref, st: settings.Settings, expert, plant: dict) -> dict:
+    """Is the expert's decision a function of the network's inputs? Its labels on FEATURE_EPISODES
+    episodes of the training scenario (each with its own load draws), leave-one-episode-out k-NN error
+    per feature set (boostnet.learning.feature_sets): time neighbours cannot leak, and the loads of
+    one episode recur, drawn afresh, in the others."""
+    from boostnet.dataset import load_features
+    from boostnet.learning.feature_sets import knn_errors
+
+    eps = []
+    for e in range(FEATURE_EPISODES):
+        sc = load_scenario(
+            sc_ref,
+            SCENARIO_DIR,
+            ROOT,
+            rng=np.random.default_rng([st.seed, 29, e]),
+            default_vin_v=plant["vin_v"],
+        )
+        if st.simulate.duration_s is not None:
+            sc = sc.truncated(st.simulate.duration_s)
+        eps.append(sc)
+    res = simulate(eps, expert, plant, seed=st.seed)
+    frames = [samples_frame(res, b).iloc[::FEATURE_STRIDE].assign(episode=b) for b in range(len(eps))]
+    df = pd.concat(frames, ignore_index=True)
+    df = df.assign(**dict(zip(("io_a", "iff_a"), load_features(df))))
+    return knn_errors(df)
+
+
+def _write(cfg, st: settings.Settings, df: pd.DataFrame, meta: dict, timing: dict, extra: dict | None = None):
     """samples.parquet, timing.json and meta.json (header, row counts, lineage), committed together."""
     counts = df["s_opt"].value_counts().to_dict()
     meta.update(
@@ -79,6 +111,8 @@ def _write(cfg, st: settings.Settings, df: pd.DataFrame, meta: dict, timing: dic
     with StageRun(cfg, "simulate") as stage:
         artifact_io.write_parquet(df, stage.out() / "samples.parquet")
         artifact_io.write_json(timing, stage.out() / "timing.json")
+        for name, obj in (extra or {}).items():
+            artifact_io.write_json(obj, stage.out() / name)
         meta.update(stage.commit(meta))
     out = data_dir(cfg) / "simulate"
     return out
@@ -106,7 +140,8 @@ def run(cfg) -> dict:
     df = samples_frame(res)
     meta = {"scenario": sc.to_dict(), "units": UNITS}
     timing = {"wall_time_s": wall, "periods": int(res.n_steps[0])}
-    out = _write(cfg, st, df, meta, timing)
+    fs = feature_sets(st.simulate.scenario, st, make_expert(asdict(st.expert)), plant)
+    out = _write(cfg, st, df, meta, timing, {"feature_sets.json": fs})
     print(f"simulate: {len(df)} samples ({meta['rows_per_class']['1']} switch-ON) -> {out} in {wall:.2f} s")
     return meta
 
@@ -157,7 +192,9 @@ def run_general(cfg, st: settings.Settings) -> dict:
         "units": GENERAL_UNITS,
     }
     timing = {"wall_time_s": wall, "periods": int(res.n_steps.max()), "episodes": len(episodes)}
-    out = _write(cfg, st, df, meta, timing)
+    from boostnet.learning.feature_sets import knn_errors
+
+    out = _write(cfg, st, df, meta, timing, {"feature_sets.json": knn_errors(df)})
     print(
         f"simulate: {len(df)} samples ({meta['rows_per_class']['1']} switch-ON) from {len(episodes)} episodes "
         f"-> {out} in {wall:.2f} s"

@@ -77,7 +77,7 @@ class Artifacts:
     split_meta: dict = field(default_factory=dict)
     replicates: pd.DataFrame | None = None
     closed_loop: pd.DataFrame | None = None  # search/closed_loop.parquet: every candidate in closed loop
-    feature_sets: dict | None = None  # search/feature_sets.json: k-NN error of the labels per feature set
+    feature_sets: dict | None = None  # simulate/feature_sets.json: k-NN error of the labels per feature set
     inputs: object = None  # the lineage reader the artifacts came through (boostnet.pipeline.lineage)
 
 
@@ -138,8 +138,8 @@ def load_artifacts(data_dir, reports_dir, models=("br", "mlp"), inputs=None) -> 
     selected = _require_keys(src.json("search/selected.json", "search"), ("hidden",), sel_path, "search")
     cl = "search/closed_loop.parquet"
     closed_loop = src.parquet(cl, "search") if src.has(cl, "search") else None
-    fs = "search/feature_sets.json"
-    feature_sets = src.json(fs, "search") if src.has(fs, "search") else None
+    fs = "simulate/feature_sets.json"
+    feature_sets = src.json(fs, "simulate") if src.has(fs, "simulate") else None
 
     train, history = {}, None
     for m in models:

@@ -607,9 +607,10 @@ def feature_set_table(art) -> Table | None:
     fs = art.feature_sets
     if not fs:
         return None
+    used = art.networks["br"].features if "br" in art.networks else []
     rows = [
         [
-            md_text(", ".join(r["features"])) + (" (used)" if r.get("used") else ""),
+            md_text(", ".join(r["features"])) + (" (the network's inputs)" if r["features"] == used else ""),
             *(num(r["error"][str(k)], 2, 100) for k in fs["k"]),
         ]
         for r in fs["sets"]
@@ -622,6 +623,8 @@ def feature_set_table(art) -> Table | None:
             f"set ({fs['groups']} groups, {fs['rows']} samples, features scaled to unit variance on the training "
             f"folds), beside the base rate (always the majority class): {num(fs['base_rate'], 2, 100)} %. An error "
             "near the base rate means the labels are not a function of those inputs; no network of any size "
-            "could learn them from them."
+            "could learn them from them. A caveat of the method: the distance mixes the state's fine scale "
+            "(the steady-state strip is a fraction of a volt wide) with the load's coarse one, so an input "
+            "the expert ignores raises the error (neighbours are then chosen by load, not by state)."
         ),
     )
