@@ -265,7 +265,7 @@ MUTANTS: list[Mutant] = [
     M(
         "metrics-ripple-with-drift",
         METRICS,
-        [("resid = vw - np.outer(tw, slope)", "resid = vw")],
+        [("resid = vo - np.outer(to, slope_o)", "resid = vo")],
         T_METRICS,
         "ripple with the drift left in (issue 16: 3 mV of ripple plus 1 V/s read as 12.8 mV)",
     ),
@@ -400,7 +400,7 @@ MUTANTS: list[Mutant] = [
     M(
         "claims-double-wrong-event",
         CLAIMS,
-        [('sc, lambda a, b: b < a, "load increase")', 'sc, lambda a, b: b > a, "load increase")')],
+        [("        lambda a, b: b < a,\n", "        lambda a, b: b > a,\n")],
         T_CLAIMS,
         "double: looks for a load decrease",
     ),
