@@ -12,6 +12,7 @@ import io as io_module
 import json
 import math
 import os
+import stat
 import tempfile
 import zipfile
 from pathlib import Path
@@ -21,7 +22,7 @@ import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from .errors import MissingArtifactError
+from .errors import ConfigError, MissingArtifactError
 
 _UMASK = os.umask(0)
 os.umask(_UMASK)
@@ -29,8 +30,28 @@ os.umask(_UMASK)
 SAMPLE_COLUMNS = {"t_s": "float", "vref_v": "float", "vc_v": "float", "il_a": "float", "s_opt": "int"}
 
 
+def check_target(path, key: str = "output") -> None:
+    """Refuse a write target that exists and is not a regular file or a link (one line).
+
+    The atomic write replaces whatever is at ``path``: a device node (``/dev/null``, ``/dev/full``),
+    a FIFO, a socket or a folder would be replaced by a plain file. A link is replaced itself,
+    never what it points to."""
+    try:
+        mode = os.lstat(path).st_mode
+    except FileNotFoundError:
+        return
+    except OSError:
+        return  # unreadable parent etc.: the write itself says why
+    if not (stat.S_ISREG(mode) or stat.S_ISLNK(mode)):
+        kind = "a folder" if stat.S_ISDIR(mode) else "a device, FIFO or socket"
+        raise ConfigError(
+            key, str(path), f"a regular file or a new path (this is {kind}; it is never replaced)"
+        )
+
+
 def _atomic(path: Path, write) -> Path:
     path = Path(path)
+    check_target(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     os.close(fd)

@@ -800,7 +800,7 @@ def main(argv: list[str] | None = None) -> int:
     for note in notes:
         print(f"note: {note}")
     if written is not None:
-        print(f"figure: {written}")
+        print("figure: " + str(written).replace("\r", "\\r").replace("\n", "\\n"))
     return 0
 
 

@@ -45,9 +45,15 @@ def split_args(rest) -> tuple[list[str], list[str]]:
 
 
 def check_out(out) -> None:
-    """A figure path given on the command line must not be a folder (one line otherwise)."""
-    if out is not None and Path(out).is_dir():
+    """A figure path given on the command line must be a regular file or a new path: never a
+    folder, a device node or a FIFO, which the atomic write would replace (one line otherwise)."""
+    if out is None:
+        return
+    if Path(out).is_dir():
         raise ConfigError("--out", out, "a file path for the PNG (this is a folder)")
+    from boostnet.artifact_io import check_target
+
+    check_target(out, "--out")
 
 
 def refusal_line(exc: BaseException, expected: str) -> str | None:
@@ -61,7 +67,8 @@ def refusal_line(exc: BaseException, expected: str) -> str | None:
     if isinstance(exc, (ConfigError, SimulationError)):
         return f"error: {exc}"
     if isinstance(exc, OSError):
-        return f"error: {exc.filename or ''}: {exc.strerror or exc}: expected {expected}"
+        line = f"error: {exc.filename or ''}: {exc.strerror or exc}: expected {expected}"
+        return line.replace("\r", "\\r").replace("\n", "\\n")  # one line, whatever a path holds
     return None
 
 

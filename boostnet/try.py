@@ -58,7 +58,7 @@ def main(argv: list[str] | None = None) -> int:
     print(trial.table())
     for note in trial.notes:
         print(f"note: {note}")
-    print(f"figure: {written}")
+    print("figure: " + str(written).replace("\r", "\\r").replace("\n", "\\n"))
     return 0
 
 

@@ -21,6 +21,8 @@ from . import sweep
 def run(args: dict) -> dict:
     sweep_dir = Path(args["sweep_dir"])
     out = Path(args["out"]) if args["out"] else sweep_dir / "collect"
+    for name in ("sweep.parquet", "sweep.csv", "sweep.png", "summary.md", "info.json"):
+        artifact_io.check_target(out / name, "out")  # before anything is written
     table, info = sweep.collect(sweep_dir)
     artifact_io.write_parquet(table, out / "sweep.parquet")
     artifact_io.write_text(table.to_csv(index=False), out / "sweep.csv")

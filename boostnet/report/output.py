@@ -122,6 +122,10 @@ def write_report(rep: Report, reports_dir) -> list[Path]:
     bad = [n for n in rep.figures if not _FIGURE_NAME.fullmatch(n)]
     if bad:
         raise ValueError(f"figure names must be plain PNG file names: {bad}")
+    targets = [fig_dir / MANIFEST, *(fig_dir / n for n in rep.figures)]
+    targets += [reports_dir / n for n in ("report.md", "report.html", "metrics.json", "claims.json")]
+    for t in targets:  # a device node or FIFO there: refused before anything is written
+        artifact_io.check_target(t, "paths.reports_dir")
     old, new = _listed(fig_dir), set(rep.figures)
     artifact_io.write_json({"figures": sorted(old | new)}, fig_dir / MANIFEST)
     written = [artifact_io.write_bytes(data, fig_dir / name) for name, data in sorted(rep.figures.items())]

@@ -480,11 +480,12 @@ def plot_sweep(table, info, path: Path, dpi: int = 100) -> Path:
         if metrics and controllers:
             axes[0][0].legend(fontsize=7)
     fig.suptitle(f"sweep {Path(info['sweep_dir']).name}", fontsize=10)
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=dpi)
+    import io
+
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=dpi)
     plt.close(fig)
-    return path
+    return artifact_io.write_bytes(buf.getvalue(), Path(path))  # atomic; never onto a device or FIFO
 
 
 # --- DVC plot data ----------------------------------------------------------------------------
@@ -518,6 +519,7 @@ def plot_data(data_dir: Path, out_dir: Path, max_rows: int = 2000, inputs=None) 
 
     def write(df, name):
         p = out_dir / name
+        artifact_io.check_target(p)
         tmp = p.with_name(f".{p.name}.tmp")
         df.to_csv(tmp, index=False, float_format="%.9g")
         os.replace(tmp, p)
