@@ -100,3 +100,56 @@ def test_an_out_path_with_a_line_break_is_reported_on_one_line(tmp_path, capsys)
     rc = importlib.import_module("boostnet.try").main(["paper_normal", "mpc", "scale=ci", "--out", str(bad)])
     err = [ln for ln in capsys.readouterr().err.splitlines() if ln.strip()]
     assert rc == 2 and len(err) == 1 and err[0].startswith("error: "), err
+
+
+# --- 2. a torn commit is never adopted, and the reader's line says re-run -------------------------
+def _torn_split(tmp_path, monkeypatch, kill_staging=False):
+    from boostnet.pipeline import lineage
+
+    from .test_lineage import _cfg, _commit
+
+    d = tmp_path / "data"
+    cfg = _cfg(d)
+    _commit(cfg, "split", {"train.parquet": b"A" * 10, "test.parquet": b"B" * 10})
+    real, calls = os.replace, []
+
+    def dies(a, b):
+        if os.path.dirname(b) == str(d / "split") and not str(b).endswith(lineage.JOURNAL):
+            calls.append(b)
+            if len(calls) == 2:  # one file of the new run moved in, the other still the old one's
+                raise KeyboardInterrupt
+        return real(a, b)
+
+    monkeypatch.setattr(lineage.os, "replace", dies)
+    monkeypatch.setattr(lineage.StageRun, "discard", lambda self: None)  # kill -9: nothing cleans up
+    with pytest.raises(KeyboardInterrupt):
+        _commit(cfg, "split", {"train.parquet": b"C" * 10, "test.parquet": b"D" * 10})
+    monkeypatch.undo()
+    return d
+
+
+def test_a_torn_commit_is_refused_by_adopt_and_the_reader_says_re_run(tmp_path, monkeypatch, capsys):
+    from boostnet.errors import MissingArtifactError
+    from boostnet.pipeline import lineage
+
+    d = _torn_split(tmp_path, monkeypatch)
+    assert (d / "split" / lineage.JOURNAL).exists() and not (d / "split" / "meta.json").exists()
+    with pytest.raises(MissingArtifactError) as e:
+        lineage.Inputs(d).read("split/train.parquet", "split")
+    assert "re-run 'split'" in str(e.value) and "lineage adopt" not in str(e.value)
+    assert lineage.main(["adopt", "split", "--data-dir", str(d)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "torn" in err[0] and "re-run 'split'" in err[0]
+    assert not (d / "split" / "meta.json").exists()
+
+
+def test_adopt_refuses_a_stage_with_staging_left_over(tmp_path, monkeypatch):
+    from boostnet.errors import MissingArtifactError
+    from boostnet.pipeline import lineage
+
+    d = _torn_split(tmp_path, monkeypatch)
+    (d / "split" / lineage.JOURNAL).unlink()  # only the staging of the killed run is left
+    assert list((d / lineage.STAGING).glob("split.*"))
+    with pytest.raises(MissingArtifactError, match="not whole"):
+        lineage.adopt(d, "split")
+    assert not (d / "split" / "meta.json").exists()

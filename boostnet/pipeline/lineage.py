@@ -270,6 +270,13 @@ class Inputs:
             if not (self.root / producer).exists():
                 raise MissingArtifactError(self.root / producer, producer)
             if not mpath.is_file():
+                if os.path.lexists(self.root / producer / JOURNAL):
+                    raise MissingArtifactError(
+                        mpath,
+                        producer,
+                        f"missing: a commit of '{producer}' was killed midway ({JOURNAL} is left), so "
+                        f"nothing vouches for the torn folder; re-run '{producer}' (adopt refuses it)",
+                    )
                 raise MissingArtifactError(
                     mpath,
                     producer,
@@ -520,6 +527,7 @@ def adopt(root, stage: str, source: str = "", extra: dict | None = None) -> dict
     real_root = Path(os.path.realpath(root))
     if folder.is_symlink() or real_root not in Path(os.path.realpath(folder)).parents:
         raise MissingArtifactError(folder, stage, "a link out of the data folder: adopt a copy")
+    _whole_folder(root, stage)
     reader = Inputs(root)
     rels = []
     for p in sorted(folder.rglob("*")):
@@ -553,8 +561,31 @@ def adopt(root, stage: str, source: str = "", extra: dict | None = None) -> dict
     )
     record["meta_sha256"] = meta_digest(record)
     with _locked(root, exclusive=True):
+        _whole_folder(root, stage)  # again under the lock: no commit began meanwhile
         artifact_io.write_json(record, folder / META)
     return record
+
+
+def _whole_folder(root: Path, stage: str) -> None:
+    """Adopt records only a whole folder: none with a journal (a commit killed midway: some files
+    of the new run moved in, some of the old left) and none with a staging folder of that stage
+    (a run in progress, or one killed that the next run of the stage cleans up)."""
+    if os.path.lexists(root / stage / JOURNAL):
+        raise MissingArtifactError(
+            root / stage,
+            stage,
+            f"torn: a commit of '{stage}' was killed midway ({JOURNAL} is left); re-run '{stage}', "
+            "adopt records only whole folders",
+        )
+    staging = root / STAGING
+    left = sorted(p.name for p in staging.glob(f"{stage}.*")) if staging.is_dir() else []
+    if left:
+        raise MissingArtifactError(
+            root / stage,
+            stage,
+            f"not whole: a run of '{stage}' is in progress or was killed ({STAGING}/{left[0]} is left); "
+            f"re-run '{stage}' (or wait for it), adopt records only whole folders",
+        )
 
 
 def main(argv=None) -> int:
