@@ -181,7 +181,9 @@ def main(argv=None) -> int:
     a = ap.parse_args(argv)
     res = run(a.data_dir, a.repeats)
     a.out.parent.mkdir(parents=True, exist_ok=True)
-    artifact_io.write_json(res, a.out)
+    from boostnet.report.provenance import write_vouched_json
+
+    write_vouched_json(res, a.out)  # with decision_cost.meta.json: the report reads it only so
     e, n1 = res["expert_long"], res["expert_n1"]
     nets = ", ".join(f"{k} ({v['hidden']} neurons) {v['c_ns']:.0f} ns" for k, v in res["networks"].items())
     print(

@@ -354,7 +354,9 @@ def main(argv: list[str] | None = None) -> int:
     dec = doc["sections"].get("decision", {})
     if "summary" in dec:
         doc["decision_cost"] = dec["summary"]  # read by the report stage (claim: ANN cheaper than MPC)
-    artifact_io.write_json(doc, json_path)
+    from boostnet.report.provenance import write_vouched_json
+
+    write_vouched_json(doc, json_path)  # with bench.meta.json, its hash: the report reads it only so
     artifact_io.write_text(markdown(doc), out_dir / "bench.md")
     print(f"[bench] wrote {json_path} and {out_dir / 'bench.md'}" + (f"; failed: {failed}" if failed else ""))
     return 1 if failed else 0

@@ -169,11 +169,12 @@ def write_fixtures(d, test_accuracy=0.973, hidden=5):
     x_min[0], x_max[0] = 95.0, 95.0
     for m in ("br", "mlp"):
         acc = test_accuracy if m == "br" else 0.97
+        cm = _confusion(n_test, acc)
         met = {
-            "test_accuracy": acc,
+            "test_accuracy": (cm[0][0] + cm[1][1]) / n_test,  # what the confusion matrix says
             "val_accuracy": acc + 0.001,
             "train_accuracy": acc + 0.002,
-            "confusion_matrix": _confusion(n_test, acc),
+            "confusion_matrix": cm,
             "hidden": hidden,
             "fit_time_s": 1.5,
         }

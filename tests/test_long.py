@@ -45,7 +45,9 @@ def long_ci(tmp_path_factory):
 
     (root / "reports").mkdir(exist_ok=True)
     cost = expert_cost.run(root / "data", repeats=1)
-    (root / "reports" / "decision_cost.json").write_text(json.dumps(cost))
+    from boostnet.report.provenance import write_vouched_json
+
+    write_vouched_json(cost, root / "reports" / "decision_cost.json")  # as bench.expert_cost writes it
     run("report", make_cfg(*args))
     return root, cost
 

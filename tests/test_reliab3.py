@@ -153,3 +153,117 @@ def test_adopt_refuses_a_stage_with_staging_left_over(tmp_path, monkeypatch):
     with pytest.raises(MissingArtifactError, match="not whole"):
         lineage.adopt(d, "split")
     assert not (d / "split" / "meta.json").exists()
+
+
+# --- 3. imported or edited results do not flip claims, and the report says what was imported -------
+_BENCH = {
+    "decision_cost": {  # make bench's schema (a subset): the MPC is cheaper in C, ×0.055 side by side
+        "hidden": 15,
+        "ann_flops": 282,
+        "mpc_flops": {"1": 29},
+        "mpc_c_us": {"1": 0.012},
+        "ann_by_hidden": {"15": {"c": 0.215}},
+        "mpc_over_ann_time_ratio_at_N1": {"C -O2 scalar": {"median": 0.055, "unit": "x"}},
+    }
+}
+
+
+def _report(d, out):
+    from boostnet.report import stage
+
+    from .test_report import _cfg
+
+    rep = stage.run(_cfg(d, out))
+    return {c.key: c for c in rep.claims}, (out / "report.md").read_text()
+
+
+@pytest.fixture(scope="module")
+def forged(tmp_path_factory):
+    """The fixture's test accuracy set to the paper's 97.3 % while its confusion matrix says 100 %,
+    the class counts of simulate/meta.json edited, both adopted (the import step); bench.json with the
+    cost figures flipped by hand and its record recomputed (a forger can), the side-by-side ratio left."""
+    import json
+
+    from boostnet.report.provenance import write_vouched_json
+
+    from .report_fixture import record_lineage, write_fixtures
+
+    root = tmp_path_factory.mktemp("forged")
+    d = write_fixtures(root / "data")
+    p = d / "train" / "br" / "metrics.json"
+    m = json.loads(p.read_text())
+    (tn, fp), (fn, tp) = m["confusion_matrix"]
+    m["confusion_matrix"], m["test_accuracy"] = [[tn + fp, 0], [0, fn + tp]], 0.973
+    artifact_io.write_json(m, p)
+    sm = json.loads((d / "simulate" / "meta.json").read_text())
+    sm["rows_per_class"] = {"0": sm["rows"] - 100, "1": 100}
+    artifact_io.write_json(sm, d / "simulate" / "meta.json")
+    record_lineage(d, ("simulate", "train"))
+    out = root / "reports"
+    bench = json.loads(json.dumps(_BENCH))
+    bench["decision_cost"]["mpc_c_us"] = {"1": 9.0}  # "cheaper" flag flipped; ×0.055 still beside it
+    write_vouched_json(bench, out / "bench.json")
+    return _report(d, out)
+
+
+def test_an_edited_and_adopted_accuracy_does_not_flip_the_claim(forged):
+    claims, _ = forged
+    c = claims["accuracy"]
+    assert c.verdict != "reproduced" and "confusion matrix" in c.reason, (c.verdict, c.reason)
+
+
+def test_an_edited_class_balance_is_cross_checked_against_the_samples(forged):
+    claims, _ = forged
+    for key in ("class_balance", "dataset_rows"):
+        assert claims[key].verdict == "not measured" and "samples.parquet" in claims[key].reason
+
+
+def test_every_claim_resting_on_an_imported_stage_is_marked_and_the_report_lists_them(forged):
+    claims, md = forged
+    assert all("rests on imported" in c.reason and "(imported)" in c.measured for c in claims.values())
+    assert "train is imported" in md and "simulate is imported" in md
+
+
+def test_imported_stages_follow_the_upstream_records():
+    from boostnet.report.provenance import imported_stages
+
+    metas = {
+        "simulate": {"imported": True, "upstream": {}},
+        "split": {"upstream": {"simulate": "x"}},
+        "search": {"upstream": {"split": "x"}},
+        "evaluate": {"upstream": {}},
+    }
+    got = imported_stages(metas)
+    assert got == {"simulate": ["simulate"], "split": ["simulate"], "search": ["simulate"], "evaluate": []}
+
+
+# --- 4. bench.json under lineage: written with a record, refused when edited, flag from the figures --
+def test_a_cost_flag_that_contradicts_its_own_ratio_flips_nothing(forged):
+    claims, _ = forged
+    c = claims["computation"]
+    assert c.verdict == "not measured" and "disagrees with itself" in c.reason, (c.verdict, c.reason)
+
+
+@pytest.mark.parametrize("how", ["edited after make bench", "no record"])
+def test_an_edited_or_unrecorded_bench_json_is_left_out(tmp_path, how):
+    import json
+
+    from boostnet.report.provenance import meta_path, write_vouched_json
+
+    from .report_fixture import write_fixtures
+
+    d = write_fixtures(tmp_path / "data")
+    out = tmp_path / "reports"
+    write_vouched_json(_BENCH, out / "bench.json")
+    bench = json.loads((out / "bench.json").read_text())
+    bench["decision_cost"]["mpc_c_us"] = {"1": 9.0}
+    bench["decision_cost"]["mpc_over_ann_time_ratio_at_N1"] = {"C -O2 scalar": {"median": 42.0}}
+    artifact_io.write_json(bench, out / "bench.json")
+    if how == "no record":
+        meta_path(out / "bench.json").unlink()
+    claims, md = _report(d, out)
+    c = claims["computation"]
+    assert c.verdict == "not measured" and ("edited" in c.reason or "no bench.meta.json" in c.reason), (
+        c.reason
+    )
+    assert "bench.json left out" in md

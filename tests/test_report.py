@@ -14,7 +14,7 @@ from boostnet.errors import MissingArtifactError
 from boostnet.report import stage
 from boostnet.report.artifacts import load_artifacts
 
-from .report_fixture import EXPERT, PLANT, SCENARIOS, record_lineage, write_fixtures
+from .report_fixture import EXPERT, PLANT, SCENARIOS, _confusion, record_lineage, write_fixtures
 from .stagehelp import make_cfg, run_stage
 
 
@@ -71,7 +71,7 @@ def test_report_renders_self_contained(rendered):
     metrics = json.loads((out / "metrics.json").read_text())
     assert metrics and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in metrics.values())
     assert all(not isinstance(v, (dict, list)) for v in metrics.values())
-    assert metrics["train.br.test_accuracy"] == pytest.approx(0.973)
+    assert metrics["train.br.test_accuracy"] == pytest.approx(0.973, abs=5e-4)
     assert "git" not in " ".join(metrics)
     # claims.json (README's glance table is rendered from it) holds the report's own verdicts
     claims = json.loads((out / "claims.json").read_text())["claims"]
@@ -113,7 +113,11 @@ def test_verdicts_follow_the_numbers(arts, rendered, tmp_path):
     shutil.copytree(arts, d)
     p = d / "train" / "br" / "metrics.json"
     m = json.loads(p.read_text())
-    m["test_accuracy"] = 0.90
+    n = sum(map(sum, m["confusion_matrix"]))
+    m["confusion_matrix"] = _confusion(
+        n, 0.90
+    )  # the matrix and the accuracy together (they are cross-checked)
+    m["test_accuracy"] = (m["confusion_matrix"][0][0] + m["confusion_matrix"][1][1]) / n
     artifact_io.write_json(m, p)
     artifact_io.write_json(
         {"hidden": 15, "rule": "best", "select_by": "br", "best_hidden": 15, "paper_hidden": 15},
@@ -130,7 +134,7 @@ def test_verdicts_follow_the_numbers(arts, rendered, tmp_path):
     assert before["claims.accuracy.reproduced"] == 1 and before["claims.hidden.reproduced"] == 0
     md = (out / "report.md").read_text()
     row = next(ln for ln in md.splitlines() if ln.startswith("| Accuracy of the BR network"))
-    assert "90.00 %" in row and "not reproduced" in row
+    assert f"{100 * m['test_accuracy']:.2f} %" in row and "not reproduced" in row
 
 
 def test_disconnect_verdict_from_the_metric(arts, tmp_path):
@@ -197,7 +201,9 @@ def test_missing_artifact_one_line_exit_2(arts, tmp_path, path, stage_name):
 def test_bench_section_and_computation_claim(arts, tmp_path):
     out = tmp_path / "reports"
     out.mkdir()
-    artifact_io.write_json(
+    from boostnet.report.provenance import write_vouched_json
+
+    write_vouched_json(  # as make bench writes it: with bench.meta.json
         {
             "decision_cost": {  # the schema of `make bench` (a subset)
                 "hidden": 15,

@@ -77,6 +77,8 @@ class Artifacts:
     split_meta: dict = field(default_factory=dict)
     replicates: pd.DataFrame | None = None
     inputs: object = None  # the lineage reader the artifacts came through (boostnet.pipeline.lineage)
+    bench_problem: str | None = None  # why bench.json was left out (edited, unvouched), or None
+    vouched: dict = field(default_factory=dict)  # {bench.json / decision_cost.json: sha256 read}
 
 
 def _require_keys(d: dict, keys, path: Path, stage: str) -> dict:
@@ -84,10 +86,6 @@ def _require_keys(d: dict, keys, path: Path, stage: str) -> dict:
         if k not in d:
             raise MissingArtifactError(path, stage, f"missing key '{k}'")
     return d
-
-
-def _read_optional_json(path: Path, stage: str):
-    return artifact_io.read_json(path, stage) if path.is_file() else None
 
 
 MAX_BENCH_MD_BYTES = 1_000_000  # make bench writes a few kB
@@ -155,8 +153,17 @@ def load_artifacts(data_dir, reports_dir, models=("br", "mlp"), inputs=None) -> 
     # the networks last: their loader pulls in the learning package (torch)
     networks = {m: Network(m, *src.network(f"train/{m}", "train")) for m in models}
 
-    bench = _read_optional_json(reports_dir / "bench.json", "bench")
-    decision_cost = _read_optional_json(reports_dir / "decision_cost.json", "bench.expert_cost")
+    from .provenance import read_vouched_json
+
+    # the benchmark results only with the record make bench wrote beside them (their hash)
+    bench, bench_sha, bench_problem = read_vouched_json(reports_dir / "bench.json")
+    decision_cost, dc_sha, dc_problem = read_vouched_json(reports_dir / "decision_cost.json")
+    vouched = {n: h for n, h in (("bench.json", bench_sha), ("decision_cost.json", dc_sha)) if h}
+    for why in (bench_problem, dc_problem):
+        if why:
+            import sys
+
+            print(f"warning: {why}: left out of the report", file=sys.stderr)
     bench_md = _read_bench_md(reports_dir / "bench.md")
     extra = sorted(
         {
@@ -188,4 +195,6 @@ def load_artifacts(data_dir, reports_dir, models=("br", "mlp"), inputs=None) -> 
         split_meta=split_meta,
         replicates=replicates,
         inputs=src,
+        bench_problem=bench_problem,
+        vouched=vouched,
     )

@@ -9,7 +9,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import ConfigError
-from . import figures, tables
+from . import figures, provenance, tables
 from .claims import ANN, ERRATA, PAPER, TOLERANCES, VERDICTS, Context, evaluate_claims, fmt_num
 from .decision import decision_map
 from .render import (
@@ -280,6 +280,9 @@ def build_report(art, user_opts: dict | None, env: dict, expert_cfg: dict, plant
         steady_window_s=window,
     )
     claims = evaluate_claims(cx)
+    prov = provenance.apply(
+        claims, art, int(expert_cfg.get("horizon", 1) or 1)
+    )  # imports marked, cross-checks
 
     # decision map: computed once, drawn at whatever dpi the size budget allows
     dms = decision_maps(art, opts, expert_cfg, plant, band)
@@ -290,7 +293,7 @@ def build_report(art, user_opts: dict | None, env: dict, expert_cfg: dict, plant
 
     dpi, limit = int(opts["dpi"]), int(opts["max_html_bytes"])
     for attempt in range(5):
-        blocks = _blocks(art, ev, claims, cx, dict(opts, dpi=dpi), dms, traj, env)
+        blocks = _blocks(art, ev, claims, cx, dict(opts, dpi=dpi), dms, traj, env, prov)
         html = to_html(blocks, TITLE)
         lower = max(min(dpi, MIN_DPI), int(dpi * 0.8))
         if len(html.encode()) <= limit or lower == dpi or attempt == 4:
@@ -380,7 +383,7 @@ def _dropped_images(blocks) -> list[str]:
     ]
 
 
-def _blocks(art, ev, claims, cx, opts, dms, traj, env):
+def _blocks(art, ev, claims, cx, opts, dms, traj, env, prov=()):
     B = []
     fig_no = [0]
 
@@ -412,6 +415,10 @@ def _blocks(art, ev, claims, cx, opts, dms, traj, env):
         )
     )
     B.append(Para("**Verdicts:** " + ", ".join(f"{n} {v}" for v, n in counts.items() if n) + "."))
+    imported = [md_text(x) for x in prov if " is imported " in x]
+    if imported:
+        B.append(Para("**Imported** (not made by this pipeline; the claims resting on them are marked ⚠):"))
+        B.append(Bullets(imported))
     findings = []
     for c in ev.controllers:
         scs = [s for s in ev.scenarios if ev.has(c, s)]
@@ -592,6 +599,7 @@ def _blocks(art, ev, claims, cx, opts, dms, traj, env):
             B.append(blk)
 
     checks = artifact_checks(art, ev) + [md_text(x) for x in _extra_figures(art)[1] + _dropped_images(B)]
+    checks += [md_text(x) for x in prov]
     B.append(Heading(2, "9. Artifact checks", "checks"))
     B.append(Bullets(checks) if checks else Para("All cross-checks between the artifacts agree."))
 
