@@ -267,3 +267,61 @@ def test_an_edited_or_unrecorded_bench_json_is_left_out(tmp_path, how):
         c.reason
     )
     assert "bench.json left out" in md
+
+
+# --- 5. no write or delete through links; the staleness check reads no link and no giant file -------
+def _lineage_data(tmp_path):
+    from .test_lineage import _cfg, _commit
+
+    d = tmp_path / "data"
+    cfg = _cfg(d)
+    _commit(cfg, "split", {"train.parquet": b"A" * 10})
+    _commit(cfg, "search", {"selected.json": b'{"hidden": 3}'}, reads=[("split/train.parquet", "split")])
+    outside = tmp_path / "outside"
+    outside.mkdir()
+    (outside / "keep.txt").write_text("not the pipeline's")
+    return d, cfg, outside
+
+
+def test_a_link_in_a_stage_folder_and_a_planted_journal_are_refused_before_work(tmp_path):
+    from boostnet.pipeline import lineage
+
+    d, cfg, outside = _lineage_data(tmp_path)
+    (d / "split" / "alt").symlink_to(outside)
+    artifact_io.write_json({"outputs": ["split/alt/keep.txt"]}, d / "split" / lineage.JOURNAL)
+    with pytest.raises(ConfigError, match="without links") as e:
+        lineage.StageRun(cfg, "split")
+    assert "\n" not in str(e.value)
+    assert sorted(p.name for p in outside.iterdir()) == ["keep.txt"]
+
+
+def test_a_link_that_appears_while_a_stage_runs_is_refused_at_its_commit(tmp_path):
+    from boostnet.pipeline import lineage
+
+    d, cfg, outside = _lineage_data(tmp_path)
+    with lineage.StageRun(cfg, "split") as run:
+        artifact_io.write_bytes(b"B" * 10, run.out("alt") / "train.parquet")
+        (d / "split" / "alt").symlink_to(outside)  # after the check before work
+        artifact_io.write_json({"outputs": ["split/alt/keep.txt"]}, d / "split" / lineage.JOURNAL)
+        with pytest.raises(ConfigError, match="without links"):
+            run.commit()
+    assert sorted(p.name for p in outside.iterdir()) == ["keep.txt"]
+    assert (outside / "keep.txt").read_text() == "not the pipeline's"
+
+
+def test_the_staleness_check_refuses_a_link_and_caps_the_read(tmp_path, monkeypatch):
+    from boostnet.errors import MissingArtifactError
+    from boostnet.pipeline import lineage
+
+    d, cfg, outside = _lineage_data(tmp_path)
+    big = outside / "big.bin"
+    big.write_bytes(b"A" * 10)  # the same bytes: a followed link would pass as current
+    (d / "split" / "train.parquet").unlink()
+    (d / "split" / "train.parquet").symlink_to(big)
+    with pytest.raises(MissingArtifactError, match="a link"):
+        lineage.Inputs(d).meta("search")
+    (d / "split" / "train.parquet").unlink()
+    (d / "split" / "train.parquet").write_bytes(b"A" * 10)
+    monkeypatch.setattr(lineage, "MAX_READ_BYTES", 5)
+    with pytest.raises(MissingArtifactError, match="larger than 5 bytes"):
+        lineage.Inputs(d).meta("search")

@@ -35,6 +35,7 @@ import json
 import os
 import re
 import shutil
+import stat
 import sys
 import tempfile
 from pathlib import Path
@@ -302,9 +303,21 @@ class Inputs:
             current = self.read_hashes.get(rel)  # a file this reader has read: its hash is known
             if current is None:
                 p = self.root / rel
-                if not p.is_file():
+                if not safe_rel(rel) or not os.path.lexists(p):
                     continue
-                current = content_sha256(rel, p.read_bytes())
+                bad = linked_part(self.root, rel)
+                if bad is not None or not p.is_file():
+                    raise MissingArtifactError(
+                        p, up, "a link or not a regular file (a stage's inputs are plain files)"
+                    )
+                if p.stat().st_size > MAX_READ_BYTES:
+                    raise MissingArtifactError(
+                        p, up, f"larger than {MAX_READ_BYTES} bytes (what one read may hold)"
+                    )
+                try:
+                    current = content_sha256(rel, p.read_bytes())
+                except (OSError, MemoryError) as exc:
+                    raise MissingArtifactError(p, up, f"unreadable ({type(exc).__name__})") from None
             if current != sha:
                 raise MissingArtifactError(
                     self.root / producer,
@@ -391,6 +404,39 @@ def check_stage_folder(key: str, root, name: str) -> None:
         raise ConfigError(key, str(dest), f"a stage folder inside {root} (this one leads to {real})")
 
 
+def linked_part(root, rel: str) -> Path | None:
+    """The first component of ``root/rel`` below ``root`` that is a symbolic link (or not a folder
+    where a folder must be), or None. ``root`` itself may be reached through a link; nothing below."""
+    p = Path(root)
+    parts = rel.split("/")
+    for i, part in enumerate(parts):
+        p = p / part
+        try:
+            st = os.lstat(p)
+        except FileNotFoundError:
+            return None
+        except OSError:
+            return p
+        if stat.S_ISLNK(st.st_mode) or (i < len(parts) - 1 and not stat.S_ISDIR(st.st_mode)):
+            return p
+    return None
+
+
+def check_no_links(key: str, root, stage: str) -> None:
+    """A stage folder holds no symbolic link at any depth (a commit would write or delete through
+    it, out of the data folder). One ConfigError line otherwise; before any work."""
+    top = Path(root) / stage
+    if not top.is_dir() or top.is_symlink():
+        return
+    for dirpath, dirnames, filenames in os.walk(top):  # os.walk never follows links
+        for n in dirnames + filenames:
+            q = Path(dirpath) / n
+            if q.is_symlink():
+                raise ConfigError(
+                    key, str(q), f"a stage folder without links (this one leads to {os.path.realpath(q)})"
+                )
+
+
 def destination(path) -> str:
     """A path a stage wrote under ``<data>/.staging/<stage>.<pid>.<tag>/``, as the path it commits to."""
     return re.sub(rf"/{re.escape(STAGING)}/[^/]+/", "/", str(path))
@@ -419,6 +465,7 @@ class StageRun(Inputs):
         super().__init__(data_dir(cfg), stage, stage_config(cfg, stage))
         self.stage = stage
         check_stage_folder("paths.data_dir", self.root, stage)  # before any work
+        check_no_links("paths.data_dir", self.root, stage)
         self.config_sha256 = artifact_io.config_hash(experiment_config(cfg))
         self._staging: Path | None = None
         self.committed = False
@@ -489,6 +536,17 @@ class StageRun(Inputs):
                         previous += [
                             r for r in [*o.get("outputs", {}), *o.get("unvouched", [])] if safe_rel(r)
                         ]
+            # every path it moves to or removes resolved against the data folder: no link at any depth
+            previous = [r for r in previous if r.startswith(f"{self.stage}/")]
+            for r in sorted(set(previous) | set(rels) | {f"{self.stage}/{JOURNAL}", f"{self.stage}/{META}"}):
+                bad = linked_part(self.root, r)
+                if bad is not None:
+                    raise ConfigError(
+                        "paths.data_dir",
+                        str(bad),
+                        f"a stage folder without links (a commit of '{self.stage}' would write or "
+                        f"delete through this one, to {os.path.realpath(bad)})",
+                    )
             dest.mkdir(parents=True, exist_ok=True)
             artifact_io.write_json({"outputs": sorted(set(previous) | set(rels))}, journal)
             if old.is_file():
