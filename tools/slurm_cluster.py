@@ -176,22 +176,67 @@ SlurmdDebug=info
 NodeName={NODE} NodeAddr=127.0.0.1 {node} State=UNKNOWN
 PartitionName={PARTITION} Nodes={NODE} Default=YES MaxTime=INFINITE State=UP
 """
-    lay.conf.write_text(conf)
+    write_nofollow(lay.conf, conf.encode(), 0o644)
     return hw
 
 
+def write_nofollow(path: Path, data: bytes, mode: int) -> None:
+    """Write ``path`` whole without following a link: a planted symlink (to /etc/..., to a missing
+    path) is refused, never written through; the new content replaces the file atomically."""
+    import stat
+
+    try:
+        st = os.lstat(path)
+    except FileNotFoundError:
+        st = None
+    if st is not None and not stat.S_ISREG(st.st_mode):
+        kind = "a symbolic link" if stat.S_ISLNK(st.st_mode) else "not a regular file"
+        raise Failure(f"{path} is {kind}: refusing to write through it (remove it, or use another --dir)")
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL | os.O_NOFOLLOW, mode)
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(data)
+        os.chmod(tmp, mode)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.lexists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def check_key(lay: Layout) -> bool:
+    """Whether a usable key is there: a regular file of at least 32 bytes, owned by this user
+    and readable by nobody else (munged's own check, which ``--force`` would disable). A link or a
+    key others own or can read is refused (one line): it is no secret, and replacing it is the
+    user's decision."""
+    import stat
+
+    try:
+        st = os.lstat(lay.key)
+    except FileNotFoundError:
+        return False
+    if not stat.S_ISREG(st.st_mode):
+        what = "a symbolic link" if stat.S_ISLNK(st.st_mode) else "not a regular file"
+        raise Failure(f"{lay.key} is {what}: expected a key file (remove it, and `up` writes a new one)")
+    if st.st_uid != os.geteuid() or st.st_mode & 0o077:
+        raise Failure(
+            f"{lay.key} is owned by uid {st.st_uid} with mode {stat.S_IMODE(st.st_mode):04o}: expected a key "
+            f"owned by uid {os.geteuid()} that only it can read (0400); remove it and `up` writes a new one"
+        )
+    return st.st_size >= 32
+
+
 def write_key(lay: Layout) -> None:
-    if lay.key.is_file() and lay.key.stat().st_size >= 32:
+    if check_key(lay):
         return
-    lay.key.write_bytes(os.urandom(1024))
-    lay.key.chmod(0o400)
+    write_nofollow(lay.key, os.urandom(1024), 0o400)
 
 
 def start(lay: Layout, name: str, comm: str, pid_file: Path, log: Path) -> None:
     if name == "munged":
         cmd = [
-            tool("munged"),
-            "--force",
+            tool("munged"),  # without --force: munged checks the key's and folder's permissions itself
             f"--socket={lay.socket}",
             f"--key-file={lay.key}",
             f"--pid-file={pid_file}",
@@ -253,7 +298,11 @@ def up(lay: Layout) -> int:
         return 0 if state else 1
     ctld_port = port("SLURM_CTLD_PORT", 6817)
     slurmd_port = port("SLURM_SLURMD_PORT", 6818)
-    for d in (lay.munge, lay.state, lay.spool, lay.log, lay.run):
+    for d in (lay.base, lay.munge, lay.state, lay.spool, lay.log, lay.run):
+        if d.is_symlink():
+            raise Failure(
+                f"{d} is a symbolic link: expected a plain folder (remove it, or use another --dir)"
+            )
         d.mkdir(parents=True, exist_ok=True)
     lay.munge.chmod(0o700)
     if not any(running.values()):
