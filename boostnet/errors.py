@@ -58,18 +58,29 @@ class SimulationError(RuntimeError):
     """Non-finite or runaway state in a run that was not allowed to diverge."""
 
 
+def finite_float(value) -> float | None:
+    """``float(value)`` when that is finite, else None: also for an integer too large for a float
+    (``10**400``, which ``float()`` refuses with an OverflowError) and a non-number."""
+    import math
+
+    try:
+        x = float(value)
+    except (OverflowError, TypeError, ValueError):
+        return None
+    return x if math.isfinite(x) else None
+
+
 def check_number(key: str, value, ok, allowed: str, kind=(int, float)) -> float:
     """``value`` as a finite float satisfying ``ok``, else a ConfigError naming ``key``.
 
     ``kind``: the accepted types (``isinstance``; bool never), e.g. ``numbers.Real`` to accept numpy
     scalars too, ``numbers.Integral`` for integer parameters.
     """
-    import math
 
     if isinstance(value, bool) or not isinstance(value, kind):
         raise ConfigError(key, value, allowed)
-    x = float(value)
-    if not math.isfinite(x) or not ok(x):
+    x = finite_float(value)
+    if x is None or not ok(x):
         raise ConfigError(key, value, allowed)
     return x
 

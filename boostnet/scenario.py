@@ -62,7 +62,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from .errors import ConfigError
+from .errors import ConfigError, finite_float
 from .plant import MAX_RL_OHM
 
 #: The paper's three scenarios (Figs. 7-9), shipped in conf/scenario/.
@@ -329,8 +329,8 @@ def _random_load(spec, name, duration, vref: Steps, rng: np.random.Generator) ->
     levels = spec.get("levels", 10)
     lo, hi = spec.get("p_min_w", 0.0), spec.get("p_max_w", 1500.0)
     for key, v in (("p_min_w", lo), ("p_max_w", hi)):
-        if isinstance(v, bool) or not isinstance(v, (int, float)):
-            raise ConfigError(f"{where}.{key}", v, "a number of watts")
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or finite_float(v) is None:
+            raise ConfigError(f"{where}.{key}", v, "a finite number of watts")
     lo, hi = float(lo), float(hi)
     if isinstance(levels, bool) or not isinstance(levels, int) or not 1 <= levels <= MAX_RANDOM_LEVELS:
         raise ConfigError(f"{where}.levels", levels, f"an integer in 1..{MAX_RANDOM_LEVELS}")
@@ -555,7 +555,7 @@ def _pv_curve(raw, where: str) -> tuple[tuple[float, float], ...]:
             not isinstance(p, (list, tuple))
             or len(p) != 2
             or any(isinstance(x, bool) or not isinstance(x, numbers.Real) for x in p)
-            or not all(math.isfinite(float(x)) for x in p)
+            or any(finite_float(x) is None for x in p)
         ):
             raise ConfigError(where, p, shape)
         pts.append((float(p[0]), float(p[1])))
@@ -618,33 +618,61 @@ MAX_FILE_BYTES = 256_000  # a scenario is a few lines (10 000 steps: 160 kB); pa
 MAX_RANDOM_LEVELS = 10_000  # random_load levels (one load step each)
 
 
+MAX_YAML_DEPTH = 32  # a scenario, bus or params file nests a few levels; 400 overflow the parser's stack
+
+
 class _StrictLoader(yaml.SafeLoader):
-    """YAML for scenario files: no anchors or aliases (a few bytes of aliases can expand to
-    gigabytes) and no duplicate keys (YAML keeps the last one silently)."""
+    """YAML for scenario, bus and params files: no anchors or aliases (a few bytes of aliases can
+    expand to gigabytes), no duplicate keys (YAML keeps the last one silently), at most
+    :data:`MAX_YAML_DEPTH` levels of nesting (deeper ones overflow the parser's recursion)."""
+
+    KEY = "scenario"  # the name the one-line error gives the file
 
     def compose_node(self, parent, index):
         if self.check_event(yaml.events.AliasEvent):
             raise ConfigError(
-                "scenario", "*" + self.peek_event().anchor, "a YAML file without anchors or aliases"
+                self.KEY, "*" + self.peek_event().anchor, "a YAML file without anchors or aliases"
             )
         event = self.peek_event()
         if getattr(event, "anchor", None):
-            raise ConfigError("scenario", "&" + event.anchor, "a YAML file without anchors or aliases")
-        return super().compose_node(parent, index)
+            raise ConfigError(self.KEY, "&" + event.anchor, "a YAML file without anchors or aliases")
+        depth = getattr(self, "_depth", 0)
+        if depth >= MAX_YAML_DEPTH:
+            raise ConfigError(
+                self.KEY,
+                f"{depth + 1} levels of nesting",
+                f"a YAML file nested at most {MAX_YAML_DEPTH} deep",
+            )
+        self._depth = depth + 1
+        try:
+            return super().compose_node(parent, index)
+        finally:
+            self._depth = depth
 
     def construct_mapping(self, node, deep=False):
         seen = set()
         for key_node, _ in node.value:
             key = self.construct_object(key_node, deep=deep)
             if not isinstance(key, (str, int, float, bool)) and key is not None:
-                raise ConfigError("scenario", key, "a YAML mapping with plain keys (names, numbers)")
+                raise ConfigError(self.KEY, key, "a YAML mapping with plain keys (names, numbers)")
             if key in seen:
-                raise ConfigError("scenario", key, "a YAML mapping where each key appears once")
+                raise ConfigError(self.KEY, key, "a YAML mapping where each key appears once")
             seen.add(key)
         return super().construct_mapping(node, deep=deep)
 
 
 _StrictLoader.add_constructor("tag:yaml.org,2002:map", _StrictLoader.construct_mapping)
+
+
+def strict_yaml(text: str, key: str = "scenario"):
+    """``text`` parsed with the strict loader; any problem is one ConfigError naming ``key``."""
+    loader = type("_Strict", (_StrictLoader,), {"KEY": key})
+    try:
+        return yaml.load(text, Loader=loader)  # noqa: S506 - a SafeLoader
+    except yaml.YAMLError as exc:
+        raise ConfigError(key, "the file", f"valid YAML ({str(exc).splitlines()[0]})") from None
+    except RecursionError:
+        raise ConfigError(key, "the file", f"a YAML file nested at most {MAX_YAML_DEPTH} deep") from None
 
 
 def load_scenario(
@@ -669,6 +697,10 @@ def _read(path: Path):
         raise ConfigError("scenario", str(path), "a UTF-8 text file") from None
     except yaml.YAMLError as exc:
         raise ConfigError("scenario", str(path), f"valid YAML ({str(exc).splitlines()[0]})") from None
+    except RecursionError:
+        raise ConfigError(
+            "scenario", str(path), f"a YAML file nested at most {MAX_YAML_DEPTH} deep"
+        ) from None
 
 
 def _check_identity(raw: dict, path: Path, scenario_dir: Path, root: Path | None = None) -> None:

@@ -35,6 +35,30 @@ CASES = [
     ),
     (
         "simulate",
+        ["simulate.scenario=@deep"],
+        "nested at most",
+        "scenario file of 400 nested brackets (800 bytes; once a RecursionError)",
+    ),
+    (
+        "simulate",
+        ["simulate.scenario=@hugepower"],
+        "random_load.p_max_w",
+        "random_load.p_max_w of 10**400 W (once an OverflowError)",
+    ),
+    (
+        "simulate",
+        ["dataset=general", "dataset.duration_s=1" + "0" * 400],
+        "dataset.duration_s",
+        "a duration of 10**400 s (once an OverflowError)",
+    ),
+    (
+        "simulate",
+        ["hydra.sweeper.params={a:1}"],
+        "do not compose",
+        "Hydra's own sweeper settings given a mapping (once a traceback)",
+    ),
+    (
+        "simulate",
         ["simulate.scenario=@dupkey"],
         "each key appears once",
         "scenario file with a key given twice",
@@ -195,6 +219,8 @@ SCENARIO_FILES = {
     "@bomb": "a: &a [x, x, x, x, x, x, x, x, x]\n"
     + "".join(f"{c}: &{c} [{', '.join(['*' + p] * 9)}]\n" for p, c in zip("abcdefgh", "bcdefghi"))
     + "name: *i\nduration_s: 0.1\n",
+    "@deep": "[" * 400 + "]" * 400 + "\n",
+    "@hugepower": _BODY + "random_load: {p_max_w: 1" + "0" * 400 + "}\n",
     "@dupkey": "name: bad\nname: worse\nduration_s: 0.1\nvref_v: [[0.0, 95.0]]\nload_ohm: [[0.0, 20.0]]\n",
     "@manysteps": "name: bad\nduration_s: 0.2\nvref_v: [[0.0, 95.0]]\nload_ohm: ["
     + ", ".join(f"[{j * 1e-5:.5f}, 20.0]" for j in range(10_001))

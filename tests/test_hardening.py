@@ -41,6 +41,7 @@ _ON_THE_COMMAND_LINE = {
     "a mistyped key (Hydra)",
     "an unknown plant preset",
     "a sweep (a,b) without -m",
+    "Hydra's own sweeper settings given a mapping (once a traceback)",
 }
 SUBPROCESS = {j for j, c in enumerate(CASES) if c[3] in _ON_THE_COMMAND_LINE}
 

@@ -399,3 +399,49 @@ def test_munged_is_started_without_force(slurm_tool, tmp_path, monkeypatch):
     with pytest.raises(slurm_tool.Failure):
         slurm_tool.start(lay, name, comm, pid, log)
     assert seen and seen[0][0] == "munged" and "--force" not in seen[0]
+
+
+# --- 7 and 8. one line and exit 2, never a traceback; the strict loader for params.yaml -----------
+def _guard(capsys, params, data):
+    from boostnet.pipeline import dvc_guard
+
+    rc = dvc_guard.main([str(params), str(data)])
+    err = [ln for ln in capsys.readouterr().err.splitlines() if ln.strip()]
+    return rc, err
+
+
+@pytest.mark.parametrize(
+    "text, needle",
+    [
+        ("", "empty"),
+        ("[1, 2]\n", "a list, not a mapping"),
+        (
+            "a: &a [x, x, x, x, x, x, x, x, x]\n"
+            + "".join(f"{c}: &{c} [{', '.join(['*' + chr(ord(c) - 1)] * 9)}]\n" for c in "bcdefghi"),
+            "anchors or aliases",
+        ),
+        ("[" * 400 + "]" * 400 + "\n", "nested at most"),
+    ],
+    ids=["empty", "list", "alias bomb", "400 brackets"],
+)
+def test_dvc_guard_refuses_a_bad_params_yaml_in_one_line(tmp_path, capsys, text, needle):
+    p = tmp_path / "params.yaml"
+    p.write_text(text)
+    rc, err = _guard(capsys, p, tmp_path / "data")
+    assert rc == 2 and len(err) == 1 and err[0].startswith("error: ") and needle in err[0], err
+
+
+def test_dvc_guard_on_a_deeply_nested_meta_json_is_one_line(tmp_path, capsys):
+    meta = tmp_path / "data" / "simulate" / "meta.json"
+    meta.parent.mkdir(parents=True)
+    meta.write_text('{"config_read": ' + "[" * 100_000 + "]" * 100_000 + "}")
+    rc, err = _guard(capsys, ROOT / "params.yaml", tmp_path / "data")
+    assert rc == 2 and len(err) == 1 and "simulate" in err[0], err
+
+
+def test_a_bus_file_of_400_nested_brackets_is_one_line(tmp_path, capsys):
+    p = tmp_path / "deep.yaml"
+    p.write_text("[" * 400 + "]" * 400 + "\n")
+    rc = importlib.import_module("boostnet.bus").main([str(p)])
+    err = [ln for ln in capsys.readouterr().err.splitlines() if ln.strip()]
+    assert rc == 2 and len(err) == 1 and "nested at most" in err[0], err

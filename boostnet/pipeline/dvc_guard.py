@@ -34,14 +34,20 @@ def conflicts(params: dict, data: Path) -> list[str]:
             continue
         try:
             made = json.loads(meta_path.read_text(encoding="utf-8")).get("config_read")
-        except (ValueError, UnicodeDecodeError, OSError, AttributeError):
+        except (ValueError, UnicodeDecodeError, OSError, AttributeError, RecursionError):
             out.append(f"{data / name}: unreadable {META} (made by neither with this config)")
             continue
         if not isinstance(made, dict):
             continue  # adopted files record no config: nothing to compare
         now = stage_config(cfg, name)
         for key in sorted(set(made) & set(now)):
-            d = _diff(made[key], now[key], key)
+            try:
+                d = _diff(made[key], now[key], key)
+            except RecursionError:
+                out.append(
+                    f"{data / name}: {META} nested too deep to compare (made by neither with this config)"
+                )
+                break
             if d:
                 k, was, new = d
                 out.append(
@@ -51,21 +57,37 @@ def conflicts(params: dict, data: Path) -> list[str]:
     return out
 
 
+MAX_PARAMS_BYTES = 1_000_000  # `make params` writes some kB
+
+
 def main(argv: list[str] | None = None) -> int:
-    import yaml
+    from boostnet.errors import ConfigError
+    from boostnet.scenario import strict_yaml
 
     argv = sys.argv[1:] if argv is None else argv
     params_path = Path(argv[0] if argv else "params.yaml")
     data = Path(argv[1] if len(argv) > 1 else "data")
-    try:
-        params = yaml.safe_load(params_path.read_text(encoding="utf-8"))
-    except (OSError, yaml.YAMLError) as exc:
-        print(
-            f"error: {params_path}: unreadable ({type(exc).__name__}): expected `make params` output",
-            file=sys.stderr,
-        )
+
+    def refuse(why: str) -> int:
+        line = f"error: {params_path}: {why}: expected `make params` output (a YAML mapping)"
+        print(line.replace("\r", "\\r").replace("\n", "\\n"), file=sys.stderr)
         return 2
-    found = conflicts(params, data)
+
+    try:
+        if params_path.stat().st_size > MAX_PARAMS_BYTES:
+            return refuse(f"larger than {MAX_PARAMS_BYTES} bytes")
+        # the strict loader of scenario files: no aliases (a 360-byte alias bomb), no deep nesting
+        params = strict_yaml(params_path.read_text(encoding="utf-8"), "params.yaml")
+    except (OSError, UnicodeDecodeError) as exc:
+        return refuse(f"unreadable ({type(exc).__name__})")
+    except ConfigError as exc:
+        return refuse(str(exc))
+    if not isinstance(params, dict):
+        return refuse(f"a {type(params).__name__}, not a mapping" if params is not None else "empty")
+    try:
+        found = conflicts(params, data)
+    except RecursionError:
+        return refuse("nested too deep")
     if found:
         more = f" (and {len(found) - 1} more)" if len(found) > 1 else ""
         print(

@@ -131,6 +131,13 @@ def compose_config(config_name: str, overrides: list[str], multirun: bool = Fals
                 return compose(config_name, overrides=checked), None
             except (HydraException, OmegaConfBaseException, ValueError) as exc:
                 return None, _line(config_name, checked, exc)
+            except (AttributeError, AssertionError, TypeError, KeyError, RecursionError) as exc:
+                # Hydra's own settings given a value of another shape (hydra.sweeper.params={a:1})
+                # fail inside Hydra, not with its errors: still one line
+                return (
+                    None,
+                    f"the command line's overrides do not compose: {type(exc).__name__}: {_first_line(exc)}",
+                )
     finally:
         GlobalHydra.instance().clear()
 
