@@ -96,6 +96,12 @@ PLANT_OVERRIDE_KEYS = {"l_h", "c_f", "rl_ohm"}
 PLANT_SCALE_KEYS = {"l_scale": "l_h", "c_scale": "c_f", "rl_scale": "rl_ohm"}
 
 
+#: The true inductance (H) and capacitance (F) a scenario may give: far above a converter's (mH,
+#: mF) and far below where the mode maps overflow (1e300 x the model's gave overflow warnings).
+MAX_TRUE_PLANT = {"l_h": 10.0, "c_f": 100.0}
+MAX_PV_A, MAX_PV_V = 1e4, 1e4  # a PV curve's short-circuit current and open-circuit voltage
+
+
 def true_plant(overrides: dict, model: dict) -> dict:
     """The true ``l_h``, ``c_f``, ``rl_ohm`` of a scenario's ``plant:`` entries on the controllers'
     ``model``: an absolute entry as given, a ``*_scale`` one times the model's value (keys the
@@ -195,6 +201,15 @@ class Scenario:
         a true series resistance above MAX_RL_OHM is refused here, where a ``*_scale`` factor meets
         the model it scales (every simulator asks for the true plant through this)."""
         out = true_plant(self.plant, model)
+        for key, top in MAX_TRUE_PLANT.items():  # 1e300 x the model's overflows the mode maps
+            if key in out and not 0.0 < out[key] <= top:
+                scale = next(k for k, v in PLANT_SCALE_KEYS.items() if v == key)
+                given = scale if scale in self.plant else key
+                raise ConfigError(
+                    f"scenario {self.name}: plant.{given}",
+                    self.plant.get(given),
+                    f"a true {key} in (0, {top:g}] (here {out[key]:g})",
+                )
         if not out.get("rl_ohm", 0.0) <= MAX_RL_OHM:
             key = "rl_scale" if "rl_scale" in self.plant else "rl_ohm"
             raise ConfigError(
@@ -572,6 +587,10 @@ def _pv_curve(raw, where: str) -> tuple[tuple[float, float], ...]:
         )
     if v[0] == v[-1]:
         raise ConfigError(where, list(v), "a curve that falls somewhere (a flat one is vin_v)")
+    if i[-1] > MAX_PV_A or v[0] > MAX_PV_V:  # 1e308 A overflows the curve's slopes
+        raise ConfigError(
+            where, [i[-1], v[0]], f"currents up to {MAX_PV_A:g} A and voltages up to {MAX_PV_V:g} V"
+        )
     return tuple(pts)
 
 

@@ -59,6 +59,18 @@ CASES = [
     ),
     (
         "simulate",
+        ["simulate.scenario=@hugeplant"],
+        "plant.l_scale",
+        "scenario plant l_scale, c_scale 1e300 (once overflow warnings)",
+    ),
+    (
+        "simulate",
+        ["simulate.scenario=@hugepv"],
+        "source.pv_iv",
+        "PV curve to 1e308 A (once a divide warning)",
+    ),
+    (
+        "simulate",
         ["simulate.scenario=@dupkey"],
         "each key appears once",
         "scenario file with a key given twice",
@@ -221,6 +233,8 @@ SCENARIO_FILES = {
     + "name: *i\nduration_s: 0.1\n",
     "@deep": "[" * 400 + "]" * 400 + "\n",
     "@hugepower": _BODY + "random_load: {p_max_w: 1" + "0" * 400 + "}\n",
+    "@hugeplant": _BODY + "load_ohm: [[0.0, 20.0]]\nplant: {l_scale: 1.0e+300, c_scale: 1.0e+300}\n",
+    "@hugepv": _BODY + "load_ohm: [[0.0, 20.0]]\nsource: {pv_iv: [[0.0, 70.0], [1.0e+308, 0.0]]}\n",
     "@dupkey": "name: bad\nname: worse\nduration_s: 0.1\nvref_v: [[0.0, 95.0]]\nload_ohm: [[0.0, 20.0]]\n",
     "@manysteps": "name: bad\nduration_s: 0.2\nvref_v: [[0.0, 95.0]]\nload_ohm: ["
     + ", ".join(f"[{j * 1e-5:.5f}, 20.0]" for j in range(10_001))

@@ -445,3 +445,59 @@ def test_a_bus_file_of_400_nested_brackets_is_one_line(tmp_path, capsys):
     rc = importlib.import_module("boostnet.bus").main([str(p)])
     err = [ln for ln in capsys.readouterr().err.splitlines() if ln.strip()]
     assert rc == 2 and len(err) == 1 and "nested at most" in err[0], err
+
+
+# --- 9. silent acceptances ----------------------------------------------------------------------
+def test_the_env_scores_a_nan_reward_worst_not_best():
+    pytest.importorskip("gymnasium")
+    from boostnet.envs.boost_env import BoostConverterEnv
+
+    env = BoostConverterEnv(reward=lambda *a: float("nan"), duration_s=0.001)
+    env.reset(seed=0)
+    _, r, *_ = env.step(1)
+    assert r < -1e300
+
+
+def test_the_env_refuses_step_after_the_episode_ended():
+    pytest.importorskip("gymnasium")
+    from boostnet.envs.boost_env import BoostConverterEnv
+
+    env = BoostConverterEnv(duration_s=0.0002)
+    env.reset(seed=0)
+    truncated = False
+    for _ in range(1000):
+        _, _, terminated, truncated, _ = env.step(0)
+        if terminated or truncated:
+            break
+    assert truncated
+    with pytest.raises(RuntimeError, match="reset"):
+        env.step(0)
+    env.reset(seed=0)
+    env.step(0)  # a new episode steps again
+
+
+def test_the_env_refuses_a_divergence_bound_that_makes_infinite_observation_bounds():
+    pytest.importorskip("gymnasium")
+    from boostnet.envs.boost_env import BoostConverterEnv
+
+    with pytest.raises(ConfigError, match="diverge_v"):
+        BoostConverterEnv(diverge_v=1e308)
+    import numpy as np
+
+    assert np.all(np.isfinite(BoostConverterEnv(diverge_v=1e9).observation_space.high))
+
+
+def test_compiled_folders_of_killed_runs_are_cleaned_at_the_next_build(tmp_path):
+    from boostnet.controllers import mpc_long_c
+
+    dead = subprocess.Popen([sys.executable, "-c", "pass"])
+    dead.wait()
+    stale = tmp_path / f"{mpc_long_c.PREFIX}{dead.pid}-abc"
+    live = tmp_path / f"{mpc_long_c.PREFIX}{os.getpid()}-abc"
+    for d in (stale, live):
+        d.mkdir()
+        (d / "mpc_long.so").write_bytes(b"x")
+    other = tmp_path / "unrelated"
+    other.mkdir()
+    assert mpc_long_c.clean_stale(str(tmp_path)) == [str(stale)]
+    assert not stale.exists() and live.exists() and other.exists()

@@ -90,9 +90,50 @@ def _library():
         return _lib
 
 
+PREFIX = "boostnet-mpc-long-"
+
+
+def _pid_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+def clean_stale(tmp: str | None = None) -> list[str]:
+    """Remove the compiled folders that killed runs of this user left in the temp dir (atexit does
+    not run on SIGKILL): ``boostnet-mpc-long-<pid>-*`` of a pid no longer alive, owned by this user,
+    not a link. The removed paths."""
+    import stat
+
+    tmp = tmp or tempfile.gettempdir()
+    gone = []
+    try:
+        names = os.listdir(tmp)
+    except OSError:
+        return gone
+    for name in names:
+        pid = name[len(PREFIX) :].split("-", 1)[0] if name.startswith(PREFIX) else ""
+        if not pid.isdigit() or _pid_alive(int(pid)):
+            continue
+        path = os.path.join(tmp, name)
+        try:
+            st = os.lstat(path)
+        except OSError:
+            continue
+        if stat.S_ISDIR(st.st_mode) and st.st_uid == os.getuid():
+            shutil.rmtree(path, ignore_errors=True)
+            gone.append(path)
+    return gone
+
+
 def _build():
     cc = shlex.split(os.environ.get("CC") or "cc")
-    folder = tempfile.mkdtemp(prefix="boostnet-mpc-long-")
+    clean_stale()
+    folder = tempfile.mkdtemp(prefix=f"{PREFIX}{os.getpid()}-")
     atexit.register(shutil.rmtree, folder, True)
     lib_path = os.path.join(folder, "mpc_long.so")
     cmd = [*cc, *CFLAGS, str(SOURCE), "-o", lib_path, "-lm"]

@@ -58,6 +58,10 @@ def check_safe_set(safe_set) -> dict:
     return out
 
 
+#: diverge_v's upper end: the observation space's bounds are 200 x it, in float32 (max 3.4e38)
+MAX_DIVERGE_V = 1e9
+
+
 class BoostConverterEnv(gym.Env):
     """See the module docstring. ``plant``/``scenario``: names, paths or mappings (boostnet.envs.config)."""
 
@@ -84,7 +88,12 @@ class BoostConverterEnv(gym.Env):
         self.reward_fn = make_reward(reward)
         self.observe_load = observe_load
         self.safe_set = check_safe_set(safe_set)
-        self.diverge_v = check_number("diverge_v", diverge_v, lambda x: x > 0, "a finite number > 0")
+        self.diverge_v = check_number(
+            "diverge_v",
+            diverge_v,
+            lambda x: 0 < x <= MAX_DIVERGE_V,
+            f"a number in (0, {MAX_DIVERGE_V:g}] V (the observation bounds, 200 x it, stay finite)",
+        )
         self.duration_s = (
             None
             if duration_s is None
@@ -178,12 +187,17 @@ class BoostConverterEnv(gym.Env):
         self._pending = 0
         self._u_prev = 0
         self._k = 0
+        self._ended = False
         self._measure()
         return self._obs(), self._info()
 
     def step(self, action):
         if self._k is None:
             raise RuntimeError("BoostConverterEnv.step before reset()")
+        if self._ended:
+            raise RuntimeError(
+                "BoostConverterEnv.step after the episode ended (terminated or truncated): reset() first"
+            )
         if not self.action_space.contains(action):
             raise ValueError(f"action={action!r} is not allowed: expected 0 or 1 (switch OFF / ON)")
         a = int(action)
@@ -199,8 +213,12 @@ class BoostConverterEnv(gym.Env):
         diverged = not (abs(vc) <= self.diverge_v and abs(il) <= 100 * self.diverge_v)
         unsafe = any(not lo <= {"vc_v": vc, "il_a": il}[k] <= hi for k, (lo, hi) in self.safe_set.items())
         reward = -math.inf if diverged else self.reward_fn(self._inputs["vref_v"], vc, il, u, self._u_prev)
+        reward = float(reward)
+        if math.isnan(reward):  # never 0.0, the best score of every shipped reward: the worst
+            reward = -math.inf
         self._u_prev = u
         terminated = diverged or unsafe
         truncated = not terminated and self._k >= self.n_steps
+        self._ended = terminated or truncated
         info = {**self._info(), "u_applied": u, "diverged": diverged, "safe": not unsafe}
         return self._obs(), float(np.nan_to_num(reward)), terminated, truncated, info
