@@ -25,7 +25,10 @@ from boostnet.scenario import load_scenario, shipped_names
 from .conftest import SCENARIO_DIR
 from .stagehelp import make_cfg
 
-BUDGET_S = 3.0  # per case: most answer in milliseconds; the largest file (10 001 steps) parses in ~1 s
+BUDGET_S = (
+    3.0  # CPU seconds per case: most answer in milliseconds; the largest file (10 001 steps) parses in ~1 s
+)
+HANG_S = 120.0  # wall-clock seconds: only a case that waits (a real hang); a loaded machine never takes that
 FS_HZ = 20_000.0
 SHIPPED = set(shipped_names(SCENARIO_DIR))
 
@@ -35,19 +38,23 @@ class Hang(Exception):
 
 
 @contextmanager
-def time_budget(seconds: float):
-    """Raise Hang if the block runs longer than ``seconds`` (SIGALRM: main thread, POSIX)."""
+def time_budget(seconds: float, wall_s: float = HANG_S):
+    """Raise Hang if the block uses more than ``seconds`` of this process's CPU time (SIGPROF: the
+    work itself, which a loaded machine does not inflate), or waits past ``wall_s`` (SIGALRM)."""
 
     def on_alarm(signum, frame):
-        raise Hang(f"no answer within {seconds} s")
+        raise Hang(f"no answer within {seconds} CPU s / {wall_s} s")
 
-    old = signal.signal(signal.SIGALRM, on_alarm)
-    signal.setitimer(signal.ITIMER_REAL, seconds)
+    old = {sig: signal.signal(sig, on_alarm) for sig in (signal.SIGPROF, signal.SIGALRM)}
+    signal.setitimer(signal.ITIMER_PROF, seconds)
+    signal.setitimer(signal.ITIMER_REAL, wall_s)
     try:
         yield
     finally:
+        signal.setitimer(signal.ITIMER_PROF, 0)
         signal.setitimer(signal.ITIMER_REAL, 0)
-        signal.signal(signal.SIGALRM, old)
+        for sig, handler in old.items():
+            signal.signal(sig, handler)
 
 
 def judge(valid: bool, attempt) -> None:
@@ -168,10 +175,10 @@ def test_scenario_files_are_accepted_exactly_when_valid(raw, mutation):
 def test_the_alias_bomb_is_refused_in_under_a_second(tmp_path):
     f = tmp_path / "bomb.yaml"
     f.write_text(BOMB)
-    t0 = time.perf_counter()
+    t0 = time.process_time()  # CPU time: the work, not the machine's load
     with pytest.raises(ConfigError, match="anchors or aliases"):
         load_scenario(str(f), SCENARIO_DIR)
-    assert time.perf_counter() - t0 < 1.0
+    assert time.process_time() - t0 < 1.0
 
 
 # --- Config overrides -------------------------------------------------------------------------

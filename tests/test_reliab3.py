@@ -501,3 +501,16 @@ def test_compiled_folders_of_killed_runs_are_cleaned_at_the_next_build(tmp_path)
     other.mkdir()
     assert mpc_long_c.clean_stale(str(tmp_path)) == [str(stale)]
     assert not stale.exists() and live.exists() and other.exists()
+
+
+# --- 11. the fuzz budget counts the work, not the machine's load; make test says what it skipped --
+def test_the_fuzz_budget_stops_a_busy_loop_by_its_cpu_time_and_ignores_waiting():
+    import time
+
+    from .test_fuzz_inputs import Hang, time_budget
+
+    with pytest.raises(Hang), time_budget(0.2):
+        while True:
+            pass
+    with time_budget(0.2):
+        time.sleep(0.4)  # waiting (a loaded machine) uses no CPU time: within the budget
