@@ -514,3 +514,102 @@ def test_the_fuzz_budget_stops_a_busy_loop_by_its_cpu_time_and_ignores_waiting()
             pass
     with time_budget(0.2):
         time.sleep(0.4)  # waiting (a loaded machine) uses no CPU time: within the budget
+
+
+# --- 11. tests that kill the mutants that survived (tools/mutate.py: the issue30-* mutants) -----
+def test_a_blocking_list_as_long_as_the_horizon_is_accepted():
+    from boostnet.pipeline import settings
+
+    from .stagehelp import make_cfg
+
+    st = settings.load(make_cfg("expert=mpc_long", "expert.horizon=3", "expert.blocking=[1,5,25]"))
+    assert list(st.expert.blocking) == [1, 5, 25]
+    with pytest.raises(ConfigError, match="expert.blocking"):
+        settings.load(make_cfg("expert=mpc_long", "expert.horizon=3", "expert.blocking=[1,5,25,25]"))
+
+
+def test_the_disconnect_claim_is_not_reproduced_when_the_ann_diverges_on_its_scenario(tmp_path):
+    from .test_defects_claims import ANN, load_artifacts, set_metric, verdict, write_fixtures
+
+    art = load_artifacts(write_fixtures(tmp_path / "d"), tmp_path / "r", ("br", "mlp"))
+    assert verdict(art, "disconnect") == "reproduced"
+    set_metric(art, ANN, "paper_load_disconnect", "diverged", 1.0, segment=2)  # a later segment
+    assert verdict(art, "disconnect") == "not reproduced"
+
+
+def test_the_blocked_split_sizes_validation_by_its_own_fraction():
+    from boostnet.learning.split import split_indices
+
+    parts = split_indices(100, {"train": 0.5, "val": 0.3, "test": 0.2}, seed=0, method="blocked")
+    assert [len(parts[k]) for k in ("train", "val", "test")] == [50, 30, 20]
+    assert parts["val"][0] == 50 and parts["test"][0] == 80  # contiguous blocks in time order
+
+
+def test_a_swept_paths_group_gives_each_job_its_own_folders():
+    from omegaconf import OmegaConf
+
+    from boostnet.pipeline.callbacks import shared_folders
+
+    cfg = {
+        "paths": {"data_dir": "data", "reports_dir": "reports"},
+        "hydra": {"overrides": {"task": ["paths=default,sweep"]}},
+    }
+    assert shared_folders(OmegaConf.create(cfg)) == []
+
+
+def test_deploy_does_not_pass_when_the_per_call_entry_points_disagree_with_the_batch(tmp_path, monkeypatch):
+    pytest.importorskip("onnx")
+    pytest.importorskip("onnxruntime")
+    import numpy as np
+
+    from boostnet.export import deploy, synthetic
+    from boostnet.export.c_export import find_compiler
+    from boostnet.export.ctypes_controller import CompiledANN
+
+    if find_compiler(None) is None:
+        pytest.skip("no C compiler")
+    net = synthetic.law_network(4, seed=1)
+    feats = ["vref_v", "vc_v", "il_a"]
+    deploy.write_export(net, feats, tmp_path, model="br", onnx=True)
+    X = synthetic.uniform_samples(200, seed=2)[feats].to_numpy()
+    assert deploy.verify(net, feats, tmp_path, X)["passed"]
+    real = CompiledANN.decide
+    monkeypatch.setattr(CompiledANN, "decide", lambda self, *row: 1 - real(self, *row))  # per call wrong
+    ver = deploy.verify(net, feats, tmp_path, X)
+    assert ver["checks"]["c_float64"]["per_call_equals_batch"] is False and ver["passed"] is False
+    assert np.isfinite(X).all()
+
+
+def test_timing_fields_inside_lists_are_masked_from_the_lineage_hash():
+    import json
+
+    from boostnet.pipeline.lineage import content_sha256
+
+    a = json.dumps({"fits": [{"seed": 0, "fit_time_s": 1.0}]}).encode()
+    b = json.dumps({"fits": [{"seed": 0, "fit_time_s": 2.5}]}).encode()
+    c = json.dumps({"fits": [{"seed": 1, "fit_time_s": 1.0}]}).encode()
+    assert content_sha256("x.json", a) == content_sha256("x.json", b) != content_sha256("x.json", c)
+
+
+def test_the_long_expert_decides_after_a_load_step_as_a_fresh_controller_does():
+    import numpy as np
+
+    from boostnet.controllers import LongHorizonMPC
+
+    from .test_mpc_long import context, random_states
+
+    v, i, vref, vin, g = random_states(300, seed=5)
+    ctx = context(0.1, g.copy(), vin)
+    kw = dict(horizon=4, blocking=[1, 5], w_v=1.0, w_i=0.05, w_sw=0.0, i_limit_a=40.0)
+    ctrl = LongHorizonMPC(**kw)
+    ctrl.reset(ctx)
+    ctrl.decide(v, i, vref, ctx)  # its block maps built for the first load
+    g2 = np.where(np.isfinite(1 / np.where(g > 0, g, np.nan)), g * 4.0, 1 / 5.0)  # every load steps
+    ctx.g_s[:] = g2  # as the simulator does at a load step: g in place, the one-period maps updated
+    ctx.maps.update(np.arange(g2.size), ctx.model, ctx.g_s, ctx.t_s)
+    after = ctrl.decide(v, i, vref, ctx)
+    fresh_ctx = context(0.1, g2.copy(), vin)
+    fresh = LongHorizonMPC(**kw)
+    fresh.reset(fresh_ctx)
+    want = fresh.decide(v, i, vref, fresh_ctx)
+    assert np.array_equal(after, want)

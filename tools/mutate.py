@@ -50,6 +50,7 @@ T_METRICS = ["tests/test_metrics.py", "tests/test_defects_metrics.py"]
 T_TRAINBR = ["tests/test_trainbr.py", "tests/test_defects_trainbr.py"]
 T_CLAIMS = ["tests/test_defects_claims.py"]
 T_IO = ["tests/test_defects_io.py"]
+T30 = "tests/test_reliab3.py"  # issue 30's tests
 
 
 @dataclass
@@ -477,6 +478,82 @@ MUTANTS: list[Mutant] = [
         [("sort_keys=True", "sort_keys=False")],
         T_IO,
         "JSON key order follows insertion order",
+    ),
+    # --- issue 30: mutants that survived the targeted tests and the whole suite; each has its test ---
+    M(
+        "issue30-blocking-as-long-as-horizon-refused",
+        "boostnet/pipeline/settings.py",
+        [("        if len(ex.blocking) > ex.horizon:", "        if len(ex.blocking) >= ex.horizon:")],
+        [f"{T30}::test_a_blocking_list_as_long_as_the_horizon_is_accepted"],
+        "settings: a blocking list as long as the horizon refused (> became >=)",
+    ),
+    M(
+        "issue30-disconnect-without-diverged-guard",
+        CLAIMS,
+        [
+            (
+                """    ok = np.isfinite(dev) and dev <= tol and not cx.ev.diverged(ANN, sc)
+    reason = (
+        "with no load nothing discharges""",
+                """    ok = np.isfinite(dev) and dev <= tol
+    reason = (
+        "with no load nothing discharges""",
+            )
+        ],
+        [f"{T30}::test_the_disconnect_claim_is_not_reproduced_when_the_ann_diverges_on_its_scenario"],
+        "claims.c_disconnect: no 'not diverged(ANN)' guard",
+    ),
+    M(
+        "issue30-blocked-split-val-by-test-fraction",
+        "boostnet/learning/split.py",
+        [
+            (
+                """        cut = np.cumsum([sizes["train"], sizes["val"]])
+        return dict(zip(PARTS""",
+                """        cut = np.cumsum([sizes["train"], sizes["test"]])
+        return dict(zip(PARTS""",
+            )
+        ],
+        [f"{T30}::test_the_blocked_split_sizes_validation_by_its_own_fraction"],
+        "blocked split: the validation block sized by the test fraction",
+    ),
+    M(
+        "issue30-swept-paths-group-not-per-job",
+        "boostnet/pipeline/callbacks.py",
+        [('in swept or "paths" in swept or any(', "in swept or any(")],
+        [f"{T30}::test_a_swept_paths_group_gives_each_job_its_own_folders"],
+        "IsolatedJobs: a swept paths group no longer per job",
+    ),
+    M(
+        "issue30-deploy-ignores-per-call",
+        "boostnet/export/deploy.py",
+        [
+            (
+                'c["n_disagreements_beyond_rounding"] == 0 and c.get("per_call_equals_batch", True) for c in ran',
+                'c["n_disagreements_beyond_rounding"] == 0 for c in ran',
+            )
+        ],
+        [f"{T30}::test_deploy_does_not_pass_when_the_per_call_entry_points_disagree_with_the_batch"],
+        "export.deploy: passed ignores per_call_equals_batch",
+    ),
+    M(
+        "issue30-has-timing-ignores-lists",
+        "boostnet/pipeline/lineage.py",
+        [("    return isinstance(obj, list) and any(_has_timing(v) for v in obj)", "    return False")],
+        [f"{T30}::test_timing_fields_inside_lists_are_masked_from_the_lineage_hash"],
+        "lineage._has_timing ignores lists (the contract: any field)",
+    ),
+    M(
+        "issue30-long-cache-ignores-g",
+        "boostnet/controllers/mpc_long.py",
+        [
+            (
+                'if self._maps is not None and np.array_equal(self._maps["g"], ctx.g_s):',
+                "if self._maps is not None:",
+            )
+        ],
+        [f"{T30}::test_the_long_expert_decides_after_a_load_step_as_a_fresh_controller_does"],
+        "long expert: the block-map cache ignores the load conductance g",
     ),
 ]
 
