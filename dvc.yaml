@@ -311,6 +311,7 @@ stages:
     - boostnet/report/figures.py
     - boostnet/report/general.py
     - boostnet/report/output.py
+    - boostnet/report/provenance.py
     - boostnet/report/render.py
     - boostnet/report/stage.py
     - boostnet/report/tables.py
