@@ -17,7 +17,7 @@ import sys
 from pathlib import Path
 
 from .graph import STAGES
-from .lineage import META, _diff, _short, stage_config
+from .lineage import META, _short, config_difference, stage_config
 
 
 def conflicts(params: dict, data: Path) -> list[str]:
@@ -40,20 +40,14 @@ def conflicts(params: dict, data: Path) -> list[str]:
         if not isinstance(made, dict):
             continue  # adopted files record no config: nothing to compare
         now = stage_config(cfg, name)
-        for key in sorted(set(made) & set(now)):
-            try:
-                d = _diff(made[key], now[key], key)
-            except RecursionError:
-                out.append(
-                    f"{data / name}: {META} nested too deep to compare (made by neither with this config)"
-                )
-                break
-            if d:
-                k, was, new = d
-                out.append(
-                    f"{data / name} was made with {k}={_short(was)}, params.yaml has {k}={_short(new)}"
-                )
-                break
+        try:
+            d = config_difference(name, made, now)
+        except RecursionError:
+            out.append(f"{data / name}: {META} nested too deep to compare (made by neither with this config)")
+            continue
+        if d:
+            k, was, new = d
+            out.append(f"{data / name} was made with {k}={_short(was)}, params.yaml has {k}={_short(new)}")
     return out
 
 

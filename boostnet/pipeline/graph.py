@@ -23,7 +23,8 @@ class Stage:
     stages it reads only where they exist (``dagger/`` under ``dataset=general``); ``target``:
     the file under the data (or reports) folder that make uses as the stage's output (a data
     stage's ``meta.json``: its commit writes it last, so a stage killed mid-commit is re-run); ``keys``:
-    the top-level config keys it reads (DVC params; make re-runs it when ARGS changes one);
+    the config keys its outputs depend on: a top-level section, or ``section.key`` for only that
+    leaf of it (DVC params; make re-runs it when ARGS changes one; lineage compares exactly these);
     ``conf``: config files it reads (``group:<name>``, ``scenario:<key>`` (the file a key names,
     default ``default``), ``scenarios`` (all shipped ones)); ``outs``: what DVC caches."""
 
@@ -95,7 +96,20 @@ STAGES: dict[str, Stage] = {
             target="data:dagger/meta.json",
             reads=("simulate", "split", "search"),
             optional=("train",),
-            keys=("seed", "features", "models", "dagger", "dataset", "evaluate", "plant", "expert", "scale"),
+            # of the evaluate section only what its networks depend on (a later evaluate's scenarios
+            # and controllers do not): key by key, so evaluating them on other scenarios needs no re-run
+            keys=(
+                "seed",
+                "features",
+                "models",
+                "dagger",
+                "dataset",
+                "evaluate.band",
+                "evaluate.steady_window_s",
+                "plant",
+                "expert",
+                "scale",
+            ),
             conf=(*BASE_CONF, "group:plant", "group:expert", "group:dagger", "scenarios"),
             outs=("data/dagger",),
             in_make=False,

@@ -329,17 +329,17 @@ class Inputs:
         made = meta.get("config_read")
         if self.config is None or made is None:
             return  # a reader outside the pipeline, or adopted files: nothing recorded to compare
-        for key in sorted(set(made) & set(self.config)):
-            d = _diff(made[key], self.config[key], key)
-            if d:
-                k, was, now = d
-                raise MissingArtifactError(
-                    self.root / producer,
-                    producer,
-                    f"made with {k}={_short(was)}, but this run of '{self.consumer}' has "
-                    f"{k}={_short(now)} (both stages read '{key}'): re-run '{producer}' with this "
-                    f"config, or pass {k}={_short(was)}",
-                )
+        d = config_difference(producer, made, self.config)
+        if d:
+            k, was, now = d
+            key = k.split(".", 1)[0]
+            raise MissingArtifactError(
+                self.root / producer,
+                producer,
+                f"made with {k}={_short(was)}, but this run of '{self.consumer}' has "
+                f"{k}={_short(now)} (both stages read '{key}'): re-run '{producer}' with this "
+                f"config, or pass {k}={_short(was)}",
+            )
 
     def has(self, rel: str, producer: str) -> bool:
         """Whether ``producer``'s last run wrote ``rel`` (an optional output)."""
@@ -443,8 +443,47 @@ def destination(path) -> str:
 
 
 def stage_config(cfg, stage: str) -> dict:
+    """The config ``stage``'s outputs depend on: its sections, and of a section named only by some
+    of its keys (``evaluate.band``) just those keys."""
     exp = experiment_config(cfg)
-    return {k: exp.get(k) for k in STAGES[stage].keys}
+    out: dict = {}
+    for k in STAGES[stage].keys:
+        section, _, leaf = k.partition(".")
+        if not leaf:
+            out[section] = exp.get(section)
+        else:
+            src = exp.get(section)
+            out.setdefault(section, {})[leaf] = src.get(leaf) if isinstance(src, dict) else None
+    return out
+
+
+def depends_on(producer: str) -> dict[str, set | None]:
+    """{section: None (all of it) or the set of its keys} that ``producer``'s outputs depend on."""
+    out: dict[str, set | None] = {}
+    for k in STAGES[producer].keys if producer in STAGES else ():
+        section, _, leaf = k.partition(".")
+        if not leaf:
+            out[section] = None
+        elif out.get(section, set()) is not None:
+            out.setdefault(section, set()).add(leaf)
+    return out
+
+
+def config_difference(producer: str, made: dict, now: dict):
+    """The first (key, made, now) where a config ``producer`` was made with and the current one differ,
+    in what the producer's outputs depend on (key by key: a section it reads in part is compared
+    only in those keys, also in a meta recorded whole by an older version), else None."""
+    deps = depends_on(producer)
+    for key in sorted(set(made) & set(now)):
+        a, b = made[key], now[key]
+        leaves = deps.get(key)
+        if leaves is not None:
+            a = {k: v for k, v in a.items() if k in leaves} if isinstance(a, dict) else a
+            b = {k: v for k, v in b.items() if k in leaves} if isinstance(b, dict) else b
+        d = _diff(a, b, key)
+        if d:
+            return d
+    return None
 
 
 def _pid_alive(pid: int) -> bool:
