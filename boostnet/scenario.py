@@ -720,6 +720,10 @@ def _read(path: Path):
         raise ConfigError(
             "scenario", str(path), f"a YAML file nested at most {MAX_YAML_DEPTH} deep"
         ) from None
+    except ConfigError as exc:  # the loader's refusal names no file: name it
+        if exc.key == "scenario" and str(exc.value).endswith("levels of nesting"):
+            raise ConfigError("scenario", f"{path} ({exc.value})", exc.allowed) from None
+        raise
 
 
 def _check_identity(raw: dict, path: Path, scenario_dir: Path, root: Path | None = None) -> None:
