@@ -244,11 +244,10 @@ def test_a_cost_flag_that_contradicts_its_own_ratio_flips_nothing(forged):
     assert c.verdict == "not measured" and "disagrees with itself" in c.reason, (c.verdict, c.reason)
 
 
-@pytest.mark.parametrize("how", ["edited after make bench", "no record"])
-def test_an_edited_or_unrecorded_bench_json_is_left_out(tmp_path, how):
+def test_an_edited_bench_json_is_left_out_of_the_report(tmp_path):
     import json
 
-    from boostnet.report.provenance import meta_path, write_vouched_json
+    from boostnet.report.provenance import write_vouched_json
 
     from .report_fixture import write_fixtures
 
@@ -256,17 +255,24 @@ def test_an_edited_or_unrecorded_bench_json_is_left_out(tmp_path, how):
     out = tmp_path / "reports"
     write_vouched_json(_BENCH, out / "bench.json")
     bench = json.loads((out / "bench.json").read_text())
-    bench["decision_cost"]["mpc_c_us"] = {"1": 9.0}
+    bench["decision_cost"]["mpc_c_us"] = {"1": 9.0}  # consistent with its ratio, but edited by hand
     bench["decision_cost"]["mpc_over_ann_time_ratio_at_N1"] = {"C -O2 scalar": {"median": 42.0}}
     artifact_io.write_json(bench, out / "bench.json")
-    if how == "no record":
-        meta_path(out / "bench.json").unlink()
     claims, md = _report(d, out)
     c = claims["computation"]
-    assert c.verdict == "not measured" and ("edited" in c.reason or "no bench.meta.json" in c.reason), (
-        c.reason
-    )
+    assert c.verdict == "not measured" and "edited" in c.reason, c.reason
     assert "bench.json left out" in md
+
+
+def test_a_bench_json_without_its_record_is_not_read(tmp_path):
+    from boostnet.report.provenance import meta_path, read_vouched_json, write_vouched_json
+
+    write_vouched_json(_BENCH, tmp_path / "bench.json")
+    doc, sha, why = read_vouched_json(tmp_path / "bench.json")
+    assert doc == _BENCH and sha and why is None
+    meta_path(tmp_path / "bench.json").unlink()
+    doc, sha, why = read_vouched_json(tmp_path / "bench.json")
+    assert doc is None and "no bench.meta.json" in why
 
 
 # --- 5. no write or delete through links; the staleness check reads no link and no giant file -------
