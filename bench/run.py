@@ -363,7 +363,9 @@ def main(argv: list[str] | None = None) -> int:
     emb = doc["sections"].get("embedded", {})
     if "summary" in emb and "skipped" not in emb["summary"]:
         doc["embedded_cost"] = emb["summary"]  # the same claim on the emulated Cortex-M4
-    artifact_io.write_json(doc, json_path)
+    from boostnet.report.provenance import write_vouched_json
+
+    write_vouched_json(doc, json_path)  # with bench.meta.json, its hash: the report reads it only so
     artifact_io.write_text(markdown(doc), out_dir / "bench.md")
     print(f"[bench] wrote {json_path} and {out_dir / 'bench.md'}" + (f"; failed: {failed}" if failed else ""))
     return 1 if failed else 0

@@ -23,8 +23,9 @@ class Stage:
     stages it reads only where they exist (``dagger/`` under ``dataset=general``); ``target``:
     the file under the data (or reports) folder that make uses as the stage's output (a data
     stage's ``meta.json``: its commit writes it last, so a stage killed mid-commit is re-run); ``keys``:
-    the config keys it reads, top-level or one key of a section (``train.restarts``: lineage compares
-    that key alone; make re-runs the stage when ARGS changes anything in its section; DVC params);
+    the config keys its outputs depend on: a top-level section, or ``section.key`` for only that
+    leaf of it (lineage compares exactly these; make re-runs the stage when ARGS changes anything in
+    a section it reads; DVC params);
     ``conf``: config files it reads (``group:<name>``, ``scenario:<key>`` (the file a key names,
     default ``default``), ``scenarios`` (all shipped ones), ``imitation`` (the validation scenarios,
     conf/scenario/select/)); ``outs``: what DVC caches."""
@@ -123,7 +124,20 @@ STAGES: dict[str, Stage] = {
             target="data:dagger/meta.json",
             reads=("simulate", "split", "search"),
             optional=("train",),
-            keys=("seed", "features", "models", "dagger", "dataset", "evaluate", "plant", "expert", "scale"),
+            # of the evaluate section only what its networks depend on (a later evaluate's scenarios
+            # and controllers do not): key by key, so evaluating them on other scenarios needs no re-run
+            keys=(
+                "seed",
+                "features",
+                "models",
+                "dagger",
+                "dataset",
+                "evaluate.band",
+                "evaluate.steady_window_s",
+                "plant",
+                "expert",
+                "scale",
+            ),
             conf=(*BASE_CONF, "group:plant", "group:expert", "group:dagger", "scenarios"),
             outs=("data/dagger",),
             in_make=False,

@@ -35,6 +35,7 @@ import json
 import os
 import re
 import shutil
+import stat
 import sys
 import tempfile
 from pathlib import Path
@@ -270,6 +271,13 @@ class Inputs:
             if not (self.root / producer).exists():
                 raise MissingArtifactError(self.root / producer, producer)
             if not mpath.is_file():
+                if os.path.lexists(self.root / producer / JOURNAL):
+                    raise MissingArtifactError(
+                        mpath,
+                        producer,
+                        f"missing: a commit of '{producer}' was killed midway ({JOURNAL} is left), so "
+                        f"nothing vouches for the torn folder; re-run '{producer}' (adopt refuses it)",
+                    )
                 raise MissingArtifactError(
                     mpath,
                     producer,
@@ -295,9 +303,21 @@ class Inputs:
             current = self.read_hashes.get(rel)  # a file this reader has read: its hash is known
             if current is None:
                 p = self.root / rel
-                if not p.is_file():
+                if not safe_rel(rel) or not os.path.lexists(p):
                     continue
-                current = content_sha256(rel, p.read_bytes())
+                bad = linked_part(self.root, rel)
+                if bad is not None or not p.is_file():
+                    raise MissingArtifactError(
+                        p, up, "a link or not a regular file (a stage's inputs are plain files)"
+                    )
+                if p.stat().st_size > MAX_READ_BYTES:
+                    raise MissingArtifactError(
+                        p, up, f"larger than {MAX_READ_BYTES} bytes (what one read may hold)"
+                    )
+                try:
+                    current = content_sha256(rel, p.read_bytes())
+                except (OSError, MemoryError) as exc:
+                    raise MissingArtifactError(p, up, f"unreadable ({type(exc).__name__})") from None
             if current != sha:
                 raise MissingArtifactError(
                     self.root / producer,
@@ -309,17 +329,17 @@ class Inputs:
         made = meta.get("config_read")
         if self.config is None or made is None:
             return  # a reader outside the pipeline, or adopted files: nothing recorded to compare
-        for key in sorted(set(made) & set(self.config)):
-            d = _diff(made[key], self.config[key], key)
-            if d:
-                k, was, now = d
-                raise MissingArtifactError(
-                    self.root / producer,
-                    producer,
-                    f"made with {k}={_short(was)}, but this run of '{self.consumer}' has "
-                    f"{k}={_short(now)} (both stages read '{key}'): re-run '{producer}' with this "
-                    f"config, or pass {k}={_short(was)}",
-                )
+        d = config_difference(producer, made, self.config)
+        if d:
+            k, was, now = d
+            key = k.split(".", 1)[0]
+            raise MissingArtifactError(
+                self.root / producer,
+                producer,
+                f"made with {k}={_short(was)}, but this run of '{self.consumer}' has "
+                f"{k}={_short(now)} (both stages read '{key}'): re-run '{producer}' with this "
+                f"config, or pass {k}={_short(was)}",
+            )
 
     def has(self, rel: str, producer: str) -> bool:
         """Whether ``producer``'s last run wrote ``rel`` (an optional output)."""
@@ -384,21 +404,86 @@ def check_stage_folder(key: str, root, name: str) -> None:
         raise ConfigError(key, str(dest), f"a stage folder inside {root} (this one leads to {real})")
 
 
+def linked_part(root, rel: str) -> Path | None:
+    """The first component of ``root/rel`` below ``root`` that is a symbolic link (or not a folder
+    where a folder must be), or None. ``root`` itself may be reached through a link; nothing below."""
+    p = Path(root)
+    parts = rel.split("/")
+    for i, part in enumerate(parts):
+        p = p / part
+        try:
+            st = os.lstat(p)
+        except FileNotFoundError:
+            return None
+        except OSError:
+            return p
+        if stat.S_ISLNK(st.st_mode) or (i < len(parts) - 1 and not stat.S_ISDIR(st.st_mode)):
+            return p
+    return None
+
+
+def check_no_links(key: str, root, stage: str) -> None:
+    """A stage folder holds no symbolic link at any depth (a commit would write or delete through
+    it, out of the data folder). One ConfigError line otherwise; before any work."""
+    top = Path(root) / stage
+    if not top.is_dir() or top.is_symlink():
+        return
+    for dirpath, dirnames, filenames in os.walk(top):  # os.walk never follows links
+        for n in dirnames + filenames:
+            q = Path(dirpath) / n
+            if q.is_symlink():
+                raise ConfigError(
+                    key, str(q), f"a stage folder without links (this one leads to {os.path.realpath(q)})"
+                )
+
+
 def destination(path) -> str:
     """A path a stage wrote under ``<data>/.staging/<stage>.<pid>.<tag>/``, as the path it commits to."""
     return re.sub(rf"/{re.escape(STAGING)}/[^/]+/", "/", str(path))
 
 
 def stage_config(cfg, stage: str) -> dict:
-    """The config a stage reads: its top-level keys, or one key of a section (``train.restarts``)."""
+    """The config ``stage``'s outputs depend on: its sections, and of a section named only by some
+    of its keys (``evaluate.band``) just those keys."""
     exp = experiment_config(cfg)
-    out = {}
+    out: dict = {}
     for k in STAGES[stage].keys:
-        v = exp
-        for part in k.split("."):
-            v = v.get(part) if isinstance(v, dict) else None
-        out[k] = v
+        section, _, leaf = k.partition(".")
+        if not leaf:
+            out[section] = exp.get(section)
+        else:
+            src = exp.get(section)
+            out.setdefault(section, {})[leaf] = src.get(leaf) if isinstance(src, dict) else None
     return out
+
+
+def depends_on(producer: str) -> dict[str, set | None]:
+    """{section: None (all of it) or the set of its keys} that ``producer``'s outputs depend on."""
+    out: dict[str, set | None] = {}
+    for k in STAGES[producer].keys if producer in STAGES else ():
+        section, _, leaf = k.partition(".")
+        if not leaf:
+            out[section] = None
+        elif out.get(section, set()) is not None:
+            out.setdefault(section, set()).add(leaf)
+    return out
+
+
+def config_difference(producer: str, made: dict, now: dict):
+    """The first (key, made, now) where a config ``producer`` was made with and the current one differ,
+    in what the producer's outputs depend on (key by key: a section it reads in part is compared
+    only in those keys, also in a meta recorded whole by an older version), else None."""
+    deps = depends_on(producer)
+    for key in sorted(set(made) & set(now)):
+        a, b = made[key], now[key]
+        leaves = deps.get(key)
+        if leaves is not None:
+            a = {k: v for k, v in a.items() if k in leaves} if isinstance(a, dict) else a
+            b = {k: v for k, v in b.items() if k in leaves} if isinstance(b, dict) else b
+        d = _diff(a, b, key)
+        if d:
+            return d
+    return None
 
 
 def _pid_alive(pid: int) -> bool:
@@ -419,6 +504,7 @@ class StageRun(Inputs):
         super().__init__(data_dir(cfg), stage, stage_config(cfg, stage))
         self.stage = stage
         check_stage_folder("paths.data_dir", self.root, stage)  # before any work
+        check_no_links("paths.data_dir", self.root, stage)
         self.config_sha256 = artifact_io.config_hash(experiment_config(cfg))
         self._staging: Path | None = None
         self.committed = False
@@ -489,6 +575,17 @@ class StageRun(Inputs):
                         previous += [
                             r for r in [*o.get("outputs", {}), *o.get("unvouched", [])] if safe_rel(r)
                         ]
+            # every path it moves to or removes resolved against the data folder: no link at any depth
+            previous = [r for r in previous if r.startswith(f"{self.stage}/")]
+            for r in sorted(set(previous) | set(rels) | {f"{self.stage}/{JOURNAL}", f"{self.stage}/{META}"}):
+                bad = linked_part(self.root, r)
+                if bad is not None:
+                    raise ConfigError(
+                        "paths.data_dir",
+                        str(bad),
+                        f"a stage folder without links (a commit of '{self.stage}' would write or "
+                        f"delete through this one, to {os.path.realpath(bad)})",
+                    )
             dest.mkdir(parents=True, exist_ok=True)
             artifact_io.write_json({"outputs": sorted(set(previous) | set(rels))}, journal)
             if old.is_file():
@@ -527,6 +624,7 @@ def adopt(root, stage: str, source: str = "", extra: dict | None = None) -> dict
     real_root = Path(os.path.realpath(root))
     if folder.is_symlink() or real_root not in Path(os.path.realpath(folder)).parents:
         raise MissingArtifactError(folder, stage, "a link out of the data folder: adopt a copy")
+    _whole_folder(root, stage)
     reader = Inputs(root)
     rels = []
     for p in sorted(folder.rglob("*")):
@@ -560,8 +658,31 @@ def adopt(root, stage: str, source: str = "", extra: dict | None = None) -> dict
     )
     record["meta_sha256"] = meta_digest(record)
     with _locked(root, exclusive=True):
+        _whole_folder(root, stage)  # again under the lock: no commit began meanwhile
         artifact_io.write_json(record, folder / META)
     return record
+
+
+def _whole_folder(root: Path, stage: str) -> None:
+    """Adopt records only a whole folder: none with a journal (a commit killed midway: some files
+    of the new run moved in, some of the old left) and none with a staging folder of that stage
+    (a run in progress, or one killed that the next run of the stage cleans up)."""
+    if os.path.lexists(root / stage / JOURNAL):
+        raise MissingArtifactError(
+            root / stage,
+            stage,
+            f"torn: a commit of '{stage}' was killed midway ({JOURNAL} is left); re-run '{stage}', "
+            "adopt records only whole folders",
+        )
+    staging = root / STAGING
+    left = sorted(p.name for p in staging.glob(f"{stage}.*")) if staging.is_dir() else []
+    if left:
+        raise MissingArtifactError(
+            root / stage,
+            stage,
+            f"not whole: a run of '{stage}' is in progress or was killed ({STAGING}/{left[0]} is left); "
+            f"re-run '{stage}' (or wait for it), adopt records only whole folders",
+        )
 
 
 def main(argv=None) -> int:
