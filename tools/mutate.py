@@ -121,7 +121,10 @@ MUTANTS: list[Mutant] = [
         MPC,
         [
             ("return (j_on < j_off).astype(np.float64)", "return (j_on <= j_off).astype(np.float64)"),
-            ("best = np.argmin(cost, axis=0)", "best = cost.shape[0] - 1 - np.argmin(cost[::-1], axis=0)"),
+            (
+                "best = np.argmin(self._costs(vc_v, il_a, vref_v, ctx), axis=0)",
+                "best = (lambda c: c.shape[0] - 1 - np.argmin(c[::-1], axis=0))(self._costs(vc_v, il_a, vref_v, ctx))",
+            ),
         ],
         T_MPC,
         "ties go to ON (fast path and enumeration)",
@@ -413,11 +416,11 @@ MUTANTS: list[Mutant] = [
         "pi_overshoot: margin dropped",
     ),
     M(
-        "claims-like-mpc-min-tolerance",
-        CLAIMS,
-        [("abs(x - y) <= max(rel * abs(y), ab)", "abs(x - y) <= min(rel * abs(y), ab)")],
-        T_CLAIMS,
-        "like_mpc: the smaller of the two tolerances",
+        "imitation-settling-without-floor",
+        "boostnet/imitation.py",
+        [("allow = y * m.settling_rel + m.settling_abs_s", "allow = y * m.settling_rel")],
+        ["tests/test_imitation.py", *T_CLAIMS],
+        "imitation: the settling margin without its 1 ms floor (a step the expert rides out)",
     ),
     M(
         "claims-like-mpc-unweighted",
@@ -492,16 +495,14 @@ MUTANTS: list[Mutant] = [
         CLAIMS,
         [
             (
-                """    ok = np.isfinite(dev) and dev <= tol and not cx.ev.diverged(ANN, sc)
-    reason = (
-        "with no load nothing discharges""",
-                """    ok = np.isfinite(dev) and dev <= tol
-    reason = (
-        "with no load nothing discharges""",
+                """    if ev.diverged(c, sc):
+        return False, f"{c} diverges"
+""",
+                "",
             )
         ],
         [f"{T30}::test_the_disconnect_claim_is_not_reproduced_when_the_ann_diverges_on_its_scenario"],
-        "claims.c_disconnect: no 'not diverged(ANN)' guard",
+        "claims: the transient rule (c_disconnect, c_double, the reconnect) without its diverged guard",
     ),
     M(
         "issue30-blocked-split-val-by-test-fraction",

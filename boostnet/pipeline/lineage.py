@@ -477,9 +477,9 @@ def config_difference(producer: str, made: dict, now: dict):
     for key in sorted(set(made) & set(now)):
         a, b = made[key], now[key]
         leaves = deps.get(key)
-        if leaves is not None:
-            a = {k: v for k, v in a.items() if k in leaves} if isinstance(a, dict) else a
-            b = {k: v for k, v in b.items() if k in leaves} if isinstance(b, dict) else b
+        if leaves is not None:  # an absent section counts as one whose leaves are all absent
+            a = {k: (a.get(k) if isinstance(a, dict) else None) for k in sorted(leaves)}
+            b = {k: (b.get(k) if isinstance(b, dict) else None) for k in sorted(leaves)}
         d = _diff(a, b, key)
         if d:
             return d
