@@ -96,6 +96,7 @@ stages:
     - expert
     - evaluate.band
     - evaluate.steady_window_s
+    - evaluate.osc_window_s
     - evaluate.diverge_v
     - scale
     deps:
@@ -151,6 +152,7 @@ stages:
     - expert
     - evaluate.band
     - evaluate.steady_window_s
+    - evaluate.osc_window_s
     - evaluate.diverge_v
     - scale
     deps:

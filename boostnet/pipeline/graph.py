@@ -48,6 +48,18 @@ class Stage:
 
 
 BASE_CONF = ("file:conf/config.yaml", "group:scale", "group:dataset")
+# What the closed-loop selection reads (search and train): the margins and validation scenarios, the
+# plant and expert it runs, and the evaluate stage's metric options (boostnet.pipeline.evaluate.metric_options).
+SELECTION_KEYS = (
+    "imitation",
+    "plant",
+    "expert",
+    "evaluate.band",
+    "evaluate.steady_window_s",
+    "evaluate.osc_window_s",
+    "evaluate.diverge_v",
+)
+SELECTION_CONF = (*BASE_CONF, "group:plant", "group:expert", "imitation")
 
 STAGES: dict[str, Stage] = {
     s.name: s
@@ -83,15 +95,10 @@ STAGES: dict[str, Stage] = {
                 "models",
                 "search",
                 "train.restarts",
-                "imitation",
-                "plant",
-                "expert",
-                "evaluate.band",
-                "evaluate.steady_window_s",
-                "evaluate.diverge_v",
+                *SELECTION_KEYS,
                 "scale",
             ),
-            conf=(*BASE_CONF, "group:plant", "group:expert", "imitation"),
+            conf=SELECTION_CONF,
             outs=("data/search",),
         ),
         Stage(
@@ -106,15 +113,10 @@ STAGES: dict[str, Stage] = {
                 "models",
                 "train",
                 "search",
-                "imitation",
-                "plant",
-                "expert",
-                "evaluate.band",
-                "evaluate.steady_window_s",
-                "evaluate.diverge_v",
+                *SELECTION_KEYS,
                 "scale",
             ),
-            conf=(*BASE_CONF, "group:plant", "group:expert", "imitation"),
+            conf=SELECTION_CONF,
             outs=("data/train",),
         ),
         Stage(
