@@ -431,3 +431,16 @@ def test_a_data_folder_reached_through_a_link_is_not_a_link_out(tmp_path):
     (tmp_path / "real" / "split").mkdir(parents=True)
     (tmp_path / "link").symlink_to(tmp_path / "real")
     check_stage_folder("paths.data_dir", tmp_path / "link", "split")  # inside, seen through the link
+
+
+def test_two_stages_reading_different_leaves_of_a_section_compare_only_the_shared_ones():
+    """train reads evaluate.band, steady_window_s, osc_window_s, diverge_v (the closed-loop
+    selection); dagger reads evaluate.band and steady_window_s: dagger is not refused over a leaf it
+    does not read, and still is over one both read."""
+    from boostnet.pipeline.lineage import config_difference
+
+    made = {"evaluate": {"band": 0.02, "steady_window_s": 0.01, "osc_window_s": 0.2, "diverge_v": 1000.0}}
+    assert config_difference("train", made, {"evaluate": {"band": 0.02, "steady_window_s": 0.01}}) is None
+    d = config_difference("train", made, {"evaluate": {"band": 0.03, "steady_window_s": 0.01}})
+    assert d is not None and d[0].startswith("evaluate")
+    assert config_difference("train", made, {"evaluate": None}) is not None  # absent: all leaves None

@@ -477,9 +477,15 @@ def config_difference(producer: str, made: dict, now: dict):
     for key in sorted(set(made) & set(now)):
         a, b = made[key], now[key]
         leaves = deps.get(key)
-        if leaves is not None:  # an absent section counts as one whose leaves are all absent
-            a = {k: (a.get(k) if isinstance(a, dict) else None) for k in sorted(leaves)}
-            b = {k: (b.get(k) if isinstance(b, dict) else None) for k in sorted(leaves)}
+        if leaves is not None:
+            # the leaves both stages read (a consumer reading part of the section records just its
+            # leaves); an absent section counts as one whose leaves are all absent
+            common = set(leaves)
+            for side in (a, b):
+                if isinstance(side, dict):
+                    common &= set(side)
+            a = {k: (a.get(k) if isinstance(a, dict) else None) for k in sorted(common)}
+            b = {k: (b.get(k) if isinstance(b, dict) else None) for k in sorted(common)}
         d = _diff(a, b, key)
         if d:
             return d
