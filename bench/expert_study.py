@@ -90,6 +90,7 @@ class Config:
     i_limit_a: float | None = I_LIMIT_A
     reference: bool = False
     w_sw: float = 0.0  # the N = 1 current-reference expert (MPC's default)
+    k_a_per_v: float = 10.0  # K of the current-reference term (expert=mpc_100uF: 0.1 A/V)
 
     @property
     def id(self) -> str:
@@ -102,6 +103,8 @@ class Config:
             s += f"_wi{self.w_i:g}" + ("ff" if self.load_feedforward else "")
         if self.w_sw:
             s += f"_sw{self.w_sw:g}"
+        if self.k_a_per_v != 10.0:
+            s += f"_K{self.k_a_per_v:g}"
         return s
 
     def controller(self, search: str = "bnb") -> LongHorizonMPC:
@@ -111,6 +114,7 @@ class Config:
             w_v=self.w_v,
             w_i=self.w_i,
             w_sw=self.w_sw,
+            k_a_per_v=self.k_a_per_v,
             load_feedforward=self.load_feedforward,
             i_limit_a=self.i_limit_a,
             weight_by_length=self.weight_by_length,
@@ -135,6 +139,7 @@ class Config:
             "w_v": self.w_v,
             "w_i": self.w_i,
             "w_sw": self.w_sw,
+            "k_a_per_v": self.k_a_per_v,
             "load_feedforward": self.load_feedforward,
             "i_limit_a": float("nan") if self.i_limit_a is None else self.i_limit_a,
             "search": "bnb",
@@ -145,6 +150,9 @@ REFERENCE = Config(horizon=1, blocking=(1,), w_v=0.0, w_i=1.0, i_limit_a=None, r
 HORIZONS = (6, 8, 10, 12)
 PATTERNS = ((1, 5), (1, 10), (1, 20), (1, 40), (1, 2, 4, 8, 16, 32))
 FINE_PATTERNS = ((1, 2), (1, 3), (1, 1, 2, 4, 8))  # 100 uF only
+
+
+K_100UF = (0.05, 0.1, 0.2, 0.5)
 
 
 def grid(plant: str, quick: bool = False) -> list[Config]:
@@ -191,6 +199,13 @@ def grid(plant: str, quick: bool = False) -> list[Config]:
         out.append(Config(6, (1,), w_v=0.0, w_i=1.0, load_feedforward=True))
         for pat in ((1, 2), (1, 5)):
             out.append(Config(8, pat, weight_by_length=True, w_v=0.0, w_i=1.0, load_feedforward=True))
+        # The current-reference gain range that regulates 100 uF at N = 1 (expert=mpc_100uF's K scan:
+        # 0.05-0.5 A/V), at N = 6 without blocking and at N = 8 over [1, 2]
+        for k in K_100UF:
+            out.append(Config(6, (1,), w_v=0.0, w_i=1.0, load_feedforward=True, k_a_per_v=k))
+            out.append(
+                Config(8, (1, 2), weight_by_length=True, w_v=0.0, w_i=1.0, load_feedforward=True, k_a_per_v=k)
+            )
     ids = [c.id for c in out]
     assert len(ids) == len(set(ids)), "duplicate config ids"
     return out
@@ -430,7 +445,7 @@ def segment_summary(checks: dict, plant: str, configs: list[str]) -> list[dict]:
 # ---------------------------------------------------------------------------------------------
 # Study
 # ---------------------------------------------------------------------------------------------
-def run_study(out: Path, quick: bool = False, plants=None, log=print) -> dict:
+def run_study(out: Path, quick: bool = False, plants=None, log=print, match: str | None = None) -> dict:
     t_start = time.perf_counter()
     load_before = load()
     scs = scenarios(quick)
@@ -439,7 +454,7 @@ def run_study(out: Path, quick: bool = False, plants=None, log=print) -> dict:
     for plant_name in plants:
         plant = PLANTS[plant_name]
         t_s = 1.0 / plant["fs_hz"]
-        configs = grid(plant_name, quick)
+        configs = [c for c in grid(plant_name, quick) if match is None or match in c.id]
         log(f"{plant_name}: {len(configs)} configs")
         for j, cfg in enumerate(configs):
             m, states, sim_s = closed_loop(cfg, plant, scs)
@@ -473,7 +488,10 @@ def run_study(out: Path, quick: bool = False, plants=None, log=print) -> dict:
     long.to_parquet(out / "expert_study.parquet", index=False)
 
     doc = {
-        "command": "python -m bench.expert_study" + (" --quick" if quick else ""),
+        "command": "python -m bench.expert_study"
+        + (" --quick" if quick else "")
+        + (f" --plants {' '.join(plants)}" if plants and not quick else "")
+        + (f" --match {match}" if match else ""),
         "rule": RULE_TEXT,
         "rule_tolerances": RULE,
         "metric_options": METRIC_OPTIONS,
@@ -998,8 +1016,11 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--out", required=True, type=Path)
     ap.add_argument("--quick", action="store_true", help="3 configs, 100 mF, two short scenarios")
     ap.add_argument("--plants", nargs="*", choices=list(PLANTS), default=None)
+    ap.add_argument("--match", default=None, help="only the configs whose id contains this (e.g. _K)")
     args = ap.parse_args(argv)
-    doc = run_study(args.out, quick=args.quick, plants=args.plants, log=lambda s: print(s, flush=True))
+    doc = run_study(
+        args.out, quick=args.quick, plants=args.plants, log=lambda s: print(s, flush=True), match=args.match
+    )
     print(f"total run time {doc['runtime_s']:.1f} s")
     return 0
 
