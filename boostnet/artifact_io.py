@@ -30,6 +30,17 @@ os.umask(_UMASK)
 SAMPLE_COLUMNS = {"t_s": "float", "vref_v": "float", "vc_v": "float", "il_a": "float", "s_opt": "int"}
 
 
+def pid_alive(pid: int) -> bool:
+    """Whether process ``pid`` exists (a lock's or a build folder's owner; another user's counts)."""
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
 def check_target(path, key: str = "output") -> None:
     """Refuse a write target that exists and is not a regular file or a link (one line).
 

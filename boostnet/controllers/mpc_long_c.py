@@ -20,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..artifact_io import pid_alive
 from ..errors import ConfigError
 from .base import ControlContext
 
@@ -93,16 +94,6 @@ def _library():
 PREFIX = "boostnet-mpc-long-"
 
 
-def _pid_alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:
-        return True
-    return True
-
-
 def clean_stale(tmp: str | None = None) -> list[str]:
     """Remove the compiled folders that killed runs of this user left in the temp dir (atexit does
     not run on SIGKILL): ``boostnet-mpc-long-<pid>-*`` of a pid no longer alive, owned by this user,
@@ -117,7 +108,7 @@ def clean_stale(tmp: str | None = None) -> list[str]:
         return gone
     for name in names:
         pid = name[len(PREFIX) :].split("-", 1)[0] if name.startswith(PREFIX) else ""
-        if not pid.isdigit() or _pid_alive(int(pid)):
+        if not pid.isdigit() or pid_alive(int(pid)):
             continue
         path = os.path.join(tmp, name)
         try:

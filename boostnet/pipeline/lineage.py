@@ -492,16 +492,6 @@ def config_difference(producer: str, made: dict, now: dict):
     return None
 
 
-def _pid_alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:
-        return True
-    return True
-
-
 class StageRun(Inputs):
     """One run of ``stage``: ``with StageRun(cfg, "split") as run:`` read with ``run.parquet(...)``,
     write under ``run.out()`` (a staging folder), end with ``run.commit(meta)``."""
@@ -533,7 +523,7 @@ class StageRun(Inputs):
                 )
             for old in base.glob(f"{self.stage}.*"):  # left by killed runs of this stage
                 pid = old.name.split(".")[1]
-                if pid.isdigit() and not _pid_alive(int(pid)):
+                if pid.isdigit() and not artifact_io.pid_alive(int(pid)):
                     shutil.rmtree(old, ignore_errors=True)
             self._staging = Path(tempfile.mkdtemp(dir=base, prefix=f"{self.stage}.{os.getpid()}."))
         d = self._staging / self.stage / sub

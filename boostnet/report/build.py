@@ -93,26 +93,11 @@ def options(user: dict | None) -> dict:
         if not ok or (k in POSITIVE and v <= 0) or v < 0:
             raise ConfigError(f"report.{k}", v, "a finite number " + ("> 0" if k in POSITIVE else ">= 0"))
     opts.update(user)
-    tol = {k: (dict(v) if isinstance(v, dict) else v) for k, v in TOLERANCES.items()}
+    tol = dict(TOLERANCES)
     for k, v in (opts.get("tolerances") or {}).items():
         if k not in TOLERANCES:
             raise ConfigError(f"report.tolerances.{k}", v, f"one of {sorted(TOLERANCES)}")
-        if isinstance(TOLERANCES[k], dict):  # per metric: [relative, absolute], both >= 0
-            if not isinstance(v, dict):
-                raise ConfigError(
-                    f"report.tolerances.{k}", v, f"a mapping with keys from {sorted(TOLERANCES[k])}"
-                )
-            for m, pair in v.items():
-                if m not in TOLERANCES[k]:
-                    raise ConfigError(f"report.tolerances.{k}.{m}", pair, f"one of {sorted(TOLERANCES[k])}")
-                if not (
-                    isinstance(pair, (list, tuple)) and len(pair) == 2 and all(_tolerance(x) for x in pair)
-                ):
-                    raise ConfigError(
-                        f"report.tolerances.{k}.{m}", pair, "a [relative, absolute] pair of numbers >= 0"
-                    )
-            tol[k].update(v)
-        elif not _tolerance(v):
+        if not _tolerance(v):
             raise ConfigError(f"report.tolerances.{k}", v, "a finite number >= 0")
         else:
             tol[k] = v
