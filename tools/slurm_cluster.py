@@ -56,7 +56,10 @@ class Layout:
         self.conf = base / "slurm.conf"
         self.munge = base / "munge"
         self.key = self.munge / "munge.key"
-        self.socket = self.munge / "munge.socket.2"
+        # The socket lives apart from the key: munged wants the key's folder closed to others
+        # (0700) and the socket's folder open to all for execute (0755), so clients can reach it.
+        self.sockets = base / "munge-socket"
+        self.socket = self.sockets / "munge.socket.2"
         self.state = base / "state"
         self.spool = base / "spool"
         self.log = base / "log"
@@ -298,13 +301,14 @@ def up(lay: Layout) -> int:
         return 0 if state else 1
     ctld_port = port("SLURM_CTLD_PORT", 6817)
     slurmd_port = port("SLURM_SLURMD_PORT", 6818)
-    for d in (lay.base, lay.munge, lay.state, lay.spool, lay.log, lay.run):
+    for d in (lay.base, lay.munge, lay.sockets, lay.state, lay.spool, lay.log, lay.run):
         if d.is_symlink():
             raise Failure(
                 f"{d} is a symbolic link: expected a plain folder (remove it, or use another --dir)"
             )
         d.mkdir(parents=True, exist_ok=True)
     lay.munge.chmod(0o700)
+    lay.sockets.chmod(0o755)
     if not any(running.values()):
         if not running["slurmctld"]:
             check_port(ctld_port, "SLURM_CTLD_PORT")
