@@ -380,7 +380,17 @@ def test_dvc_repro_then_nothing_then_only_the_changed_stage(tmp_path):
     project = copy_project(tmp_path / "project")
     env = dict(ENV, PATH=f"{Path(sys.executable).parent}{os.pathsep}{os.environ.get('PATH', '')}")
     params = subprocess.run(
-        [sys.executable, "-m", "stages.simulate", "--cfg", "job", "--resolve", *CI],
+        # one evaluate scenario: dvc's bookkeeping does not need three (a faster suite)
+        [
+            sys.executable,
+            "-m",
+            "stages.simulate",
+            "--cfg",
+            "job",
+            "--resolve",
+            *CI,
+            "evaluate.scenarios=[paper_normal]",
+        ],
         cwd=project,
         capture_output=True,
         text=True,

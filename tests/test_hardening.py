@@ -74,6 +74,9 @@ def test_bad_input_in_process(tmp_path, j):
     assert files_under(out) == []
 
 
+SMALL = ("search.hidden=[2,4]", "search.seeds=1", "evaluate.scenarios=[paper_load_double]")
+
+
 def _ci(d, *extra):
     return make_cfg(
         f"paths.data_dir={d}", f"paths.reports_dir={d}_reports", "scale=ci", "simulate.progress=false", *extra
@@ -327,7 +330,8 @@ def test_two_ci_runs_give_identical_artifacts(tmp_path):
     for j in range(2):
         d = tmp_path / f"run{j}"
         for stage in ("simulate", "split", "search", "train", "evaluate"):
-            _run(stage, _ci(d, "search.progress=false", "evaluate.progress=false"))
+            # Fewer candidates and one scenario: determinism does not need the whole grid (faster suite)
+            _run(stage, _ci(d, *SMALL, "search.progress=false", "evaluate.progress=false"))
         digests.append(_digest(d))
     assert digests[0] == digests[1]
     assert {

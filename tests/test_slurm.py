@@ -39,7 +39,11 @@ REQUIRE = os.environ.get("BOOSTNET_REQUIRE_SLURM") == "1"
 POINTS = "plant.c_f=0.09,0.11"
 N_POINTS = 2
 STAGES = ("simulate", "split", "search", "train", "evaluate", "report")
-ARGS = "scale=ci search.hidden=[2,4] search.seeds=1 search.n_jobs=2"
+# One evaluate scenario and one restart: the launchers' equality does not need more (about 1 min less)
+ARGS = (
+    "scale=ci search.hidden=[2,4] search.seeds=1 search.n_jobs=2 train.restarts=1 "
+    "evaluate.scenarios=[paper_load_double]"
+)
 SLURM_ARGS = "hydra.launcher.cpus_per_task=2 hydra.launcher.mem_gb=2 hydra.launcher.timeout_min=15"
 SWEEP_TIMEOUT_S = 900
 

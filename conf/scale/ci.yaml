@@ -19,3 +19,12 @@ train:
 evaluate:
   scenarios: [paper_normal, paper_load_disconnect, paper_load_double]
   progress: false
+dagger:                     # one short round: the stage's path, not its result (about 30 s with make long)
+  rounds: 1
+  episodes: 8
+  eval_episodes: 8
+  epochs: 100
+  ablation:
+    - [vref_v, vc_v, il_a]
+    - [vref_v, vc_v, il_a, io_a]
+  progress: false
