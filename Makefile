@@ -169,6 +169,11 @@ dvc-repro: | $(STAMP) ## Reproduce the pipeline with DVC (dvc.yaml; params.yaml 
 	@$(if $(wildcard .git),c=$$(git status --porcelain --untracked-files=all -- params.yaml dvc.lock .dvc .dvcignore | \
 	  grep -v '^?? .dvc/' | sed 's/^...//' | tr '\n' ' '); test -z "$$c" || echo "dvc-repro changed in git: $$c(git checkout params.yaml restores conf/'s params; .dvc/ is DVC's own, untracked)",true)
 
+# --- The documentation site (docs/, mkdocs.yml; MkDocs is in the dev extra) -----------------------
+.PHONY: docs
+docs: | $(STAMP) ## Build the documentation site from docs/ into site/ (warnings are errors)
+	$(PY) -m mkdocs build --strict --quiet --site-dir site
+
 clean: ## Remove generated artifacts (data/, reports/ outputs, Hydra outputs)
 	rm -rf $(DATA)/simulate $(DATA)/split $(DATA)/search $(DATA)/train $(DATA)/evaluate $(DATA)/export \
 	  $(DATA)/.make $(DATA)/.staging $(DATA)/.lineage.lock outputs multirun
@@ -184,7 +189,7 @@ LONG_GENERAL_ARGS = dataset=general expert=mpc_long features=[vref_v,vc_v,il_a,i
   search.hidden=[10] search.seeds=2 search.models=[br] \
   dagger.replicates=1 dagger.baseline_network=$(LONG_DATA)/train/br evaluate.controllers=[mpc,ann_br,pi_tuned] \
   dataset.cpl_share=0 dataset.pulsed_share=0 $(LONG_HELDOUT) $(OVERRIDES)
-# The long expert's DAgger part keeps the episodes and held-out scenarios it was measured on (README,
+# The long expert's DAgger part keeps the episodes and held-out scenarios it was measured on (docs/long-expert.md,
 # "The paper's pipeline on this expert"); the microgrid ones are make general's.
 LONG_HELDOUT = dagger.heldout=[heldout_vref85,heldout_vref100,heldout_vref110,heldout_vref115,heldout_vref_steps]
 .PHONY: long

@@ -392,7 +392,9 @@ def parse_scenario(
             if len(repr(raw)) <= 80
             else f"{repr(raw)[:60]}... ({type(raw).__name__}, {len(repr(raw))} characters)"
         )
-        raise ConfigError("scenario", shown, "a YAML mapping (see the scenario schema in README)")
+        raise ConfigError(
+            "scenario", shown, "a YAML mapping (see the scenario schema in docs/configuration.md)"
+        )
     name = raw.get("name", "unnamed")
     if not isinstance(name, str) or not NAME_PATTERN.fullmatch(name):
         raise ConfigError("scenario: name", name, NAME_ALLOWED)

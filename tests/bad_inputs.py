@@ -1,7 +1,7 @@
 """Bad inputs tried against the stages, and what each one must produce.
 
 Used by tests/test_hardening.py, and by ``python -m tests.bad_inputs`` which runs every case and
-prints the README table "bad inputs tried -> what happens" from the stages' actual answers.
+prints the table "bad inputs tried -> what happens" of docs/robustness.md from the stages' actual answers.
 """
 
 from __future__ import annotations

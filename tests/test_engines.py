@@ -208,7 +208,7 @@ def test_make_all_runs_every_stage_then_nothing(pipeline):
 
 def test_ci_scale_network_performs_like_the_mpc_in_closed_loop(pipeline):
     """Issue 29: the network the pipeline selects in closed loop meets the margins on the paper's
-    scenarios at ci scale, as at full scale (README, "Choosing the network in closed loop")."""
+    scenarios at ci scale, as at full scale (docs/pipeline.md, "Choosing the network in closed loop")."""
     project = pipeline[0]
     claims = {c["key"]: c for c in json.loads((project / "reports" / "claims.json").read_text())["claims"]}
     sel = json.loads((project / "data" / "search" / "selected.json").read_text())

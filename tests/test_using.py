@@ -346,7 +346,7 @@ def test_the_docs_the_code_cites_are_in_the_repository():
     files = [
         p for d in ("boostnet", "bench", "conf", "stages", "tests", "tools") for p in (ROOT / d).rglob("*.py")
     ]
-    files += [*(ROOT / "conf").rglob("*.yaml"), ROOT / "README.md"]
+    files += [*(ROOT / "conf").rglob("*.yaml"), ROOT / "README.md", *(ROOT / "docs").glob("*.md")]
     for path in files:
         text = path.read_text(encoding="utf-8")
         if path.name == "test_using.py":

@@ -1,4 +1,4 @@
-"""The closed-loop selection over pipeline seeds: one row per data folder (README, "Choosing the
+"""The closed-loop selection over pipeline seeds: one row per data folder (docs/pipeline.md, "Choosing the
 network in closed loop").
 
 usage: python tools/seed_table.py DATA_DIR [DATA_DIR ...]   (each a full pipeline's data folder

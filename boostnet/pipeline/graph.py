@@ -335,7 +335,7 @@ def dvc_yaml() -> str:
         stages[s.name] = st
     body = yaml.safe_dump({"stages": stages, "plots": DVC_PLOTS}, sort_keys=False, width=110)
     return (
-        f'# {HEADER}\n# DVC pipeline (README "Scaling out"): `make dvc-repro [ARGS=...]` writes params.yaml '
+        f"# {HEADER}\n# DVC pipeline (docs/scaling-out.md): `make dvc-repro [ARGS=...]` writes params.yaml "
         "(the composed\n# config) and runs `dvc repro`; artifacts stay in data/ and reports/.\n" + body
     )
 

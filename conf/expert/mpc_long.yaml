@@ -1,7 +1,7 @@
 # Long-horizon direct voltage MPC (boostnet/controllers/mpc_long.py): the paper's voltage cost
 # over a span long enough for the converter's non-minimum-phase response (~1 ms), by move blocking.
 # The cheapest configuration of the expert study that regulates 100 mF (python -m bench.expert_study;
-# bench/results/expert_study.md, README "The long-horizon expert").
+# bench/results/expert_study.md, docs/long-expert.md).
 name: mpc_long
 horizon: 8                 # moves N: 2^N sequences per decision
 blocking: [1, 25]          # periods per move: first 1, then 25 each (the last entry repeats): span 176 T = 8.8 ms

@@ -1,0 +1,112 @@
+"""README and the documentation site (docs/, mkdocs.yml): README fits a reader, every page is in the
+site's navigation, and the commands and repository paths the pages name exist (issue 32).
+
+The commands are checked without running them (the pipeline's own tests and CI run them): a
+`make X` names a target of the Makefile, a `python -m X` an importable module, a `python X.py` or
+a path in backticks an existing file. Paths under data/, reports/, multirun/, outputs/, site/ and
+/tmp are what the commands write, so they are not checked.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import re
+import subprocess
+import sys
+
+import pytest
+
+from .stagehelp import ROOT
+
+PAGES = sorted(p.name for p in (ROOT / "docs").glob("*.md"))
+TEXTS = {"README.md": ROOT / "README.md", **{f"docs/{p}": ROOT / "docs" / p for p in PAGES}}
+GENERATED = ("data/", "reports/", "multirun/", "outputs/", "site/", "/tmp", "$", "~", "<", ".venv")
+REPO_PATH = re.compile(
+    r"`((?:boostnet|stages|conf|tests|tools|bench|examples|docs|\.ci)/[A-Za-z0-9_./-]+\.(?:py|yaml|md|ipynb|c|h|json|png))`"
+)
+
+
+def targets() -> set[str]:
+    text = (ROOT / "Makefile").read_text() + (ROOT / "stages.mk").read_text()
+    names = set(re.findall(r"^([A-Za-z][\w.-]*)\s*:(?!=)", text, flags=re.M))
+    for line in re.findall(r"^\.PHONY:(.*)$", text, flags=re.M):
+        names |= set(line.split())
+    return names
+
+
+def code_lines(text: str) -> list[str]:
+    """Lines of fenced and indented code blocks, and inline code spans."""
+    out, fence = [], False
+    for line in text.splitlines():
+        if line.startswith("```"):
+            fence = not fence
+            continue
+        if fence or line.startswith("    "):
+            out.append(line.strip())
+    out += re.findall(r"`([^`\n]+)`", text)
+    return out
+
+
+def test_readme_fits_a_reader():
+    lines = (ROOT / "README.md").read_text().splitlines()
+    assert len(lines) < 300, f"README.md has {len(lines)} lines: move sections into docs/"
+    for heading in ("## Results at a glance", "## Quickstart", "## Where to read on"):
+        assert any(line.startswith(heading) for line in lines), heading
+
+
+def test_every_page_is_in_the_navigation_and_every_link_resolves():
+    nav = re.findall(r":\s*([\w-]+\.md)\s*$", (ROOT / "mkdocs.yml").read_text(), flags=re.M)
+    assert sorted(nav) == PAGES, "docs/*.md and mkdocs.yml's nav differ"
+    for name, path in TEXTS.items():
+        base = path.parent
+        for target in re.findall(r"\]\(([^)#\s]+)(?:#[^)]*)?\)", path.read_text()):
+            if "://" in target:
+                continue
+            assert (base / target).exists(), f"{name} links to {target}, which does not exist"
+
+
+@pytest.mark.parametrize("name", sorted(TEXTS))
+def test_the_commands_and_paths_a_page_names_exist(name):
+    text = TEXTS[name].read_text()
+    known = targets()
+    bad = []
+    for line in code_lines(text):
+        line = line.split(" # ")[0].split("  #")[0]  # a shell comment is prose
+        for m in re.finditer(r"(?:^|[;&|(]\s*)make\s+((?:-\S+\s+)*)([a-z][\w-]*)", line):
+            if "=" not in m.group(2) and m.group(2) not in known:
+                bad.append(f"make {m.group(2)}: no such target")
+        for m in re.finditer(r"python3?\s+-m\s+([\w.]+)", line):
+            mod = m.group(1).rstrip(".")  # "python -m stages.<stage>" names the package
+            if mod not in ("pip", "venv", "pytest") and importlib.util.find_spec(mod) is None:
+                bad.append(f"python -m {mod}: no such module")
+        for m in re.finditer(r"python3?\s+([\w./-]+\.py)", line):
+            if not (ROOT / m.group(1)).is_file() and not m.group(1).startswith(GENERATED):
+                bad.append(f"python {m.group(1)}: no such file")
+    for m in REPO_PATH.finditer(text):
+        p = m.group(1)
+        if not p.startswith(GENERATED) and "*" not in p and not (ROOT / p).exists():
+            bad.append(f"{p}: no such file")
+    assert not bad, f"{name}: " + "; ".join(sorted(set(bad)))
+
+
+def test_the_site_builds_without_warnings(tmp_path):
+    if importlib.util.find_spec("mkdocs") is None:
+        pytest.skip("mkdocs is not installed (pip install -e '.[docs]')")
+    r = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "mkdocs",
+            "build",
+            "--strict",
+            "--quiet",
+            "--site-dir",
+            str(tmp_path / "site"),
+        ],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert (tmp_path / "site" / "index.html").is_file()
