@@ -1,6 +1,9 @@
 """Report figures (matplotlib, Agg, no pyplot state); each returns PNG bytes and caption notes.
 
-PNGs are deterministic: same data -> same bytes (no 'Software' metadata, no timestamps).
+PNGs are deterministic: same data -> same bytes (no 'Software' metadata, no timestamps). Each
+figure is a :class:`~matplotlib.figure.Figure` drawn on its own Agg canvas: importing this module
+never switches matplotlib's backend (a notebook's inline plots keep working after
+``trial.figure()``).
 """
 
 from __future__ import annotations
@@ -8,10 +11,8 @@ from __future__ import annotations
 import io as _io
 
 import matplotlib
-
-matplotlib.use("Agg")
-
 import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.colors import ListedColormap
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
@@ -63,6 +64,7 @@ def style(c: str, k: int = 0) -> dict:
 
 
 def png(fig: Figure, dpi: int) -> bytes:
+    FigureCanvasAgg(fig)  # its own canvas: no pyplot, no backend switch
     buf = _io.BytesIO()
     fig.savefig(buf, format="png", dpi=dpi, metadata={"Software": None}, bbox_inches="tight", pad_inches=0.08)
     return buf.getvalue()

@@ -402,11 +402,9 @@ def plot_sweep(table, info, path: Path, dpi: int = 100) -> Path:
     panel per metric against the first swept key, a line per controller (and per value of the
     other swept keys).
     """
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
     import numpy as np
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
 
     wide = headline(table, info)
     swept = list(info["swept"])
@@ -423,13 +421,8 @@ def plot_sweep(table, info, path: Path, dpi: int = 100) -> Path:
         kx, ky = swept
         xs, ys = info["swept"][kx], info["swept"][ky]
         shown = [m for m in metrics if m in ("iae_vs", "overshoot_pct")] or metrics[:1]
-        fig, axes = plt.subplots(
-            len(shown),
-            len(controllers),
-            figsize=(2.6 * len(controllers) + 1, 2.5 * len(shown)),
-            squeeze=False,
-            constrained_layout=True,
-        )
+        fig = Figure(figsize=(2.6 * len(controllers) + 1, 2.5 * len(shown)), constrained_layout=True)
+        axes = fig.subplots(len(shown), len(controllers), squeeze=False)
         for i, m in enumerate(shown):
             vals = wide[m].to_numpy(dtype=float)
             vmin, vmax = (np.nanmin(vals), np.nanmax(vals)) if np.isfinite(vals).any() else (0.0, 1.0)
@@ -459,7 +452,8 @@ def plot_sweep(table, info, path: Path, dpi: int = 100) -> Path:
             fig.colorbar(im, ax=list(axes[i]), shrink=0.8)
     else:
         n = max(len(metrics), 1)
-        fig, axes = plt.subplots(1, n, figsize=(4 * n, 3.2), squeeze=False, constrained_layout=True)
+        fig = Figure(figsize=(4 * n, 3.2), constrained_layout=True)
+        axes = fig.subplots(1, n, squeeze=False)
         kx = swept[0] if swept else "job"
         others = swept[1:]
         for ax, m in zip(axes[0], metrics):
@@ -483,8 +477,8 @@ def plot_sweep(table, info, path: Path, dpi: int = 100) -> Path:
     import io
 
     buf = io.BytesIO()
+    FigureCanvasAgg(fig)  # its own canvas: no pyplot, no backend switch
     fig.savefig(buf, format="png", dpi=dpi)
-    plt.close(fig)
     return artifact_io.write_bytes(buf.getvalue(), Path(path))  # atomic; never onto a device or FIFO
 
 
