@@ -17,6 +17,7 @@ This module sits at the top, beside ``stages/``: it reads the config and the dat
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -26,6 +27,15 @@ from boostnet.errors import ConfigError
 
 #: Controllers tried when none are named: the MPC, the paper's BR network and the tuned PI.
 DEFAULT_CONTROLLERS = ("mpc", "ann_br", "pi_tuned")
+
+
+def _allowed() -> str:
+    from boostnet.pipeline.registry import CONTROLLERS
+
+    return (
+        f"one of {list(CONTROLLERS)}, the name of a controllers.<name> entry with _target_, or a "
+        "boostnet.controllers.base.Controller object (on the command line: module:Class)"
+    )
 
 
 def compose(overrides=(), data_dir: str | Path = "data"):
@@ -39,9 +49,47 @@ def compose(overrides=(), data_dir: str | Path = "data"):
     return cfg
 
 
+def is_override(word: str) -> bool:
+    """A Hydra override (key=value), not a controller: an "=" with no ":" before it
+    (``mymod:Hysteresis(band_a=0.5)`` is a controller, ``hydra.run.dir=/a:b`` an override)."""
+    return "=" in word and ":" not in word.partition("=")[0]
+
+
 def split_args(rest) -> tuple[list[str], list[str]]:
-    """A command line's positional words: (names, Hydra overrides key=value), in their order."""
-    return [a for a in rest if "=" not in a], [a for a in rest if "=" in a]
+    """A command line's positional words: (controllers, Hydra overrides key=value), in their order."""
+    return [a for a in rest if not is_override(a)], [a for a in rest if is_override(a)]
+
+
+SPEC_ALLOWED = (
+    "module:Class or module:Class(key=value, ...) with literal values (numbers, strings, True, False, None, "
+    "lists), the module a .py file in the current folder or on PYTHONPATH"
+)
+
+
+def controller_from_spec(word: str):
+    """A command line's controller: a name as it is (the registry's or a ``controllers.<name>``
+    entry's), ``module:Class`` constructed with no arguments, ``module:Class(band_a=0.5, ...)`` with
+    those keyword arguments (literals only)."""
+    import ast
+
+    from boostnet.pipeline.registry import CONTROLLERS, build_controller
+
+    word = word.strip()
+    if ":" not in word:  # a name: the registry's, or a controllers.<name> entry's (run checks which)
+        if "." in word and word not in CONTROLLERS:
+            raise ConfigError("controller", word, f"{SPEC_ALLOWED} (a colon between module and class)")
+        return word
+    ref, paren, args = word.partition("(")
+    params = {}
+    if paren:
+        try:
+            call = ast.parse("f(" + args, mode="eval").body  # the text after the class name
+            if not isinstance(call, ast.Call) or call.args or any(k.arg is None for k in call.keywords):
+                raise ValueError("keyword arguments only")
+            params = {k.arg: ast.literal_eval(k.value) for k in call.keywords}
+        except (SyntaxError, ValueError, TypeError):
+            raise ConfigError("controller", word, SPEC_ALLOWED) from None
+    return build_controller(ref, ref, params, target_key="controller")
 
 
 def check_out(out) -> None:
@@ -158,32 +206,62 @@ class Trial:
 def run(
     controllers=None, scenario: str = "paper_normal", *overrides: str, data_dir: str | Path = "data"
 ) -> Trial:
-    """Run ``controllers`` (names of the evaluate stage's registry; default
-    :data:`DEFAULT_CONTROLLERS`) on ``scenario`` (a shipped name or a YAML path) under the config
-    with ``overrides``. An ANN controller needs its network in ``data_dir`` (``make train``): a
-    named one that is missing raises MissingArtifactError; left to the default, it is skipped
-    with a note. Bad input raises ConfigError (one line)."""
+    """Run ``controllers`` on ``scenario`` (a shipped name or a YAML path) under the config with
+    ``overrides``.
+
+    ``controllers``: one or a list of registry names (the evaluate stage's, default
+    :data:`DEFAULT_CONTROLLERS`), names of ``controllers.<name>`` entries with ``_target_`` in the
+    config (or in ``overrides``), and your own :class:`~boostnet.controllers.base.Controller`
+    objects, each named by its ``name`` attribute or else its class name (names must be
+    distinct). An ANN controller needs its network in ``data_dir`` (``make train``): a named one
+    that is missing raises MissingArtifactError; left to the default, it is skipped with a note.
+    Bad input raises ConfigError (one line); a controller of yours whose ``decide`` returns
+    something other than one switch state (or duty) per scenario raises SimulationError."""
+    from boostnet.controllers.base import Controller, named
     from boostnet.errors import MissingArtifactError
     from boostnet.pipeline.evaluate import closed_loop, load_scenarios
     from boostnet.pipeline.lineage import Inputs
     from boostnet.pipeline.paths import project_path
-    from boostnet.pipeline.registry import ANN_CONTROLLERS, CONTROLLERS, make_controller, network_folder
-    from boostnet.pipeline.runner import validate
+    from boostnet.pipeline.registry import (
+        ANN_CONTROLLERS,
+        CONTROLLERS,
+        check_name,
+        make_controller,
+        network_folder,
+    )
+    from boostnet.pipeline.runner import fits, validate
 
-    named = controllers is not None
-    if isinstance(controllers, str):
+    named_ = controllers is not None
+    if isinstance(controllers, (str, Controller)):
         controllers = [controllers]
-    names = list(controllers) if named else list(DEFAULT_CONTROLLERS)
-    for n in names:
-        if n not in CONTROLLERS:
-            raise ConfigError("controller", n, f"one of {list(CONTROLLERS)}")
+    if named_ and not isinstance(controllers, (list, tuple)):
+        raise ConfigError("controllers", controllers, f"{_allowed()}, or a list of them")
+    items = list(controllers) if named_ else list(DEFAULT_CONTROLLERS)
+    names = []
+    for k, c in enumerate(items):
+        if isinstance(c, Controller):
+            items[k] = c = named(c)
+            check_name(f"{type(c.inner).__name__}.name", c.name)
+        elif isinstance(c, type) and issubclass(c, Controller):
+            raise ConfigError(
+                "controller", c.__name__, f"{_allowed()} (an instance: {c.__name__}(...), not the class)"
+            )
+        elif not isinstance(c, str):
+            raise ConfigError("controller", type(c).__name__, _allowed())
+        names.append(c if isinstance(c, str) else c.name)
     if not names or len(set(names)) != len(names):
-        raise ConfigError("controllers", names, f"distinct names from {list(CONTROLLERS)}")
+        raise ConfigError(
+            "controllers", names, "distinct names (registry names, or your controllers' name attributes)"
+        )
     if not isinstance(scenario, (str, Path)) or not str(scenario).strip():
         raise ConfigError(
             "scenario", scenario, "a shipped scenario name (conf/scenario/) or a path to a YAML file"
         )
-    listed = "[" + ",".join(names) + "]"
+    by_name = [c for c in items if isinstance(c, str)]
+    # evaluate.controllers lists the names (registry, or controllers.<name> entries of the config);
+    # your objects are not in the config: with only those the MPC stands in for the config's own
+    # checks, and the size is checked below for all of them.
+    listed = "[" + ",".join(by_name or ["mpc"]) + "]"
     cfg = compose(
         [
             *overrides,
@@ -192,14 +270,23 @@ def run(
         ],
         data_dir,
     )
+    entries = cfg.get("controllers") or {}
+    for n in by_name:
+        if n not in CONTROLLERS and not (isinstance(entries.get(n), Mapping) and "_target_" in entries[n]):
+            raise ConfigError("controller", n, _allowed())
     st = validate(cfg)  # every check a stage makes (schema, scenario files, gains, sizes)
+    (sc,) = load_scenarios(st, [str(scenario)])
+    fits("controllers x scenario x plant.fs_hz", len(names) * sc.periods(st.plant.fs_hz))
     inputs = Inputs(project_path(st.paths.data_dir))
     built, notes = [], []
-    for n in names:
+    for n, c in zip(names, items):
+        if not isinstance(c, str):
+            built.append(c)
+            continue
         try:
             built.append(make_controller(n, st, inputs))
         except MissingArtifactError as exc:
-            if named or n not in ANN_CONTROLLERS:
+            if named_ or n not in ANN_CONTROLLERS:
                 raise
             folder, stage = network_folder(n, st)
             notes.append(
@@ -207,7 +294,6 @@ def run(
             )
     if not built:
         raise ConfigError("controllers", names, "at least one controller that can run")
-    (sc,) = load_scenarios(st, [str(scenario)])
     traces, metrics = [], []
     for ctrl in built:
         res, met = closed_loop(ctrl, [sc], st)

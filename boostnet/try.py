@@ -3,10 +3,13 @@
     python -m boostnet.try paper_load_double                      # mpc, ann_br, pi_tuned
     python -m boostnet.try my_scenario.yaml mpc pi_tuned plant=paper_100uF expert.horizon=2
     python -m boostnet.try vref_step mpc ann_br --out /tmp/step.png --data-dir data
+    PYTHONPATH=examples python -m boostnet.try paper_normal mpc 'hysteresis:Hysteresis(band_a=0.5)'
 
 Arguments: a scenario (a shipped name, conf/scenario/<name>.yaml, or a path to a YAML file), then
-any controller names (the evaluate stage's: mpc, ann_br, ann_mlp, pi_paper, pi_tuned,
-fixed_duty), then any Hydra overrides (key=value) of the project's config. The networks come from
+any controllers: names of the evaluate stage's (mpc, ann_br, ann_mlp, pi_paper, pi_tuned,
+fixed_duty) or your own ``module:Class`` (a Controller subclass in a module in the current folder
+or on PYTHONPATH, constructed with no arguments, or ``module:Class(key=value, ...)`` with literal
+keyword arguments), then any Hydra overrides (key=value) of the project's config. The networks come from
 <data-dir>/train/ (``make train``); left to the default controllers, a missing one is skipped with
 a note. Prints the report's metrics table and writes the report's figure (default
 <reports>/try/<scenario>.png). Bad input: one line, exit 2.
@@ -24,7 +27,11 @@ def main(argv: list[str] | None = None) -> int:
         description="Run controllers on one scenario: metrics table and figure (the evaluate stage's closed loop).",
     )
     ap.add_argument("scenario", help="a shipped scenario name (conf/scenario/) or a path to a YAML file")
-    ap.add_argument("rest", nargs="*", help="controller names, then Hydra overrides key=value")
+    ap.add_argument(
+        "rest",
+        nargs="*",
+        help="controllers (names or module:Class[(key=value, ...)]), then Hydra overrides key=value",
+    )
     ap.add_argument(
         "--out", default=None, help="the figure's path (default <paths.reports_dir>/try/<scenario>.png)"
     )
@@ -33,15 +40,16 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     from boostnet.errors import ConfigError
     from boostnet.pipeline.paths import project_path
-    from boostnet.trial import check_out, refusal_line, run, split_args
+    from boostnet.trial import check_out, controller_from_spec, refusal_line, run, split_args
 
-    controllers, overrides = split_args(args.rest)
+    words, overrides = split_args(args.rest)
     try:
         from boostnet.pipeline.settings import MAX_DPI, MIN_DPI
 
         if args.dpi is not None and not MIN_DPI <= args.dpi <= MAX_DPI:
             raise ConfigError("--dpi", args.dpi, f"an integer in {MIN_DPI}..{MAX_DPI}")
         check_out(args.out)
+        controllers = [controller_from_spec(w) for w in words]
         trial = run(controllers or None, args.scenario, *overrides, data_dir=args.data_dir)
         out = (
             args.out or project_path(trial.settings.paths.reports_dir) / "try" / f"{trial.scenario.name}.png"

@@ -24,7 +24,7 @@ from . import settings
 from .config import experiment_config
 from .lineage import StageRun
 from .paths import ROOT, SCENARIO_DIR, data_dir
-from .registry import ANN_CONTROLLERS, make_controller, network_folder
+from .registry import ANN_CONTROLLERS, make_controller, network_folder, user_source
 
 
 def scenario_sha256(ref: str) -> str:
@@ -289,6 +289,9 @@ def run(cfg) -> dict:
         "scenarios": {s.name: s.to_dict() for s in scenarios},
         "scenario_sha256": {s.name: scenario_sha256(ref) for s, ref in zip(scenarios, ev.scenarios)},
     }
+    user = {n: user_source(st.controllers.user[n]) for n in names if n in st.controllers.user}
+    if user:  # your own controllers (controllers.<name> with _target_): which code made their rows
+        meta["user_controllers"] = user
     with stage:
         artifact_io.write_parquet(traces_df, stage.out() / "traces.parquet")
         artifact_io.write_parquet(metrics_df, stage.out() / "metrics.parquet")

@@ -37,11 +37,13 @@ def validate(cfg, stage: str | None = None) -> settings_schema.Settings:
     s = settings_schema.load(cfg)
     with within("expert"):
         make_expert(asdict(s.expert))
-    from .registry import CONTROLLERS
+    from .registry import CONTROLLERS, user_controller
 
     for name in ("pi_paper", "pi_tuned", "fixed_duty"):
         with within(f"controllers.{name}"):
             CONTROLLERS[name](s, None)  # the controllers check their own gains (ranges, shapes)
+    for name, entry in s.controllers.user.items():
+        user_controller(name, entry)  # your own: imported and constructed with its parameters
     # Every scenario a stage may load (each with its own generator: validating draws nothing the stage uses).
     refs = [s.simulate.scenario, *s.evaluate.scenarios, *s.export.closed_loop, *s.dagger.heldout]
     loaded = {
@@ -86,23 +88,27 @@ def memory_bytes() -> int:
         return 4 * 2**30
 
 
+def fits(key: str, periods: float) -> None:
+    """``periods`` simulated periods in all fit within half this machine's memory (one line otherwise)."""
+    from boostnet.scenario import BYTES_PER_PERIOD
+
+    budget = memory_bytes() // 2
+    if periods * BYTES_PER_PERIOD > budget:
+        raise ConfigError(
+            key,
+            float(f"{periods:.6g}"),
+            f"at most {budget // BYTES_PER_PERIOD} periods in all ({BYTES_PER_PERIOD} B each within half "
+            f"this machine's {memory_bytes() / 2**30:.1f} GiB of memory)",
+        )
+
+
 def check_sizes(s: settings_schema.Settings, loaded: dict) -> None:
     """What the simulations will allocate, refused before they start: each run within
     :data:`~boostnet.scenario.MAX_PERIODS` with its events a period apart, each stage's total
     within half this machine's memory at :data:`~boostnet.scenario.BYTES_PER_PERIOD` a period."""
-    from boostnet.scenario import BYTES_PER_PERIOD, MAX_EVENTS, MAX_PERIODS
+    from boostnet.scenario import MAX_EVENTS, MAX_PERIODS
 
     fs = s.plant.fs_hz
-    budget = memory_bytes() // 2
-
-    def fits(key: str, periods: float) -> None:
-        if periods * BYTES_PER_PERIOD > budget:
-            raise ConfigError(
-                key,
-                float(f"{periods:.6g}"),
-                f"at most {budget // BYTES_PER_PERIOD} periods in all ({BYTES_PER_PERIOD} B each within half "
-                f"this machine's {memory_bytes() / 2**30:.1f} GiB of memory)",
-            )
 
     for ref, sc in loaded.items():
         sc.check_timing(fs, f"scenario {ref}")

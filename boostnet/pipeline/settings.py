@@ -165,13 +165,19 @@ def one_or_list(v):
     return [v] if isinstance(v, str) else v
 
 
-def _controllers(key, v):
+def controllers_allowed(user=()) -> str:
     from .registry import CONTROLLERS
 
+    return (
+        f"a non-empty list of distinct names from {[*CONTROLLERS, *user]} "
+        "(your own controller: a controllers.<name> entry with _target_)"
+    )
+
+
+def _controllers(key, v):
+    """Names only here; :func:`load` checks each against the registry and the controllers section."""
     v = one_or_list(v)
-    return _list(
-        _str(tuple(CONTROLLERS)), f"a non-empty list of distinct names from {list(CONTROLLERS)}", unique=True
-    )(key, v)
+    return _list(_str(), controllers_allowed(), unique=True)(key, v)
 
 
 def _scenarios(key, v):
@@ -251,10 +257,53 @@ class FixedDutySetting:
 
 
 @dataclass(frozen=True)
+class UserEntry:
+    """``controllers.<name>: {_target_: module.Class, <parameter>: <value>, ...}``: your own
+    controller (a Controller subclass), constructed with the other keys as keyword arguments."""
+
+    target: str
+    params: dict
+
+
+@dataclass(frozen=True)
 class Controllers:
     pi_paper: PIPaperGains
     pi_tuned: PITunedGains
     fixed_duty: FixedDutySetting
+    #: name -> UserEntry: every entry of the section that has a ``_target_`` (not a key of its own)
+    user: dict = field(default_factory=dict, metadata={"entries": True})
+
+
+TARGET = "_target_"
+
+
+def _user_entries(raw: dict, prefix: str) -> tuple[dict, dict]:
+    """The ``controllers`` section split into (the shipped gains, {name: UserEntry}): an entry with
+    ``_target_`` is your own controller; its name must not be a registry name, its ``_target_``
+    must read module.Class and its other keys are keyword arguments (the runner imports and builds
+    it: a parameter the class does not take is refused there)."""
+    from .registry import CONTROLLERS, NAME_ALLOWED, check_name, split_target
+
+    rest, user = {}, {}
+    for name, v in raw.items():
+        if not (isinstance(v, dict) and TARGET in v):
+            rest[name] = v
+            continue
+        key = f"{prefix}{name}"
+        if name in CONTROLLERS:
+            raise ConfigError(
+                f"{key}.{TARGET}",
+                v[TARGET],
+                f"your controller under a name other than the shipped ones {list(CONTROLLERS)} ({NAME_ALLOWED})",
+            )
+        check_name(key, name)
+        split_target(f"{key}.{TARGET}", v[TARGET])
+        params = {k: x for k, x in v.items() if k != TARGET}
+        for k, x in params.items():
+            if not isinstance(k, str) or not k.isidentifier():
+                raise ConfigError(f"{key}.{k}", x, f"a keyword parameter name of {v[TARGET]} (an identifier)")
+        user[name] = UserEntry(target=v[TARGET], params=params)
+    return rest, user
 
 
 @dataclass(frozen=True)
@@ -484,16 +533,23 @@ def _build(cls, raw, prefix: str):
     if not isinstance(raw, dict):
         raise ConfigError(prefix, raw, f"a mapping with the keys {[f.name for f in fields(cls)]}")
     hints = get_type_hints(cls)
-    known = [f.name for f in fields(cls)]
+    entries = {}
+    if cls is Controllers:
+        raw, entries = _user_entries(raw, prefix)
+    known = [f.name for f in fields(cls) if not f.metadata.get("entries")]
     unknown = sorted(set(raw) - set(known), key=str)
     if unknown:
         k = unknown[0]
-        raise ConfigError(
-            f"{prefix}{k}", raw[k], f"a known key of {prefix.rstrip('.') or 'the config'}: {known}"
-        )
+        allowed = f"a known key of {prefix.rstrip('.') or 'the config'}: {known}"
+        if cls is Controllers:
+            allowed += f", or your own controller: {{{TARGET}: module.Class, <parameter>: <value>, ...}}"
+        raise ConfigError(f"{prefix}{k}", raw[k], allowed)
     values = {}
     for f in fields(cls):
         key = f"{prefix}{f.name}"
+        if f.metadata.get("entries"):
+            values[f.name] = entries
+            continue
         if f.name not in raw:
             if (cls, f.name) in OPTIONAL_KEYS or (cls is Settings and f.name in OPTIONAL_SECTIONS):
                 values[f.name] = None
@@ -551,6 +607,13 @@ def load(cfg) -> Settings:
             "split.train+split.val+split.test", float(f"{total:.12g}"), "fractions summing to 1 (within 1e-9)"
         )
     _check_expert(s.expert)
+    from .registry import CONTROLLERS
+
+    known = [*CONTROLLERS, *s.controllers.user]
+    if any(c not in known for c in s.evaluate.controllers):
+        raise ConfigError(
+            "evaluate.controllers", list(s.evaluate.controllers), controllers_allowed(s.controllers.user)
+        )
     if s.search.select_by not in s.search.models:
         raise ConfigError("search.select_by", s.search.select_by, f"one of search.models {s.search.models}")
     return s
