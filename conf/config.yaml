@@ -54,6 +54,8 @@ search:
                             # training budget, models.*) meets imitation.margins on imitation.scenarios;
                             # one_se: smallest size within one standard error of the best mean val accuracy;
                             # best: the best mean val accuracy (the paper's criterion). All three are reported.
+  per_model: true           # each model's size by the same rule on its own candidates (the MLP baseline is
+                            # not handed BR's size); false: every model at select_by's size
   n_jobs: 2
   progress: true
 

@@ -227,3 +227,54 @@ def test_knn_learnability_tells_a_function_of_the_inputs_from_one_of_a_hidden_va
     assert f["group"] == "episode" and f["groups"] == 6
     assert err(f, paper) < 0.05
     assert err(h, paper) > 0.8 * h["base_rate"] and err(h, with_io) < 0.25 * err(h, paper)
+
+
+def _grid(rows):
+    cols = ("model", "hidden", "seed", "val_accuracy", "passed", "worst_use", "failures")
+    return pd.DataFrame([dict(zip(cols, r)) for r in rows])
+
+
+def test_the_baselines_size_is_chosen_by_the_same_closed_loop_rule_on_its_grid_fits():
+    """search.per_model: the MLP's size is the smallest with a grid restart within the margins (its
+    restart by the smallest worst use), not BR's size; with none within, the closest candidate's."""
+    from boostnet.pipeline.search import _grid_rule
+
+    g = _grid(
+        [
+            ("mlp", 2, 0, 0.99, False, 3.0, "settling"),
+            ("mlp", 2, 1, 0.80, False, 1.5, "sse"),
+            ("mlp", 4, 0, 0.70, True, 0.9, ""),
+            ("mlp", 4, 1, 0.98, True, 0.4, ""),
+            ("mlp", 6, 0, 0.99, True, 0.1, ""),
+            ("br", 1, 0, 0.99, True, 0.0, ""),  # another model's rows are not the MLP's
+        ]
+    )
+    r = _grid_rule(g, "mlp")
+    assert (r["hidden"], r["seed"], r["passed"]) == (4, 1, True)
+    none = g[g["model"] == "mlp"].assign(passed=False)
+    r = _grid_rule(none, "mlp")
+    assert (r["hidden"], r["seed"], r["passed"]) == (6, 0, False)  # the smallest worst use
+
+
+def test_train_takes_each_models_own_size_and_an_older_search_gives_every_model_its_hidden(tmp_path):
+    from boostnet.errors import MissingArtifactError
+    from boostnet.pipeline.train import selected_hidden_by_model
+
+    class Inputs:  # what lineage.Inputs gives train: the recorded selected.json
+        root = tmp_path
+
+        def __init__(self, doc):
+            self.doc = doc
+
+        def json(self, rel, stage):
+            return self.doc
+
+    got = selected_hidden_by_model(
+        Inputs({"hidden": 2, "hidden_by_model": {"br": 2, "mlp": 5}}), ["br", "mlp"]
+    )
+    assert {m: h for m, (h, _) in got.items()} == {"br": 2, "mlp": 5}
+    assert "hidden_by_model.mlp" in got["mlp"][1]
+    old = selected_hidden_by_model(Inputs({"hidden": 3}), ["br", "mlp"])
+    assert {m: h for m, (h, _) in old.items()} == {"br": 3, "mlp": 3}
+    with pytest.raises(MissingArtifactError, match="hidden_by_model.mlp"):
+        selected_hidden_by_model(Inputs({"hidden": 2, "hidden_by_model": {"mlp": 0}}), ["br", "mlp"])

@@ -60,6 +60,17 @@ def run(cfg) -> dict:
     cl_rows, rules = closed_loop_selection(st, c, data, rows, sel)
     cl_wall = time.perf_counter() - t1
     sel["hidden"] = rules[c["rule"]]["hidden"]
+    # Each model's own size (search.per_model): the baseline chosen by the rule that chose BR's, not
+    # handed BR's size; with per_model=false every model gets select_by's size.
+    by_model = {}
+    for m in c["models"]:
+        if m == c["select_by"] or not c["per_model"]:
+            by_model[m] = sel["hidden"]
+        elif c["rule"] == "closed_loop":
+            by_model[m] = rules["closed_loop_by_model"][m]["hidden"]
+        else:
+            by_model[m] = int(grid.select_hidden(results, m, offline)["hidden"])
+    sel["hidden_by_model"] = by_model
     sel["rule"] = c["rule"]
     sel["rules"] = rules
     sel.update(
@@ -89,7 +100,7 @@ def run(cfg) -> dict:
     out = data_dir(cfg) / "search"
     print(
         f"search: {len(tasks)} fits in {wall:.1f} s, closed-loop selection in {cl_wall:.1f} s; selected "
-        f"hidden={sel['hidden']} ({c['rule']} on {c['select_by']}; one_se {rules['one_se']['hidden']}, "
+        f"hidden={sel['hidden']} ({c['rule']} on {c['select_by']}; per model {sel['hidden_by_model']}; one_se {rules['one_se']['hidden']}, "
         f"best {rules['best']['hidden']}, paper {grid.PAPER_HIDDEN}) -> {out}"
     )
     return sel
@@ -139,31 +150,33 @@ def closed_loop_selection(st, c: dict, data: dict, grid_rows: list[dict], offlin
 
     judge(grid_rows, "grid", c["params"])
     by = c["select_by"]
-    params = {by: grid.model_params(asdict(st.models), by)}  # the training budget
-    fitted: dict[int, pd.DataFrame] = {}
+    fitted: dict[str, dict[int, pd.DataFrame]] = {}
 
-    def fit_size(h):
-        if h not in fitted:
-            tasks = [(by, h, c["seed"] + j) for j in range(st.train.restarts)]
+    def fit_size(h, m=by):
+        done = fitted.setdefault(m, {})
+        if h not in done:
+            params = {m: grid.model_params(asdict(st.models), m)}  # the training budget
+            tasks = [(m, h, c["seed"] + j) for j in range(st.train.restarts)]
             rows = grid.run_fits(
-                tasks, params, data, n_jobs=c["n_jobs"], keep=True, desc=f"closed loop h={h}"
+                tasks, params, data, n_jobs=c["n_jobs"], keep=True, desc=f"closed loop {m} h={h}"
             )
-            fitted[h] = judge(rows, "train_budget", params)
-        return fitted[h]
+            done[h] = judge(rows, "train_budget", params)
+        return done[h]
 
-    chosen = None
-    for h in sorted(c["hidden"]):
-        df = fit_size(h)
-        if df["passed"].any():
-            chosen = h
-            break
-    rules = {}
-    if chosen is None:  # nothing met the margins: the size of the candidate closest to them
-        allc = pd.concat(list(fitted.values()), ignore_index=True)
-        chosen = int(allc.sort_values(["worst_use", "hidden"], kind="stable")["hidden"].iloc[0])
-    df = fitted[chosen].reset_index(drop=True)
-    k, ok = selection.pick(df.assign(candidate=range(len(df))))
-    rules["closed_loop"] = _rule_row(df.iloc[k], ok, "the smallest size whose best restart meets the margins")
+    def closed_loop_rule(m):
+        chosen = None
+        for h in sorted(c["hidden"]):
+            if fit_size(h, m)["passed"].any():
+                chosen = h
+                break
+        if chosen is None:  # nothing met the margins: the size of the candidate closest to them
+            allc = pd.concat(list(fitted[m].values()), ignore_index=True)
+            chosen = int(allc.sort_values(["worst_use", "hidden"], kind="stable")["hidden"].iloc[0])
+        df = fitted[m][chosen].reset_index(drop=True)
+        k, ok = selection.pick(df.assign(candidate=range(len(df))))
+        return _rule_row(df.iloc[k], ok, "the smallest size whose best restart meets the margins")
+
+    rules = {"closed_loop": closed_loop_rule(by)}
     for rule, h in (("one_se", offline["hidden"]), ("best", offline["best_hidden"])):
         df = fit_size(int(h)).reset_index(drop=True)
         k = int(df["val_accuracy"].to_numpy().argmax())  # the first best: lowest seed on ties
@@ -177,7 +190,28 @@ def closed_loop_selection(st, c: dict, data: dict, grid_rows: list[dict], offlin
         "hidden": int(ok_sizes[0]) if ok_sizes else None,
         "note": "the closed-loop rule on the grid's own fits (search.epochs, search.seeds restarts)",
     }
+    if c["per_model"] and c["rule"] == "closed_loop":
+        # The other models (the MLP baseline) by the same rule on their grid fits, which ran in closed
+        # loop above: no further fits (the train stage then fits train.restarts at its budget and
+        # keeps the closed-loop best, as for BR).
+        rules["closed_loop_by_model"] = {by: rules["closed_loop"]}
+        for m in c["models"]:
+            if m != by:
+                rules["closed_loop_by_model"][m] = _grid_rule(frames[0], m)
     return pd.concat(frames, ignore_index=True), rules
+
+
+def _grid_rule(grid: pd.DataFrame, m: str) -> dict:
+    """The closed-loop rule on one model's grid fits: the smallest size with a restart within the
+    margins, its restart by the smallest worst margin use; none within: the closest candidate."""
+    g = grid[grid["model"] == m].sort_values(["hidden", "seed"], kind="stable").reset_index(drop=True)
+    ok = g[g["passed"]]
+    if len(ok):
+        h = int(ok["hidden"].iloc[0])
+        r = ok[ok["hidden"] == h].sort_values(["worst_use", "seed"], kind="stable").iloc[0]
+        return _rule_row(r, True, "the smallest size with a grid restart within the margins (search budget)")
+    r = g.sort_values(["worst_use", "hidden", "seed"], kind="stable").iloc[0]
+    return _rule_row(r, False, "no grid restart within the margins: the closest one's size (search budget)")
 
 
 def _budget(params: dict, model: str) -> int:

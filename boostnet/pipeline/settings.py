@@ -364,6 +364,7 @@ class Search:
     epochs: int | None = kind(_int(1, allow_none=True))
     select_by: str = kind(_model)
     rule: str = kind(_str(("closed_loop", "one_se", "best")))
+    per_model: bool = kind(_bool)
     n_jobs: int = kind(_n_jobs)
     progress: bool = kind(_bool)
 

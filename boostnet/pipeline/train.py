@@ -76,6 +76,22 @@ def selected_hidden(inputs) -> tuple[int, str]:
     return int(h), rel  # relative: artifacts do not record where they live
 
 
+def selected_hidden_by_model(inputs, models) -> dict[str, tuple[int, str]]:
+    """Each model's size from the search (``hidden_by_model``, search.per_model); a selected.json
+    without it (an older search) gives every model its ``hidden``."""
+    h, rel = selected_hidden(inputs)
+    own = inputs.json(rel, "search").get("hidden_by_model") or {}
+    out = {}
+    for m in models:
+        v = own.get(m, h)
+        if isinstance(v, bool) or not isinstance(v, int) or v < 1:
+            raise MissingArtifactError(
+                inputs.root / rel, "search", f"invalid ('hidden_by_model.{m}' = {v!r})"
+            )
+        out[m] = (int(v), rel if m not in own else f"{rel} (hidden_by_model.{m})")
+    return out
+
+
 def run(cfg) -> dict:
     st = settings.load(cfg)
     stage = StageRun(cfg, "train")
@@ -85,9 +101,9 @@ def run(cfg) -> dict:
         for p in ("train", "val", "test")
     }
     if st.train.hidden is not None:
-        hidden, source = st.train.hidden, "train.hidden"
+        sizes = {m: (st.train.hidden, "train.hidden") for m in st.train.models}
     else:
-        hidden, source = selected_hidden(stage)
+        sizes = selected_hidden_by_model(stage, st.train.models)
     from boostnet.learning import search as grid
 
     c = train_settings(st)
@@ -104,14 +120,14 @@ def run(cfg) -> dict:
             },
             c["features"],
         )
-    tasks = [(m, hidden, c["seed"] + j) for m in c["models"] for j in range(c["restarts"])]
+    tasks = [(m, sizes[m][0], c["seed"] + j) for m in c["models"] for j in range(c["restarts"])]
     t0 = time.perf_counter()
     rows = grid.run_fits(
         tasks, c["params"], data, n_jobs=c["n_jobs"], progress=c["progress"], keep=True, desc="train"
     )
     alt_rows = []
     if alt is not None:
-        alt_tasks = [(m, hidden, c["seed"]) for m in c["models"]]
+        alt_tasks = [(m, sizes[m][0], c["seed"]) for m in c["models"]]
         alt_rows = grid.run_fits(
             alt_tasks, c["params"], alt, n_jobs=c["n_jobs"], progress=False, keep=True, desc="alt"
         )
@@ -147,8 +163,8 @@ def run(cfg) -> dict:
         arrays = best["_arrays"]
         metrics = {
             "model": m,
-            "hidden": hidden,
-            "hidden_source": source,
+            "hidden": sizes[m][0],
+            "hidden_source": sizes[m][1],
             "seed": best["seed"],
             "test_accuracy": network.accuracy(arrays, Xte, yte),
             "val_accuracy": best["val_accuracy"],
@@ -213,7 +229,7 @@ def run(cfg) -> dict:
         stage.commit()
     out = data_dir(cfg) / "train"
     print(
-        f"train: hidden={hidden} ({source}) in {wall:.1f} s; "
+        f"train: hidden {', '.join(f'{m} {h}' for m, (h, _) in sizes.items())} in {wall:.1f} s; "
         + ", ".join(f"{m} test {s['test_accuracy']:.4f}" for m, s in summary.items())
         + f" -> {out}"
     )

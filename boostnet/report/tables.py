@@ -593,6 +593,12 @@ def selection_table(art) -> Table | None:
             f" The closed-loop rule on the grid's own fits (search budget, fewer restarts) picks "
             f"{'no size' if sb['hidden'] is None else same}."
         )
+    for m, r in sorted((rules.get("closed_loop_by_model") or {}).items()):
+        if m != art.selected.get("select_by"):
+            cap += (
+                f" The {md_text(m)} baseline's own size, by the same rule on its grid fits (search.per_model): "
+                f"{r['hidden']} ({'a restart within' if r['passed'] else 'none within'} the margins)."
+            )
     return Table(
         ["rule", "hidden", "seed", "val acc (%)", "meets margins", "margin use", "first failures"],
         rows,
