@@ -177,17 +177,20 @@ def _locked(root: Path, exclusive: bool):
         os.close(fd)  # releases the lock
 
 
-def _diff(a, b, prefix: str):
-    """The first config leaf (dotted key, a, b) where ``a`` and ``b`` differ, results-relevant only."""
+def _diffs(a, b, prefix: str):
+    """Each config leaf (dotted key, a, b) where ``a`` and ``b`` differ, results-relevant only, in
+    sorted key order."""
     if isinstance(a, dict) and isinstance(b, dict):
         for k in sorted(set(a) | set(b)):
-            if k in NOT_RESULTS:
-                continue
-            d = _diff(a.get(k), b.get(k), f"{prefix}.{k}")
-            if d:
-                return d
-        return None
-    return None if a == b else (prefix, a, b)
+            if k not in NOT_RESULTS:
+                yield from _diffs(a.get(k), b.get(k), f"{prefix}.{k}")
+    elif a != b:
+        yield (prefix, a, b)
+
+
+def _diff(a, b, prefix: str):
+    """The first config leaf (dotted key, a, b) where ``a`` and ``b`` differ, results-relevant only."""
+    return next(_diffs(a, b, prefix), None)
 
 
 def _override(v) -> str:
@@ -473,6 +476,15 @@ def config_difference(producer: str, made: dict, now: dict):
     """The first (key, made, now) where a config ``producer`` was made with and the current one differ,
     in what the producer's outputs depend on (key by key: a section it reads in part is compared
     only in those keys, also in a meta recorded whole by an older version), else None."""
+    return next(_config_differences(producer, made, now), None)
+
+
+def config_differences(producer: str, made: dict, now: dict) -> list[tuple[str, object, object]]:
+    """Every (key, made, now) where they differ, as :func:`config_difference` compares them."""
+    return list(_config_differences(producer, made, now))
+
+
+def _config_differences(producer: str, made: dict, now: dict):
     deps = depends_on(producer)
     for key in sorted(set(made) & set(now)):
         a, b = made[key], now[key]
@@ -486,10 +498,7 @@ def config_difference(producer: str, made: dict, now: dict):
                     common &= set(side)
             a = {k: (a.get(k) if isinstance(a, dict) else None) for k in sorted(common)}
             b = {k: (b.get(k) if isinstance(b, dict) else None) for k in sorted(common)}
-        d = _diff(a, b, key)
-        if d:
-            return d
-    return None
+        yield from _diffs(a, b, key)
 
 
 class StageRun(Inputs):
