@@ -55,12 +55,38 @@ _mine = $(strip $(foreach o,$(OVERRIDES),$(if $(filter $(call _root,$(o)),$(KEYS
           $(filter-out $(KNOWN_KEYS),$(call _root,$(o)))),$(o))))
 _sq = '$(subst ','\'',$(1))'
 _dry := $(findstring n,$(firstword -$(MAKEFLAGS)))$(findstring q,$(firstword -$(MAKEFLAGS)))
-ifneq ($(filter all $(STAGES) sweep $(DATA)/% $(REPORTS)/%,$(MAKECMDGOALS)),)
-_changed := $(foreach s,$(STAGES),$(shell f=$(call ARGSTAMP,$(s)) a=$(call _sq,$(call _mine,$(s))); \
-              if [ -f "$$f" ] && [ "$$(cat "$$f")" = "$$a" ]; then :; elif [ -n "$(_dry)" ]; then echo "$$f"; \
-              else mkdir -p "$${f%/*}" && printf '%s\n' "$$a" > "$$f"; fi))
-.PHONY: $(_changed)
+# The stages the goals can re-run in $(DATA): those named (all: report export plots; sweep and
+# general: train; a file under $(DATA)/<stage>/ or $(REPORTS)/), and every stage they read.
+_reads = $(sort $(foreach s,$(1),$(s) $(call _reads,$(READS_$(s)))))
+GOAL_STAGES := $(call _reads,$(foreach g,$(MAKECMDGOALS),$(if $(filter all,$(g)),report export plots) \
+  $(filter $(STAGES),$(g)) $(if $(filter sweep general,$(g)),train) $(if $(filter $(REPORTS)/%,$(g)),report plots) \
+  $(if $(filter $(DATA)/%,$(g)),$(filter $(STAGES),$(firstword $(subst /, ,$(patsubst $(DATA)/%,%,$(g))))))))
+# The re-run guard (boostnet/pipeline/make_guard.py). Before any stamp or artifact is written: of the
+# stages whose overrides differ from their last make's (or have no record), each with a meta.json
+# in $(DATA) is compared with the config it would run with; a key that differs and that the
+# overrides do not set (a forgotten ARGS=scale=ci) stops make in one line. FORCE=1 skips the guard.
+FORCE ?=
+GUARD = $(PY) -m boostnet.pipeline.make_guard
+_guard_failed = $(1): make could not check what its stage folders were made with ($(GUARD) failed): \
+  run make install, or FORCE=1 to re-run without the check
+ifneq ($(GOAL_STAGES),)
+_changed := $(foreach s,$(GOAL_STAGES),$(shell f=$(call ARGSTAMP,$(s)) a=$(call _sq,$(call _mine,$(s))); \
+              [ -f "$$f" ] && [ "$$(cat "$$f")" = "$$a" ] || echo $(s)))
+_guarded := $(if $(FORCE),,$(foreach s,$(_changed),$(if $(wildcard $(DATA)/$(s)/meta.json),$(s))))
+ifneq ($(_guarded),)
+_refused := $(shell $(GUARD) --make $(DATA) $(_guarded) -- $(RUN_ARGS) 2>/dev/null || echo "$(call _guard_failed,$(DATA))")
+$(if $(strip $(_refused)),$(error $(_refused)))
 endif
+# Then the stamps of the changed overrides are rewritten; make -n / -q write nothing: phony instead.
+ifneq ($(_dry),)
+.PHONY: $(foreach s,$(_changed),$(call ARGSTAMP,$(s)))
+else
+_written := $(foreach s,$(_changed),$(shell f=$(call ARGSTAMP,$(s)) a=$(call _sq,$(call _mine,$(s))); \
+              mkdir -p "$${f%/*}" && printf '%s\n' "$$a" > "$$f"))
+endif
+endif
+# make general / make long re-run every stage of their folders: the guard on each folder first.
+_guard_recipe = $(if $(FORCE),,@$(GUARD) $(1) -- $(2) || { [ $$? = 2 ] || echo "error: $(call _guard_failed,$(firstword $(1)))" >&2; exit 2; })
 
 .DEFAULT_GOAL := help
 .DELETE_ON_ERROR:
@@ -189,6 +215,8 @@ LONG_GENERAL_ARGS = dataset=general expert=mpc_long features=[vref_v,vc_v,il_a,i
 LONG_HELDOUT = dagger.heldout=[heldout_vref85,heldout_vref100,heldout_vref110,heldout_vref115,heldout_vref_steps]
 .PHONY: long
 long: | $(STAMP) ## The paper's pipeline on the long-horizon voltage MPC (expert=mpc_long) -> data/long, reports/long (LONG_DATA, LONG_REPORTS)
+	$(call _guard_recipe,$(LONG_DATA) simulate split search train evaluate,$(LONG_ARGS))
+	$(call _guard_recipe,$(LONG_DATA)/general simulate split search train dagger evaluate,$(LONG_GENERAL_ARGS))
 	@set -e; for s in simulate split search train evaluate; do \
 	  echo "== long: $$s"; $(PY) -m stages.$$s $(LONG_ARGS); done
 	@echo "== long: decision cost (C)"; $(PY) -m bench.expert_cost --data-dir $(LONG_DATA) \
@@ -202,6 +230,7 @@ long: | $(STAMP) ## The paper's pipeline on the long-horizon voltage MPC (expert
 GENERAL_ARGS = dataset=general paths.data_dir=data/general paths.reports_dir=reports/general $(OVERRIDES)
 .PHONY: general
 general: $(TARGET_train) | $(STAMP) ## Generalising network (DAgger vs BC, held-out) -> data/general, reports/general
+	$(call _guard_recipe,data/general simulate split search train dagger evaluate,$(GENERAL_ARGS))
 	@set -e; for s in simulate split search train dagger evaluate report; do \
 	  echo "== general: $$s"; $(PY) -m stages.$$s $(GENERAL_ARGS); done
 
