@@ -51,6 +51,7 @@ elsewhere that reuses one must equal it, or declare ``variant_of`` and change on
 from __future__ import annotations
 
 import dataclasses
+import difflib
 import hashlib
 import math
 import numbers
@@ -629,7 +630,13 @@ def resolve_scenario_path(ref: str, scenario_dir: Path, root: Path | None = None
         return path
     path = Path(scenario_dir) / f"{ref}.yaml"
     if not path.is_file():
-        raise ConfigError("scenario", ref, f"one of {shipped_names(scenario_dir)} or a path to a YAML file")
+        names = shipped_names(scenario_dir)
+        close = difflib.get_close_matches(ref, names, n=1, cutoff=0.75)
+        if close:  # a mistyped name: the likely one first, the list after it
+            allowed = f"a shipped name (did you mean {close[0]}?) or a path to a YAML file; shipped: {names}"
+        else:
+            allowed = f"one of {names} or a path to a YAML file"
+        raise ConfigError("scenario", ref, allowed)
     return path
 
 

@@ -183,6 +183,10 @@ def run(
         raise ConfigError(
             "scenario", scenario, "a shipped scenario name (conf/scenario/) or a path to a YAML file"
         )
+    from boostnet.pipeline.paths import ROOT, SCENARIO_DIR
+    from boostnet.scenario import resolve_scenario_path
+
+    resolve_scenario_path(str(scenario), SCENARIO_DIR, ROOT)  # named 'scenario' (did you mean ...?)
     listed = "[" + ",".join(names) + "]"
     cfg = compose(
         [

@@ -43,13 +43,20 @@ def validate(cfg, stage: str | None = None) -> settings_schema.Settings:
         with within(f"controllers.{name}"):
             CONTROLLERS[name](s, None)  # the controllers check their own gains (ranges, shapes)
     # Every scenario a stage may load (each with its own generator: validating draws nothing the stage uses).
-    refs = [s.simulate.scenario, *s.evaluate.scenarios, *s.export.closed_loop, *s.dagger.heldout]
-    loaded = {
-        ref: load_scenario(
-            ref, SCENARIO_DIR, ROOT, rng=np.random.default_rng(s.seed), default_vin_v=s.plant.vin_v
-        )
-        for ref in dict.fromkeys(refs)
-    }
+    keyed: dict[str, str] = {}  # each reference and the first key that names it
+    for key in ("simulate.scenario", "evaluate.scenarios", "export.closed_loop", "dagger.heldout"):
+        for ref in [_select(s, key)] if key == "simulate.scenario" else _select(s, key):
+            keyed.setdefault(ref, key)
+    loaded = {}
+    for ref, key in keyed.items():
+        try:
+            loaded[ref] = load_scenario(
+                ref, SCENARIO_DIR, ROOT, rng=np.random.default_rng(s.seed), default_vin_v=s.plant.vin_v
+            )
+        except ConfigError as exc:
+            if exc.key == "scenario" and exc.value == ref:  # an unknown name, a missing file: by its key
+                raise ConfigError(key, ref, exc.allowed) from None
+            raise
     for key in ("evaluate.scenarios", "export.closed_loop", "dagger.heldout"):
         _distinct_names(key, [(ref, loaded[ref].name) for ref in _select(s, key)])
     check_sizes(s, loaded)

@@ -1,0 +1,79 @@
+"""Issue 32, item 8: did-you-mean for scenario names, override lines that lead with the override,
+the try command's header, note, --list and zoom panels, a duration given in ms, readable
+further-scenario figures, examples/my_scenario.yaml, and counted words in the singular."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import yaml
+
+from boostnet.errors import ConfigError
+
+from .stagehelp import ROOT, make_cfg
+
+#: 60 ms: Vref 95 V, 100 V from 20 ms, 95 V again from 40 ms; the name in mixed case.
+STEP = {
+    "name": "my_Step",
+    "duration_s": 0.06,
+    "vref_v": [[0.0, 95.0], [0.02, 100.0], [0.04, 95.0]],
+    "load_ohm": [[0.0, 20.0]],
+    "initial": {"vc_v": 95.0, "il_a": 6.5},
+}
+
+
+@pytest.fixture
+def step(tmp_path) -> Path:
+    p = tmp_path / "step.yaml"
+    p.write_text(yaml.safe_dump(STEP, sort_keys=False))
+    return p
+
+
+def try_cmd(*args, timeout=300):
+    return subprocess.run(
+        [sys.executable, "-m", "boostnet.try", *map(str, args)],
+        cwd=ROOT,
+        capture_output=True,
+        timeout=timeout,
+        check=False,
+    )
+
+
+def validate(*overrides):
+    from boostnet.pipeline.runner import validate as check
+
+    return check(make_cfg(*overrides))
+
+
+# --- A mistyped scenario name ----------------------------------------------------------------------
+@pytest.mark.parametrize(
+    "override, key, meant",
+    [
+        ("simulate.scenario=trian", "simulate.scenario", "train"),
+        ("evaluate.scenarios=[paper_normal,paper_nromal]", "evaluate.scenarios", "paper_normal"),
+        ("export.closed_loop=[paper_load_dubble]", "export.closed_loop", "paper_load_double"),
+        ("dagger.heldout=[heldout_vref_step]", "dagger.heldout", "heldout_vref_steps"),
+    ],
+)
+def test_a_mistyped_scenario_name_is_refused_with_did_you_mean_under_its_key(override, key, meant):
+    with pytest.raises(ConfigError) as e:
+        validate(override)
+    line = str(e.value)
+    assert line.startswith(f"{key}=") and f"(did you mean {meant}?)" in line, line
+    assert line.index("did you mean") < line.index("shipped: [")  # the likely name before the list
+
+
+def test_a_name_like_none_gets_the_list_only_and_try_names_its_argument():
+    from boostnet.trial import run
+
+    with pytest.raises(ConfigError) as e:
+        validate("simulate.scenario=nonexistent")
+    assert "did you mean" not in str(e.value) and "expected one of ['cpl_startup'" in str(e.value)
+    with pytest.raises(ConfigError) as e:
+        run(["mpc"], "paper_nromal")
+    assert str(e.value).startswith(
+        "scenario='paper_nromal' is not allowed"
+    ) and "did you mean paper_normal?" in str(e.value)
