@@ -20,6 +20,21 @@ class ConfigError(ValueError):
         return ConfigError(f"{prefix}.{self.key}", self.value, self.allowed)
 
 
+class OverrideError(ConfigError):
+    """Overrides that do not compose, as the one line the composer made of it (it names the override
+    the user typed and what is allowed; the caller's own overrides are not echoed)."""
+
+    def __init__(self, line: str):
+        self.key, self.value, self.allowed = "overrides", line, line
+        ValueError.__init__(self, line.replace("\r", "\\r").replace("\n", "\\n"))
+
+    def __reduce__(self):
+        return OverrideError, (self.value,)
+
+    def within(self, prefix: str) -> OverrideError:
+        return self
+
+
 class within:
     """``with within("expert"): MPC(**cfg)``: a ConfigError raised inside names ``expert.<key>``.
 

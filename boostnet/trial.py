@@ -22,7 +22,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from boostnet.errors import ConfigError
+from boostnet.errors import ConfigError, OverrideError
 
 #: Controllers tried when none are named: the MPC, the paper's BR network and the tuned PI.
 DEFAULT_CONTROLLERS = ("mpc", "ann_br", "pi_tuned")
@@ -34,8 +34,8 @@ def compose(overrides=(), data_dir: str | Path = "data"):
 
     overrides = [f"paths.data_dir={data_dir}", *overrides]
     cfg, line = compose_config("config", overrides)
-    if line is not None:
-        raise ConfigError("overrides", list(overrides), f"overrides that compose ({line})")
+    if line is not None:  # the line names the override at fault, not every one composed
+        raise OverrideError(line)
     return cfg
 
 

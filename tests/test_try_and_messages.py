@@ -4,6 +4,7 @@ further-scenario figures, examples/my_scenario.yaml, and counted words in the si
 
 from __future__ import annotations
 
+import pickle
 import subprocess
 import sys
 from pathlib import Path
@@ -11,7 +12,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from boostnet.errors import ConfigError
+from boostnet.errors import ConfigError, OverrideError
 
 from .stagehelp import ROOT, make_cfg
 
@@ -77,3 +78,33 @@ def test_a_name_like_none_gets_the_list_only_and_try_names_its_argument():
     assert str(e.value).startswith(
         "scenario='paper_nromal' is not allowed"
     ) and "did you mean paper_normal?" in str(e.value)
+
+
+# --- A mistyped override ---------------------------------------------------------------------------
+def test_a_mistyped_override_in_try_is_named_alone_and_first():
+    from boostnet.trial import compose
+
+    with pytest.raises(OverrideError) as e:
+        compose(["simulate.duraton_s=1"], "data")
+    line = str(e.value)
+    assert line.startswith("simulate.duraton_s=1 is not allowed: expected a key of simulate"), line
+    assert "did you mean simulate.duration_s?" in line
+    for never_typed in ("paths.data_dir", "evaluate.controllers", "evaluate.scenarios", "overrides="):
+        assert never_typed not in line, line
+    assert str(pickle.loads(pickle.dumps(e.value))) == line  # joblib workers send it back
+
+
+def test_try_prints_that_line_and_hydra_reasons_lead_with_the_override(step, tmp_path):
+    from boostnet.pipeline.entry import composition_error
+
+    r = try_cmd(step, "mpc", "plant=papr", "--out", tmp_path / "f.png")
+    err = r.stderr.decode().strip().splitlines()
+    assert r.returncode == 2 and len(err) == 1, err
+    assert err[0].startswith("error: plant=papr is not allowed: expected one of ['paper', 'paper_100uF'"), err
+    assert "evaluate.scenarios" not in err[0] and not (tmp_path / "f.png").exists()
+    line = composition_error("config", ["seed=1", "+seed=3"])
+    assert line.startswith("+seed=3 is not allowed: expected an override that composes (Could not append"), (
+        line
+    )
+    line = composition_error("config", ["+plant=paper"])
+    assert line.startswith("+plant=paper is not allowed") and "appears more than once" in line, line

@@ -184,6 +184,11 @@ def _line(config_name: str, overrides: list[str], exc) -> str:
         if opts:
             return f"{shown} is not allowed: expected one of {opts} (conf/{group}/<name>.yaml)"
         return f"{shown} is not allowed: expected a config file conf/{m.group(1)}.yaml"
+    # Hydra's reason names the key ("An item is already at 'seed'", "plant appears more than once"):
+    # the override the user typed first, the reason after it
+    for key, o in given.items():
+        if re.search(rf"'{re.escape(key)}'|(^|\s){re.escape(key)} appears", msg):
+            return f"{o} is not allowed: expected an override that composes ({_first_line(exc)})"
     return f"the command line's overrides do not compose: {_first_line(exc)}"
 
 
