@@ -233,7 +233,8 @@ class Scenario:
             raise ConfigError(
                 f"{where}: duration_s*plant.fs_hz",
                 float(f"{n:.6g}"),
-                f"1..{MAX_PERIODS} switching periods per run (MAX_PERIODS; {BYTES_PER_PERIOD} B each)",
+                f"1..{MAX_PERIODS} switching periods per run (MAX_PERIODS; {BYTES_PER_PERIOD} B each)"
+                + seconds_hint(self.duration_s, lambda d: 1 <= d * float(fs_hz) <= MAX_PERIODS, n),
             )
         t_s = 1.0 / float(fs_hz)
         marks = [0.0, *self.event_times(), self.duration_s]
@@ -612,6 +613,19 @@ def _variant_of(v, name: str) -> str:
             f"scenario {name}: variant_of", v, f"the scenario's own (shipped) name '{name}', or no variant_of"
         )
     return v
+
+
+def seconds_hint(duration_s, fits, periods: float | None = None) -> str:
+    """For a duration refused as too long that ``fits`` read as milliseconds (``duration_s: 750``
+    meant as 750 ms): "; duration_s is in seconds: 750 s = 15 000 000 periods; did you mean 0.75?",
+    else ""."""
+    if isinstance(duration_s, bool) or not isinstance(duration_s, numbers.Real):
+        return ""
+    d = float(duration_s)
+    if not math.isfinite(d) or d <= 0 or fits(d) or not fits(d / 1000):
+        return ""
+    count = f" = {round(periods):,} periods".replace(",", " ") if periods is not None else ""
+    return f"; duration_s is in seconds: {d:g} s{count}; did you mean {d / 1000:g}?"
 
 
 def shipped_names(scenario_dir: Path) -> list[str]:

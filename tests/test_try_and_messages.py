@@ -108,3 +108,25 @@ def test_try_prints_that_line_and_hydra_reasons_lead_with_the_override(step, tmp
     )
     line = composition_error("config", ["+plant=paper"])
     assert line.startswith("+plant=paper is not allowed") and "appears more than once" in line, line
+
+
+# --- A duration in ms ------------------------------------------------------------------------------
+def test_a_duration_meant_in_ms_is_refused_with_the_unit(tmp_path):
+    from boostnet.pipeline.paths import SCENARIO_DIR
+    from boostnet.scenario import load_scenario
+
+    p = tmp_path / "ms.yaml"
+    p.write_text(yaml.safe_dump(dict(STEP, name="ms", duration_s=750, vref_v=[[0.0, 95.0]])))
+    with pytest.raises(ConfigError) as e:
+        load_scenario(str(p), SCENARIO_DIR, ROOT).check_timing(20000.0, f"scenario {p}")
+    line = str(e.value)
+    assert "1..2000000 switching periods per run" in line
+    assert line.endswith("; duration_s is in seconds: 750 s = 15 000 000 periods; did you mean 0.75?"), line
+    with pytest.raises(ConfigError) as e:
+        validate("simulate.duration_s=750")
+    assert str(e.value).endswith("(0, 100] s; duration_s is in seconds: 750 s; did you mean 0.75?"), str(
+        e.value
+    )
+    with pytest.raises(ConfigError) as e:  # no reading makes it fit: no hint
+        validate("simulate.duration_s=750000")
+    assert "did you mean" not in str(e.value)

@@ -97,7 +97,7 @@ def check_sizes(s: settings_schema.Settings, loaded: dict) -> None:
     """What the simulations will allocate, refused before they start: each run within
     :data:`~boostnet.scenario.MAX_PERIODS` with its events a period apart, each stage's total
     within half this machine's memory at :data:`~boostnet.scenario.BYTES_PER_PERIOD` a period."""
-    from boostnet.scenario import BYTES_PER_PERIOD, MAX_EVENTS, MAX_PERIODS
+    from boostnet.scenario import BYTES_PER_PERIOD, MAX_EVENTS, MAX_PERIODS, seconds_hint
 
     fs = s.plant.fs_hz
     budget = memory_bytes() // 2
@@ -130,7 +130,8 @@ def check_sizes(s: settings_schema.Settings, loaded: dict) -> None:
                 raise ConfigError(
                     "dataset.duration_s*plant.fs_hz",
                     float(f"{one:.6g}"),
-                    f"at most {MAX_PERIODS} switching periods per episode (MAX_PERIODS)",
+                    f"at most {MAX_PERIODS} switching periods per episode (MAX_PERIODS)"
+                    + seconds_hint(duration, lambda d: d * fs <= MAX_PERIODS, one),
                 )
             for key in ("vref_levels", "load_levels"):  # one step each: events at least a period apart
                 levels = s.dataset.get(key)

@@ -124,6 +124,18 @@ NAME = _str()
 ANY = lambda key, v: v  # noqa: E731 - checked where it is used (a scenario reference, a mapping)
 
 
+def _duration(key, v):
+    """simulate.duration_s: (0, MAX_DURATION_S] seconds (a value meant as milliseconds is named)."""
+    from boostnet.scenario import seconds_hint
+
+    fits = lambda x: 0 < x <= MAX_DURATION_S  # noqa: E731
+    allowed = f"null or a number in (0, {MAX_DURATION_S:g}] s"
+    try:
+        return _num(fits, allowed)(key, v)
+    except ConfigError:
+        raise ConfigError(key, v, allowed + seconds_hint(v, fits)) from None
+
+
 def _scenario_ref(key, v):
     if not isinstance(v, str) or not v.strip():
         raise ConfigError(key, v, "a shipped scenario name (conf/scenario/) or a path to a YAML file")
@@ -260,15 +272,7 @@ class Controllers:
 @dataclass(frozen=True)
 class Simulate:
     scenario: str = kind(_scenario_ref)
-    duration_s: float | None = kind(
-        lambda k, v: (
-            None
-            if v is None
-            else _num(lambda x: 0 < x <= MAX_DURATION_S, f"null or a number in (0, {MAX_DURATION_S:g}] s")(
-                k, v
-            )
-        )
-    )
+    duration_s: float | None = kind(lambda k, v: None if v is None else _duration(k, v))
     progress: bool = kind(_bool)
 
 
