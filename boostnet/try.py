@@ -23,14 +23,30 @@ def main(argv: list[str] | None = None) -> int:
         prog="python -m boostnet.try",
         description="Run controllers on one scenario: metrics table and figure (the evaluate stage's closed loop).",
     )
-    ap.add_argument("scenario", help="a shipped scenario name (conf/scenario/) or a path to a YAML file")
+    ap.add_argument(
+        "scenario",
+        nargs="?",
+        help="a shipped scenario name (conf/scenario/; --list) or a path to a YAML file",
+    )
     ap.add_argument("rest", nargs="*", help="controller names, then Hydra overrides key=value")
     ap.add_argument(
         "--out", default=None, help="the figure's path (default <paths.reports_dir>/try/<scenario>.png)"
     )
     ap.add_argument("--data-dir", default="data", help="where the trained networks are (default data)")
     ap.add_argument("--dpi", type=int, default=None, help="figure resolution (default report.dpi)")
+    ap.add_argument(
+        "--list", action="store_true", help="list the scenarios, controllers and plants, then exit"
+    )
     args = ap.parse_args(argv)
+    if args.list:
+        print(listing())
+        return 0
+    if args.scenario is None:
+        print(
+            "error: scenario=None is not allowed: expected a scenario name or YAML path (--list)",
+            file=sys.stderr,
+        )
+        return 2
     from boostnet.errors import ConfigError
     from boostnet.pipeline.paths import project_path
     from boostnet.trial import check_out, refusal_line, run, split_args
@@ -56,10 +72,37 @@ def main(argv: list[str] | None = None) -> int:
     sc = trial.scenario
     print(f"{sc.name}: {sc.description}" if sc.description else sc.name)
     print(trial.table())
-    for note in trial.notes:
-        print(f"note: {note}")
+    for note in trial.notes:  # the API's data_dir= is this command's --data-dir
+        print(f"note: {note}".replace("or data_dir= ", "or --data-dir "))
     print("figure: " + str(written).replace("\r", "\\r").replace("\n", "\\n"))
     return 0
+
+
+def listing() -> str:
+    """What ``--list`` prints: the shipped scenarios (with their descriptions), the controllers
+    (the default ones marked) and the plant and expert presets."""
+    from boostnet.pipeline.paths import CONF_DIR, SCENARIO_DIR
+    from boostnet.pipeline.registry import CONTROLLERS
+    from boostnet.scenario import shipped_names, strict_yaml
+    from boostnet.trial import DEFAULT_CONTROLLERS
+
+    lines = ["scenarios (a name, or a path to a YAML file in the scenario schema):"]
+    names = shipped_names(SCENARIO_DIR)
+    width = max(map(len, names), default=0)
+    for name in names:
+        try:
+            raw = strict_yaml((SCENARIO_DIR / f"{name}.yaml").read_text(encoding="utf-8"))
+            desc = raw.get("description", "") if isinstance(raw, dict) else ""
+        except Exception:  # noqa: BLE001 - a listing: a file the run would refuse is still listed
+            desc = ""
+        lines.append(f"  {name.ljust(width)}  {desc}".rstrip())
+    lines.append(
+        "controllers: " + ", ".join(f"{c} (default)" if c in DEFAULT_CONTROLLERS else c for c in CONTROLLERS)
+    )
+    for group in ("plant", "expert"):
+        opts = sorted(p.stem for p in (CONF_DIR / group).glob("*.yaml"))
+        lines.append(f"{group}s ({group}=<name>): " + ", ".join(opts))
+    return "\n".join(lines)
 
 
 if __name__ == "__main__":

@@ -5,6 +5,7 @@ further-scenario figures, examples/my_scenario.yaml, and counted words in the si
 from __future__ import annotations
 
 import pickle
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -130,3 +131,33 @@ def test_a_duration_meant_in_ms_is_refused_with_the_unit(tmp_path):
     with pytest.raises(ConfigError) as e:  # no reading makes it fit: no hint
         validate("simulate.duration_s=750000")
     assert "did you mean" not in str(e.value)
+
+
+# --- The try command ------------------------------------------------------------------------------
+def test_try_header_as_given_and_the_note_names_the_flag(step, tmp_path):
+    r = try_cmd(step, "--data-dir", tmp_path / "empty", "--out", tmp_path / "f.png")
+    assert r.returncode == 0, r.stderr.decode()
+    out = r.stdout.decode().splitlines()
+    assert out[0] == "my_Step", out[0]  # the name exactly as the file gives it
+    notes = [ln for ln in out if ln.startswith("note:")]
+    assert len(notes) == 1 and "ann_br skipped" in notes[0], out
+    assert "or --data-dir a data folder with train/br/" in notes[0] and "data_dir=" not in notes[0], notes
+    assert (tmp_path / "f.png").stat().st_size > 1000
+
+
+def test_try_list(capsys):
+    import importlib
+
+    main = importlib.import_module("boostnet.try").main
+    assert main(["--list"]) == 0
+    out = capsys.readouterr().out
+    assert re.search(r"^  paper_normal +Fig\. 7: ", out, flags=re.M), out
+    assert (
+        "controllers: mpc (default), ann_br (default), ann_mlp, pi_paper, pi_tuned (default), fixed_duty"
+        in out
+    )
+    assert "plants (plant=<name>): paper, paper_100uF, uppaal_gym" in out
+    assert "experts (expert=<name>): mpc, mpc_100uF, mpc_long, paper_literal" in out
+    assert main([]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("error: scenario=None is not allowed") and "--list" in err[0]
