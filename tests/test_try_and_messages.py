@@ -4,6 +4,7 @@ further-scenario figures, examples/my_scenario.yaml, and counted words in the si
 
 from __future__ import annotations
 
+import io
 import pickle
 import re
 import subprocess
@@ -12,6 +13,7 @@ from pathlib import Path
 
 import pytest
 import yaml
+from PIL import Image
 
 from boostnet.errors import ConfigError, OverrideError
 
@@ -161,3 +163,56 @@ def test_try_list(capsys):
     assert main([]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("error: scenario=None is not allowed") and "--list" in err[0]
+
+
+# --- The try figure's zoom panels and the report's further scenarios ------------------------------
+def _captured(monkeypatch):
+    """The matplotlib Figure a figure function draws (png() captured; returns a tiny PNG)."""
+    from boostnet.report import figures
+
+    seen = []
+    real = figures.png
+
+    def keep(fig, dpi):
+        seen.append((fig, dpi))
+        return real(fig, 10)
+
+    monkeypatch.setattr(figures, "png", keep)
+    return seen
+
+
+def test_the_zoom_panels_follow_the_references_of_their_window(step, monkeypatch):
+    """(a) 0-40 ms holds the 95 -> 100 V step: its panel shows both levels (it showed 95 V +- 2 %
+    around the run's median reference, the 100 V off scale); (b) after the step back to 95 V."""
+    from boostnet.trial import run
+
+    trial = run(["pi_tuned"], str(step))
+    seen = _captured(monkeypatch)
+    trial.figure()
+    ((fig, _),) = seen
+    zoom_a, zoom_b = fig.axes[2], fig.axes[3]  # axv, axi, then the voltage zooms
+    lo, hi = zoom_a.get_ylim()
+    assert lo <= 95.0 and hi >= 100.0 and lo > 90.0 and hi < 105.0, (lo, hi)  # a zoom, not the whole rise
+    lo, hi = zoom_b.get_ylim()  # 20-60 ms: references 100 and 95 V again
+    assert lo <= 95.0 and hi >= 100.0, (lo, hi)
+
+
+def test_further_scenario_figures_are_as_wide_as_the_others_with_a_legend_to_read(step, monkeypatch):
+    from dataclasses import asdict
+
+    from boostnet.report import figures
+    from boostnet.trial import run
+
+    trial = run(["mpc", "pi_tuned"], str(step))
+    opts = dict(asdict(trial.settings.report), steady_window_s=0.01, dpi=100)
+    data, _ = figures.compact_trace_figure(trial.traces, trial.view(), "my_Step", opts)
+    im = Image.open(io.BytesIO(data))
+    assert im.size[0] >= 900 and im.mode == "P", (im.size, im.mode)  # 648 px before; 256 colours
+    again, _ = figures.compact_trace_figure(trial.traces, trial.view(), "my_Step", opts)
+    assert again == data  # deterministic
+    seen = _captured(monkeypatch)
+    figures.compact_trace_figure(trial.traces, trial.view(), "my_Step", opts)
+    ((fig, dpi),) = seen
+    assert dpi == 100 and fig.get_size_inches()[0] >= 11  # the report's dpi, the trace figures' width
+    (legend,) = fig.legends
+    assert min(t.get_fontsize() for t in legend.get_texts()) >= 9.5  # 7.5 pt before

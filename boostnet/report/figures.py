@@ -203,25 +203,24 @@ def trace_figure(traces, ev: EvalView, scenario: str, opts: dict) -> tuple[bytes
         for j, (a, b, _, _) in enumerate(windows):
             axv.text(0.5 * (a + b), v_lim[1], letters[j], ha="center", va="bottom", fontsize=9, clip_on=False)
 
-        # zoom limits: the data in the window, within +-zoom_clip of Vref (voltage) / the main limits
+        # zoom limits: the data in the window, within +-zoom_clip of the window's references (from
+        # its lowest to its highest Vref: a 95 -> 100 V step shows both) / the main limits
         off_zoom = set()
-        band = opts["zoom_clip"] * vref_typ
         for j, (a, b, te, lab) in enumerate(windows):
+            r_win = _finite(r0[(t0 >= a) & (t0 <= b)])
+            r_lo, r_hi = (float(r_win.min()), float(r_win.max())) if r_win.size else (vref_typ, vref_typ)
+            z_lo, z_hi = r_lo - opts["zoom_clip"] * r_lo, r_hi + opts["zoom_clip"] * r_hi
             vs, is_ = [], []
             for c in ctrls:
                 t, v, i, _ = runs[c]
                 m = (t >= a) & (t <= b)
                 vv, ii = _finite(v[m]), _finite(i[m])
-                if (
-                    vv.size
-                    and (vv.max() > vref_typ + band or vv.min() < vref_typ - band)
-                    and lab != "start-up"
-                ):
+                if vv.size and (vv.max() > z_hi or vv.min() < z_lo) and lab != "start-up":
                     off_zoom.add(c)
-                    vv = vv[(vv <= vref_typ + band) & (vv >= vref_typ - band)]
+                    vv = vv[(vv <= z_hi) & (vv >= z_lo)]
                 vs.append(vv)
                 is_.append(ii[(ii >= i_lim[0]) & (ii <= i_lim[1])])
-            vs, is_ = np.concatenate(vs + [np.array([vref_typ])]), np.concatenate(is_)
+            vs, is_ = np.concatenate(vs + [np.array([r_lo, r_hi])]), np.concatenate(is_)
             if not is_.size:
                 is_ = np.array(i_lim)
             if lab == "start-up":
@@ -280,10 +279,26 @@ def trace_figure(traces, ev: EvalView, scenario: str, opts: dict) -> tuple[bytes
     return data, " ".join(notes)
 
 
+def _palette(data: bytes) -> bytes:
+    """A PNG as 256 colours (line art: the same picture in a third of the bytes), deterministic."""
+    from PIL import Image
+
+    try:
+        im = Image.open(_io.BytesIO(data)).convert("RGB")
+    except (OSError, ValueError):  # not a picture png() drew (a stand-in for it): as it is
+        return data
+    q = im.quantize(colors=256, method=Image.Quantize.MEDIANCUT, dither=Image.Dither.NONE)
+    buf = _io.BytesIO()
+    q.save(buf, format="PNG", optimize=True)
+    return buf.getvalue()
+
+
 def compact_trace_figure(traces, ev: EvalView, scenario: str, opts: dict) -> tuple[bytes, str]:
-    """A small figure of one scenario for the report's further scenarios: the whole run, voltage
-    left and current right, every controller, Vref dashed, events dotted; the axes clipped as in
-    :func:`trace_figure` (off-scale controllers named in the caption note)."""
+    """A figure of one scenario for the report's further scenarios: the whole run, voltage left and
+    current right, every controller, Vref dashed, events dotted; the axes clipped as in
+    :func:`trace_figure` (off-scale controllers named in the caption note). As wide as the trace
+    figures at the report's dpi, the legend in 9.5 pt; 256 colours, so that a dozen of them cost the
+    report's size budget no more than the earlier 650 px ones did."""
     ctrls, runs = _runs(traces, ev, scenario)
     vref_all = np.concatenate([_finite(r[3]) for r in runs.values()])
     vref_max = float(vref_all.max()) if vref_all.size else 1.0
@@ -305,14 +320,14 @@ def compact_trace_figure(traces, ev: EvalView, scenario: str, opts: dict) -> tup
     ]
     t_end = max(float(np.nanmax(r[0])) for r in runs.values())
     events = [t for t in ev.scenario[scenario].event_times() if t < t_end]
-    with matplotlib.rc_context({**RC, "font.size": 8, "axes.labelsize": 8, "legend.fontsize": 7.5}):
-        fig = Figure(figsize=(9.5, 2.6))
+    with matplotlib.rc_context({**RC, "legend.fontsize": 9.5}):
+        fig = Figure(figsize=(11, 3.4))
         axv, axi = fig.subplots(1, 2)
         handles = []
         for n, c in enumerate(ctrls):
             t, v, i, _ = runs[c]
             st = style(c, n)
-            lw = 0.6 * st["lw"]
+            lw = 0.75 * st["lw"]
             axv.plot(t, v, color=st["color"], ls=st["ls"], lw=lw, zorder=st["zorder"])
             axi.plot(t, i, color=st["color"], ls=st["ls"], lw=lw, zorder=st["zorder"])
             lab = (
@@ -331,7 +346,7 @@ def compact_trace_figure(traces, ev: EvalView, scenario: str, opts: dict) -> tup
             ax.set_xlabel("t (s)")
             for te in events:
                 ax.axvline(te, color="0.3", lw=0.7, ls=":", zorder=1)
-        fig.suptitle(plain(scenario), fontsize=9, y=1.0)
+        fig.suptitle(plain(scenario), fontsize=11, y=1.0)
         fig.legend(
             handles=handles,
             loc="upper center",
@@ -339,8 +354,8 @@ def compact_trace_figure(traces, ev: EvalView, scenario: str, opts: dict) -> tup
             bbox_to_anchor=(0.5, 0.93),
             frameon=False,
         )
-        fig.subplots_adjust(top=0.74, wspace=0.22)
-        data = png(fig, min(int(opts["dpi"]), 80))
+        fig.subplots_adjust(top=0.78, wspace=0.16)
+        data = _palette(png(fig, int(opts["dpi"])))
     note = (
         f"Axes clipped at {v_lim[1]:.1f} V and {i_lim[1]:.1f} A; off scale: "
         + ", ".join(f"{c} (peak {peaks[c]:.1f} A)" for c in off)
