@@ -216,3 +216,22 @@ def test_further_scenario_figures_are_as_wide_as_the_others_with_a_legend_to_rea
     assert dpi == 100 and fig.get_size_inches()[0] >= 11  # the report's dpi, the trace figures' width
     (legend,) = fig.legends
     assert min(t.get_fontsize() for t in legend.get_texts()) >= 9.5  # 7.5 pt before
+
+
+# --- examples/my_scenario.yaml ----------------------------------------------------------------------
+def test_the_example_scenario_loads_and_runs():
+    from boostnet.pipeline.paths import SCENARIO_DIR
+    from boostnet.scenario import load_scenario
+    from boostnet.trial import run
+
+    sc = load_scenario("examples/my_scenario.yaml", SCENARIO_DIR, ROOT)
+    assert sc.name == "my_scenario" and sc.description and sc.event_times() == [0.25, 0.4]
+    trial = run(["pi_tuned"], "examples/my_scenario.yaml")
+    assert trial.regulates("pi_tuned"), trial.table()
+    # its commented keys are valid too, uncommented
+    text = (ROOT / "examples" / "my_scenario.yaml").read_text()
+    raw = yaml.safe_load(re.sub(r"^# ([a-z_]+: )", r"\1", text, flags=re.M))
+    assert {"vin_v", "initial", "noise", "plant", "delay_periods"} <= set(raw)
+    from boostnet.scenario import parse_scenario
+
+    assert parse_scenario(raw).delay_periods == 1
