@@ -40,6 +40,7 @@ stages:
     - boostnet/plant.py
     - boostnet/scenario.py
     - boostnet/simulation.py
+    - boostnet/text.py
     - stages/__init__.py
     - stages/simulate.py
     outs:
@@ -79,6 +80,7 @@ stages:
     - boostnet/plant.py
     - boostnet/scenario.py
     - boostnet/simulation.py
+    - boostnet/text.py
     - stages/__init__.py
     - stages/split.py
     outs:
@@ -135,6 +137,7 @@ stages:
     - boostnet/plant.py
     - boostnet/scenario.py
     - boostnet/simulation.py
+    - boostnet/text.py
     - stages/__init__.py
     - stages/search.py
     outs:
@@ -192,6 +195,7 @@ stages:
     - boostnet/plant.py
     - boostnet/scenario.py
     - boostnet/simulation.py
+    - boostnet/text.py
     - stages/__init__.py
     - stages/train.py
     outs:
@@ -233,6 +237,7 @@ stages:
     - boostnet/plant.py
     - boostnet/scenario.py
     - boostnet/simulation.py
+    - boostnet/text.py
     - stages/__init__.py
     - stages/evaluate.py
     outs:
@@ -281,6 +286,7 @@ stages:
     - boostnet/plant.py
     - boostnet/scenario.py
     - boostnet/simulation.py
+    - boostnet/text.py
     - stages/__init__.py
     - stages/export.py
     outs:
@@ -344,6 +350,7 @@ stages:
     - boostnet/report/view.py
     - boostnet/scenario.py
     - boostnet/simulation.py
+    - boostnet/text.py
     - stages/__init__.py
     - stages/report.py
     outs:
@@ -386,6 +393,7 @@ stages:
     - boostnet/report/render.py
     - boostnet/report/sweep.py
     - boostnet/scenario.py
+    - boostnet/text.py
     - stages/__init__.py
     - stages/plots.py
     outs:

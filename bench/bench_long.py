@@ -16,6 +16,8 @@ import tempfile
 import time
 from pathlib import Path
 
+from boostnet.text import plural
+
 from . import load, stats, table
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -75,7 +77,7 @@ def run(quick: bool = False, full: bool = False, repeats: int | None = None) -> 
         ["what", "size", "time"],
         out_rows,
         (
-            f"{n} run(s) of the simulate stage with variant=long (the C branch and bound expert of "
+            f"{plural(n, 'run')} of the simulate stage with variant=long (the C branch and bound expert of "
             "conf/expert/mpc_long.yaml); `make long` only with --full. "
             + ("Quick mode: 0.1 s of data. " if quick else "")
         ),

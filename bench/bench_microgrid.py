@@ -39,6 +39,7 @@ from scipy.integrate import solve_ivp
 from boostnet.controllers import MPC, FixedDuty
 from boostnet.scenario import parse_scenario
 from boostnet.simulation import simulate
+from boostnet.text import plural
 
 from . import bench_sim as bs
 from . import load, quick_main, ratio_stats, stats, table, wall
@@ -461,7 +462,7 @@ def run(quick: bool = False, repeats: int | None = None) -> dict:
     else:
         batch_s = b_big * n_big / float(np.median(side["rate_current"]))
         side_txt = (
-            f"Throughput rows: {reps} repeat(s), each run in a fresh `python -P -c` (baseline: boostnet of "
+            f"Throughput rows: {plural(reps, 'repeat')}, each run in a fresh `python -P -c` (baseline: boostnet of "
             f"commit {BASELINE} from git archive; current: this tree), interleaved with alternating order, "
             "one warm-up call in each, then bench_sim's workload (N = 1 MPC, record=False, setup included) "
             "timed; ratio = current / baseline of the same repeat "
@@ -481,7 +482,7 @@ def run(quick: bool = False, repeats: int | None = None) -> dict:
         )
     note = (
         side_txt
-        + f" ZIP cost rows: {cost['repeats']} interleaved repeat(s) in this process (after a warm-up), ratio = rate / the "
+        + f" ZIP cost rows: {plural(cost['repeats'], 'interleaved repeat')} in this process (after a warm-up), ratio = rate / the "
         f"resistor-only rate of the same repeat (CPL {cpl_r:.3g}x, ZIP {zip_r:.3g}x). What limits it: "
         "a row with an I or P part is relinearised every period, so both the plant's and the "
         "controller's one-period maps of those rows (the 2x2 matrix exponential, the sink terms) are "

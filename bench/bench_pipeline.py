@@ -23,6 +23,8 @@ import threading
 import time
 from pathlib import Path
 
+from boostnet.text import plural
+
 from . import load, run_measured, stats, table
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -286,7 +288,7 @@ def run(quick: bool = False, full: bool = False, skip: bool = False, repeats: in
     )
     summary["import_cost_s"] = imp
     note = (
-        f"Median [min-max] of {repeats} run(s) each, every run a fresh make all into its own temporary folder "
+        f"Median [min-max] of {plural(repeats, 'run')} each, every run a fresh make all into its own temporary folder "
         "(deleted afterwards; make -o .venv/.installed, no reinstall), then the no-op re-run in that folder; "
         "exit = the worst, memory = the largest over the runs; the target is met by the median. Max RSS one "
         "process = ru_maxrss of the largest stage (what /usr/bin/time -v reports); "
@@ -306,7 +308,7 @@ def run(quick: bool = False, full: bool = False, skip: bool = False, repeats: in
             + (
                 "."
                 if gc["rc"] == 0
-                else f": {len([x for x in gc['lines'] if x.startswith('+|')])} row(s) differ."
+                else f": {plural(len([x for x in gc['lines'] if x.startswith('+|')]), 'row')} differ."
             )
         )
     for name in ("ci", "full"):
@@ -314,7 +316,7 @@ def run(quick: bool = False, full: bool = False, skip: bool = False, repeats: in
         nz = redone[0] if redone else None
         if nz:
             note += (
-                f" The scale={name} no-op re-run redid {len(nz['stages_run'])} stage(s); make's reasons: "
+                f" The scale={name} no-op re-run redid {plural(len(nz['stages_run']), 'stage')}; make's reasons: "
                 + ("; ".join(nz["why_rebuilt"][:3]) or "none printed")
                 + "."
             )

@@ -29,6 +29,8 @@ from pathlib import Path
 
 import numpy as np
 
+from boostnet.text import plural
+
 from . import load, ratio_stats, run_measured, stats, table
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -164,7 +166,7 @@ def trainer(
     trials = [v[3] for v in grid.values()]
     tgt = summary["target"]
     note = (
-        f"Median [min-max] of {reps} repeats, torch and BLAS on {threads} thread(s). BR ms/epoch = fit time "
+        f"Median [min-max] of {plural(reps, 'repeat')}, torch and BLAS on {plural(threads, 'thread')}. BR ms/epoch = fit time "
         "/ "
         "epochs (bench_trainer.per_epoch_ms: LM retries and setup included, so the short grid fits show more "
         "per epoch than the 1000-epoch target fit); MLP = sklearn L-BFGS, ms per iteration. Grid: "
@@ -426,7 +428,7 @@ def scaling(
                 tr_per[n] = float(np.median(ns))
                 rows.append(
                     [
-                        f"BR 3-{hidden}-1 epoch ({len(trains)} run(s) x {trains[0]['epochs']} epochs)",
+                        f"BR 3-{hidden}-1 epoch ({plural(len(trains), 'run')} x {plural(trains[0]['epochs'], 'epoch')})",
                         n,
                         stats(per_ep, "s/epoch"),
                         stats(ns, "ns/sample-epoch"),
@@ -468,9 +470,9 @@ def scaling(
 
     gb = train_bytes(1, hidden)
     note = (
-        f"Median [min-max] of {reps} runs at every size; each run a fresh child "
+        f"Median [min-max] of {plural(reps, 'run')} at every size; each run a fresh child "
         "process (peak RSS of that process from wait4 in a small launcher, interpreter and libraries "
-        f"included). BR: {ep} epochs per run on {threads} thread(s), median [min-max] over all epochs of all "
+        f"included). BR: {plural(ep, 'epoch')} per run on {plural(threads, 'thread')}, median [min-max] over all epochs of all "
         "runs. Per-sample cost between sizes (x1 = flat): simulate "
         f"{trend(summary['sim_per_sample_growth'])}; "
         f"BR {trend(summary['train_per_sample_growth'])}. What limits it: simulate at B = 1 pays a fixed "

@@ -48,6 +48,7 @@ from boostnet.pipeline.paths import ROOT, SCENARIO_DIR
 from boostnet.plant import PlantParams
 from boostnet.scenario import PAPER_SCENARIOS, load_scenario, parse_scenario
 from boostnet.simulation import simulate
+from boostnet.text import plural
 
 from . import load
 
@@ -882,7 +883,7 @@ def findings(name: str, p: dict) -> str:
     one = sorted((r for r in long if len(r["failed_criteria"]) == 1), key=lambda r: r["c_bnb_ns"])
     if one and not reg:
         s.append(
-            f"{len(one)} configuration(s) fail a single criterion only; the cheapest: "
+            f"{plural(len(one), 'configuration')} fail{'s' if len(one) == 1 else ''} a single criterion only; the cheapest: "
             + "; ".join(
                 f"`{r['config']}` ({r['c_bnb_ns']:.0f} ns; {r['failed_criteria'][0]} on "
                 f"{', '.join(_short_segments(r['failing_segments']).split())}: |sse| <= {_g(r['worst_abs_sse_v'])} V, "
@@ -893,7 +894,9 @@ def findings(name: str, p: dict) -> str:
         )
     elif not reg and long:
         n_fail = min(len(r["failing_segments"]) for r in long)
-        s.append(f"Every configuration fails at least two criteria, and at least {n_fail} segment(s).")
+        s.append(
+            f"Every configuration fails at least two criteria, and at least {plural(n_fail, 'segment')}."
+        )
     if ref is not None:
         s.append(
             f"The N = 1 current-reference expert: {ref['c_bnb_ns']:.0f} ns per decision, settling "

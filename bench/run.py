@@ -34,6 +34,7 @@ import traceback
 from pathlib import Path
 
 from boostnet import artifact_io
+from boostnet.text import noun
 
 from . import check_table, fmt, load
 
@@ -313,7 +314,7 @@ def main(argv: list[str] | None = None) -> int:
     names = [s.strip() for s in args.only.split(",") if s.strip()] or list(SECTIONS)
     bad = [n for n in names if n not in SECTIONS]
     if bad:
-        ap.error(f"unknown section(s) {bad}; choose from {list(SECTIONS)}")
+        ap.error(f"unknown {noun(len(bad), 'section')} {bad}; choose from {list(SECTIONS)}")
     out_dir = Path(args.out).resolve()
     json_path = out_dir / "bench.json"
     doc = {"sections": {}}

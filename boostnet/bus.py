@@ -95,6 +95,7 @@ from .errors import ConfigError, SimulationError
 from .metrics import run_metrics, segment_bounds
 from .plant import ModeMaps, PlantParams, check_resolvable, step_pwm, step_switch
 from .scenario import MAX_FILE_BYTES, NAME_ALLOWED, NAME_PATTERN, Scenario, parse_scenario
+from .text import plural
 
 #: The scenario keys a bus file shares (parsed by parse_scenario), besides ``converters``.
 SHARED_KEYS = (
@@ -456,7 +457,7 @@ class BusResult:
         for b, bus in enumerate(self.buses):
             if self.load_cuts[b]:
                 out.append(
-                    f"{bus.name}: the load's I/P part cut out {int(self.load_cuts[b])} time(s), first at "
+                    f"{bus.name}: the load's I/P part cut out {plural(int(self.load_cuts[b]), 'time')}, first at "
                     f"{self.load_cut_at_s[b]:.4f} s ({int(self.collapses[b])} for want of a bus voltage root)"
                 )
             if self.diverged[b]:

@@ -389,7 +389,7 @@ def test_fsw_rule(art):
     # a segment where the ANN does not regulate is left out of the spread
     set_metric(art, ANN, "paper_load_double", "steady_state_error_v", 5.0, segment=1)
     c = claims(art)["fsw"]
-    assert c.verdict == "reproduced" and "1 segment(s) left out" in c.reason
+    assert c.verdict == "reproduced" and "1 segment left out" in c.reason
     # the open-circuit segment (disconnection) does not count either
     set_metric(art, ANN, "paper_load_disconnect", "switching_freq_hz", 1000.0, segment=1)
     assert verdict(art, "fsw") == "reproduced"

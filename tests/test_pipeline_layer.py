@@ -128,6 +128,7 @@ CORE = (
     "boostnet.dataset",
     "boostnet.tuning",
     "boostnet.network",
+    "boostnet.text",
 )
 ABOVE = {
     "core": ("boostnet.learning", "boostnet.pipeline", "boostnet.report", "boostnet.export", "stages"),

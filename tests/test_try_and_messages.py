@@ -235,3 +235,23 @@ def test_the_example_scenario_loads_and_runs():
     from boostnet.scenario import parse_scenario
 
     assert parse_scenario(raw).delay_periods == 1
+
+
+# --- Counted words -----------------------------------------------------------------------------
+def test_counts_take_the_singular_for_one():
+    from boostnet.text import noun, plural
+
+    assert plural(1, "controller") == "1 controller" and plural(2, "controller") == "2 controllers"
+    assert plural(0, "scenario") == "0 scenarios" and noun(1, "switch sequence") == "switch sequence"
+    assert plural(3, "child", "children") == "3 children"
+
+
+def test_no_count_is_written_with_s_in_brackets():
+    """'{n} run(s)', '{n} seed(s)': every such f-string uses boostnet.text.plural instead."""
+    bad = []
+    for folder in ("boostnet", "bench", "tools", "stages"):
+        for f in sorted((ROOT / folder).rglob("*.py")):
+            for k, line in enumerate(f.read_text().splitlines(), 1):
+                if re.search(r"\}\s+[a-z][a-z ]*[a-z]\(s\)", line):  # not "fit (s)", a unit
+                    bad.append(f"{f.relative_to(ROOT)}:{k}: {line.strip()}")
+    assert bad == []

@@ -714,7 +714,7 @@ def main(argv=None) -> int:
     if args.only:
         unknown = sorted(set(args.only) - {m.id for m in MUTANTS})
         if unknown:
-            sys.exit(f"mutate.py: unknown mutant(s) {unknown}")
+            sys.exit(f"mutate.py: unknown mutant{'' if len(unknown) == 1 else 's'} {unknown}")
         mutants = [m for m in MUTANTS if m.id in args.only]
     check_snippets(mutants, ROOT)
     if args.list:

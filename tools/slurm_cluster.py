@@ -367,7 +367,7 @@ def cancel_jobs(lay: Layout) -> None:
         if r.returncode != 0 or not r.stdout.split():
             break
         time.sleep(0.5)
-    print(f"slurm: cancelled {len(jobs)} job(s)")
+    print(f"slurm: cancelled {len(jobs)} job{'' if len(jobs) == 1 else 's'}")
 
 
 def stop(name: str, comm: str, pid_file: Path) -> bool:

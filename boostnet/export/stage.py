@@ -28,6 +28,7 @@ from boostnet.pipeline import settings
 from boostnet.pipeline.lineage import StageRun
 from boostnet.pipeline.paths import ROOT, SCENARIO_DIR, data_dir
 from boostnet.scenario import load_scenario
+from boostnet.text import noun
 
 
 def run(cfg) -> dict:
@@ -102,7 +103,9 @@ def run(cfg) -> dict:
         loop_txt = ""
         if isinstance(report.get("closed_loop"), dict) and "status" not in report["closed_loop"]:
             same = sum(v["decisions_equal"] and v["metrics_equal"] for v in report["closed_loop"].values())
-            loop_txt = f", closed loop identical on {same}/{len(scenarios)} scenarios"
+            loop_txt = (
+                f", closed loop identical on {same}/{len(scenarios)} {noun(len(scenarios), 'scenario')}"
+            )
             if "closed_loop_float32" in report:
                 same32 = sum(v["decisions_equal"] for v in report["closed_loop_float32"].values())
                 loop_txt += f" (f32 {same32}/{len(scenarios)})"

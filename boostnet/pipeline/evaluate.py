@@ -19,6 +19,7 @@ from boostnet.controllers import make_expert
 from boostnet.errors import ConfigError
 from boostnet.scenario import PAPER_SCENARIOS, load_scenario, resolve_scenario_path
 from boostnet.simulation import simulate
+from boostnet.text import plural
 
 from . import settings
 from .config import experiment_config
@@ -301,13 +302,13 @@ def run(cfg) -> dict:
     n_div = sum(v for d in summary.values() for v in d.values())
     off = unregulated(metrics_df, scenarios, float(ev.band))
     off_txt = (
-        f"; {len(off)} run(s) end a segment outside the ±{100 * float(ev.band):g} % band: "
+        f"; {plural(len(off), 'run')} end{'s' if len(off) == 1 else ''} a segment outside the ±{100 * float(ev.band):g} % band: "
         + ", ".join(off[:5])
         + (" ..." if len(off) > 5 else "")
         if off
         else ""
     )
     print(
-        f"evaluate: {len(controllers)} controllers x {len(scenarios)} scenarios ({n_div} diverged{off_txt}) -> {out}"
+        f"evaluate: {plural(len(controllers), 'controller')} x {plural(len(scenarios), 'scenario')} ({n_div} diverged{off_txt}) -> {out}"
     )
     return meta

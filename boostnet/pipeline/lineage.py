@@ -42,6 +42,7 @@ from pathlib import Path
 
 from boostnet import artifact_io
 from boostnet.errors import ConfigError, MissingArtifactError
+from boostnet.text import plural
 
 from .config import experiment_config
 from .graph import STAGES
@@ -715,7 +716,7 @@ def main(argv=None) -> int:
         )
         return 2
     print(
-        f"adopted {len(rec['outputs'])} files as '{args.stage}' outputs -> {Path(args.data_dir) / args.stage / META}"
+        f"adopted {plural(len(rec['outputs']), 'file')} as '{args.stage}' outputs -> {Path(args.data_dir) / args.stage / META}"
     )
     return 0
 

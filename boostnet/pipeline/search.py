@@ -19,6 +19,7 @@ import pandas as pd
 import boostnet
 from boostnet import artifact_io
 from boostnet.errors import within
+from boostnet.text import plural
 
 from . import settings
 from .config import experiment_config
@@ -88,7 +89,7 @@ def run(cfg) -> dict:
         stage.commit()
     out = data_dir(cfg) / "search"
     print(
-        f"search: {len(tasks)} fits in {wall:.1f} s, closed-loop selection in {cl_wall:.1f} s; selected "
+        f"search: {plural(len(tasks), 'fit')} in {wall:.1f} s, closed-loop selection in {cl_wall:.1f} s; selected "
         f"hidden={sel['hidden']} ({c['rule']} on {c['select_by']}; one_se {rules['one_se']['hidden']}, "
         f"best {rules['best']['hidden']}, paper {grid.PAPER_HIDDEN}) -> {out}"
     )

@@ -24,6 +24,7 @@ from boostnet.controllers import make_expert
 from boostnet.errors import within
 from boostnet.scenario import load_scenario
 from boostnet.simulation import simulate
+from boostnet.text import plural
 
 from . import settings
 from .config import experiment_config
@@ -196,7 +197,7 @@ def run_general(cfg, st: settings.Settings) -> dict:
 
     out = _write(cfg, st, df, meta, timing, {"feature_sets.json": knn_errors(df)})
     print(
-        f"simulate: {len(df)} samples ({meta['rows_per_class']['1']} switch-ON) from {len(episodes)} episodes "
+        f"simulate: {len(df)} samples ({meta['rows_per_class']['1']} switch-ON) from {plural(len(episodes), 'episode')} "
         f"-> {out} in {wall:.2f} s"
     )
     return meta

@@ -22,6 +22,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from boostnet import imitation
+from boostnet.text import plural
 
 from .render import md_text
 from .view import PAPER_SCENARIOS, EvalView, fmt_ohm
@@ -281,7 +282,7 @@ def c_search_resolves(cx: Context) -> Claim:
     ok = rng > k * spread
     meas = (
         f"{model}: mean validation accuracy {fmt_num(100 * means.min(), 2)}–{fmt_num(100 * means.max(), 2)} % over "
-        f"{len(means)} sizes (range {fmt_num(100 * rng, 2)} pt); median sd over seeds {fmt_num(100 * spread, 2)} pt"
+        f"{plural(len(means), 'size')} (range {fmt_num(100 * rng, 2)} pt); median sd over seeds {fmt_num(100 * spread, 2)} pt"
     )
     h = sel.get("hidden")
     reason = (
@@ -875,7 +876,7 @@ def c_like_mpc(cx: Context) -> Claim:
     worst = float(checks["use"].max()) if len(checks) else float("nan")
     ok = bool(len(checks)) and bad.empty
     meas = (
-        f"{len(bad)} of {len(checks)} checks outside the margins (worst margin use {fmt_num(worst, 2)}); "
+        f"{len(bad)} of {plural(len(checks), 'check')} outside the margins (worst margin use {fmt_num(worst, 2)}); "
         f"decision agreement {fmt_num(100 * agree, 2)} % (a diagnostic)"
         + (f"; the expert's cost gap {fmt_num(100 * gap, 3)} % of its own cost" if np.isfinite(gap) else "")
     )
@@ -942,11 +943,11 @@ def c_fsw(cx: Context) -> Claim:
         mspread = (max(mv)[0] - min(mv)[0]) / max(mv)[0] if max(mv)[0] > 0 else 0.0
     mpc = (
         f"; MPC {fmt_num(min(mv)[0] / 1e3, 2)}–{fmt_num(max(mv)[0] / 1e3, 2)} kHz (spread {fmt_num(100 * mspread)} %, "
-        f"{len(mv)} segments)"
+        f"{plural(len(mv), 'segment')})"
         if mv
         else ""
     )
-    meas = f"{fmt_num(lo[0] / 1e3, 2)}–{fmt_num(hi[0] / 1e3, 2)} kHz (spread {fmt_num(100 * spread)} %, {len(vals)} segments){mpc}"
+    meas = f"{fmt_num(lo[0] / 1e3, 2)}–{fmt_num(hi[0] / 1e3, 2)} kHz (spread {fmt_num(100 * spread)} %, {plural(len(vals), 'segment')}){mpc}"
     # two halves, a verdict on each: the ANN's frequency is constant; the MPC's is not ("unlike")
     first = spread <= tol and hi[0] > 0
     second = bool(mv) and mspread > tol
@@ -975,7 +976,7 @@ def c_fsw(cx: Context) -> Claim:
     else:
         verdict = NOT_REPRODUCED
     if skipped:
-        halves.append(f"{skipped} segment(s) left out where {ANN} does not regulate")
+        halves.append(f"{plural(skipped, 'segment')} left out where {ANN} does not regulate")
     reason = "; ".join(halves + _left_out(foreign))
     return Claim(
         "fsw",
@@ -1076,7 +1077,7 @@ def _computation_bench(cx: Context) -> Claim:
         ops = (
             (
                 f"; per decision the {h}-neuron net needs ≈ {n_par} multiply-adds and {h} tanh, the N = {horizon} "
-                f"MPC evaluates {2**horizon} switch sequence(s)"
+                f"MPC evaluates {plural(2**horizon, 'switch sequence')}"
             )
             if n_par
             else ""

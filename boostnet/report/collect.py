@@ -14,6 +14,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from boostnet import artifact_io
+from boostnet.text import plural
 
 from . import sweep
 
@@ -31,5 +32,5 @@ def run(args: dict) -> dict:
     artifact_io.write_json(info, out / "info.json")
     swept = ", ".join(f"{k} x{len(v)}" for k, v in info["swept"].items()) or "nothing swept"
     bad = f", {len(info['empty'])} without metrics" if info["empty"] else ""
-    print(f"collect: {len(info['jobs'])} jobs ({swept}{bad}), {len(table)} rows -> {out}")
+    print(f"collect: {plural(len(info['jobs']), 'job')} ({swept}{bad}), {plural(len(table), 'row')} -> {out}")
     return info

@@ -274,7 +274,8 @@ def trace_figure(traces, ev: EvalView, scenario: str, opts: dict) -> tuple[bytes
             f"Zooms after load and reference events show Vref ± {100 * opts['zoom_clip']:g} % (the start-up "
             "zoom shows the whole rise); "
             + ", ".join(sorted(off_zoom, key=ctrls.index))
-            + " leave(s) that range there."
+            + (" leaves" if len(off_zoom) == 1 else " leave")
+            + " that range there."
         )
     return data, " ".join(notes)
 

@@ -17,6 +17,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from boostnet.text import plural
+
 from .figures import RC, png
 from .render import Bullets, Fig, Heading, Para, Tab, md_code, md_text
 from .tables import Table, num
@@ -106,7 +108,7 @@ def _kinds(sm: dict) -> str:
     rng = sm.get("episode_ranges") or {}
     top = (rng.get("constant_power_max_w") or [0, 0])[1]
     return (
-        f"; {k.get('cpl', 0)} episodes draw them as constant-power loads and {k.get('pulsed', 0)} add "
+        f"; {plural(k.get('cpl', 0), 'episode')} draw{'s' if k.get('cpl', 0) == 1 else ''} them as constant-power loads and {k.get('pulsed', 0)} add{'s' if k.get('pulsed', 0) == 1 else ''} "
         f"constant-power pulses (5 ms every 50 ms) to the resistors, up to {num(top, 0)} W"
     )
 
@@ -480,7 +482,7 @@ def dagger_helped(r: pd.DataFrame, passes: dict | None = None, n_heldout: int = 
             f"(total {sum(pd_)} vs {sum(pb)})."
         )
     text = (
-        f"{verdict} on the validation episodes{spread}: after {last} rounds with equal label counts, "
+        f"{verdict} on the validation episodes{spread}: after {plural(last, 'round')} with equal label counts, "
         f"agreement with the expert {num(100 * d['mpc_agreement'], 1)} % (DAgger) vs "
         f"{num(100 * b['mpc_agreement'], 1)} % (BC); segments within 0.5 % where the expert is "
         f"{num(100 * d['cl_match_share'], 1)} % vs {num(100 * b['cl_match_share'], 1)} %; mean steady-state gap "

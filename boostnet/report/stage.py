@@ -13,6 +13,7 @@ from dataclasses import asdict
 from boostnet.pipeline import settings
 from boostnet.pipeline.lineage import Inputs, stage_config
 from boostnet.pipeline.paths import ROOT, data_dir, reports_dir
+from boostnet.text import plural
 
 from .artifacts import load_artifacts
 from .build import build_report, options
@@ -39,7 +40,7 @@ def run(cfg):
         counts[c.verdict] = counts.get(c.verdict, 0) + 1
     size = len(rep.html.encode()) / 1e6
     print(
-        f"report: {len(rep.claims)} claims ({', '.join(f'{n} {v}' for v, n in counts.items())}), "
-        f"{len(rep.figures)} figures, report.html {size:.2f} MB -> {reports_dir(cfg)}"
+        f"report: {plural(len(rep.claims), 'claim')} ({', '.join(f'{n} {v}' for v, n in counts.items())}), "
+        f"{plural(len(rep.figures), 'figure')}, report.html {size:.2f} MB -> {reports_dir(cfg)}"
     )
     return rep

@@ -32,6 +32,7 @@ from boostnet.errors import ConfigError
 from boostnet.pipeline.registry import CONTROLLERS
 from boostnet.pipeline.seeding import SEEDED_FILE
 from boostnet.scenario import PAPER_SCENARIOS
+from boostnet.text import plural
 
 # Headline numbers of the summary: (metric, how segments of one scenario combine, label).
 # Scenarios then combine by their mean (``diverged``: max, i.e. "in any scenario").
@@ -357,7 +358,7 @@ def summary_markdown(table, info, plot_name: str | None = "sweep.png") -> str:
         ", ".join(f"{md_code(k)} ({', '.join(cell(v) for v in vals)})" for k, vals in info["swept"].items())
         or "nothing"
     )
-    lines.append(f"{len(info['jobs'])} jobs in {md_code(info['sweep_dir'])}; swept: {what}.")
+    lines.append(f"{plural(len(info['jobs']), 'job')} in {md_code(info['sweep_dir'])}; swept: {what}.")
     if info["fixed"]:
         lines.append(
             "Same in every job: "

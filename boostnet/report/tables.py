@@ -7,6 +7,8 @@ import math
 import numpy as np
 import pandas as pd
 
+from boostnet.text import plural
+
 from .claims import PAPER, Claim
 from .render import Table, md_text  # Table lives with the renderers; imported from here too
 from .view import PAPER_FIGURE, EvalView, fmt_ohm, label
@@ -154,7 +156,7 @@ def search_table(art) -> Table:
         else ""
     )
     cap = (
-        f"Validation accuracy per hidden size, mean ± sd over {n_seeds} seed(s); selection rule "
+        f"Validation accuracy per hidden size, mean ± sd over {plural(n_seeds, 'seed')}; selection rule "
         f"'{md_text(sel.get('rule', '?'))}' on the {md_text(sel.get('select_by', '?'))} curve picked "
         f"{md_text(sel['hidden'])}{bud}."
     )
