@@ -23,7 +23,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from boostnet.errors import ConfigError
+from boostnet.errors import ConfigError, OverrideError
 
 #: Controllers tried when none are named: the MPC, the paper's BR network and the tuned PI.
 DEFAULT_CONTROLLERS = ("mpc", "ann_br", "pi_tuned")
@@ -44,8 +44,8 @@ def compose(overrides=(), data_dir: str | Path = "data"):
 
     overrides = [f"paths.data_dir={data_dir}", *overrides]
     cfg, line = compose_config("config", overrides)
-    if line is not None:
-        raise ConfigError("overrides", list(overrides), f"overrides that compose ({line})")
+    if line is not None:  # the line names the override at fault, not every one composed
+        raise OverrideError(line)
     return cfg
 
 
@@ -257,6 +257,10 @@ def run(
         raise ConfigError(
             "scenario", scenario, "a shipped scenario name (conf/scenario/) or a path to a YAML file"
         )
+    from boostnet.pipeline.paths import ROOT, SCENARIO_DIR
+    from boostnet.scenario import resolve_scenario_path
+
+    resolve_scenario_path(str(scenario), SCENARIO_DIR, ROOT)  # named 'scenario' (did you mean ...?)
     by_name = [c for c in items if isinstance(c, str)]
     # evaluate.controllers lists the names (registry, or controllers.<name> entries of the config);
     # your objects are not in the config: with only those the MPC stands in for the config's own

@@ -45,13 +45,20 @@ def validate(cfg, stage: str | None = None) -> settings_schema.Settings:
     for name, entry in s.controllers.user.items():
         user_controller(name, entry)  # your own: imported and constructed with its parameters
     # Every scenario a stage may load (each with its own generator: validating draws nothing the stage uses).
-    refs = [s.simulate.scenario, *s.evaluate.scenarios, *s.export.closed_loop, *s.dagger.heldout]
-    loaded = {
-        ref: load_scenario(
-            ref, SCENARIO_DIR, ROOT, rng=np.random.default_rng(s.seed), default_vin_v=s.plant.vin_v
-        )
-        for ref in dict.fromkeys(refs)
-    }
+    keyed: dict[str, str] = {}  # each reference and the first key that names it
+    for key in ("simulate.scenario", "evaluate.scenarios", "export.closed_loop", "dagger.heldout"):
+        for ref in [_select(s, key)] if key == "simulate.scenario" else _select(s, key):
+            keyed.setdefault(ref, key)
+    loaded = {}
+    for ref, key in keyed.items():
+        try:
+            loaded[ref] = load_scenario(
+                ref, SCENARIO_DIR, ROOT, rng=np.random.default_rng(s.seed), default_vin_v=s.plant.vin_v
+            )
+        except ConfigError as exc:
+            if exc.key == "scenario" and exc.value == ref:  # an unknown name, a missing file: by its key
+                raise ConfigError(key, ref, exc.allowed) from None
+            raise
     for key in ("evaluate.scenarios", "export.closed_loop", "dagger.heldout"):
         _distinct_names(key, [(ref, loaded[ref].name) for ref in _select(s, key)])
     check_sizes(s, loaded)
@@ -106,7 +113,7 @@ def check_sizes(s: settings_schema.Settings, loaded: dict) -> None:
     """What the simulations will allocate, refused before they start: each run within
     :data:`~boostnet.scenario.MAX_PERIODS` with its events a period apart, each stage's total
     within half this machine's memory at :data:`~boostnet.scenario.BYTES_PER_PERIOD` a period."""
-    from boostnet.scenario import MAX_EVENTS, MAX_PERIODS
+    from boostnet.scenario import MAX_EVENTS, MAX_PERIODS, seconds_hint
 
     fs = s.plant.fs_hz
 
@@ -129,7 +136,8 @@ def check_sizes(s: settings_schema.Settings, loaded: dict) -> None:
                 raise ConfigError(
                     "dataset.duration_s*plant.fs_hz",
                     float(f"{one:.6g}"),
-                    f"at most {MAX_PERIODS} switching periods per episode (MAX_PERIODS)",
+                    f"at most {MAX_PERIODS} switching periods per episode (MAX_PERIODS)"
+                    + seconds_hint(duration, lambda d: d * fs <= MAX_PERIODS, one),
                 )
             for key in ("vref_levels", "load_levels"):  # one step each: events at least a period apart
                 levels = s.dataset.get(key)
