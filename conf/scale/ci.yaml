@@ -28,3 +28,5 @@ dagger:                     # one short round: the stage's path, not its result 
     - [vref_v, vc_v, il_a]
     - [vref_v, vc_v, il_a, io_a]
   progress: false
+export:
+  closed_loop: [paper_load_double]   # the C network against numpy in closed loop: one scenario (seconds)
