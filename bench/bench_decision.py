@@ -30,61 +30,37 @@ import ctypes
 import io as _io
 import json
 import math
-import shutil
-import subprocess
-import tempfile
-from pathlib import Path
 
 import numpy as np
 
 from boostnet.controllers import MPC
 from boostnet.controllers.ann import ANNController
 from boostnet.controllers.base import ControlContext
+from boostnet.decision_cost import (  # noqa: F401 - the C and the counts live there (the cost stage's); re-exported
+    C_FLAGS,
+    C_SOURCE,
+    MPC_EXPANSION,
+    W_TANH,
+    CLib,
+    _gain,
+    ann_ops,
+    build_c,
+    crossover,
+    mpc_ops,
+)
+from boostnet.decision_cost import c_ann_args as _c_ann_args
 from boostnet.plant import PlantParams
 
 from . import load, per_call, ratio_stats, stats, table
 
 BUDGET_US = 50.0  # one control period at 20 kHz
 T_S = 50e-6
-W_TANH = 10  # ops charged per tanh in the headline count (1 and 20 reported too)
 HORIZONS = tuple(range(1, 9))
 HIDDEN = (5, 15, 30)
 FEATURES = ["vref_v", "vc_v", "il_a"]
 PLANT = dict(l_h=10e-3, c_f=0.1, rl_ohm=0.08)
 R_LOAD, VIN = 20.0, 70.0
 MPC_KW = dict(k=10.0, b=6.5, imax=40.0)
-
-
-# ---------------------------------------------------------------------------------------------
-# Operation counts
-# ---------------------------------------------------------------------------------------------
-MPC_EXPANSION = {
-    "i_on": 3,
-    "v_on": 1,
-    "i_off,v_off": 10,
-    "diode clamp": 3,
-    "i_ref": 5,
-    "stage costs": 4,
-    "accumulate": 2,
-}
-
-
-def mpc_ops(horizon: int) -> int:
-    per = sum(MPC_EXPANSION.values())  # 28
-    return (per + 1) * (2**horizon - 1)  # + one argmin compare per extra sequence
-
-
-def ann_ops(hidden: int, d: int = 3, w_tanh: float = W_TANH) -> float:
-    """Arithmetic ops of one ANN decision, with each tanh counted as ``w_tanh`` ops."""
-    return 3 * d + 2 * d * hidden + 2 * hidden + 2 + 1 + w_tanh * hidden
-
-
-def crossover(mpc: dict, ann: float):
-    """The smallest horizon at which the MPC costs more than the ANN (None if none up to max N)."""
-    for n in sorted(mpc):
-        if mpc[n] is not None and mpc[n] > ann:
-            return n
-    return None
 
 
 # ---------------------------------------------------------------------------------------------
@@ -164,11 +140,6 @@ def ann_python(arrays_list, vref, v, i) -> int:
     return 1 if z * yg + yo >= thr else 0
 
 
-def _gain(a):
-    rng = a["x_max"] - a["x_min"]
-    return np.where(rng > 0, 2.0 / np.where(rng > 0, rng, 1.0), 1.0)
-
-
 def ann_lists(a: dict) -> tuple:
     return (
         a["W1"].tolist(),
@@ -200,160 +171,6 @@ def torch_decider(a: dict):
             return ((z * t["y_gain"] + t["y_offset"]) >= t["threshold"]).numpy()
 
     return decide
-
-
-# ---------------------------------------------------------------------------------------------
-# C, compiled here
-# ---------------------------------------------------------------------------------------------
-C_SOURCE = r"""
-#define _POSIX_C_SOURCE 199309L
-#include <math.h>
-#include <time.h>
-#define MAXS 256
-/* m: a_i, b_i, a_v, p11, p12, p21, p22, e1, e2 (one-period maps); breadth-first as the numpy MPC */
-int mpc_decide(const double *m, double vin, double v, double i, double vref, int N,
-               double K, double b, double imax) {
-    static double I[2][2 * MAXS], V[2][2 * MAXS], C[2][2 * MAXS];
-    int cur = 0, M = 1;
-    I[0][0] = i; V[0][0] = v; C[0][0] = 0.0;
-    for (int s = 0; s < N; s++) {
-        int nx = 1 - cur;
-        for (int p = 0; p < M; p++) {
-            double ii = I[cur][p], vv = V[cur][p], cc = C[cur][p];
-            double i_on = m[0] * ii + vin * m[1], v_on = m[2] * vv;
-            double i_off = m[3] * ii + m[4] * vv + vin * m[7], v_off = m[5] * ii + m[6] * vv + vin * m[8];
-            if (i_off < 0.0) { i_off = 0.0; v_off = v_on; }
-            double ir = K * (vref - vv) + b;
-            ir = ir < 0.0 ? 0.0 : (ir > imax ? imax : ir);
-            double d0 = ir - i_off, d1 = ir - i_on;
-            I[nx][p] = i_off; V[nx][p] = v_off; C[nx][p] = cc + d0 * d0;
-            I[nx][p + M] = i_on; V[nx][p + M] = v_on; C[nx][p + M] = cc + d1 * d1;
-        }
-        M *= 2; cur = nx;
-    }
-    int best = 0; double bc = C[cur][0];
-    for (int k = 1; k < M; k++) if (C[cur][k] < bc) { bc = C[cur][k]; best = k; }
-    return best & 1;
-}
-
-int ann_decide(const double *W1, const double *b1, const double *W2, double b2, const double *xmin,
-               const double *gain, double yg, double yo, double thr, int h, double vref, double v, double i) {
-    double x0 = (vref - xmin[0]) * gain[0] - 1.0, x1 = (v - xmin[1]) * gain[1] - 1.0,
-           x2 = (i - xmin[2]) * gain[2] - 1.0, z = b2;
-    for (int j = 0; j < h; j++)
-        z += W2[j] * tanh(W1[3 * j] * x0 + W1[3 * j + 1] * x1 + W1[3 * j + 2] * x2 + b1[j]);
-    return z * yg + yo >= thr;
-}
-
-static double now(void) { struct timespec t; clock_gettime(CLOCK_MONOTONIC, &t); return t.tv_sec + 1e-9 * t.tv_nsec; }
-
-/* seconds per decision over reps x n calls; *sink gets the number of ON decisions */
-double time_mpc(const double *m, double vin, const double *v, const double *i, const double *vref, int n,
-                int reps, int N, double K, double b, double imax, long *sink) {
-    long s = 0; double t0 = now();
-    for (int r = 0; r < reps; r++) for (int k = 0; k < n; k++) s += mpc_decide(m, vin, v[k], i[k], vref[k], N, K, b, imax);
-    double dt = now() - t0; *sink = s; return dt / ((double)reps * n);
-}
-
-double time_ann(const double *W1, const double *b1, const double *W2, double b2, const double *xmin,
-                const double *gain, double yg, double yo, double thr, int h, const double *v, const double *i,
-                const double *vref, int n, int reps, long *sink) {
-    long s = 0; double t0 = now();
-    for (int r = 0; r < reps; r++) for (int k = 0; k < n; k++)
-        s += ann_decide(W1, b1, W2, b2, xmin, gain, yg, yo, thr, h, vref[k], v[k], i[k]);
-    double dt = now() - t0; *sink = s; return dt / ((double)reps * n);
-}
-"""
-C_FLAGS = ["-O2", "-std=c99", "-shared", "-fPIC"]
-_D = ctypes.c_double
-_DP = ctypes.POINTER(ctypes.c_double)
-
-
-class CLib:
-    def __init__(self, path: Path, tmp):
-        self._tmp = tmp
-        self.lib = ctypes.CDLL(str(path))
-        L = self.lib
-        L.mpc_decide.argtypes = [_DP, _D, _D, _D, _D, ctypes.c_int, _D, _D, _D]
-        L.mpc_decide.restype = ctypes.c_int
-        L.ann_decide.argtypes = [_DP, _DP, _DP, _D, _DP, _DP, _D, _D, _D, ctypes.c_int, _D, _D, _D]
-        L.ann_decide.restype = ctypes.c_int
-        L.time_mpc.argtypes = [
-            _DP,
-            _D,
-            _DP,
-            _DP,
-            _DP,
-            ctypes.c_int,
-            ctypes.c_int,
-            ctypes.c_int,
-            _D,
-            _D,
-            _D,
-            ctypes.POINTER(ctypes.c_long),
-        ]
-        L.time_mpc.restype = _D
-        L.time_ann.argtypes = [
-            _DP,
-            _DP,
-            _DP,
-            _D,
-            _DP,
-            _DP,
-            _D,
-            _D,
-            _D,
-            ctypes.c_int,
-            _DP,
-            _DP,
-            _DP,
-            ctypes.c_int,
-            ctypes.c_int,
-            ctypes.POINTER(ctypes.c_long),
-        ]
-        L.time_ann.restype = _D
-
-    @staticmethod
-    def ptr(a: np.ndarray):
-        return a.ctypes.data_as(_DP)
-
-
-def build_c() -> tuple[CLib | None, str]:
-    cc = shutil.which("cc") or shutil.which("gcc") or shutil.which("clang")
-    if cc is None:
-        return None, "no C compiler"
-    tmp = tempfile.TemporaryDirectory(prefix="bench_decision_")
-    src, lib = Path(tmp.name) / "decide.c", Path(tmp.name) / "libdecide.so"
-    src.write_text(C_SOURCE)
-    proc = subprocess.run([cc, *C_FLAGS, "-o", str(lib), str(src), "-lm"], capture_output=True, text=True)
-    if proc.returncode != 0:
-        return None, f"compile failed: {proc.stderr.strip()[:200]}"
-    ver = subprocess.run([cc, "--version"], capture_output=True, text=True).stdout.splitlines()[:1]
-    return CLib(lib, tmp), f"{Path(cc).name} {' '.join(C_FLAGS[:2])} ({ver[0] if ver else '?'})"
-
-
-def _c_ann_args(a: dict):
-    keep = [
-        np.ascontiguousarray(a["W1"]).ravel(),
-        np.ascontiguousarray(a["b1"]),
-        np.ascontiguousarray(a["W2"]),
-        np.ascontiguousarray(a["x_min"]),
-        np.ascontiguousarray(_gain(a)),
-    ]
-    p = CLib.ptr
-    args = (
-        p(keep[0]),
-        p(keep[1]),
-        p(keep[2]),
-        float(a["b2"]),
-        p(keep[3]),
-        p(keep[4]),
-        float(a["y_gain"]),
-        float(a["y_offset"]),
-        float(a["threshold"]),
-        int(a["W1"].shape[0]),
-    )
-    return args, keep
 
 
 # ---------------------------------------------------------------------------------------------
