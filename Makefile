@@ -170,7 +170,7 @@ dvc-repro: | $(STAMP) ## Reproduce the pipeline with DVC (dvc.yaml; params.yaml 
 	  grep -v '^?? .dvc/' | sed 's/^...//' | tr '\n' ' '); test -z "$$c" || echo "dvc-repro changed in git: $$c(git checkout params.yaml restores conf/'s params; .dvc/ is DVC's own, untracked)",true)
 
 clean: ## Remove generated artifacts (data/, reports/ outputs, Hydra outputs)
-	rm -rf $(DATA)/simulate $(DATA)/split $(DATA)/search $(DATA)/train $(DATA)/evaluate $(DATA)/export \
+	rm -rf $(DATA)/simulate $(DATA)/split $(DATA)/search $(DATA)/train $(DATA)/evaluate $(DATA)/export $(DATA)/cost \
 	  $(DATA)/.make $(DATA)/.staging $(DATA)/.lineage.lock outputs multirun
 	find $(REPORTS) -mindepth 1 ! -name README.md -delete
 

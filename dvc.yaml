@@ -285,6 +285,45 @@ stages:
     - stages/export.py
     outs:
     - data/export
+  cost:
+    cmd: python -m stages.cost --config-dir . --config-name params
+    params:
+    - plant
+    - expert
+    - train
+    deps:
+    - data/train
+    - data/split
+    - boostnet/__init__.py
+    - boostnet/artifact_io.py
+    - boostnet/controllers/__init__.py
+    - boostnet/controllers/ann.py
+    - boostnet/controllers/base.py
+    - boostnet/controllers/fixed.py
+    - boostnet/controllers/mpc.py
+    - boostnet/controllers/mpc_long.c
+    - boostnet/controllers/mpc_long.py
+    - boostnet/controllers/mpc_long_c.py
+    - boostnet/dataset.py
+    - boostnet/decision_cost.py
+    - boostnet/errors.py
+    - boostnet/metrics.py
+    - boostnet/network.py
+    - boostnet/pipeline/__init__.py
+    - boostnet/pipeline/config.py
+    - boostnet/pipeline/cost.py
+    - boostnet/pipeline/graph.py
+    - boostnet/pipeline/lineage.py
+    - boostnet/pipeline/paths.py
+    - boostnet/pipeline/registry.py
+    - boostnet/pipeline/settings.py
+    - boostnet/plant.py
+    - boostnet/scenario.py
+    - boostnet/simulation.py
+    - stages/__init__.py
+    - stages/cost.py
+    outs:
+    - data/cost
   report:
     cmd: python -m stages.report --config-dir . --config-name params
     params:
@@ -300,6 +339,7 @@ stages:
     - data/search
     - data/split
     - data/simulate
+    - data/cost
     - boostnet/__init__.py
     - boostnet/artifact_io.py
     - boostnet/controllers/__init__.py

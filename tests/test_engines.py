@@ -24,7 +24,7 @@ import yaml
 from .stagehelp import ROOT, make_cfg
 from .test_pipeline_layer import import_graph, module_files
 
-STAGES = ("simulate", "split", "search", "train", "evaluate", "export", "report", "plots")
+STAGES = ("simulate", "split", "search", "train", "evaluate", "export", "cost", "report", "plots")
 # Each stage's body (boostnet.pipeline.graph declares it); the entry stages/<stage>.py calls it.
 BODY = {
     "simulate": "boostnet.pipeline.simulate",
@@ -33,6 +33,7 @@ BODY = {
     "train": "boostnet.pipeline.train",
     "evaluate": "boostnet.pipeline.evaluate",
     "export": "boostnet.export.stage",
+    "cost": "boostnet.pipeline.cost",
     "report": "boostnet.report.stage",
     "plots": "boostnet.report.plots",
 }
@@ -187,12 +188,13 @@ def test_make_all_runs_every_stage_then_nothing(pipeline):
     project, args, out, _ = pipeline
     assert stages_run(out) == [
         f"stages.{s}"
-        for s in ("simulate", "split", "search", "train", "evaluate", "report", "export", "plots")
+        for s in ("simulate", "split", "search", "train", "evaluate", "cost", "report", "export", "plots")
     ]
     for f in (
         "data/simulate/samples.parquet",
         "data/evaluate/metrics.parquet",
         "data/export/br/verification.json",
+        "data/cost/decision_cost.json",
         "reports/report.html",
         "reports/metrics.json",
         "reports/plots/search.csv",
@@ -222,12 +224,14 @@ def test_make_reruns_only_what_depends_on_a_change(pipeline):
         "conf/controllers/default.yaml": ["stages.evaluate", "stages.report", "stages.plots"],
         "boostnet/report/figures.py": ["stages.report"],
         "conf/scenario/train.yaml": [
-            f"stages.{s}" for s in ("simulate", "split", "search", "train", "evaluate", "report", "export")
+            f"stages.{s}"
+            for s in ("simulate", "split", "search", "train", "evaluate", "cost", "report", "export")
         ]
         + ["stages.plots"],
         "stages/train.py": [
             "stages.train",
             "stages.evaluate",
+            "stages.cost",
             "stages.report",
             "stages.export",
             "stages.plots",

@@ -320,6 +320,12 @@ def _digest(root):
             d = json.loads(f.read_text())
             d.pop("fit_time_s", None)
             out[rel] = hashlib.sha256(json.dumps(d, sort_keys=True).encode()).hexdigest()
+        elif rel == "cost/decision_cost.json":  # the C times per decision: measured, masked by lineage
+            import json
+
+            d = json.loads(f.read_text())
+            assert d.pop("decision_time")["ns_per_decision"]  # they were measured, and only they differ
+            out[rel] = hashlib.sha256(json.dumps(d, sort_keys=True).encode()).hexdigest()
         else:
             out[rel] = hashlib.sha256(f.read_bytes()).hexdigest()
     return out
@@ -329,7 +335,7 @@ def test_two_ci_runs_give_identical_artifacts(tmp_path):
     digests = []
     for j in range(2):
         d = tmp_path / f"run{j}"
-        for stage in ("simulate", "split", "search", "train", "evaluate"):
+        for stage in ("simulate", "split", "search", "train", "evaluate", "cost"):
             # Fewer candidates and one scenario: determinism does not need the whole grid (faster suite)
             _run(stage, _ci(d, *SMALL, "search.progress=false", "evaluate.progress=false"))
         digests.append(_digest(d))
@@ -341,5 +347,7 @@ def test_two_ci_runs_give_identical_artifacts(tmp_path):
         "train/br/weights.npz",
         "evaluate/traces.parquet",
         "evaluate/metrics.parquet",
+        "cost/decision_cost.json",
+        "cost/meta.json",  # byte for byte: its hash of decision_cost.json leaves the times out
     } <= set(digests[0])
     shutil.rmtree(tmp_path)

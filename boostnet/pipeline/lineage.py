@@ -53,7 +53,8 @@ STAGING = ".staging"
 LOCK = ".lineage.lock"
 MAX_READ_BYTES = 4 << 30  # an input is read whole (hashed from the bytes used): 4 GiB at most
 JOURNAL = ".commit.json"  # in a stage folder while its commit runs: what it may leave behind
-TIMING_KEYS = frozenset({"fit_time_s", "wall_time_s", "fit_time_s_total"})
+# decision_time: the cost stage's C times per decision (cost/decision_cost.json)
+TIMING_KEYS = frozenset({"fit_time_s", "wall_time_s", "fit_time_s_total", "decision_time"})
 UNVOUCHED = frozenset({"timing.json"})  # written with the outputs, read by no stage
 NOT_RESULTS = frozenset({"n_jobs", "progress"})  # config leaves that change no artifact
 _HEX = re.compile(r"[0-9a-f]{64}")

@@ -1,0 +1,19 @@
+"""Decision cost: the expert MPC against the trained networks -> <paths.data_dir>/cost/ (body: boostnet.pipeline.graph.STAGES["cost"])."""
+
+import hydra
+from omegaconf import DictConfig
+
+from boostnet.pipeline.entry import check_overrides
+
+
+@hydra.main(version_base="1.3", config_path="../conf", config_name="config")
+def main(cfg: DictConfig) -> None:
+    # Imported here, after check_overrides: a refused command line imports nothing heavy.
+    from boostnet.pipeline.runner import main as run_stage
+
+    run_stage("cost", cfg)
+
+
+if __name__ == "__main__":
+    check_overrides()  # Hydra's composition errors as one line, exit 2
+    main()
