@@ -8,6 +8,7 @@ claims.TOLERANCES); each flip test changes the data just across one rule's bound
 from __future__ import annotations
 
 import numpy as np
+import pandas as pd
 import pytest
 
 from boostnet.report.artifacts import load_artifacts
@@ -20,10 +21,10 @@ ANN = "ann_br"
 
 #: The fixture's verdicts, one per claim (all claims of the table).
 FIXTURE_VERDICTS = {
-    "dataset_rows": "differs",  # 2 001 rows, the paper has 30 001
+    "dataset_rows": "setup",  # 2 001 rows, the paper has 30 001: the 0.1 s episode's (CONFIG_FIXED)
     "class_balance": "differs",  # minority 3.4 %, the paper's 23.9 % (tolerance 1 pt)
     "split": "setup",  # 60 / 20 / 20: a configuration fact
-    "hidden": "differs",  # 5 selected, the paper 15
+    "hidden": "setup",  # 5 selected, the paper 15: not in the searched grid 2, 5, 8 (CONFIG_FIXED)
     "search_resolves": "reproduced",  # the fixture's search curve (see test_search_resolves_rule)
     "accuracy": "reproduced",  # 97.3 % within Fig. 6's 97.3 +- 0.5 pt
     "literal": "not reproduced",  # boosted: false
@@ -102,10 +103,18 @@ def test_every_verdict_of_the_fixture(art):
 # one test per rule: the data moves across the rule's boundary
 # ---------------------------------------------------------------------------------------------
 def test_dataset_rows_rule(art):
+    """A setting at every scale (the episode's periods + 1), the paper's count or not; a count the
+    configured episode does not give is no setting: the data set is not the configured one."""
+    c = claims(art)["dataset_rows"]
+    assert c.verdict == "setup" and "0.100 s training episode at 20 kHz" in c.reason
+    assert "not the paper's 30 001" in c.reason
     art.simulate_meta["rows"] = 30001
-    assert verdict(art, "dataset_rows") == "setup"  # a setting, not a result
+    art.simulate_meta["scenario"]["duration_s"] = 1.5
+    c = claims(art)["dataset_rows"]
+    assert c.verdict == "setup" and "30 001 samples, the paper's" in c.reason
     art.simulate_meta["rows"] = 30002
-    assert verdict(art, "dataset_rows") == "differs"
+    c = claims(art)["dataset_rows"]
+    assert c.verdict == "not measured" and "gives 30 001" in c.reason
 
 
 @pytest.mark.parametrize(
@@ -128,18 +137,30 @@ def test_class_balance_rule(art, n0, n1, expected):
 def test_split_rule(art):
     val, test = art.splits["val"], art.splits["test"]
     assert (len(art.splits["train"]), len(val), len(test)) == (1200, 400, 401)
-    # 12 of 2001 rows moved from test to val: both shares 0.6 pt off, beyond the 0.5 pt tolerance
+    art.split_meta["fractions"] = {"train": 0.6, "val": 0.2, "test": 0.2}  # as the split stage records
+    assert verdict(art, "split") == "setup"
+    # 12 of 2001 rows moved from test to val: both shares 0.6 pt off the configured fractions
     art.splits["val"], art.splits["test"] = val.iloc[list(range(400)) + [0] * 12], test.iloc[12:]
-    assert verdict(art, "split") == "differs"
+    c = claims(art)["split"]
+    assert c.verdict == "not measured" and "not the configured split" in c.reason
     # 8 rows (0.4 pt): within
     art.splits["val"], art.splits["test"] = val.iloc[list(range(400)) + [0] * 8], test.iloc[8:]
     assert verdict(art, "split") == "setup"
+    # fractions configured unlike the paper's, and the data follows them: still a setting
+    art.split_meta["fractions"] = {"train": 0.6, "val": 0.206, "test": 0.194}
+    art.splits["val"], art.splits["test"] = val.iloc[list(range(400)) + [0] * 12], test.iloc[12:]
+    c = claims(art)["split"]
+    assert c.verdict == "setup" and "not the paper's fractions" in c.reason
 
 
 def test_hidden_rule(art):
     art.selected["hidden"] = 15
     assert verdict(art, "hidden") == "reproduced"
-    art.selected["hidden"] = 16
+    art.selected["hidden"] = 16  # the grid 2, 5, 8 lacks 15: the configuration decides (CONFIG_FIXED)
+    c = claims(art)["hidden"]
+    assert c.verdict == "setup" and "does not hold 15" in c.reason
+    extra = art.search[art.search["hidden"] == 8].assign(hidden=15)  # a grid that holds 15: behaviour
+    art.search = pd.concat([art.search, extra], ignore_index=True)
     assert verdict(art, "hidden") == "differs"
 
 

@@ -87,7 +87,7 @@ def test_report_renders_self_contained(rendered):
     assert "off scale" in md  # pi_paper's ~230 V peak is clipped and said so
     assert "nan V" not in md and "nan A" not in md  # a caption names only the peaks it has
     assert _claim(rep, "accuracy").verdict == "reproduced"
-    assert _claim(rep, "hidden").verdict == "differs"  # 5 selected, paper 15
+    assert _claim(rep, "hidden").verdict == "setup"  # 5 selected, paper 15: not in the grid 2, 5, 8
     assert _claim(rep, "literal").verdict == "not reproduced"
     assert _claim(rep, "computation").verdict == "not measured"  # no bench.json in the fixture
     assert _claim(rep, "pi_overshoot_pi_paper").verdict in ("reproduced", "differs")

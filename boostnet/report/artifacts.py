@@ -1,8 +1,8 @@
 """Loading the pipeline's artifacts for the report: every read goes through ``boostnet.artifact_io``.
 
 A missing or malformed artifact raises ``MissingArtifactError`` naming the stage that makes it.
-Optional inputs (``evaluate/paper_literal.json``, ``<reports_dir>/bench.json``, ``bench.md`` and
-``mpc_decision_cost*.png``) are ``None`` / empty when absent.
+Optional inputs (``evaluate/paper_literal.json``, ``cost/decision_cost.json``, ``<reports_dir>/bench.json``,
+``bench.md`` and ``mpc_decision_cost*.png``) are ``None`` / empty when absent.
 """
 
 from __future__ import annotations
@@ -71,6 +71,7 @@ class Artifacts:
     bench: dict | None = None
     bench_md: str | None = None
     decision_cost: dict | None = None  # <reports_dir>/decision_cost.json (make long: bench.expert_cost)
+    cost: dict | None = None  # <data_dir>/cost/decision_cost.json: the cost stage (make all)
     extra_figures: list[Path] = field(default_factory=list)
     reports_dir: Path | None = None
     data_dir: Path | None = None
@@ -155,6 +156,8 @@ def load_artifacts(data_dir, reports_dir, models=("br", "mlp"), inputs=None) -> 
     replicates = src.parquet(reps, "evaluate") if src.has(reps, "evaluate") else None
     lit = "evaluate/paper_literal.json"
     literal = src.json(lit, "evaluate") if src.has(lit, "evaluate") else None
+    dc = "cost/decision_cost.json"  # the cost stage's: absent where it was not run
+    cost = src.json(dc, "cost") if (data_dir / "cost").is_dir() and src.has(dc, "cost") else None
 
     # the networks last: their loader pulls in the learning package (torch)
     networks = {m: Network(m, *src.network(f"train/{m}", "train")) for m in models}
@@ -197,6 +200,7 @@ def load_artifacts(data_dir, reports_dir, models=("br", "mlp"), inputs=None) -> 
         bench=bench,
         bench_md=bench_md,
         decision_cost=decision_cost,
+        cost=cost,
         extra_figures=extra,
         reports_dir=reports_dir,
         data_dir=data_dir,

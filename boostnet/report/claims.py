@@ -4,14 +4,19 @@
 column). ``TOLERANCES`` holds the stated acceptance margins (overridable from the config,
 ``report.tolerances``). Every measured number comes from the artifacts.
 
-Verdicts:
-* ``reproduced`` - the measured value meets the claim within the stated tolerance;
-* ``differs`` - the claim's qualitative statement holds or the setting was chosen differently,
-  but the number does not match (the reason says why);
-* ``not reproduced`` - the measurement contradicts the claim;
-* ``not measured`` - the artifacts needed for the check are absent, or the scenario it needs is not
-  the shipped one (a paper scenario counts only when evaluate recorded the sha256 of the shipped
-  ``conf/scenario/<name>.yaml``: ``EvalView.foreign``).
+Verdicts (:data:`VERDICT_RULES`, the report's first screen prints them):
+* ``reproduced`` - the measured value meets the claim's rule within the stated tolerance;
+* ``differs`` - the number misses the rule, but not against the claim: it errs on the claim's side
+  (an accuracy above the paper's), the expert it imitates shares the deviation, or only one of the
+  rule's two parts holds (the reason says which);
+* ``not reproduced`` - the measurement contradicts the claim: its rule fails;
+* ``not measured`` - no verdict: the artifacts needed for the check are absent or disagree with each
+  other, or the scenario it needs is not the shipped one (a paper scenario counts only when evaluate
+  recorded the sha256 of the shipped ``conf/scenario/<name>.yaml``: ``EvalView.foreign``);
+* ``setup`` - the configuration alone fixes the claim's number or outcome (:data:`CONFIG_FIXED`):
+  it is checked against that configuration, and there is nothing to reproduce. These are the
+  claims whose number follows the scale (``scale=ci`` runs a shorter episode and a smaller grid),
+  so they are ``setup`` at every scale, whether or not the configured value equals the paper's.
 """
 
 from __future__ import annotations
@@ -30,6 +35,26 @@ REPRODUCED, DIFFERS, NOT_REPRODUCED, NOT_MEASURED = "reproduced", "differs", "no
 SETUP = "setup"  # a configuration fact (the data set's size, the split): checked, but nothing to reproduce
 VERDICTS = (REPRODUCED, DIFFERS, NOT_REPRODUCED, NOT_MEASURED, SETUP)
 
+#: Each verdict's rule in one line (the report's first screen; the claims table gives each claim's
+#: own rule and tolerance).
+VERDICT_RULES = {
+    REPRODUCED: "the measured value meets the claim's rule (column *rule*) within its stated tolerance.",
+    DIFFERS: (
+        "the number misses the rule, but not against the claim: it errs on the claim's side, the expert "
+        "shares the deviation, or only one of the rule's two parts holds (the reason says which)."
+    ),
+    NOT_REPRODUCED: "the measurement contradicts the claim: its rule fails.",
+    NOT_MEASURED: (
+        "no verdict: the artifacts the check needs are absent or disagree with each other, or the scenario "
+        "is not the shipped one."
+    ),
+    SETUP: (
+        "the configuration alone fixes the number (it follows the scale): checked against the config, "
+        "nothing to reproduce."
+    ),
+}
+
+
 #: Quotes of the paper (Khan et al., eGrid 2021) - the "paper" column, nothing else.
 PAPER = {
     "confusion_matrix": [[6342, 825], [0, 22834]],  # Fig. 6 as printed, [[tn, fp], [fn, tp]]
@@ -39,6 +64,16 @@ PAPER = {
     "split_pct": {"train": 60.0, "test": 20.0, "val": 20.0},  # Sec. III / Fig. 5
     "settle_ms": 20.0,  # Sec. IV, Fig. 7: "around 20 ms to reach the reference value"
     "reconnect_current_a": 4.9,  # Sec. IV, Fig. 8: current after reconnecting the load
+}
+
+#: The claims whose number or outcome the configuration fixes, whatever the converter, the expert or
+#: the network do - verdict ``setup`` at every scale (the reason says whether the configured value is
+#: the paper's). A claim whose number is behaviour on a configured stretch (the class balance, the
+#: accuracy) is not one of them.
+CONFIG_FIXED = {  # key: (what the configuration fixes, the config keys that fix it)
+    "dataset_rows": ("the data set's size", "simulate.duration_s × plant.fs_hz + 1"),
+    "split": ("the split's shares", "split.train, split.val, split.test"),
+    "hidden": (f"the selected size where the grid lacks the paper's {PAPER['hidden']}", "search.hidden"),
 }
 
 #: Stated acceptance margins of the verdicts.
@@ -136,30 +171,66 @@ def _missing(key, claim, source, paper, criterion, why) -> Claim:
 # ---------------------------------------------------------------------------------------------
 # the checks
 # ---------------------------------------------------------------------------------------------
+def _scale(cx: Context, sep: str = " (", end: str = ")") -> str:
+    """`` (scale ci)`` for a reason's text, or "" where the data does not record its scale."""
+    name = ((cx.art.simulate_meta.get("config") or {}).get("scale") or {}).get("name")
+    return f"{sep}scale {md_text(name)}{end}" if name else ""
+
+
+def expected_rows(cx: Context) -> int | None:
+    """The number of samples the configuration gives (dataset=paper: one per switching period of the
+    training episode, and the initial state), or None where it cannot say (dataset=general)."""
+    m = cx.art.simulate_meta
+    cfg = m.get("config") or {}
+    dur = (m.get("scenario") or {}).get("duration_s")
+    fs = cx.plant.get("fs_hz")
+    if (cfg.get("dataset") or {}).get("name", "paper") != "paper" or dur is None or not fs:
+        return None
+    return int(round(float(dur) * float(fs))) + 1
+
+
 def c_rows(cx: Context) -> Claim:
+    """``setup`` (CONFIG_FIXED): the row count is the configured episode's; it is checked against it."""
     p = paper_cm_numbers()
     rows = int(cx.art.simulate_meta["rows"])
-    ok = rows == p["total"]
     dur = (cx.art.simulate_meta.get("scenario") or {}).get("duration_s")
-    reason = (
-        ""
-        if ok
-        else (
-            f"the training episode is {fmt_num(dur, 3, 's')} at {fmt_num(cx.plant.get('fs_hz', float('nan')) / 1e3, 0, 'kHz')}"
-            if dur is not None
-            else "different episode length"
+    fs = cx.plant.get("fs_hz", float("nan"))
+    want = expected_rows(cx)
+    claim = f"Data set of {fmt_num(p['total'], 0)} MPC decisions"
+    crit = "a setting: the training episode's periods + 1 (equal to the paper's or not)"
+    nums = {"measured": rows}
+    if want is not None and rows != want:
+        why = (
+            f"{fmt_num(rows, 0)} samples, but a {fmt_num(dur, 3, 's')} episode at {fmt_num(fs / 1e3, 0, 'kHz')} "
+            f"gives {fmt_num(want, 0)}: the data set is not the configured one"
         )
+        return Claim(
+            "dataset_rows",
+            claim,
+            "Fig. 6 (sum of the matrix)",
+            fmt_num(p["total"], 0),
+            fmt_num(rows, 0),
+            crit,
+            NOT_MEASURED,
+            why,
+            nums,
+        )
+    how = (
+        f"the {fmt_num(dur, 3, 's')} training episode at {fmt_num(fs / 1e3, 0, 'kHz')}{_scale(cx)}"
+        if dur is not None
+        else f"the configured episodes{_scale(cx)}"
     )
+    same = "the paper's" if rows == p["total"] else f"not the paper's {fmt_num(p['total'], 0)}"
     return Claim(
         "dataset_rows",
-        f"Data set of {fmt_num(p['total'], 0)} MPC decisions",
+        claim,
         "Fig. 6 (sum of the matrix)",
         fmt_num(p["total"], 0),
         fmt_num(rows, 0),
-        "equal (a setting: the training episode's length)",
-        SETUP if ok else DIFFERS,
-        reason,
-        {"measured": rows},
+        crit,
+        SETUP,
+        f"{how} gives {fmt_num(rows, 0)} samples, {same}",
+        nums,
     )
 
 
@@ -198,23 +269,35 @@ def c_balance(cx: Context) -> Claim:
 
 
 def c_split(cx: Context) -> Claim:
+    """``setup`` (CONFIG_FIXED): the shares are split.*'s fractions; checked against them."""
     sizes = {k: len(v) for k, v in cx.art.splits.items()}
     n = sum(sizes.values())
     pct = {k: 100.0 * v / max(n, 1) for k, v in sizes.items()}
     tol = cx.tol["split_pt"]
     dev = max(abs(pct[k] - PAPER["split_pct"][k]) for k in PAPER["split_pct"])
     ok = dev <= tol
-    paper = " / ".join(f"{fmt_num(PAPER['split_pct'][k], 0)}" for k in ("train", "test", "val")) + " %"
-    meas = " / ".join(f"{fmt_num(pct[k])}" for k in ("train", "test", "val")) + " %"
+    order = ("train", "test", "val")
+    paper = " / ".join(f"{fmt_num(PAPER['split_pct'][k], 0)}" for k in order) + " %"
+    meas = " / ".join(f"{fmt_num(pct[k])}" for k in order) + " %"
+    frac = (getattr(cx.art, "split_meta", None) or {}).get("fractions") or {}
+    conf = {k: 100.0 * float(frac[k]) for k in order if isinstance(frac.get(k), (int, float))}
+    verdict, what = SETUP, "the paper's fractions" if ok else "not the paper's fractions"
+    if len(conf) == 3 and max(abs(pct[k] - conf[k]) for k in order) > tol:
+        verdict = NOT_MEASURED
+        what = (
+            "but split.* configures "
+            + " / ".join(fmt_num(conf[k]) for k in order)
+            + " %: not the configured split"
+        )
     return Claim(
         "split",
         "Random split train / test / validation",
         "Sec. III, Fig. 5",
         paper,
         meas,
-        f"each within ±{fmt_num(tol)} pt (a setting: split.*)",
-        SETUP if ok else DIFFERS,
-        "; ".join(x for x in ("" if ok else "different split fractions", _neighbours(cx)) if x),
+        f"a setting: split.* (the paper's within ±{fmt_num(tol)} pt or not)",
+        verdict,
+        "; ".join(x for x in (what, _neighbours(cx)) if x),
         {"measured": pct["train"]},
     )
 
@@ -244,10 +327,22 @@ def c_hidden(cx: Context) -> Claim:
         bits.append(f"best mean at {md_text(sel['best_hidden'])} neurons")
     if h in means.index:
         bits.append(f"{fmt_num(100 * means[h], 2)} % at {h}")
+    grid = sorted(int(x) for x in sub["hidden"].unique()) if len(sub) else []
+    if grid and PAPER["hidden"] not in grid and not ok:  # CONFIG_FIXED: no run of this grid selects it
+        return Claim(
+            "hidden",
+            f"Grid search selects {PAPER['hidden']} hidden neurons",
+            "Sec. III",
+            str(PAPER["hidden"]),
+            str(h),
+            "equal (a setting where the grid lacks it)",
+            SETUP,
+            f"the searched grid ({', '.join(map(str, grid))} neurons: search.hidden{_scale(cx, ', ', '')}) does not hold "
+            f"{PAPER['hidden']}, so no run could select it; " + "; ".join(bits),
+            {"measured": h},
+        )
     if PAPER["hidden"] in means.index:
         bits.append(f"{fmt_num(100 * means[PAPER['hidden']], 2)} % at {PAPER['hidden']}")
-    else:
-        bits.append(f"{PAPER['hidden']} neurons not in the grid")
     return Claim(
         "hidden",
         f"Grid search selects {PAPER['hidden']} hidden neurons",
@@ -1052,6 +1147,118 @@ def embedded_cost_text(bench) -> str:
     )
 
 
+def time_side(ann: dict, mpc: dict) -> int:
+    """The C times' comparison with its tolerance, the samples' interquartile range: -1 the ANN is
+    cheaper (its upper quartile below the MPC's lower one), +1 dearer (its lower quartile above the
+    MPC's upper one), 0 a tie within the spread. Quartiles, not min-max: one sample slowed by other
+    work on the machine must not decide."""
+    if float(ann["q3"]) < float(mpc["q1"]):
+        return -1
+    if float(ann["q1"]) > float(mpc["q3"]):
+        return 1
+    return 0
+
+
+def cost_verdict(cheaper_ops: bool, side: int) -> str:
+    """The computation claim's rule on the cost stage's numbers: cheaper in operations and in C time
+    (beyond the spread) reproduces it, dearer in both contradicts it, anything else differs."""
+    if cheaper_ops and side < 0:
+        return REPRODUCED
+    if not cheaper_ops and side > 0:
+        return NOT_REPRODUCED
+    return DIFFERS
+
+
+def _ns(d: dict) -> str:
+    return f"{fmt_num(d['median'], 1)} [{fmt_num(d['q1'], 1)}–{fmt_num(d['q3'], 1)}] ns"
+
+
+C_INPUTS = ("vref_v", "vc_v", "il_a")  # the C network's inputs (boostnet.decision_cost.C_FEATURES)
+
+
+def _w_tanh(dc: dict):
+    return next((n["w_tanh"] for n in (dc.get("networks") or {}).values() if "w_tanh" in n), "?")
+
+
+def _computation_stage(cx: Context) -> Claim:
+    """The configured expert against the trained BR network, from the cost stage
+    (cost/decision_cost.json, part of make all): operations (analytic) and C time (measured here)."""
+    claim, src, paper = "ANN has less computational burden than MPC", "abstract, Sec. V", "less"
+    dc = cx.art.cost
+    horizon = int((dc.get("expert") or {}).get("horizon", cx.expert.get("horizon", 1)))
+    t = dc.get("decision_time") or {}
+    reps = t.get("repeats", "?")
+    crit = (
+        f"ANN cheaper than the N = {horizon} MPC in operations (tanh = {md_text(_w_tanh(dc))} ops) and in C time "
+        f"beyond the spread (the upper quartile of its {md_text(reps)} samples below the MPC's lower one); dearer in "
+        "both: not reproduced"
+    )
+    ex, net = dc.get("expert") or {}, (dc.get("networks") or {}).get("br")
+    ns = t.get("ns_per_decision") or {}
+    if not ex.get("measured") or net is None:
+        why = ex.get("why") or "cost/decision_cost.json has no train/br network"
+        return Claim("computation", claim, src, paper, "—", crit, NOT_MEASURED, md_text(why))
+    h = md_text(net["hidden"])
+    ops_txt = f"ops {fmt_num(ex['ops'], 0)} vs {fmt_num(net['ops'], 0)}"
+    if "mpc" not in ns or "br" not in ns:
+        why = t.get("error") or (
+            f"the C network takes the inputs {', '.join(C_INPUTS)}; this one "
+            f"{', '.join(map(md_text, net.get('features') or []))}"
+        )
+        meas = f"N = {horizon} MPC vs {h}-neuron ANN: {ops_txt}; no C time"
+        return Claim(
+            "computation", claim, src, paper, meas, crit, NOT_MEASURED, f"C time not measured: {md_text(why)}"
+        )
+    cheaper_ops = float(net["ops"]) < float(ex["ops"])
+    side = time_side(ns["br"], ns["mpc"])
+    m = t.get("machine") or {}
+    where = (
+        f"{md_text(m.get('cpu', '?'))}, {md_text(m.get('cores', '?'))} cores, load {md_text(m.get('load_before'))}; "
+        f"{md_text(t.get('compiler', '?'))}"
+    )
+    meas = (
+        f"N = {horizon} MPC vs {h}-neuron ANN: {ops_txt}; C {_ns(ns['mpc'])} vs {_ns(ns['br'])} per decision "
+        f"(median [quartiles] of {md_text(reps)} samples)"
+    )
+    agree = dc.get("agreement") or {}
+    bits = [
+        "operations: "
+        + ("the ANN is cheaper" if cheaper_ops else "the MPC is cheaper")
+        + "; C time: "
+        + {-1: "the ANN is cheaper", 1: "the MPC is cheaper", 0: "a tie within the spread"}[side]
+    ]
+    cross = net.get("crossover_horizon_ops")
+    if cross is not None:
+        bits.append(f"the ANN needs fewer operations than the MPC from N = {md_text(cross)}")
+    w1 = (net.get("ops_by_tanh_weight") or {}).get("1")
+    if w1 is not None:
+        bits.append(f"with tanh = 1 op the ANN needs {fmt_num(w1, 0)}")
+    if "mpc" in agree and "br" in agree:
+        bits.append(
+            f"the C code decides as the project's controllers at {fmt_num(100 * agree['mpc'], 1)} % (MPC) and "
+            f"{fmt_num(100 * agree['br'], 1)} % (ANN) of the {md_text((dc.get('states') or {}).get('n', '?'))} "
+            "test-split states"
+        )
+    bits.append(f"measured on {where}")
+    emb = embedded_cost_text(cx.art.bench)
+    if emb:
+        bits.append(emb)
+    return Claim(
+        "computation",
+        claim,
+        src,
+        paper,
+        meas,
+        crit,
+        cost_verdict(cheaper_ops, side),
+        "; ".join(bits),
+        {
+            "measured": float(ex["ops"]) / float(net["ops"]),
+            "time_ratio": float(ns["mpc"]["median"]) / float(ns["br"]["median"]),
+        },
+    )
+
+
 def cheaper_verdict(cheaper_ops: bool, cheaper_c: bool) -> str:
     """The computation claim's rule: cheaper in operations and in C time; in one of them: differs."""
     if cheaper_ops and cheaper_c:
@@ -1068,9 +1275,9 @@ def _computation_bench(cx: Context) -> Claim:
     b = bench_decision_cost(cx.art.bench, horizon)
     if b is None:
         why = (
-            "no reports/bench.json (run make bench)"
+            "no cost/decision_cost.json (make cost; make all runs it)"
             if cx.art.bench is None
-            else "bench.json has no decision_cost section"
+            else "no cost/decision_cost.json (make cost), and bench.json has no decision_cost section"
         )
         n_par, h = br.get("n_params"), br.get("hidden")
         ops = (
@@ -1209,8 +1416,12 @@ def _computation_long(cx: Context) -> list[Claim]:
 
 
 def c_computation(cx: Context) -> list[Claim]:
+    """The long-horizon expert: decision_cost.json (make long); else the cost stage's measurement
+    (make all), and without one bench.json's (make bench)."""
     if cx.expert.get("cost") == "voltage":
         return _computation_long(cx)
+    if getattr(cx.art, "cost", None) is not None:
+        return [_computation_stage(cx)]
     return [_computation_bench(cx)]
 
 

@@ -35,7 +35,7 @@ CLAIM_STAGES = {
     "hidden": ("search",),
     "search_resolves": ("search",),
     "accuracy": ("train",),
-    "computation": ("train",),
+    "computation": ("train", "cost"),
 }
 NOT_MEASURED = "not measured"
 
@@ -172,10 +172,13 @@ def check_samples(art) -> str | None:
 
 
 def check_computation(claim, art, horizon: int) -> None:
-    """The computation claim: its flag (cheaper in C) and the side-by-side time ratio it shows come
-    from the same file; they must agree, and bench.json must be the one make bench wrote."""
+    """The computation claim where it rests on bench.json (no cost stage ran): its flag (cheaper in C)
+    and the side-by-side time ratio it shows come from the same file; they must agree, and
+    bench.json must be the one make bench wrote."""
     from .claims import bench_decision_cost
 
+    if getattr(art, "cost", None) is not None:
+        return  # the claim rests on the cost stage (lineage vouches for it), not on bench.json
     problem = getattr(art, "bench_problem", None)
     if problem:
         claim.verdict = NOT_MEASURED

@@ -2,8 +2,8 @@
 
 Writes ``<paths.reports_dir>/report.md``, ``report.html`` (self-contained), ``figures/*.png`` and
 ``metrics.json`` (flat key -> number, for DVC). Reads ``simulate/``, ``split/``, ``search/``,
-``train/<model>/`` (models of ``train.models``), ``evaluate/`` and, when present,
-``<reports_dir>/bench.json`` / ``bench.md``. Options: ``report.*`` (conf/config.yaml).
+``train/<model>/`` (models of ``train.models``), ``evaluate/`` and, when present, ``cost/`` (the
+decision cost, part of ``make all``) and ``<reports_dir>/bench.json`` / ``bench.md``. Options: ``report.*`` (conf/config.yaml).
 """
 
 from __future__ import annotations
