@@ -375,6 +375,7 @@ stages:
     - boostnet/report/claims.py
     - boostnet/report/decision.py
     - boostnet/report/figures.py
+    - boostnet/report/front.py
     - boostnet/report/general.py
     - boostnet/report/output.py
     - boostnet/report/provenance.py

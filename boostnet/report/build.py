@@ -11,16 +11,18 @@ import numpy as np
 from boostnet import imitation
 
 from ..errors import ConfigError
-from . import figures, provenance, tables
+from . import figures, front, provenance, tables
 from .claims import ANN, ERRATA, PAPER, TOLERANCES, VERDICTS, Context, evaluate_claims, fmt_num
 from .decision import decision_map
 from .render import (
     Bullets,
     Fig,
     Heading,
+    Lead,
     Para,
     Raw,
     Tab,
+    Toc,
     dropped_note,
     local_png,
     md_code,
@@ -383,9 +385,24 @@ def _blocks(art, ev, claims, cx, opts, dms, traj, env, prov=()):
 
     counts = {v: sum(c.verdict == v for c in claims) for v in VERDICTS}
     sim_cfg = art.simulate_meta.get("config") or {}
+    scale = env.get("scale")
+    # The first screen: the conclusion (from the verdicts), the scale, what each verdict word means.
+    at = f" (scale {md_code(scale)})" if scale else ""
+    B.append(Lead(f"**Conclusion{at}.** " + " ".join(front.conclusion(claims, scale))))
+    B.append(Para(front.scale_line(scale, art, ev)))
+    B.append(
+        Para(
+            "**Verdicts:** "
+            + ", ".join(f"{n} {v}" for v, n in counts.items() if n)
+            + " (section 1 gives each claim's rule and tolerance); each verdict word's rule:"
+        )
+    )
+    B.append(Bullets(front.verdict_lines(claims), css="verdicts"))
+    B.append(Toc())
     B.append(
         Para(
             "Every number below is read from the pipeline's artifacts (simulate → split → search → train → evaluate"
+            + (", cost" if getattr(art, "cost", None) is not None else "")
             + (", bench" if art.bench is not None else "")
             + (", decision_cost.json" if art.decision_cost is not None else "")
             + "); the only typed-in numbers are the paper's own values "
@@ -404,7 +421,6 @@ def _blocks(art, ev, claims, cx, opts, dms, traj, env, prov=()):
             + ")."
         )
     )
-    B.append(Para("**Verdicts:** " + ", ".join(f"{n} {v}" for v, n in counts.items() if n) + "."))
     imported = [md_text(x) for x in prov if " is imported " in x]
     if imported:
         B.append(Para("**Imported** (not made by this pipeline; the claims resting on them are marked ⚠):"))

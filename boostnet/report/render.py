@@ -55,8 +55,18 @@ class Para:
 
 
 @dataclass
+class Lead(Para):
+    """The opening paragraph (the conclusion): a paragraph, set apart in HTML."""
+
+
+@dataclass
 class Bullets:
     items: list
+    css: str = ""  # an HTML class ("verdicts"); letters only
+
+    def __post_init__(self):
+        if not re.fullmatch("[a-z]*", self.css):
+            raise ValueError(f"Bullets.css must be lower-case letters, not {self.css!r}")
 
 
 @dataclass
@@ -79,6 +89,12 @@ class Fig:
 @dataclass
 class Tab:
     table: Table
+
+
+@dataclass
+class Toc:
+    """Where the HTML's table of contents goes (the level-2 headings); without one it opens the page.
+    Markdown has none (its viewers list the headings themselves)."""
 
 
 @dataclass
@@ -318,7 +334,9 @@ figure { margin: 1em 0 1.6em; } figure img { max-width: 100%; height: auto; bord
 figcaption { font-size: .9em; color: #333; margin-top: .3em; }
 code { background: #f4f4f4; padding: 0 .2em; border-radius: 3px; }
 pre { background: #f6f6f6; padding: .6em; overflow-x: auto; }
-nav ol { columns: 2; font-size: .92em; }
+nav ol { columns: 2; font-size: .92em; list-style: none; padding-left: 1.2em; }
+p.lead { font-size: 1.06em; border-left: 4px solid #4a7ab5; padding: .3em .8em; background: #f5f8fc; }
+ul.verdicts { font-size: .92em; margin-top: .2em; }
 """
 
 
@@ -460,20 +478,27 @@ def to_html(blocks, title: str, fig_dir: str = "figures") -> str:
         "<body>",
         f"<h1>{inline_html(title)}</h1>",
     ]
-    if toc:
-        out.append(
-            "<nav><ol>"
-            + "".join(f'<li><a href="#{b.anchor}">{inline_html(b.text)}</a></li>' for b in toc)
-            + "</ol></nav>"
-        )
+    nav = (
+        "<nav><ol>"
+        + "".join(f'<li><a href="#{b.anchor}">{inline_html(b.text)}</a></li>' for b in toc)
+        + "</ol></nav>"
+    )
+    if toc and not any(isinstance(b, Toc) for b in blocks):
+        out.append(nav)
     for b in blocks:
-        if isinstance(b, Heading):
+        if isinstance(b, Toc):
+            if toc:
+                out.append(nav)
+        elif isinstance(b, Lead):
+            out.append(f'<p class="lead">{inline_html(b.text)}</p>')
+        elif isinstance(b, Heading):
             anchor = f' id="{b.anchor}"' if b.anchor else ""
             out.append(f"<h{b.level}{anchor}>{inline_html(b.text)}</h{b.level}>")
         elif isinstance(b, Para):
             out.append(f"<p>{inline_html(b.text)}</p>")
         elif isinstance(b, Bullets):
-            out.append("<ul>" + "".join(f"<li>{inline_html(x)}</li>" for x in b.items) + "</ul>")
+            cls = f' class="{b.css}"' if b.css else ""
+            out.append(f"<ul{cls}>" + "".join(f"<li>{inline_html(x)}</li>" for x in b.items) + "</ul>")
         elif isinstance(b, Fig):
             out.append(
                 f'<figure><img src="{data_uri(b.png)}" alt="Figure {b.number}">'
