@@ -4,7 +4,8 @@ usage: python tools/artifact_diff.py A B [-v]
 A, B: two data (or reports) folders, e.g. of the same config before and after a refactor. Prints
 'same' (with -v), 'DIFF', 'only in A' or 'only in B' per file, then a summary.
 Files that differ byte for byte are compared again with the documented timing fields removed
-(timing.json files; fit_time_s columns/keys; wall_time_s) and reported 'same but timing' then.
+(timing.json files; fit_time_s columns/keys; wall_time_s; decision_time, the cost stage's C times)
+and reported 'same but timing' then.
 """
 
 import hashlib
@@ -26,7 +27,7 @@ def sha(p):
     return hashlib.sha256(p.read_bytes()).hexdigest()
 
 
-TIMING = {"fit_time_s", "wall_time_s", "fit_time_s_total"}
+TIMING = {"fit_time_s", "wall_time_s", "fit_time_s_total", "decision_time"}  # = lineage.TIMING_KEYS
 
 
 def strip(o):
