@@ -201,7 +201,7 @@ docs: | $(STAMP) ## Build the documentation site from docs/ into site/ (warnings
 	$(PY) -m mkdocs build --strict --quiet --site-dir site
 
 clean: ## Remove generated artifacts (data/, reports/ outputs, Hydra outputs)
-	rm -rf $(DATA)/simulate $(DATA)/split $(DATA)/search $(DATA)/train $(DATA)/evaluate $(DATA)/export \
+	rm -rf $(DATA)/simulate $(DATA)/split $(DATA)/search $(DATA)/train $(DATA)/evaluate $(DATA)/export $(DATA)/cost \
 	  $(DATA)/.make $(DATA)/.staging $(DATA)/.lineage.lock outputs multirun
 	find $(REPORTS) -mindepth 1 ! -name README.md -delete
 
