@@ -144,6 +144,7 @@ search:
   epochs: 300
   select_by: br
   rule: closed_loop
+  per_model: true
   n_jobs: 2
   progress: true
 train:

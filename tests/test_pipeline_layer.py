@@ -215,7 +215,7 @@ def test_sweep_seeding_follows_the_graph():
     assert UPSTREAM["train"] == ("simulate", "split", "search")
     assert UPSTREAM["evaluate"] == ("simulate", "split", "search", "train", "dagger")
     assert UPSTREAM["export"] == ("simulate", "split", "search", "train")
-    assert set(UPSTREAM["report"]) == {"simulate", "split", "search", "train", "dagger", "evaluate"}
+    assert set(UPSTREAM["report"]) == {"simulate", "split", "search", "train", "dagger", "evaluate", "cost"}
 
 
 # --- Settings --------------------------------------------------------------------------------------

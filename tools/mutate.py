@@ -359,9 +359,9 @@ MUTANTS: list[Mutant] = [
     M(
         "claims-rows-at-least",
         CLAIMS,
-        [('ok = rows == p["total"]', 'ok = rows >= p["total"]')],
+        [("if want is not None and rows != want:", "if want is not None and rows < want:")],
         T_CLAIMS,
-        "dataset_rows: >= instead of ==",
+        "dataset_rows: a data set larger than the configured one passes as setup",
     ),
     M(
         "claims-balance-named-class",

@@ -11,6 +11,7 @@ column but ``fit_time_s`` is deterministic for a given config.
 
 from __future__ import annotations
 
+import json
 import time
 from dataclasses import asdict
 
@@ -83,6 +84,9 @@ def run(cfg) -> dict:
             "rows": {p: len(y) for p, (_, y) in data.items()},
         }
     )
+    # What selected.json holds, returned as it reads back (an infinite margin use, a diverged
+    # candidate's, is null there)
+    sel = json.loads(artifact_io.dumps_json(sel))
     with stage:
         artifact_io.write_parquet(results, stage.out() / "results.parquet")
         artifact_io.write_json(sel, stage.out() / "selected.json")
