@@ -51,6 +51,8 @@ COPIED = (
     "pyproject.toml",
 )
 CI = ["scale=ci", "search.hidden=[2,4]", "search.seeds=1", "export.closed_loop=[paper_normal]"]
+# dvc's bookkeeping needs every stage, not the grid: one size, one restart, one evaluate scenario
+DVC_SMALL = ["search.hidden=[2]", "train.restarts=1", "evaluate.scenarios=[paper_normal]"]
 ENV = dict(os.environ, PYTHONDONTWRITEBYTECODE="1")
 
 
@@ -170,6 +172,14 @@ def test_make_paths_follow_data_and_args(tmp_path):
 # --- make all, twice ---------------------------------------------------------------------------
 @pytest.fixture(scope="module")
 def project(tmp_path_factory):
+    # BOOSTNET_CI_PROJECT (CI): the copy goes there and stays, so that CI checks the report of this
+    # make all and runs its later steps (notebook, try, microgrid, bus) on its data instead of
+    # making the same ci-scale pipeline a second time.
+    keep = os.environ.get("BOOSTNET_CI_PROJECT")
+    if keep:
+        if Path(keep).exists() and any(Path(keep).iterdir()):
+            pytest.fail(f"BOOSTNET_CI_PROJECT={keep} is not empty", pytrace=False)
+        return copy_project(Path(keep))
     return copy_project(tmp_path_factory.mktemp("project"))
 
 
@@ -393,7 +403,7 @@ def test_dvc_repro_then_nothing_then_only_the_changed_stage(tmp_path):
             "job",
             "--resolve",
             *CI,
-            "evaluate.scenarios=[paper_normal]",
+            *DVC_SMALL,
         ],
         cwd=project,
         capture_output=True,
