@@ -5,6 +5,8 @@ cost of the imitating network against both experts, and the report's rows on the
 from __future__ import annotations
 
 import json
+import os
+from pathlib import Path
 
 import pandas as pd
 import pytest
@@ -30,6 +32,20 @@ def test_variant_long_composes_the_long_expert_and_leaves_the_default_alone():
 
 @pytest.fixture(scope="module")
 def long_ci(tmp_path_factory):
+    # BOOSTNET_CI_LONG (CI): the folder of a `make long` at scale=ci that CI ran before the suite
+    # (LONG_DATA=<it>/data, LONG_REPORTS=<it>/reports): these tests check its artifacts instead of
+    # making the same long chain a second time.
+    ci = os.environ.get("BOOSTNET_CI_LONG")
+    if ci:
+        from boostnet.report.provenance import read_vouched_json
+
+        root = Path(ci)
+        meta = json.loads((root / "data" / "evaluate" / "meta.json").read_text())
+        assert meta["config"]["expert"]["name"] == "mpc_long", meta["config"]["expert"]
+        assert meta["config"]["scale"]["name"] == "ci", meta["config"]["scale"]
+        cost, _, problem = read_vouched_json(root / "reports" / "decision_cost.json")
+        assert cost is not None, problem
+        return root, cost
     root = tmp_path_factory.mktemp("long")
     args = (
         "variant=long",
