@@ -201,27 +201,19 @@ def c_rows(cx: Context) -> Claim:
     crit = "a setting: the training episode's periods + 1 (equal to the paper's or not)"
     nums = {"measured": rows}
     if want is not None and rows != want:
-        why = (
-            f"{fmt_num(rows, 0)} samples, but a {fmt_num(dur, 3, 's')} episode at {fmt_num(fs / 1e3, 0, 'kHz')} "
-            f"gives {fmt_num(want, 0)}: the data set is not the configured one"
-        )
-        return Claim(
-            "dataset_rows",
-            claim,
-            "Fig. 6 (sum of the matrix)",
-            fmt_num(p["total"], 0),
-            fmt_num(rows, 0),
-            crit,
+        verdict, why = (
             NOT_MEASURED,
-            why,
-            nums,
+            f"{fmt_num(rows, 0)} samples, but a {fmt_num(dur, 3, 's')} episode at {fmt_num(fs / 1e3, 0, 'kHz')} "
+            f"gives {fmt_num(want, 0)}: the data set is not the configured one",
         )
-    how = (
-        f"the {fmt_num(dur, 3, 's')} training episode at {fmt_num(fs / 1e3, 0, 'kHz')}{_scale(cx)}"
-        if dur is not None
-        else f"the configured episodes{_scale(cx)}"
-    )
-    same = "the paper's" if rows == p["total"] else f"not the paper's {fmt_num(p['total'], 0)}"
+    else:
+        how = (
+            f"the {fmt_num(dur, 3, 's')} training episode at {fmt_num(fs / 1e3, 0, 'kHz')}{_scale(cx)}"
+            if dur is not None
+            else f"the configured episodes{_scale(cx)}"
+        )
+        same = "the paper's" if rows == p["total"] else f"not the paper's {fmt_num(p['total'], 0)}"
+        verdict, why = SETUP, f"{how} gives {fmt_num(rows, 0)} samples, {same}"
     return Claim(
         "dataset_rows",
         claim,
@@ -229,8 +221,8 @@ def c_rows(cx: Context) -> Claim:
         fmt_num(p["total"], 0),
         fmt_num(rows, 0),
         crit,
-        SETUP,
-        f"{how} gives {fmt_num(rows, 0)} samples, {same}",
+        verdict,
+        why,
         nums,
     )
 
