@@ -72,7 +72,7 @@ _guard_failed = $(1): make could not check what its stage folders were made with
 ifneq ($(GOAL_STAGES),)
 _changed := $(foreach s,$(GOAL_STAGES),$(shell f=$(call ARGSTAMP,$(s)) a=$(call _sq,$(call _mine,$(s))); \
               [ -f "$$f" ] && [ "$$(cat "$$f")" = "$$a" ] || echo $(s)))
-_guarded := $(if $(FORCE),,$(foreach s,$(_changed),$(if $(wildcard $(DATA)/$(s)/meta.json),$(s))))
+_guarded := $(strip $(if $(FORCE),,$(foreach s,$(_changed),$(if $(wildcard $(DATA)/$(s)/meta.json),$(s)))))
 ifneq ($(_guarded),)
 _refused := $(shell $(GUARD) --make $(DATA) $(_guarded) -- $(RUN_ARGS) 2>/dev/null || echo "$(call _guard_failed,$(DATA))")
 $(if $(strip $(_refused)),$(error $(_refused)))

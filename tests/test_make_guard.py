@@ -208,3 +208,13 @@ def test_the_guard_on_its_own_exits_2_and_leaves_a_folder_without_records_alone(
     assert main([str(tmp_path), "simulate", "split", "--", f"paths.data_dir={tmp_path}"]) == 0
     assert main([str(data), "nosuchstage"]) == 2
     assert "stage='nosuchstage' is not allowed" in capsys.readouterr().err
+
+
+def test_a_fresh_clone_without_a_venv_or_records_is_not_stopped_by_the_guard(tmp_path):
+    """The first `make all` of a fresh clone: no .venv yet and no stage folder, so there is nothing
+    to check and the guard (which needs the venv's python) must not run. It did: a list of only
+    spaces counted as non-empty, and make stopped before installing."""
+    project = copy_project(tmp_path / "fresh")
+    r = make(project, "-n", "all", "ARGS=scale=ci", "PY=/nonexistent/python", check=False)
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert "could not check" not in r.stdout + r.stderr
