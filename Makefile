@@ -206,6 +206,7 @@ clean: ## Remove generated artifacts (data/, reports/ outputs, Hydra outputs)
 	find $(REPORTS) -mindepth 1 ! -name README.md -delete
 
 LONG_DATA ?= data/long
+LONG_DAGGER ?= 1
 LONG_REPORTS ?= reports/long
 LONG_ARGS = variant=long paths.data_dir=$(LONG_DATA) paths.reports_dir=$(LONG_REPORTS) $(OVERRIDES)
 # The same inputs as the long chain's network (conf/variant/long.yaml: the measured output current io_a),
@@ -221,7 +222,7 @@ LONG_HELDOUT = dagger.heldout=[heldout_vref85,heldout_vref100,heldout_vref110,he
 .PHONY: long
 long: | $(STAMP) ## The paper's pipeline on the long-horizon voltage MPC (expert=mpc_long) -> data/long, reports/long (LONG_DATA, LONG_REPORTS)
 	$(call _guard_recipe,$(LONG_DATA) simulate split search train evaluate,$(LONG_ARGS))
-	$(call _guard_recipe,$(LONG_DATA)/general simulate split search train dagger evaluate,$(LONG_GENERAL_ARGS))
+	$(if $(filter 0,$(LONG_DAGGER)),,$(call _guard_recipe,$(LONG_DATA)/general simulate split search train dagger evaluate,$(LONG_GENERAL_ARGS)))
 	@set -e; for s in simulate split search train evaluate; do \
 	  echo "== long: $$s"; $(PY) -m stages.$$s $(LONG_ARGS); done
 	@echo "== long: decision cost (C)"; $(PY) -m bench.expert_cost --data-dir $(LONG_DATA) \
@@ -229,8 +230,9 @@ long: | $(STAMP) ## The paper's pipeline on the long-horizon voltage MPC (expert
 	@echo "== long: report"; $(PY) -m stages.report $(LONG_ARGS)
 	@# DAgger against behaviour cloning on this expert: the existing dagger stage on randomised
 	@# episodes labelled by it (dataset=general); fixed 10 neurons, one replicate, to fit the budget.
-	@set -e; for s in simulate split search train dagger evaluate report; do \
-	  echo "== long/general: $$s"; $(PY) -m stages.$$s $(LONG_GENERAL_ARGS); done
+	@# LONG_DAGGER=0 leaves this part out (CI's time budget; the suite's test_general runs the stage).
+	@set -e; if [ "$(LONG_DAGGER)" != 0 ]; then for s in simulate split search train dagger evaluate report; do \
+	  echo "== long/general: $$s"; $(PY) -m stages.$$s $(LONG_GENERAL_ARGS); done; fi
 
 GENERAL_ARGS = dataset=general paths.data_dir=data/general paths.reports_dir=reports/general $(OVERRIDES)
 .PHONY: general
