@@ -254,3 +254,17 @@ def record_lineage(d, stages=("simulate", "split", "search", "train", "evaluate"
         meta = d / stage / "meta.json"
         extra = json.loads(meta.read_text()) if meta.is_file() else {}
         adopt(d, stage, "tests/report_fixture.py", extra=extra)
+
+
+def report_cfg(data, reports, *extra, dpi: int = 50, decision_grid: int = 100):
+    """The report stage's config on fixture artifacts; low resolution keeps the tests fast (the size
+    and self-containment checks do not depend on it)."""
+    from .stagehelp import make_cfg
+
+    return make_cfg(
+        f"paths.data_dir={data}",
+        f"paths.reports_dir={reports}",
+        f"++report.dpi={dpi}",
+        f"++report.decision_grid={decision_grid}",
+        *extra,
+    )

@@ -14,19 +14,12 @@ from boostnet.errors import MissingArtifactError
 from boostnet.report import stage
 from boostnet.report.artifacts import load_artifacts
 
-from .report_fixture import EXPERT, PLANT, SCENARIOS, _confusion, record_lineage, write_fixtures
-from .stagehelp import make_cfg, run_stage
+from .report_fixture import EXPERT, PLANT, SCENARIOS, _confusion, record_lineage, report_cfg, write_fixtures
+from .stagehelp import run_stage
 
 
 def _cfg(data, reports, *extra):
-    # low resolution keeps the test fast; the size and self-containment checks do not depend on it
-    return make_cfg(
-        f"paths.data_dir={data}",
-        f"paths.reports_dir={reports}",
-        "++report.dpi=50",
-        "++report.decision_grid=100",
-        *extra,
-    )
+    return report_cfg(data, reports, *extra)
 
 
 @pytest.fixture(scope="module")

@@ -25,18 +25,11 @@ from boostnet.report.claims import (
 )
 from boostnet.report.view import EvalView
 
-from .report_fixture import EXPERT, PLANT, _confusion, record_lineage, write_fixtures
-from .stagehelp import make_cfg
+from .report_fixture import EXPERT, PLANT, _confusion, record_lineage, report_cfg, write_fixtures
 
 
 def _cfg(data, reports, *extra):
-    return make_cfg(
-        f"paths.data_dir={data}",
-        f"paths.reports_dir={reports}",
-        "++report.dpi=40",
-        "++report.decision_grid=60",
-        *extra,
-    )
+    return report_cfg(data, reports, *extra, dpi=40, decision_grid=60)
 
 
 @pytest.fixture(scope="module")
