@@ -214,3 +214,77 @@ def test_missing_compiler_is_one_config_error(monkeypatch):
     assert "a C compiler (cc or $CC) for the C search; or search: enumerate" in msg
     with pytest.raises(ConfigError):  # remembered: no second build attempt
         mpc_long_c._library()
+
+
+class _ReferenceSearch:
+    """One state's documented branch and bound, in Python, on numpy's prefix costs.
+
+    Children in order of their key (OFF on ties), a child skipped when the incumbent's key is
+    strictly smaller than its bound (equal bounds are kept: a leaf of equal key and lower index may
+    lie below), phase 0 on the cost over the feasible sequences, else phase 1 on the least maximum
+    excess; nodes count both children of every visited node, over both phases."""
+
+    def __init__(self, prefix, s: int, n: int):
+        self.prefix, self.s, self.n, self.nodes = prefix, s, n, 0
+
+    def better(self, key, idx):
+        return not self.found or key < self.best or (key == self.best and idx < self.idx)
+
+    def visit(self, j, idx, phase):
+        self.nodes += 2
+        cost, exc = self.prefix[j + 1]
+        kids = [idx, idx + (1 << j)]
+        c = [cost[k, self.s] for k in kids]
+        e = [exc[k, self.s] for k in kids]
+        key = c if phase == 0 else e
+        if j == self.n - 1:
+            for k, ck, ek in zip(kids, c, e):
+                if phase == 1 and self.better(ek, k) or phase == 0 and not ek > 0 and self.better(ck, k):
+                    self.found, self.best, self.idx = True, (ek if phase else ck), k
+            return
+        first = 1 if key[1] < key[0] else 0
+        for b in (first, 1 - first):
+            if phase == 0 and e[b] > 0 or self.found and key[b] > self.best:
+                continue
+            self.visit(j + 1, kids[b], phase)
+
+    def solve(self):
+        for phase in (0, 1):
+            self.found, self.best, self.idx = False, None, None
+            self.visit(0, 0, phase)
+            if self.found and np.isfinite(self.best):
+                break
+        return self.idx, self.nodes
+
+
+def reference_bnb(ctrl, vc, il, vref, ctx):
+    """(index, nodes) per state of the documented search (_ReferenceSearch); prefix costs from
+    numpy's enumeration at every shorter horizon (a depth-j node's cost is a horizon-j sequence's)."""
+    kw = {k: getattr(ctrl, k) for k in ("blocking", "w_v", "w_i", "w_sw", "load_feedforward", "i_limit_a")}
+    prefix = [None] + [
+        LongHorizonMPC(horizon=j, **kw)._sequences(vc, il, vref, ctx) for j in range(1, ctrl.horizon + 1)
+    ]
+    out = [_ReferenceSearch(prefix, s, ctrl.horizon).solve() for s in range(vc.size)]
+    return np.array([o[0] for o in out]), np.array([o[1] for o in out])
+
+
+def test_bnb_keeps_subtrees_whose_bound_equals_the_incumbent():
+    # Above the limit with v > vin the current falls under OFF: every sequence exceeds i_limit at
+    # its first move, and the maximum excess of most sequences is that first value. So many
+    # subtrees' bounds equal the incumbent exactly (structural ties, not float luck), and the rule
+    # "equal bounds are kept" decides the node count. Also feasible states, where ties are rare.
+    vc = np.array([120.0, 110.0, 130.0, 100.0, 95.0, 105.0])
+    il = np.array([60.0, 45.0, 50.0, 20.0, 10.0, 30.0])
+    vref = np.array([100.0, 100.0, 110.0, 100.0, 100.0, 90.0])
+    g = np.array([0.1, 0.0, 0.05, 0.1, 0.2, 0.0])
+    p = PlantParams.broadcast(vc.size, 0.01, 0.1, 0.08)
+    ctx = ControlContext(t_s=T, model=p, maps=ModeMaps.build(p, g, T), g_s=g, vin_v=np.full(vc.size, 70.0))
+    ctrl = LongHorizonMPC(horizon=6, blocking=[1], w_v=1.0, w_i=0.05, i_limit_a=40.0)
+    ref_idx, ref_nodes = reference_bnb(ctrl, vc, il, vref, ctx)
+    np.testing.assert_array_equal(ref_idx, ctrl.enumerate(vc, il, vref, ctx)[2])  # the oracle is right
+    idx, _, nodes = mpc_long_c.solve_c(ctrl, vc, il, vref, ctx, "bnb")
+    np.testing.assert_array_equal(idx, ref_idx)
+    np.testing.assert_array_equal(nodes, ref_nodes)
+    # The case has ties to keep: the first three states are infeasible, and their node counts
+    # exceed what pruning ties away would leave (one path down plus its siblings: 2 N per phase).
+    assert np.all(ref_nodes[:3] > 2 + 2 * ctrl.horizon), ref_nodes

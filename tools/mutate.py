@@ -556,6 +556,13 @@ MUTANTS: list[Mutant] = [
         [f"{T30}::test_the_long_expert_decides_after_a_load_step_as_a_fresh_controller_does"],
         "long expert: the block-map cache ignores the load conductance g",
     ),
+    M(
+        "issue30-bnb-prunes-equal-bounds",
+        "boostnet/controllers/mpc_long.c",
+        [("if (S->found && key[b] > S->best)", "if (S->found && key[b] >= S->best)")],
+        ["tests/test_mpc_long_c.py::test_bnb_keeps_subtrees_whose_bound_equals_the_incumbent"],
+        "C branch and bound: a subtree whose bound equals the incumbent is pruned (ties dropped)",
+    ),
 ]
 
 
