@@ -347,6 +347,16 @@ def run(
             rows.append(
                 _row(el["label"], np.asarray(el["counts"]), el["size"], el["host_c_ns"], el["agreement"])
             )
+            e32 = el["float32"]
+            rows.append(
+                _row(
+                    el["label"].replace("float64", "float32"),
+                    np.asarray(e32["counts"]),
+                    e32["size"],
+                    e32["host_c_ns"],
+                    e32["agreement"],
+                )
+            )
     finally:
         if tmp is not None:
             tmp.cleanup()
@@ -361,7 +371,8 @@ def run(
         "Sizes: the whole ELF (states linked in), the ELF less start-up and harness (controller + libm and "
         "soft-float helpers; the long expert's tables and the states are in it), the controller's own "
         "objects. Host C ns: the same code compiled here (cc -O2) in this run. Flips: against the host's "
-        "float64 tansig decisions, margin = |host score - threshold|."
+        "float64 tansig decisions, margin = |host score - threshold|; for the long expert's float32 variant, "
+        "against the float64 expert's decisions, margin = the relative gap of its two first-move costs."
     )
     return table("embedded", "Decision cost on an emulated Cortex-M4 (instructions per decision)", cols, rows,
                  note, targets={"period_us": E.PERIOD_S * 1e6, "clock_hz": E.CLOCK_HZ}, summary=summ,
@@ -389,6 +400,7 @@ def _long(n: int, work: Path, tc, reps: int) -> dict:
     same_cost = bool(np.array_equal(r.aux[:, 0], cost, equal_nan=True))
     same_nodes = bool(np.array_equal(r.aux[:, 1], nodes.astype(np.float64)))
     worst = int(np.argmax(cnt))
+    f32 = _long_f32(ctrl, s, ctx, idx % 2, work, tc, reps)
     return {
         "label": f"long expert (N = {ctrl.horizon if hasattr(ctrl, 'horizon') else len(ctrl.blocks)}, bnb), float64",
         "states": {"n": k, "source": s["source"]},
@@ -409,7 +421,40 @@ def _long(n: int, work: Path, tc, reps: int) -> dict:
         "nodes_equal": same_nodes,
         "agreement": "equal (decision, cost, nodes)" if same and same_cost and same_nodes else "DIFFER",
         "counter": f"-icount shift=0, SysTick: {E.TICK_INSTRUCTIONS} instructions per tick",
-        "float32": "not built: mpc_long.c is written in double; a float32 port is not part of this run",
+        "float32": f32,
+    }
+
+
+def _long_f32(ctrl, s: dict, ctx, host_dec: np.ndarray, work: Path, tc, reps: int) -> dict:
+    """mpc_long.c built as its float32 variant (MPC_LONG_FLOAT32: the arithmetic, the tables and
+    the states in single precision), on the target and on this host: instructions, size, host ns,
+    and its flips against the host's float64 decisions with the margin of each: how far apart the
+    expert's two costs (the best sequence starting OFF and the best starting ON) were."""
+    k = s["vc_v"].size
+    args = (ctrl, s["vc_v"], s["il_a"], s["vref_v"], s["g_s"], s["vin_v"], s["model"], s["t_s"])
+    prog = E.long_expert_program(*args, float32=True)
+    null = E.null_overhead(k, work / "null_long_f32", tc, "systick")
+    r = E.run_program(prog, work / "mpc_long_f32", tc, "systick", timeout=1800)
+    cnt = E.instructions(r, null)
+    own_dec, own_ns = E.host_run(prog, work / "mpc_long_f32_host", reps=reps)
+    costs = ctrl.first_move_costs(s["vc_v"], s["il_a"], s["vref_v"], ctx)
+    gap = np.abs(costs[:, 1] - costs[:, 0])
+    rel = gap / np.maximum(np.minimum(costs[:, 0], costs[:, 1]), 1e-300)
+    fl = flips(r.decisions, host_dec, rel, np.column_stack([s["vc_v"], s["il_a"], s["vref_v"]]))
+    fl["absolute_cost_gaps"] = [float(gap[j]) for j in fl["states"]]
+    return {
+        "instructions": E.summary(cnt),
+        "counts": cnt.tolist(),
+        "size": r.size,
+        "host_c_ns": own_ns,
+        "equal_to_host_same_build": bool(np.array_equal(r.decisions, own_dec)),
+        "flips_vs_host_f64": fl,
+        "margin": "relative gap of the expert's two first-move costs, |c_on - c_off| / min(c_off, c_on)",
+        "agreement": (
+            f"equal ({k})"
+            if fl["n"] == 0
+            else f"{fl['n']} flips of {k} (max relative cost gap {fl['max_margin']:.2g})"
+        ),
     }
 
 

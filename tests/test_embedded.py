@@ -160,6 +160,32 @@ def test_experts_on_target_equal_host(tc, tmp_path):
     assert np.array_equal(rl.aux[:, 1], nodes.astype(np.float64))
 
 
+def test_long_expert_float32_variant(tc, tmp_path):
+    """mpc_long.c as its float32 variant: the target's decisions are the same build's on this host
+    (the emulator is faithful), it has no double left (-Werror=double-promotion), it costs fewer
+    instructions than the float64 build, and its flips against the float64 expert are counted
+    with their margins (bench_embedded's record)."""
+    from bench import bench_embedded as be
+    from boostnet.controllers import make_expert, mpc_long_c
+
+    sl = be.replay(6, expert="mpc_long")
+    cl = be.context(sl)
+    ctrl = make_expert(sl["expert"])
+    idx, _, _ = mpc_long_c.solve_c(ctrl, sl["vc_v"], sl["il_a"], sl["vref_v"], cl)
+    args = (ctrl, sl["vc_v"], sl["il_a"], sl["vref_v"], sl["g_s"], sl["vin_v"], sl["model"], sl["t_s"])
+    p32 = embedded.long_expert_program(*args, float32=True)
+    assert "MPC_LONG_FLOAT32" in p32.defines and "static const float BN_VC" in p32.glue
+    assert "static const double" not in p32.glue
+    rec = be._long_f32(ctrl, sl, cl, idx % 2, tmp_path, tc, reps=1)
+    assert rec["equal_to_host_same_build"]
+    fl = rec["flips_vs_host_f64"]
+    assert fl["of"] == 6 and fl["n"] == len(fl["states"]) == len(fl["margins"])
+    assert all(m < 1e-4 for m in fl["margins"])  # a flip only where the two costs (nearly) tie
+    null = embedded.null_overhead(6, tmp_path / "null64", tc, "systick")
+    r64 = embedded.run_program(embedded.long_expert_program(*args), tmp_path / "long64", tc, "systick")
+    assert np.median(rec["counts"]) * 3 < np.median(embedded.instructions(r64, null))
+
+
 def test_bad_input_is_one_line():
     r = subprocess.run(
         [sys.executable, "-m", "bench.bench_embedded", "--states", "0"],

@@ -22,6 +22,25 @@
 #include <stdint.h>
 #include <time.h>
 
+/* The arithmetic type. float64 is the expert (the host library, and the Cortex-M4's soft-float
+ * build); MPC_LONG_FLOAT32 is the single-precision variant measured on the Cortex-M4's FPU, built
+ * with -fsingle-precision-constant and -Werror=double-promotion so that no double is left, and
+ * libm's float functions. */
+#ifdef MPC_LONG_FLOAT32
+typedef float real;
+#define sqrt(x) sqrtf(x)
+#define fabs(x) fabsf(x)
+#define cosh(x) coshf(x)
+#define sinh(x) sinhf(x)
+#define cos(x) cosf(x)
+#define sin(x) sinf(x)
+#define exp(x) expf(x)
+#define log(x) logf(x)
+#define floor(x) floorf(x)
+#else
+typedef double real;
+#endif
+
 /* What Python hands over; arrays are C-contiguous float64 / int64 (checked on the Python side).
  * The layout must match _Problem in mpc_long_c.py. */
 typedef struct {
@@ -30,16 +49,16 @@ typedef struct {
     int64_t rows;               /* rows of the OFF table: periods 0..rows-1 */
     int64_t has_limit;          /* i_limit_a given */
     int64_t feedforward;        /* i_ref bias v^2 g / vin instead of i_bias */
-    double t_s;
-    double w_v, w_i, w_sw;
-    double k_a_per_v, i_bias, i_max, i_limit;
+    real t_s;
+    real w_v, w_i, w_sw;
+    real k_a_per_v, i_bias, i_max, i_limit;
     const int64_t *piece_start; /* (N+1,): move j's OFF pieces are piece_len[start[j]:start[j+1]] */
     const int64_t *piece_len;
-    const double *on;           /* (N, 3, B): a_i, b_i, a_v of move j's block */
-    const double *table;        /* (7, rows, B): off_coeffs at k periods (p11 p12 p21 p22 e1 e2),
+    const real *on;           /* (N, 3, B): a_i, b_i, a_v of move j's block */
+    const real *table;        /* (7, rows, B): off_coeffs at k periods (p11 p12 p21 p22 e1 e2),
                                  * then the DCM decay exp(-g k T / C) */
-    const double *l_h, *c_f, *rl, *g, *vin, *vref; /* (B,) */
-    const double *move_w;       /* (N,): weight of move j's tracking cost (its length, or 1) */
+    const real *l_h, *c_f, *rl, *g, *vin, *vref; /* (B,) */
+    const real *move_w;       /* (N,): weight of move j's tracking cost (its length, or 1) */
 } Problem;
 
 enum { ENUMERATE = 0, BNB = 1 };
@@ -48,20 +67,20 @@ enum { ENUMERATE = 0, BNB = 1 };
 typedef struct {
     const Problem *P;
     int64_t c; /* scenario column */
-    double l, cf, rl, g, vin, vref;
+    real l, cf, rl, g, vin, vref;
     int mode;
     int phase;        /* 0: least cost among feasible leaves; 1: least excess (nothing feasible) */
     int found;        /* an incumbent exists */
-    double best;      /* its key: cost (phase 0) or max excess (phase 1) */
+    real best;      /* its key: cost (phase 0) or max excess (phase 1) */
     int64_t best_idx; /* its sequence index */
     int fb_found;     /* ENUMERATE: the least-excess leaf, seen on the same pass */
-    double fb_best;
+    real fb_best;
     int64_t fb_idx;
     int64_t nodes;    /* successor states computed */
 } Search;
 
 /* Element (q, k) of the OFF table for this scenario: coefficient q at k periods. */
-static inline double tab(const Search *S, int q, int64_t k)
+static inline real tab(const Search *S, int q, int64_t k)
 {
     return S->P->table[((int64_t)q * S->P->rows + k) * S->P->B + S->c];
 }
@@ -69,14 +88,14 @@ static inline double tab(const Search *S, int q, int64_t k)
 /* --- one period's diode turn-off (plant._cosh_sinhc, off_coeffs, _zero_crossing) ------------ */
 
 typedef struct {
-    double p11, p12, p21, p22, e1, e2;
+    real p11, p12, p21, p22, e1, e2;
 } Coeffs;
 
 /* cosh(sqrt(q2) t) and sinh(sqrt(q2) t)/sqrt(q2), with the same small-argument series. */
-static void cosh_sinhc(double q2, double t, double *ch, double *sh)
+static void cosh_sinhc(real q2, real t, real *ch, real *sh)
 {
-    double r = sqrt(fabs(q2));
-    double rt = r * t;
+    real r = sqrt(fabs(q2));
+    real rt = r * t;
     if (q2 > 0.0) {
         *ch = cosh(rt);
         *sh = sinh(rt);
@@ -86,28 +105,28 @@ static void cosh_sinhc(double q2, double t, double *ch, double *sh)
     }
     *sh = *sh / (r > 0.0 ? r : 1.0);
     if (rt < 1e-4) { /* cancellation-free, and right at q2 = 0 */
-        double q2t2 = q2 * t * t;
+        real q2t2 = q2 * t * t;
         *ch = 1.0 + q2t2 / 2.0 + q2t2 * q2t2 / 24.0;
         *sh = t * (1.0 + q2t2 / 6.0 + q2t2 * q2t2 / 120.0);
     }
 }
 
 /* OFF with the diode conducting over t: x' = P x + vin e. */
-static Coeffs off_coeffs(const Search *S, double t)
+static Coeffs off_coeffs(const Search *S, real t)
 {
-    double a = S->rl / S->l, gc = S->g / S->cf;
-    double s = -(a + gc) / 2.0, h = (a - gc) / 2.0;
-    double q2 = h * h - 1.0 / (S->l * S->cf);
-    double ch, sh;
+    real a = S->rl / S->l, gc = S->g / S->cf;
+    real s = -(a + gc) / 2.0, h = (a - gc) / 2.0;
+    real q2 = h * h - 1.0 / (S->l * S->cf);
+    real ch, sh;
     cosh_sinhc(q2, t, &ch, &sh);
-    double es = exp(s * t);
+    real es = exp(s * t);
     Coeffs k;
     k.p11 = es * (ch - h * sh);
     k.p12 = es * (-sh / S->l);
     k.p21 = es * (sh / S->cf);
     k.p22 = es * (ch + h * sh);
-    double ve = 1.0 / (1.0 + S->rl * S->g);
-    double ie = S->g * ve;
+    real ve = 1.0 / (1.0 + S->rl * S->g);
+    real ie = S->g * ve;
     k.e1 = ie - (k.p11 * ie + k.p12 * ve);
     k.e2 = ve - (k.p21 * ie + k.p22 * ve);
     return k;
@@ -116,31 +135,31 @@ static Coeffs off_coeffs(const Search *S, double t)
 /* The zero of the current inside an OFF interval tau (t = 0 if blocked at the start): the
  * capacitor voltage there, and the time in *t. Secant guess, then bracketed Newton. numpy stops
  * when the whole batch has converged, this when the one state has: the same t to rounding. */
-static double zero_crossing(const Search *S, double i0, double v0, double tau, double *t_out)
+static real zero_crossing(const Search *S, real i0, real v0, real tau, real *t_out)
 {
-    const double vin = S->vin;
+    const real vin = S->vin;
     if (i0 <= 0.0 && v0 >= vin) {
         *t_out = 0.0;
         return v0;
     }
     Coeffs k = off_coeffs(S, tau);
-    double i_hi = k.p11 * i0 + k.p12 * v0 + vin * k.e1;
-    double denom = i0 - i_hi;
-    double t = tau * i0 / (denom > 0.0 ? denom : 1.0);
+    real i_hi = k.p11 * i0 + k.p12 * v0 + vin * k.e1;
+    real denom = i0 - i_hi;
+    real t = tau * i0 / (denom > 0.0 ? denom : 1.0);
     t = t < 0.0 ? 0.0 : t;
     t = t > tau ? tau : t;
-    double t_lo = 0.0, t_hi = tau;
+    real t_lo = 0.0, t_hi = tau;
     for (int it = 0; it < 8; it++) {
         k = off_coeffs(S, t);
-        double i_t = k.p11 * i0 + k.p12 * v0 + vin * k.e1;
-        double v_t = k.p21 * i0 + k.p22 * v0 + vin * k.e2;
+        real i_t = k.p11 * i0 + k.p12 * v0 + vin * k.e1;
+        real v_t = k.p21 * i0 + k.p22 * v0 + vin * k.e2;
         if (i_t > 0.0)
             t_lo = t;
         if (i_t <= 0.0)
             t_hi = t;
-        double didt = (vin - S->rl * i_t - v_t) / S->l;
-        double step = didt < 0.0 ? i_t / didt : 0.0;
-        double t_new = t - step;
+        real didt = (vin - S->rl * i_t - v_t) / S->l;
+        real step = didt < 0.0 ? i_t / didt : 0.0;
+        real t_new = t - step;
         int bad = t_new < t_lo || t_new > t_hi || didt >= 0.0;
         t = bad ? 0.5 * (t_lo + t_hi) : t_new;
         if (!bad && fabs(step) <= 1e-13 * tau)
@@ -153,11 +172,11 @@ static double zero_crossing(const Search *S, double i0, double v0, double tau, d
 
 /* --- OFF over n whole periods (plant.off_block for one state) ------------------------------- */
 
-static void off_piece(const Search *S, int64_t n, double i, double v, double *io, double *vo)
+static void off_piece(const Search *S, int64_t n, real i, real v, real *io, real *vo)
 {
-    const double vin = S->vin, rl = S->rl, t_s = S->P->t_s;
-    double i_new = tab(S, 0, n) * i + tab(S, 1, n) * v + vin * tab(S, 4, n);
-    double v_new = tab(S, 2, n) * i + tab(S, 3, n) * v + vin * tab(S, 5, n);
+    const real vin = S->vin, rl = S->rl, t_s = S->P->t_s;
+    real i_new = tab(S, 0, n) * i + tab(S, 1, n) * v + vin * tab(S, 4, n);
+    real v_new = tab(S, 2, n) * i + tab(S, 3, n) * v + vin * tab(S, 5, n);
     *io = i_new;
     *vo = v_new;
     int blocked = i <= 0.0 && v >= vin;
@@ -179,25 +198,25 @@ static void off_piece(const Search *S, int64_t n, double i, double v, double *io
     if (k == 0)
         return; /* only suspected: the current stays >= 0 at every boundary */
     int64_t km = k - 1;
-    double i_s = i, v_s = v;
+    real i_s = i, v_s = v;
     if (km > 0) {
         i_s = tab(S, 0, km) * i + tab(S, 1, km) * v + vin * tab(S, 4, km);
         v_s = tab(S, 2, km) * i + tab(S, 3, km) * v + vin * tab(S, 5, km);
     }
-    double t_z;
-    double v_star = zero_crossing(S, i_s, v_s, t_s, &t_z);
+    real t_z;
+    real v_star = zero_crossing(S, i_s, v_s, t_s, &t_z);
     /* _dcm_finish: decay from the zero to boundary k (a whole period when blocked at the start) */
-    double v_k = v_star * (t_z == 0.0 ? tab(S, 6, 1) : exp(-S->g * (t_s - t_z) / S->cf));
+    real v_k = v_star * (t_z == 0.0 ? tab(S, 6, 1) : exp(-S->g * (t_s - t_z) / S->cf));
     /* Blocked at boundary k + j while v >= vin: v(k + j) = v_k exp(-g j T / C). */
     int64_t j = 0;
     if (!(v_k < vin)) {
-        double t_hit = S->g > 0.0 ? S->cf / S->g * log(v_k / vin) : INFINITY;
-        double x = t_hit / t_s;
-        x = x < (double)n ? x : (double)n;
+        real t_hit = S->g > 0.0 ? S->cf / S->g * log(v_k / vin) : INFINITY;
+        real x = t_hit / t_s;
+        x = x < (real)n ? x : (real)n;
         j = (int64_t)(floor(x) + 1.0);
     }
     int64_t b = k + j < n ? k + j : n; /* conduction restarts at boundary b (n: not in block) */
-    double v_b = v_k * tab(S, 6, b - k); /* exp(-g ((b - k) T) / C) */
+    real v_b = v_k * tab(S, 6, b - k); /* exp(-g ((b - k) T) / C) */
     if (b < n) { /* from i = 0 for the remaining n - b periods */
         int64_t q = n - b;
         *io = tab(S, 1, q) * v_b + vin * tab(S, 4, q);
@@ -211,12 +230,12 @@ static void off_piece(const Search *S, int64_t n, double i, double v, double *io
 /* --- the search ----------------------------------------------------------------------------- */
 
 /* key < best, ties to the lower index: numpy's argmin over sequence indices. */
-static inline int better(double key, int64_t idx, int found, double best, int64_t best_idx)
+static inline int better(real key, int64_t idx, int found, real best, int64_t best_idx)
 {
     return !found || key < best || (key == best && idx < best_idx);
 }
 
-static void leaf(Search *S, double cost, double exc, int64_t idx)
+static void leaf(Search *S, real cost, real exc, int64_t idx)
 {
     if (S->phase == 1) {
         if (better(exc, idx, S->found, S->best, S->best_idx)) {
@@ -240,39 +259,39 @@ static void leaf(Search *S, double cost, double exc, int64_t idx)
 
 /* Node at depth j (moves 0..j-1 made, the last one u_prev) with its partial cost and running
  * max excess; idx holds the branches taken so far (bit j' = move j'). */
-static void visit(Search *S, int64_t j, double i, double v, double cost, double exc, int u_prev,
+static void visit(Search *S, int64_t j, real i, real v, real cost, real exc, int u_prev,
                   int64_t idx)
 {
     const Problem *P = S->P;
     const int64_t B = P->B;
-    double ci[2], cv[2], cc[2], ce[2];
+    real ci[2], cv[2], cc[2], ce[2];
 
     /* Children: OFF over the block's pieces, ON in closed form. */
     ci[0] = i;
     cv[0] = v;
     for (int64_t p = P->piece_start[j]; p < P->piece_start[j + 1]; p++)
         off_piece(S, P->piece_len[p], ci[0], cv[0], &ci[0], &cv[0]);
-    const double *on = P->on + j * 3 * B + S->c;
+    const real *on = P->on + j * 3 * B + S->c;
     ci[1] = on[0] * i + S->vin * on[B];
     cv[1] = on[2 * B] * v;
     S->nodes += 2;
 
     /* Stage costs (numpy's order: w * (d * d), tracking terms, then the switching term). */
-    double i_ref = 0.0;
+    real i_ref = 0.0;
     if (P->w_i != 0.0) {
-        double bias = P->feedforward ? v * v * S->g / S->vin : P->i_bias;
+        real bias = P->feedforward ? v * v * S->g / S->vin : P->i_bias;
         i_ref = P->k_a_per_v * (S->vref - v) + bias;
         i_ref = i_ref > 0.0 ? i_ref : 0.0;
         i_ref = i_ref < P->i_max ? i_ref : P->i_max;
     }
     for (int b = 0; b < 2; b++) {
-        double st = 0.0;
+        real st = 0.0;
         if (P->w_v != 0.0) {
-            double d = S->vref - cv[b];
+            real d = S->vref - cv[b];
             st = st + P->w_v * (d * d);
         }
         if (P->w_i != 0.0) {
-            double d = i_ref - ci[b];
+            real d = i_ref - ci[b];
             st = st + P->w_i * (d * d);
         }
         if (P->move_w[j] != 1.0)
@@ -282,7 +301,7 @@ static void visit(Search *S, int64_t j, double i, double v, double cost, double 
         cc[b] = cost + st;
         ce[b] = exc;
         if (P->has_limit) {
-            double x = ci[b] - P->i_limit;
+            real x = ci[b] - P->i_limit;
             ce[b] = x > exc ? x : exc;
         }
     }
@@ -301,7 +320,7 @@ static void visit(Search *S, int64_t j, double i, double v, double cost, double 
     /* Branch and bound: the child with the smaller key first (OFF on ties), then the other
      * unless the incumbent now beats its bound. Equal bounds are kept: a leaf of equal cost
      * and lower index may lie below. */
-    const double *key = S->phase == 0 ? cc : ce;
+    const real *key = S->phase == 0 ? cc : ce;
     int first = key[1] < key[0] ? 1 : 0;
     for (int t = 0; t < 2; t++) {
         int b = t == 0 ? first : 1 - first;
@@ -314,7 +333,7 @@ static void visit(Search *S, int64_t j, double i, double v, double cost, double 
 }
 
 /* One decision: the chosen sequence's index (first move = index & 1), its cost in *cost. */
-static int64_t solve(const Problem *P, int64_t c, double i, double v, int mode, double *cost,
+static int64_t solve(const Problem *P, int64_t c, real i, real v, int mode, real *cost,
                      int64_t *nodes)
 {
     Search S = {0};
@@ -329,7 +348,7 @@ static int64_t solve(const Problem *P, int64_t c, double i, double v, int mode, 
     S.mode = mode;
     visit(&S, 0, i, v, 0.0, -INFINITY, 0, 0);
     int64_t idx = S.best_idx;
-    double best = S.best;
+    real best = S.best;
     if (!S.found || !isfinite(S.best)) { /* nothing feasible: the least maximum excess */
         if (mode == ENUMERATE) {
             idx = S.fb_idx;
@@ -350,8 +369,8 @@ static int64_t solve(const Problem *P, int64_t c, double i, double v, int mode, 
 /* --- entry points (ctypes) ------------------------------------------------------------------ */
 
 /* Decide every state c (scenario column c): index, cost (NaN if infeasible) and nodes. */
-void mpc_long_decide(const Problem *P, const double *il, const double *vc, int64_t mode,
-                     int64_t *idx, double *cost, int64_t *nodes)
+void mpc_long_decide(const Problem *P, const real *il, const real *vc, int64_t mode,
+                     int64_t *idx, real *cost, int64_t *nodes)
 {
     for (int64_t c = 0; c < P->B; c++)
         idx[c] = solve(P, c, il[c], vc[c], (int)mode, &cost[c], &nodes[c]);
@@ -360,19 +379,19 @@ void mpc_long_decide(const Problem *P, const double *il, const double *vc, int64
 /* Wall time in ns of `repeat` passes over all states, timed here so that no Python or ctypes
  * overhead is counted; *nodes gets the nodes of one pass. The volatile sink keeps -O2 from
  * dropping the work. */
-int64_t mpc_long_time(const Problem *P, const double *il, const double *vc, int64_t mode,
+int64_t mpc_long_time(const Problem *P, const real *il, const real *vc, int64_t mode,
                       int64_t repeat, int64_t *nodes)
 {
-    volatile double sink = 0.0;
+    volatile real sink = 0.0;
     struct timespec t0, t1;
     int64_t total = 0;
     clock_gettime(CLOCK_MONOTONIC, &t0);
     for (int64_t r = 0; r < repeat; r++)
         for (int64_t c = 0; c < P->B; c++) {
-            double cost;
+            real cost;
             int64_t n;
             int64_t idx = solve(P, c, il[c], vc[c], (int)mode, &cost, &n);
-            sink = sink + (double)(idx & 1);
+            sink = sink + (real)(idx & 1);
             if (r == 0)
                 total += n;
         }

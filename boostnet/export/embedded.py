@@ -227,8 +227,8 @@ def find_toolchain() -> Toolchain | None:
 def c_array(name: str, values, ctype: str = "double", per_line: int = 4) -> str:
     """``static const <ctype> name[n] = {...};`` with round-trip exact literals."""
     v = np.asarray(values).ravel()
-    if ctype == "double":
-        lits = [repr(float(x)) for x in np.asarray(v, dtype=np.float64)]
+    if ctype in ("double", "float"):
+        lits = [repr(float(x)) for x in np.asarray(v, dtype=np.float64 if ctype == "double" else np.float32)]
         lits = [s if np.isfinite(float(s)) else ("INFINITY" if float(s) > 0 else "-INFINITY") for s in lits]
     elif ctype == "int64_t":
         lits = [f"INT64_C({int(x)})" for x in v]
@@ -256,6 +256,7 @@ class Program:
     measured: tuple[str, ...] = ()
     defines: tuple[str, ...] = ()
     include_dirs: tuple[str, ...] = ()
+    cflags: tuple[str, ...] = ()  # extra compiler flags for every file of the program
 
 
 @dataclass
@@ -300,7 +301,8 @@ def build(program: Program, folder: Path, tc: Toolchain) -> tuple[Path, dict]:
     for fname, text in files.items():
         (folder / fname).write_text(text)
     (folder / "bn.ld").write_text(LINKER_LD)
-    flags = [*ARCH_FLAGS, *TARGET_CFLAGS, f"-DBN_K={program.k}", *(f"-D{d}" for d in program.defines)]
+    flags = [*ARCH_FLAGS, *TARGET_CFLAGS, *program.cflags, f"-DBN_K={program.k}"]
+    flags += [f"-D{d}" for d in program.defines]
     flags += [f"-I{d}" for d in (str(folder), *program.include_dirs)]
     objs = []
     for fname in files:
@@ -425,6 +427,59 @@ def run_program(
     return Run(dec, aux, segments, size, elf)
 
 
+HOST_MAIN_C = r"""/* The same program on the host: its decisions, and ns per decision over `reps` passes. */
+#include <stdio.h>
+#include <stdlib.h>
+#include <time.h>
+int bn_decide(int k);
+int main(int argc, char **argv)
+{
+    long reps = argc > 1 ? atol(argv[1]) : 1;
+    volatile int sink = 0;
+    struct timespec t0, t1;
+    for (int k = 0; k < BN_K; ++k)
+        printf("%d\n", bn_decide(k));
+    clock_gettime(CLOCK_MONOTONIC, &t0);
+    for (long r = 0; r < reps; ++r)
+        for (int k = 0; k < BN_K; ++k)
+            sink = sink + bn_decide(k);
+    clock_gettime(CLOCK_MONOTONIC, &t1);
+    /* integers only: the float32 variant's flags turn any double constant into an error */
+    long long ns = (long long)(t1.tv_sec - t0.tv_sec) * 1000000000LL + (long long)(t1.tv_nsec - t0.tv_nsec);
+    printf("ns %lld\n", ns);
+    (void)sink;
+    return 0;
+}
+"""
+
+
+def host_run(
+    program: Program, folder: Path, reps: int = 20, timeout: float = 600
+) -> tuple[np.ndarray, float]:
+    """``program``'s glue and sources built for this host (``$CC`` or cc, -O2, no FMA, its own
+    cflags and defines): (its decisions, ns per decision over ``reps`` passes)."""
+    import os
+    import shlex
+
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    files = {"bn_glue.c": program.glue, "bn_host_main.c": HOST_MAIN_C, **program.sources}
+    for fname, text in files.items():
+        (folder / fname).write_text(text)
+    cc = shlex.split(os.environ.get("CC") or "cc")
+    flags = ["-std=c99", "-O2", "-ffp-contract=off", *program.cflags, f"-DBN_K={program.k}"]
+    flags += ["-D_POSIX_C_SOURCE=199309L"] + [f"-D{d}" for d in program.defines if not d.startswith("_POSIX")]
+    flags += [f"-I{d}" for d in (str(folder), *program.include_dirs)]
+    srcs = [f for f in files if f.endswith(".c")]
+    _run_cmd([*cc, *flags, *srcs, "-o", "bn_host", "-lm"], folder, timeout)
+    r = subprocess.run(
+        [str(folder / "bn_host"), str(int(reps))], capture_output=True, text=True, timeout=timeout, check=True
+    )
+    lines = r.stdout.split()
+    dec = np.array([int(x) for x in lines[: program.k]], dtype=np.int32)
+    return dec, int(lines[-1]) / (max(int(reps), 1) * program.k)
+
+
 def null_overhead(k: int, folder: Path, tc: Toolchain, counter: str = "log") -> np.ndarray:
     """Instructions of each empty decision k (mark, loop, call, store; the loop's first and last
     passes differ by an instruction or two): subtracted, position by position, from every count."""
@@ -512,13 +567,30 @@ def source_program(
     return Program(name, k, glue, {f"{name}.c": source}, measured=(f"{name}.c",), defines=tuple(defines))
 
 
+FLOAT32_LONG = ("MPC_LONG_FLOAT32",)
+# float32 all through: unsuffixed constants are float, and any promotion to double is an error.
+FLOAT32_CFLAGS = ("-fsingle-precision-constant", "-Werror=double-promotion")
+
+
 def long_expert_program(
-    ctrl, vc_v, il_a, vref_v, g_s, vin_v, model: dict, t_s: float, mode: str = "bnb"
+    ctrl,
+    vc_v,
+    il_a,
+    vref_v,
+    g_s,
+    vin_v,
+    model: dict,
+    t_s: float,
+    mode: str = "bnb",
+    float32: bool = False,
 ) -> Program:
     """The long-horizon expert's C search (``mpc_long.c``, included as it is) at the given states.
 
     Its tables come from :mod:`boostnet.controllers.mpc_long_c`'s own marshalling, once per
-    distinct (load, Vin, Vref) of the states; aux = (the chosen sequence's cost, nodes)."""
+    distinct (load, Vin, Vref) of the states; aux = (the chosen sequence's cost, nodes).
+    ``float32``: the same source built as its single-precision variant (``MPC_LONG_FLOAT32``),
+    with the tables and states rounded to float32."""
+    real = "float" if float32 else "double"
     from ..controllers import mpc_long_c as mlc
     from ..controllers.base import ControlContext
     from ..plant import PlantParams
@@ -530,7 +602,7 @@ def long_expert_program(
     keys = np.column_stack([g_s, vin_v, vref_v])
     uniq, group = np.unique(keys, axis=0, return_inverse=True)
     group = np.asarray(group).ravel()
-    parts = [c_array("BN_VC", vc_v), c_array("BN_IL", il_a), c_array("BN_GROUP", group, "int")]
+    parts = [c_array("BN_VC", vc_v, real), c_array("BN_IL", il_a, real), c_array("BN_GROUP", group, "int")]
     probs = []
     for gi, (g, vin, vref) in enumerate(uniq):
         p = PlantParams.broadcast(1, model["l_h"], model["c_f"], model["rl_ohm"])
@@ -540,7 +612,7 @@ def long_expert_program(
         parts.append(c_array(pre + "START", keep["start"], "int64_t"))
         parts.append(c_array(pre + "LEN", keep["lengths"], "int64_t"))
         for nm in ("on", "table", "l_h", "c_f", "rl_ohm", "g_s", "vin_v", "vref_v", "move_w"):
-            parts.append(c_array(pre + nm.upper(), keep[nm]))
+            parts.append(c_array(pre + nm.upper(), keep[nm], real))
         probs.append(
             "    {"
             + f"{prob.B}, {prob.N}, {prob.rows}, {prob.has_limit}, {prob.feedforward}, {prob.t_s!r}, "
@@ -555,12 +627,18 @@ def long_expert_program(
         + f"static const Problem BN_P[{len(probs)}] = {{\n"
         + ",\n".join(probs)
         + "\n};\n"
-        + f"static double BN_COST[{k}];\nstatic int64_t BN_NODES[{k}];\n\n"
+        + f"static real BN_COST[{k}];\nstatic int64_t BN_NODES[{k}];\n\n"
         + "int bn_decide(int k)\n{\n"
         + f"    int64_t idx = solve(&BN_P[BN_GROUP[k]], 0, BN_IL[k], BN_VC[k], {mlc.MODES[mode]}, &BN_COST[k], &BN_NODES[k]);\n"
         + "    return (int)(idx & 1);\n}\n\n"
-        + "void bn_aux(int k, double out[2]) { out[0] = BN_COST[k]; out[1] = (double)BN_NODES[k]; }\n"
+        + "void bn_aux(int k, double out[2]) { out[0] = (double)BN_COST[k]; out[1] = (double)BN_NODES[k]; }\n"
     )
     return Program(
-        f"mpc_long_{mode}", k, glue, {}, defines=NEWLIB_CLOCK, include_dirs=(str(mlc.SOURCE.parent),)
+        f"mpc_long_{mode}{'_f32' if float32 else ''}",
+        k,
+        glue,
+        {},
+        defines=NEWLIB_CLOCK + (FLOAT32_LONG if float32 else ()),
+        include_dirs=(str(mlc.SOURCE.parent),),
+        cflags=FLOAT32_CFLAGS if float32 else (),
     )
