@@ -41,6 +41,8 @@ FORMAT_VERSION = 1
 ARRAY_KEYS = ("W1", "b1", "W2", "b2", "x_min", "x_max", "y_gain", "y_offset", "threshold")
 SCALARS = ("b2", "y_gain", "y_offset", "threshold")
 OUTPUT_KINDS = {"br": "target", "mlp": "logit"}  # what `forward` returns for each model
+#: The hidden activation a C export may compute: MATLAB's tansig (tanh) or an approximation of it.
+C_ACTIVATIONS = ("tansig", "rational")
 WEIGHTS_FILE = "weights.npz"
 MODEL_FILE = "model.json"
 

@@ -109,6 +109,7 @@ export:
   cc: null                  # C compiler for the verification build (null = $CC, else cc)
   max_listed: 1000          # disagreements listed in verification.json (all are counted)
   closed_loop: [paper_normal, paper_load_disconnect, paper_load_double]  # C vs numpy ANN; [] = skip
+  activation: tansig        # the C files' hidden activation: tansig (MATLAB's) or rational (no libm call)
 
 hydra:
   callbacks:

@@ -348,6 +348,7 @@ def test_stage_missing_test_split_names_split(tmp_path, net):
         ("train.models=[br,svm]", "train.models"),
         ("++export.cc=false", "export.cc"),
         ("++export.max_listed=-1", "export.max_listed"),
+        ("++export.activation=relu", "export.activation"),
     ],
 )
 def test_stage_rejects_bad_config(tmp_path, override, needle):
@@ -427,3 +428,69 @@ def test_feature_list_reaches_training_export_c_and_the_closed_loop(tmp_path):
     loop = deploy.closed_loop_check(ANNController(arrays, feats, name="ann_br"), ctrl, scenarios, PAPER)
     r = loop["short_step"]
     assert r["decisions_equal"] and r["metrics_equal"], r
+
+
+# ---------------------------------------------------------------------------------------------
+# export.activation: the rational approximation of tansig
+# ---------------------------------------------------------------------------------------------
+def test_rational_activation_error_is_within_its_stated_bound():
+    # numpy's tanh as the oracle, densely over the range the clamp covers and beyond
+    z = np.linspace(-12.0, 12.0, 2_400_001)
+    z2 = z * z
+    r = z * (135135 + z2 * (17325 + z2 * (378 + z2))) / (135135 + z2 * (62370 + z2 * (3150 + z2 * 28)))
+    r = np.where(z > 4.97, 1.0, np.where(z < -4.97, -1.0, r))
+    err = np.abs(r - np.tanh(z)).max()
+    assert 5e-5 < err <= c_export.ACTIVATION_ERROR["rational"]  # the bound is tight, not loose
+    assert "135135 + z2 * ((bn_real)17325" in c_export._RATIONAL  # the formula above is the C one
+
+
+def test_rational_export_is_verified_within_rounding_and_its_error(net, data, tmp_path):
+    pytest.importorskip("onnxruntime")
+    if c_export.find_compiler() is None:
+        pytest.skip("no C compiler")
+    deploy.write_export(net, FEATS, tmp_path, model="br", activation="rational")
+    assert "Activation: rational" in (tmp_path / "boostnet_ann.c").read_text()
+    rep = deploy.verify(net, FEATS, tmp_path, data, activation="rational")
+    c64 = rep["checks"]["c_float64"]
+    assert rep["c_activation"] == "rational" and rep["passed"] is True
+    assert c64["score_diff_within_bound"] is True and c64["n_disagreements_beyond_rounding"] == 0
+    # The approximation's error is what the bound had to add: rounding alone does not cover it.
+    lib = CompiledANN.build(tmp_path, len(FEATS))
+    diff = np.abs(lib.score_batch(data) - reference.reference_score(net, data))
+    assert np.any(diff > reference.rounding_bound(net, data, "float64") * 2)
+    # The tansig default writes no activation record (its bytes are as before the option).
+    deploy.write_export(net, FEATS, tmp_path / "t", model="br")
+    assert "c_activation" not in deploy.verify(net, FEATS, tmp_path / "t", data[:50])
+
+
+def test_closed_loop_rule_of_an_approximate_activation():
+    same = {"decisions_equal": True, "diverged": [False, False]}
+    parted = {"decisions_equal": False, "diverged": [False, False]}
+    runaway = {"decisions_equal": False, "diverged": [False, True]}
+    both = {"decisions_equal": False, "diverged": [True, True]}
+    assert deploy.closed_loop_passed({"a": same}) and not deploy.closed_loop_passed({"a": parted})
+    assert deploy.closed_loop_passed({"a": same, "b": parted, "c": both}, "rational")
+    assert not deploy.closed_loop_passed({"a": same, "b": runaway}, "rational")
+
+
+def test_stage_exports_the_rational_activation_from_config(tmp_path, net):
+    pytest.importorskip("onnx")
+    pytest.importorskip("onnxruntime")
+    if c_export.find_compiler() is None:
+        pytest.skip("no C compiler")
+    sc = tmp_path / "short.yaml"
+    sc.write_text(json.dumps(SHORT))
+    root = tmp_path / "d"
+    _inputs(root, net)
+    summary = stage.run(
+        make_cfg(
+            f"paths.data_dir={root}",
+            "train.models=[br]",
+            f"++export.closed_loop=[{sc}]",
+            "export.activation=rational",
+        )
+    )
+    ver = json.loads((root / "export" / "br" / "verification.json").read_text())
+    assert summary["br"]["passed"] is True and ver["c_activation"] == "rational"
+    assert "bn_act(z + B1[i])" in (root / "export" / "br" / "boostnet_ann.c").read_text()
+    assert "short_step" in ver["closed_loop"]

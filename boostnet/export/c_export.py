@@ -28,7 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..network import ARRAY_KEYS, as_arrays
+from ..network import ARRAY_KEYS, C_ACTIVATIONS, as_arrays
 from .reference import input_gain
 
 CFLAGS = ("-std=c99", "-Wall", "-Wextra", "-Werror", "-O2")
@@ -38,7 +38,10 @@ _IDENT = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 #: The hidden layer's activation: ``tansig`` (MATLAB's, libm's tanh; the default) or ``rational``,
 #: tanh's [7/6] continued-fraction (Lambert) rational, clamped to +-1 beyond |z| = 4.97 where it
 #: reaches 1: max |error| ~1e-4, no libm call (5 multiply-adds and one divide).
-ACTIVATIONS = ("tansig", "rational")
+ACTIVATIONS = C_ACTIVATIONS
+#: Max |activation - tanh| beyond rounding, which the verification adds to its bound (rational:
+#: 9.64e-5 at the clamp, z = 4.97; tests/test_export.py measures it against numpy's tanh).
+ACTIVATION_ERROR = {"tansig": 0.0, "rational": 1e-4}
 _RATIONAL = (
     "/* tanh(z) by its [7/6] continued-fraction rational, +-1 beyond |z| = 4.97 (|error| <= 1e-4);\n"
     " * a NaN passes through. Chosen at export (activation=rational) instead of libm's tanh. */\n"

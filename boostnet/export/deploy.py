@@ -38,16 +38,24 @@ PRECISIONS = {
 
 
 def export_files(
-    arrays: dict, features: list[str], *, model: str | None = None, onnx: bool = True
+    arrays: dict,
+    features: list[str],
+    *,
+    model: str | None = None,
+    onnx: bool = True,
+    activation: str = "tansig",
 ) -> dict[str, bytes]:
     """File name -> bytes of every deployment file (deterministic in the weights and features).
 
     ``onnx=False`` leaves out the ONNX models (the C files need no optional package).
+    ``activation``: the C files' hidden activation (:data:`c_export.ACTIVATIONS`); the ONNX
+    models keep tanh.
     """
     a = as_arrays(arrays)
     digest = c_export.weights_sha256(a)
     meta = {"weights_sha256": digest, **({"model": model} if model else {})}
-    src, hdr = c_export.generate(a, features, source_note=f"Model: {model}." if model else "")
+    note = f"Model: {model}." if model else ""
+    src, hdr = c_export.generate(a, features, source_note=note, activation=activation)
     files = {C_FILE: src.encode(), H_FILE: hdr.encode()}
     if onnx:
         files[ONNX_FILE] = onnx_export.export_bytes(a, features, precision="float64", metadata=meta)
@@ -56,12 +64,19 @@ def export_files(
 
 
 def write_export(
-    arrays: dict, features: list[str], out_dir, *, model: str | None = None, onnx: bool = True
+    arrays: dict,
+    features: list[str],
+    out_dir,
+    *,
+    model: str | None = None,
+    onnx: bool = True,
+    activation: str = "tansig",
 ) -> dict[str, str]:
     """Write the files of :func:`export_files` (atomically); returns file name -> sha256."""
     out_dir = Path(out_dir)
     hashes = {}
-    for name, data in sorted(export_files(arrays, features, model=model, onnx=onnx).items()):
+    files = export_files(arrays, features, model=model, onnx=onnx, activation=activation)
+    for name, data in sorted(files.items()):
         artifact_io.write_bytes(data, out_dir / name)
         hashes[name] = artifact_io.file_sha256(out_dir / name)
     return hashes
@@ -72,13 +87,22 @@ def _skipped(reason: str) -> dict:
 
 
 def verify(
-    arrays: dict, features: list[str], out_dir, X, *, cc: str | None = None, max_listed: int = 1000
+    arrays: dict,
+    features: list[str],
+    out_dir,
+    X,
+    *,
+    cc: str | None = None,
+    max_listed: int = 1000,
+    activation: str = "tansig",
 ) -> dict:
     """Every exported model's decisions on X against the numpy reference (one analysis each).
 
     ``passed`` is true when no check failed (a compile error fails) and each disagreement (if any)
     sits at the threshold within its precision's rounding; ``complete`` when every check ran (the
     C checks are skipped without a compiler). ``n_disagree`` of the float64 checks is expected to be 0.
+    With an approximate C ``activation`` the C checks' bound adds its error
+    (:data:`c_export.ACTIVATION_ERROR`): a disagreement must lie within rounding and that error.
     """
     from . import require
 
@@ -112,7 +136,15 @@ def verify(
             single_sc = np.array([lib.score(*row) for row in X[:m]])
             checks[key] = {
                 "status": "ran",
-                **analyze(a, X, dec, scores=sc, precision=PRECISIONS[key], **kw),
+                **analyze(
+                    a,
+                    X,
+                    dec,
+                    scores=sc,
+                    precision=PRECISIONS[key],
+                    activation_error=c_export.ACTIVATION_ERROR[activation],
+                    **kw,
+                ),
                 "per_call_equals_batch": bool(
                     np.array_equal(single, dec[:m]) and np.array_equal(single_sc, sc[:m])
                 ),
@@ -124,6 +156,7 @@ def verify(
     return {
         "n_samples": int(X.shape[0]),
         "features": list(features),
+        **({} if activation == "tansig" else {"c_activation": activation}),  # the default's bytes unchanged
         "passed": bool(passed),
         "complete": len(ran) == len(checks),
         "checks": checks,
@@ -187,6 +220,16 @@ def closed_loop_check(
             "diverged": [bool(ra.diverged[b]), bool(rb.diverged[b])],
         }
     return out
+
+
+def closed_loop_passed(loop: dict, activation: str = "tansig") -> bool:
+    """The closed-loop part of ``passed``: with tansig the C network's decisions are the numpy
+    network's, step for step, on every scenario. An approximate activation may flip a decision at
+    the threshold, after which the two runs part; it must then not diverge where the numpy
+    network does not (its metrics beside the reference's are in the record)."""
+    if activation == "tansig":
+        return all(v["decisions_equal"] for v in loop.values())
+    return all(v["diverged"][0] or not v["diverged"][1] for v in loop.values())
 
 
 def write_verification(report: dict, out_dir) -> Path:

@@ -56,7 +56,7 @@ def reference_decision(arrays: dict, X) -> np.ndarray:
     return (reference_score(arrays, X) >= float(np.asarray(arrays["threshold"]).ravel()[0])).astype(np.int64)
 
 
-def rounding_bound(arrays: dict, X, precision: str = "float32") -> np.ndarray:
+def rounding_bound(arrays: dict, X, precision: str = "float32", activation_error: float = 0.0) -> np.ndarray:
     """Per-sample bound on |score evaluated in ``precision`` - exact score| (shape (N,)).
 
     Running error analysis of the forward pass with unit roundoff u, every constant and the
@@ -89,7 +89,7 @@ def rounding_bound(arrays: dict, X, precision: str = "float32") -> np.ndarray:
     hid = np.tanh(z)
     # |tanh(z') - tanh(z)| <= e_z * max tanh' on [z - e_z, z + e_z]; tanh' is largest nearest 0
     slope = 1.0 - np.tanh(np.maximum(np.abs(z) - e_z, 0.0)) ** 2
-    e_h = e_z * slope + TANH_ULPS * u
+    e_h = e_z * slope + TANH_ULPS * u + activation_error  # an approximate tanh adds its own error
     aW2 = np.abs(a["W2"])
     mag_y = np.abs(hid) @ aW2 + np.abs(a["b2"])
     y = hid @ a["W2"] + a["b2"]
@@ -109,12 +109,14 @@ def analyze(
     precision: str = "float32",
     max_listed: int = 50,
     ref_score=None,
+    activation_error: float = 0.0,
 ) -> dict:
     """Compare an exported model's decisions with the numpy reference; explain every disagreement.
 
     Each disagreement lists its inputs, the reference score and its margin to the threshold, and
     whether it sits at the threshold within ``precision`` rounding (|margin| <= rounding_bound) -
-    i.e. whether rounding alone can explain it. ``n_at_risk`` counts the samples whose reference
+    i.e. whether rounding alone can explain it. ``activation_error``: the absolute error of an
+    approximate activation against tanh (the export's ``rational``), added to the bound. ``n_at_risk`` counts the samples whose reference
     score lies that close to the threshold at all (the only ones that can flip).
     """
     X = np.atleast_2d(np.asarray(X, dtype=np.float64))
@@ -126,7 +128,7 @@ def analyze(
     ref_dec = (ref >= thr).astype(np.int64)
     margin = ref - thr
     bound64 = rounding_bound(arrays, X, "float64")  # the reference's own rounding
-    bound = rounding_bound(arrays, X, precision) + bound64
+    bound = rounding_bound(arrays, X, precision, activation_error) + bound64
     at_risk = np.abs(margin) <= bound
     bad = np.flatnonzero(dec != ref_dec)
     names = list(features) if features is not None else [f"x{j}" for j in range(X.shape[1])]

@@ -39,6 +39,7 @@ def run(cfg) -> dict:
     st = settings.load(cfg)
     seed, plant, models = st.seed, asdict(st.plant), list(st.train.models)
     cc, max_listed, loop_names = st.export.cc, st.export.max_listed, list(st.export.closed_loop)
+    act = st.export.activation
     base = data_dir(cfg)
     stage = StageRun(cfg, "export")
 
@@ -66,15 +67,15 @@ def run(cfg) -> dict:
     for m, (arrays, meta) in nets.items():
         features = list(meta["features"])
         out = stage.out(m)  # staged: C compiled and verified there, committed with the rest
-        hashes = deploy.write_export(arrays, features, out, model=m)
+        hashes = deploy.write_export(arrays, features, out, model=m, activation=act)
         X = test[features].to_numpy(dtype=np.float64)
-        report = deploy.verify(arrays, features, out, X, cc=cc, max_listed=max_listed)
+        report = deploy.verify(arrays, features, out, X, cc=cc, max_listed=max_listed, activation=act)
         if scenarios and report["checks"]["c_float64"]["status"] == "ran":
             ref = ANNController(arrays, features, name=f"ann_{m}")
             ctrl = CtypesANNController.from_export(out, features, cc=cc, name=f"ann_{m}_c")
             loop = deploy.closed_loop_check(ref, ctrl, scenarios, plant, seed=seed, **ev)
             report["closed_loop"] = loop
-            report["passed"] = bool(report["passed"] and all(v["decisions_equal"] for v in loop.values()))
+            report["passed"] = bool(report["passed"] and deploy.closed_loop_passed(loop, act))
             if report["checks"]["c_float32"]["status"] == "ran":  # informative: float32 may differ
                 ctrl32 = CtypesANNController.from_export(
                     out, features, float32=True, cc=cc, name=f"ann_{m}_c32"

@@ -16,6 +16,7 @@ from dataclasses import dataclass, field, fields, is_dataclass
 from typing import get_args, get_type_hints
 
 from boostnet.errors import ConfigError, within
+from boostnet.network import C_ACTIVATIONS
 from boostnet.plant import MAX_RL_OHM
 
 
@@ -432,6 +433,7 @@ class Export:
     cc: str | None = kind(_str(allow_none=True))
     max_listed: int = kind(_int(0))
     closed_loop: list = kind(_list(_scenario_ref, "a list of scenario names or paths", nonempty=False))
+    activation: str = kind(_str(C_ACTIVATIONS))
 
 
 @dataclass(frozen=True)
