@@ -17,8 +17,11 @@ import gc
 import json
 import os
 import time
+from pathlib import Path
 
 import numpy as np
+
+_ROOT = Path(__file__).resolve().parents[1]
 
 
 def load() -> list[float]:
@@ -239,3 +242,23 @@ def run_measured(
         return {"rc": rc, "wall_s": wall_s, "max_rss_mb": maxrss_kb / 1024.0, "timed_out": False}
     finally:
         os.unlink(res_path)
+
+
+def git_commit() -> str:
+    """The commit measured, with ``+dirty`` when tracked files differ from it ("?" outside git)."""
+    import subprocess
+
+    try:
+        head = subprocess.run(
+            ["git", "rev-parse", "--short", "HEAD"], cwd=_ROOT, capture_output=True, text=True, check=True
+        ).stdout.strip()
+        dirty = subprocess.run(
+            ["git", "status", "--porcelain", "--untracked-files=no"],
+            cwd=_ROOT,
+            capture_output=True,
+            text=True,
+            check=True,
+        ).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return "?"
+    return head + ("+dirty" if dirty else "")

@@ -464,7 +464,7 @@ def main() -> None:
         help="markdown file (default: bench/results/peers_gym.md, full only)",
     )
     args = ap.parse_args()
-    from bench.run import git_commit
+    from bench import git_commit
 
     result = run(args.quick)
     result["commit"] = git_commit()

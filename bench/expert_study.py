@@ -590,7 +590,8 @@ def _summary(r: dict) -> dict:
 
 def _environment() -> dict:
     try:
-        from .run import environment, git_commit
+        from . import git_commit
+        from .run import environment
 
         return {**environment(), "commit": git_commit()}
     except Exception as exc:  # noqa: BLE001 - informative only

@@ -36,7 +36,7 @@ from pathlib import Path
 from boostnet import artifact_io
 from boostnet.text import noun
 
-from . import check_table, fmt, load
+from . import check_table, fmt, git_commit, load
 
 ROOT = Path(__file__).resolve().parents[1]
 SECTIONS = (
@@ -78,26 +78,6 @@ def environment() -> dict:
         "torch": torch.__version__,
         "sklearn": sklearn.__version__,
     }
-
-
-def git_commit() -> str:
-    """The commit measured, with ``+dirty`` when tracked files differ from it ("?" outside git)."""
-    import subprocess
-
-    try:
-        head = subprocess.run(
-            ["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True, text=True, check=True
-        ).stdout.strip()
-        dirty = subprocess.run(
-            ["git", "status", "--porcelain", "--untracked-files=no"],
-            cwd=ROOT,
-            capture_output=True,
-            text=True,
-            check=True,
-        ).stdout.strip()
-    except (OSError, subprocess.CalledProcessError):
-        return "?"
-    return head + ("+dirty" if dirty else "")
 
 
 def run_section(name: str, args, out_dir: Path) -> dict:

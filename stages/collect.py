@@ -13,8 +13,9 @@ from boostnet.pipeline.entry import check_overrides
 def main(cfg: DictConfig) -> None:
     # Imported here, after check_overrides: a refused command line imports nothing heavy.
     from boostnet.pipeline.runner import collect_main
+    from boostnet.report.collect import run
 
-    collect_main(cfg)
+    collect_main(cfg, run)
 
 
 if __name__ == "__main__":

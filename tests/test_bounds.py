@@ -16,6 +16,7 @@ from boostnet.errors import ConfigError
 from boostnet.pipeline import runner
 from boostnet.pipeline.callbacks import mark_variant
 from boostnet.pipeline.seeding import write_mismatch_scenarios
+from boostnet.report import collect
 from boostnet.scenario import (
     MAX_DESCRIPTION,
     MAX_PERIODS,
@@ -110,7 +111,9 @@ def test_collect_names_a_broken_job_record(tmp_path, capsys, text):
     (job / "data" / "simulate").mkdir(parents=True)
     (job / "data" / "simulate" / "meta.json").write_text(text)
     with pytest.raises(SystemExit) as exit_:
-        runner.collect_main(OmegaConf.create({"sweep_dir": str(tmp_path / "sweep"), "out": None, "dpi": 100}))
+        runner.collect_main(
+            OmegaConf.create({"sweep_dir": str(tmp_path / "sweep"), "out": None, "dpi": 100}), collect.run
+        )
     err = capsys.readouterr().err.strip()
     assert exit_.value.code == 2 and "\n" not in err and "simulate/meta.json is not" in err, err
     assert not (tmp_path / "sweep" / "collect").exists()

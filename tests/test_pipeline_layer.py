@@ -7,6 +7,7 @@ import ast
 import hashlib
 import json
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -28,8 +29,14 @@ def module_files(root: Path, packages=("boostnet", "stages")) -> dict[str, Path]
     return mods
 
 
-def import_graph(root: Path, packages=("boostnet", "stages")) -> dict[str, set[str]]:
-    """module -> the project modules it imports anywhere in its body (a package's __init__ included)."""
+_MODULE_STRING = re.compile(r"^((?:boostnet|stages)(?:\.\w+)+)(?::\w+)?$")
+
+
+def import_graph(root: Path, packages=("boostnet", "stages"), strings: bool = True) -> dict[str, set[str]]:
+    """module -> the project modules it imports anywhere in its body (a package's __init__ included).
+
+    ``strings``: a string constant that names a project module (``"boostnet.report.collect"``, or
+    ``"module:function"`` as importlib and Hydra's ``_target_`` take it) counts as an import too."""
     mods = module_files(root, packages)
     graph = {}
     for name, f in mods.items():
@@ -47,6 +54,10 @@ def import_graph(root: Path, packages=("boostnet", "stages")) -> dict[str, set[s
                 else:
                     mod = node.module or ""
                 targets = [mod] + [f"{mod}.{a.name}" for a in node.names]
+            elif strings and isinstance(node, ast.Constant) and isinstance(node.value, str):
+                m = _MODULE_STRING.match(node.value)
+                if m and m.group(1) in mods:
+                    targets = [m.group(1)]
             for t in targets:
                 while t and t not in mods:
                     t = t.rpartition(".")[0]
@@ -112,10 +123,14 @@ def test_the_cycle_finder_finds_a_function_level_cycle(tmp_path):
 
 
 def test_no_import_cycles_among_project_modules():
-    assert cycles(import_graph(ROOT)) == []
+    assert cycles(project_graph()) == []
+    assert (
+        cycles(import_graph(ROOT, ("boostnet", "stages", "bench"), strings=False)) == []
+    )  # bench.run <-> a section
 
 
-# Layers that only look down: core <- learning <- pipeline <- report / export <- stages.
+# Layers that only look down: core <- learning <- pipeline <- report / export <- commands <- stages.
+# Every module is in one (a new module must be placed here); string imports count.
 CORE = (
     "boostnet.plant",
     "boostnet.scenario",
@@ -129,30 +144,82 @@ CORE = (
     "boostnet.tuning",
     "boostnet.network",
     "boostnet.text",
+    "boostnet.ngspice",
+    "boostnet.decision_cost",
+    "boostnet.envs",
 )
+# The user-facing commands and the trial API: above the pipeline, report and export they drive.
+COMMANDS = ("boostnet.bus", "boostnet.trial", "boostnet.try")
 ABOVE = {
-    "core": ("boostnet.learning", "boostnet.pipeline", "boostnet.report", "boostnet.export", "stages"),
-    "boostnet.learning": ("boostnet.pipeline", "boostnet.report", "boostnet.export", "stages"),
-    "boostnet.pipeline": ("boostnet.report", "boostnet.export", "stages"),
-    "boostnet.report": ("stages",),
-    "boostnet.export": ("stages",),
+    "core": (
+        "boostnet.learning",
+        "boostnet.pipeline",
+        "boostnet.report",
+        "boostnet.export",
+        *COMMANDS,
+        "stages",
+    ),
+    "boostnet.learning": ("boostnet.pipeline", "boostnet.report", "boostnet.export", *COMMANDS, "stages"),
+    "boostnet.pipeline": ("boostnet.report", "boostnet.export", *COMMANDS, "stages"),
+    "boostnet.report": (*COMMANDS, "stages"),
+    "boostnet.export": (*COMMANDS, "stages"),
+    "commands": ("stages",),
+    "stages": (),
 }
+# The one sanctioned upward reference: the stage graph names each stage's body by string
+# (``graph.STAGES``), and the runner resolves it when a stage entry asks for it.
+STAGE_BODIES = "boostnet.pipeline.graph"
 
 
 def _layer(mod: str) -> str | None:
+    if mod == "boostnet":
+        return "package"
     if mod.startswith(CORE):
         return "core"
+    if mod in COMMANDS:
+        return "commands"
     return next((p for p in ABOVE if p != "core" and (mod == p or mod.startswith(p + "."))), None)
 
 
-def test_layers_only_look_down():
+def upward_imports(graph: dict[str, set[str]]) -> list[str]:
     bad = []
-    for mod, deps in import_graph(ROOT).items():
+    for mod, deps in graph.items():
         layer = _layer(mod)
         if layer is None:
-            continue
-        bad += [f"{mod} -> {d}" for d in deps if d.startswith(ABOVE[layer])]
-    assert bad == []
+            bad.append(f"{mod}: in no layer")
+        elif layer != "package":
+            above = ABOVE[layer]
+            bad += [f"{mod} -> {d}" for d in sorted(deps) if d.startswith(above) and d != mod]
+    return bad
+
+
+def project_graph(root: Path = ROOT) -> dict[str, set[str]]:
+    """The import graph with string imports, less the stage graph's own body strings."""
+    graph = import_graph(root)
+    if STAGE_BODIES in graph:
+        graph[STAGE_BODIES] = import_graph(root, strings=False)[STAGE_BODIES]
+    return graph
+
+
+def test_layers_only_look_down():
+    assert upward_imports(project_graph()) == []
+
+
+def test_the_layer_test_fails_on_a_planted_upward_import_and_a_string_import(tmp_path):
+    import shutil
+
+    for pkg in ("boostnet", "stages"):
+        shutil.copytree(ROOT / pkg, tmp_path / pkg, ignore=shutil.ignore_patterns("__pycache__"))
+    assert upward_imports(project_graph(tmp_path)) == []  # the copy is clean
+    plant = tmp_path / "boostnet" / "plant.py"
+    plant.write_text(plant.read_text() + "\n\ndef _late():\n    from boostnet.pipeline import paths\n")
+    metrics = tmp_path / "boostnet" / "metrics.py"
+    metrics.write_text(metrics.read_text() + '\n\n_LATE = "boostnet.report.collect:run"\n')
+    (tmp_path / "boostnet" / "newmod.py").write_text("")
+    bad = upward_imports(project_graph(tmp_path))
+    assert "boostnet.plant -> boostnet.pipeline.paths" in bad  # a function-level import
+    assert "boostnet.metrics -> boostnet.report.collect" in bad  # a string import
+    assert "boostnet.newmod: in no layer" in bad
 
 
 # --- Stage entries -------------------------------------------------------------------------------

@@ -289,11 +289,11 @@ def check_sweep_records(sweep_dir: Path) -> None:
                     )
 
 
-def collect_main(cfg) -> None:
-    """``stages.collect``: gather a sweep folder (boostnet.report.collect), one-line errors."""
-    module, _, fn = "boostnet.report.collect:run".partition(":")
+def collect_main(cfg, collect) -> None:
+    """``stages.collect``: gather a sweep folder with ``collect`` (the entry passes
+    boostnet.report.collect.run: the pipeline does not import the report layer), one-line errors."""
     try:
-        getattr(importlib.import_module(module), fn)(_collect_args(cfg))
+        collect(_collect_args(cfg))
     except (ConfigError, MissingArtifactError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         sys.exit(2)
