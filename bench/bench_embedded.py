@@ -1,6 +1,6 @@
 """The decision cost on an emulated Cortex-M4 (``make embedded``; section ``embedded`` of ``make bench``).
 
-    python -m bench.bench_embedded [--states 200] [--long-states 40] [--ci] [--data-dir data] [--out F]
+    python -m bench.bench_embedded [--states 200] [--long-states 200] [--ci] [--data-dir data] [--out F]
 
 Built by ``boostnet.export.embedded`` for ``-mcpu=cortex-m4 -mfloat-abi=hard -mfpu=fpv4-sp-d16``
 (a single-precision FPU: double arithmetic is newlib's soft float), run on QEMU's ``mps2-an386``:
@@ -244,7 +244,7 @@ def run(
     before = load()
     n_states = n_states or (20 if quick else 100 if ci else 200)
     # --quick (the smoke run of make bench) leaves the long expert to tests/test_embedded.py
-    n_long = 0 if ci else (n_long if n_long is not None else (0 if quick else 40))
+    n_long = 0 if ci else (n_long if n_long is not None else (0 if quick else 200))
     cols = [
         "controller",
         "instructions median",
@@ -485,7 +485,7 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m bench.bench_embedded", description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)  # fmt: skip
     ap.add_argument("--states", type=int, default=None, help="replayed states (default 200; --ci 100)")
-    ap.add_argument("--long-states", type=int, default=None, help="states for the long expert (default 40)")
+    ap.add_argument("--long-states", type=int, default=None, help="states for the long expert (default 200)")
     ap.add_argument(
         "--ci", action="store_true", help="the small case: float64/float32 network and N = 1, 100 states"
     )
