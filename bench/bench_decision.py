@@ -184,7 +184,7 @@ def run(quick: bool = False, repeats: int | None = None, figure_path=None) -> di
         return _run(quick, repeats, figure_path)
 
 
-def _run(quick: bool, repeats: int | None, figure_path) -> dict:
+def _run(quick: bool, repeats: int | None, figure_path) -> dict:  # noqa: C901 (tools/complexity.txt)
     import torch
 
     before = load()

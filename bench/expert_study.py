@@ -156,7 +156,7 @@ FINE_PATTERNS = ((1, 2), (1, 3), (1, 1, 2, 4, 8))  # 100 uF only
 K_100UF = (0.05, 0.1, 0.2, 0.5)
 
 
-def grid(plant: str, quick: bool = False) -> list[Config]:
+def grid(plant: str, quick: bool = False) -> list[Config]:  # noqa: C901 (tools/complexity.txt)
     """The configurations studied on ``plant``, the N = 1 reference first.
 
     Both plants: N x pattern x {block ends, weighted by length} with the voltage cost, and the

@@ -525,7 +525,7 @@ def _groups(controllers) -> list[tuple[Controller, list[int]]]:
     return out
 
 
-def simulate_bus(
+def simulate_bus(  # noqa: C901 (tools/complexity.txt)
     buses: list[BusScenario],
     controllers,
     model: dict,

@@ -300,7 +300,7 @@ class Scenario:
         }
 
 
-def _steps(raw, key: str, name: str, duration: float, positive_or_inf=False, nonneg: str = "") -> Steps:
+def _steps(raw, key: str, name: str, duration: float, positive_or_inf=False, nonneg: str = "") -> Steps:  # noqa: C901 (tools/complexity.txt)
     """``nonneg``: values finite and >= 0, the text saying what is allowed (a power, a current)."""
     where = f"scenario {name}: {key}"
     if not isinstance(raw, (list, tuple)) or not raw:
@@ -384,7 +384,7 @@ def _float_map(raw, where: str, allowed: set[str], positive: bool) -> dict:
     return out
 
 
-def parse_scenario(
+def parse_scenario(  # noqa: C901 (tools/complexity.txt)
     raw: dict, rng: np.random.Generator | None = None, default_vin_v: float = 70.0
 ) -> Scenario:
     """Validate a scenario mapping and build a :class:`Scenario` (one clear error otherwise)."""

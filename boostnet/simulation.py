@@ -279,7 +279,7 @@ def plant_batch(scenarios: list[Scenario], model: dict) -> tuple[PlantParams, Pl
     return PlantParams(**true), PlantParams.broadcast(b, *(model[k] for k in keys))
 
 
-def simulate(
+def simulate(  # noqa: C901 (tools/complexity.txt)
     scenarios: list[Scenario],
     controller: Controller,
     model: dict,

@@ -203,7 +203,7 @@ class Trial:
         return path
 
 
-def run(
+def run(  # noqa: C901 (tools/complexity.txt)
     controllers=None, scenario: str = "paper_normal", *overrides: str, data_dir: str | Path = "data"
 ) -> Trial:
     """Run ``controllers`` on ``scenario`` (a shipped name or a YAML path) under the config with

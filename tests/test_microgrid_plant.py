@@ -123,7 +123,7 @@ class Oracle:
     def drawn(self, k):
         return self.value(self.sc.load_a, k) > 0 or self.value(self.sc.load_w, k) > 0
 
-    def period(self, k, i0, v0, cut):
+    def period(self, k, i0, v0, cut):  # noqa: C901 (tools/complexity.txt)
         """One PWM period from (i0, v0) at t = k T: (i, v, qP, y1, y2, qS, diode turn-offs, knees)."""
         sc, l, c, rl, rs = self.sc, self.l, self.c, self.rl, self.rs
         t0 = k * T

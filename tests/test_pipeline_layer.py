@@ -498,3 +498,48 @@ def test_job_folder_names_too_long_are_refused_before_any_job(tmp_path):
         and not (tmp_path / "ms").exists()
         or not any((tmp_path / "ms").rglob("*.parquet"))
     )
+
+
+# --- Complexity ratchet -----------------------------------------------------------------------------
+COMPLEXITY_LIST = ROOT / "tools" / "complexity.txt"
+COMPLEXITY_MAX_ENTRIES = 12  # when the rule was turned on; lower it as entries are fixed
+
+
+def _complexity_offenders() -> dict[str, int]:
+    """path::function -> complexity of every function over the limit, noqa comments ignored."""
+    ruff = Path(sys.executable).with_name("ruff")
+    r = subprocess.run(
+        [str(ruff), "check", "--select", "C901", "--ignore-noqa", "--output-format", "concise", "."],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    pat = re.compile(r"^(.+?):\d+:\d+: C901 `(\w+)` is too complex \((\d+) > \d+\)")
+    return {f"{m[1]}::{m[2]}": int(m[3]) for m in map(pat.match, r.stdout.splitlines()) if m}
+
+
+def test_complexity_offenders_only_shrink():
+    if not Path(sys.executable).with_name("ruff").exists():
+        pytest.skip("ruff is not installed beside this python (pip install -e '.[dev]')")
+    listed = {}
+    for line in COMPLEXITY_LIST.read_text().splitlines():
+        if line.strip() and not line.startswith("#"):
+            name, value = line.split()
+            listed[name] = int(value)
+    found = _complexity_offenders()
+    assert sorted(set(found) - set(listed)) == [], "new functions over the complexity limit"
+    assert sorted(set(listed) - set(found)) == [], "listed but no longer over the limit: take them off"
+    grown = {k: (listed[k], v) for k, v in found.items() if v > listed[k]}
+    assert grown == {}, "listed functions grew more complex (listed, now)"
+    assert len(listed) <= COMPLEXITY_MAX_ENTRIES
+
+
+def test_pre_commit_runs_what_ci_lints():
+    import yaml
+
+    hooks = yaml.safe_load((ROOT / ".pre-commit-config.yaml").read_text())["repos"][0]["hooks"]
+    ci = (ROOT / ".ci" / "run").read_text()
+    lint = [ln.strip() for ln in ci.splitlines() if ln.strip().startswith(".venv/bin/ruff")]
+    lint += [ln.split("#")[0].strip() for ln in ci.splitlines() if "boostnet.pipeline.graph --check" in ln]
+    assert sorted(h["entry"] for h in hooks) == sorted(lint) and len(lint) == 3

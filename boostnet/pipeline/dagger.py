@@ -124,7 +124,7 @@ def _baseline(c) -> tuple[dict | None, dict]:
     return {"arrays": arrays, "features": list(meta["features"]), "expert": made.get("expert")}, info
 
 
-def run(cfg) -> dict:
+def run(cfg) -> dict:  # noqa: C901 (tools/complexity.txt)
     st = settings.load(cfg)
     c = dagger_settings(st)
     plant = asdict(st.plant)

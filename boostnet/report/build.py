@@ -375,7 +375,7 @@ def _dropped_images(blocks) -> list[str]:
     ]
 
 
-def _blocks(art, ev, claims, cx, opts, dms, traj, env, prov=()):
+def _blocks(art, ev, claims, cx, opts, dms, traj, env, prov=()):  # noqa: C901 (tools/complexity.txt)
     B = []
     fig_no = [0]
 

@@ -99,7 +99,7 @@ def _runs(traces, ev: EvalView, scenario: str) -> tuple[list[str], dict]:
     return ctrls, runs
 
 
-def trace_figure(traces, ev: EvalView, scenario: str, opts: dict) -> tuple[bytes, str]:
+def trace_figure(traces, ev: EvalView, scenario: str, opts: dict) -> tuple[bytes, str]:  # noqa: C901 (tools/complexity.txt)
     ctrls, runs = _runs(traces, ev, scenario)
     sc = ev.scenario[scenario]
     t_end = max(float(np.nanmax(r[0])) for r in runs.values())

@@ -394,7 +394,7 @@ def _md_table_html(lines: list[str]) -> str:
     return table_html(Table(head, body, ["l"] * len(head)))
 
 
-def raw_html(r: Raw, embedded: dict[str, bytes]) -> str:
+def raw_html(r: Raw, embedded: dict[str, bytes]) -> str:  # noqa: C901 (tools/complexity.txt)
     """Markdown subset (headings, tables, lists, code fences, images, paragraphs) -> HTML."""
     lines = list(_raw_lines(r))
     out, para, j = [], [], 0
