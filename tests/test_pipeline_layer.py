@@ -543,3 +543,58 @@ def test_pre_commit_runs_what_ci_lints():
     lint = [ln.strip() for ln in ci.splitlines() if ln.strip().startswith(".venv/bin/ruff")]
     lint += [ln.split("#")[0].strip() for ln in ci.splitlines() if "boostnet.pipeline.graph --check" in ln]
     assert sorted(h["entry"] for h in hooks) == sorted(lint) and len(lint) == 3
+
+
+# --- One idiom for the stage bodies ----------------------------------------------------------------
+def _body_form(tree) -> tuple[int, list[int]]:
+    """(how many ``stage = StageRun(...)`` assignments, lines of ``stage.out``/``stage.commit``
+    calls that are not inside a ``with stage:`` block)."""
+    inside, made = set(), 0
+    for node in ast.walk(tree):
+        if isinstance(node, ast.With) and any(
+            isinstance(i.context_expr, ast.Name) and i.context_expr.id == "stage" for i in node.items
+        ):
+            inside.update(id(n) for n in ast.walk(node))
+        if (
+            isinstance(node, ast.Assign)
+            and isinstance(node.value, ast.Call)
+            and getattr(node.value.func, "id", "") == "StageRun"
+            and [getattr(t, "id", "") for t in node.targets] == ["stage"]
+        ):
+            made += 1
+    loose = [
+        n.lineno
+        for n in ast.walk(tree)
+        if isinstance(n, ast.Call)
+        and isinstance(n.func, ast.Attribute)
+        and n.func.attr in ("out", "commit")
+        and isinstance(n.func.value, ast.Name)
+        and n.func.value.id == "stage"
+        and id(n) not in inside
+    ]
+    return made, loose
+
+
+def test_every_stage_body_uses_the_one_stagerun_form():
+    from boostnet.pipeline.graph import STAGES
+
+    bodies = {s.body.partition(":")[0] for s in STAGES.values()}
+    mods = module_files(ROOT)
+    with_stagerun = 0
+    for mod in sorted(bodies):
+        tree = ast.parse(mods[mod].read_text())
+        made, loose = _body_form(tree)
+        uses = "StageRun" in ast.unparse(tree)
+        if not uses:
+            continue  # report, plots: they write reports/, not a data stage folder
+        with_stagerun += 1
+        assert made >= 1 and loose == [], (
+            f"{mod}: StageRun assignments {made}, writes outside `with stage:` {loose}"
+        )
+        assert "with StageRun(" not in mods[mod].read_text(), mod
+    assert with_stagerun >= 8
+
+
+def test_the_form_check_finds_a_write_outside_the_block():
+    src = "def run(cfg):\n    stage = StageRun(cfg, 'x')\n    p = stage.out()\n    with stage:\n        stage.commit({})\n"
+    assert _body_form(ast.parse(src)) == (1, [3])

@@ -63,65 +63,67 @@ def run(cfg) -> dict:
     require("onnx")  # the optional packages last: a missing input names its stage first
     require("onnxruntime")
 
-    summary = {}
-    for m, (arrays, meta) in nets.items():
-        features = list(meta["features"])
-        out = stage.out(m)  # staged: C compiled and verified there, committed with the rest
-        hashes = deploy.write_export(arrays, features, out, model=m, activation=act)
-        X = test[features].to_numpy(dtype=np.float64)
-        report = deploy.verify(arrays, features, out, X, cc=cc, max_listed=max_listed, activation=act)
-        if scenarios and report["checks"]["c_float64"]["status"] == "ran":
-            ref = ANNController(arrays, features, name=f"ann_{m}")
-            ctrl = CtypesANNController.from_export(out, features, cc=cc, name=f"ann_{m}_c")
-            loop = deploy.closed_loop_check(ref, ctrl, scenarios, plant, seed=seed, **ev)
-            report["closed_loop"] = loop
-            report["passed"] = bool(report["passed"] and deploy.closed_loop_passed(loop, act))
-            if report["checks"]["c_float32"]["status"] == "ran":  # informative: float32 may differ
-                ctrl32 = CtypesANNController.from_export(
-                    out, features, float32=True, cc=cc, name=f"ann_{m}_c32"
+    with stage:  # every write and the commit: a failure discards the staging
+        summary = {}
+        for m, (arrays, meta) in nets.items():
+            features = list(meta["features"])
+            out = stage.out(m)  # staged: C compiled and verified there, committed with the rest
+            hashes = deploy.write_export(arrays, features, out, model=m, activation=act)
+            X = test[features].to_numpy(dtype=np.float64)
+            report = deploy.verify(arrays, features, out, X, cc=cc, max_listed=max_listed, activation=act)
+            if scenarios and report["checks"]["c_float64"]["status"] == "ran":
+                ref = ANNController(arrays, features, name=f"ann_{m}")
+                ctrl = CtypesANNController.from_export(out, features, cc=cc, name=f"ann_{m}_c")
+                loop = deploy.closed_loop_check(ref, ctrl, scenarios, plant, seed=seed, **ev)
+                report["closed_loop"] = loop
+                report["passed"] = bool(report["passed"] and deploy.closed_loop_passed(loop, act))
+                if report["checks"]["c_float32"]["status"] == "ran":  # informative: float32 may differ
+                    ctrl32 = CtypesANNController.from_export(
+                        out, features, float32=True, cc=cc, name=f"ann_{m}_c32"
+                    )
+                    report["closed_loop_float32"] = deploy.closed_loop_check(
+                        ref, ctrl32, scenarios, plant, seed=seed, **ev
+                    )
+            elif scenarios:
+                report["closed_loop"] = {"status": "skipped", "reason": "the C code was not compiled"}
+            report = {
+                "stage": "export",
+                "boostnet_version": boostnet.__version__,
+                "model": m,
+                "hidden": int(arrays["W1"].shape[0]),
+                "weights_sha256": c_export.weights_sha256(arrays),
+                "test_split": "split/test.parquet",
+                "files": hashes,
+                **report,
+            }
+            deploy.write_verification(report, out)
+            summary[m] = report
+            n = {
+                k: (str(v["n_disagree"]) if v["status"] == "ran" else v["status"])
+                for k, v in report["checks"].items()
+            }
+            loop_txt = ""
+            if isinstance(report.get("closed_loop"), dict) and "status" not in report["closed_loop"]:
+                same = sum(
+                    v["decisions_equal"] and v["metrics_equal"] for v in report["closed_loop"].values()
                 )
-                report["closed_loop_float32"] = deploy.closed_loop_check(
-                    ref, ctrl32, scenarios, plant, seed=seed, **ev
+                loop_txt = (
+                    f", closed loop identical on {same}/{len(scenarios)} {noun(len(scenarios), 'scenario')}"
                 )
-        elif scenarios:
-            report["closed_loop"] = {"status": "skipped", "reason": "the C code was not compiled"}
-        report = {
-            "stage": "export",
-            "boostnet_version": boostnet.__version__,
-            "model": m,
-            "hidden": int(arrays["W1"].shape[0]),
-            "weights_sha256": c_export.weights_sha256(arrays),
-            "test_split": "split/test.parquet",
-            "files": hashes,
-            **report,
-        }
-        deploy.write_verification(report, out)
-        summary[m] = report
-        n = {
-            k: (str(v["n_disagree"]) if v["status"] == "ran" else v["status"])
-            for k, v in report["checks"].items()
-        }
-        loop_txt = ""
-        if isinstance(report.get("closed_loop"), dict) and "status" not in report["closed_loop"]:
-            same = sum(v["decisions_equal"] and v["metrics_equal"] for v in report["closed_loop"].values())
-            loop_txt = (
-                f", closed loop identical on {same}/{len(scenarios)} {noun(len(scenarios), 'scenario')}"
-            )
-            if "closed_loop_float32" in report:
-                same32 = sum(v["decisions_equal"] for v in report["closed_loop_float32"].values())
-                loop_txt += f" (f32 {same32}/{len(scenarios)})"
-        print(
-            f"export {m}: {len(X)} test samples, disagreements onnx {n['onnx_float64']} "
-            f"(f32 {n['onnx_float32']}), C {n['c_float64']} (f32 {n['c_float32']}){loop_txt}"
-            f"{'' if report['passed'] else ' - NOT PASSED, see verification.json'} -> {base / 'export' / m}"
-        )
-        if not report["complete"]:
+                if "closed_loop_float32" in report:
+                    same32 = sum(v["decisions_equal"] for v in report["closed_loop_float32"].values())
+                    loop_txt += f" (f32 {same32}/{len(scenarios)})"
             print(
-                f"warning: export {m}: C checks skipped (no C compiler; set export.cc or $CC)",
-                file=sys.stderr,
+                f"export {m}: {len(X)} test samples, disagreements onnx {n['onnx_float64']} "
+                f"(f32 {n['onnx_float32']}), C {n['c_float64']} (f32 {n['c_float32']}){loop_txt}"
+                f"{'' if report['passed'] else ' - NOT PASSED, see verification.json'} -> {base / 'export' / m}"
             )
+            if not report["complete"]:
+                print(
+                    f"warning: export {m}: C checks skipped (no C compiler; set export.cc or $CC)",
+                    file=sys.stderr,
+                )
 
-    with stage:
         stage.commit({"passed": {m: r["passed"] for m, r in summary.items()}})
     failed = [m for m, r in summary.items() if not r["passed"]]
     if failed:  # the files are written (verification.json is the evidence), but make must notice

@@ -223,90 +223,90 @@ def run(cfg) -> dict:  # noqa: C901 (tools/complexity.txt)
         else pd.DataFrame()
     )
 
-    out = stage.out()
+    with stage:  # every write and the commit: a failure discards the staging
+        out = stage.out()
 
-    def put(df, name):
-        artifact_io.write_parquet(df, out / name)
+        def put(df, name):
+            artifact_io.write_parquet(df, out / name)
 
-    put(rounds, "rounds.parquet")
-    put(segs, "eval_segments.parquet")
-    if len(abl):
-        put(abl, "ablation.parquet")
-    if len(held_m):
-        put(held_m, "heldout_metrics.parquet")
-        put(held_t, "heldout_traces.parquet")
-    if len(labels):
-        put(labels, "labels.parquet")
-    Xte, yte = base["test"][c["features"]].to_numpy(), base["test"]["s_opt"].to_numpy()
-    for m in imitation.METHODS:
-        for r in range(last + 1):
-            arrays = r0.networks[(m, r)]
-            fit = r0.fits[(m, r)]
-            meta = {
-                "model": "br",
-                "features": c["features"],
-                "seed": fit["seed"],
-                "stage": "dagger",
-                "method": m,
-                "round": r,
-                "boostnet_version": boostnet.__version__,
-                "config": experiment_config(cfg),
-            }
-            dirs = [out / m / f"round_{r}"] + ([out / m] if r == last else [])
-            row = rounds[(rounds["replicate"] == 0) & (rounds["method"] == m) & (rounds["round"] == r)].iloc[
-                0
-            ]
-            metrics = {
-                "method": m,
-                "round": r,
-                "hidden": hidden,
-                "hidden_source": hidden_source,
-                "labels": int(row["labels"]),
-                "test_accuracy": network.accuracy(arrays, Xte, yte),
-                "val_accuracy": float(row["val_accuracy"]),
-                "confusion_matrix": network.confusion_matrix(arrays, Xte, yte),
-                "confusion_matrix_layout": "[[tn, fp], [fn, tp]] on the base test split, 1 = switch ON",
-                "mpc_agreement": float(row["mpc_agreement"]),
-                "gamma": fit["gamma"],
-                "n_params": fit["n_params"],
-                "epochs": fit["epochs"],
-                "stop_reason": fit["stop_reason"],
-            }
-            for d in dirs:
-                network.save_network(d, arrays, meta)
-                artifact_io.write_json(metrics, d / "metrics.json")
-    meta = {
-        "stage": "dagger",
-        "boostnet_version": boostnet.__version__,
-        "seed": c["seed"],
-        "config": experiment_config(cfg),
-        "hidden": hidden,
-        "hidden_source": hidden_source,
-        "features": c["features"],
-        "methods": list(imitation.METHODS),
-        "rounds": c["rounds"],
-        "replicates": c["replicates"],
-        "expert_reference": {j: r.expert_reference for j, r in enumerate(results)},
-        "heldout": {s.name: s.to_dict() for s in heldout},
-        "heldout_verdicts": verdicts,
-        "controllers": {
-            k: ("expert" if not isinstance(v, tuple) else "network") for k, v in controllers.items()
-        },
-        "baseline": baseline_info,
-        "train_br_present": train_br is not None,
-        "ablation_sets": ["+".join(f) for f in c["ablation"]],
-        "ablation_skipped": c["ablation_skipped"],
-    }
-    artifact_io.write_json(
-        {
-            "dagger_s": t_dagger,
-            "ablation_s": t_ablation,
-            "heldout_s": t_heldout,
-            "per_replicate": [r.timing for r in results],
-        },
-        out / "timing.json",
-    )
-    with stage:
+        put(rounds, "rounds.parquet")
+        put(segs, "eval_segments.parquet")
+        if len(abl):
+            put(abl, "ablation.parquet")
+        if len(held_m):
+            put(held_m, "heldout_metrics.parquet")
+            put(held_t, "heldout_traces.parquet")
+        if len(labels):
+            put(labels, "labels.parquet")
+        Xte, yte = base["test"][c["features"]].to_numpy(), base["test"]["s_opt"].to_numpy()
+        for m in imitation.METHODS:
+            for r in range(last + 1):
+                arrays = r0.networks[(m, r)]
+                fit = r0.fits[(m, r)]
+                meta = {
+                    "model": "br",
+                    "features": c["features"],
+                    "seed": fit["seed"],
+                    "stage": "dagger",
+                    "method": m,
+                    "round": r,
+                    "boostnet_version": boostnet.__version__,
+                    "config": experiment_config(cfg),
+                }
+                dirs = [out / m / f"round_{r}"] + ([out / m] if r == last else [])
+                row = rounds[
+                    (rounds["replicate"] == 0) & (rounds["method"] == m) & (rounds["round"] == r)
+                ].iloc[0]
+                metrics = {
+                    "method": m,
+                    "round": r,
+                    "hidden": hidden,
+                    "hidden_source": hidden_source,
+                    "labels": int(row["labels"]),
+                    "test_accuracy": network.accuracy(arrays, Xte, yte),
+                    "val_accuracy": float(row["val_accuracy"]),
+                    "confusion_matrix": network.confusion_matrix(arrays, Xte, yte),
+                    "confusion_matrix_layout": "[[tn, fp], [fn, tp]] on the base test split, 1 = switch ON",
+                    "mpc_agreement": float(row["mpc_agreement"]),
+                    "gamma": fit["gamma"],
+                    "n_params": fit["n_params"],
+                    "epochs": fit["epochs"],
+                    "stop_reason": fit["stop_reason"],
+                }
+                for d in dirs:
+                    network.save_network(d, arrays, meta)
+                    artifact_io.write_json(metrics, d / "metrics.json")
+        meta = {
+            "stage": "dagger",
+            "boostnet_version": boostnet.__version__,
+            "seed": c["seed"],
+            "config": experiment_config(cfg),
+            "hidden": hidden,
+            "hidden_source": hidden_source,
+            "features": c["features"],
+            "methods": list(imitation.METHODS),
+            "rounds": c["rounds"],
+            "replicates": c["replicates"],
+            "expert_reference": {j: r.expert_reference for j, r in enumerate(results)},
+            "heldout": {s.name: s.to_dict() for s in heldout},
+            "heldout_verdicts": verdicts,
+            "controllers": {
+                k: ("expert" if not isinstance(v, tuple) else "network") for k, v in controllers.items()
+            },
+            "baseline": baseline_info,
+            "train_br_present": train_br is not None,
+            "ablation_sets": ["+".join(f) for f in c["ablation"]],
+            "ablation_skipped": c["ablation_skipped"],
+        }
+        artifact_io.write_json(
+            {
+                "dagger_s": t_dagger,
+                "ablation_s": t_ablation,
+                "heldout_s": t_heldout,
+                "per_replicate": [r.timing for r in results],
+            },
+            out / "timing.json",
+        )
         meta = stage.commit(meta)
     out = stage.root / "dagger"
     fin = rounds[rounds["round"] == last].groupby("method")[["mpc_agreement", "cl_match_share"]].mean()

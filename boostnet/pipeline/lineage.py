@@ -504,8 +504,11 @@ def _config_differences(producer: str, made: dict, now: dict):
 
 
 class StageRun(Inputs):
-    """One run of ``stage``: ``with StageRun(cfg, "split") as run:`` read with ``run.parquet(...)``,
-    write under ``run.out()`` (a staging folder), end with ``run.commit(meta)``."""
+    """One run of ``stage``, in one form in every stage body: ``stage = StageRun(cfg, "split")``
+    before any work (it checks the data folder), read with ``stage.parquet(...)`` and the like,
+    then ``with stage:`` around every write under ``stage.out()`` (a staging folder) and the
+    closing ``stage.commit(meta)``: leaving the block without a commit discards the staging.
+    tests/test_pipeline_layer.py keeps the bodies to this form."""
 
     def __init__(self, cfg, stage: str):
         super().__init__(data_dir(cfg), stage, stage_config(cfg, stage))

@@ -98,7 +98,15 @@ def feature_sets(sc_ref, st: settings.Settings, expert, plant: dict) -> dict:
     return knn_errors(df)
 
 
-def _write(cfg, st: settings.Settings, df: pd.DataFrame, meta: dict, timing: dict, extra: dict | None = None):
+def _write(
+    cfg,
+    stage: StageRun,
+    st: settings.Settings,
+    df: pd.DataFrame,
+    meta: dict,
+    timing: dict,
+    extra: dict | None = None,
+):
     """samples.parquet, timing.json and meta.json (header, row counts, lineage), committed together."""
     counts = df["s_opt"].value_counts().to_dict()
     meta.update(
@@ -109,7 +117,7 @@ def _write(cfg, st: settings.Settings, df: pd.DataFrame, meta: dict, timing: dic
         rows=len(df),
         rows_per_class={"0": int(counts.get(0, 0)), "1": int(counts.get(1, 0))},
     )
-    with StageRun(cfg, "simulate") as stage:
+    with stage:
         artifact_io.write_parquet(df, stage.out() / "samples.parquet")
         artifact_io.write_json(timing, stage.out() / "timing.json")
         for name, obj in (extra or {}).items():
@@ -121,8 +129,9 @@ def _write(cfg, st: settings.Settings, df: pd.DataFrame, meta: dict, timing: dic
 
 def run(cfg) -> dict:
     st = settings.load(cfg)
+    stage = StageRun(cfg, "simulate")  # the data folder checked before any work
     if st.dataset["name"] == "general":
-        return run_general(cfg, st)
+        return run_general(cfg, st, stage)
     seed = st.seed
     plant = asdict(st.plant)
     expert = make_expert(asdict(st.expert))
@@ -142,7 +151,7 @@ def run(cfg) -> dict:
     meta = {"scenario": sc.to_dict(), "units": UNITS}
     timing = {"wall_time_s": wall, "periods": int(res.n_steps[0])}
     fs = feature_sets(st.simulate.scenario, st, make_expert(asdict(st.expert)), plant)
-    out = _write(cfg, st, df, meta, timing, {"feature_sets.json": fs})
+    out = _write(cfg, stage, st, df, meta, timing, {"feature_sets.json": fs})
     print(f"simulate: {len(df)} samples ({meta['rows_per_class']['1']} switch-ON) -> {out} in {wall:.2f} s")
     return meta
 
@@ -156,7 +165,7 @@ def general_spec(st: settings.Settings) -> dict:
         return dataset.check_spec(spec)
 
 
-def run_general(cfg, st: settings.Settings) -> dict:
+def run_general(cfg, st: settings.Settings, stage: StageRun) -> dict:
     """dataset=general: many seeded episodes, one batched simulate call (boostnet.dataset)."""
     seed = st.seed
     plant = asdict(st.plant)
@@ -195,7 +204,7 @@ def run_general(cfg, st: settings.Settings) -> dict:
     timing = {"wall_time_s": wall, "periods": int(res.n_steps.max()), "episodes": len(episodes)}
     from boostnet.learning.feature_sets import knn_errors
 
-    out = _write(cfg, st, df, meta, timing, {"feature_sets.json": knn_errors(df)})
+    out = _write(cfg, stage, st, df, meta, timing, {"feature_sets.json": knn_errors(df)})
     print(
         f"simulate: {len(df)} samples ({meta['rows_per_class']['1']} switch-ON) from {plural(len(episodes), 'episode')} "
         f"-> {out} in {wall:.2f} s"
