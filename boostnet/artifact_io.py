@@ -153,10 +153,6 @@ def parse_npz(data: bytes, path, stage: str) -> dict:
         raise MissingArtifactError(path, stage, f"unreadable ({type(exc).__name__})") from None
 
 
-def read_npz(path, stage: str) -> dict:
-    return parse_npz(_bytes(path, stage), path, stage)
-
-
 def parse_json(data: bytes, path, stage: str) -> dict:
     """A JSON object given as bytes; anything else (invalid, another type, too deep) is one line."""
     try:

@@ -41,9 +41,6 @@ from .plant import PlantParams, flow_off, flow_on
 from .scenario import parse_scenario
 from .simulation import simulate
 
-#: Thermal voltage kT/q at ngspice's default 27 C (TNOM = TEMP = 27 C).
-VT_27C_V = 1.380649e-23 * 300.15 / 1.602176634e-19
-
 
 class NgspiceError(RuntimeError):
     """ngspice is missing, failed or timed out; ``str(err)`` is one line."""
@@ -75,11 +72,6 @@ class DeviceModels:
 
     def switch_card(self) -> str:
         return f".model SWM SW(VT=0.5 VH=0 RON={_f(self.switch_ron_ohm)} ROFF={_f(self.switch_roff_ohm)})"
-
-    def diode_drop_v(self, current_a) -> np.ndarray:
-        """The Shockley forward drop at ``current_a`` (what :func:`measure_diode_drop` measures)."""
-        i = np.asarray(current_a, dtype=np.float64)
-        return self.diode_n * VT_27C_V * np.log1p(i / self.diode_is_a) + self.diode_rs_ohm * i
 
 
 MODELS = DeviceModels()

@@ -64,6 +64,7 @@ def test_mapminmax_matches_matlab_rule_and_inverts():
     np.testing.assert_allclose(s.inverse_transform(y), x, atol=1e-14)
     np.testing.assert_allclose(s.x_min_, [0.0, 5.0, -2.0])
     np.testing.assert_allclose(s.x_max_, [10.0, 5.0, 2.0])
+    np.testing.assert_array_equal(MapMinMax().fit_transform(x), y)  # the estimator convention
     t = MapMinMax().fit(np.array([0.0, 1.0, 1.0]))  # 1-D in, 1-D out
     assert t.transform(np.array([0.0, 1.0])).tolist() == [-1.0, 1.0]
 

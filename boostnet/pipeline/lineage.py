@@ -190,11 +190,6 @@ def _diffs(a, b, prefix: str):
         yield (prefix, a, b)
 
 
-def _diff(a, b, prefix: str):
-    """The first config leaf (dotted key, a, b) where ``a`` and ``b`` differ, results-relevant only."""
-    return next(_diffs(a, b, prefix), None)
-
-
 def _override(v) -> str:
     """``v`` as a Hydra override value (``[a,b]``, ``null``, ``true``), so a suggestion can be pasted."""
     if v is None:
