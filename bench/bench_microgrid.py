@@ -77,10 +77,10 @@ true_p = S.plant_batch(sc, bs.MODEL)[0]  # the same in both: outside the setup's
 t0 = time.perf_counter()
 if hasattr(S, "_microgrid_rows"):
     rows = S._microgrid_rows(sc)
-    S._schedule(sc, t_s, rows)
+    S.event_schedule(sc, t_s, rows)
     S._Microgrid(sc, true_p, t_s, n, rows)
 else:
-    S._schedule(sc, t_s)
+    S.event_schedule(sc, t_s)
 setup = time.perf_counter() - t0
 print(json.dumps({"wall_s": dt, "setup_s": setup, "sha256": h.hexdigest(), "boostnet": boostnet.__file__}))
 """

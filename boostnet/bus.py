@@ -249,13 +249,13 @@ def bus_dir() -> Path:
 def load_bus(ref: str, directory: Path | None = None, root: Path | None = None, default_vin_v: float = 70.0):
     """A bus scenario by shipped name (``conf/bus/<name>.yaml``) or path to a YAML file, read with
     the scenario files' strict YAML loader and size limit."""
-    from .scenario import _read, resolve_scenario_path
+    from .scenario import read_yaml, resolve_scenario_path
 
     path = resolve_scenario_path(str(ref), bus_dir() if directory is None else Path(directory), root)
     size = path.stat().st_size
     if size > MAX_FILE_BYTES:
         raise ConfigError("bus", f"{path} ({size} bytes)", f"a bus file of at most {MAX_FILE_BYTES} bytes")
-    return parse_bus(_read(path), default_vin_v=default_vin_v)
+    return parse_bus(read_yaml(path), default_vin_v=default_vin_v)
 
 
 # ----------------------------------------------------------------------------------- physics
@@ -603,9 +603,9 @@ def simulate_bus(  # noqa: C901 (tools/complexity.txt)
     vin = rows(vin_b)
     r_row = r.ravel()
 
-    from .simulation import _schedule  # the single-converter simulator's event schedule, reused
+    from .simulation import event_schedule  # the single-converter simulator's event schedule, reused
 
-    changes = _schedule(scen, t_s, list(range(nb)))
+    changes = event_schedule(scen, t_s, list(range(nb)))
 
     def linearise(k_step, vc):
         """The bus at the period start (cut-outs applied) and each row's (g, j, io)."""

@@ -726,13 +726,15 @@ def load_scenario(
         raise ConfigError(
             "scenario", f"{path} ({size} bytes)", f"a scenario file of at most {MAX_FILE_BYTES} bytes"
         )
-    raw = _read(path)
+    raw = read_yaml(path)
     if isinstance(raw, dict):
         _check_identity(raw, path, Path(scenario_dir), root)
     return parse_scenario(raw, rng=rng, default_vin_v=default_vin_v)
 
 
-def _read(path: Path):
+def read_yaml(path: Path):
+    """A scenario (or bus) file's YAML, read with the strict loader (no aliases, bounded depth):
+    any problem is one ConfigError line on ``scenario``."""
     try:
         return yaml.load(path.read_bytes().decode("utf-8"), Loader=_StrictLoader)  # noqa: S506 - a SafeLoader
     except UnicodeDecodeError:
@@ -759,7 +761,7 @@ def _check_identity(raw: dict, path: Path, scenario_dir: Path, root: Path | None
     )
     if shipped is None or not shipped.is_file() or path.resolve() == shipped.resolve():
         return
-    base = _read(shipped)
+    base = read_yaml(shipped)
     if raw == base:
         return
     try:  # named as the user knows it (conf/scenario/<name>.yaml), not by this machine's path

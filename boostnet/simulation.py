@@ -123,7 +123,7 @@ def _signal(sc: Scenario, signal: str):
     return getattr(sc, signal)
 
 
-def _schedule(scenarios: list[Scenario], t_s: float, mg_rows: list[int] | None = None):
+def event_schedule(scenarios: list[Scenario], t_s: float, mg_rows: list[int] | None = None):
     """Per-step changes: {k: [(signal, scenario index array, values array)]}.
 
     ``mg_rows``: the scenarios with microgrid keys (:func:`_microgrid_rows`); only they are looked
@@ -336,7 +336,7 @@ def simulate(  # noqa: C901 (tools/complexity.txt)
     if shadow is not None:
         shadow.reset(ctx)
     step = step_pwm if controller.pwm else step_switch
-    changes = _schedule(scenarios, t_s, mg_rows)
+    changes = event_schedule(scenarios, t_s, mg_rows)
 
     rows = n + 1 if record else 1
     names = ("vref_v", "vc_v", "il_a", "s", "decision", "load_ohm", "vin_v", "vc_meas_v", "il_meas_a")

@@ -598,3 +598,31 @@ def test_every_stage_body_uses_the_one_stagerun_form():
 def test_the_form_check_finds_a_write_outside_the_block():
     src = "def run(cfg):\n    stage = StageRun(cfg, 'x')\n    p = stage.out()\n    with stage:\n        stage.commit({})\n"
     assert _body_form(ast.parse(src)) == (1, [3])
+
+
+def test_no_module_imports_another_modules_private_names():
+    """What a module shares is public: no ``from x import _name`` and no ``x._name`` on another
+    project module (bus once reached into scenario._read and simulation._schedule)."""
+    mods = module_files(ROOT)
+    bad = []
+    for name, f in mods.items():
+        tree = ast.parse(f.read_text())
+        aliases = {}
+        for n in ast.walk(tree):
+            if isinstance(n, ast.ImportFrom) and (
+                n.level or (n.module or "").startswith(("boostnet", "stages"))
+            ):
+                bad += [f"{name}: from {n.module} import {a.name}" for a in n.names if _private(a.name)]
+                aliases.update({a.asname or a.name: a.name for a in n.names})
+            elif isinstance(n, ast.Import):
+                aliases.update({a.asname or a.name: a.name for a in n.names if a.name.startswith("boostnet")})
+        for n in ast.walk(tree):
+            if isinstance(n, ast.Attribute) and _private(n.attr) and isinstance(n.value, ast.Name):
+                target = aliases.get(n.value.id)
+                if target is not None and any(m == target or m.endswith("." + target) for m in mods):
+                    bad.append(f"{name}: {n.value.id}.{n.attr}")
+    assert bad == []
+
+
+def _private(attr: str) -> bool:
+    return attr.startswith("_") and not attr.startswith("__")

@@ -182,7 +182,7 @@ def _maps_arrays(ctrl, ctx: ControlContext) -> dict:
     return arrays
 
 
-def _problem(ctrl, vc_v, il_a, vref_v, ctx: ControlContext):
+def problem(ctrl, vc_v, il_a, vref_v, ctx: ControlContext):
     """The ctypes problem and the arrays it points into (keep them alive while C runs)."""
     b = ctx.batch
     m = _maps_arrays(ctrl, ctx)
@@ -242,7 +242,7 @@ def solve_c(ctrl, vc_v, il_a, vref_v, ctx: ControlContext, search: str = "bnb"):
     float64 and int64 arrays of shape (B,). The decision is ``index % 2``."""
     mode = _mode(search)
     lib = _library()
-    prob, keep = _problem(ctrl, vc_v, il_a, vref_v, ctx)
+    prob, keep = problem(ctrl, vc_v, il_a, vref_v, ctx)
     b = ctx.batch
     idx = np.zeros(b, dtype=np.int64)
     cost = np.zeros(b)
@@ -281,7 +281,7 @@ def time_decisions(
     if isinstance(repeat, bool) or not isinstance(repeat, int) or repeat < 1:
         raise ConfigError("repeat", repeat, "an integer >= 1")
     lib = _library()
-    prob, keep = _problem(ctrl, vc_v, il_a, vref_v, ctx)
+    prob, keep = problem(ctrl, vc_v, il_a, vref_v, ctx)
     b = ctx.batch
     nodes = ctypes.c_int64(0)
     ns = lib.mpc_long_time(

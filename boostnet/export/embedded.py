@@ -607,7 +607,7 @@ def long_expert_program(
     for gi, (g, vin, vref) in enumerate(uniq):
         p = PlantParams.broadcast(1, model["l_h"], model["c_f"], model["rl_ohm"])
         ctx = ControlContext.at(p, np.array([g]), np.array([vin]), float(t_s))
-        prob, keep = mlc._problem(ctrl, np.array([0.0]), np.array([0.0]), np.array([vref]), ctx)
+        prob, keep = mlc.problem(ctrl, np.array([0.0]), np.array([0.0]), np.array([vref]), ctx)
         pre = f"G{gi}_"
         parts.append(c_array(pre + "START", keep["start"], "int64_t"))
         parts.append(c_array(pre + "LEN", keep["lengths"], "int64_t"))

@@ -17,7 +17,7 @@ import sys
 from pathlib import Path
 
 from .graph import STAGES
-from .lineage import META, _short, config_difference, stage_config
+from .lineage import META, config_difference, short_value, stage_config
 
 
 def conflicts(params: dict, data: Path) -> list[str]:
@@ -47,7 +47,9 @@ def conflicts(params: dict, data: Path) -> list[str]:
             continue
         if d:
             k, was, new = d
-            out.append(f"{data / name} was made with {k}={_short(was)}, params.yaml has {k}={_short(new)}")
+            out.append(
+                f"{data / name} was made with {k}={short_value(was)}, params.yaml has {k}={short_value(new)}"
+            )
     return out
 
 

@@ -190,23 +190,23 @@ def _diffs(a, b, prefix: str):
         yield (prefix, a, b)
 
 
-def _override(v) -> str:
+def override_value(v) -> str:
     """``v`` as a Hydra override value (``[a,b]``, ``null``, ``true``), so a suggestion can be pasted."""
     if v is None:
         return "null"
     if isinstance(v, bool):
         return "true" if v else "false"
     if isinstance(v, (list, tuple)):
-        return "[" + ",".join(_override(x) for x in v) + "]"
+        return "[" + ",".join(override_value(x) for x in v) + "]"
     if isinstance(v, dict):
-        return "{" + ",".join(f"{k}:{_override(x)}" for k, x in sorted(v.items())) + "}"
+        return "{" + ",".join(f"{k}:{override_value(x)}" for k, x in sorted(v.items())) + "}"
     if isinstance(v, str) and not re.fullmatch(r"[A-Za-z0-9_.+\-/]+", v):
         return json.dumps(v)
     return str(v)
 
 
-def _short(v) -> str:
-    s = _override(v)
+def short_value(v) -> str:
+    s = override_value(v)
     return s if len(s) <= 60 else s[:57] + "..."
 
 
@@ -336,9 +336,9 @@ class Inputs:
             raise MissingArtifactError(
                 self.root / producer,
                 producer,
-                f"made with {k}={_short(was)}, but this run of '{self.consumer}' has "
-                f"{k}={_short(now)} (both stages read '{key}'): re-run '{producer}' with this "
-                f"config, or pass {k}={_short(was)}",
+                f"made with {k}={short_value(was)}, but this run of '{self.consumer}' has "
+                f"{k}={short_value(now)} (both stages read '{key}'): re-run '{producer}' with this "
+                f"config, or pass {k}={short_value(was)}",
             )
 
     def has(self, rel: str, producer: str) -> bool:

@@ -28,7 +28,7 @@ import sys
 from pathlib import Path
 
 from .graph import STAGES
-from .lineage import META, _override, _short, config_differences, stage_config
+from .lineage import META, config_differences, override_value, short_value, stage_config
 from .paths import CONF_DIR
 
 #: How many differing keys the line names by value (the rest are counted).
@@ -90,7 +90,7 @@ def _as_override(key: str, value) -> str:
     group, _, leaf = key.rpartition(".")
     if leaf == "name" and _is_group(group) and (CONF_DIR / group / f"{value}.yaml").is_file():
         return f"{group}={value}"
-    return f"{key}={_override(value)}"
+    return f"{key}={override_value(value)}"
 
 
 def _stamp(data: Path, stage: str) -> str | None:
@@ -131,7 +131,7 @@ def refusal(data: Path, stages: list[str], overrides: list[str]) -> str | None:
         # the group choices first (scale.name=ci says more than the keys conf/scale/ci.yaml sets)
         unset.sort(key=lambda d: (not d[0].endswith(".name"), d[0]))
         (k, was, now), rest = unset[0], unset[1:]
-        also = "; ".join(f"{kk}: {_short(a)} -> {_short(b)}" for kk, a, b in rest[: SHOWN - 1])
+        also = "; ".join(f"{kk}: {short_value(a)} -> {short_value(b)}" for kk, a, b in rest[: SHOWN - 1])
         more = len(rest) - min(len(rest), SHOWN - 1)
         extra = f" (also {also}{f'; {more} more' if more else ''})" if rest else ""
         shown = unset[:SHOWN]
@@ -143,7 +143,7 @@ def refusal(data: Path, stages: list[str], overrides: list[str]) -> str | None:
         )
         set_now = " ".join(dict.fromkeys(_as_override(kk, b) for kk, _, b in shown))
         return (
-            f"{data / name} was made with {k}={_short(was)}, this make has {k}={_short(now)}{extra}, "
+            f"{data / name} was made with {k}={short_value(was)}, this make has {k}={short_value(now)}{extra}, "
             f"which its overrides do not set: make refuses to re-run '{name}' (nothing was run). To keep "
             f"it, {keep}; to re-run it so, set {'the key' if not rest else 'the keys'} in ARGS ({set_now}"
             f"{' ...' if len(unset) > SHOWN else ''}) or add FORCE=1"
