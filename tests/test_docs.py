@@ -110,3 +110,38 @@ def test_the_site_builds_without_warnings(tmp_path):
     )
     assert r.returncode == 0, r.stdout + r.stderr
     assert (tmp_path / "site" / "index.html").is_file()
+
+
+def _top_level_names(cell: str) -> list[str]:
+    """The backticked names of a contract cell outside parentheses (those hold allowed values)."""
+    out, depth = [], 0
+    for m in re.finditer(r"\(|\)|`([^`]+)`", cell):
+        if m.group(0) == "(":
+            depth += 1
+        elif m.group(0) == ")":
+            depth -= 1
+        elif depth == 0:
+            out.append(m.group(1).split(".")[0].split("{")[0])
+    return out
+
+
+def test_the_contracts_config_key_rows_name_the_settings_fields():
+    """docs/contract.md's `section.*` rows list exactly the keys boostnet.pipeline.settings declares
+    (settings is the one declaration; a key added there must reach the contract, and back)."""
+    import typing
+    from dataclasses import fields
+
+    from boostnet.pipeline import settings as S
+
+    rows = {}
+    for line in (ROOT / "docs" / "contract.md").read_text().splitlines():
+        m = re.match(r"^\| `([a-z_.]+)\.\*` \| (.*?) \| (.*) \|$", line)
+        if m:
+            rows[m.group(1)] = _top_level_names(m.group(2))
+    assert len(rows) >= 11, sorted(rows)
+    for section, listed in rows.items():
+        tp = typing.get_type_hints(S.Settings)[section.split(".")[0]]
+        for part in section.split(".")[1:]:
+            tp = typing.get_type_hints(S._section_type(tp))[part]
+        declared = [f.name for f in fields(S._section_type(tp))]
+        assert sorted(set(listed)) == sorted(declared), section
