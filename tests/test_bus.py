@@ -4,7 +4,7 @@
 atol = 1e-12) of the coupled nonlinear 4-state system, the bus node solved inside the right-hand
 side (the quadratic's higher root), one PWM sub-interval at a time. The simulator holds the other
 converter's voltage at its period-start value and linearises its own cable current there (the
-splitting of boostnet/bus.py's docstring). Tolerances, in the energy norm
+splitting of boostnet/dcbus.py's docstring). Tolerances, in the energy norm
 ``W(e) = sqrt(sum_k L_k e_i,k^2 + C_k e_v,k^2)``:
 
 * Local error of one period, from the simulator's own state: the oracle integrates the true plant
@@ -47,7 +47,7 @@ import pytest
 import yaml
 from scipy.integrate import solve_ivp
 
-from boostnet import bus as busmod
+from boostnet import dcbus as busmod  # the physics: simulate_bus reads bus_voltage there
 from boostnet.bus import MAX_COUPLING, BusScenario, load_bus, parse_bus, simulate_bus
 from boostnet.controllers import MPC, FixedDuty
 from boostnet.errors import ConfigError

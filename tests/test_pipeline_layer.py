@@ -147,6 +147,7 @@ CORE = (
     "boostnet.ngspice",
     "boostnet.decision_cost",
     "boostnet.envs",
+    "boostnet.dcbus",
 )
 # The user-facing commands and the trial API: above the pipeline, report and export they drive.
 COMMANDS = ("boostnet.bus", "boostnet.trial", "boostnet.try")
