@@ -144,7 +144,7 @@ embedded: | $(STAMP) ## Instructions per decision on an emulated Cortex-M4 -> $(
 	  else echo "error: the Cortex-M4 toolchain is missing: apt-get install -y $(EMBEDDED_APT) (as root)"; exit 2; fi; fi
 	$(PY) -m bench.bench_embedded --out $(REPORTS)/embedded.json --data-dir $(DATA) $(EMBEDDED_ARGS)
 
-# --- A quick look: controllers on one scenario (boostnet/try.py) ------------------------------------
+# --- A quick look: controllers on one scenario (boostnet/trycmd.py) ---------------------------------
 TRY ?= paper_load_double
 try: | $(STAMP) ## Controllers on one scenario in seconds: TRY="vref_step mpc ann_br plant=paper_100uF" -> table, $(REPORTS)/try/<scenario>.png
 	$(PY) -m boostnet.try $(TRY) paths.reports_dir=$(REPORTS) $(OVERRIDES) --data-dir $(DATA)

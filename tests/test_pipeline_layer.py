@@ -150,7 +150,7 @@ CORE = (
     "boostnet.dcbus",
 )
 # The user-facing commands and the trial API: above the pipeline, report and export they drive.
-COMMANDS = ("boostnet.bus", "boostnet.trial", "boostnet.try")
+COMMANDS = ("boostnet.bus", "boostnet.trial", "boostnet.try", "boostnet.trycmd")
 ABOVE = {
     "core": (
         "boostnet.learning",
