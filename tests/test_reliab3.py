@@ -535,7 +535,7 @@ def test_a_blocking_list_as_long_as_the_horizon_is_accepted():
 
 
 def test_the_disconnect_claim_is_not_reproduced_when_the_ann_diverges_on_its_scenario(tmp_path):
-    from .test_defects_claims import ANN, load_artifacts, set_metric, verdict, write_fixtures
+    from .test_report_claims import ANN, load_artifacts, set_metric, verdict, write_fixtures
 
     art = load_artifacts(write_fixtures(tmp_path / "d"), tmp_path / "r", ("br", "mlp"))
     assert verdict(art, "disconnect") == "reproduced"

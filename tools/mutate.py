@@ -44,12 +44,12 @@ PLANT, MPC, METRICS, TRAINBR = (
 )
 CLAIMS, IO = "boostnet/report/claims.py", "boostnet/artifact_io.py"
 
-T_PLANT = ["tests/test_plant.py", "tests/test_defects_plant.py"]
-T_MPC = ["tests/test_mpc.py", "tests/test_defects_mpc.py"]
-T_METRICS = ["tests/test_metrics.py", "tests/test_defects_metrics.py"]
-T_TRAINBR = ["tests/test_trainbr.py", "tests/test_defects_trainbr.py"]
-T_CLAIMS = ["tests/test_defects_claims.py"]
-T_IO = ["tests/test_defects_io.py"]
+T_PLANT = ["tests/test_plant.py", "tests/test_plant_pwm.py"]
+T_MPC = ["tests/test_mpc.py", "tests/test_mpc_scalar_oracle.py"]
+T_METRICS = ["tests/test_metrics.py", "tests/test_metrics_segments.py"]
+T_TRAINBR = ["tests/test_trainbr.py", "tests/test_trainbr_history.py"]
+T_CLAIMS = ["tests/test_report_claims.py"]
+T_IO = ["tests/test_artifact_io.py"]
 T30 = "tests/test_reliab3.py"  # issue 30's tests
 
 
