@@ -375,31 +375,55 @@ def _dropped_images(blocks) -> list[str]:
     ]
 
 
-def _blocks(art, ev, claims, cx, opts, dms, traj, env, prov=()):  # noqa: C901 (tools/complexity.txt)
-    B = []
-    fig_no = [0]
+class _Doc:
+    """The report's blocks as the sections add them, with the running figure number."""
 
-    def fig(name, png, caption):
-        fig_no[0] += 1
-        B.append(Fig(name, png, caption, fig_no[0]))
+    def __init__(self):
+        self.blocks: list = []
+        self.n_figures = 0
 
+    def add(self, block) -> None:
+        self.blocks.append(block)
+
+    def fig(self, name, png, caption, **kw) -> None:
+        self.n_figures += 1
+        self.blocks.append(Fig(name, png, caption, self.n_figures, **kw))
+
+
+@dataclass(frozen=True)
+class _Inputs:
+    """What the sections read: the artifacts, the evaluate view, the claims, the context, the options."""
+
+    art: object
+    ev: object
+    claims: object
+    cx: object
+    opts: object
+    dms: object
+    traj: object
+    env: object
+    prov: object
+
+
+def _front_section(d: _Doc, i: _Inputs) -> None:
+    art, ev, claims, cx, env, prov = i.art, i.ev, i.claims, i.cx, i.env, i.prov
     counts = {v: sum(c.verdict == v for c in claims) for v in VERDICTS}
     sim_cfg = art.simulate_meta.get("config") or {}
     scale = env.get("scale")
     # The first screen: the conclusion (from the verdicts), the scale, what each verdict word means.
     at = f" (scale {md_code(scale)})" if scale else ""
-    B.append(Lead(f"**Conclusion{at}.** " + " ".join(front.conclusion(claims, scale))))
-    B.append(Para(front.scale_line(scale, art, ev)))
-    B.append(
+    d.add(Lead(f"**Conclusion{at}.** " + " ".join(front.conclusion(claims, scale))))
+    d.add(Para(front.scale_line(scale, art, ev)))
+    d.add(
         Para(
             "**Verdicts:** "
             + ", ".join(f"{n} {v}" for v, n in counts.items() if n)
             + " (section 1 gives each claim's rule and tolerance); each verdict word's rule:"
         )
     )
-    B.append(Bullets(front.verdict_lines(claims), css="verdicts"))
-    B.append(Toc())
-    B.append(
+    d.add(Bullets(front.verdict_lines(claims), css="verdicts"))
+    d.add(Toc())
+    d.add(
         Para(
             "Every number below is read from the pipeline's artifacts (simulate → split → search → train → evaluate"
             + (", cost" if getattr(art, "cost", None) is not None else "")
@@ -423,8 +447,8 @@ def _blocks(art, ev, claims, cx, opts, dms, traj, env, prov=()):  # noqa: C901 (
     )
     imported = [md_text(x) for x in prov if " is imported " in x]
     if imported:
-        B.append(Para("**Imported** (not made by this pipeline; the claims resting on them are marked ⚠):"))
-        B.append(Bullets(imported))
+        d.add(Para("**Imported** (not made by this pipeline; the claims resting on them are marked ⚠):"))
+        d.add(Bullets(imported))
     findings = []
     for c in ev.controllers:
         scs = [s for s in ev.scenarios if ev.has(c, s)]
@@ -433,23 +457,29 @@ def _blocks(art, ev, claims, cx, opts, dms, traj, env, prov=()):  # noqa: C901 (
         tail = "" if not bad or not good else f" (not in {', '.join(map(md_text, bad))})"
         findings.append(f"{md_code(c)}: {good if good else 'none'} of {len(scs)}{tail}")
     if findings:
-        B.append(
+        d.add(
             Para(
                 f"**Regulation** (every segment ends within ±{fmt_num(100 * cx.band, 0)} % of Vref; section 7), "
                 "scenarios per controller:"
             )
         )
-        B.append(Bullets(findings))
+        d.add(Bullets(findings))
 
-    B.append(Heading(2, "1. The paper's claims, reproduced or not", "claims"))
-    B.append(Tab(tables.claims_table(claims)))
 
-    B.append(Heading(2, "2. Errata: what cannot be implemented as printed", "errata"))
-    B.append(Bullets(list(ERRATA)))
+def _claims_section(d: _Doc, i: _Inputs) -> None:
+    claims = i.claims
+    d.add(Heading(2, "1. The paper's claims, reproduced or not", "claims"))
+    d.add(Tab(tables.claims_table(claims)))
+
+
+def _errata_section(d: _Doc, i: _Inputs) -> None:
+    art = i.art
+    d.add(Heading(2, "2. Errata: what cannot be implemented as printed", "errata"))
+    d.add(Bullets(list(ERRATA)))
     lit = art.literal
     if lit:
         verdict = "boosts" if lit.get("boosted") else "**never boosts**"
-        B.append(
+        d.add(
             Para(
                 f"Measured with eq. (6) read as printed (voltage-only cost, N = {lit.get('horizon', 1)}) on "
                 f"{md_code(lit.get('scenario', 'paper_normal'))}: the switch is ON in {fmt_num(100 * float(lit['switch_on_share']), 1)} % "
@@ -463,18 +493,22 @@ def _blocks(art, ev, claims, cx, opts, dms, traj, env, prov=()):  # noqa: C901 (
             )
         )
     else:
-        B.append(
-            Para("The paper-literal check was not run (`evaluate.literal_check=false`): no measurement.")
-        )
+        d.add(Para("The paper-literal check was not run (`evaluate.literal_check=false`): no measurement."))
 
-    B.append(Heading(2, "3. Data set", "dataset"))
-    B.append(Tab(tables.dataset_table(art)))
+
+def _dataset_section(d: _Doc, i: _Inputs) -> None:
+    art = i.art
+    d.add(Heading(2, "3. Data set", "dataset"))
+    d.add(Tab(tables.dataset_table(art)))
     if (art.simulate_meta.get("scenario") or {}).get("load_ohm"):
-        B.append(Tab(tables.load_schedule_table(art)))
+        d.add(Tab(tables.load_schedule_table(art)))
 
-    B.append(Heading(2, "4. Network size: grid search", "search"))
-    B.append(Tab(tables.search_table(art)))
-    fig(
+
+def _search_section(d: _Doc, i: _Inputs) -> None:
+    art, cx, opts = i.art, i.cx, i.opts
+    d.add(Heading(2, "4. Network size: grid search", "search"))
+    d.add(Tab(tables.search_table(art)))
+    d.fig(
         "grid_search.png",
         figures.search_figure(art.search, art.selected, PAPER["hidden"], opts),
         "Grid search over the hidden size. (a) Validation accuracy, mean ± sd over seeds (dots: single seeds; "
@@ -488,8 +522,8 @@ def _blocks(art, ev, claims, cx, opts, dms, traj, env, prov=()):  # noqa: C901 (
     )
     sel_t = tables.selection_table(art)
     if sel_t is not None:
-        B.append(Heading(3, "Selection in closed loop", "selection"))
-        B.append(
+        d.add(Heading(3, "Selection in closed loop", "selection"))
+        d.add(
             Para(
                 "A network is chosen by how it drives the converter, not by an offline score: every candidate "
                 "runs in the evaluate stage's closed loop on validation scenarios that no verdict of this report "
@@ -497,7 +531,7 @@ def _blocks(art, ev, claims, cx, opts, dms, traj, env, prov=()):  # noqa: C901 (
                 f"result was seen: {md_text(imitation.Margins.of(cx.margins or {}).describe())}."
             )
         )
-        B.append(Tab(sel_t))
+        d.add(Tab(sel_t))
     if art.closed_loop is not None and len(art.closed_loop):
         cl = art.closed_loop
         fin = cl[np.isfinite(cl["worst_use"].to_numpy(dtype=float))]
@@ -506,7 +540,7 @@ def _blocks(art, ev, claims, cx, opts, dms, traj, env, prov=()):  # noqa: C901 (
             if len(fin) > 2
             else float("nan")
         )
-        fig(
+        d.fig(
             "selection_scatter.png",
             figures.selection_scatter(cl, opts),
             f"Every candidate ({len(cl)} fits: the grid's at the search budget, circles; the closed-loop rule's "
@@ -516,15 +550,18 @@ def _blocks(art, ev, claims, cx, opts, dms, traj, env, prov=()):  # noqa: C901 (
         )
     fs_t = tables.feature_set_table(art)
     if fs_t is not None:
-        B.append(Heading(3, "Is the expert's decision a function of the inputs?", "feature-sets"))
-        B.append(Tab(fs_t))
+        d.add(Heading(3, "Is the expert's decision a function of the inputs?", "feature-sets"))
+        d.add(Tab(fs_t))
 
-    B.append(Heading(2, "5. Trained networks", "models"))
-    B.append(Tab(tables.models_table(art)))
+
+def _models_section(d: _Doc, i: _Inputs) -> None:
+    art, opts = i.art, i.opts
+    d.add(Heading(2, "5. Trained networks", "models"))
+    d.add(Tab(tables.models_table(art)))
     for t in (tables.replicates_table(art), tables.split_table(art)):
         if t is not None:
-            B.append(Tab(t))
-    fig(
+            d.add(Tab(t))
+    d.fig(
         "confusion.png",
         figures.confusion_figure(art.train, opts),
         "Confusion matrices on the test split in the paper's style (Fig. 6): rows are the network's output, "
@@ -534,7 +571,7 @@ def _blocks(art, ev, claims, cx, opts, dms, traj, env, prov=()):  # noqa: C901 (
     if art.history is not None and len(art.history):
         br = art.train.get("br", {})
         h = art.history
-        fig(
+        d.fig(
             "br_history.png",
             figures.history_figure(h, br.get("n_params"), opts),
             f"Training history of the BR network ({len(h)} epochs recorded, stop: {md_text(br.get('stop_reason', '?'))}): "
@@ -542,10 +579,13 @@ def _blocks(art, ev, claims, cx, opts, dms, traj, env, prov=()):  # noqa: C901 (
             f"parameters γ, final {fmt_num(float(h['gamma'].iloc[-1]), 1)} of {md_text(br.get('n_params', '?'))}.",
         )
 
-    B.append(Heading(2, "6. Decision map: where the networks and the MPC disagree", "decision"))
+
+def _decision_section(d: _Doc, i: _Inputs) -> None:
+    art, cx, opts, dms, traj = i.art, i.cx, i.opts, i.dms, i.traj
+    d.add(Heading(2, "6. Decision map: where the networks and the MPC disagree", "decision"))
     png, note = figures.decision_figure(dms, art.samples, traj, opts)
     dm = dms[0][1]
-    fig(
+    d.fig(
         "decision_map.png",
         png,
         f"Switch decisions on {len(dm.v)} × {len(dm.i)} grids of (v, i) at Vref = {dm.vref_v:g} V, "
@@ -558,8 +598,11 @@ def _blocks(art, ev, claims, cx, opts, dms, traj, env, prov=()):  # noqa: C901 (
         + ".",
     )
 
-    B.append(Heading(2, "7. Closed loop", "closed-loop"))
-    B.append(
+
+def _closed_loop_section(d: _Doc, i: _Inputs) -> None:
+    art, ev, cx, opts = i.art, i.ev, i.cx, i.opts
+    d.add(Heading(2, "7. Closed loop", "closed-loop"))
+    d.add(
         Para(
             f"Controllers evaluated: {', '.join(md_code(c) for c in ev.controllers)}. Metrics follow "
             f"`boostnet.metrics` (settling in a ±{fmt_num(100 * cx.band, 0)} % band, steady state = the last "
@@ -568,32 +611,32 @@ def _blocks(art, ev, claims, cx, opts, dms, traj, env, prov=()):  # noqa: C901 (
             "the segment). ⚠ marks diverged runs and runs that fail to boost."
         )
     )
-    B.append(Tab(tables.controller_legend_table(ev, art)))
-    B.append(Tab(tables.regulation_table(ev, cx.band)))
+    d.add(Tab(tables.controller_legend_table(ev, art)))
+    d.add(Tab(tables.regulation_table(ev, cx.band)))
     mg = tables.stability_table(ev, cx.band)
     if mg is not None:
-        B.append(Heading(3, "DC-microgrid loads and sources", "microgrid"))
+        d.add(Heading(3, "DC-microgrid loads and sources", "microgrid"))
         pl = cx.plant
-        B.append(Para(MICROGRID_TEXT.format(c_mf=f"{1e3 * float(pl['c_f']):g} mF", **_cpl_pole(pl))))
-        B.append(Tab(mg))
+        d.add(Para(MICROGRID_TEXT.format(c_mf=f"{1e3 * float(pl['c_f']):g} mF", **_cpl_pole(pl))))
+        d.add(Tab(mg))
     for s in [s for s in PAPER_SCENARIOS if s in ev.scenarios and ev.shipped(s)]:
-        B.append(Heading(3, f"{s} (paper {PAPER_FIGURE[s]})", f"sc-{s}"))
+        d.add(Heading(3, f"{s} (paper {PAPER_FIGURE[s]})", f"sc-{s}"))
         if (art.traces["scenario"] == s).any():
             png, note = figures.trace_figure(art.traces, ev, s, opts)
-            fig(
+            d.fig(
                 f"traces_{s}.png",
                 png,
                 f"{s}: output voltage and inductor current of every controller (top: whole run; below: zooms "
                 "(a), (b), … on the shaded windows). " + note,
             )
-        B.append(Tab(tables.scenario_metrics_table(ev, s, band=cx.band)))
+        d.add(Tab(tables.scenario_metrics_table(ev, s, band=cx.band)))
     others = [s for s in ev.scenarios if s not in PAPER_SCENARIOS or not ev.shipped(s)]
     if others:
-        B.append(Heading(3, "Further scenarios", "further"))
+        d.add(Heading(3, "Further scenarios", "further"))
         used = {f"traces_{s}.png" for s in PAPER_SCENARIOS}
         for s in others:
             if s in PAPER_SCENARIOS:  # a paper name on other content: shown, but not as the paper's
-                B.append(Para(f"Not the paper's scenario: {ev.foreign(s)}."))
+                d.add(Para(f"Not the paper's scenario: {ev.foreign(s)}."))
             if (art.traces["scenario"] == s).any():
                 png, note = figures.compact_trace_figure(art.traces, ev, s, opts)
                 desc = ev.scenario[s].d.get("description") or ""
@@ -601,50 +644,83 @@ def _blocks(art, ev, claims, cx, opts, dms, traj, env, prov=()):  # noqa: C901 (
                 while name in used:  # two names that map to one file name ("a+b", "a_b")
                     name = name[: -len(".png")] + "_.png"
                 used.add(name)
-                fig(
+                d.fig(
                     name,
                     png,
                     f"{md_text(s)}: " + (f"{md_text(desc)}. " if desc else "") + "Output voltage (left) and "
                     "inductor current (right) of every controller over the whole run. " + note,
                 )
-            B.append(Tab(tables.scenario_metrics_table(ev, s, paper=False, band=cx.band)))
+            d.add(Tab(tables.scenario_metrics_table(ev, s, paper=False, band=cx.band)))
 
+
+def _bench_section(d: _Doc, i: _Inputs) -> None:
+    art = i.art
     if art.bench_md or art.extra_figures:
-        B.append(Heading(2, "8. Benchmarks", "bench"))
+        d.add(Heading(2, "8. Benchmarks", "bench"))
         if art.bench_md:
             lines = art.bench_md.splitlines()
             if lines and lines[0].startswith("# "):  # its own title: this section's heading replaces it
                 lines = lines[1:]
-            B.append(Raw("\n".join(lines), art.reports_dir, demote=1))
+            d.add(Raw("\n".join(lines), art.reports_dir, demote=1))
         for p, rel, png in _extra_figures(art)[0]:
-            fig_no[0] += 1
-            B.append(
-                Fig(
-                    p.name,
-                    png,
-                    f"Decision cost of the MPC (from the benchmarks, {md_code(rel)}).",
-                    fig_no[0],
-                    path=rel,
-                    external=True,
-                )
+            d.fig(
+                p.name,
+                png,
+                f"Decision cost of the MPC (from the benchmarks, {md_code(rel)}).",
+                path=rel,
+                external=True,
             )
 
+
+def _general_section(d: _Doc, i: _Inputs) -> None:
+    art, opts = i.art, i.opts
     from .general import general_blocks  # issue 9: only when <data_dir>/dagger/ exists (make general)
 
     for blk in general_blocks(art, opts):
         if isinstance(blk, Fig):
-            fig(blk.name, blk.png, blk.caption)
+            d.fig(blk.name, blk.png, blk.caption)
         else:
-            B.append(blk)
+            d.add(blk)
 
-    checks = artifact_checks(art, ev) + [md_text(x) for x in _extra_figures(art)[1] + _dropped_images(B)]
+
+def _checks_section(d: _Doc, i: _Inputs) -> None:
+    art, ev, prov = i.art, i.ev, i.prov
+    checks = artifact_checks(art, ev) + [
+        md_text(x) for x in _extra_figures(art)[1] + _dropped_images(d.blocks)
+    ]
     checks += [md_text(x) for x in prov]
-    B.append(Heading(2, "9. Artifact checks", "checks"))
-    B.append(Bullets(checks) if checks else Para("All cross-checks between the artifacts agree."))
+    d.add(Heading(2, "9. Artifact checks", "checks"))
+    d.add(Bullets(checks) if checks else Para("All cross-checks between the artifacts agree."))
 
-    B.append(Heading(2, "10. Environment", "env"))
-    B.append(Tab(tables.environment_table(env)))
-    return number_sections(B)
+
+def _environment_section(d: _Doc, i: _Inputs) -> None:
+    env = i.env
+    d.add(Heading(2, "10. Environment", "env"))
+    d.add(Tab(tables.environment_table(env)))
+
+
+SECTIONS = (
+    _front_section,
+    _claims_section,
+    _errata_section,
+    _dataset_section,
+    _search_section,
+    _models_section,
+    _decision_section,
+    _closed_loop_section,
+    _bench_section,
+    _general_section,
+    _checks_section,
+    _environment_section,
+)
+
+
+def _blocks(art, ev, claims, cx, opts, dms, traj, env, prov=()):
+    """The report, section by section (each a function of its own inputs), numbered."""
+    d, i = _Doc(), _Inputs(art, ev, claims, cx, opts, dms, traj, env, prov)
+    for section in SECTIONS:
+        section(d, i)
+    return number_sections(d.blocks)
 
 
 def number_sections(blocks: list) -> list:
