@@ -218,6 +218,7 @@ export:
   - paper_normal
   - paper_load_disconnect
   - paper_load_double
+  activation: tansig
 dataset:
   name: paper
 scale:

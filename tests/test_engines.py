@@ -113,9 +113,11 @@ def make_vars(*names: str) -> dict[str, list[str]]:
 def import_closure(module: str) -> set[str]:
     """Project files ``module`` imports, transitively, at any depth (lazy imports included).
 
-    From the test's own import parser (tests/test_pipeline_layer.py), not the stage graph's.
+    From the test's own import parser (tests/test_pipeline_layer.py), not the stage graph's; import
+    statements only, as the stage graph's scan reads them (a module named in a string is not run
+    by the import: the registry's controller targets are checked by the layer test).
     """
-    graph = import_graph(ROOT)
+    graph = import_graph(ROOT, strings=False)
     seen, todo = set(), [module]
     while todo:
         mod = todo.pop()
