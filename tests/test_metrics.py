@@ -758,3 +758,14 @@ def test_a_load_step_that_starts_on_a_ripple_peak_is_still_a_load_step():
     m = metrics_of(v, 95.0, events=[2000 * T])
     assert m[1, "overshoot_pct"] == pytest.approx(100 * 42 / 95)
     assert m[1, "undershoot_pct"] == 0.0 and math.isnan(m[1, "overshoot_step_pct"])
+
+
+@pytest.mark.parametrize("m", [2, 5, 7, 10])
+def test_half_slope_of_a_ramp_is_its_slope_for_odd_and_even_windows(m):
+    """The hand-computed oracle: on v = 3 + 2.5 t the halves' means give the slope 2.5 exactly (to
+    rounding), whatever the window's parity; the odd window's middle sample is in neither half."""
+    from boostnet.metrics import _half_slope
+
+    t = np.arange(m) * 1e-3
+    v = np.column_stack([3.0 + 2.5 * t, -1.0 - 4.0 * t])
+    np.testing.assert_allclose(_half_slope(t, v), [2.5, -4.0], rtol=1e-9)

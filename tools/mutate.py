@@ -557,6 +557,18 @@ MUTANTS: list[Mutant] = [
         "long expert: the block-map cache ignores the load conductance g",
     ),
     M(
+        "issue30-drift-second-half-from-h",
+        "boostnet/metrics.py",
+        [
+            (
+                "    return (vw[mw - h :].mean(axis=0) - vw[:h].mean(axis=0)) / dt",
+                "    return (vw[h:].mean(axis=0) - vw[:h].mean(axis=0)) / dt",
+            )
+        ],
+        ["tests/test_metrics.py::test_half_slope_of_a_ramp_is_its_slope_for_odd_and_even_windows"],
+        "drift: the window's second half taken from h (an odd window's middle sample counted in it)",
+    ),
+    M(
         "issue30-bnb-prunes-equal-bounds",
         "boostnet/controllers/mpc_long.c",
         [("if (S->found && key[b] > S->best)", "if (S->found && key[b] >= S->best)")],
