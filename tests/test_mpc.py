@@ -128,3 +128,16 @@ def test_the_100uF_expert_regulates_its_20_ohm_segments():
     assert 2.5 < get[(0, "ripple_pp_v")] < 3.5 and abs(get[(0, "steady_state_error_v")]) < 0.5
     assert get[(1, "steady_state_error_v")] > 118.0 - 95.0  # 1/2 L i^2 at 7 A lifts 100 uF to >= 118 V
     assert get[(0, "limit_cycle")] == 0.0 and get[(0, "settling_time_s")] < 0.02
+
+
+def test_make_expert_passes_every_key_its_class_takes_and_refuses_unknown_ones():
+    from boostnet.controllers import LONG_KEYS, LongHorizonMPC, make_expert
+    from boostnet.errors import ConfigError
+
+    long = make_expert({"name": "x", "cost": "voltage", "horizon": 4, "blocking": [1, 2], "w_sw": 0.25})
+    assert isinstance(long, LongHorizonMPC) and long.w_sw == 0.25 and long.blocking == [1, 2]
+    assert "weight_by_length" in LONG_KEYS  # from the constructor, not a hand-kept list
+    # the other expert's keys are passed over (evaluate's literal check reuses the long section)
+    assert make_expert({"cost": "current_reference", "horizon": 2, "blocking": [1, 2]}).horizon == 2
+    with pytest.raises(ConfigError, match=r"expert\.w_vv"):
+        make_expert({"cost": "voltage", "w_vv": 1.0})
