@@ -74,13 +74,14 @@ h = hashlib.sha256(np.ascontiguousarray(vc, np.float64).tobytes() + np.ascontigu
 from boostnet import simulation as S
 t_s = 1.0 / bs.MODEL["fs_hz"]
 true_p = S.plant_batch(sc, bs.MODEL)[0]  # the same in both: outside the setup's timing
+schedule = getattr(S, "event_schedule", None) or S._schedule  # its name before 814ee78
 t0 = time.perf_counter()
 if hasattr(S, "_microgrid_rows"):
     rows = S._microgrid_rows(sc)
-    S.event_schedule(sc, t_s, rows)
+    schedule(sc, t_s, rows)
     S._Microgrid(sc, true_p, t_s, n, rows)
 else:
-    S.event_schedule(sc, t_s)
+    schedule(sc, t_s)
 setup = time.perf_counter() - t0
 print(json.dumps({"wall_s": dt, "setup_s": setup, "sha256": h.hexdigest(), "boostnet": boostnet.__file__}))
 """
