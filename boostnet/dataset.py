@@ -40,7 +40,7 @@ import numpy as np
 import pandas as pd
 
 from .controllers.base import ControlContext, Controller
-from .errors import ConfigError, finite_float
+from .errors import ConfigError, check_number
 from .plant import ModeMaps, PlantParams
 from .scenario import Scenario, parse_scenario
 from .simulation import RunResult, plant_batch, simulate
@@ -89,9 +89,7 @@ COLUMNS = ("t_s", "vref_v", "vc_v", "il_a", "s_opt", "load_ohm", "vin_v", "io_a"
 # Spec validation
 # ---------------------------------------------------------------------------------------------
 def _num(key, v, ok=lambda x: True, allowed="a finite number"):
-    if isinstance(v, bool) or not isinstance(v, numbers.Real) or finite_float(v) is None or not ok(float(v)):
-        raise ConfigError(key, v, allowed)
-    return float(v)
+    return check_number(key, v, ok, allowed, kind=numbers.Real)  # the one finite-number rule
 
 
 def _int(key, v, minimum):

@@ -82,7 +82,7 @@ import numpy as np
 import pandas as pd
 
 from .controllers.base import ControlContext, Controller
-from .errors import ConfigError, SimulationError
+from .errors import ConfigError, SimulationError, check_number
 from .metrics import run_metrics, segment_bounds
 from .plant import ModeMaps, PlantParams, check_resolvable, step_pwm, step_switch
 from .scenario import NAME_ALLOWED, NAME_PATTERN, Scenario, parse_scenario
@@ -168,15 +168,7 @@ class BusScenario:
 
 # ----------------------------------------------------------------------------------- parsing
 def _number(where: str, raw, ok, allowed: str) -> float:
-    if isinstance(raw, bool) or not isinstance(raw, numbers.Real):
-        raise ConfigError(where, raw, allowed)
-    try:
-        x = float(raw)
-    except OverflowError:
-        raise ConfigError(where, raw, allowed) from None
-    if not math.isfinite(x) or not ok(x):
-        raise ConfigError(where, raw, allowed)
-    return x
+    return check_number(where, raw, ok, allowed, kind=numbers.Real)  # the one finite-number rule
 
 
 def _converter(raw, where: str) -> Converter:

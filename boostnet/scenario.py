@@ -63,7 +63,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from .errors import ConfigError, finite_float
+from .errors import ConfigError, check_number, finite_float
 from .plant import MAX_RL_OHM
 
 #: The paper's three scenarios (Figs. 7-9), shipped in conf/scenario/.
@@ -345,10 +345,10 @@ def _random_load(spec, name, duration, vref: Steps, rng: np.random.Generator) ->
         raise ConfigError(where, spec, "a mapping with keys levels, p_min_w, p_max_w")
     levels = spec.get("levels", 10)
     lo, hi = spec.get("p_min_w", 0.0), spec.get("p_max_w", 1500.0)
-    for key, v in (("p_min_w", lo), ("p_max_w", hi)):
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or finite_float(v) is None:
-            raise ConfigError(f"{where}.{key}", v, "a finite number of watts")
-    lo, hi = float(lo), float(hi)
+    lo, hi = (
+        check_number(f"{where}.{key}", v, lambda x: True, "a finite number of watts")
+        for key, v in (("p_min_w", lo), ("p_max_w", hi))
+    )
     if isinstance(levels, bool) or not isinstance(levels, int) or not 1 <= levels <= MAX_RANDOM_LEVELS:
         raise ConfigError(f"{where}.levels", levels, f"an integer in 1..{MAX_RANDOM_LEVELS}")
     if not (0.0 <= lo < hi and math.isfinite(hi)):
@@ -372,15 +372,13 @@ def _float_map(raw, where: str, allowed: set[str], positive: bool) -> dict:
             raise ConfigError(f"{where}.{k}", v, f"one of the keys {sorted(allowed)}")
         if isinstance(v, bool) or not isinstance(v, numbers.Real):  # true is no number, nor is "1"
             raise ConfigError(f"{where}.{k}", v, "a number")
-        try:
-            x = float(v)
-        except OverflowError:
-            raise ConfigError(f"{where}.{k}", v, "a finite number") from None
-        if not math.isfinite(x) or (x <= 0 if positive else x < 0):
-            raise ConfigError(
-                f"{where}.{k}", v, "a finite number > 0" if positive else "a finite number >= 0"
-            )
-        out[k] = x
+        out[k] = check_number(
+            f"{where}.{k}",
+            v,
+            (lambda x: x > 0) if positive else (lambda x: x >= 0),
+            "a finite number > 0" if positive else "a finite number >= 0",
+            kind=numbers.Real,
+        )
     return out
 
 

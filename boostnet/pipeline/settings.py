@@ -10,12 +10,11 @@ read. Cross-field and model checks (scenario files, controller gains, the MPC) a
 
 from __future__ import annotations
 
-import math
 import numbers
 from dataclasses import dataclass, field, fields, is_dataclass
 from typing import get_args, get_type_hints
 
-from boostnet.errors import ConfigError, within
+from boostnet.errors import ConfigError, check_number, within
 from boostnet.network import C_ACTIVATIONS
 from boostnet.plant import MAX_RL_OHM
 
@@ -23,13 +22,8 @@ from boostnet.plant import MAX_RL_OHM
 # --- Value kinds: field(metadata=...) says what a value may be ------------------------------------
 def _num(ok=lambda x: True, allowed="a finite number"):
     def check(key, v):
-        try:  # float() of a huge integer overflows: not a finite number either
-            finite = not isinstance(v, bool) and isinstance(v, numbers.Real) and math.isfinite(float(v))
-        except OverflowError:
-            finite = False
-        if not finite or not ok(v):
-            raise ConfigError(key, v, allowed)
-        return v
+        check_number(key, v, ok, allowed, kind=numbers.Real)  # the one finite-number rule
+        return v  # as given: an integer stays an integer in the recorded config
 
     return check
 
