@@ -382,6 +382,14 @@ def _float_map(raw, where: str, allowed: set[str], positive: bool) -> dict:
     return out
 
 
+def from_record(d: dict) -> Scenario:
+    """A scenario as a stage recorded it (:meth:`Scenario.to_dict` in a JSON meta, where an open
+    circuit's .inf became null), parsed by :func:`parse_scenario` with every rule of the schema."""
+    d = dict(d)
+    d["load_ohm"] = [[t, math.inf if v is None else v] for t, v in d.get("load_ohm") or []]
+    return parse_scenario(d)
+
+
 def parse_scenario(  # noqa: C901 (tools/complexity.txt)
     raw: dict, rng: np.random.Generator | None = None, default_vin_v: float = 70.0
 ) -> Scenario:

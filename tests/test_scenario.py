@@ -71,3 +71,26 @@ def test_scenario_by_path(tmp_path):
     p.write_text("name: mine\nduration_s: 0.1\nvref_v: [[0.0, 100.0]]\nload_ohm: [[0.0, .inf]]\n")
     sc = load_scenario(str(p), SCENARIO_DIR)
     assert sc.name == "mine" and math.isinf(sc.load_ohm.value[0]) and sc.vin_v.value == (70.0,)
+
+
+def test_a_recorded_scenario_parses_back_with_its_open_circuit():
+    """Scenario.to_dict in a JSON meta writes an open circuit's .inf as null; from_record reads it
+    back as the same scenario (the report takes its segments from it)."""
+    import json
+    import math
+
+    from boostnet.scenario import from_record, parse_scenario
+
+    sc = parse_scenario(
+        {
+            "name": "rec",
+            "duration_s": 0.4,
+            "vref_v": [[0, 95]],
+            "load_ohm": [[0, 20], [0.1, float("inf")], [0.3, 10]],
+        }
+    )
+    rec = json.loads(json.dumps(sc.to_dict()).replace("Infinity", "null"))
+    assert rec["load_ohm"][1][1] is None
+    back = from_record(rec)
+    assert back.event_times() == sc.event_times() == [0.1, 0.3]
+    assert math.isinf(back.load_ohm.value[1]) and back.to_dict() == sc.to_dict()

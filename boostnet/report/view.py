@@ -7,10 +7,11 @@ import math
 import numpy as np
 import pandas as pd
 
+from boostnet.errors import ConfigError
 from boostnet.pipeline.paths import SCENARIO_DIR
 from boostnet.pipeline.registry import CONTROLLERS
 from boostnet.pipeline.settings import one_or_list
-from boostnet.scenario import PAPER_SCENARIOS
+from boostnet.scenario import PAPER_SCENARIOS, from_record
 from boostnet.scenario import shipped_sha256 as scenario_sha256
 
 CONTROLLER_ORDER = tuple(CONTROLLERS)
@@ -48,11 +49,20 @@ def fmt_ohm(r: float) -> str:
     return "open" if not math.isfinite(r) else f"{r:.4g} Ω"
 
 
-class Scenario:
-    """A scenario as recorded in ``evaluate/meta.json`` (the YAML schema, open circuit as null)."""
+class RecordedScenario:
+    """A scenario as recorded in ``evaluate/meta.json`` (the YAML schema, open circuit as null): its
+    recorded values for the report's labels, its segments from the core's own parse
+    (:func:`boostnet.scenario.from_record`), so that the report's segments are the simulator's."""
 
     def __init__(self, name: str, d: dict):
         self.name, self.d = name, d
+        try:
+            # its name is the report's to escape; the segments do not depend on it
+            self._core = from_record(dict(d, name="recorded")) if d else None
+        except ConfigError as exc:  # a record the schema refuses (edited by hand): one line
+            raise ConfigError(
+                f"evaluate/meta.json scenarios.{name}", "(recorded)", f"a scenario record ({exc})"
+            ) from None
         self.duration_s = float(d.get("duration_s", float("nan")))
         self.steps = {
             k: [(float(t), _num(v)) for t, v in d.get(k) or []]
@@ -76,7 +86,7 @@ class Scenario:
         return val
 
     def event_times(self) -> list[float]:
-        return sorted({t for s in self.steps.values() for t, _ in s if t > 0})
+        return self._core.event_times() if self._core is not None else []
 
     def segment_start(self, seg: int) -> float:
         ev = self.event_times()
@@ -140,7 +150,7 @@ class EvalView:
         }
         self.meta = evaluate_meta
         self._foreign: dict[str, str] = {}
-        self.scenario = {n: Scenario(n, d) for n, d in (evaluate_meta.get("scenarios") or {}).items()}
+        self.scenario = {n: RecordedScenario(n, d) for n, d in (evaluate_meta.get("scenarios") or {}).items()}
         self.controllers = ordered(metrics["controller"], CONTROLLER_ORDER)
         present = list(dict.fromkeys(metrics["scenario"]))
         configured = ((evaluate_meta.get("config") or {}).get("evaluate") or {}).get("scenarios") or []
@@ -149,7 +159,7 @@ class EvalView:
             present, PAPER_SCENARIOS + tuple(str(x) for x in configured) + tuple(self.scenario)
         )
         for s in self.scenarios:  # a scenario without meta still gets a (load-less) description
-            self.scenario.setdefault(s, Scenario(s, {}))
+            self.scenario.setdefault(s, RecordedScenario(s, {}))
 
     def foreign(self, scenario: str) -> str:
         """Why ``scenario`` as evaluated is not the shipped file of that name ("" when it is): a
