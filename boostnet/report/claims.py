@@ -107,10 +107,10 @@ TOLERANCES = {
     # the long-horizon expert (make long): the network should cost at most 1/this of the expert in C;
     # reported beside the computation verdict (the paper's claim itself is "less")
     "computation_ratio_goal": 50.0,
-    "long_sse_v": 0.1,
+    "long_sse_v": 0.1,  # eq. (6) over the long expert's span "regulates": |steady-state error| <= this (V)
     # the grid search "tells sizes apart": the per-size mean validation accuracy ranges over more
     # than this many times the spread over seeds (median per-size sd); a flat curve fails it
-    "search_resolution_k": 2.0,  # eq. (6) over the long expert's span "regulates": |steady-state error| <= this
+    "search_resolution_k": 2.0,
 }
 
 ANN = "ann_br"  # the paper's network (Bayesian regularisation)
