@@ -567,7 +567,7 @@ def simulate_bus(  # noqa: C901 (tools/complexity.txt)
     vin = rows(vin_b)
     r_row = r.ravel()
 
-    from .simulation import event_schedule  # the single-converter simulator's event schedule, reused
+    from .simulation import event_schedule, out_of_range  # the single-converter simulator's, reused
 
     changes = event_schedule(scen, t_s, list(range(nb)))
 
@@ -647,7 +647,7 @@ def simulate_bus(  # noqa: C901 (tools/complexity.txt)
             if k == n:
                 break
             il, vc = step(il, vc, u, vin, maps, p, g, t_s, j)
-            bad_row = ~(np.abs(vc) <= diverge_v) | ~(np.abs(il) <= 100 * diverge_v)
+            bad_row = out_of_range(vc, il, diverge_v)
             if bad_row.any():
                 bad = bad_row.reshape(N_CONVERTERS, nb).any(axis=0)
                 new = bad & ~diverged

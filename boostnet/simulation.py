@@ -148,6 +148,12 @@ def event_schedule(scenarios: list[Scenario], t_s: float, mg_rows: list[int] | N
     return changes
 
 
+def out_of_range(vc_v: np.ndarray, il_a: np.ndarray, diverge_v: float) -> np.ndarray:
+    """The divergence rule of every simulator: |v| past ``diverge_v``, |i| past 100 x that (in
+    amperes), or either not a number. Per row."""
+    return ~(np.abs(vc_v) <= diverge_v) | ~(np.abs(il_a) <= 100 * diverge_v)
+
+
 def _conductance(ohm: np.ndarray) -> np.ndarray:
     with np.errstate(divide="ignore"):
         return np.where(np.isinf(ohm), 0.0, 1.0 / ohm)
@@ -414,7 +420,7 @@ def simulate(  # noqa: C901 (tools/complexity.txt)
                 il, vc = step(il, vc, u, vin, true_maps, true_p, g_true, t_s, mg.j)
             else:
                 il, vc = step(il, vc, u, vin, true_maps, true_p, g, t_s)
-            bad = ~(np.abs(vc) <= diverge_v) | ~(np.abs(il) <= 100 * diverge_v)
+            bad = out_of_range(vc, il, diverge_v)
             if bad.any():
                 new = bad & ~diverged
                 if on_diverge == "raise":
