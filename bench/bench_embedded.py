@@ -400,7 +400,7 @@ def _long(n: int, work: Path, tc, reps: int) -> dict:
     same_cost = bool(np.array_equal(r.aux[:, 0], cost, equal_nan=True))
     same_nodes = bool(np.array_equal(r.aux[:, 1], nodes.astype(np.float64)))
     worst = int(np.argmax(cnt))
-    f32 = _long_f32(ctrl, s, ctx, idx % 2, work, tc, reps)
+    f32 = _long_f32(ctrl, s, ctx, idx % 2, work, tc, reps, null)
     return {
         "label": f"long expert (N = {ctrl.horizon if hasattr(ctrl, 'horizon') else len(ctrl.blocks)}, bnb), float64",
         "states": {"n": k, "source": s["source"]},
@@ -425,7 +425,7 @@ def _long(n: int, work: Path, tc, reps: int) -> dict:
     }
 
 
-def _long_f32(ctrl, s: dict, ctx, host_dec: np.ndarray, work: Path, tc, reps: int) -> dict:
+def _long_f32(ctrl, s: dict, ctx, host_dec: np.ndarray, work: Path, tc, reps: int, null=None) -> dict:
     """mpc_long.c built as its float32 variant (MPC_LONG_FLOAT32: the arithmetic, the tables and
     the states in single precision), on the target and on this host: instructions, size, host ns,
     and its flips against the host's float64 decisions with the margin of each: how far apart the
@@ -433,7 +433,8 @@ def _long_f32(ctrl, s: dict, ctx, host_dec: np.ndarray, work: Path, tc, reps: in
     k = s["vc_v"].size
     args = (ctrl, s["vc_v"], s["il_a"], s["vref_v"], s["g_s"], s["vin_v"], s["model"], s["t_s"])
     prog = E.long_expert_program(*args, float32=True)
-    null = E.null_overhead(k, work / "null_long_f32", tc, "systick")
+    if null is None:  # the float64 build's, same states and counter, when it ran first
+        null = E.null_overhead(k, work / "null_long_f32", tc, "systick")
     r = E.run_program(prog, work / "mpc_long_f32", tc, "systick", timeout=1800)
     cnt = E.instructions(r, null)
     own_dec, own_ns = E.host_run(prog, work / "mpc_long_f32_host", reps=reps)
