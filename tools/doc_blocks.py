@@ -145,12 +145,9 @@ def prepared(cmd: str, data_args: list[str], python: str) -> str:
         have = {a.split("=", 1)[0].lstrip("+") for a in shlex.split(cmd) if "=" in a}
         extra = [a for a in data_args if a.split("=", 1)[0] not in have]
         cmd = cmd + "".join(f" {shlex.quote(a)}" for a in extra)
-    if "make" in words:
-        k = words.index("make")
-        cmd = (
-            " ".join(words[:k] + ["make", "--no-print-directory", "-o", ".venv/.installed", f"PY={python}"])
-            + (cmd.split("make", 1)[1])
-        )
+    if "make" in words:  # the word make, not a name that holds it
+        flags = f"make --no-print-directory -o .venv/.installed PY={shlex.quote(python)}"
+        cmd = re.sub(r"(?<!\S)make(?!\S)", lambda _: flags, cmd, count=1)
     return cmd
 
 
