@@ -97,25 +97,7 @@ def check_resolvable(params: PlantParams, t_s: float) -> None:
 
 def _cosh_sinhc(q2: Array, t: Array) -> tuple[Array, Array]:
     """cosh(sqrt(q2) t) and sinh(sqrt(q2) t)/sqrt(q2), real for either sign of q2."""
-    r = np.sqrt(np.abs(q2))
-    rt = r * t
-    pos = q2 > 0
-    # Only the branches present in the batch are evaluated (this sits on the PWM hot path).
-    if pos.all():
-        ch, sh = np.cosh(rt), np.sinh(rt)
-    elif not pos.any():
-        ch, sh = np.cos(rt), np.sin(rt)
-    else:
-        ch = np.where(pos, np.cosh(rt), np.cos(rt))
-        sh = np.where(pos, np.sinh(rt), np.sin(rt))
-    sh = sh / np.where(r > 0, r, 1.0)
-    small = rt < 1e-4
-    if small.any():
-        # Series where rt is tiny: cancellation-free and correct at q2 = 0 (critical damping).
-        q2t2 = q2 * t * t
-        ch = np.where(small, 1.0 + q2t2 / 2.0 + q2t2 * q2t2 / 24.0, ch)
-        sh = np.where(small, t * (1.0 + q2t2 / 6.0 + q2t2 * q2t2 / 120.0), sh)
-    return ch, sh
+    return _OffFlow.hyperbolic(q2, np.sqrt(np.abs(q2)), q2 > 0, t)
 
 
 def on_coeffs(tau: Array, p: PlantParams, g: Array):
@@ -137,22 +119,67 @@ def off_coeffs(tau: Array, p: PlantParams, g: Array):
     s = tr(A)/2, q2 = s^2 - det(A). The equilibrium per volt of Vin is
     (g, 1) / (1 + rL g), so e = (I - P) x_eq.
     """
-    a = p.rl_ohm / p.l_h
-    gc = g / p.c_f
-    s = -(a + gc) / 2.0
-    h = (a - gc) / 2.0
-    q2 = h * h - 1.0 / (p.l_h * p.c_f)
-    ch, sh = _cosh_sinhc(q2, tau)
-    es = np.exp(s * tau)
-    p11 = es * (ch - h * sh)
-    p12 = es * (-sh / p.l_h)
-    p21 = es * (sh / p.c_f)
-    p22 = es * (ch + h * sh)
-    ve = 1.0 / (1.0 + p.rl_ohm * g)
-    ie = g * ve
-    e1 = ie - (p11 * ie + p12 * ve)
-    e2 = ve - (p21 * ie + p22 * ve)
-    return p11, p12, p21, p22, e1, e2
+    return _OffFlow(p, g).coeffs(tau)
+
+
+class _OffFlow:
+    """:func:`off_coeffs` split into what depends on (p, g) only, computed once, and what depends
+    on tau: the diode's zero search evaluates the same flow at up to ten instants."""
+
+    def __init__(self, p: PlantParams, g: Array):
+        self.p, self.g = p, g
+        a = p.rl_ohm / p.l_h
+        gc = g / p.c_f
+        self.s = -(a + gc) / 2.0
+        self.h = h = (a - gc) / 2.0
+        self.q2 = q2 = h * h - 1.0 / (p.l_h * p.c_f)
+        self.r = np.sqrt(np.abs(q2))
+        self.pos = q2 > 0
+        self.ve = ve = 1.0 / (1.0 + p.rl_ohm * g)
+        self.ie = g * ve
+
+    @staticmethod
+    def hyperbolic(q2, r, pos, t):
+        """cosh(r t) and sinh(r t)/r for r = sqrt(|q2|), real for either sign of q2."""
+        rt = r * t
+        # Only the branches present in the batch are evaluated (this sits on the PWM hot path).
+        if pos.all():
+            ch, sh = np.cosh(rt), np.sinh(rt)
+        elif not pos.any():
+            ch, sh = np.cos(rt), np.sin(rt)
+        else:
+            ch = np.where(pos, np.cosh(rt), np.cos(rt))
+            sh = np.where(pos, np.sinh(rt), np.sin(rt))
+        sh = sh / np.where(r > 0, r, 1.0)
+        small = rt < 1e-4
+        if small.any():
+            # Series where rt is tiny: cancellation-free and correct at q2 = 0 (critical damping).
+            q2t2 = q2 * t * t
+            ch = np.where(small, 1.0 + q2t2 / 2.0 + q2t2 * q2t2 / 24.0, ch)
+            sh = np.where(small, t * (1.0 + q2t2 / 6.0 + q2t2 * q2t2 / 120.0), sh)
+        return ch, sh
+
+    def coeffs(self, tau: Array) -> tuple:
+        p, h = self.p, self.h
+        ch, sh = self.hyperbolic(self.q2, self.r, self.pos, tau)
+        es = np.exp(self.s * tau)
+        p11 = es * (ch - h * sh)
+        p12 = es * (-sh / p.l_h)
+        p21 = es * (sh / p.c_f)
+        p22 = es * (ch + h * sh)
+        ie, ve = self.ie, self.ve
+        e1 = ie - (p11 * ie + p12 * ve)
+        e2 = ve - (p21 * ie + p22 * ve)
+        return p11, p12, p21, p22, e1, e2
+
+    def state(self, t, i0, v0, vin, j=None):
+        """The conducting OFF flow from (i0, v0) over t: (i, v), with the load's sink ``j`` if given."""
+        p11, p12, p21, p22, e1, e2 = self.coeffs(t)
+        i, v = p11 * i0 + p12 * v0 + vin * e1, p21 * i0 + p22 * v0 + vin * e2
+        if j is not None:
+            f1, f2 = off_sink_coeffs(p11, p12, p21, p22, self.p, self.g)
+            i, v = i + j * f1, v + j * f2
+        return i, v
 
 
 def _expm1_ratio(x: Array) -> Array:
@@ -241,12 +268,7 @@ class ModeMaps:
 
 def _off_state(t, i0, v0, vin, p, g, j=None):
     """The conducting OFF flow from (i0, v0) over t: (i, v), with the load's sink ``j`` if given."""
-    p11, p12, p21, p22, e1, e2 = off_coeffs(t, p, g)
-    i, v = p11 * i0 + p12 * v0 + vin * e1, p21 * i0 + p22 * v0 + vin * e2
-    if j is not None:
-        f1, f2 = off_sink_coeffs(p11, p12, p21, p22, p, g)
-        i, v = i + j * f1, v + j * f2
-    return i, v
+    return _OffFlow(p, g).state(t, i0, v0, vin, j)
 
 
 def _zero_crossing(i0, v0, tau, vin, p: PlantParams, g, j=None):
@@ -259,12 +281,13 @@ def _zero_crossing(i0, v0, tau, vin, p: PlantParams, g, j=None):
     t_lo = np.zeros_like(tau)
     t_hi = tau.copy()
     blocked = (i0 <= 0.0) & (v0 >= vin)
-    i_hi = _off_state(tau, i0, v0, vin, p, g, j)[0]
+    flow = _OffFlow(p, g)
+    i_hi = flow.state(tau, i0, v0, vin, j)[0]
     # Secant first guess, then bracketed Newton (the current is smooth and nearly linear).
     denom = i0 - i_hi
     t = np.where(blocked, 0.0, np.clip(tau * i0 / np.where(denom > 0, denom, 1.0), 0.0, tau))
     for _ in range(8):
-        it, vt = _off_state(t, i0, v0, vin, p, g, j)
+        it, vt = flow.state(t, i0, v0, vin, j)
         t_lo = np.where(it > 0, t, t_lo)
         t_hi = np.where(it <= 0, t, t_hi)
         didt = (vin - p.rl_ohm * it - vt) / p.l_h
@@ -274,7 +297,7 @@ def _zero_crossing(i0, v0, tau, vin, p: PlantParams, g, j=None):
         t = np.where(blocked, 0.0, np.where(bad, 0.5 * (t_lo + t_hi), t_new))
         if not bad.any() and np.all(np.abs(step) <= 1e-13 * tau):
             break  # Newton has converged to rounding everywhere
-    v_star = np.where(blocked, v0, _off_state(t, i0, v0, vin, p, g, j)[1])
+    v_star = np.where(blocked, v0, flow.state(t, i0, v0, vin, j)[1])
     return t, v_star
 
 
@@ -302,6 +325,16 @@ def off_table(n_periods: int, p: PlantParams, g: Array, t_s: float) -> tuple:
     tau = np.arange(n_periods + 1)[:, None] * t_s + np.zeros(p.batch)
     pp = PlantParams(*(np.broadcast_to(x, tau.shape) for x in (p.l_h, p.c_f, p.rl_ohm)))
     return off_coeffs(tau, pp, np.broadcast_to(g, tau.shape))
+
+
+def off_current(i, v, vin, maps: ModeMaps):
+    """The inductor current at the end of one OFF period, diode included: :func:`off_block`'s
+    current at one period, bit for bit, without the zero search that only its voltage needs.
+    A period that starts blocked, or whose conducting end current would be negative, ends at 0."""
+    p11, p12, _, _, e1, _ = maps.off
+    i_new = p11 * i + p12 * v + vin * e1
+    dcm = (i_new < 0.0) | ((i <= 0.0) & (v >= vin))
+    return np.where(dcm, 0.0, i_new)
 
 
 def off_block(i, v, n_periods: int, vin, table, p: PlantParams, g, t_s: float):

@@ -184,7 +184,7 @@ def test_batched_equals_one_by_one():
 def test_off_block_is_the_plants_one_period_steps_composed(c_f):
     """The m-period OFF map of the long-horizon MPC against the plant itself: m calls of
     step_switch(u = 0), on states in CCM, crossing into DCM, blocked, and conducting again."""
-    from boostnet.plant import max_block_periods, off_block, off_table
+    from boostnet.plant import max_block_periods, off_block, off_current, off_table
 
     rng = np.random.default_rng(0)
     b = 20000
@@ -206,3 +206,8 @@ def test_off_block_is_the_plants_one_period_steps_composed(c_f):
         assert np.all(np.abs(vb - vv) <= 1e-11 * np.abs(vv))
         if n == 1:  # one period: the plant's own arithmetic
             assert np.array_equal(ib, ii) and np.array_equal(vb, vv)
+        if n == 1:  # off_current: the same current bit for bit, NaN states included
+            bad = rng.random(b) < 0.01
+            i_nan = np.where(bad, np.nan, i)
+            ref = off_block(i_nan, v, 1, vin, maps.table, p, g, T)[0]
+            np.testing.assert_array_equal(off_current(i_nan, v, vin, maps), ref)
