@@ -78,11 +78,16 @@ def test_enumeration_horizon_one_equals_fast_path():
     p = PlantParams.broadcast(b, 10e-3, 0.1, 0.08)
     g = rng.uniform(0, 0.2, b)
     ctx = ControlContext(t_s=50e-6, model=p, maps=ModeMaps.build(p, g, 50e-6), g_s=g, vin_v=np.full(b, 70.0))
+    # a third of the states at zero current or at the diode's edge: blocked and DCM periods
     v, i, vref = rng.uniform(60, 110, b), rng.uniform(0, 40, b), np.full(b, 95.0)
+    i = np.where(rng.random(b) < 0.2, 0.0, np.where(rng.random(b) < 0.15, rng.uniform(0, 0.05, b), i))
     for cost in ("current_reference", "paper_literal"):
         fast = MPC(cost=cost).decide(v, i, vref, ctx)
         enum = MPC(cost=cost)._enumerate(v, i, vref, ctx)
         np.testing.assert_array_equal(fast, enum)
+        # N = 1's costs without the diode's zero search: the full successors' costs, bit for bit
+        staged = np.column_stack(MPC(cost=cost)._stage(i, v, vref, ctx)[4:])
+        np.testing.assert_array_equal(MPC(cost=cost).first_move_costs(v, i, vref, ctx), staged)
     assert sc.n_steps(50e-6) == 400
 
 

@@ -19,7 +19,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import ConfigError, check_number
-from ..plant import off_block
+from ..plant import off_block, off_current
 from .base import ControlContext, Controller
 
 COSTS = ("current_reference", "paper_literal")
@@ -70,9 +70,20 @@ class MPC(Controller):
             return i_off, v_off, i_on, v_on, (i_ref - i_off) ** 2, (i_ref - i_on) ** 2
         return i_off, v_off, i_on, v_on, (vref - v_off) ** 2, (vref - v_on) ** 2
 
+    def _one_step_costs(self, il_a, vc_v, vref_v, ctx):
+        """(c_off, c_on) of N = 1. The current-reference cost needs the successors' currents only:
+        :func:`off_current` gives the OFF one without the diode's zero search (the same bits)."""
+        if self.cost != "current_reference":
+            return self._stage(il_a, vc_v, vref_v, ctx)[4:]
+        m = ctx.maps
+        i_off = off_current(il_a, vc_v, ctx.vin_v, m)
+        i_on = m.on_ai * il_a + ctx.vin_v * m.on_bi
+        i_ref = self._i_ref(vc_v, vref_v, ctx)
+        return (i_ref - i_off) ** 2, (i_ref - i_on) ** 2
+
     def decide(self, vc_v, il_a, vref_v, ctx: ControlContext) -> np.ndarray:
         if self.horizon == 1:
-            *_, j_off, j_on = self._stage(il_a, vc_v, vref_v, ctx)
+            j_off, j_on = self._one_step_costs(il_a, vc_v, vref_v, ctx)
             return (j_on < j_off).astype(np.float64)
         return self._enumerate(vc_v, il_a, vref_v, ctx)
 
@@ -80,8 +91,7 @@ class MPC(Controller):
         """(B, 2): the cost of the best sequence that starts OFF (column 0) and ON (column 1): what a
         decision other than the expert's own costs it (the report's cost gap of an imitator)."""
         if self.horizon == 1:
-            *_, j_off, j_on = self._stage(il_a, vc_v, vref_v, ctx)
-            return np.column_stack([j_off, j_on])
+            return np.column_stack(self._one_step_costs(il_a, vc_v, vref_v, ctx))
         cost = self._costs(vc_v, il_a, vref_v, ctx)
         return np.column_stack([cost[0::2].min(axis=0), cost[1::2].min(axis=0)])
 
