@@ -87,8 +87,9 @@ def _runs(traces, ev: EvalView, scenario: str) -> tuple[list[str], dict]:
     """The controllers of ``scenario`` (report order, then the rest) and each one's
     (t_s, vc_v, il_a, vref_v) arrays in time order, non-finite values as NaN."""
     d = traces[traces["scenario"] == scenario]
-    ctrls = [c for c in ev.controllers if c in set(d["controller"])]
-    ctrls += sorted(set(d["controller"]) - set(ctrls))
+    present = set(d["controller"].unique())  # (a set of the column itself iterates row by row)
+    ctrls = [c for c in ev.controllers if c in present]
+    ctrls += sorted(present - set(ctrls))
     runs = {}
     for c in ctrls:
         r = d[d["controller"] == c].sort_values("t_s")
