@@ -19,7 +19,6 @@ from ..errors import ConfigError
 from .c_export import compile_c
 
 _DP = ctypes.POINTER(ctypes.c_double)
-_IP = ctypes.POINTER(ctypes.c_int)
 
 
 class CompiledANN:
@@ -36,7 +35,10 @@ class CompiledANN:
         self._score = getattr(self.lib, f"{prefix}_score")
         self._score.argtypes, self._score.restype = [ctypes.c_double] * d, ctypes.c_double
         self._decide_batch = getattr(self.lib, f"{prefix}_decide_batch")
-        self._decide_batch.argtypes, self._decide_batch.restype = [_DP] * d + [_IP, ctypes.c_int], None
+        # Addresses as void pointers: ``a.ctypes.data`` is an int, where ``data_as`` builds a ctypes
+        # object per argument (a closed loop calls this once a period, for every input).
+        _VP = ctypes.c_void_p
+        self._decide_batch.argtypes, self._decide_batch.restype = [_VP] * d + [_VP, ctypes.c_int], None
         self._score_batch = getattr(self.lib, f"{prefix}_score_batch")
         self._score_batch.argtypes, self._score_batch.restype = [_DP] * d + [_DP, ctypes.c_int], None
 
@@ -70,7 +72,12 @@ class CompiledANN:
         if n > np.iinfo(np.int32).max:
             raise ValueError("batch too large for the C int count")
         out = np.empty(n, dtype=np.intc) if out is None else out
-        self._decide_batch(*(c.ctypes.data_as(_DP) for c in cols), out.ctypes.data_as(_IP), n)
+        for c in cols:
+            if c.dtype != np.float64 or not c.flags.c_contiguous or c.shape[0] != n:
+                raise ValueError("columns must be contiguous float64 arrays of one length")
+        if out.dtype != np.intc or not out.flags.c_contiguous or out.shape[0] != n:
+            raise ValueError("out must be a contiguous int32 array of the columns' length")
+        self._decide_batch(*[c.ctypes.data for c in cols], out.ctypes.data, n)
         return out
 
     def decide_batch(self, X) -> np.ndarray:
@@ -113,8 +120,11 @@ class CtypesANNController(FeatureController):
         return cls(CompiledANN.build(export_dir, len(features), float32=float32, cc=cc), features, name=name)
 
     def decide(self, vc_v, il_a, vref_v, ctx: ControlContext) -> np.ndarray:
+        shape = np.shape(vc_v)
         cols = [
-            np.ascontiguousarray(np.broadcast_to(x, np.shape(vc_v)), dtype=np.float64)
+            x
+            if type(x) is np.ndarray and x.shape == shape and x.dtype == np.float64 and x.flags.c_contiguous
+            else np.ascontiguousarray(np.broadcast_to(x, shape), dtype=np.float64)
             for x in self.feature_values(vc_v, il_a, vref_v, ctx)
         ]
         return self.compiled.decide_columns(cols).astype(np.float64)

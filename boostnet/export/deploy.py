@@ -170,6 +170,13 @@ def _metric_table(res, b, *, band, steady_window_s, diverge_v):
     return {(int(g), k): float(v) for g, k, v in zip(m["segment"], m["metric"], m["value"])}
 
 
+def closed_loop_run(ctrl, scenarios, model: dict, *, seed: int = 0, diverge_v: float = 1000.0):
+    """One controller's batched run as :func:`closed_loop_check` makes it (divergence recorded)."""
+    from ..simulation import simulate
+
+    return simulate(scenarios, ctrl, model, seed=seed, on_diverge="record", diverge_v=diverge_v)
+
+
 def closed_loop_check(
     reference,
     compiled: CtypesANNController,
@@ -180,13 +187,16 @@ def closed_loop_check(
     band: float = 0.02,
     steady_window_s: float = 0.01,
     diverge_v: float = 1000.0,
+    reference_run=None,
 ) -> dict:
-    """Both controllers on the same scenarios (one batched run each): decisions and metrics compared."""
-    from ..simulation import simulate
+    """Both controllers on the same scenarios (one batched run each): decisions and metrics compared.
 
-    kw = {"seed": seed, "on_diverge": "record", "diverge_v": diverge_v}
-    ra = simulate(scenarios, reference, model, **kw)
-    rb = simulate(scenarios, compiled, model, **kw)
+    reference_run: :func:`closed_loop_run` of ``reference`` with these arguments, when the caller
+    has it already (the export stage's float32 check reuses the float64 check's)."""
+    if reference_run is None:
+        reference_run = closed_loop_run(reference, scenarios, model, seed=seed, diverge_v=diverge_v)
+    ra = reference_run
+    rb = closed_loop_run(compiled, scenarios, model, seed=seed, diverge_v=diverge_v)
     out = {}
     for b, sc in enumerate(scenarios):
         n = ra.samples(b)

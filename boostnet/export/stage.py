@@ -74,7 +74,10 @@ def run(cfg) -> dict:
             if scenarios and report["checks"]["c_float64"]["status"] == "ran":
                 ref = ANNController(arrays, features, name=f"ann_{m}")
                 ctrl = CtypesANNController.from_export(out, features, cc=cc, name=f"ann_{m}_c")
-                loop = deploy.closed_loop_check(ref, ctrl, scenarios, plant, seed=seed, **ev)
+                ref_run = deploy.closed_loop_run(ref, scenarios, plant, seed=seed, diverge_v=ev["diverge_v"])
+                loop = deploy.closed_loop_check(
+                    ref, ctrl, scenarios, plant, seed=seed, reference_run=ref_run, **ev
+                )
                 report["closed_loop"] = loop
                 report["passed"] = bool(report["passed"] and deploy.closed_loop_passed(loop, act))
                 if report["checks"]["c_float32"]["status"] == "ran":  # informative: float32 may differ
@@ -82,7 +85,7 @@ def run(cfg) -> dict:
                         out, features, float32=True, cc=cc, name=f"ann_{m}_c32"
                     )
                     report["closed_loop_float32"] = deploy.closed_loop_check(
-                        ref, ctrl32, scenarios, plant, seed=seed, **ev
+                        ref, ctrl32, scenarios, plant, seed=seed, reference_run=ref_run, **ev
                     )
             elif scenarios:
                 report["closed_loop"] = {"status": "skipped", "reason": "the C code was not compiled"}
