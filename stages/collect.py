@@ -6,12 +6,12 @@ python -m stages.collect sweep_dir=multirun/mismatch [out=...] [dpi=100]
 import hydra
 from omegaconf import DictConfig
 
-from boostnet.pipeline.entry import check_overrides
+from boostnet.pipeline.entry import run_checked
 
 
 @hydra.main(version_base="1.3", config_path="../conf", config_name="collect")
 def main(cfg: DictConfig) -> None:
-    # Imported here, after check_overrides: a refused command line imports nothing heavy.
+    # Imported here: a command line that does not compose imports nothing heavy.
     from boostnet.pipeline.runner import collect_main
     from boostnet.report.collect import run
 
@@ -19,5 +19,4 @@ def main(cfg: DictConfig) -> None:
 
 
 if __name__ == "__main__":
-    check_overrides("collect")  # Hydra's composition errors as one line, exit 2
-    main()
+    run_checked(main, "collect")  # Hydra's composition errors as one line, exit 2

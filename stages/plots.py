@@ -3,17 +3,16 @@
 import hydra
 from omegaconf import DictConfig
 
-from boostnet.pipeline.entry import check_overrides
+from boostnet.pipeline.entry import run_checked
 
 
 @hydra.main(version_base="1.3", config_path="../conf", config_name="config")
 def main(cfg: DictConfig) -> None:
-    # Imported here, after check_overrides: a refused command line imports nothing heavy.
+    # Imported here: a command line that does not compose imports nothing heavy.
     from boostnet.pipeline.runner import main as run_stage
 
     run_stage("plots", cfg)
 
 
 if __name__ == "__main__":
-    check_overrides()  # Hydra's composition errors as one line, exit 2
-    main()
+    run_checked(main)  # Hydra's composition errors as one line, exit 2

@@ -1,16 +1,19 @@
-"""The command line's overrides, composed before Hydra's own main runs: one line and exit 2.
+"""The command line's overrides as one line and exit 2 when they do not compose.
 
 Hydra reports a composition error (a mistyped key, an unknown group option, a malformed
-override) in several lines and exits 1. ``stages/<name>.py`` calls :func:`check_overrides` first:
-it composes the same config with Hydra's compose API and turns such an error into the project's
-one line (``key=value is not allowed: expected ...``), exit status 2, before anything is imported
-or written. A multirun is checked at the first value of each sweep. Command lines with flags it
-does not know (``--help``, ``--info``, ``--shell-completion``, ...) are left to Hydra.
+override) in several lines and exits 1. ``stages/<name>.py`` runs its Hydra main through
+:func:`run_checked`, which turns such an error into the project's one line (``key=value is not
+allowed: expected ...``), exit status 2, before anything is imported or written. A command line
+that composes is composed by Hydra alone: the project's own composition runs only once Hydra's
+has failed, to say why. A multirun is checked first (:func:`check_overrides`), at the first
+value of each sweep, before any job starts. Command lines with flags it does not know
+(``--help``, ``--info``, ``--shell-completion``, ...) are left to Hydra.
 """
 
 from __future__ import annotations
 
 import difflib
+import os
 import re
 import sys
 from pathlib import Path
@@ -83,6 +86,58 @@ def check_overrides(config_name: str = "config", argv: list[str] | None = None) 
     if line is not None:
         print(f"error: {line}", file=sys.stderr)
         sys.exit(2)
+
+
+#: Whether a stage's body has started in this process (:func:`job_started`), and the user's own
+#: HYDRA_FULL_ERROR, which :func:`run_checked` sets while Hydra composes.
+_STATE = {"started": False, "set": False, "full_error": None}
+
+
+def run_checked(main, config_name: str = "config") -> None:
+    """Run a stage's Hydra ``main``; a command line that does not compose gets one line, exit 2.
+
+    While Hydra composes, HYDRA_FULL_ERROR=1 lets its composition error through to here instead of
+    Hydra's several lines; the stage's body restores the user's setting first thing
+    (:func:`job_started`), so an error inside the body is reported as Hydra reports it."""
+    check_package(sys.argv[0])
+    parsed = overrides_of(sys.argv[1:])
+    if parsed is None or parsed[2]:  # Hydra's own flags, and multiruns: checked before Hydra runs
+        check_overrides(config_name)
+        main()
+        return
+    _STATE["full_error"], _STATE["set"] = os.environ.get("HYDRA_FULL_ERROR"), True
+    os.environ["HYDRA_FULL_ERROR"] = "1"
+    try:
+        main()
+    except Exception:
+        if _STATE["started"]:
+            raise  # the body's own error, with the user's HYDRA_FULL_ERROR=1
+        _restore_full_error()
+        overrides, name, _ = parsed
+        line = composition_error(name or config_name, overrides)
+        if line is None:
+            raise  # Hydra failed where the project's composition does not: Hydra's own error
+        print(f"error: {line}", file=sys.stderr)
+        sys.exit(2)
+    finally:
+        _restore_full_error()
+
+
+def job_started() -> None:
+    """Called by a stage's body as it starts: Hydra has composed; errors from here on are the
+    body's, and HYDRA_FULL_ERROR is the user's again."""
+    _STATE["started"] = True
+    _restore_full_error()
+
+
+def _restore_full_error() -> None:
+    if not _STATE["set"]:
+        return
+    _STATE["set"] = False
+    if _STATE["full_error"] is None:
+        os.environ.pop("HYDRA_FULL_ERROR", None)
+    else:
+        os.environ["HYDRA_FULL_ERROR"] = _STATE["full_error"]
 
 
 def check_package(stage_file: str) -> None:

@@ -21,6 +21,7 @@ import numpy as np
 from boostnet.errors import CheckFailed, ConfigError, MissingArtifactError, SimulationError, within
 
 from . import settings as settings_schema
+from .entry import job_started
 from .graph import STAGES
 from .lineage import check_stage_folder, destination
 from .paths import ROOT, SCENARIO_DIR, project_path
@@ -219,6 +220,7 @@ def _exit(code: int, line: str) -> None:
 
 def main(stage: str, cfg) -> None:
     """The Hydra entry's whole work: :func:`run` with bad input turned into one line and exit 2."""
+    job_started()
     try:
         run(stage, cfg)
     except MissingArtifactError as exc:  # the library names the stage; how to run it is ours to say
@@ -292,6 +294,7 @@ def check_sweep_records(sweep_dir: Path) -> None:
 def collect_main(cfg, collect) -> None:
     """``stages.collect``: gather a sweep folder with ``collect`` (the entry passes
     boostnet.report.collect.run: the pipeline does not import the report layer), one-line errors."""
+    job_started()
     try:
         collect(_collect_args(cfg))
     except (ConfigError, MissingArtifactError) as exc:
