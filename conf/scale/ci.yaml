@@ -8,6 +8,8 @@ search:
   hidden: [2, 5, 8]
   seeds: 2
   epochs: 60
+  n_jobs: 1                 # fits of tens of ms: two worker processes, each importing torch, cost more than
+                            # they save (search stage 10.8 s -> 6.6 s on 2 cores); changes no result
   progress: false
 models:
   br:
@@ -24,6 +26,7 @@ dagger:                     # one short round: the stage's path, not its result 
   episodes: 8
   eval_episodes: 8
   epochs: 100
+  n_jobs: 1                 # as search.n_jobs above
   ablation:
     - [vref_v, vc_v, il_a]
     - [vref_v, vc_v, il_a, io_a]
