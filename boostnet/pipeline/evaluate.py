@@ -40,7 +40,7 @@ def replicate_metrics(stage, st, names, scenarios, plant, seed, ev) -> pd.DataFr
     """Every restart network of the train stage (``train/<model>/restarts/<seed>/``) in closed loop
     on the first paper scenario evaluated: how much the closed loop depends on the initialisation.
     Long form: model, seed, segment, metric, value. None when there is nothing to run."""
-    from boostnet.controllers.ann import ANNController
+    from boostnet.controllers.ann import ANNController, NetworkBatch
 
     sc = next((s for s in scenarios if s.name in PAPER_SCENARIOS), None)
     models = [
@@ -49,16 +49,33 @@ def replicate_metrics(stage, st, names, scenarios, plant, seed, ev) -> pd.DataFr
     if sc is None or not models:
         return None
     rows = []
+    options = {
+        "band": float(ev.band),
+        "steady_window_s": float(ev.steady_window_s),
+        "osc_window_s": float(ev.osc_window_s),
+        "diverge_v": float(ev.diverge_v),
+    }
     for m in models:
         seeds = sorted(
             {r.split("/")[3] for r in stage.meta("train")["outputs"] if r.startswith(f"train/{m}/restarts/")},
             key=int,
         )
-        for s in seeds:
-            arrays, meta = stage.network(f"train/{m}/restarts/{s}", "train")
-            ctrl = ANNController(arrays, meta["features"], name=f"ann_{m}")
+        nets = [stage.network(f"train/{m}/restarts/{s}", "train") for s in seeds]
+        features = [meta["features"] for _, meta in nets]
+        # One batched run, a row per restart (rows are independent: the same bits as one run each),
+        # unless the restarts differ in inputs or the scenario's noise would be drawn for the batch.
+        if sc.noise or any(f != features[0] for f in features):
+            groups = [
+                ([k], ANNController(a, f, name=f"ann_{m}"))
+                for k, ((a, _), f) in enumerate(zip(nets, features))
+            ]
+        else:
+            groups = [
+                (list(range(len(nets))), NetworkBatch([a for a, _ in nets], features[0], 1, name=f"ann_{m}"))
+            ]
+        for ks, ctrl in groups:
             res = simulate(
-                [sc],
+                [sc] * len(ks),
                 ctrl,
                 plant,
                 shadow=make_expert(asdict(st.expert)),
@@ -66,17 +83,14 @@ def replicate_metrics(stage, st, names, scenarios, plant, seed, ev) -> pd.DataFr
                 on_diverge="record",
                 diverge_v=float(ev.diverge_v),
             )
-            met = res.metrics(
-                pwm=ctrl.pwm,
-                band=float(ev.band),
-                steady_window_s=float(ev.steady_window_s),
-                osc_window_s=float(ev.osc_window_s),
-                diverge_v=float(ev.diverge_v),
-            )
-            met = met[met["metric"].isin(REPLICATE_METRICS)]
-            rows.append(
-                met.assign(model=m, seed=int(s))[["model", "seed", "scenario", "segment", "metric", "value"]]
-            )
+            for b, k in enumerate(ks):
+                met = res.metrics(b, pwm=ctrl.pwm, **options)
+                met = met[met["metric"].isin(REPLICATE_METRICS)]
+                rows.append(
+                    met.assign(model=m, seed=int(seeds[k]))[
+                        ["model", "seed", "scenario", "segment", "metric", "value"]
+                    ]
+                )
     return pd.concat(rows, ignore_index=True) if rows else None
 
 
