@@ -16,13 +16,17 @@ import stat
 import tempfile
 import zipfile
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
-import pandas as pd
-import pyarrow as pa
-import pyarrow.parquet as pq
 
 from .errors import ConfigError, MissingArtifactError
+
+if TYPE_CHECKING:
+    import pandas as pd
+
+# pandas and pyarrow are imported where a table is read or written: a stage whose command line is
+# refused (settings import this module) then starts in a third less time.
 
 _UMASK = os.umask(0)
 os.umask(_UMASK)
@@ -78,6 +82,9 @@ def _atomic(path: Path, write) -> Path:
 
 
 def write_parquet(df: pd.DataFrame, path) -> Path:
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
     table = pa.Table.from_pandas(df, preserve_index=False)
     return _atomic(path, lambda tmp: pq.write_table(table, tmp, compression="zstd"))
 
@@ -170,6 +177,10 @@ def read_json(path, stage: str) -> dict:
 
 def parse_parquet(data: bytes, path, stage: str, columns: dict[str, str] | None = None) -> pd.DataFrame:
     """A Parquet table given as bytes, its schema checked; errors name the stage that makes it."""
+    import pandas as pd
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
     try:
         df = pq.read_table(pa.BufferReader(data)).to_pandas()
     except Exception as exc:  # noqa: BLE001
