@@ -23,15 +23,7 @@ costs, and the error of its per-period linearisation.
 
 from __future__ import annotations
 
-import io
-import json
-import os
-import subprocess
-import sys
-import tarfile
-import tempfile
 import time
-from pathlib import Path
 
 import numpy as np
 from scipy.integrate import solve_ivp
@@ -41,10 +33,9 @@ from boostnet.scenario import parse_scenario
 from boostnet.simulation import simulate
 from boostnet.text import plural
 
+from . import baseline, load, quick_main, ratio_stats, stats, table, wall
 from . import bench_sim as bs
-from . import load, quick_main, ratio_stats, stats, table, wall
 
-ROOT = Path(__file__).resolve().parents[1]
 #: The commit before the microgrid loads (f150a02): "today's" resistor-only simulator.
 BASELINE = "1f65b06"
 CUTOUT_V = 50.0
@@ -90,72 +81,15 @@ print(json.dumps({"wall_s": dt, "setup_s": setup, "sha256": h.hexdigest(), "boos
 # ---------------------------------------------------------------------------------------------
 # 1. Resistor-only throughput: baseline commit against the working tree, fresh processes
 # ---------------------------------------------------------------------------------------------
-def extract_baseline(dest: Path, commit: str = BASELINE, root: Path = ROOT) -> str | None:
-    """``boostnet`` at ``commit`` into ``dest``; None when done, else why not (one line)."""
-    try:
-        out = subprocess.run(
-            ["git", "-C", str(root), "archive", "--format=tar", commit, "boostnet"],
-            capture_output=True,
-            check=False,
-            timeout=120,
-        )
-    except (OSError, subprocess.TimeoutExpired) as exc:
-        return f"git unavailable ({type(exc).__name__}: {exc})"
-    if out.returncode != 0:
-        msg = out.stderr.decode(errors="replace").strip().splitlines()
-        return f"git archive {commit} failed ({msg[-1] if msg else f'exit {out.returncode}'})"
-    with tarfile.open(fileobj=io.BytesIO(out.stdout)) as tf:
-        tf.extractall(dest, filter="data")
-    if not (dest / "boostnet" / "simulation.py").is_file():
-        return f"git archive {commit} holds no boostnet/simulation.py"
-    return None
-
-
-def child_run(pythonpath: list[Path], batch: int, periods: int, cwd: Path) -> dict:
-    """One timed run of bench_sim's workload in a fresh ``python -P`` (cwd without a boostnet)."""
-    env = dict(os.environ, PYTHONPATH=os.pathsep.join(str(p) for p in pythonpath))
-    out = subprocess.run(
-        [sys.executable, "-P", "-c", _CHILD, str(batch), str(periods)],
-        cwd=cwd,
-        env=env,
-        capture_output=True,
-        text=True,
-        timeout=600,
-    )
-    if out.returncode != 0:
-        raise RuntimeError(f"child run failed (exit {out.returncode}): {out.stderr.strip()[-2000:]}")
-    return json.loads(out.stdout.strip().splitlines()[-1])
-
-
 def side_by_side(batch: int, periods: int, reps: int) -> dict:
     """Rates (scen-periods/s) of the baseline and current simulators, interleaved, with the hashes."""
-    with tempfile.TemporaryDirectory(prefix="bench_mg_") as tmp:
-        tmp = Path(tmp)
-        base_dir = tmp / "baseline"
-        base_dir.mkdir()
-        why = extract_baseline(base_dir, BASELINE, ROOT)
-        if why is not None:
-            return {"skipped": f"baseline {BASELINE} not measured: {why}"}
-        work = tmp / "cwd"  # the children's cwd: holds no package
-        work.mkdir()
-        paths = {
-            "baseline": ([base_dir, ROOT], base_dir),  # its boostnet, bench/ from this tree
-            "current": ([ROOT], ROOT),
-        }
-        rate = {k: [] for k in paths}
-        setup = {k: [] for k in paths}
-        hashes = {k: set() for k in paths}
-        for rep in range(reps):
-            order = list(paths) if rep % 2 == 0 else list(paths)[::-1]
-            for name in order:
-                pp, pkg_root = paths[name]
-                res = child_run(pp, batch, periods, work)
-                where = Path(res["boostnet"]).resolve()
-                if not where.is_relative_to(pkg_root / "boostnet"):
-                    raise RuntimeError(f"{name} run imported boostnet from {where}, not {pkg_root}")
-                rate[name].append(batch * periods / res["wall_s"])
-                setup[name].append(res["setup_s"])
-                hashes[name].add(res["sha256"])
+    got = baseline.side_by_side([BASELINE], [(batch, periods)], reps, code=_CHILD)
+    if "skipped" in got:
+        return got
+    row = got["sizes"][f"B={batch}"]
+    rate = {"baseline": row["rate"][BASELINE], "current": row["rate"]["current"]}
+    setup = {"baseline": row["extra"][BASELINE], "current": row["extra"]["current"]}
+    hashes = {"baseline": set(row["sha256"][BASELINE]), "current": set(row["sha256"]["current"])}
     ratio = ratio_stats(rate["current"], rate["baseline"])
     return {
         "batch": batch,
@@ -164,7 +98,7 @@ def side_by_side(batch: int, periods: int, reps: int) -> dict:
         "rate_baseline": rate["baseline"],
         "rate_current": rate["current"],
         "ratio": ratio,
-        "setup_s": {k: stats(v, "s") for k, v in setup.items()},
+        "setup_s": {k: stats([x["setup_s"] for x in v], "s") for k, v in setup.items()},
         "within_10pct": bool(ratio["median"] >= 0.9),
         "sha256": {k: sorted(v) for k, v in hashes.items()},
         "byte_identical": len(hashes["baseline"] | hashes["current"]) == 1,

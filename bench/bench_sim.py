@@ -166,5 +166,67 @@ def run(quick: bool = False, repeats: int | None = None) -> dict:
     )
 
 
+#: The simulators this tree's is timed against (issue 33's speed regression): 26110ce, the last one
+#: before the regression was measured; ef54423, the commit before the regression was undone.
+COMMITS = {
+    "26110ce": "before the regression (MPC without the diode in its prediction)",
+    "ef54423": "the commit before the fix",
+}
+
+
+def run_commits(quick: bool = False, repeats: int | None = None) -> dict:
+    """The same workload at B = 1, 100 and 10 000 under each commit of :data:`COMMITS` and this tree,
+    each measurement in a fresh process (bench/baseline.py), interleaved."""
+    from . import baseline
+
+    before = load()
+    if quick:  # the code path only: one commit, one size, one repeat
+        commits, sizes, reps = ["ef54423"], [(1, 200)], repeats or 1
+    else:
+        commits, sizes, reps = list(COMMITS), [(1, 4000), (100, 2000), (10_000, 500)], repeats or 5
+    got = baseline.side_by_side(commits, sizes, reps)
+    rows = []
+    if "skipped" not in got:
+        for key, r in got["sizes"].items():
+            b = int(key.split("=")[1])
+            for name in [*commits, "current"]:
+                rate = stats(r["rate"][name], "M scen-periods/s", 1e-6)
+                ns = r["ns_per_scen_period"][name]
+                us = stats([b / x * 1e6 for x in r["rate"][name]], "us/period")
+                vs = {c: r["ratio_vs"][c] for c in commits} if name == "current" else {}
+                same = "-" if name == "current" else ("yes" if r["identical_to_current"][name] else "no")
+                rows.append([b, r["periods"], name, rate, ns, us, *(vs.get(c) for c in commits), same])
+    note = (
+        f"Median [min-max] of {reps} repeats; each measurement one fresh `python -P -c` running bench_sim's "
+        "workload (this tree's bench/) with that commit's boostnet from `git archive` first on the path; "
+        "sides interleaved, the order rotating each repeat. Ratio = this tree's rate / the commit's, of the "
+        "same repeat (> 1: this tree is faster). 'same states': the final states hash equal to this tree's. "
+        + "; ".join(f"{c}: {why}" for c, why in COMMITS.items() if c in commits)
+        + ". At 26110ce the MPC predicted the OFF period without the diode, so its decisions (and states) "
+        "differ where the light loads reach discontinuous conduction."
+    )
+    if "skipped" in got:
+        note = f"{got['skipped']}. " + note
+    return table(
+        "sim_commits",
+        "Simulator throughput against earlier commits (fresh processes)",
+        [
+            "B",
+            "periods",
+            "simulator",
+            "M scen-periods/s",
+            "ns per scen-period",
+            "us per period",
+            *(f"ratio vs {c}" for c in commits),
+            "same states",
+        ],
+        rows,
+        note,
+        targets={f"ratio_vs_{c}_B1_B100": ">= 1" for c in commits if c == "26110ce"},
+        summary=got,
+        load_before=before,
+    )
+
+
 if __name__ == "__main__":
     quick_main(run, __doc__)

@@ -41,6 +41,7 @@ from . import check_table, fmt, git_commit, load
 ROOT = Path(__file__).resolve().parents[1]
 SECTIONS = (
     "sim",
+    "sim_commits",
     "microgrid",
     "accuracy",
     "trainer",
@@ -85,6 +86,10 @@ def run_section(name: str, args, out_dir: Path) -> dict:
         from . import bench_sim
 
         return bench_sim.run(args.quick, args.repeats)
+    if name == "sim_commits":
+        from . import bench_sim
+
+        return bench_sim.run_commits(args.quick, args.repeats)
     if name == "microgrid":
         from . import bench_microgrid
 
