@@ -202,8 +202,8 @@ def run_commits(quick: bool = False, repeats: int | None = None) -> dict:
         "sides interleaved, the order rotating each repeat. Ratio = this tree's rate / the commit's, of the "
         "same repeat (> 1: this tree is faster). 'same states': the final states hash equal to this tree's. "
         + "; ".join(f"{c}: {why}" for c, why in COMMITS.items() if c in commits)
-        + ". At 26110ce the MPC predicted the OFF period without the diode, so its decisions (and states) "
-        "differ where the light loads reach discontinuous conduction."
+        + ". At 26110ce the MPC predicted the OFF period without the diode: its decisions may differ where "
+        "a light load reaches discontinuous conduction ('same states' says whether they did on this workload)."
     )
     if "skipped" in got:
         note = f"{got['skipped']}. " + note

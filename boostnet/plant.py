@@ -404,17 +404,27 @@ def step_switch(i, v, u, vin, maps: ModeMaps, p: PlantParams, g, t_s: float, j=N
 
     ``j``: the load's current sink per scenario (ZIP loads; ``maps`` built with ``sink=True``)."""
     on = u > 0.5
-    i_on, v_on = maps.predict_on(i, v, vin, j)
+    n_on = np.count_nonzero(on)
+    # Where every row takes one branch (a batch of one always does) only that branch is evaluated:
+    # the same values as the general case, in half the array operations.
+    if n_on == on.size:
+        return maps.predict_on(i, v, vin, j)
     i_off, v_off = maps.predict_off(i, v, vin, j)
-    i_new = np.where(on, i_on, i_off)
-    v_new = np.where(on, v_on, v_off)
-    off = ~on
     # Diode already blocked at the period start: the capacitor just discharges into the load.
-    blocked = off & (i <= 0.0) & (v >= vin)
+    if n_on:
+        i_on, v_on = maps.predict_on(i, v, vin, j)
+        i_new, v_new = np.where(on, i_on, i_off), np.where(on, v_on, v_off)
+        off = ~on
+        blocked = off & (i <= 0.0) & (v >= vin)
+    else:
+        v_on, i_new, v_new = None, i_off, v_off
+        blocked = (i <= 0.0) & (v >= vin)
     if blocked.any():
+        if v_on is None:
+            v_on = maps.predict_on(i, v, vin, j)[1]
         i_new = np.where(blocked, 0.0, i_new)
         v_new = np.where(blocked, v_on, v_new)
-    dcm = off & ~blocked & (i_off < 0.0)
+    dcm = (off & ~blocked & (i_off < 0.0)) if n_on else (~blocked & (i_off < 0.0))
     if dcm.any():
         idx = np.flatnonzero(dcm)
         i_new[idx], v_new[idx] = _dcm_finish(

@@ -53,7 +53,8 @@ class MPC(Controller):
 
     def _i_ref(self, v, vref, ctx):
         bias = v * v * ctx.g_s / ctx.vin_v if self.load_feedforward else self.i_bias_a
-        return np.clip(self.k_a_per_v * (vref - v) + bias, 0.0, self.i_max_a)
+        # np.minimum(np.maximum(.)) is np.clip's arithmetic without its Python wrapper (hot path)
+        return np.minimum(np.maximum(self.k_a_per_v * (vref - v) + bias, 0.0), self.i_max_a)
 
     def _branches(self, i, v, ctx):
         """Both successors of each state: (i_off, v_off, i_on, v_on), the plant's own steps."""
