@@ -30,8 +30,14 @@ import numpy as np
 import boostnet
 from bench import bench_sim as bs
 b, n = int(sys.argv[1]), int(sys.argv[2])
-bs.run_vectorised(bs.make_scenarios(8, 20))
-sc = bs.make_scenarios(b, n)
+kind = sys.argv[3] if len(sys.argv) > 3 else "resistor"
+if kind == "resistor":
+    make = bs.make_scenarios
+else:  # a third of each load as resistor, constant current and constant power (bench_microgrid)
+    from bench import bench_microgrid as bm
+    make = lambda b, n: bm.make_zip_scenarios(b, n, kind)
+bs.run_vectorised(make(8, 20))
+sc = make(b, n)
 gc.collect()
 t0 = time.perf_counter()
 il, vc = bs.run_vectorised(sc)
@@ -78,10 +84,13 @@ def child_run(pythonpath: list[Path], args: list, cwd: Path, code: str = CHILD) 
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
-def side_by_side(commits: list[str], sizes: list[tuple[int, int]], reps: int, code: str = CHILD) -> dict:
+def side_by_side(
+    commits: list[str], sizes: list[tuple[int, int]], reps: int, code: str = CHILD, kind: str = "resistor"
+) -> dict:
     """Rates (scen-periods/s) of every commit's simulator and this tree's (``current``), per batch
     size (B, periods), interleaved; ratios current / commit of the same repeat; the hashes.
-    ``{"skipped": why}`` when a commit cannot be extracted."""
+    ``kind``: the workload's loads (``resistor``, or bench_microgrid's ``zip``). ``{"skipped": why}``
+    when a commit cannot be extracted."""
     with tempfile.TemporaryDirectory(prefix="bench_base_") as tmp:
         tmp = Path(tmp)
         sides = {}
@@ -104,7 +113,7 @@ def side_by_side(commits: list[str], sizes: list[tuple[int, int]], reps: int, co
             for b, n in sizes:
                 for name in order:
                     pp, pkg_root = sides[name]
-                    res = child_run(pp, [b, n], work, code)
+                    res = child_run(pp, [b, n] if kind == "resistor" else [b, n, kind], work, code)
                     where = Path(res["boostnet"]).resolve()
                     if not where.is_relative_to(pkg_root / "boostnet"):
                         raise RuntimeError(f"{name} run imported boostnet from {where}, not {pkg_root}")

@@ -185,22 +185,31 @@ def run_commits(quick: bool = False, repeats: int | None = None) -> dict:
     else:
         commits, sizes, reps = list(COMMITS), [(1, 4000), (100, 2000), (10_000, 500)], repeats or 5
     got = baseline.side_by_side(commits, sizes, reps)
+    # ZIP loads (bench_microgrid's mixed load) against the commit before the fix only: 26110ce has none
+    zip_commits = [c for c in commits if c != "26110ce"]
+    got_zip = baseline.side_by_side(zip_commits, sizes[1:] or sizes, reps, kind="zip") if zip_commits else {}
     rows = []
-    if "skipped" not in got:
-        for key, r in got["sizes"].items():
+    for load_kind, res in (("resistor", got), ("ZIP", got_zip)):
+        if not res or "skipped" in res:
+            continue
+        for key, r in res["sizes"].items():
             b = int(key.split("=")[1])
-            for name in [*commits, "current"]:
+            for name in [*res["commits"], "current"]:
                 rate = stats(r["rate"][name], "M scen-periods/s", 1e-6)
                 ns = r["ns_per_scen_period"][name]
                 us = stats([b / x * 1e6 for x in r["rate"][name]], "us/period")
-                vs = {c: r["ratio_vs"][c] for c in commits} if name == "current" else {}
+                vs = {c: r["ratio_vs"][c] for c in res["commits"]} if name == "current" else {}
                 same = "-" if name == "current" else ("yes" if r["identical_to_current"][name] else "no")
-                rows.append([b, r["periods"], name, rate, ns, us, *(vs.get(c) for c in commits), same])
+                rows.append(
+                    [load_kind, b, r["periods"], name, rate, ns, us, *(vs.get(c) for c in commits), same]
+                )
     note = (
         f"Median [min-max] of {reps} repeats; each measurement one fresh `python -P -c` running bench_sim's "
         "workload (this tree's bench/) with that commit's boostnet from `git archive` first on the path; "
         "sides interleaved, the order rotating each repeat. Ratio = this tree's rate / the commit's, of the "
         "same repeat (> 1: this tree is faster). 'same states': the final states hash equal to this tree's. "
+        "ZIP: bench_microgrid's mixed load (a third of P_b each as resistor, constant current and constant "
+        "power), against the commits that have it. "
         + "; ".join(f"{c}: {why}" for c, why in COMMITS.items() if c in commits)
         + ". At 26110ce the MPC predicted the OFF period without the diode: its decisions may differ where "
         "a light load reaches discontinuous conduction ('same states' says whether they did on this workload)."
@@ -211,6 +220,7 @@ def run_commits(quick: bool = False, repeats: int | None = None) -> dict:
         "sim_commits",
         "Simulator throughput against earlier commits (fresh processes)",
         [
+            "loads",
             "B",
             "periods",
             "simulator",
@@ -223,7 +233,7 @@ def run_commits(quick: bool = False, repeats: int | None = None) -> dict:
         rows,
         note,
         targets={f"ratio_vs_{c}_B1_B100": ">= 1" for c in commits if c == "26110ce"},
-        summary=got,
+        summary={"resistor": got, "zip": got_zip},
         load_before=before,
     )
 
