@@ -116,7 +116,7 @@ def run_checked(main, config_name: str = "config") -> None:
         overrides, name, _ = parsed
         line = composition_error(name or config_name, overrides)
         if line is None:
-            raise  # Hydra failed where the project's composition does not: Hydra's own error
+            raise  # Hydra failed where the project's composition does not: its traceback, exit 1
         print(f"error: {line}", file=sys.stderr)
         sys.exit(2)
     finally:
