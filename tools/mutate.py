@@ -225,7 +225,7 @@ MUTANTS: list[Mutant] = [
         MPC,
         [
             (
-                "return np.clip(self.k_a_per_v * (vref - v) + bias, 0.0, self.i_max_a)",
+                "return np.minimum(np.maximum(self.k_a_per_v * (vref - v) + bias, 0.0), self.i_max_a)",
                 "return np.minimum(self.k_a_per_v * (vref - v) + bias, self.i_max_a)",
             )
         ],
