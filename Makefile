@@ -105,11 +105,10 @@ $(STAMP): pyproject.toml
 install: $(STAMP) ## Create .venv and install (skipped when nothing changed)
 
 # pytest-xdist: one test file per worker (--dist loadfile keeps module fixtures, e.g. the make/DVC
-# pipelines of test_engines.py, on one worker), heaviest files first (tests/conftest.py HEAVY_FILES;
-# --no-loadscope-reorder keeps that order). TEST_WORKERS=0 runs everything in this process.
+# pipelines of test_engines.py, on one worker). TEST_WORKERS=0 runs everything in this process.
 TEST_WORKERS ?= auto
 test: $(STAMP) ## Run the test suite (TEST_WORKERS=auto|N|0; TEST_ARGS="-k plant" for a subset)
-	$(PY) -m pytest -q -n $(TEST_WORKERS) --dist loadfile --no-loadscope-reorder $(TEST_ARGS)
+	$(PY) -m pytest -q -n $(TEST_WORKERS) --dist loadfile $(TEST_ARGS)
 
 $(DATA)/.make/%.args:
 	@mkdir -p $(@D) && touch $@
