@@ -15,6 +15,7 @@ stages:
     - conf/scenario/${simulate.scenario}.yaml
     - boostnet/__init__.py
     - boostnet/artifact_io.py
+    - boostnet/constraints.py
     - boostnet/controllers/__init__.py
     - boostnet/controllers/ann.py
     - boostnet/controllers/base.py
@@ -55,6 +56,7 @@ stages:
     - data/simulate
     - boostnet/__init__.py
     - boostnet/artifact_io.py
+    - boostnet/constraints.py
     - boostnet/controllers/__init__.py
     - boostnet/controllers/ann.py
     - boostnet/controllers/base.py
@@ -106,6 +108,7 @@ stages:
     - conf/scenario/select
     - boostnet/__init__.py
     - boostnet/artifact_io.py
+    - boostnet/constraints.py
     - boostnet/controllers/__init__.py
     - boostnet/controllers/ann.py
     - boostnet/controllers/base.py
@@ -164,6 +167,7 @@ stages:
     - conf/scenario/select
     - boostnet/__init__.py
     - boostnet/artifact_io.py
+    - boostnet/constraints.py
     - boostnet/controllers/__init__.py
     - boostnet/controllers/ann.py
     - boostnet/controllers/base.py
@@ -214,6 +218,7 @@ stages:
     - conf/scenario
     - boostnet/__init__.py
     - boostnet/artifact_io.py
+    - boostnet/constraints.py
     - boostnet/controllers/__init__.py
     - boostnet/controllers/ann.py
     - boostnet/controllers/base.py
@@ -257,6 +262,7 @@ stages:
     - conf/scenario
     - boostnet/__init__.py
     - boostnet/artifact_io.py
+    - boostnet/constraints.py
     - boostnet/controllers/__init__.py
     - boostnet/controllers/ann.py
     - boostnet/controllers/base.py
@@ -302,6 +308,7 @@ stages:
     - data/split
     - boostnet/__init__.py
     - boostnet/artifact_io.py
+    - boostnet/constraints.py
     - boostnet/controllers/__init__.py
     - boostnet/controllers/ann.py
     - boostnet/controllers/base.py
@@ -349,6 +356,7 @@ stages:
     - data/cost
     - boostnet/__init__.py
     - boostnet/artifact_io.py
+    - boostnet/constraints.py
     - boostnet/controllers/__init__.py
     - boostnet/controllers/ann.py
     - boostnet/controllers/base.py

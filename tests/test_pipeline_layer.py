@@ -139,6 +139,7 @@ CORE = (
     "boostnet.metrics",
     "boostnet.imitation",
     "boostnet.errors",
+    "boostnet.constraints",
     "boostnet.artifact_io",
     "boostnet.dataset",
     "boostnet.tuning",

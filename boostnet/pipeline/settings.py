@@ -14,63 +14,14 @@ import numbers
 from dataclasses import dataclass, field, fields, is_dataclass
 from typing import get_args, get_type_hints
 
-from boostnet.errors import ConfigError, check_number, within
+from boostnet.constraints import Boolean, Constraint, Integer, Options, Real, Text
+from boostnet.errors import ConfigError, within
 from boostnet.network import C_ACTIVATIONS
 from boostnet.plant import MAX_RL_OHM
 
-
 # --- Value kinds: field(metadata=...) says what a value may be ------------------------------------
-def _num(ok=lambda x: True, allowed="a finite number"):
-    def check(key, v):
-        check_number(key, v, ok, allowed, kind=numbers.Real)  # the one finite-number rule
-        return v  # as given: an integer stays an integer in the recorded config
-
-    return check
-
-
-def _int(minimum=None, maximum=None, allow_none=False):
-    if minimum is not None and maximum is not None:
-        allowed = f"an integer in {minimum}..{maximum}"
-    else:
-        allowed = "an integer" + (f" >= {minimum}" if minimum is not None else "")
-    allowed += " or null" if allow_none else ""
-
-    def check(key, v):
-        if v is None and allow_none:
-            return None
-        if (
-            isinstance(v, bool)
-            or not isinstance(v, numbers.Integral)
-            or (minimum is not None and v < minimum)
-            or (maximum is not None and v > maximum)
-        ):
-            raise ConfigError(key, v, allowed)
-        return int(v)
-
-    return check
-
-
-def _bool(key, v):
-    if not isinstance(v, bool):
-        raise ConfigError(key, v, "true or false")
-    return v
-
-
-def _str(choices=None, allow_none=False):
-    def check(key, v):
-        if v is None and allow_none:
-            return None
-        if not isinstance(v, str) or not v.strip() or (choices is not None and v not in choices):
-            raise ConfigError(
-                key,
-                v,
-                f"one of {list(choices)}"
-                if choices
-                else "a non-empty string" + (" or null" if allow_none else ""),
-            )
-        return v
-
-    return check
+# The constraints of boostnet.constraints (Real, Integer, Options, Text, Boolean): each checks a
+# value and lists the values it must refuse, from which tests/test_constraints.py makes its cases.
 
 
 def _list(item, allowed, nonempty=True, unique=False):
@@ -112,10 +63,11 @@ MAX_JOBS = 64  # worker processes: each holds a copy of the data (and leaves a m
 MIN_DPI, MAX_DPI = 10, 600
 MAX_DECISION_GRID = 1000  # points per axis: n^2 MPC evaluations per decision map
 MIN_HTML_BYTES = 100_000  # smaller than the text of any report: a budget no dpi can meet
-POSITIVE = _num(lambda x: x > 0, "a finite number > 0")
-NONNEG = _num(lambda x: x >= 0, "a finite number >= 0")
-FRACTION = _num(lambda x: 0 < x < 1, "a fraction in (0, 1)")
-NAME = _str()
+POSITIVE = Real(0, None, "neither")  # a finite number > 0
+NONNEG = Real(0, None, "left")  # a finite number >= 0
+FRACTION = Real(0, 1, "neither", allowed="a fraction in (0, 1)")
+NAME = Text()
+BOOL = Boolean()
 ANY = lambda key, v: v  # noqa: E731 - checked where it is used (a scenario reference, a mapping)
 
 
@@ -126,7 +78,7 @@ def _duration(key, v):
     fits = lambda x: 0 < x <= MAX_DURATION_S  # noqa: E731
     allowed = f"null or a number in (0, {MAX_DURATION_S:g}] s"
     try:
-        return _num(fits, allowed)(key, v)
+        return Real(0, MAX_DURATION_S, "right", allowed=allowed)(key, v)
     except ConfigError:
         raise ConfigError(key, v, allowed + seconds_hint(v, fits)) from None
 
@@ -141,29 +93,29 @@ def _features(key, v):
     from boostnet.controllers.ann import FEATURES  # what a closed-loop network can measure
 
     return _list(
-        _str(tuple(FEATURES)), f"a non-empty list of distinct names from {sorted(FEATURES)}", unique=True
+        Options(tuple(FEATURES)), f"a non-empty list of distinct names from {sorted(FEATURES)}", unique=True
     )(key, v)
 
 
 def _models(key, v):
     from .registry import MODELS
 
-    return _list(_str(tuple(MODELS)), f"a non-empty list of distinct names from {list(MODELS)}", unique=True)(
-        key, v
-    )
+    return _list(
+        Options(tuple(MODELS)), f"a non-empty list of distinct names from {list(MODELS)}", unique=True
+    )(key, v)
 
 
 def _model(key, v):
     from .registry import MODELS
 
-    return _str(tuple(MODELS))(key, v)
+    return Options(tuple(MODELS))(key, v)
 
 
 def _hidden_list(key, v):
     allowed = f"a non-empty list of at most {MAX_HIDDEN_SIZES} distinct integers in 1..{MAX_HIDDEN}"
     if isinstance(v, (list, tuple)) and len(v) > MAX_HIDDEN_SIZES:
         raise ConfigError(key, f"<{len(v)} sizes>", allowed)
-    return _list(_int(1, MAX_HIDDEN), allowed, unique=True)(key, v)
+    return _list(Integer(1, MAX_HIDDEN), allowed, unique=True)(key, v)
 
 
 def one_or_list(v):
@@ -184,7 +136,7 @@ def controllers_allowed(user=()) -> str:
 def _controllers(key, v):
     """Names only here; :func:`load` checks each against the registry and the controllers section."""
     v = one_or_list(v)
-    return _list(_str(), controllers_allowed(), unique=True)(key, v)
+    return _list(Text(), controllers_allowed(), unique=True)(key, v)
 
 
 def _scenarios(key, v):
@@ -197,7 +149,7 @@ def _scenarios(key, v):
 class Paths:
     data_dir: str = kind(NAME)
     reports_dir: str = kind(NAME)
-    seed_from: str | None = kind(_str(allow_none=True))  # a data folder to link the inputs from
+    seed_from: str | None = kind(Text(none_ok=True))  # a data folder to link the inputs from
 
 
 @dataclass(frozen=True)
@@ -205,16 +157,16 @@ class Plant:
     name: str = kind(NAME)
     vin_v: float = kind(POSITIVE)
     l_h: float = kind(POSITIVE)
-    rl_ohm: float = kind(_num(lambda x: 0 <= x <= MAX_RL_OHM, f"a finite number in [0, {MAX_RL_OHM:g}]"))
+    rl_ohm: float = kind(Real(0, MAX_RL_OHM, "both"))
     c_f: float = kind(POSITIVE)
-    fs_hz: float = kind(_num(lambda x: 0 < x <= MAX_FS_HZ, f"a number in (0, {MAX_FS_HZ:g}] Hz"))
+    fs_hz: float = kind(Real(0, MAX_FS_HZ, "right", allowed=f"a number in (0, {MAX_FS_HZ:g}] Hz"))
 
 
 def _blocking(key, v):
     from boostnet.controllers.mpc_long import MAX_BLOCK_PERIODS
 
     allowed = f"a non-empty list of integers in 1..{MAX_BLOCK_PERIODS} (periods per move; the last repeats)"
-    return _list(_int(1, MAX_BLOCK_PERIODS), allowed)(key, v)
+    return _list(Integer(1, MAX_BLOCK_PERIODS), allowed)(key, v)
 
 
 #: The long-horizon expert's keys (cost ``voltage``, conf/expert/mpc_long.yaml); absent for the others.
@@ -224,43 +176,43 @@ LONG_EXPERT_KEYS = ("blocking", "w_v", "w_i", "w_sw", "i_limit_a", "search", "we
 @dataclass(frozen=True)
 class Expert:
     name: str = kind(NAME)
-    horizon: int = kind(_int(1, 14))  # moves; the enumeration MPC (cost != voltage) allows 1..10
-    cost: str = kind(_str(("current_reference", "paper_literal", "voltage")))
+    horizon: int = kind(Integer(1, 14))  # moves; the enumeration MPC (cost != voltage) allows 1..10
+    cost: str = kind(Options(("current_reference", "paper_literal", "voltage")))
     k_a_per_v: float = kind(POSITIVE)
-    i_bias_a: float = kind(_num())
+    i_bias_a: float = kind(Real())
     i_max_a: float = kind(POSITIVE)
-    load_feedforward: bool = kind(_bool)
+    load_feedforward: bool = kind(BOOL)
     blocking: list | None = kind(_blocking)
     w_v: float | None = kind(NONNEG)
     w_i: float | None = kind(NONNEG)
     w_sw: float | None = kind(NONNEG)
     i_limit_a: float | None = kind(
-        lambda k, v: None if v is None else _num(lambda x: x > 0, "null or a finite number > 0")(k, v)
+        Real(0, None, "neither", none_ok=True, allowed="null or a finite number > 0")
     )
-    search: str | None = kind(_str(("enumerate", "bnb")))
-    weight_by_length: bool | None = kind(_bool)
+    search: str | None = kind(Options(("enumerate", "bnb")))
+    weight_by_length: bool | None = kind(BOOL)
 
 
 @dataclass(frozen=True)
 class PIPaperGains:
-    kp: float = kind(_num())
-    ki: float = kind(_num())
-    d_max: float = kind(_num())
+    kp: float = kind(Real())
+    ki: float = kind(Real())
+    d_max: float = kind(Real())
 
 
 @dataclass(frozen=True)
 class PITunedGains:
-    kp_v: float = kind(_num())
-    ki_v: float = kind(_num())
-    kp_i: float = kind(_num())
-    ki_i: float = kind(_num())
-    i_max_a: float = kind(_num())
-    d_max: float = kind(_num())
+    kp_v: float = kind(Real())
+    ki_v: float = kind(Real())
+    kp_i: float = kind(Real())
+    ki_i: float = kind(Real())
+    i_max_a: float = kind(Real())
+    d_max: float = kind(Real())
 
 
 @dataclass(frozen=True)
 class FixedDutySetting:
-    duty: float = kind(_num())
+    duty: float = kind(Real())
 
 
 @dataclass(frozen=True)
@@ -317,7 +269,7 @@ def _user_entries(raw: dict, prefix: str) -> tuple[dict, dict]:
 class Simulate:
     scenario: str = kind(_scenario_ref)
     duration_s: float | None = kind(lambda k, v: None if v is None else _duration(k, v))
-    progress: bool = kind(_bool)
+    progress: bool = kind(BOOL)
 
 
 @dataclass(frozen=True)
@@ -325,26 +277,26 @@ class Split:
     train: float = kind(FRACTION)
     val: float = kind(FRACTION)
     test: float = kind(FRACTION)
-    stratify: bool = kind(_bool)
-    method: str = kind(_str(("random", "blocked")))
+    stratify: bool = kind(BOOL)
+    method: str = kind(Options(("random", "blocked")))
 
 
 @dataclass(frozen=True)
 class BRParams:
-    epochs: int = kind(_int(1))
+    epochs: int = kind(Integer(1))
     mu: float = kind(POSITIVE)
-    mu_dec: float = kind(_num(lambda x: 0 < x < 1, "a number in (0, 1)"))
-    mu_inc: float = kind(_num(lambda x: x > 1, "a number > 1"))
+    mu_dec: float = kind(Real(0, 1, "neither", allowed="a number in (0, 1)"))
+    mu_inc: float = kind(Real(1, None, "neither", allowed="a number > 1"))
     mu_max: float = kind(POSITIVE)
     min_grad: float = kind(NONNEG)
-    remove_constant: bool = kind(_bool)
-    min_grad_on: str = kind(_str(("data", "objective")))
+    remove_constant: bool = kind(BOOL)
+    min_grad_on: str = kind(Options(("data", "objective")))
 
 
 @dataclass(frozen=True)
 class MLPParams:
-    solver: str = kind(_str(("lbfgs", "adam", "sgd")))
-    max_iter: int = kind(_int(1))
+    solver: str = kind(Options(("lbfgs", "adam", "sgd")))
+    max_iter: int = kind(Integer(1))
     alpha: float = kind(NONNEG)
     tol: float = kind(POSITIVE)
 
@@ -359,21 +311,21 @@ class Models:
 class Search:
     models: list = kind(_models)
     hidden: list = kind(_hidden_list)
-    seeds: int = kind(_int(1))
-    epochs: int | None = kind(_int(1, allow_none=True))
+    seeds: int = kind(Integer(1))
+    epochs: int | None = kind(Integer(1, none_ok=True))
     select_by: str = kind(_model)
-    rule: str = kind(_str(("closed_loop", "one_se", "best")))
-    per_model: bool = kind(_bool)
+    rule: str = kind(Options(("closed_loop", "one_se", "best")))
+    per_model: bool = kind(BOOL)
     n_jobs: int = kind(_n_jobs)
-    progress: bool = kind(_bool)
+    progress: bool = kind(BOOL)
 
 
 @dataclass(frozen=True)
 class Train:
     models: list = kind(_models)
-    hidden: int | None = kind(_int(1, MAX_HIDDEN, allow_none=True))
-    restarts: int = kind(_int(1, 100))
-    select: str = kind(_str(("closed_loop", "val_accuracy", "evidence", "first")))
+    hidden: int | None = kind(Integer(1, MAX_HIDDEN, none_ok=True))
+    restarts: int = kind(Integer(1, 100))
+    select: str = kind(Options(("closed_loop", "val_accuracy", "evidence", "first")))
 
 
 @dataclass(frozen=True)
@@ -401,11 +353,11 @@ class Evaluate:
     steady_window_s: float = kind(POSITIVE)
     osc_window_s: float = kind(POSITIVE)
     diverge_v: float = kind(POSITIVE)
-    literal_check: bool = kind(_bool)
+    literal_check: bool = kind(BOOL)
     literal_horizons: list = kind(
-        _list(_int(1, 10), "a non-empty list of distinct integers in 1..10", unique=True)
+        _list(Integer(1, 10), "a non-empty list of distinct integers in 1..10", unique=True)
     )
-    progress: bool = kind(_bool)
+    progress: bool = kind(BOOL)
 
 
 @dataclass(frozen=True)
@@ -415,40 +367,40 @@ class Report:
     zoom_pre_s: float = kind(NONNEG)
     zoom_post_s: float = kind(POSITIVE)
     zoom_clip: float = kind(POSITIVE)
-    dpi: int = kind(_int(MIN_DPI, MAX_DPI))
-    max_html_bytes: int = kind(_int(MIN_HTML_BYTES))
+    dpi: int = kind(Integer(MIN_DPI, MAX_DPI))
+    max_html_bytes: int = kind(Integer(MIN_HTML_BYTES))
     decision_load_ohm: float = kind(POSITIVE)
-    decision_grid: int = kind(_int(2, MAX_DECISION_GRID))
+    decision_grid: int = kind(Integer(2, MAX_DECISION_GRID))
     tolerances: dict = kind(ANY)  # boostnet.report.claims checks its own keys
 
 
 @dataclass(frozen=True)
 class Export:
-    cc: str | None = kind(_str(allow_none=True))
-    max_listed: int = kind(_int(0))
+    cc: str | None = kind(Text(none_ok=True))
+    max_listed: int = kind(Integer(0))
     closed_loop: list = kind(_list(_scenario_ref, "a list of scenario names or paths", nonempty=False))
-    activation: str = kind(_str(C_ACTIVATIONS))
+    activation: str = kind(Options(C_ACTIVATIONS))
 
 
 @dataclass(frozen=True)
 class Dagger:
-    rounds: int = kind(_int(0))
-    episodes: int = kind(_int(1))
-    eval_episodes: int = kind(_int(1))
+    rounds: int = kind(Integer(0))
+    episodes: int = kind(Integer(1))
+    eval_episodes: int = kind(Integer(1))
     eval_overrides: dict | None = kind(
         lambda k, v: (
             v if v is None or isinstance(v, dict) else _fail(k, v, "null or a mapping of dataset.* keys")
         )
     )
-    hidden: int | None = kind(_int(1, MAX_HIDDEN, allow_none=True))
-    epochs: int = kind(_int(1))
-    restarts: int = kind(_int(1))
-    replicates: int = kind(_int(1))
+    hidden: int | None = kind(Integer(1, MAX_HIDDEN, none_ok=True))
+    epochs: int = kind(Integer(1))
+    restarts: int = kind(Integer(1))
+    replicates: int = kind(Integer(1))
     n_jobs: int = kind(_n_jobs)
     ablation: list = kind(_list(_features, "a list of feature lists", nonempty=False))
     heldout: list = kind(_list(_scenario_ref, "a list of scenario names or paths", nonempty=False))
-    baseline_network: str | None = kind(_str(allow_none=True))
-    progress: bool = kind(_bool)
+    baseline_network: str | None = kind(Text(none_ok=True))
+    progress: bool = kind(BOOL)
 
 
 @dataclass(frozen=True)
@@ -458,7 +410,7 @@ class Scale:
 
 @dataclass(frozen=True)
 class General:
-    controller_source: str = kind(_str(("dagger", "train")))
+    controller_source: str = kind(Options(("dagger", "train")))
 
 
 @dataclass(frozen=True)
@@ -499,7 +451,7 @@ class Settings:
     expert: Expert
     controllers: Controllers
     dagger: Dagger
-    seed: int = kind(_int(0, 2**31 - 1))  # seed + restart index must stay a valid 32-bit seed
+    seed: int = kind(Integer(0, 2**31 - 1))  # seed + restart index must stay a valid 32-bit seed
     simulate: Simulate = field()
     split: Split = field()
     features: list = kind(_features)
@@ -528,6 +480,23 @@ def _section_type(tp):
         if is_dataclass(a):
             return a
     return None
+
+
+def declared_constraints(cls=None, prefix: str = "") -> list[tuple[str, Constraint]]:
+    """(dotted key, constraint) of every field declared with a :mod:`boostnet.constraints`
+    constraint, in declaration order: what tests/test_constraints.py makes its bad-value cases of,
+    and docs/robustness.md's table of what each setting may be (tools/constraint_table.py)."""
+    cls = Settings if cls is None else cls
+    hints = get_type_hints(cls)
+    out = []
+    for f in fields(cls):
+        check = f.metadata.get("check")
+        if isinstance(check, Constraint):
+            out.append((f"{prefix}{f.name}", check))
+        sub = _section_type(hints[f.name])
+        if check is None and sub is not None:
+            out += declared_constraints(sub, f"{prefix}{f.name}.")
+    return out
 
 
 def _build(cls, raw, prefix: str):
