@@ -95,11 +95,6 @@ def check_resolvable(params: PlantParams, t_s: float) -> None:
         )
 
 
-def _cosh_sinhc(q2: Array, t: Array) -> tuple[Array, Array]:
-    """cosh(sqrt(q2) t) and sinh(sqrt(q2) t)/sqrt(q2), real for either sign of q2."""
-    return _OffFlow.hyperbolic(q2, np.sqrt(np.abs(q2)), q2 > 0, t)
-
-
 def on_coeffs(tau: Array, p: PlantParams, g: Array):
     """Switch ON over tau: i' = a_i i + vin b_i ; v' = a_v v (decoupled)."""
     a = p.rl_ohm / p.l_h
