@@ -49,12 +49,7 @@ def replicate_metrics(stage, st, names, scenarios, plant, seed, ev) -> pd.DataFr
     if sc is None or not models:
         return None
     rows = []
-    options = {
-        "band": float(ev.band),
-        "steady_window_s": float(ev.steady_window_s),
-        "osc_window_s": float(ev.osc_window_s),
-        "diverge_v": float(ev.diverge_v),
-    }
+    options = metric_options(st)
     for m in models:
         seeds = sorted(
             {r.split("/")[3] for r in stage.meta("train")["outputs"] if r.startswith(f"train/{m}/restarts/")},
