@@ -82,9 +82,9 @@ import numpy as np
 import pandas as pd
 
 from .controllers.base import ControlContext, Controller
-from .errors import ConfigError, SimulationError, check_number
+from .errors import ConfigError, check_number
 from .metrics import run_metrics, segment_bounds
-from .plant import ModeMaps, PlantParams, check_resolvable, step_pwm, step_switch
+from .plant import PlantParams, check_resolvable
 from .scenario import NAME_ALLOWED, NAME_PATTERN, Scenario, parse_scenario
 from .text import plural
 
@@ -489,34 +489,9 @@ def _groups(controllers) -> list[tuple[Controller, list[int]]]:
     return out
 
 
-def simulate_bus(  # noqa: C901 (tools/complexity.txt)
-    buses: list[BusScenario],
-    controllers,
-    model: dict,
-    *,
-    on_diverge: str = "record",
-    diverge_v: float = 1e4,
-) -> BusResult:
-    """Run B bus scenarios in lock-step (2B plant rows), one switching period per iteration.
-
-    ``controllers``: one Controller for both converters, or two (one per converter; the same object
-    twice decides for both at once). ``model``: the plant preset (``l_h``, ``c_f``, ``rl_ohm``,
-    ``fs_hz``) that each converter's ``*_scale`` factors multiply. ``on_diverge``: ``record`` (NaN
-    from then on) or ``raise`` a SimulationError.
-    """
-    if on_diverge not in ("record", "raise"):
-        raise ConfigError("on_diverge", on_diverge, "record or raise")
-    if not buses:
-        raise ConfigError("buses", buses, "at least one bus scenario")
-    groups = _groups(controllers)
-    names = [""] * N_CONVERTERS
-    pwm = [False] * N_CONVERTERS
-    for ctrl, ks in groups:
-        for k in ks:
-            names[k], pwm[k] = ctrl.name, bool(ctrl.pwm)
-    fs = float(model["fs_hz"])
-    t_s = 1.0 / fs
-    nb = len(buses)
+def _check_buses(buses, model: dict, t_s: float) -> None:
+    """Each bus's timing, and its coupling numbers within MAX_COUPLING (ConfigError otherwise)."""
+    fs = 1.0 / t_s
     for bus in buses:
         bus.scenario.check_timing(fs, f"bus {bus.name}")
         kappa = coupling_numbers(bus.converters, model)
@@ -531,157 +506,207 @@ def simulate_bus(  # noqa: C901 (tools/complexity.txt)
                 f"fs = {fs:g} Hz: T / (C (r_1 + r_2)) <= {MAX_COUPLING} (beyond, the cable equalises the "
                 "capacitors within a few periods and the per-period splitting is no longer accurate)",
             )
-    conv = [[bus.converters[k] for bus in buses] for k in range(N_CONVERTERS)]  # [k][b]
-    plants = [[c.plant(model) for c in conv[k]] for k in range(N_CONVERTERS)]
-    p = PlantParams(
-        *(
-            np.array([pl[key] for k in range(N_CONVERTERS) for pl in plants[k]])
-            for key in ("l_h", "c_f", "rl_ohm")
-        )
-    )
-    check_resolvable(p, t_s)
-    r = np.array([[c.cable_ohm for c in conv[k]] for k in range(N_CONVERTERS)])  # (2, B)
-    droop = np.array([[c.droop_ohm for c in conv[k]] for k in range(N_CONVERTERS)]).ravel()
-    scen = [bus.scenario for bus in buses]
-    n_each = np.array([sc.n_steps(t_s) for sc in scen])
-    n = int(n_each.max())
 
-    def rows(x):  # per bus (B,) -> per row (2B,), converter-major
-        return np.concatenate((x, x))
 
-    vref = np.array([sc.vref_v.value[0] for sc in scen], dtype=np.float64)
-    vin_b = np.array([sc.vin_v.value[0] for sc in scen], dtype=np.float64)
-    with np.errstate(divide="ignore"):
-        gr = np.array(
-            [0.0 if math.isinf(sc.load_ohm.value[0]) else 1.0 / sc.load_ohm.value[0] for sc in scen]
-        )
-    i_a = np.array([sc.load_a.value[0] if sc.load_a is not None else 0.0 for sc in scen])
-    p_w = np.array([sc.load_w.value[0] if sc.load_w is not None else 0.0 for sc in scen])
-    cutout = np.array([sc.load_cutout_v or 0.0 for sc in scen])
-    cut = np.zeros(nb, dtype=bool)
-    cut_at = np.full(nb, np.nan)
-    cuts = np.zeros(nb, dtype=np.int64)
-    collapses = np.zeros(nb, dtype=np.int64)
-    vc = rows(np.array([sc.initial.get("vc_v", sc.vin_v.value[0]) for sc in scen], dtype=np.float64))
-    il = rows(np.array([sc.initial.get("il_a", 0.0) for sc in scen], dtype=np.float64))
-    vin = rows(vin_b)
-    r_row = r.ravel()
+def _rows(x):
+    """Per bus (B,) -> per plant row (2B,), converter-major."""
+    return np.concatenate((x, x))
 
-    from .simulation import event_schedule, out_of_range  # the single-converter simulator's, reused
 
-    changes = event_schedule(scen, t_s, list(range(nb)))
+class _BusNetwork:
+    """The load part of a bus batch: the cables, the bus node and its shared ZIP load, which couple
+    each bus's two rows. Per period it linearises every row's output current about the period's
+    start (conductance ``g``, sink ``j``; module docstring) and applies the I/P part's cut-outs."""
 
-    def linearise(k_step, vc):
+    def __init__(self, conv, scen, t_s: float):
+        nb = len(scen)
+        self.nb, self.t_s = nb, t_s
+        self.r = np.array([[c.cable_ohm for c in conv[k]] for k in range(N_CONVERTERS)])  # (2, B)
+        self.r_row = self.r.ravel()
+        self.droop = np.array([[c.droop_ohm for c in conv[k]] for k in range(N_CONVERTERS)]).ravel()
+        self.vref = np.array([sc.vref_v.value[0] for sc in scen], dtype=np.float64)
+        self.vin = np.array([sc.vin_v.value[0] for sc in scen], dtype=np.float64)
+        with np.errstate(divide="ignore"):
+            self.gr = np.array(
+                [0.0 if math.isinf(sc.load_ohm.value[0]) else 1.0 / sc.load_ohm.value[0] for sc in scen]
+            )
+        self.i_a = np.array([sc.load_a.value[0] if sc.load_a is not None else 0.0 for sc in scen])
+        self.p_w = np.array([sc.load_w.value[0] if sc.load_w is not None else 0.0 for sc in scen])
+        self.cutout = np.array([sc.load_cutout_v or 0.0 for sc in scen])
+        self.cut = np.zeros(nb, dtype=bool)
+        self.cut_at = np.full(nb, np.nan)
+        self.cuts = np.zeros(nb, dtype=np.int64)
+        self.collapses = np.zeros(nb, dtype=np.int64)
+
+    def event(self, signal: str, idx, vals) -> bool:
+        """A scheduled step of the bus's inputs; True when it changed the input EMF."""
+        if signal == "vref_v":
+            self.vref[idx] = vals
+        elif signal == "vin_v":
+            self.vin[idx] = vals
+            return True
+        elif signal == "load_ohm":
+            self.gr[idx] = np.where(np.isinf(vals), 0.0, 1.0 / vals)
+        elif signal == "load_a":
+            self.i_a[idx] = vals
+            self.cut[idx] = False  # a scheduled step re-arms the cut-out
+        elif signal == "load_w":
+            self.p_w[idx] = vals
+            self.cut[idx] = False
+        return False
+
+    def _node(self, v2, on):
+        ia, pw = np.where(on, self.i_a, 0.0), np.where(on, self.p_w, 0.0)
+        return bus_voltage(v2, self.r, self.gr, ia, pw)
+
+    def linearise(self, k_step: int, vc):
         """The bus at the period start (cut-outs applied) and each row's (g, j, io)."""
-        v2 = vc.reshape(N_CONVERTERS, nb)
-        on = ~cut
-        ia, pw = np.where(on, i_a, 0.0), np.where(on, p_w, 0.0)
-        vb, d, disc = bus_voltage(v2, r, gr, ia, pw)
-        drawn = on & ((i_a > 0) | (p_w > 0))
-        new = drawn & ((disc < 0) | (vb < cutout))
+        v2 = vc.reshape(N_CONVERTERS, self.nb)
+        vb, d, disc = self._node(v2, ~self.cut)
+        drawn = ~self.cut & ((self.i_a > 0) | (self.p_w > 0))
+        new = drawn & ((disc < 0) | (vb < self.cutout))
         if new.any():
-            cut[new] = True
-            cuts[new] += 1
-            collapses[new & (disc < 0)] += 1
-            cut_at[new & np.isnan(cut_at)] = k_step * t_s
-            on = ~cut
-            ia, pw = np.where(on, i_a, 0.0), np.where(on, p_w, 0.0)
-            vb, d, disc = bus_voltage(v2, r, gr, ia, pw)
-        io = (vc - rows(vb)) / r_row
-        g = (1.0 - 1.0 / (r_row * rows(d))) / r_row
+            self.cut[new] = True
+            self.cuts[new] += 1
+            self.collapses[new & (disc < 0)] += 1
+            self.cut_at[new & np.isnan(self.cut_at)] = k_step * self.t_s
+            vb, d, disc = self._node(v2, ~self.cut)
+        io = (vc - _rows(vb)) / self.r_row
+        g = (1.0 - 1.0 / (self.r_row * _rows(d))) / self.r_row
         return vb, g, io - g * vc, io
 
-    vb, g, j, io = linearise(0, vc)
-    maps = ModeMaps.build(p, g, t_s, sink=True)
-    step = step_pwm if any(pwm) else step_switch
-    all_rows = np.arange(N_CONVERTERS * nb)
-    ctxs = []
-    for ctrl, ks in groups:
-        idx = np.concatenate([np.arange(k * nb, (k + 1) * nb) for k in ks])
-        gs = io[idx] / vc[idx]
-        ctx = ControlContext.at(p.take(idx), gs, vin[idx].copy(), t_s)
-        ctrl.reset(ctx)
-        ctxs.append((ctrl, idx, ctx, np.arange(idx.size)))
 
-    shape = (n + 1, N_CONVERTERS, nb)
-    tr = {key: np.full(shape, np.nan) for key in ("vc_v", "il_a", "io_a", "vref_v", "s")}
-    tr_vb = np.full((n + 1, nb), np.nan)
-    tr_vref = np.full((n + 1, nb), np.nan)
-    diverged = np.zeros(nb, dtype=bool)
-    diverged_at = np.full(nb, np.nan)
-    u = np.zeros(N_CONVERTERS * nb)
-    with np.errstate(over="ignore", invalid="ignore"):
-        for k in range(n + 1):
-            if k in changes:
-                for signal, idx, vals in changes[k]:
-                    if signal == "vref_v":
-                        vref[idx] = vals
-                    elif signal == "vin_v":
-                        vin_b[idx] = vals
-                        vin[:] = rows(vin_b)
-                        for _, ridx, ctx, _ in ctxs:
-                            ctx.vin_v[:] = vin[ridx]
-                    elif signal == "load_ohm":
-                        gr[idx] = np.where(np.isinf(vals), 0.0, 1.0 / vals)
-                    elif signal == "load_a":
-                        i_a[idx] = vals
-                        cut[idx] = False  # a scheduled step re-arms the cut-out
-                    elif signal == "load_w":
-                        p_w[idx] = vals
-                        cut[idx] = False
-                vb, g, j, io = linearise(k, vc)
-            elif k > 0:
-                vb, g, j, io = linearise(k, vc)
-            maps.update(all_rows, p, g, t_s)
-            vref_row = rows(vref) - droop * io
-            for ctrl, idx, ctx, local in ctxs:
-                ctx.g_s[:] = io[idx] / vc[idx]
-                ctx.maps.update(local, ctx.model, ctx.g_s, t_s)
-                u[idx] = ctrl.decide(vc[idx], il[idx], vref_row[idx], ctx)
-            tr["vc_v"][k] = vc.reshape(N_CONVERTERS, nb)
-            tr["il_a"][k] = il.reshape(N_CONVERTERS, nb)
-            tr["io_a"][k] = io.reshape(N_CONVERTERS, nb)
-            tr["vref_v"][k] = vref_row.reshape(N_CONVERTERS, nb)
-            tr["s"][k] = u.reshape(N_CONVERTERS, nb)
-            tr_vb[k], tr_vref[k] = vb, vref
-            if k == n:
-                break
-            il, vc = step(il, vc, u, vin, maps, p, g, t_s, j)
-            bad_row = out_of_range(vc, il, diverge_v)
-            if bad_row.any():
-                bad = bad_row.reshape(N_CONVERTERS, nb).any(axis=0)
-                new = bad & ~diverged
-                if new.any() and on_diverge == "raise":
-                    b = int(np.flatnonzero(new)[0])
-                    raise SimulationError(
-                        f"bus {buses[b].name}, controllers {'+'.join(names)}: state left the valid "
-                        f"range at t={(k + 1) * t_s:.6f} s"
-                    )
-                diverged_at[new] = (k + 1) * t_s
-                diverged |= bad
-                park = rows(diverged)  # harmless state; NaN in the traces from here on
-                vc = np.where(park, vin, vc)
-                il = np.where(park, 0.0, il)
-    for b in range(nb):
-        end = n_each[b] + 1
-        if diverged[b]:
-            end = min(end, int(round(diverged_at[b] / t_s)))
-        for arr in tr.values():
-            arr[end:, :, b] = np.nan
-        tr_vb[end:, b] = np.nan
-        tr_vref[end:, b] = np.nan
+class _BusBatch:
+    """B bus scenarios as 2B coupled rows of the one loop (:func:`boostnet.simulation.run_periods`):
+    the :class:`_BusNetwork` load part, the :class:`boostnet.simulation.Plant`, each controller's
+    view of its converters' rows, and the traces."""
+
+    def __init__(self, buses, groups, model: dict, t_s: float, pwm: bool):
+        from .simulation import Plant, event_schedule
+
+        conv = [[bus.converters[k] for bus in buses] for k in range(N_CONVERTERS)]  # [k][b]
+        plants = [[c.plant(model) for c in conv[k]] for k in range(N_CONVERTERS)]
+        p = PlantParams(
+            *(
+                np.array([pl[key] for k in range(N_CONVERTERS) for pl in plants[k]])
+                for key in ("l_h", "c_f", "rl_ohm")
+            )
+        )
+        check_resolvable(p, t_s)
+        scen = [bus.scenario for bus in buses]
+        self.n_each = np.array([sc.n_steps(t_s) for sc in scen])
+        self.n = n = int(self.n_each.max())
+        self.t_s, nb = t_s, len(scen)
+        self.net = net = _BusNetwork(conv, scen, t_s)
+        vc = _rows(np.array([sc.initial.get("vc_v", sc.vin_v.value[0]) for sc in scen], dtype=np.float64))
+        il = _rows(np.array([sc.initial.get("il_a", 0.0) for sc in scen], dtype=np.float64))
+        self.vb, g, j, self.io = net.linearise(0, vc)
+        self.plant = Plant(vc, il, _rows(net.vin), g, p, t_s, pwm=pwm, j=j)
+        self.all_rows = np.arange(N_CONVERTERS * nb)
+        self.views = []  # (controller, its rows, its context, the context's own row numbers)
+        for ctrl, ks in groups:
+            idx = np.concatenate([np.arange(k * nb, (k + 1) * nb) for k in ks])
+            ctx = ControlContext.at(p.take(idx), self.io[idx] / vc[idx], self.plant.vin[idx].copy(), t_s)
+            ctrl.reset(ctx)
+            self.views.append((ctrl, idx, ctx, np.arange(idx.size)))
+        self.changes = event_schedule(scen, t_s, list(range(nb)))
+        shape = (n + 1, N_CONVERTERS, nb)
+        self.tr = {key: np.full(shape, np.nan) for key in ("vc_v", "il_a", "io_a", "vref_v", "s")}
+        self.tr_vb = np.full((n + 1, nb), np.nan)
+        self.tr_vref = np.full((n + 1, nb), np.nan)
+        self.u = np.zeros(N_CONVERTERS * nb)
+
+    def inputs(self, k: int) -> None:
+        net, plant = self.net, self.plant
+        if k in self.changes:
+            for signal, idx, vals in self.changes[k]:
+                if net.event(signal, idx, vals):
+                    plant.vin[:] = _rows(net.vin)
+                    for _, ridx, ctx, _ in self.views:
+                        ctx.vin_v[:] = plant.vin[ridx]
+        if k > 0 or k in self.changes:  # (period 0's linearisation was the plant's start)
+            self.vb, plant.g, plant.j, self.io = net.linearise(k, plant.vc)
+        plant.refresh(self.all_rows)
+
+    def control(self, k: int):
+        plant, io, t_s, u = self.plant, self.io, self.t_s, self.u
+        vc, il = plant.vc, plant.il
+        vref_row = _rows(self.net.vref) - self.net.droop * io
+        for ctrl, idx, ctx, local in self.views:
+            ctx.g_s[:] = io[idx] / vc[idx]
+            ctx.maps.update(local, ctx.model, ctx.g_s, t_s)
+            u[idx] = ctrl.decide(vc[idx], il[idx], vref_row[idx], ctx)
+        tr, nb = self.tr, self.net.nb
+        tr["vc_v"][k] = vc.reshape(N_CONVERTERS, nb)
+        tr["il_a"][k] = il.reshape(N_CONVERTERS, nb)
+        tr["io_a"][k] = io.reshape(N_CONVERTERS, nb)
+        tr["vref_v"][k] = vref_row.reshape(N_CONVERTERS, nb)
+        tr["s"][k] = u.reshape(N_CONVERTERS, nb)
+        self.tr_vb[k], self.tr_vref[k] = self.vb, self.net.vref
+        return u
+
+
+def simulate_bus(
+    buses: list[BusScenario],
+    controllers,
+    model: dict,
+    *,
+    on_diverge: str = "record",
+    diverge_v: float = 1e4,
+) -> BusResult:
+    """Run B bus scenarios in lock-step (2B plant rows), one switching period per iteration.
+
+    ``controllers``: one Controller for both converters, or two (one per converter; the same object
+    twice decides for both at once). ``model``: the plant preset (``l_h``, ``c_f``, ``rl_ohm``,
+    ``fs_hz``) that each converter's ``*_scale`` factors multiply. ``on_diverge``: ``record`` (NaN
+    from then on) or ``raise`` a SimulationError. The loop is the single-converter simulator's
+    (:func:`boostnet.simulation.run_periods`), its rows coupled by the bus.
+    """
+    from .simulation import Watchdog, end_traces, run_periods
+
+    if on_diverge not in ("record", "raise"):
+        raise ConfigError("on_diverge", on_diverge, "record or raise")
+    if not buses:
+        raise ConfigError("buses", buses, "at least one bus scenario")
+    groups = _groups(controllers)
+    names = [""] * N_CONVERTERS
+    pwm = [False] * N_CONVERTERS
+    for ctrl, ks in groups:
+        for k in ks:
+            names[k], pwm[k] = ctrl.name, bool(ctrl.pwm)
+    t_s = 1.0 / float(model["fs_hz"])
+    _check_buses(buses, model, t_s)
+    system = _BusBatch(buses, groups, model, t_s, any(pwm))
+    nb = len(buses)
+
+    def describe(b, t, plant):
+        return (
+            f"bus {buses[b].name}, controllers {'+'.join(names)}: state left the valid range at t={t:.6f} s"
+        )
+
+    watchdog = Watchdog(
+        nb,
+        diverge_v,
+        on_diverge,
+        describe,
+        unit_of=lambda bad: bad.reshape(N_CONVERTERS, nb).any(axis=0),
+        rows_of=_rows,
+    )
+    run_periods(system.n, system, watchdog)
+    tr, net = system.tr, system.net
+    end_traces([*tr.values(), system.tr_vb, system.tr_vref], system.n_each, watchdog, t_s)
     return BusResult(
         buses=list(buses),
         controllers=tuple(names),
         pwm=tuple(pwm),
-        t_s=np.arange(n + 1) * t_s,
-        vbus_v=tr_vb,
-        vref_bus_v=tr_vref,
-        n_steps=n_each,
-        diverged=diverged,
-        diverged_at_s=diverged_at,
-        load_cut_at_s=cut_at,
-        load_cuts=cuts,
-        collapses=collapses,
+        t_s=np.arange(system.n + 1) * t_s,
+        vbus_v=system.tr_vb,
+        vref_bus_v=system.tr_vref,
+        n_steps=system.n_each,
+        diverged=watchdog.diverged,
+        diverged_at_s=watchdog.at_s,
+        load_cut_at_s=net.cut_at,
+        load_cuts=net.cuts,
+        collapses=net.collapses,
         **tr,
     )

@@ -285,7 +285,225 @@ def plant_batch(scenarios: list[Scenario], model: dict) -> tuple[PlantParams, Pl
     return PlantParams(**true), PlantParams.broadcast(b, *(model[k] for k in keys))
 
 
-def simulate(  # noqa: C901 (tools/complexity.txt)
+class Plant:
+    """The plant part of a batch: every row's state (``vc``, ``il``) and what drives it, its true
+    parameters ``p``, the load conductance ``g`` and current sink ``j`` it sees, the input EMF
+    ``vin``, and its one-period mode maps. Load and source parts write ``g``, ``j``, ``vin`` and
+    ``p`` and call :meth:`refresh` for the rows they changed; :meth:`advance` steps every row."""
+
+    def __init__(self, vc, il, vin, g, p: PlantParams, t_s: float, *, pwm: bool, j=None):
+        self.vc, self.il, self.vin, self.g, self.p, self.t_s, self.j = vc, il, vin, g, p, t_s, j
+        self.maps = ModeMaps.build(p, g, t_s, sink=j is not None)
+        self._step = step_pwm if pwm else step_switch
+
+    def refresh(self, idx) -> None:
+        self.maps.update(idx, self.p, self.g, self.t_s)
+
+    def advance(self, u) -> None:
+        self.il, self.vc = self._step(
+            self.il, self.vc, u, self.vin, self.maps, self.p, self.g, self.t_s, self.j
+        )
+
+    def park(self, rows) -> None:
+        """Diverged rows to a harmless state (their traces are NaN from then on)."""
+        self.vc = np.where(rows, self.vin, self.vc)
+        self.il = np.where(rows, 0.0, self.il)
+
+
+class Sensors:
+    """What the controllers measure of the plant's state: the scenarios' Gaussian sensor noise
+    (one draw for v, then one for i, per period) or the state itself."""
+
+    def __init__(self, scenarios: list[Scenario], seed: int):
+        self.sig_v = np.array([sc.noise.get("vc_v", 0.0) for sc in scenarios])
+        self.sig_i = np.array([sc.noise.get("il_a", 0.0) for sc in scenarios])
+        self.noisy = bool(np.any(self.sig_v > 0) or np.any(self.sig_i > 0))
+        self.rng = np.random.default_rng(seed)
+
+    def measure(self, vc, il) -> tuple[np.ndarray, np.ndarray]:
+        if not self.noisy:
+            return vc, il
+        b = vc.shape[0]
+        return vc + self.sig_v * self.rng.standard_normal(b), il + self.sig_i * self.rng.standard_normal(b)
+
+
+class Actuator:
+    """The switch: a scenario's decision applied in the same period, or one period late (its
+    ``delay_periods``: a computation delay)."""
+
+    def __init__(self, scenarios: list[Scenario]):
+        self.delayed = np.array([sc.delay_periods > 0 for sc in scenarios])
+        self.any = bool(self.delayed.any())
+        self.pending = np.zeros(len(scenarios))
+
+    def apply(self, d):
+        if not self.any:
+            return d
+        u = np.where(self.delayed, self.pending, d)
+        self.pending = d
+        return u
+
+
+class Watchdog:
+    """The divergence rule (:func:`out_of_range`) per unit of the batch (a scenario; a bus's two
+    rows): ``raise`` a SimulationError worded by ``describe(unit, t)``, or ``record`` the unit as
+    diverged and park its rows."""
+
+    def __init__(self, units: int, diverge_v: float, on_diverge: str, describe, unit_of=None, rows_of=None):
+        self.diverged = np.zeros(units, dtype=bool)
+        self.at_s = np.full(units, np.nan)
+        self.diverge_v, self.on_diverge, self.describe = diverge_v, on_diverge, describe
+        self.unit_of = unit_of  # rows -> units (None: one row per unit)
+        self.rows_of = rows_of  # units -> rows
+
+    def check(self, k: int, plant: Plant) -> None:
+        bad = out_of_range(plant.vc, plant.il, self.diverge_v)
+        if not bad.any():
+            return
+        if self.unit_of is not None:
+            bad = self.unit_of(bad)
+        new = bad & ~self.diverged
+        t = (k + 1) * plant.t_s
+        if new.any() and self.on_diverge == "raise":
+            raise SimulationError(self.describe(int(np.flatnonzero(new)[0]), t, plant))
+        self.at_s[new] = t
+        self.diverged |= bad
+        plant.park(self.diverged if self.rows_of is None else self.rows_of(self.diverged))
+
+
+def end_traces(arrays, n_each, watchdog: Watchdog, t_s: float) -> None:
+    """NaN in every trace (batch on the last axis) after its unit's end and after its divergence."""
+    for b in range(len(n_each)):
+        end = int(n_each[b]) + 1
+        if watchdog.diverged[b]:
+            end = min(end, int(round(watchdog.at_s[b] / t_s)))
+        for arr in arrays:
+            arr[end:, ..., b] = np.nan
+
+
+def run_periods(n: int, system, watchdog: Watchdog, bar=None) -> None:
+    """The simulation loop, one switching period per iteration: the inputs of period k (scheduled
+    events, then the load and source parts), the controllers' decision at sample k (recorded with
+    the state), then the plant's step and the divergence rule. ``system`` provides ``inputs(k)``,
+    ``control(k)`` (the applied switch states or duties) and ``plant``."""
+    with np.errstate(over="ignore", invalid="ignore"):
+        for k in range(n + 1):
+            system.inputs(k)
+            u = system.control(k)
+            if k == n:
+                break
+            system.plant.advance(u)
+            watchdog.check(k, system.plant)
+            if bar is not None and k % 1000 == 999:
+                bar.update(1000)
+
+
+TRACES = ("vref_v", "vc_v", "il_a", "s", "decision", "load_ohm", "vin_v", "vc_meas_v", "il_meas_a")
+
+
+class _Batch:
+    """One controller (and an optional shadow) on B independent scenarios: the parts of the loop.
+
+    Parts: the scheduled inputs (reference, resistive load and input EMF, per scenario), the
+    microgrid rows' load and source part (:class:`_Microgrid`), the :class:`Plant`, the
+    controllers' view (:class:`Sensors`, a ControlContext with their own model, load and input
+    voltage), the :class:`Actuator` and the traces. An update names the part it reaches."""
+
+    def __init__(self, scenarios, controller, model, shadow, seed, record):
+        t_s = 1.0 / float(model["fs_hz"])
+        true_p, model_p = plant_batch(scenarios, model)
+        check_resolvable(true_p, t_s)
+        self.t_s, self.n_each = t_s, np.array([sc.n_steps(t_s) for sc in scenarios])
+        self.n = n = int(self.n_each.max())
+        self.vref = np.array([sc.vref_v.value[0] for sc in scenarios], dtype=np.float64)
+        self.load = np.array([sc.load_ohm.value[0] for sc in scenarios], dtype=np.float64)
+        vin = np.array([sc.vin_v.value[0] for sc in scenarios], dtype=np.float64)
+        self.g = _conductance(self.load)  # the resistive part of each load
+        vc = np.array([sc.initial.get("vc_v", sc.vin_v.value[0]) for sc in scenarios], dtype=np.float64)
+        il = np.array([sc.initial.get("il_a", 0.0) for sc in scenarios], dtype=np.float64)
+        mg_rows = _microgrid_rows(scenarios)
+        self.mg = mg = _Microgrid(scenarios, true_p, t_s, n, mg_rows)
+        sink = mg.j if mg.active else None
+        self.plant = Plant(
+            vc, il, vin, self.g.copy(), mg.p if mg.active else true_p, t_s, pwm=controller.pwm, j=sink
+        )
+        self.ctx = ControlContext.at(model_p, self.g.copy(), vin.copy(), t_s)
+        self.sensors, self.actuator = Sensors(scenarios, seed), Actuator(scenarios)
+        self.controller, self.shadow, self.record = controller, shadow, record
+        controller.reset(self.ctx)
+        if shadow is not None:
+            shadow.reset(self.ctx)
+        self.changes = event_schedule(scenarios, t_s, mg_rows)
+        rows, batch = (n + 1 if record else 1), len(scenarios)
+        self.tr = {k: np.full((rows, batch), np.nan) for k in TRACES}
+        self.agree = np.zeros((rows, batch), dtype=bool) if shadow is not None else None
+        self.shadow_d = np.full((rows, batch), np.nan) if shadow is not None else None
+
+    def _event(self, signal, idx, vals, touched) -> None:
+        if signal == "vref_v":
+            self.vref[idx] = vals
+        elif signal == "vin_v":  # the EMF, and the input voltage the controllers measure
+            self.plant.vin[idx] = vals
+            self.ctx.vin_v[idx] = vals
+        elif signal == "load_ohm":  # the resistive part, as the plant and the controllers see it
+            self.load[idx] = vals
+            self.g[idx] = _conductance(vals)
+            self.plant.g[idx] = self.g[idx]
+            self.ctx.g_s[idx] = self.g[idx]
+            touched.append(idx)
+        else:
+            self.mg.event(signal, idx, vals)
+
+    def inputs(self, k: int) -> None:
+        if k in self.changes:
+            touched: list = []
+            for signal, idx, vals in self.changes[k]:
+                self._event(signal, idx, vals, touched)
+            if touched:
+                idx = np.unique(np.concatenate(touched))
+                self.plant.refresh(idx)
+                self.ctx.maps.update(idx, self.ctx.model, self.ctx.g_s, self.t_s)
+        self.vm, self.im = self.sensors.measure(self.plant.vc, self.plant.il)
+        if self.mg.active:
+            self._microgrid(k)
+
+    def _microgrid(self, k: int) -> None:
+        """The dynamic rows' load and source part: the plant's EMF, conductance and sink, and
+        the controllers' view of the load and of the input at its terminals."""
+        mg, plant, ctx = self.mg, self.plant, self.ctx
+        gz = mg.period(k, plant.vc, plant.il, plant.vin, self.g, plant.g, self.vm)
+        if mg.dyn.size:
+            plant.refresh(mg.dyn)
+        if gz is not None:
+            ctx.g_s[mg.zip] = gz
+            ctx.maps.update(mg.zip, ctx.model, ctx.g_s, self.t_s)
+        if mg.src.size:
+            ctx.vin_v[mg.src] = plant.vin[mg.src] - mg.r_series[mg.src] * self.im[mg.src]
+        elif mg.ramp.size:  # a ramped EMF without a series resistance: measured as it is
+            ctx.vin_v[mg.ramp] = plant.vin[mg.ramp]
+
+    def control(self, k: int):
+        vm, im, plant = self.vm, self.im, self.plant
+        d = self.controller.decide(vm, im, self.vref, self.ctx)
+        u = self.actuator.apply(d)
+        r = k if self.record else 0
+        if self.record or k == self.n:
+            tr = self.tr
+            tr["vref_v"][r], tr["vc_v"][r], tr["il_a"][r] = self.vref, plant.vc, plant.il
+            tr["s"][r], tr["decision"][r] = u, d
+            if self.mg.active:  # the load as it is, and the input at its terminals
+                tr["load_ohm"][r] = self.mg.load_now(plant.vc, self.g, self.load)
+                tr["vin_v"][r] = plant.vin - self.mg.r_series * plant.il
+            else:
+                tr["load_ohm"][r], tr["vin_v"][r] = self.load, plant.vin
+            tr["vc_meas_v"][r], tr["il_meas_a"][r] = vm, im
+        if self.shadow is not None:
+            self.shadow_d[r] = self.shadow.decide(vm, im, self.vref, self.ctx)
+            self.agree[r] = self.shadow_d[r] == d
+        return u
+
+
+def simulate(
     scenarios: list[Scenario],
     controller: Controller,
     model: dict,
@@ -307,52 +525,16 @@ def simulate(  # noqa: C901 (tools/complexity.txt)
     ``record`` the run as diverged (NaN from then on) and carry on with the others.
     record: keep full traces; with False only the final state is kept (benchmarks).
     """
-    t_s = 1.0 / float(model["fs_hz"])
-    batch = len(scenarios)
-    true_p, model_p = plant_batch(scenarios, model)
-    check_resolvable(true_p, t_s)
-    n_each = np.array([sc.n_steps(t_s) for sc in scenarios])
-    n = int(n_each.max())
+    system = _Batch(scenarios, controller, model, shadow, seed, record)
+    n, t_s = system.n, system.t_s
 
-    vref = np.array([sc.vref_v.value[0] for sc in scenarios], dtype=np.float64)
-    load = np.array([sc.load_ohm.value[0] for sc in scenarios], dtype=np.float64)
-    vin = np.array([sc.vin_v.value[0] for sc in scenarios], dtype=np.float64)
-    g = _conductance(load)
-    vc = np.array([sc.initial.get("vc_v", sc.vin_v.value[0]) for sc in scenarios], dtype=np.float64)
-    il = np.array([sc.initial.get("il_a", 0.0) for sc in scenarios], dtype=np.float64)
-    sig_v = np.array([sc.noise.get("vc_v", 0.0) for sc in scenarios])
-    sig_i = np.array([sc.noise.get("il_a", 0.0) for sc in scenarios])
-    noisy = bool(np.any(sig_v > 0) or np.any(sig_i > 0))
-    delayed = np.array([sc.delay_periods > 0 for sc in scenarios])
-    any_delay = bool(delayed.any())
-    rng = np.random.default_rng(seed)
+    def describe(b, t, plant):
+        return (
+            f"scenario {scenarios[b].name}, controller {controller.name}: state left the valid range at "
+            f"t={t:.6f} s (vc={plant.vc[b]:.4g} V, il={plant.il[b]:.4g} A)"
+        )
 
-    mg_rows = _microgrid_rows(scenarios)
-    mg = _Microgrid(scenarios, true_p, t_s, n, mg_rows)
-    if mg.active:
-        true_p = mg.p
-        g_true = g.copy() if mg.zip.size else g
-        g_ctx = g.copy() if mg.zip.size else g
-        vin_ctx = vin.copy() if mg.src.size else vin
-    else:
-        g_true, g_ctx, vin_ctx = g, g, vin
-    true_maps = ModeMaps.build(true_p, g_true, t_s, sink=mg.active and mg.j is not None)
-    ctx = ControlContext.at(model_p, g_ctx, vin_ctx, t_s)
-    controller.reset(ctx)
-    if shadow is not None:
-        shadow.reset(ctx)
-    step = step_pwm if controller.pwm else step_switch
-    changes = event_schedule(scenarios, t_s, mg_rows)
-
-    rows = n + 1 if record else 1
-    names = ("vref_v", "vc_v", "il_a", "s", "decision", "load_ohm", "vin_v", "vc_meas_v", "il_meas_a")
-    tr = {k: np.full((rows, batch), np.nan) for k in names}
-    agree = np.zeros((rows, batch), dtype=bool) if shadow is not None else None
-    shadow_d = np.full((rows, batch), np.nan) if shadow is not None else None
-    diverged = np.zeros(batch, dtype=bool)
-    diverged_at = np.full(batch, np.nan)
-    pending = np.zeros(batch)  # decision waiting one period (computation delay)
-
+    watchdog = Watchdog(len(scenarios), diverge_v, on_diverge, describe)
     bar = tqdm(
         total=n,
         disable=not progress,
@@ -361,105 +543,25 @@ def simulate(  # noqa: C901 (tools/complexity.txt)
         mininterval=0.5,
         leave=False,
     )
-    with np.errstate(over="ignore", invalid="ignore"):
-        for k in range(n + 1):
-            if k in changes:
-                touched = []
-                for signal, idx, vals in changes[k]:
-                    if signal == "vref_v":
-                        vref[idx] = vals
-                    elif signal == "vin_v":
-                        vin[idx] = vals
-                        if vin_ctx is not vin:
-                            vin_ctx[idx] = vals
-                    elif signal == "load_ohm":
-                        load[idx] = vals
-                        g[idx] = _conductance(vals)
-                        if g_true is not g:
-                            g_true[idx] = g[idx]
-                            g_ctx[idx] = g[idx]
-                        touched.append(idx)
-                    else:
-                        mg.event(signal, idx, vals)
-                if touched:
-                    idx = np.unique(np.concatenate(touched))
-                    true_maps.update(idx, true_p, g_true, t_s)
-                    ctx.maps.update(idx, model_p, g_ctx, t_s)
-            if noisy:
-                vm = vc + sig_v * rng.standard_normal(batch)
-                im = il + sig_i * rng.standard_normal(batch)
-            else:
-                vm, im = vc, il
-            if mg.active:
-                gz = mg.period(k, vc, il, vin, g, g_true, vm)
-                if mg.dyn.size:
-                    true_maps.update(mg.dyn, true_p, g_true, t_s)
-                if gz is not None:
-                    g_ctx[mg.zip] = gz
-                    ctx.maps.update(mg.zip, model_p, g_ctx, t_s)
-                if mg.src.size:  # (without such rows vin_ctx is vin itself)
-                    vin_ctx[mg.src] = vin[mg.src] - mg.r_series[mg.src] * im[mg.src]
-            d = controller.decide(vm, im, vref, ctx)
-            u = np.where(delayed, pending, d) if any_delay else d
-            r = k if record else 0
-            if record or k == n:
-                tr["vref_v"][r], tr["vc_v"][r], tr["il_a"][r] = vref, vc, il
-                tr["s"][r], tr["decision"][r], tr["load_ohm"][r], tr["vin_v"][r] = u, d, load, vin
-                if mg.active:  # the load as it is, and the input at its terminals
-                    tr["load_ohm"][r] = mg.load_now(vc, g, load)
-                    tr["vin_v"][r] = vin - mg.r_series * il
-                tr["vc_meas_v"][r], tr["il_meas_a"][r] = vm, im
-            if shadow is not None:
-                shadow_d[r] = shadow.decide(vm, im, vref, ctx)
-                agree[r] = shadow_d[r] == d
-            if k == n:
-                break
-            if any_delay:
-                pending = d
-            if mg.active:
-                il, vc = step(il, vc, u, vin, true_maps, true_p, g_true, t_s, mg.j)
-            else:
-                il, vc = step(il, vc, u, vin, true_maps, true_p, g, t_s)
-            bad = out_of_range(vc, il, diverge_v)
-            if bad.any():
-                new = bad & ~diverged
-                if on_diverge == "raise":
-                    b = int(np.flatnonzero(new)[0])
-                    raise SimulationError(
-                        f"scenario {scenarios[b].name}, controller {controller.name}: state left "
-                        f"the valid range at t={(k + 1) * t_s:.6f} s (vc={vc[b]:.4g} V, il={il[b]:.4g} A)"
-                    )
-                diverged_at[new] = (k + 1) * t_s
-                diverged |= bad
-                # Park diverged scenarios at a harmless state; their traces are NaN from here on.
-                vc = np.where(diverged, vin, vc)
-                il = np.where(diverged, 0.0, il)
-            if k % 1000 == 999:
-                bar.update(1000)
+    run_periods(n, system, watchdog, bar)
     bar.update(n - bar.n)
     bar.close()
-
+    tr, mg = system.tr, system.mg
     if record:
         t = np.arange(n + 1) * t_s
-        for k_name in names:
-            arr = tr[k_name]
-            for b in np.flatnonzero(diverged):
-                kd = int(round(diverged_at[b] / t_s))
-                arr[kd:, b] = np.nan
-            for b in range(batch):
-                arr[n_each[b] + 1 :, b] = np.nan
+        end_traces(tr.values(), system.n_each, watchdog, t_s)
     else:
         t = np.array([n * t_s])
     return RunResult(
         scenarios=scenarios,
         controller=controller.name,
         t_s=t,
-        n_steps=n_each,
-        diverged=diverged,
-        diverged_at_s=diverged_at,
-        agree=agree,
-        shadow_decision=shadow_d,
-        final={"vc_v": vc, "il_a": il},
+        n_steps=system.n_each,
+        diverged=watchdog.diverged,
+        diverged_at_s=watchdog.at_s,
+        agree=system.agree,
+        shadow_decision=system.shadow_d,
+        final={"vc_v": system.plant.vc, "il_a": system.plant.il},
         load_cut_at_s=mg.cut_at if mg.active else None,
         load_cuts=mg.cuts if mg.active else None,
         **tr,

@@ -504,7 +504,7 @@ def test_job_folder_names_too_long_are_refused_before_any_job(tmp_path):
 
 # --- Complexity ratchet -----------------------------------------------------------------------------
 COMPLEXITY_LIST = ROOT / "tools" / "complexity.txt"
-COMPLEXITY_MAX_ENTRIES = 11  # 12 when the rule was turned on; lowered as entries are fixed
+COMPLEXITY_MAX_ENTRIES = 9  # 12 when the rule was turned on; lowered as entries are fixed
 
 
 def _complexity_offenders() -> dict[str, int]:
