@@ -79,6 +79,8 @@ seed: 0
 simulate:
   scenario: train
   duration_s: null
+  episodes: 1
+  stride: 1
   progress: true
 split:
   train: 0.6

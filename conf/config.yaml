@@ -15,7 +15,10 @@ seed: 0                     # one integer drives every random choice
 
 simulate:
   scenario: train           # shipped name (conf/scenario/<name>.yaml) or path to a YAML file
-  duration_s: null          # null = the scenario's own duration
+  duration_s: null          # null = the scenario's own duration (of each episode)
+  episodes: 1               # the paper: one episode; more: that many draws of the scenario's random loads,
+                            # one after the other from the seed's stream, each from the scenario's initial state
+  stride: 1                 # keep every stride-th sample of each episode (1: every switching period, as the paper)
   progress: true
 
 split:

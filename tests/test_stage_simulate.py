@@ -64,3 +64,32 @@ def test_unsorted_scenario_file_by_path(tmp_path):
     out = tmp_path / "data"
     r = run_stage("simulate", f"paths.data_dir={out}", f"simulate.scenario={sc}", cwd=tmp_path)
     assert r.returncode == 2 and "sorted" in r.stderr and files_under(out) == []
+
+
+def test_episodes_are_further_draws_of_the_scenario_the_first_the_one_episode(tmp_path):
+    """simulate.episodes = 3: three draws of the training scenario's random loads from one stream,
+    each from the scenario's initial state; the first is the single-episode data, sample for sample."""
+    one, three = tmp_path / "one", tmp_path / "three"
+    common = ("scale=ci", "simulate.progress=false", "simulate.duration_s=0.05")
+    stage.run(make_cfg(f"paths.data_dir={one}", *common))
+    meta = stage.run(make_cfg(f"paths.data_dir={three}", *common, "simulate.episodes=3"))
+    a = pd.read_parquet(one / "simulate" / "samples.parquet")
+    b = pd.read_parquet(three / "simulate" / "samples.parquet")
+    assert "episode" not in a.columns and list(b["episode"].unique()) == [0, 1, 2]
+    assert len(b) == 3 * len(a) == 3 * 1001 and meta["rows"] == len(b)
+    first = b[b["episode"] == 0].drop(columns="episode").reset_index(drop=True)
+    pd.testing.assert_frame_equal(first, a)
+    starts = b.groupby("episode").head(1)
+    assert (starts["t_s"] == 0).all() and (starts["vc_v"] == a["vc_v"].iloc[0]).all()
+    loads = [str(e["load_ohm"]) for e in meta["episodes"]]
+    assert len(meta["episodes"]) == 3 and len(set(loads)) == 3, loads  # the loads drawn afresh
+    assert b.groupby("episode")["load_ohm"].first().nunique() == 3
+
+
+def test_bad_episode_count_is_one_line(tmp_path):
+    for v in ("0", "1.5", "true", "1001"):
+        r = run_stage("simulate", f"paths.data_dir={tmp_path / 'd'}", f"simulate.episodes={v}", cwd=tmp_path)
+        lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
+        assert r.returncode == 2 and len(lines) == 1 and "simulate.episodes" in lines[0], (v, r.stderr)
+        assert "an integer in 1..1000" in lines[0], lines[0]
+    assert files_under(tmp_path / "d") == []

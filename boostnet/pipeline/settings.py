@@ -269,6 +269,8 @@ def _user_entries(raw: dict, prefix: str) -> tuple[dict, dict]:
 class Simulate:
     scenario: str = kind(_scenario_ref)
     duration_s: float | None = kind(lambda k, v: None if v is None else _duration(k, v))
+    episodes: int = kind(Integer(1, 1000))
+    stride: int = kind(Integer(1, 1000))
     progress: bool = kind(BOOL)
 
 

@@ -3,7 +3,10 @@
 Writes ``simulate/samples.parquet`` (t_s, vref_v, vc_v, il_a, s_opt + load_ohm, vin_v),
 ``simulate/meta.json`` (deterministic) and ``simulate/timing.json`` (wall time; varies by run).
 
-``dataset=paper`` (default): the one ``simulate.scenario`` episode, as the paper. ``dataset=general``:
+``dataset=paper`` (default): the one ``simulate.scenario`` episode, as the paper; with
+``simulate.episodes`` > 1, that many draws of its random loads (an ``episode`` column then numbers
+them, and meta.json lists them under ``episodes``); ``simulate.stride`` keeps every stride-th
+sample of each (default 1: every switching period). ``dataset=general``:
 ``dataset.episodes`` randomised episodes (boostnet.dataset) in one batched call, labelled by the
 expert with each episode's true plant; samples.parquet then also has ``io_a`` (load current,
 v / R_load), ``iff_a`` (v io / Vin, the expert's feed-forward current) and ``episode``, every
@@ -135,21 +138,27 @@ def run(cfg) -> dict:
     seed = st.seed
     plant = asdict(st.plant)
     expert = make_expert(asdict(st.expert))
-    sc = load_scenario(
-        st.simulate.scenario,
-        SCENARIO_DIR,
-        ROOT,
-        rng=np.random.default_rng(seed),
-        default_vin_v=plant["vin_v"],
-    )
-    if st.simulate.duration_s is not None:
-        sc = sc.truncated(st.simulate.duration_s)
+    # simulate.episodes draws of the scenario's random loads, one after the other from one stream:
+    # the first is the paper's one episode whatever the count.
+    rng = np.random.default_rng(seed)
+    eps = []
+    for _ in range(st.simulate.episodes):
+        sc = load_scenario(st.simulate.scenario, SCENARIO_DIR, ROOT, rng=rng, default_vin_v=plant["vin_v"])
+        eps.append(sc if st.simulate.duration_s is None else sc.truncated(st.simulate.duration_s))
     t0 = time.perf_counter()
-    res = simulate([sc], expert, plant, seed=seed, progress=st.simulate.progress)
+    res = simulate(eps, expert, plant, seed=seed, progress=st.simulate.progress)
     wall = time.perf_counter() - t0
-    df = samples_frame(res)
-    meta = {"scenario": sc.to_dict(), "units": UNITS}
-    timing = {"wall_time_s": wall, "periods": int(res.n_steps[0])}
+    every = st.simulate.stride
+    if len(eps) == 1:
+        df = samples_frame(res)
+        df = df if every == 1 else df.iloc[::every].reset_index(drop=True)
+        meta = {"scenario": eps[0].to_dict(), "units": UNITS}
+    else:
+        frames = [samples_frame(res, b).iloc[::every].assign(episode=b) for b in range(len(eps))]
+        df = pd.concat(frames, ignore_index=True)
+        units = {**UNITS, "t_s": GENERAL_UNITS["t_s"], "episode": GENERAL_UNITS["episode"]}
+        meta = {"scenario": eps[0].to_dict(), "episodes": [sc.to_dict() for sc in eps], "units": units}
+    timing = {"wall_time_s": wall, "periods": int(res.n_steps.sum())}
     fs = feature_sets(st.simulate.scenario, st, make_expert(asdict(st.expert)), plant)
     out = _write(cfg, stage, st, df, meta, timing, {"feature_sets.json": fs})
     print(f"simulate: {len(df)} samples ({meta['rows_per_class']['1']} switch-ON) -> {out} in {wall:.2f} s")

@@ -178,16 +178,27 @@ def _scale(cx: Context, sep: str = " (", end: str = ")") -> str:
     return f"{sep}scale {md_text(name)}{end}" if name else ""
 
 
+def episode_count(simulate_meta: dict) -> int:
+    """How many episodes of the training scenario a dataset=paper simulate stage drew
+    (``simulate.episodes``; meta.json lists them under ``episodes`` when more than one)."""
+    cfg = simulate_meta.get("config") or {}
+    if (cfg.get("dataset") or {}).get("name", "paper") != "paper":
+        return 1
+    return max(1, len(simulate_meta.get("episodes") or ()))
+
+
 def expected_rows(cx: Context) -> int | None:
-    """The number of samples the configuration gives (dataset=paper: one per switching period of the
-    training episode, and the initial state), or None where it cannot say (dataset=general)."""
+    """The number of samples the configuration gives (dataset=paper: one per switching period of each
+    training episode and its initial state, every ``simulate.stride``-th kept), or None where it
+    cannot say (dataset=general)."""
     m = cx.art.simulate_meta
     cfg = m.get("config") or {}
     dur = (m.get("scenario") or {}).get("duration_s")
     fs = cx.plant.get("fs_hz")
     if (cfg.get("dataset") or {}).get("name", "paper") != "paper" or dur is None or not fs:
         return None
-    return int(round(float(dur) * float(fs))) + 1
+    stride = int((cfg.get("simulate") or {}).get("stride", 1))
+    return episode_count(m) * len(range(0, int(round(float(dur) * float(fs))) + 1, stride))
 
 
 def c_rows(cx: Context) -> Claim:
@@ -200,20 +211,30 @@ def c_rows(cx: Context) -> Claim:
     claim = f"Data set of {fmt_num(p['total'], 0)} MPC decisions"
     crit = "a setting: the training episode's periods + 1 (equal to the paper's or not)"
     nums = {"measured": rows}
+    k = episode_count(cx.art.simulate_meta)
+    stride = int(((cx.art.simulate_meta.get("config") or {}).get("simulate") or {}).get("stride", 1))
+    if k > 1 or stride > 1:
+        crit = (
+            f"a setting: each training episode's periods + 1 ({k} episode{'s' if k > 1 else ''}, one sample "
+            f"in {stride} kept; equal to the paper's or not)"
+        )
     if want is not None and rows != want:
+        eps = f"{k} × {fmt_num(dur, 3, 's')} episodes" if k > 1 else f"{fmt_num(dur, 3, 's')} episode"
         verdict, why = (
             NOT_MEASURED,
-            f"{fmt_num(rows, 0)} samples, but a {fmt_num(dur, 3, 's')} episode at {fmt_num(fs / 1e3, 0, 'kHz')} "
+            f"{fmt_num(rows, 0)} samples, but {'' if k > 1 else 'a '}{eps} at {fmt_num(fs / 1e3, 0, 'kHz')} "
             f"gives {fmt_num(want, 0)}: the data set is not the configured one",
         )
     else:
-        how = (
-            f"the {fmt_num(dur, 3, 's')} training episode at {fmt_num(fs / 1e3, 0, 'kHz')}{_scale(cx)}"
-            if dur is not None
-            else f"the configured episodes{_scale(cx)}"
-        )
+        at = f"at {fmt_num(fs / 1e3, 0, 'kHz')}{_scale(cx)}"
+        if dur is None:
+            how = f"the configured episodes{_scale(cx)}"
+        elif k > 1:
+            how = f"the {k} training episodes of {fmt_num(dur, 3, 's')} each {at}"
+        else:
+            how = f"the {fmt_num(dur, 3, 's')} training episode {at}"
         same = "the paper's" if rows == p["total"] else f"not the paper's {fmt_num(p['total'], 0)}"
-        verdict, why = SETUP, f"{how} gives {fmt_num(rows, 0)} samples, {same}"
+        verdict, why = SETUP, f"{how} {'give' if k > 1 else 'gives'} {fmt_num(rows, 0)} samples, {same}"
     return Claim(
         "dataset_rows",
         claim,

@@ -17,6 +17,7 @@ from .claims import (
     VERDICT_RULES,
     VERDICTS,
     Claim,
+    episode_count,
     fmt_num,
 )
 from .render import md_code, md_text
@@ -117,7 +118,10 @@ def scale_line(scale: str | None, art, ev) -> str:
     grid = sorted(int(x) for x in sub["hidden"].unique()) if len(sub) else []
     seeds = int(sub["seed"].nunique()) if len(sub) and "seed" in sub.columns else 0
     bits = []
-    if dur is not None:
+    k = episode_count(art.simulate_meta)
+    if dur is not None and k > 1:
+        bits.append(f"{k} training episodes of {fmt_num(float(dur), 3, 's')} ({fmt_num(rows, 0)} samples)")
+    elif dur is not None:
         bits.append(f"a {fmt_num(float(dur), 3, 's')} training episode ({fmt_num(rows, 0)} samples)")
     else:
         bits.append(f"{fmt_num(rows, 0)} samples")

@@ -9,7 +9,7 @@ import pandas as pd
 
 from boostnet.text import plural
 
-from .claims import PAPER, Claim
+from .claims import PAPER, Claim, episode_count
 from .render import Table, md_text  # Table lives with the renderers; imported from here too
 from .view import PAPER_FIGURE, EvalView, fmt_ohm, label
 
@@ -44,6 +44,7 @@ def dataset_table(art) -> Table:
     rows, rpc = int(m["rows"]), m["rows_per_class"]
     n0, n1 = int(rpc.get("0", 0)), int(rpc.get("1", 0))
     sc = m.get("scenario") or {}
+    k = episode_count(m)
     # Spacing of the logged samples (the switching period, or a multiple of it with dataset.stride).
     T = float(np.median(np.diff(s["t_s"].to_numpy()))) if len(s) > 1 else float("nan")
     out = [
@@ -51,8 +52,9 @@ def dataset_table(art) -> Table:
         ["switch ON (class 1)", f"{n1} ({num(100 * n1 / max(rows, 1), 1)} %)"],
         ["switch OFF (class 0)", f"{n0} ({num(100 * n0 / max(rows, 1), 1)} %)"],
         [
-            "episode",
-            f"{md_text(sc.get('name', '?'))}, {num(sc.get('duration_s'), 3)} s, a sample every {num(1e6 * T, 1)} µs",
+            "episode" if k == 1 else "episodes",
+            f"{'' if k == 1 else f'{k} draws of '}{md_text(sc.get('name', '?'))}, {num(sc.get('duration_s'), 3)} s"
+            f"{'' if k == 1 else ' each'}, a sample every {num(1e6 * T, 1)} µs",
         ],
         ["Vref (V)", ", ".join(f"{v:g}" for v in sorted(s["vref_v"].unique()))],
         ["Vc range (V)", f"{num(s['vc_v'].min())} … {num(s['vc_v'].max())}"],

@@ -10,3 +10,12 @@ evaluate:
 # The long expert decides on the load (it rebuilds its maps from the load conductance at every load
 # change): the network gets the measured output current io_a beside the paper's three inputs.
 features: [vref_v, vc_v, il_a, io_a]
+# Training data: eight draws of the training scenario, 0.375 s each (a start-up at a random load, then
+# two or three load levels), every second sample kept: 30 008 samples, as many as the paper's one
+# 1.5 s episode, but eight start-ups at eight loads instead of one. On the paper's one episode no
+# network of 1..30 neurons (5 restarts each) met the closed-loop margins on the validation scenarios:
+# each start-up was slow or overshot the current limit (docs/long-expert.md).
+simulate:
+  episodes: 8
+  duration_s: 0.375
+  stride: 2
