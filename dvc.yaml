@@ -28,6 +28,7 @@ stages:
     - boostnet/errors.py
     - boostnet/learning/__init__.py
     - boostnet/learning/feature_sets.py
+    - boostnet/learning/params.py
     - boostnet/metrics.py
     - boostnet/network.py
     - boostnet/pipeline/__init__.py
@@ -68,6 +69,7 @@ stages:
     - boostnet/dataset.py
     - boostnet/errors.py
     - boostnet/learning/__init__.py
+    - boostnet/learning/params.py
     - boostnet/learning/split.py
     - boostnet/metrics.py
     - boostnet/network.py
@@ -122,6 +124,7 @@ stages:
     - boostnet/imitation.py
     - boostnet/learning/__init__.py
     - boostnet/learning/mlp.py
+    - boostnet/learning/params.py
     - boostnet/learning/scaling.py
     - boostnet/learning/search.py
     - boostnet/learning/trainbr.py
@@ -181,6 +184,7 @@ stages:
     - boostnet/imitation.py
     - boostnet/learning/__init__.py
     - boostnet/learning/mlp.py
+    - boostnet/learning/params.py
     - boostnet/learning/scaling.py
     - boostnet/learning/search.py
     - boostnet/learning/trainbr.py
@@ -229,6 +233,8 @@ stages:
     - boostnet/controllers/mpc_long_c.py
     - boostnet/dataset.py
     - boostnet/errors.py
+    - boostnet/learning/__init__.py
+    - boostnet/learning/params.py
     - boostnet/metrics.py
     - boostnet/network.py
     - boostnet/pipeline/__init__.py
@@ -280,6 +286,8 @@ stages:
     - boostnet/export/onnx_export.py
     - boostnet/export/reference.py
     - boostnet/export/stage.py
+    - boostnet/learning/__init__.py
+    - boostnet/learning/params.py
     - boostnet/metrics.py
     - boostnet/network.py
     - boostnet/pipeline/__init__.py
@@ -320,6 +328,8 @@ stages:
     - boostnet/dataset.py
     - boostnet/decision_cost.py
     - boostnet/errors.py
+    - boostnet/learning/__init__.py
+    - boostnet/learning/params.py
     - boostnet/metrics.py
     - boostnet/network.py
     - boostnet/pipeline/__init__.py
@@ -371,6 +381,7 @@ stages:
     - boostnet/learning/__init__.py
     - boostnet/learning/dagger.py
     - boostnet/learning/mlp.py
+    - boostnet/learning/params.py
     - boostnet/learning/scaling.py
     - boostnet/learning/search.py
     - boostnet/learning/trainbr.py

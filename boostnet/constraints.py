@@ -15,7 +15,7 @@ from __future__ import annotations
 import math
 import numbers
 
-from .errors import ConfigError, check_number
+from .errors import ConfigError, check_number, finite_float
 
 #: Values no number, integer, string or boolean constraint takes (besides its own out-of-range ones).
 _HUGE = 10**400  # past a float: the OverflowError of issue 33, refused in one line
@@ -125,6 +125,7 @@ class Integer(Constraint):
         if (
             isinstance(value, bool)
             or not isinstance(value, numbers.Integral)
+            or finite_float(value) is None  # past a float: the one finite-number rule
             or (self.lo is not None and value < self.lo)
             or (self.hi is not None and value > self.hi)
         ):
@@ -133,6 +134,8 @@ class Integer(Constraint):
 
     def bad_values(self) -> list:
         out = [*super().bad_values(), True, 1.5, "1", math.nan]
+        if self.hi is None:
+            out.append(_HUGE)
         if self.lo is not None:
             out.append(self.lo - 1)
         if self.hi is not None:
@@ -147,9 +150,9 @@ class Integer(Constraint):
 class Options(Constraint):
     """One of the given strings."""
 
-    def __init__(self, choices, *, none_ok: bool = False):
+    def __init__(self, choices, *, none_ok: bool = False, allowed: str | None = None):
         self.choices, self.none_ok = tuple(choices), none_ok
-        self.allowed = f"one of {list(self.choices)}"
+        self.allowed = allowed or f"one of {list(self.choices)}"
 
     def check(self, key, value):
         if not isinstance(value, str) or value not in self.choices:
@@ -197,3 +200,40 @@ class Boolean(Constraint):
 
     def good_values(self) -> list:
         return [True, False]
+
+
+class Pair(Constraint):
+    """A ``[low, high]`` pair of finite numbers, low <= high, each end taken by ``item`` (a Real)."""
+
+    def __init__(self, item: Real):
+        self.item = item
+        self.allowed = "a [low, high] pair of finite numbers"
+
+    def check(self, key, value):
+        if not isinstance(value, (list, tuple)) or len(value) != 2:
+            raise ConfigError(key, value, self.allowed)
+        try:
+            lo, hi = (check_number(key, x, lambda _: True, self.allowed, kind=numbers.Real) for x in value)
+        except ConfigError:
+            raise ConfigError(key, value, self.allowed) from None  # the pair, not the one number
+        if not (self.item.ok(lo) and self.item.ok(hi) and lo <= hi):
+            raise ConfigError(key, value, f"{self.allowed}, low <= high, each {self.item.allowed}")
+        return [lo, hi]
+
+    def bad_values(self) -> list:
+        out = [*super().bad_values(), 1.0, [1.0], [1.0, 2.0, 3.0], [True, 1.0], [math.nan, 1.0], [1.0, _HUGE]]
+        g = self.item.good_values()[-1]
+        out.append([g + 1.0, g])  # high below low
+        if self.item.lo is not None:
+            out.append([self.item.lo - max(1.0, abs(self.item.lo)), g])
+        return out
+
+    def good_values(self) -> list:
+        g = self.item.good_values()[-1]
+        return [*super().good_values(), [g, g], [g, g + 0.5] if self.item.ok(g + 0.5) else [g, g]]
+
+
+def validate_parameters(constraints: dict, params: dict) -> dict:
+    """Each parameter checked by its constraint (scikit-learn's ``_parameter_constraints`` manner):
+    ``{name: checked value}``, or the first bad one's ConfigError naming it."""
+    return {name: c(name, params[name]) for name, c in constraints.items()}

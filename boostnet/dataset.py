@@ -34,40 +34,44 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import numbers
 
 import numpy as np
 import pandas as pd
 
+from .constraints import Integer, Options, Pair, Real, Text, validate_parameters
 from .controllers.base import ControlContext, Controller
-from .errors import ConfigError, check_number
+from .errors import ConfigError
 from .plant import ModeMaps, PlantParams
 from .scenario import Scenario, parse_scenario
 from .simulation import RunResult, plant_batch, simulate
 
-#: The general dataset's keys (their values: conf/dataset/general.yaml).
-KEYS = (
-    "name",
-    "episodes",
-    "duration_s",
-    "stride",
-    "vref_v",
-    "vref_levels",
-    "vin_v",
-    "min_boost_v",
-    "load_w",
-    "load_levels",
-    "lc_spread",
-    "startup_share",
-    "i0_max_a",
-    "label_model",
-    "cpl_share",
-    "pulsed_share",
-)
+LABEL_MODELS = ("true_plant", "nominal")
+_SHARE = Real(0, 1, allowed="a number in [0, 1]")
+_ABOVE_0 = Real(0, None, "neither", allowed="a number > 0")
+
+#: The general dataset's keys and what each may be (their values: conf/dataset/general.yaml).
+SPEC = {
+    "name": Text(),
+    "episodes": Integer(1),
+    "duration_s": _ABOVE_0,
+    "stride": Integer(1),
+    "vref_v": Pair(Real(0, None, "neither")),
+    "vref_levels": Integer(1),
+    "vin_v": Pair(Real(0, None, "neither")),
+    "min_boost_v": _ABOVE_0,
+    "load_w": Pair(Real(0, None, "left")),
+    "load_levels": Integer(1),
+    "lc_spread": Real(0, 1, "left", allowed="a number in [0, 1)"),
+    "startup_share": _SHARE,
+    "i0_max_a": Real(0, None, "left", allowed="a number >= 0"),
+    "label_model": Options(LABEL_MODELS),
+    "cpl_share": _SHARE,
+    "pulsed_share": _SHARE,
+}
+KEYS = tuple(SPEC)
 #: Microgrid episodes (issue 20): a pulse train of constant power, PULSE_S long every PULSE_EVERY_S
 #: (the shipped pulsed_load's), and the cut-out of an episode's I/P load at this fraction of its Vin.
 PULSE_S, PULSE_EVERY_S, CUTOUT_OF_VIN = 0.005, 0.05, 0.6
-LABEL_MODELS = ("true_plant", "nominal")
 
 
 def load_features(df: pd.DataFrame) -> tuple[np.ndarray, np.ndarray]:
@@ -88,25 +92,6 @@ COLUMNS = ("t_s", "vref_v", "vc_v", "il_a", "s_opt", "load_ohm", "vin_v", "io_a"
 # ---------------------------------------------------------------------------------------------
 # Spec validation
 # ---------------------------------------------------------------------------------------------
-def _num(key, v, ok=lambda x: True, allowed="a finite number"):
-    return check_number(key, v, ok, allowed, kind=numbers.Real)  # the one finite-number rule
-
-
-def _int(key, v, minimum):
-    if isinstance(v, bool) or not isinstance(v, numbers.Integral) or v < minimum:
-        raise ConfigError(key, v, f"an integer >= {minimum}")
-    return int(v)
-
-
-def _range(key, v, lo_ok):
-    if not isinstance(v, (list, tuple)) or len(v) != 2:
-        raise ConfigError(key, v, "a [low, high] pair")
-    lo, hi = (_num(key, x) for x in v)
-    if not (lo_ok(lo) and lo <= hi):
-        raise ConfigError(key, v, "a [low, high] pair with low <= high in range")
-    return [lo, hi]
-
-
 def check_spec(raw: dict) -> dict:
     """The general dataset's settings, validated (unknown keys and bad values: one ConfigError)."""
     spec = dict(raw or {})
@@ -116,26 +101,8 @@ def check_spec(raw: dict) -> dict:
     missing = [k for k in KEYS if spec.get(k) is None]
     if missing:
         raise ConfigError(missing[0], spec.get(missing[0]), "a value (conf/dataset/general.yaml has one)")
-    out = {"name": str(spec["name"])}
-    out["episodes"] = _int("episodes", spec["episodes"], 1)
-    out["duration_s"] = _num("duration_s", spec["duration_s"], lambda x: x > 0, "a number > 0")
-    out["stride"] = _int("stride", spec["stride"], 1)
-    out["vref_v"] = _range("vref_v", spec["vref_v"], lambda x: x > 0)
-    out["vref_levels"] = _int("vref_levels", spec["vref_levels"], 1)
-    out["vin_v"] = _range("vin_v", spec["vin_v"], lambda x: x > 0)
-    out["min_boost_v"] = _num("min_boost_v", spec["min_boost_v"], lambda x: x > 0, "a number > 0")
-    out["load_w"] = _range("load_w", spec["load_w"], lambda x: x >= 0)
-    out["load_levels"] = _int("load_levels", spec["load_levels"], 1)
-    out["lc_spread"] = _num("lc_spread", spec["lc_spread"], lambda x: 0 <= x < 1, "a number in [0, 1)")
-    out["startup_share"] = _num(
-        "startup_share", spec["startup_share"], lambda x: 0 <= x <= 1, "a number in [0, 1]"
-    )
-    out["i0_max_a"] = _num("i0_max_a", spec["i0_max_a"], lambda x: x >= 0, "a number >= 0")
-    if spec["label_model"] not in LABEL_MODELS:
-        raise ConfigError("label_model", spec["label_model"], f"one of {list(LABEL_MODELS)}")
-    out["label_model"] = spec["label_model"]
-    for k in ("cpl_share", "pulsed_share"):
-        out[k] = _num(k, spec[k], lambda x: 0 <= x <= 1, "a number in [0, 1]")
+    out = validate_parameters(SPEC, spec)
+    out.update({k: float(v) for k, v in out.items() if isinstance(SPEC[k], Real)})  # as the YAML's floats
     if out["cpl_share"] + out["pulsed_share"] > 1:
         raise ConfigError(
             "cpl_share+pulsed_share", out["cpl_share"] + out["pulsed_share"], "shares summing to at most 1"

@@ -17,7 +17,7 @@ DECLARED = settings.declared_constraints()
 
 def test_the_settings_declare_their_values_with_constraints():
     kinds = {type(c).__name__ for _, c in DECLARED}
-    assert len(DECLARED) >= 80 and kinds == {"Real", "Integer", "Options", "Text", "Boolean"}, (
+    assert len(DECLARED) >= 80 and kinds == {"Real", "Integer", "Options", "Text", "Boolean", "Pair"}, (
         len(DECLARED),
         kinds,
     )
@@ -93,3 +93,57 @@ def test_the_docs_table_is_the_declared_one():
         text=True,
     )
     assert r.returncode == 0, r.stdout + r.stderr
+
+
+def _general_spec():
+    import yaml
+
+    from boostnet.pipeline.paths import ROOT
+
+    return dict(yaml.safe_load((ROOT / "conf" / "dataset" / "general.yaml").read_text())["dataset"])
+
+
+@pytest.mark.parametrize("key", [k for k, _ in DECLARED if k.startswith("dataset.")])
+def test_the_general_dataset_refuses_each_declared_bad_value_by_its_key(key):
+    """The wiring, not only the constraint: check_spec refuses every bad value of each key's
+    declaration in one line naming the key, and takes the good ones."""
+    from boostnet import dataset
+
+    k = key.removeprefix("dataset.")
+    c = dataset.SPEC[k]
+    spec = _general_spec()
+    for v in c.bad_values():
+        with pytest.raises(ConfigError) as exc:
+            dataset.check_spec({**spec, k: v})
+        line = str(exc.value)
+        expected = "a value (conf/dataset/general.yaml has one)" if v is None else c.allowed
+        assert line.startswith(f"{k}=") and expected in line and "\n" not in line, (k, v, line)
+    for v in c.good_values():
+        if k in ("vin_v", "vref_v", "min_boost_v"):
+            continue  # the cross-key rule (Vref reaches above Vin + min_boost_v) decides those
+        assert dataset.check_spec({**spec, k: v})[k] == v
+
+
+@pytest.mark.parametrize("model", ["br", "mlp"])
+def test_each_estimator_refuses_each_declared_bad_value_by_its_parameter(model):
+    from boostnet.learning.search import ESTIMATORS
+
+    cls = ESTIMATORS[model]
+    for name, c in cls.parameter_constraints.items():
+        for v in c.bad_values():
+            with pytest.raises(ConfigError) as exc:
+                cls(**{name: v})._validate_params()
+            line = str(exc.value)
+            assert name in line and c.allowed in line and "\n" not in line, (model, name, v, line)
+        for v in c.good_values():
+            cls(**{name: v})._validate_params()
+
+
+def test_the_settings_models_keys_are_the_estimators_declarations():
+    """One rule, one place: models.br.* / models.mlp.* are checked by the estimators' own objects."""
+    from boostnet.learning import params
+
+    by_key = dict(DECLARED)
+    for model, table in (("br", params.BR), ("mlp", params.MLP)):
+        keys = [k for k in by_key if k.startswith(f"models.{model}.")]
+        assert keys and all(by_key[k] is table[k.rsplit(".", 1)[1]] for k in keys), model

@@ -4,6 +4,7 @@ tests/test_constraints.py checks are refused in one line.
 
 usage: python tools/constraint_table.py                       # print the table
        python tools/constraint_table.py --check docs/robustness.md
+       python tools/constraint_table.py --write docs/robustness.md  # rewrite the page's table
 
 ``--check``: exit 0 when the table under the page's heading is the one the settings declare, 1
 (with a unified diff) when it is not, 2 when the page has no such table.
@@ -23,6 +24,8 @@ HEADER = "| key | takes | refused in one line (the tests' cases) |"
 
 
 def show(v) -> str:
+    if isinstance(v, (list, tuple)):
+        return "[" + ", ".join(show(x) for x in v) + "]"
     if v is None:
         return "null"
     if isinstance(v, bool):
@@ -60,7 +63,24 @@ def page_table(text: str) -> list[str] | None:
     return out or None
 
 
+def write(path: Path) -> int:
+    """The page with its table replaced by the declared one (the rest of the page as it is)."""
+    text = path.read_text(encoding="utf-8")
+    have = page_table(text)
+    if have is None:
+        print(f"error: {path} has no table under {HEADING!r}", file=sys.stderr)
+        return 2
+    lines = text.splitlines(keepends=True)
+    start = next(i for i, ln in enumerate(lines) if ln.rstrip("\n") == have[0])
+    lines[start : start + len(have)] = [x + "\n" for x in render()]
+    path.write_text("".join(lines), encoding="utf-8")
+    print(f"{path}: {len(render()) - 2} keys")
+    return 0
+
+
 def main(argv: list[str]) -> int:
+    if argv[:1] == ["--write"] and len(argv) == 2:
+        return write(Path(argv[1]))
     if argv[:1] == ["--check"]:
         if len(argv) != 2:
             print(__doc__, file=sys.stderr)

@@ -12,7 +12,6 @@ h = 2: 75.6 %), hence several seeds per size.
 
 from __future__ import annotations
 
-import numbers
 import threading
 import time
 import warnings
@@ -24,10 +23,11 @@ from sklearn.neural_network import MLPClassifier
 from threadpoolctl import threadpool_limits
 
 from boostnet import network
-from boostnet.errors import ConfigError, check_number, check_random_state
+from boostnet.constraints import validate_parameters
+from boostnet.errors import ConfigError, check_random_state
+from boostnet.learning import params
 from boostnet.learning.scaling import MapMinMax
 
-SOLVERS = ("lbfgs", "adam", "sgd")
 FORMAT_NAME = "boostnet.MLPNetwork"
 
 
@@ -46,13 +46,11 @@ class MLPNetwork(ClassifierMixin, BaseEstimator):
         self.tol = tol
         self.random_state = random_state
 
+    #: What each parameter may be (boostnet.learning.params.MLP; random_state: check_random_state).
+    parameter_constraints = params.MLP
+
     def _validate_params(self):
-        check_number("hidden", self.hidden, lambda v: v >= 1, "an integer >= 1", numbers.Integral)
-        check_number("max_iter", self.max_iter, lambda v: v >= 1, "an integer >= 1", numbers.Integral)
-        check_number("alpha", self.alpha, lambda v: v >= 0, "a finite number >= 0", numbers.Real)
-        check_number("tol", self.tol, lambda v: v > 0, "a finite number > 0", numbers.Real)
-        if self.solver not in SOLVERS:
-            raise ConfigError("solver", self.solver, f"one of {list(SOLVERS)}")
+        validate_parameters(self.parameter_constraints, self.get_params())
         check_random_state(self.random_state)
 
     def fit(self, X, y):

@@ -58,7 +58,9 @@ import numpy as np
 import torch
 from sklearn.base import BaseEstimator, ClassifierMixin
 
-from boostnet.errors import ConfigError, check_number, check_random_state
+from boostnet.constraints import validate_parameters
+from boostnet.errors import ConfigError, check_random_state
+from boostnet.learning import params
 from boostnet.learning.scaling import MapMinMax
 
 DTYPE = torch.float64
@@ -397,22 +399,12 @@ class BRNetwork(ClassifierMixin, BaseEstimator):
         self.min_grad_on = min_grad_on
 
     # -- validation ------------------------------------------------------------------------------
+    #: What each parameter may be (boostnet.learning.params.BR; random_state: check_random_state).
+    parameter_constraints = params.BR
+
     def _validate_params(self):
-        check_number("hidden", self.hidden, lambda v: v >= 1, "an integer >= 1", numbers.Integral)
-        check_number("epochs", self.epochs, lambda v: v >= 1, "an integer >= 1", numbers.Integral)
-        check_number("mu", self.mu, lambda v: v > 0, "a finite number > 0", numbers.Real)
-        check_number("mu_dec", self.mu_dec, lambda v: 0 < v < 1, "a number in (0, 1)", numbers.Real)
-        check_number("mu_inc", self.mu_inc, lambda v: v > 1, "a finite number > 1", numbers.Real)
-        check_number("mu_max", self.mu_max, lambda v: v > 0, "a finite number > 0", numbers.Real)
-        check_number("min_grad", self.min_grad, lambda v: v >= 0, "a finite number >= 0", numbers.Real)
-        check_number("threshold", self.threshold, lambda v: True, "a finite number", numbers.Real)
+        validate_parameters(self.parameter_constraints, self.get_params())
         check_random_state(self.random_state, generators=True)
-        if not isinstance(self.remove_constant, bool):
-            raise ConfigError("remove_constant", self.remove_constant, "true or false")
-        if self.min_grad_on not in ("data", "objective"):
-            raise ConfigError("min_grad_on", self.min_grad_on, "'data' (MATLAB) or 'objective'")
-        if self.n_threads is not None:
-            check_number("n_threads", self.n_threads, lambda v: v >= 1, "an integer >= 1", numbers.Integral)
 
     @staticmethod
     def _check_X(X, n_features=None) -> np.ndarray:

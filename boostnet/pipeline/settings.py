@@ -16,6 +16,7 @@ from typing import get_args, get_type_hints
 
 from boostnet.constraints import Boolean, Constraint, Integer, Options, Real, Text
 from boostnet.errors import ConfigError, within
+from boostnet.learning.params import BR, MLP
 from boostnet.network import C_ACTIVATIONS
 from boostnet.plant import MAX_RL_OHM
 
@@ -284,23 +285,23 @@ class Split:
 
 
 @dataclass(frozen=True)
-class BRParams:
-    epochs: int = kind(Integer(1))
-    mu: float = kind(POSITIVE)
-    mu_dec: float = kind(Real(0, 1, "neither", allowed="a number in (0, 1)"))
-    mu_inc: float = kind(Real(1, None, "neither", allowed="a number > 1"))
-    mu_max: float = kind(POSITIVE)
-    min_grad: float = kind(NONNEG)
-    remove_constant: bool = kind(BOOL)
-    min_grad_on: str = kind(Options(("data", "objective")))
+class BRParams:  # the estimator's own declarations (boostnet.learning.params)
+    epochs: int = kind(BR["epochs"])
+    mu: float = kind(BR["mu"])
+    mu_dec: float = kind(BR["mu_dec"])
+    mu_inc: float = kind(BR["mu_inc"])
+    mu_max: float = kind(BR["mu_max"])
+    min_grad: float = kind(BR["min_grad"])
+    remove_constant: bool = kind(BR["remove_constant"])
+    min_grad_on: str = kind(BR["min_grad_on"])
 
 
 @dataclass(frozen=True)
 class MLPParams:
-    solver: str = kind(Options(("lbfgs", "adam", "sgd")))
-    max_iter: int = kind(Integer(1))
-    alpha: float = kind(NONNEG)
-    tol: float = kind(POSITIVE)
+    solver: str = kind(MLP["solver"])
+    max_iter: int = kind(MLP["max_iter"])
+    alpha: float = kind(MLP["alpha"])
+    tol: float = kind(MLP["tol"])
 
 
 @dataclass(frozen=True)
@@ -487,8 +488,12 @@ def _section_type(tp):
 def declared_constraints(cls=None, prefix: str = "") -> list[tuple[str, Constraint]]:
     """(dotted key, constraint) of every field declared with a :mod:`boostnet.constraints`
     constraint, in declaration order: what tests/test_constraints.py makes its bad-value cases of,
-    and docs/robustness.md's table of what each setting may be (tools/constraint_table.py)."""
-    cls = Settings if cls is None else cls
+    and docs/robustness.md's table of what each setting may be (tools/constraint_table.py). The
+    top-level call adds the ``dataset.*`` keys of ``dataset=general`` (boostnet.dataset.SPEC)."""
+    if cls is None:
+        from boostnet.dataset import SPEC  # pandas: only for the table and the tests
+
+        return declared_constraints(Settings) + [(f"dataset.{k}", c) for k, c in SPEC.items()]
     hints = get_type_hints(cls)
     out = []
     for f in fields(cls):
