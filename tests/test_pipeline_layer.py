@@ -628,3 +628,22 @@ def test_no_module_imports_another_modules_private_names():
 
 def _private(attr: str) -> bool:
     return attr.startswith("_") and not attr.startswith("__")
+
+
+def test_every_key_the_stage_graph_names_is_a_settings_field():
+    """Issue 33: a key sat in up to six places. The graph's keys (what lineage compares, make
+    re-runs on and DVC tracks) must each be a settings section or field, so a misspelt or removed
+    key cannot pass silently."""
+    from boostnet.pipeline import settings
+    from boostnet.pipeline.graph import STAGES
+
+    paths = settings.field_paths()
+    assert {"search", "search.hidden", "imitation.margins.sse_v", "evaluate.band"} <= paths
+    named = {k for s in STAGES.values() for k in s.keys}
+    assert sorted(named - paths) == [], "stage keys that are no settings field"
+    # and every section is read by some stage (a section no stage depends on would change no artifact)
+    sections = (
+        {p for p in paths if "." not in p} - settings.OPTIONAL_SECTIONS - {"paths"}
+    )  # folders, not results
+    read = {k.split(".")[0] for k in named}
+    assert sorted(sections - read) == [], "sections no stage's lineage compares"

@@ -485,6 +485,20 @@ def _section_type(tp):
     return None
 
 
+def field_paths(cls=None, prefix: str = "") -> set[str]:
+    """Every dotted settings path: the sections and their fields (``search``, ``search.hidden``,
+    ``imitation.margins.sse_v``): what the stage graph's ``keys`` may name (a test holds it to it)."""
+    cls = Settings if cls is None else cls
+    hints = get_type_hints(cls)
+    out = set()
+    for f in fields(cls):
+        out.add(f"{prefix}{f.name}")
+        sub = _section_type(hints[f.name])
+        if sub is not None and not f.metadata.get("check"):
+            out |= field_paths(sub, f"{prefix}{f.name}.")
+    return out
+
+
 def declared_constraints(cls=None, prefix: str = "") -> list[tuple[str, Constraint]]:
     """(dotted key, constraint) of every field declared with a :mod:`boostnet.constraints`
     constraint, in declaration order: what tests/test_constraints.py makes its bad-value cases of,
