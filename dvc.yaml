@@ -431,6 +431,7 @@ stages:
     - data/search
     - boostnet/__init__.py
     - boostnet/artifact_io.py
+    - boostnet/constraints.py
     - boostnet/controllers/__init__.py
     - boostnet/controllers/ann.py
     - boostnet/controllers/base.py

@@ -113,8 +113,11 @@ class Real(Constraint):
 class Integer(Constraint):
     """An integer (not a bool) in ``lo..hi`` (either end open when None)."""
 
-    def __init__(self, lo=None, hi=None, *, none_ok: bool = False):
+    def __init__(self, lo=None, hi=None, *, none_ok: bool = False, allowed: str | None = None):
         self.lo, self.hi, self.none_ok = lo, hi, none_ok
+        if allowed is not None:
+            self.allowed = allowed
+            return
         if lo is not None and hi is not None:
             allowed = f"an integer in {lo}..{hi}"
         else:

@@ -74,15 +74,15 @@ The command line (``python -m boostnet.bus``) and the loading of shipped bus fil
 from __future__ import annotations
 
 import math
-import numbers
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
+from .constraints import Real
 from .controllers.base import ControlContext, Controller
-from .errors import ConfigError, check_number
+from .errors import ConfigError
 from .metrics import run_metrics, segment_bounds
 from .plant import PlantParams, check_resolvable
 from .scenario import NAME_ALLOWED, NAME_PATTERN, Scenario, parse_scenario
@@ -110,6 +110,15 @@ MAX_COUPLING = 0.05
 #: arithmetic: 1e-300 ohm gave NaN); a droop above 100 ohm moves the reference by kilovolts per ampere.
 CABLE_OHM = (1e-4, 1e3)
 MAX_DROOP_OHM = 100.0
+#: A bus file's converter fields and what each may be (boostnet.constraints).
+CONVERTER_FIELDS = {
+    "cable_ohm": Real(*CABLE_OHM, allowed=f"a cable resistance in [{CABLE_OHM[0]:g}, {CABLE_OHM[1]:g}] ohm"),
+    "droop_ohm": Real(0, MAX_DROOP_OHM, allowed=f"a droop resistance in [0, {MAX_DROOP_OHM:g}] ohm"),
+    **{
+        k: Real(0, None, "neither", allowed="a finite factor > 0 of the plant preset's value")
+        for k in ("l_scale", "c_scale", "rl_scale")
+    },
+}
 DEFAULT_CONTROLLERS = ("mpc", "mpc")
 
 
@@ -167,33 +176,15 @@ class BusScenario:
 
 
 # ----------------------------------------------------------------------------------- parsing
-def _number(where: str, raw, ok, allowed: str) -> float:
-    return check_number(where, raw, ok, allowed, kind=numbers.Real)  # the one finite-number rule
-
-
 def _converter(raw, where: str) -> Converter:
     if not isinstance(raw, dict):
         raise ConfigError(where, raw, f"a mapping with keys from {list(CONVERTER_KEYS)}")
     for key in raw:
         if key not in CONVERTER_KEYS:
             raise ConfigError(f"{where}.{key}", raw[key], f"one of the keys {list(CONVERTER_KEYS)}")
-    lo, hi = CABLE_OHM
-    cable = f"a cable resistance in [{lo:g}, {hi:g}] ohm"
     if "cable_ohm" not in raw:
-        raise ConfigError(f"{where}.cable_ohm", "(missing)", cable)
-    out = {"cable_ohm": _number(f"{where}.cable_ohm", raw["cable_ohm"], lambda x: lo <= x <= hi, cable)}
-    if "droop_ohm" in raw:
-        out["droop_ohm"] = _number(
-            f"{where}.droop_ohm",
-            raw["droop_ohm"],
-            lambda x: 0 <= x <= MAX_DROOP_OHM,
-            f"a droop resistance in [0, {MAX_DROOP_OHM:g}] ohm",
-        )
-    for key in ("l_scale", "c_scale", "rl_scale"):
-        if key in raw:
-            out[key] = _number(
-                f"{where}.{key}", raw[key], lambda x: x > 0, "a finite factor > 0 of the plant preset's value"
-            )
+        raise ConfigError(f"{where}.cable_ohm", "(missing)", CONVERTER_FIELDS["cable_ohm"].allowed)
+    out = {k: float(c(f"{where}.{k}", raw[k])) for k, c in CONVERTER_FIELDS.items() if k in raw}
     return Converter(**out)
 
 

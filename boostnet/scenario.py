@@ -63,6 +63,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from .constraints import Boolean, Integer, Real
 from .errors import ConfigError, check_number, finite_float
 from .plant import MAX_RL_OHM
 
@@ -127,6 +128,20 @@ BYTES_PER_PERIOD = 400  # memory one simulated period takes (measured ~280 B for
 #: Measurement noise (standard deviation): beyond 100 V / 100 A it exceeds the converter's whole
 #: range (95 V, tens of A), and a huge sigma overflows the squares of the metrics.
 MAX_NOISE = {"vc_v": 100.0, "il_a": 100.0}
+MAX_RANDOM_LEVELS = 10_000  # random_load levels (one load step each)
+
+#: A scenario file's scalar fields and what each may be (boostnet.constraints; the step lists, maps
+#: and curves have their own checks below). ``load_cutout_v``'s upper end is the scenario's lowest
+#: Vref, so its constraint is made per file (:func:`_cutout`).
+FIELDS = {
+    "duration_s": Real(0, None, "neither"),
+    "delay_periods": Integer(0, 1, allowed="0 or 1"),
+    "random_load.levels": Integer(1, MAX_RANDOM_LEVELS),
+    "random_load.p_min_w": Real(allowed="a finite number of watts"),
+    "random_load.p_max_w": Real(allowed="a finite number of watts"),
+    "source.r_ohm": Real(0, MAX_SOURCE_OHM, allowed=f"a series resistance in [0, {MAX_SOURCE_OHM:g}] ohm"),
+    "source.vin_ramp": Boolean(),
+}
 #: What a variant of a shipped scenario may change (variant_of: the mismatch sweep's true plant).
 VARIANT_KEYS = {"plant", "description", "variant_of"}
 
@@ -343,14 +358,11 @@ def _random_load(spec, name, duration, vref: Steps, rng: np.random.Generator) ->
     where = f"scenario {name}: random_load"
     if not isinstance(spec, dict) or set(spec) - {"levels", "p_min_w", "p_max_w"}:
         raise ConfigError(where, spec, "a mapping with keys levels, p_min_w, p_max_w")
-    levels = spec.get("levels", 10)
-    lo, hi = spec.get("p_min_w", 0.0), spec.get("p_max_w", 1500.0)
     lo, hi = (
-        check_number(f"{where}.{key}", v, lambda x: True, "a finite number of watts")
-        for key, v in (("p_min_w", lo), ("p_max_w", hi))
+        float(FIELDS[f"random_load.{key}"](f"{where}.{key}", spec.get(key, default)))
+        for key, default in (("p_min_w", 0.0), ("p_max_w", 1500.0))
     )
-    if isinstance(levels, bool) or not isinstance(levels, int) or not 1 <= levels <= MAX_RANDOM_LEVELS:
-        raise ConfigError(f"{where}.levels", levels, f"an integer in 1..{MAX_RANDOM_LEVELS}")
+    levels = FIELDS["random_load.levels"](f"{where}.levels", spec.get("levels", 10))
     if not (0.0 <= lo < hi and math.isfinite(hi)):
         raise ConfigError(where, spec, "0 <= p_min_w < p_max_w < inf")
     edges = np.linspace(lo, hi, levels + 1)
@@ -411,12 +423,7 @@ def parse_scenario(  # noqa: C901 (tools/complexity.txt)
         raise ConfigError(
             f"scenario {name}", sorted(map(str, unknown))[0], f"one of the keys {sorted(SCENARIO_KEYS)}"
         )
-    duration = raw.get("duration_s")
-    if isinstance(duration, bool) or not isinstance(duration, (int, float)):
-        raise ConfigError(f"scenario {name}: duration_s", duration, "a number > 0")
-    duration = float(duration)
-    if not (math.isfinite(duration) and duration > 0):
-        raise ConfigError(f"scenario {name}: duration_s", duration, "a finite number > 0")
+    duration = float(FIELDS["duration_s"](f"scenario {name}: duration_s", raw.get("duration_s")))
     vref = _steps(raw.get("vref_v"), "vref_v", name, duration)
     source = _source(raw.get("source"), name, duration, raw.get("vin_v"))
     if source is not None and source.pv_iv:
@@ -492,9 +499,7 @@ def parse_scenario(  # noqa: C901 (tools/complexity.txt)
                 f"scenario {name}: noise.{k}", v, f"a standard deviation in [0, {MAX_NOISE[k]:g}]"
             )
     cutout = _cutout(raw, name, load_a, load_w, vref)
-    delay = raw.get("delay_periods", 0)
-    if not isinstance(delay, int) or isinstance(delay, bool) or delay not in (0, 1):
-        raise ConfigError(f"scenario {name}: delay_periods", delay, "0 or 1")
+    delay = FIELDS["delay_periods"](f"scenario {name}: delay_periods", raw.get("delay_periods", 0))
     return Scenario(
         name=name,
         duration_s=duration,
@@ -526,11 +531,9 @@ def _cutout(raw: dict, name: str, load_a, load_w, vref: Steps) -> float | None:
                 "the load alone on the capacitor and C dv/dt = -P/v reaches 0 in finite time",
             )
         return None
-    v = raw["load_cutout_v"]
     lo = min(vref.value)
-    if isinstance(v, bool) or not isinstance(v, numbers.Real) or not (0.0 < float(v) < lo):
-        raise ConfigError(where, v, f"a voltage in (0, {lo:g}) (the lowest Vref): a cut-out above 0 V")
-    return float(v)
+    allowed = f"a voltage in (0, {lo:g}) (the lowest Vref): a cut-out above 0 V"
+    return float(Real(0, lo, "neither", allowed=allowed)(where, raw["load_cutout_v"]))
 
 
 def _source(raw, name: str, duration: float, vin_raw) -> Source | None:
@@ -542,12 +545,8 @@ def _source(raw, name: str, duration: float, vin_raw) -> Source | None:
     for k in raw:
         if k not in SOURCE_KEYS:
             raise ConfigError(f"{where}.{k}", raw[k], f"one of the keys {sorted(SOURCE_KEYS)}")
-    r = raw.get("r_ohm", 0.0)
-    if isinstance(r, bool) or not isinstance(r, numbers.Real) or not (0 <= float(r) <= MAX_SOURCE_OHM):
-        raise ConfigError(f"{where}.r_ohm", r, f"a series resistance in [0, {MAX_SOURCE_OHM:g}] ohm")
-    ramp = raw.get("vin_ramp", False)
-    if not isinstance(ramp, bool):
-        raise ConfigError(f"{where}.vin_ramp", ramp, "true or false")
+    r = FIELDS["source.r_ohm"](f"{where}.r_ohm", raw.get("r_ohm", 0.0))
+    ramp = FIELDS["source.vin_ramp"](f"{where}.vin_ramp", raw.get("vin_ramp", False))
     pv = _pv_curve(raw["pv_iv"], f"{where}.pv_iv") if "pv_iv" in raw else ()
     # vin_v beside a curve only as Scenario.to_dict writes it: the curve's open-circuit voltage.
     has_vin = vin_raw is not None and vin_raw != [[0.0, pv[0][1]]] if pv else False
@@ -663,7 +662,6 @@ def resolve_scenario_path(ref: str, scenario_dir: Path, root: Path | None = None
 
 
 MAX_FILE_BYTES = 256_000  # a scenario is a few lines (10 000 steps: 160 kB); parsing takes ~1 s per 200 kB
-MAX_RANDOM_LEVELS = 10_000  # random_load levels (one load step each)
 
 
 MAX_YAML_DEPTH = 32  # a scenario, bus or params file nests a few levels; 400 overflow the parser's stack

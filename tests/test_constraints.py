@@ -9,8 +9,10 @@ import math
 import pytest
 
 from boostnet import constraints as C
+from boostnet.dcbus import CONVERTER_FIELDS
 from boostnet.errors import ConfigError
 from boostnet.pipeline import settings
+from boostnet.scenario import FIELDS as SCENARIO_FIELDS
 
 DECLARED = settings.declared_constraints()
 
@@ -147,3 +149,57 @@ def test_the_settings_models_keys_are_the_estimators_declarations():
     for model, table in (("br", params.BR), ("mlp", params.MLP)):
         keys = [k for k in by_key if k.startswith(f"models.{model}.")]
         assert keys and all(by_key[k] is table[k.rsplit(".", 1)[1]] for k in keys), model
+
+
+def _yaml(*parts):
+    import yaml
+
+    from boostnet.pipeline.paths import ROOT
+
+    return yaml.safe_load(ROOT.joinpath("conf", *parts).read_text())
+
+
+@pytest.mark.parametrize("field", sorted(SCENARIO_FIELDS))
+def test_a_scenario_file_refuses_each_declared_bad_value_of_its_fields(field):
+    """The scenario file's scalar fields: every bad value of each declaration, set in a shipped
+    scenario, is refused by parse_scenario in one line naming the scenario and the field."""
+    from boostnet.scenario import parse_scenario
+
+    base = _yaml("scenario", "train.yaml" if field.startswith("random_load.") else "paper_normal.yaml")
+    if field.startswith("source."):
+        base["source"] = {"r_ohm": 0.0}
+    c = SCENARIO_FIELDS[field]
+
+    def with_value(v):
+        raw = {**base, **({k: dict(x) for k, x in base.items() if isinstance(x, dict)})}
+        if "." in field:
+            head, leaf = field.split(".")
+            raw[head][leaf] = v
+        else:
+            raw[field] = v
+        return raw
+
+    for v in c.bad_values():
+        with pytest.raises(ConfigError) as exc:
+            parse_scenario(with_value(v))
+        line = str(exc.value)
+        assert line.startswith(f"scenario {base['name']}: {field}=") and c.allowed in line, (field, v, line)
+        assert "\n" not in line
+    for v in c.good_values():
+        parse_scenario(with_value(v))
+
+
+@pytest.mark.parametrize("field", sorted(CONVERTER_FIELDS))
+def test_a_bus_file_refuses_each_declared_bad_value_of_its_converters(field):
+    from boostnet.dcbus import parse_bus
+
+    base = _yaml("bus", "bus_share.yaml")
+    c = CONVERTER_FIELDS[field]
+    for v in c.bad_values():
+        raw = {**base, "converters": [{**base["converters"][0], field: v}, base["converters"][1]]}
+        with pytest.raises(ConfigError) as exc:
+            parse_bus(raw)
+        line = str(exc.value)
+        assert f"converters[0].{field}=" in line and c.allowed in line and "\n" not in line, (field, v, line)
+    for v in c.good_values():
+        parse_bus({**base, "converters": [{**base["converters"][0], field: v}, base["converters"][1]]})
