@@ -5,6 +5,14 @@ loop body is a fixed number of numpy operations on arrays of shape (B,), so the 
 scenario-period falls as B grows. Scenario inputs (reference, load, input voltage) change only
 at event steps, where the affected scenarios' one-period mode maps are recomputed.
 
+One loop (:func:`run_periods`) with parts, each with one interface: the :class:`Plant` (every
+row's state, its true parameters, load and EMF, ``advance`` one period), the controllers' view
+(:class:`Sensors`, a ControlContext with their own model, load and input voltage), the
+:class:`Actuator` (a computation delay), the load and source parts, the traces and the
+:class:`Watchdog` (the divergence rule). :func:`simulate` runs one controller on independent
+scenarios (:class:`_Batch`); ``boostnet.dcbus.simulate_bus`` runs two converters per bus as
+coupled rows of the same loop.
+
 DC-microgrid scenarios (a constant-current or constant-power load part, or a PV source) are the
 batch's *dynamic* rows: their maps are rebuilt every period, the load linearised at the period's
 starting voltage (:func:`boostnet.plant.zip_tangent`) and a PV curve replaced by the Thevenin
