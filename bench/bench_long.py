@@ -1,15 +1,19 @@
 """The long-horizon expert's pipeline (``make long``): expert data generation and the whole target.
 
-* expert data: ``python -m stages.simulate variant=long`` (30 001 samples labelled by the C
-  branch and bound, as the paper's data set), timed by the stage itself (``simulate/timing.json``)
-  and as a process (start-up, the C build, lineage and writing included); target <= 60 s;
+* expert data: ``python -m stages.simulate variant=long`` (30 008 samples of eight episodes
+  labelled by the C branch and bound, as many as the paper's data set), timed by the stage itself
+  (``simulate/timing.json``) and as a process (start-up, the C build, lineage and writing
+  included); target <= 60 s;
 * with ``--full``: ``make long`` once, every artifact in a temporary folder (``LONG_DATA``,
-  ``LONG_REPORTS``); target <= 15 min.
+  ``LONG_REPORTS``), or in ``$BOOSTNET_BENCH_LONG_KEEP`` (a folder that must not exist yet; it is
+  kept, for the run's report); target <= 15 min.
 """
 
 from __future__ import annotations
 
+import contextlib
 import json
+import os
 import subprocess
 import sys
 import tempfile
@@ -58,7 +62,14 @@ def run(quick: bool = False, full: bool = False, repeats: int | None = None) -> 
     ]
     make_wall = None
     if full and not quick:
-        with tempfile.TemporaryDirectory(prefix="bench_long_make_") as d:
+        keep = os.environ.get("BOOSTNET_BENCH_LONG_KEEP")
+        if keep:
+            Path(keep).mkdir(parents=True)  # refuses an existing folder: a kept run is never mixed
+        with (
+            contextlib.nullcontext(keep)
+            if keep
+            else tempfile.TemporaryDirectory(prefix="bench_long_make_") as d
+        ):
             t0 = time.perf_counter()
             _quiet(
                 [
@@ -81,7 +92,7 @@ def run(quick: bool = False, full: bool = False, repeats: int | None = None) -> 
             "conf/expert/mpc_long.yaml); `make long` only with --full. "
             + ("Quick mode: 0.1 s of data. " if quick else "")
         ),
-        targets={"expert data for 30 001 samples": "<= 60 s", "make long": "<= 900 s (--full)"},
+        targets={"expert data for the training samples": "<= 60 s", "make long": "<= 900 s (--full)"},
         summary={"simulate_s": stats(stage, "s"), "make_long_s": make_wall},
         load_before=load_before,
     )

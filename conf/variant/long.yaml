@@ -19,3 +19,9 @@ simulate:
   episodes: 8
   duration_s: 0.375
   stride: 2
+# The grid: every size up to 8, then 10, 12, 15, 20, 25, 30 (14 sizes, the paper's range). The
+# closed-loop rule ascends from 1 and stops at the first size within the margins; the offline rules
+# (one-SE, best mean) pick among these. Measured at full scale: the 30-size grid took 682 s of the
+# search's 1441 s (2 cores, shared), past make long's 15-minute budget.
+search:
+  hidden: [1, 2, 3, 4, 5, 6, 7, 8, 10, 12, 15, 20, 25, 30]
