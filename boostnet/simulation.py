@@ -485,10 +485,10 @@ class _Batch:
         if gz is not None:
             ctx.g_s[mg.zip] = gz
             ctx.maps.update(mg.zip, ctx.model, ctx.g_s, self.t_s)
+        if mg.ramp.size:  # a ramped EMF, measured as it is (then at the terminals, below)
+            ctx.vin_v[mg.ramp] = plant.vin[mg.ramp]
         if mg.src.size:
             ctx.vin_v[mg.src] = plant.vin[mg.src] - mg.r_series[mg.src] * self.im[mg.src]
-        elif mg.ramp.size:  # a ramped EMF without a series resistance: measured as it is
-            ctx.vin_v[mg.ramp] = plant.vin[mg.ramp]
 
     def control(self, k: int):
         vm, im, plant = self.vm, self.im, self.plant

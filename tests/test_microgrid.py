@@ -139,6 +139,27 @@ def test_a_ramp_is_linear_and_a_step_schedule_is_not():
     assert np.all(r.vin_v[:200, 1] == 70.0) and np.all(r.vin_v[200:400, 1] == 60.0)
 
 
+def test_a_ramped_row_is_seen_by_the_controllers_whatever_else_the_batch_holds():
+    """The input voltage a controller measures on a ramped source (no series resistance) followed
+    the ramp only in batches without a source resistance or PV row: beside pv_sag it stayed at the
+    ramp's first value (the plant's and the controllers' arrays were one object in one case, two in
+    the other). Alone or beside pv_sag, the ramped row's run is now the same, bit for bit."""
+    seen = []
+
+    class Spy(MPC):
+        def decide(self, vc_v, il_a, vref_v, ctx):
+            seen.append(float(ctx.vin_v[0]))
+            return super().decide(vc_v, il_a, vref_v, ctx)
+
+    ramp = sc(load_ohm=[[0.0, 20.0]], vin_v=[[0.0, 70.0], [0.01, 60.0]], source={"vin_ramp": True})
+    alone = simulate([ramp], Spy(), PAPER)
+    alone_seen, seen[:] = list(seen), []
+    mixed = simulate([ramp, load_scenario("pv_sag", SCEN).truncated(ramp.duration_s)], Spy(), PAPER)
+    assert alone_seen[150] < 70.0 - 5.0 and seen == alone_seen  # it follows the ramp, in both batches
+    for f in ("vc_v", "il_a", "s", "vin_v"):
+        assert getattr(alone, f).tobytes() == getattr(mixed, f)[:, :1].tobytes(), f
+
+
 def test_resistor_rows_of_a_microgrid_batch_are_bit_identical_to_a_resistor_batch():
     names = ["paper_load_double", "vin_sag", "light_load_dcm"]
     plain = [load_scenario(n, SCEN).truncated(0.1) for n in names]
