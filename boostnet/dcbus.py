@@ -86,6 +86,7 @@ from .errors import ConfigError
 from .metrics import run_metrics, segment_bounds
 from .plant import PlantParams, check_resolvable
 from .scenario import NAME_ALLOWED, NAME_PATTERN, Scenario, parse_scenario
+from .simulation import IPLoad, Plant, Watchdog, end_traces, event_schedule, run_periods
 from .text import plural
 
 #: The scenario keys a bus file shares (parsed by parse_scenario), besides ``converters``.
@@ -521,12 +522,7 @@ class _BusNetwork:
             self.gr = np.array(
                 [0.0 if math.isinf(sc.load_ohm.value[0]) else 1.0 / sc.load_ohm.value[0] for sc in scen]
             )
-        self.i_a = np.array([sc.load_a.value[0] if sc.load_a is not None else 0.0 for sc in scen])
-        self.p_w = np.array([sc.load_w.value[0] if sc.load_w is not None else 0.0 for sc in scen])
-        self.cutout = np.array([sc.load_cutout_v or 0.0 for sc in scen])
-        self.cut = np.zeros(nb, dtype=bool)
-        self.cut_at = np.full(nb, np.nan)
-        self.cuts = np.zeros(nb, dtype=np.int64)
+        self.ip = IPLoad(scen, t_s)  # the shared load's I and P parts, one per bus
         self.collapses = np.zeros(nb, dtype=np.int64)
 
     def event(self, signal: str, idx, vals) -> bool:
@@ -538,30 +534,19 @@ class _BusNetwork:
             return True
         elif signal == "load_ohm":
             self.gr[idx] = np.where(np.isinf(vals), 0.0, 1.0 / vals)
-        elif signal == "load_a":
-            self.i_a[idx] = vals
-            self.cut[idx] = False  # a scheduled step re-arms the cut-out
-        elif signal == "load_w":
-            self.p_w[idx] = vals
-            self.cut[idx] = False
+        else:
+            self.ip.event(signal, idx, vals)
         return False
-
-    def _node(self, v2, on):
-        ia, pw = np.where(on, self.i_a, 0.0), np.where(on, self.p_w, 0.0)
-        return bus_voltage(v2, self.r, self.gr, ia, pw)
 
     def linearise(self, k_step: int, vc):
         """The bus at the period start (cut-outs applied) and each row's (g, j, io)."""
-        v2 = vc.reshape(N_CONVERTERS, self.nb)
-        vb, d, disc = self._node(v2, ~self.cut)
-        drawn = ~self.cut & ((self.i_a > 0) | (self.p_w > 0))
-        new = drawn & ((disc < 0) | (vb < self.cutout))
+        v2, ip = vc.reshape(N_CONVERTERS, self.nb), self.ip
+        vb, d, disc = bus_voltage(v2, self.r, self.gr, *ip.drawing())
+        new = ~ip.cut & ip.drawn() & ((disc < 0) | (vb < ip.cutout))
         if new.any():
-            self.cut[new] = True
-            self.cuts[new] += 1
             self.collapses[new & (disc < 0)] += 1
-            self.cut_at[new & np.isnan(self.cut_at)] = k_step * self.t_s
-            vb, d, disc = self._node(v2, ~self.cut)
+            ip.cut_out(np.flatnonzero(new), k_step)
+            vb, d, disc = bus_voltage(v2, self.r, self.gr, *ip.drawing())
         io = (vc - _rows(vb)) / self.r_row
         g = (1.0 - 1.0 / (self.r_row * _rows(d))) / self.r_row
         return vb, g, io - g * vc, io
@@ -573,8 +558,6 @@ class _BusBatch:
     view of its converters' rows, and the traces."""
 
     def __init__(self, buses, groups, model: dict, t_s: float, pwm: bool):
-        from .simulation import Plant, event_schedule
-
         conv = [[bus.converters[k] for bus in buses] for k in range(N_CONVERTERS)]  # [k][b]
         plants = [[c.plant(model) for c in conv[k]] for k in range(N_CONVERTERS)]
         p = PlantParams(
@@ -653,8 +636,6 @@ def simulate_bus(
     from then on) or ``raise`` a SimulationError. The loop is the single-converter simulator's
     (:func:`boostnet.simulation.run_periods`), its rows coupled by the bus.
     """
-    from .simulation import Watchdog, end_traces, run_periods
-
     if on_diverge not in ("record", "raise"):
         raise ConfigError("on_diverge", on_diverge, "record or raise")
     if not buses:
@@ -696,8 +677,8 @@ def simulate_bus(
         n_steps=system.n_each,
         diverged=watchdog.diverged,
         diverged_at_s=watchdog.at_s,
-        load_cut_at_s=net.cut_at,
-        load_cuts=net.cuts,
+        load_cut_at_s=net.ip.cut_at,
+        load_cuts=net.ip.cuts,
         collapses=net.collapses,
         **tr,
     )

@@ -171,6 +171,49 @@ def _first(steps, batch_default: float = 0.0) -> float:
     return batch_default if steps is None else steps.value[0]
 
 
+class IPLoad:
+    """The load part of each row beside its resistor: a constant current ``i_a`` and a constant
+    power ``p_w`` (the scenario's ``load_a``, ``load_w``), and their undervoltage cut-out: below
+    ``load_cutout_v`` they cut out (recorded: when first, how often) until their next scheduled
+    step re-arms them. The single-converter batch and the bus share it."""
+
+    def __init__(self, scenarios: list[Scenario], t_s: float):
+        b = len(scenarios)
+        self.t_s = t_s
+        self.i_a = np.array([_first(sc.load_a) for sc in scenarios])
+        self.p_w = np.array([_first(sc.load_w) for sc in scenarios])
+        self.cutout = np.array([sc.load_cutout_v or 0.0 for sc in scenarios])
+        self.cut = np.zeros(b, dtype=bool)
+        self.cut_at = np.full(b, np.nan)
+        self.cuts = np.zeros(b, dtype=np.int64)
+
+    def event(self, signal: str, idx, vals) -> bool:
+        """A scheduled step of ``load_a`` or ``load_w`` (it re-arms the cut-out); False for others."""
+        if signal == "load_a":
+            self.i_a[idx] = vals
+        elif signal == "load_w":
+            self.p_w[idx] = vals
+        else:
+            return False
+        self.cut[idx] = False
+        return True
+
+    def drawn(self, rows=slice(None)) -> np.ndarray:
+        return (self.i_a[rows] > 0) | (self.p_w[rows] > 0)
+
+    def cut_out(self, rows, k: int) -> None:
+        """Rows ``rows`` (indices) cut out at step ``k``."""
+        self.cut[rows] = True
+        self.cuts[rows] += 1
+        first = rows[np.isnan(self.cut_at[rows])]
+        self.cut_at[first] = k * self.t_s
+
+    def drawing(self, rows=slice(None)) -> tuple[np.ndarray, np.ndarray]:
+        """(I, P) of ``rows`` as drawn now: zero where cut out."""
+        on = ~self.cut[rows]
+        return np.where(on, self.i_a[rows], 0.0), np.where(on, self.p_w[rows], 0.0)
+
+
 class _Microgrid:
     """The dynamic rows of a batch (ZIP loads, PV sources, ramped or resistive sources): their
     per-period linearisation, cut-outs and what the controllers measure of them."""
@@ -200,12 +243,7 @@ class _Microgrid:
         self.rl_base = true_p.rl_ohm + self.r_src  # a series source resistance adds to the inductor's
         self.p = PlantParams(true_p.l_h, true_p.c_f, self.rl_base.copy())
         self.r_series = self.r_src.copy()  # source resistance seen at the terminals (+ the PV segment's)
-        self.i_a = np.array([_first(sc.load_a) for sc in scenarios])
-        self.p_w = np.array([_first(sc.load_w) for sc in scenarios])
-        self.cutout = np.array([sc.load_cutout_v or 0.0 for sc in scenarios])
-        self.cut = np.zeros(b, dtype=bool)
-        self.cut_at = np.full(b, np.nan)
-        self.cuts = np.zeros(b, dtype=np.int64)
+        self.ip = IPLoad(scenarios, t_s)
         self.j = np.zeros(b) if self.zip.size else None
         # PV curves padded to one length with flat segments past the last point (the voltage stays
         # at the last point's beyond it, as a bypass diode clamps): E_k, R_k and the breakpoints.
@@ -229,13 +267,9 @@ class _Microgrid:
             )
 
     def event(self, signal: str, idx, vals) -> None:
-        if signal == "load_a":
-            self.i_a[idx] = vals
-            self.cut[idx] = False  # a scheduled step re-arms the cut-out
-        elif signal == "load_w":
-            self.p_w[idx] = vals
-            self.cut[idx] = False
-        elif signal == "irradiance":
+        if self.ip.event(signal, idx, vals):
+            return
+        if signal == "irradiance":
             self.irr[np.searchsorted(self.pv, idx)] = vals
 
     def period(self, k: int, vc, il, vin, g, g_true, vm) -> tuple:
@@ -254,19 +288,15 @@ class _Microgrid:
         if self.zip.size:
             z = self.zip
             v = vc[z]
-            drawn = (self.i_a[z] > 0) | (self.p_w[z] > 0)
-            new = drawn & ~self.cut[z] & (v < self.cutout[z])
+            ip = self.ip
+            new = ip.drawn(z) & ~ip.cut[z] & (v < ip.cutout[z])
             if new.any():
-                rows = z[new]
-                self.cut[rows] = True
-                self.cuts[rows] += 1
-                first = rows[np.isnan(self.cut_at[rows])]
-                self.cut_at[first] = k * self.t_s
-            on = ~self.cut[z]
-            i_a, p_w = np.where(on, self.i_a[z], 0.0), np.where(on, self.p_w[z], 0.0)
+                ip.cut_out(z[new], k)
+            on = ~ip.cut[z]
+            i_a, p_w = ip.drawing(z)
             g_true[z], self.j[z] = zip_tangent(np.where(on, v, 1.0), g[z], i_a, p_w)
             # The controllers see the load as the conductance of the current they measure.
-            vmz = np.maximum(vm[z], np.where(on, self.cutout[z], 1.0))
+            vmz = np.maximum(vm[z], np.where(on, ip.cutout[z], 1.0))
             g_ctx = g[z] + (i_a + p_w / vmz) / vmz
         return g_ctx
 
@@ -275,9 +305,9 @@ class _Microgrid:
         out = load.copy()
         z = self.zip
         if z.size:
-            on = ~self.cut[z]
+            on = ~self.ip.cut[z]
             v = np.maximum(vc[z], 1e-9)
-            gz = g[z] + np.where(on, (self.i_a[z] + self.p_w[z] / v) / v, 0.0)
+            gz = g[z] + np.where(on, (self.ip.i_a[z] + self.ip.p_w[z] / v) / v, 0.0)
             with np.errstate(divide="ignore"):
                 out[z] = np.where(gz > 0, 1.0 / gz, np.inf)
         return out
@@ -570,7 +600,7 @@ def simulate(
         agree=system.agree,
         shadow_decision=system.shadow_d,
         final={"vc_v": system.plant.vc, "il_a": system.plant.il},
-        load_cut_at_s=mg.cut_at if mg.active else None,
-        load_cuts=mg.cuts if mg.active else None,
+        load_cut_at_s=mg.ip.cut_at if mg.active else None,
+        load_cuts=mg.ip.cuts if mg.active else None,
         **tr,
     )
