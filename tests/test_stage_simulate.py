@@ -93,3 +93,20 @@ def test_bad_episode_count_is_one_line(tmp_path):
         assert r.returncode == 2 and len(lines) == 1 and "simulate.episodes" in lines[0], (v, r.stderr)
         assert "an integer in 1..1000" in lines[0], lines[0]
     assert files_under(tmp_path / "d") == []
+
+
+def test_the_paper_episode_keys_are_refused_with_the_general_dataset(tmp_path):
+    """dataset=general draws dataset.episodes with dataset.stride: simulate.episodes / stride would
+    silently do nothing there, so they are refused in one line before any work."""
+    for key in ("episodes", "stride"):
+        r = run_stage(
+            "simulate",
+            f"paths.data_dir={tmp_path / 'd'}",
+            "dataset=general",
+            f"simulate.{key}=2",
+            cwd=tmp_path,
+        )
+        lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
+        assert r.returncode == 2 and len(lines) == 1, r.stderr
+        assert f"simulate.{key}=2" in lines[0] and f"dataset.{key}" in lines[0], lines[0]
+    assert files_under(tmp_path / "d") == []

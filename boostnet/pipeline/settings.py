@@ -607,4 +607,12 @@ def load(cfg) -> Settings:
         )
     if s.search.select_by not in s.search.models:
         raise ConfigError("search.select_by", s.search.select_by, f"one of search.models {s.search.models}")
+    if s.dataset.get("name") == "general":  # its own episodes and stride: the keys would do nothing
+        for key in ("episodes", "stride"):
+            if getattr(s.simulate, key) != 1:
+                raise ConfigError(
+                    f"simulate.{key}",
+                    getattr(s.simulate, key),
+                    f"1 with dataset=general (it has dataset.{key})",
+                )
     return s
