@@ -102,8 +102,9 @@ def test_quick_run_writes_well_formed_tables(quick_run):
     from boostnet import ngspice
 
     assert bool(doc["sections"]["peers_ngspice"]["rows"]) == ngspice.available()  # rows where ngspice runs
-    # the long expert's data: the simulate stage's own time, 0.1 s of data in quick mode
-    assert doc["sections"]["long"]["rows"][0][1] == "2001 samples"
+    # the long expert's data: the simulate stage's own time, 0.1 s of data in quick mode, of each of
+    # variant=long's 8 episodes, every second sample: 8 x 1001
+    assert doc["sections"]["long"]["rows"][0][1] == "8008 samples"
     # every timed cell carries its spread
     timed = [c for t in doc["sections"].values() for r in t["rows"] for c in r if is_stat(c)]
     assert timed and all(c["min"] <= c["median"] <= c["max"] for c in timed if c["n"])
