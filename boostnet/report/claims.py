@@ -187,6 +187,11 @@ def episode_count(simulate_meta: dict) -> int:
     return max(1, len(simulate_meta.get("episodes") or ()))
 
 
+def sample_stride(simulate_meta: dict) -> int:
+    """Every how many switching periods a sample was kept (``simulate.stride``; 1 where unrecorded)."""
+    return int(((simulate_meta.get("config") or {}).get("simulate") or {}).get("stride", 1))
+
+
 def expected_rows(cx: Context) -> int | None:
     """The number of samples the configuration gives (dataset=paper: one per switching period of each
     training episode and its initial state, every ``simulate.stride``-th kept), or None where it
@@ -197,8 +202,7 @@ def expected_rows(cx: Context) -> int | None:
     fs = cx.plant.get("fs_hz")
     if (cfg.get("dataset") or {}).get("name", "paper") != "paper" or dur is None or not fs:
         return None
-    stride = int((cfg.get("simulate") or {}).get("stride", 1))
-    return episode_count(m) * len(range(0, int(round(float(dur) * float(fs))) + 1, stride))
+    return episode_count(m) * len(range(0, int(round(float(dur) * float(fs))) + 1, sample_stride(m)))
 
 
 def c_rows(cx: Context) -> Claim:
@@ -212,7 +216,7 @@ def c_rows(cx: Context) -> Claim:
     crit = "a setting: the training episode's periods + 1 (equal to the paper's or not)"
     nums = {"measured": rows}
     k = episode_count(cx.art.simulate_meta)
-    stride = int(((cx.art.simulate_meta.get("config") or {}).get("simulate") or {}).get("stride", 1))
+    stride = sample_stride(cx.art.simulate_meta)
     if k > 1 or stride > 1:
         crit = (
             f"a setting: each training episode's periods + 1 ({k} episode{'s' if k > 1 else ''}, one sample "
