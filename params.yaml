@@ -212,7 +212,21 @@ report:
   max_html_bytes: 2000000
   decision_load_ohm: 20.0
   decision_grid: 240
-  tolerances: {}
+  tolerances:
+    accuracy_pt: 0.5
+    class_share_pt: 1.0
+    split_pt: 0.5
+    settle_ms: 10.0
+    transient_pct: 1.0
+    offset_pct: 0.5
+    fragile_share: 0.1
+    current_rel: 0.05
+    efficiency_min: 0.5
+    overshoot_margin_pt: 1.0
+    fsw_spread_rel: 0.1
+    computation_ratio_goal: 50.0
+    long_sse_v: 0.1
+    search_resolution_k: 2.0
 export:
   cc: null
   max_listed: 1000

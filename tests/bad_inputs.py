@@ -104,7 +104,7 @@ CASES = [
     ("simulate", ["simulate.duration_s=1e300"], "simulate.duration_s", "a duration too long to allocate"),
     (
         "report",
-        ["+report.tolerances.settle_ms=abc"],
+        ["report.tolerances.settle_ms=abc"],
         "report.tolerances.settle_ms",
         "a tolerance that is no number",
     ),

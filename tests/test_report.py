@@ -249,6 +249,8 @@ def test_bench_section_and_computation_claim(arts, tmp_path):
         ({"dpii": 80}, "report.dpii"),
         ({"dpi": -1}, "report.dpi"),
         ({"tolerances": {"accuracy": 1}}, "report.tolerances.accuracy"),
+        ({"tolerances": {"settle_ms": -1}}, "report.tolerances.settle_ms"),
+        ({"tolerances": {"settle_ms": float("nan")}}, "report.tolerances.settle_ms"),
     ],
 )
 def test_bad_report_options(opts, key):
@@ -258,6 +260,26 @@ def test_bad_report_options(opts, key):
     with pytest.raises(ConfigError, match=key.replace(".", r"\.")):
         options(opts)
     assert options({"tolerances": {"accuracy_pt": 2.0}})["tolerances"]["accuracy_pt"] == 2.0
+
+
+def test_the_tolerances_are_declared_once_in_the_config():
+    """claims.TOLERANCES is conf/config.yaml's report.tolerances, whose keys are exactly the fields of
+    settings.Tolerances (a key in one and not the other fails here or in settings.load); an
+    override reaches the report's options and the rest keep the config's values."""
+    from dataclasses import fields
+
+    import yaml
+
+    from boostnet.pipeline.paths import CONF_DIR
+    from boostnet.pipeline.settings import Tolerances
+    from boostnet.report.build import options
+    from boostnet.report.claims import TOLERANCES
+
+    conf = yaml.safe_load((CONF_DIR / "config.yaml").read_text())["report"]["tolerances"]
+    assert TOLERANCES == conf and list(TOLERANCES) == [f.name for f in fields(Tolerances)]
+    assert len(TOLERANCES) >= 14 and all(isinstance(v, float) and v >= 0 for v in TOLERANCES.values())
+    tol = options({"tolerances": {"settle_ms": 3.0}})["tolerances"]
+    assert tol == {**TOLERANCES, "settle_ms": 3.0}
 
 
 def test_every_scenario_has_a_figure_and_metrics_json_is_compact(arts, tmp_path):

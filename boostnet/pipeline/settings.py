@@ -69,7 +69,6 @@ NONNEG = Real(0, None, "left")  # a finite number >= 0
 FRACTION = Real(0, 1, "neither", allowed="a fraction in (0, 1)")
 NAME = Text()
 BOOL = Boolean()
-ANY = lambda key, v: v  # noqa: E731 - checked where it is used (a scenario reference, a mapping)
 
 
 def _duration(key, v):
@@ -364,6 +363,26 @@ class Evaluate:
 
 
 @dataclass(frozen=True)
+class Tolerances:
+    """The verdicts' acceptance margins (conf/config.yaml explains each; boostnet.report.claims)."""
+
+    accuracy_pt: float = kind(NONNEG)
+    class_share_pt: float = kind(NONNEG)
+    split_pt: float = kind(NONNEG)
+    settle_ms: float = kind(NONNEG)
+    transient_pct: float = kind(NONNEG)
+    offset_pct: float = kind(NONNEG)
+    fragile_share: float = kind(NONNEG)
+    current_rel: float = kind(NONNEG)
+    efficiency_min: float = kind(NONNEG)
+    overshoot_margin_pt: float = kind(NONNEG)
+    fsw_spread_rel: float = kind(NONNEG)
+    computation_ratio_goal: float = kind(NONNEG)
+    long_sse_v: float = kind(NONNEG)
+    search_resolution_k: float = kind(NONNEG)
+
+
+@dataclass(frozen=True)
 class Report:
     clip_v_factor: float = kind(POSITIVE)
     clip_i_factor: float = kind(POSITIVE)
@@ -374,7 +393,7 @@ class Report:
     max_html_bytes: int = kind(Integer(MIN_HTML_BYTES))
     decision_load_ohm: float = kind(POSITIVE)
     decision_grid: int = kind(Integer(2, MAX_DECISION_GRID))
-    tolerances: dict = kind(ANY)  # boostnet.report.claims checks its own keys
+    tolerances: Tolerances = field()
 
 
 @dataclass(frozen=True)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 import re
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 
 import numpy as np
 
@@ -76,12 +76,12 @@ POSITIVE = (
 )
 
 
-def _tolerance(x) -> bool:
-    return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x) and x >= 0
-
-
 def options(user: dict | None) -> dict:
-    """:func:`defaults` updated by ``user``; unknown keys and bad values are ConfigErrors."""
+    """:func:`defaults` updated by ``user``; unknown keys and bad values are ConfigErrors (a tolerance
+    is checked by its field of boostnet.pipeline.settings.Tolerances, the settings' one rule)."""
+    from boostnet.pipeline.settings import Tolerances
+
+    checks = {f.name: f.metadata["check"] for f in fields(Tolerances)}
     opts = defaults()
     user = {k: v for k, v in (user or {}).items() if v is not None}
     for k, v in user.items():
@@ -89,7 +89,7 @@ def options(user: dict | None) -> dict:
             raise ConfigError(f"report.{k}", v, f"one of the keys {sorted(opts)}")
         if k == "tolerances":
             if not isinstance(v, dict):
-                raise ConfigError("report.tolerances", v, f"a mapping with keys from {sorted(TOLERANCES)}")
+                raise ConfigError("report.tolerances", v, f"a mapping with keys from {sorted(checks)}")
             continue
         ok = isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
         if not ok or (k in POSITIVE and v <= 0) or v < 0:
@@ -97,12 +97,10 @@ def options(user: dict | None) -> dict:
     opts.update(user)
     tol = dict(TOLERANCES)
     for k, v in (opts.get("tolerances") or {}).items():
-        if k not in TOLERANCES:
-            raise ConfigError(f"report.tolerances.{k}", v, f"one of {sorted(TOLERANCES)}")
-        if not _tolerance(v):
-            raise ConfigError(f"report.tolerances.{k}", v, "a finite number >= 0")
-        else:
-            tol[k] = v
+        if k not in checks:
+            raise ConfigError(f"report.tolerances.{k}", v, f"one of {sorted(checks)}")
+        checks[k](f"report.tolerances.{k}", v)
+        tol[k] = v
     opts["tolerances"] = tol
     return opts
 
@@ -431,7 +429,7 @@ def _front_section(d: _Doc, i: _Inputs) -> None:
             + (", decision_cost.json" if art.decision_cost is not None else "")
             + "); the only typed-in numbers are the paper's own values "
             "(column *paper*, constant `boostnet.report.claims.PAPER`) and the stated tolerances "
-            "(`TOLERANCES`, overridable as `report.tolerances`). "
+            "(conf/config.yaml's `report.tolerances`, each overridable). "
             f"Plant preset {md_code((sim_cfg.get('plant') or {}).get('name', '?'))}, "
             f"expert {md_code(cx.expert.get('name', '?'))} "
             f"(cost {md_code(cx.expert.get('cost', '?'))}, N = {md_text(cx.expert.get('horizon', '?'))}"

@@ -1,8 +1,8 @@
 """The paper's claims beside the measured values, with verdicts computed from the numbers.
 
 ``PAPER`` holds the only hand-typed numbers of the report: quotes of the paper (the "paper"
-column). ``TOLERANCES`` holds the stated acceptance margins (overridable from the config,
-``report.tolerances``). Every measured number comes from the artifacts.
+column). ``TOLERANCES`` holds the stated acceptance margins: conf/config.yaml's ``report.tolerances``
+(each explained there, each overridable). Every measured number comes from the artifacts.
 
 Verdicts (:data:`VERDICT_RULES`, the report's first screen prints them):
 * ``reproduced`` - the measured value meets the claim's rule within the stated tolerance;
@@ -77,41 +77,19 @@ CONFIG_FIXED = {  # key: (what the configuration fixes, the config keys that fix
     "hidden": (f"the selected size where the grid lacks the paper's {PAPER['hidden']}", "search.hidden"),
 }
 
-#: Stated acceptance margins of the verdicts.
-TOLERANCES = {
-    "accuracy_pt": 0.5,  # reproduced if test accuracy >= PAPER accuracy - this (points)
-    # minority-class share within this many points: 4 sd of the sampling noise of a share near
-    # 25 % over 30 001 samples (sd 0.25 pt); a larger gap is a different data set, not noise
-    "class_share_pt": 1.0,
-    "split_pt": 0.5,  # each split share within this many points
-    "settle_ms": 10.0,  # |settling time - PAPER settle_ms| <= this
-    # "no transient" / "no distortion" at a load change: the segment's transient_pct (how far v leaves
-    # the span from its start to its own final value: a permanent droop is no transient) <= this % of
-    # Vref, it settles to that final value and shows no limit cycle. Origin: Figs. 8-9 are not in the
-    # source, so no figure resolution can be read; 1 % of Vref (0.95 V) is half the ±2 % band
-    "transient_pct": 1.0,
-    # "keeping track of the reference value" (Sec. IV, Fig. 8) after a load change: |steady-state
-    # error| <= this % of Vref (0.475 V at 95 V: a quarter of the ±2 % band, for the same reason)
-    "offset_pct": 0.5,
-    # a verdict whose measured value lies within this share of its rule's margin from the boundary
-    # says so in its reason (it would flip on a small change of the data)
-    "fragile_share": 0.1,
-    "current_rel": 0.05,  # reconnect current within 5 %
-    # ... and carried by the inductor: Vref i_out / (Vin i_L) at least this (the converter's losses
-    # at 4.75 A are ~1 %; a controller holding v with an absurd inductor current fails it)
-    "efficiency_min": 0.5,
-    # PI overshoot exceeds the ANN's by at least this (points of Vref): the paper's Fig. 9 is not in
-    # the source, so no figure resolution can be read; 1 pt (0.95 V) is half the ±2 % band
-    "overshoot_margin_pt": 1.0,
-    "fsw_spread_rel": 0.10,  # "constant switching frequency": (max - min) / max <= this
-    # the long-horizon expert (make long): the network should cost at most 1/this of the expert in C;
-    # reported beside the computation verdict (the paper's claim itself is "less")
-    "computation_ratio_goal": 50.0,
-    "long_sse_v": 0.1,  # eq. (6) over the long expert's span "regulates": |steady-state error| <= this (V)
-    # the grid search "tells sizes apart": the per-size mean validation accuracy ranges over more
-    # than this many times the spread over seeds (median per-size sd); a flat curve fails it
-    "search_resolution_k": 2.0,
-}
+
+def _conf_tolerances() -> dict:
+    """``report.tolerances`` of conf/config.yaml, the margins' one declaration (each explained there;
+    boostnet.pipeline.settings.Tolerances says what each may be)."""
+    import yaml
+
+    from boostnet.pipeline.paths import CONF_DIR
+
+    return dict(yaml.safe_load((CONF_DIR / "config.yaml").read_text())["report"]["tolerances"])
+
+
+#: Stated acceptance margins of the verdicts: the config's defaults, where a caller gives none.
+TOLERANCES = _conf_tolerances()
 
 ANN = "ann_br"  # the paper's network (Bayesian regularisation)
 
