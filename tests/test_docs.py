@@ -125,6 +125,25 @@ def _top_level_names(cell: str) -> list[str]:
     return out
 
 
+def test_the_contracts_section_keys_are_generated_from_settings(tmp_path):
+    """docs/contract.md 4.1 is the table tools/constraint_table.py makes from settings; a copy with a
+    key renamed fails the check (exit 1, with the diff), and the tool refuses a page it knows no
+    table of (exit 2)."""
+    tool, page = str(ROOT / "tools" / "constraint_table.py"), ROOT / "docs" / "contract.md"
+    r = subprocess.run([sys.executable, tool, "--check", str(page)], capture_output=True, text=True)
+    assert r.returncode == 0, r.stdout + r.stderr
+    stale = tmp_path / "contract.md"
+    text = page.read_text()
+    assert "`stride` (" in text
+    stale.write_text(text.replace("`stride` (", "`strides` (", 1))
+    r = subprocess.run([sys.executable, tool, "--check", str(stale)], capture_output=True, text=True)
+    assert r.returncode == 1 and "+| `simulate.*`" in r.stdout and "`strides`" in r.stdout, r.stdout
+    other = tmp_path / "other.md"
+    other.write_text("# nothing\n")
+    r = subprocess.run([sys.executable, tool, "--check", str(other)], capture_output=True, text=True)
+    assert r.returncode == 2 and "no generated tables" in r.stderr
+
+
 def test_the_contracts_config_key_rows_name_the_settings_fields():
     """docs/contract.md's `section.*` rows list exactly the keys boostnet.pipeline.settings declares
     (settings is the one declaration; a key added there must reach the contract, and back)."""

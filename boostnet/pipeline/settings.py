@@ -49,9 +49,11 @@ def _n_jobs(key, v):
     return int(v)
 
 
-def kind(check):
-    """A field whose value ``check(key, value)`` returns (checked) or refuses with a ConfigError."""
-    return field(metadata={"check": check})
+def kind(check, note: str | None = None):
+    """A field whose value ``check(key, value)`` returns (checked) or refuses with a ConfigError;
+    ``note`` (markdown) goes beside its name in docs/contract.md's generated keys table (a field
+    whose check is an :class:`Options` lists its choices there without one)."""
+    return field(metadata={"check": check, **({"note": note} if note else {})})
 
 
 MAX_DURATION_S = 100.0  # 2 M periods at 20 kHz: what one simulate run may allocate before it starts
@@ -147,13 +149,22 @@ def _scenarios(key, v):
 # --- The sections ---------------------------------------------------------------------------------
 @dataclass(frozen=True)
 class Paths:
+    """where the artifacts go: relative paths resolve against the project root, never Hydra's run
+    folder; neither folder may lie inside the other"""
+
     data_dir: str = kind(NAME)
     reports_dir: str = kind(NAME)
-    seed_from: str | None = kind(Text(none_ok=True))  # a data folder to link the inputs from
+    seed_from: str | None = kind(
+        Text(none_ok=True),
+        "`null` or a data folder: before a stage runs, the upstream stage folders it reads and "
+        "`paths.data_dir` lacks are linked (hard links) from there, in a single run or a multirun",
+    )
 
 
 @dataclass(frozen=True)
 class Plant:
+    """the converter (`plant=paper`: Table II, C = 100 mF; `plant=paper_100uF`)"""
+
     name: str = kind(NAME)
     vin_v: float = kind(POSITIVE)
     l_h: float = kind(POSITIVE)
@@ -175,8 +186,11 @@ LONG_EXPERT_KEYS = ("blocking", "w_v", "w_i", "w_sw", "i_limit_a", "search", "we
 
 @dataclass(frozen=True)
 class Expert:
+    """the MPC the network imitates (`docs/paper-notes.md` section 6); the keys from `blocking` on
+    belong to `expert=mpc_long` (cost `voltage`) only"""
+
     name: str = kind(NAME)
-    horizon: int = kind(Integer(1, 14))  # moves; the enumeration MPC (cost != voltage) allows 1..10
+    horizon: int = kind(Integer(1, 14), "moves: 1..10; 1..14 for cost `voltage`")
     cost: str = kind(Options(("current_reference", "paper_literal", "voltage")))
     k_a_per_v: float = kind(POSITIVE)
     i_bias_a: float = kind(Real())
@@ -195,6 +209,8 @@ class Expert:
 
 @dataclass(frozen=True)
 class PIPaperGains:
+    """the paper's PI controller (`pi_paper`)"""
+
     kp: float = kind(Real())
     ki: float = kind(Real())
     d_max: float = kind(Real())
@@ -202,6 +218,8 @@ class PIPaperGains:
 
 @dataclass(frozen=True)
 class PITunedGains:
+    """the cascaded PI (`pi_tuned`; `python -m boostnet.pipeline.tune` re-derives the gains)"""
+
     kp_v: float = kind(Real())
     ki_v: float = kind(Real())
     kp_i: float = kind(Real())
@@ -212,6 +230,8 @@ class PITunedGains:
 
 @dataclass(frozen=True)
 class FixedDutySetting:
+    """the open-loop duty (`fixed_duty`)"""
+
     duty: float = kind(Real())
 
 
@@ -267,24 +287,32 @@ def _user_entries(raw: dict, prefix: str) -> tuple[dict, dict]:
 
 @dataclass(frozen=True)
 class Simulate:
-    scenario: str = kind(_scenario_ref)
-    duration_s: float | None = kind(lambda k, v: None if v is None else _duration(k, v))
-    episodes: int = kind(Integer(1, 1000))
-    stride: int = kind(Integer(1, 1000))
+    """the training episode(s)"""
+
+    scenario: str = kind(_scenario_ref, "a shipped name or a YAML path")
+    duration_s: float | None = kind(
+        lambda k, v: None if v is None else _duration(k, v), "of each episode; `null`: the scenario's"
+    )
+    episodes: int = kind(Integer(1, 1000), "1: the paper's one episode")
+    stride: int = kind(Integer(1, 1000), "every stride-th period's sample kept; 1: every period")
     progress: bool = kind(BOOL)
 
 
 @dataclass(frozen=True)
 class Split:
+    """the split"""
+
     train: float = kind(FRACTION)
     val: float = kind(FRACTION)
-    test: float = kind(FRACTION)
+    test: float = kind(FRACTION, "`train` + `val` + `test` = 1")
     stratify: bool = kind(BOOL)
     method: str = kind(Options(("random", "blocked")))
 
 
 @dataclass(frozen=True)
-class BRParams:  # the estimator's own declarations (boostnet.learning.params)
+class BRParams:
+    """trainbr settings (the estimator's own declarations, `boostnet.learning.params`)"""
+
     epochs: int = kind(BR["epochs"])
     mu: float = kind(BR["mu"])
     mu_dec: float = kind(BR["mu_dec"])
@@ -297,6 +325,8 @@ class BRParams:  # the estimator's own declarations (boostnet.learning.params)
 
 @dataclass(frozen=True)
 class MLPParams:
+    """the scikit-learn baseline"""
+
     solver: str = kind(MLP["solver"])
     max_iter: int = kind(MLP["max_iter"])
     alpha: float = kind(MLP["alpha"])
@@ -311,27 +341,33 @@ class Models:
 
 @dataclass(frozen=True)
 class Search:
+    """the grid search and the size's selection"""
+
     models: list = kind(_models)
     hidden: list = kind(_hidden_list)
     seeds: int = kind(Integer(1))
-    epochs: int | None = kind(Integer(1, none_ok=True))
+    epochs: int | None = kind(Integer(1, none_ok=True), "`null`: the training's budget")
     select_by: str = kind(_model)
     rule: str = kind(Options(("closed_loop", "one_se", "best")))
-    per_model: bool = kind(BOOL)
+    per_model: bool = kind(BOOL, "each model's size by the rule on its own candidates")
     n_jobs: int = kind(_n_jobs)
     progress: bool = kind(BOOL)
 
 
 @dataclass(frozen=True)
 class Train:
+    """the final fits"""
+
     models: list = kind(_models)
-    hidden: int | None = kind(Integer(1, MAX_HIDDEN, none_ok=True))
+    hidden: int | None = kind(Integer(1, MAX_HIDDEN, none_ok=True), "`null`: `search/selected.json`")
     restarts: int = kind(Integer(1, 100))
     select: str = kind(Options(("closed_loop", "val_accuracy", "evidence", "first")))
 
 
 @dataclass(frozen=True)
 class ImitationMargins:
+    """how far the network's closed-loop metrics may lie from the expert's"""
+
     settling_rel: float = kind(NONNEG)
     settling_abs_s: float = kind(POSITIVE)
     sse_v: float = kind(POSITIVE)
@@ -343,21 +379,30 @@ class ImitationMargins:
 
 @dataclass(frozen=True)
 class Imitation:
-    scenarios: list = kind(_scenarios)
+    """ "performs like the expert" in closed loop (`boostnet.imitation`): the selection's rule and the
+    report's verdict"""
+
+    scenarios: list = kind(_scenarios, "the validation scenarios, `conf/scenario/select/`")
     margins: ImitationMargins
 
 
 @dataclass(frozen=True)
 class Evaluate:
-    controllers: list = kind(_controllers)
-    scenarios: list = kind(_scenarios)
+    """the closed-loop comparison"""
+
+    controllers: list = kind(
+        _controllers, "registry names and the `controllers.<name>` entries with `_target_`"
+    )
+    scenarios: list = kind(_scenarios, "shipped names or YAML paths")
     band: float = kind(POSITIVE)
     steady_window_s: float = kind(POSITIVE)
-    osc_window_s: float = kind(POSITIVE)
+    osc_window_s: float = kind(
+        POSITIVE, "the window for ripple, limit cycles and `regulates`, at most half a segment"
+    )
     diverge_v: float = kind(POSITIVE)
     literal_check: bool = kind(BOOL)
     literal_horizons: list = kind(
-        _list(Integer(1, 10), "a non-empty list of distinct integers in 1..10", unique=True)
+        _list(Integer(1, 10), "a non-empty list of distinct integers in 1..10", unique=True), "N in 1..10"
     )
     progress: bool = kind(BOOL)
 
@@ -384,6 +429,8 @@ class Tolerances:
 
 @dataclass(frozen=True)
 class Report:
+    """the report (`tolerances`: the verdicts' margins, each explained in `conf/config.yaml`)"""
+
     clip_v_factor: float = kind(POSITIVE)
     clip_i_factor: float = kind(POSITIVE)
     zoom_pre_s: float = kind(NONNEG)
@@ -398,7 +445,11 @@ class Report:
 
 @dataclass(frozen=True)
 class Export:
-    cc: str | None = kind(Text(none_ok=True))
+    """the export and its verification; `activation: rational` writes the C files with tanh's [7/6]
+    rational (no libm call, error at most 1e-4, added to the verification's bound; the ONNX models
+    keep tanh)"""
+
+    cc: str | None = kind(Text(none_ok=True), "`null`: `$CC`, else `cc`")
     max_listed: int = kind(Integer(0))
     closed_loop: list = kind(_list(_scenario_ref, "a list of scenario names or paths", nonempty=False))
     activation: str = kind(Options(C_ACTIVATIONS))
@@ -406,6 +457,8 @@ class Export:
 
 @dataclass(frozen=True)
 class Dagger:
+    """DAgger against behaviour cloning (`python -m stages.dagger`: `make general`, `make long`)"""
+
     rounds: int = kind(Integer(0))
     episodes: int = kind(Integer(1))
     eval_episodes: int = kind(Integer(1))
@@ -427,16 +480,22 @@ class Dagger:
 
 @dataclass(frozen=True)
 class Scale:
+    """the sizes' preset (`scale=full`, `scale=ci`)"""
+
     name: str = kind(NAME)
 
 
 @dataclass(frozen=True)
 class General:
+    """`dataset=general` only: where the evaluated network comes from"""
+
     controller_source: str = kind(Options(("dagger", "train")))
 
 
 @dataclass(frozen=True)
 class Mismatch:
+    """`+sweep=mismatch` only: the plant's L and C scaled"""
+
     l_scale: float = kind(POSITIVE)
     c_scale: float = kind(POSITIVE)
 
