@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import stat
 import subprocess
 import sys
 from pathlib import Path
@@ -38,3 +39,13 @@ def run_stage(stage: str, *overrides: str, cwd=None, timeout=600):
 
 def files_under(path: Path) -> list[Path]:
     return sorted(p for p in Path(path).rglob("*") if p.is_file()) if Path(path).exists() else []
+
+
+def make_fifo(tmp_path, name="pipe"):
+    p = tmp_path / name
+    os.mkfifo(p)
+    return p
+
+
+def is_fifo(p) -> bool:
+    return stat.S_ISFIFO(os.lstat(p).st_mode)

@@ -16,6 +16,9 @@ import numpy as np
 import pytest
 
 from boostnet import artifact_io
+from boostnet.errors import ConfigError
+
+from .stagehelp import is_fifo, make_fifo
 
 
 class Boom(Exception):
@@ -118,3 +121,10 @@ def test_json_is_strict_and_deterministic(tmp_path):
     assert a.read_bytes() == b.read_bytes()
     assert json.loads(a.read_text()) == {"y": {"a": None, "b": None}, "z": 1}
     assert "NaN" not in a.read_text() and "Infinity" not in a.read_text()
+
+
+def test_atomic_write_refuses_a_fifo_and_leaves_it(tmp_path):
+    p = make_fifo(tmp_path)
+    with pytest.raises(ConfigError, match="not a regular file|regular file or a new path"):
+        artifact_io.write_bytes(b"x", p)
+    assert is_fifo(p) and [q.name for q in tmp_path.iterdir()] == ["pipe"]  # no temporary left

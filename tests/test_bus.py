@@ -37,6 +37,7 @@ converter sees only its cable) fails the local checks.
 
 from __future__ import annotations
 
+import importlib
 import os
 import subprocess
 import sys
@@ -517,3 +518,11 @@ def test_the_command_refuses_bad_input_in_one_line_with_exit_2(tmp_path, args, s
     err = r.stderr.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("error: ") and says in err[0], r.stderr
     assert "Traceback" not in r.stderr
+
+
+def test_a_bus_file_of_400_nested_brackets_is_one_line(tmp_path, capsys):
+    p = tmp_path / "deep.yaml"
+    p.write_text("[" * 400 + "]" * 400 + "\n")
+    rc = importlib.import_module("boostnet.bus").main([str(p)])
+    err = [ln for ln in capsys.readouterr().err.splitlines() if ln.strip()]
+    assert rc == 2 and len(err) == 1 and "nested at most" in err[0], err

@@ -13,6 +13,7 @@ from pathlib import Path
 
 import pytest
 
+from .stagehelp import ROOT
 from .test_engines import CI, DVC_SMALL, ENV, STAGES, copy_project
 
 
@@ -60,3 +61,40 @@ def test_dvc_repro_then_nothing_then_only_the_changed_stage(tmp_path):
     (project / "params.yaml").write_text(params.replace("duty: 0.3\n", "duty: 0.35\n", 1))
     status = run("status", "--json")
     assert list(json.loads(status)) == ["evaluate"], status
+
+
+def _guard(capsys, params, data):
+    from boostnet.pipeline import dvc_guard
+
+    rc = dvc_guard.main([str(params), str(data)])
+    err = [ln for ln in capsys.readouterr().err.splitlines() if ln.strip()]
+    return rc, err
+
+
+@pytest.mark.parametrize(
+    "text, needle",
+    [
+        ("", "empty"),
+        ("[1, 2]\n", "a list, not a mapping"),
+        (
+            "a: &a [x, x, x, x, x, x, x, x, x]\n"
+            + "".join(f"{c}: &{c} [{', '.join(['*' + chr(ord(c) - 1)] * 9)}]\n" for c in "bcdefghi"),
+            "anchors or aliases",
+        ),
+        ("[" * 400 + "]" * 400 + "\n", "nested at most"),
+    ],
+    ids=["empty", "list", "alias bomb", "400 brackets"],
+)
+def test_dvc_guard_refuses_a_bad_params_yaml_in_one_line(tmp_path, capsys, text, needle):
+    p = tmp_path / "params.yaml"
+    p.write_text(text)
+    rc, err = _guard(capsys, p, tmp_path / "data")
+    assert rc == 2 and len(err) == 1 and err[0].startswith("error: ") and needle in err[0], err
+
+
+def test_dvc_guard_on_a_deeply_nested_meta_json_is_one_line(tmp_path, capsys):
+    meta = tmp_path / "data" / "simulate" / "meta.json"
+    meta.parent.mkdir(parents=True)
+    meta.write_text('{"config_read": ' + "[" * 100_000 + "]" * 100_000 + "}")
+    rc, err = _guard(capsys, ROOT / "params.yaml", tmp_path / "data")
+    assert rc == 2 and len(err) == 1 and "simulate" in err[0], err

@@ -350,3 +350,42 @@ def test_a_callable_observation_map_must_return_every_key(envs):
     policy = envs.ControllerPolicy(MPC(), "paper", lambda obs, info: {"vc_v": obs[1], "il_a": obs[2]})
     with pytest.raises(ConfigError, match=r"obs_map\(obs, info\)=\['il_a', 'vc_v'\] is not allowed"):
         policy(np.array([95.0, 90.0, 5.0]))
+
+
+def test_the_env_scores_a_nan_reward_worst_not_best():
+    pytest.importorskip("gymnasium")
+    from boostnet.envs.boost_env import BoostConverterEnv
+
+    env = BoostConverterEnv(reward=lambda *a: float("nan"), duration_s=0.001)
+    env.reset(seed=0)
+    _, r, *_ = env.step(1)
+    assert r < -1e300
+
+
+def test_the_env_refuses_step_after_the_episode_ended():
+    pytest.importorskip("gymnasium")
+    from boostnet.envs.boost_env import BoostConverterEnv
+
+    env = BoostConverterEnv(duration_s=0.0002)
+    env.reset(seed=0)
+    truncated = False
+    for _ in range(1000):
+        _, _, terminated, truncated, _ = env.step(0)
+        if terminated or truncated:
+            break
+    assert truncated
+    with pytest.raises(RuntimeError, match="reset"):
+        env.step(0)
+    env.reset(seed=0)
+    env.step(0)  # a new episode steps again
+
+
+def test_the_env_refuses_a_divergence_bound_that_makes_infinite_observation_bounds():
+    pytest.importorskip("gymnasium")
+    from boostnet.envs.boost_env import BoostConverterEnv
+
+    with pytest.raises(ConfigError, match="diverge_v"):
+        BoostConverterEnv(diverge_v=1e308)
+    import numpy as np
+
+    assert np.all(np.isfinite(BoostConverterEnv(diverge_v=1e9).observation_space.high))

@@ -494,3 +494,26 @@ def test_stage_exports_the_rational_activation_from_config(tmp_path, net):
     assert summary["br"]["passed"] is True and ver["c_activation"] == "rational"
     assert "bn_act(z + B1[i])" in (root / "export" / "br" / "boostnet_ann.c").read_text()
     assert "short_step" in ver["closed_loop"]
+
+
+def test_deploy_does_not_pass_when_the_per_call_entry_points_disagree_with_the_batch(tmp_path, monkeypatch):
+    pytest.importorskip("onnx")
+    pytest.importorskip("onnxruntime")
+    import numpy as np
+
+    from boostnet.export import deploy, synthetic
+    from boostnet.export.c_export import find_compiler
+    from boostnet.export.ctypes_controller import CompiledANN
+
+    if find_compiler(None) is None:
+        pytest.skip("no C compiler")
+    net = synthetic.law_network(4, seed=1)
+    feats = ["vref_v", "vc_v", "il_a"]
+    deploy.write_export(net, feats, tmp_path, model="br", onnx=True)
+    X = synthetic.uniform_samples(200, seed=2)[feats].to_numpy()
+    assert deploy.verify(net, feats, tmp_path, X)["passed"]
+    real = CompiledANN.decide
+    monkeypatch.setattr(CompiledANN, "decide", lambda self, *row: 1 - real(self, *row))  # per call wrong
+    ver = deploy.verify(net, feats, tmp_path, X)
+    assert ver["checks"]["c_float64"]["per_call_equals_batch"] is False and ver["passed"] is False
+    assert np.isfinite(X).all()

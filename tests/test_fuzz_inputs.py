@@ -245,3 +245,13 @@ def test_each_mutation_is_refused_with_one_line(tmp_path, mutation):
     text = MUTATIONS[mutation](FIXED)
     (f.write_bytes if isinstance(text, bytes) else f.write_text)(text)
     judge(False, lambda: load_scenario(str(f), SCENARIO_DIR).check_timing(FS_HZ, str(f)))
+
+
+def test_the_fuzz_budget_stops_a_busy_loop_by_its_cpu_time_and_ignores_waiting():
+    import time
+
+    with pytest.raises(Hang), time_budget(0.2):
+        while True:
+            pass
+    with time_budget(0.2):
+        time.sleep(0.4)  # waiting (a loaded machine) uses no CPU time: within the budget

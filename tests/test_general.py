@@ -364,3 +364,106 @@ def test_episode_kinds_are_counted_and_reported():
     text = _kinds({"episode_kinds": counts, "episode_ranges": {"constant_power_max_w": [0.0, 1234.4]}})
     assert f"{counts['cpl']} episodes draw them as constant-power loads" in text and "1234 W" in text
     assert _kinds({"episode_kinds": {"resistor": 64, "cpl": 0, "pulsed": 0}}) == ""
+
+
+_EVAL = {
+    "band": 0.02,
+    "steady_window_s": 0.01,
+    "scenarios": ["heldout_vref85"],
+    "controllers": ["mpc", "dagger"],
+}
+
+
+def _dagger_data(tmp_path, old_style=False):
+    import json
+
+    from boostnet.pipeline import lineage
+
+    from .test_lineage import _cfg, _commit
+
+    d = tmp_path / "data"
+    _commit(_cfg(d, evaluate=dict(_EVAL)), "dagger", {"rounds.parquet": b"R"})
+    if old_style:  # a meta written before: the evaluate section recorded whole
+        p = d / "dagger" / "meta.json"
+        meta = json.loads(p.read_text())
+        meta["config_read"]["evaluate"] = dict(_EVAL)
+        meta["meta_sha256"] = lineage.meta_digest(meta)
+        artifact_io.write_json(meta, p)
+    return d
+
+
+@pytest.mark.parametrize("old_style", [False, True], ids=["new meta", "meta recorded whole"])
+def test_evaluating_the_dagger_network_on_a_user_scenario_with_some_controllers_needs_no_rerun(
+    tmp_path, old_style
+):
+    from boostnet.errors import MissingArtifactError
+    from boostnet.pipeline.lineage import Inputs, stage_config
+
+    from .test_lineage import _cfg
+
+    d = _dagger_data(tmp_path, old_style)
+    mine = dict(_EVAL, scenarios=[str(tmp_path / "my_scenario.yaml")], controllers=["dagger"])
+    reader = Inputs(d, "evaluate", stage_config(_cfg(d, evaluate=mine), "evaluate"))
+    assert reader.read("dagger/rounds.parquet", "dagger") == b"R"
+    # a key DAgger's networks do depend on is still refused
+    other = Inputs(d, "evaluate", stage_config(_cfg(d, evaluate=dict(mine, band=0.05)), "evaluate"))
+    with pytest.raises(MissingArtifactError, match="evaluate.band"):
+        other.read("dagger/rounds.parquet", "dagger")
+
+
+def test_the_dagger_meta_records_only_the_evaluate_keys_it_depends_on(tmp_path):
+    import json
+
+    d = _dagger_data(tmp_path)
+    made = json.loads((d / "dagger" / "meta.json").read_text())["config_read"]
+    assert made["evaluate"] == {"band": 0.02, "steady_window_s": 0.01}
+
+
+def test_the_general_network_evaluated_on_a_user_scenario_with_some_controllers_end_to_end(tmp_path):
+    """A tiny DAgger round, then the evaluate stage on the user's own scenario file with a subset of
+    the controllers: no re-run of dagger asked for; a changed evaluate.band still is."""
+    import pandas as pd
+
+    from boostnet.errors import MissingArtifactError
+    from boostnet.pipeline import dagger as dstage
+    from boostnet.pipeline import evaluate as estage
+    from boostnet.pipeline import simulate as sstage
+    from boostnet.pipeline import split as pstage
+
+    held = tmp_path / "held.yaml"
+    held.write_text(
+        "name: tiny_heldout\nduration_s: 0.03\nvref_v: [[0.0, 100.0]]\nload_ohm: [[0.0, 20.0]]\nvin_v: [[0.0, 70.0]]\n"
+    )
+    mine = tmp_path / "my_scenario.yaml"
+    mine.write_text("name: my_scenario\nduration_s: 0.02\nvref_v: [[0.0, 90.0]]\nload_ohm: [[0.0, 30.0]]\n")
+    base = [
+        "dataset=general",
+        f"paths.data_dir={tmp_path / 'data'}",
+        f"paths.reports_dir={tmp_path / 'reports'}",
+        "simulate.progress=false",
+        "dataset.episodes=2",
+        "dataset.duration_s=0.02",
+        "dataset.stride=4",
+        "dagger.rounds=0",
+        "dagger.episodes=1",
+        "dagger.eval_episodes=1",
+        "dagger.replicates=1",
+        "dagger.eval_overrides={duration_s: 0.02, vref_levels: 1, load_levels: 1}",
+        "dagger.hidden=2",
+        "dagger.epochs=2",
+        "dagger.n_jobs=1",
+        "dagger.progress=false",
+        "dagger.ablation=[]",
+        f"dagger.heldout=[{held}]",
+        "dagger.baseline_network=null",
+        "evaluate.progress=false",
+        "evaluate.literal_check=false",
+    ]
+    cfg = cfg_with(*base)
+    for stage in (sstage, pstage, dstage):
+        stage.run(cfg)
+    estage.run(cfg_with(*base, f"evaluate.scenarios=[{mine}]", "evaluate.controllers=[mpc,ann_br]"))
+    m = pd.read_parquet(tmp_path / "data" / "evaluate" / "metrics.parquet")
+    assert set(m["scenario"]) == {"my_scenario"} and set(m["controller"]) == {"mpc", "ann_br"}
+    with pytest.raises(MissingArtifactError, match="evaluate.band"):
+        estage.run(cfg_with(*base, f"evaluate.scenarios=[{mine}]", "evaluate.band=0.05"))

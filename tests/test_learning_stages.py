@@ -327,3 +327,11 @@ def test_the_progress_bar_advances_by_each_fits_cost(monkeypatch):
     assert out == [10, 30, 20]  # results in call order
     assert seen["total"] == 6.0 and seen["updates"] == [3.0, 2.0, 1.0]  # longest first, by cost
     assert seen["postfix"] == "3/3 fits"
+
+
+def test_the_blocked_split_sizes_validation_by_its_own_fraction():
+    from boostnet.learning.split import split_indices
+
+    parts = split_indices(100, {"train": 0.5, "val": 0.3, "test": 0.2}, seed=0, method="blocked")
+    assert [len(parts[k]) for k in ("train", "val", "test")] == [50, 30, 20]
+    assert parts["val"][0] == 50 and parts["test"][0] == 80  # contiguous blocks in time order

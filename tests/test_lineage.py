@@ -17,7 +17,7 @@ import pytest
 from omegaconf import OmegaConf
 
 from boostnet import artifact_io
-from boostnet.errors import MissingArtifactError
+from boostnet.errors import ConfigError, MissingArtifactError
 from boostnet.pipeline import lineage
 from boostnet.pipeline.lineage import Inputs, StageRun, adopt, content_sha256
 
@@ -444,3 +444,119 @@ def test_two_stages_reading_different_leaves_of_a_section_compare_only_the_share
     d = config_difference("train", made, {"evaluate": {"band": 0.03, "steady_window_s": 0.01}})
     assert d is not None and d[0].startswith("evaluate")
     assert config_difference("train", made, {"evaluate": None}) is not None  # absent: all leaves None
+
+
+def _torn_split(tmp_path, monkeypatch, kill_staging=False):
+    from boostnet.pipeline import lineage
+
+    d = tmp_path / "data"
+    cfg = _cfg(d)
+    _commit(cfg, "split", {"train.parquet": b"A" * 10, "test.parquet": b"B" * 10})
+    real, calls = os.replace, []
+
+    def dies(a, b):
+        if os.path.dirname(b) == str(d / "split") and not str(b).endswith(lineage.JOURNAL):
+            calls.append(b)
+            if len(calls) == 2:  # one file of the new run moved in, the other still the old one's
+                raise KeyboardInterrupt
+        return real(a, b)
+
+    monkeypatch.setattr(lineage.os, "replace", dies)
+    monkeypatch.setattr(lineage.StageRun, "discard", lambda self: None)  # kill -9: nothing cleans up
+    with pytest.raises(KeyboardInterrupt):
+        _commit(cfg, "split", {"train.parquet": b"C" * 10, "test.parquet": b"D" * 10})
+    monkeypatch.undo()
+    return d
+
+
+def test_a_torn_commit_is_refused_by_adopt_and_the_reader_says_re_run(tmp_path, monkeypatch, capsys):
+    from boostnet.errors import MissingArtifactError
+    from boostnet.pipeline import lineage
+
+    d = _torn_split(tmp_path, monkeypatch)
+    assert (d / "split" / lineage.JOURNAL).exists() and not (d / "split" / "meta.json").exists()
+    with pytest.raises(MissingArtifactError) as e:
+        lineage.Inputs(d).read("split/train.parquet", "split")
+    assert "re-run 'split'" in str(e.value) and "lineage adopt" not in str(e.value)
+    assert lineage.main(["adopt", "split", "--data-dir", str(d)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "torn" in err[0] and "re-run 'split'" in err[0]
+    assert not (d / "split" / "meta.json").exists()
+
+
+def test_adopt_refuses_a_stage_with_staging_left_over(tmp_path, monkeypatch):
+    from boostnet.errors import MissingArtifactError
+    from boostnet.pipeline import lineage
+
+    d = _torn_split(tmp_path, monkeypatch)
+    (d / "split" / lineage.JOURNAL).unlink()  # only the staging of the killed run is left
+    assert list((d / lineage.STAGING).glob("split.*"))
+    with pytest.raises(MissingArtifactError, match="not whole"):
+        lineage.adopt(d, "split")
+    assert not (d / "split" / "meta.json").exists()
+
+
+def _lineage_data(tmp_path):
+    d = tmp_path / "data"
+    cfg = _cfg(d)
+    _commit(cfg, "split", {"train.parquet": b"A" * 10})
+    _commit(cfg, "search", {"selected.json": b'{"hidden": 3}'}, reads=[("split/train.parquet", "split")])
+    outside = tmp_path / "outside"
+    outside.mkdir()
+    (outside / "keep.txt").write_text("not the pipeline's")
+    return d, cfg, outside
+
+
+def test_a_link_in_a_stage_folder_and_a_planted_journal_are_refused_before_work(tmp_path):
+    from boostnet.pipeline import lineage
+
+    d, cfg, outside = _lineage_data(tmp_path)
+    (d / "split" / "alt").symlink_to(outside)
+    artifact_io.write_json({"outputs": ["split/alt/keep.txt"]}, d / "split" / lineage.JOURNAL)
+    with pytest.raises(ConfigError, match="without links") as e:
+        lineage.StageRun(cfg, "split")
+    assert "\n" not in str(e.value)
+    assert sorted(p.name for p in outside.iterdir()) == ["keep.txt"]
+
+
+def test_a_link_that_appears_while_a_stage_runs_is_refused_at_its_commit(tmp_path):
+    from boostnet.pipeline import lineage
+
+    d, cfg, outside = _lineage_data(tmp_path)
+    with lineage.StageRun(cfg, "split") as run:
+        artifact_io.write_bytes(b"B" * 10, run.out("alt") / "train.parquet")
+        (d / "split" / "alt").symlink_to(outside)  # after the check before work
+        artifact_io.write_json({"outputs": ["split/alt/keep.txt"]}, d / "split" / lineage.JOURNAL)
+        with pytest.raises(ConfigError, match="without links"):
+            run.commit()
+    assert sorted(p.name for p in outside.iterdir()) == ["keep.txt"]
+    assert (outside / "keep.txt").read_text() == "not the pipeline's"
+
+
+def test_the_staleness_check_refuses_a_link_and_caps_the_read(tmp_path, monkeypatch):
+    from boostnet.errors import MissingArtifactError
+    from boostnet.pipeline import lineage
+
+    d, cfg, outside = _lineage_data(tmp_path)
+    big = outside / "big.bin"
+    big.write_bytes(b"A" * 10)  # the same bytes: a followed link would pass as current
+    (d / "split" / "train.parquet").unlink()
+    (d / "split" / "train.parquet").symlink_to(big)
+    with pytest.raises(MissingArtifactError, match="a link"):
+        lineage.Inputs(d).meta("search")
+    (d / "split" / "train.parquet").unlink()
+    (d / "split" / "train.parquet").write_bytes(b"A" * 10)
+    monkeypatch.setattr(lineage, "MAX_READ_BYTES", 5)
+    with pytest.raises(MissingArtifactError, match="larger than 5 bytes"):
+        lineage.Inputs(d).meta("search")
+
+
+def test_timing_fields_inside_lists_are_masked_from_the_lineage_hash():
+    import json
+
+    from boostnet.pipeline.lineage import content_sha256
+
+    a = json.dumps({"fits": [{"seed": 0, "fit_time_s": 1.0}]}).encode()
+    b = json.dumps({"fits": [{"seed": 0, "fit_time_s": 2.5}]}).encode()
+    c = json.dumps({"fits": [{"seed": 1, "fit_time_s": 1.0}]}).encode()
+    assert content_sha256("x.json", a) == content_sha256("x.json", b) != content_sha256("x.json", c)

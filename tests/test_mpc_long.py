@@ -157,3 +157,36 @@ def test_bad_parameters_are_one_line_errors(kwargs, key):
 def test_make_expert_picks_the_long_mpc_by_its_cost():
     assert isinstance(make_expert({"cost": "voltage", "horizon": 4, "blocking": [1, 5]}), LongHorizonMPC)
     assert isinstance(make_expert({"cost": "paper_literal", "horizon": 4}), MPC)
+
+
+def test_a_blocking_list_as_long_as_the_horizon_is_accepted():
+    from boostnet.pipeline import settings
+
+    from .stagehelp import make_cfg
+
+    st = settings.load(make_cfg("expert=mpc_long", "expert.horizon=3", "expert.blocking=[1,5,25]"))
+    assert list(st.expert.blocking) == [1, 5, 25]
+    with pytest.raises(ConfigError, match="expert.blocking"):
+        settings.load(make_cfg("expert=mpc_long", "expert.horizon=3", "expert.blocking=[1,5,25,25]"))
+
+
+def test_the_long_expert_decides_after_a_load_step_as_a_fresh_controller_does():
+    import numpy as np
+
+    from boostnet.controllers import LongHorizonMPC
+
+    v, i, vref, vin, g = random_states(300, seed=5)
+    ctx = context(0.1, g.copy(), vin)
+    kw = dict(horizon=4, blocking=[1, 5], w_v=1.0, w_i=0.05, w_sw=0.0, i_limit_a=40.0)
+    ctrl = LongHorizonMPC(**kw)
+    ctrl.reset(ctx)
+    ctrl.decide(v, i, vref, ctx)  # its block maps built for the first load
+    g2 = np.where(np.isfinite(1 / np.where(g > 0, g, np.nan)), g * 4.0, 1 / 5.0)  # every load steps
+    ctx.g_s[:] = g2  # as the simulator does at a load step: g in place, the one-period maps updated
+    ctx.maps.update(np.arange(g2.size), ctx.model, ctx.g_s, ctx.t_s)
+    after = ctrl.decide(v, i, vref, ctx)
+    fresh_ctx = context(0.1, g2.copy(), vin)
+    fresh = LongHorizonMPC(**kw)
+    fresh.reset(fresh_ctx)
+    want = fresh.decide(v, i, vref, fresh_ctx)
+    assert np.array_equal(after, want)

@@ -1,5 +1,9 @@
 """The C search of the long-horizon MPC against the numpy enumeration it must reproduce."""
 
+import os
+import subprocess
+import sys
+
 import numpy as np
 import pytest
 
@@ -288,3 +292,19 @@ def test_bnb_keeps_subtrees_whose_bound_equals_the_incumbent():
     # The case has ties to keep: the first three states are infeasible, and their node counts
     # exceed what pruning ties away would leave (one path down plus its siblings: 2 N per phase).
     assert np.all(ref_nodes[:3] > 2 + 2 * ctrl.horizon), ref_nodes
+
+
+def test_compiled_folders_of_killed_runs_are_cleaned_at_the_next_build(tmp_path):
+    from boostnet.controllers import mpc_long_c
+
+    dead = subprocess.Popen([sys.executable, "-c", "pass"])
+    dead.wait()
+    stale = tmp_path / f"{mpc_long_c.PREFIX}{dead.pid}-abc"
+    live = tmp_path / f"{mpc_long_c.PREFIX}{os.getpid()}-abc"
+    for d in (stale, live):
+        d.mkdir()
+        (d / "mpc_long.so").write_bytes(b"x")
+    other = tmp_path / "unrelated"
+    other.mkdir()
+    assert mpc_long_c.clean_stale(str(tmp_path)) == [str(stale)]
+    assert not stale.exists() and live.exists() and other.exists()

@@ -10,7 +10,7 @@ import sys
 
 import pytest
 
-from .stagehelp import ROOT
+from .stagehelp import ROOT, is_fifo, make_fifo
 
 spec = importlib.util.spec_from_file_location("run_notebook", ROOT / "tools" / "run_notebook.py")
 run_notebook = importlib.util.module_from_spec(spec)
@@ -132,3 +132,28 @@ def test_a_pyplot_cell_after_trial_figure_shows_and_one_without_an_image_fails(t
     done = nbformat.read(out, as_version=4)
     kinds = [[k for o in c.outputs for k in o.get("data", {})] for c in done.cells]
     assert "image/png" in kinds[1] and "image/png" not in kinds[2]
+
+
+def _notebook(*args, cwd):
+    return subprocess.run(
+        [sys.executable, str(ROOT / "tools" / "run_notebook.py"), *args],
+        cwd=cwd,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+
+
+def test_the_notebook_runner_refuses_a_fifo_a_missing_and_a_non_json_notebook(tmp_path):
+    p = make_fifo(tmp_path)
+    (tmp_path / "bad.ipynb").write_text("{")
+    for args in (
+        ["missing.ipynb"],
+        ["bad.ipynb"],
+        [str(ROOT / "examples" / "quickstart.ipynb"), "--out", str(p)],
+    ):
+        r = _notebook(*args, cwd=tmp_path)
+        lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
+        assert r.returncode == 2 and len(lines) == 1 and lines[0].startswith("error: "), (args, r.stderr)
+        assert "\x1b[" not in r.stderr
+    assert is_fifo(p)

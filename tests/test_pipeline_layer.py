@@ -14,7 +14,9 @@ from pathlib import Path
 
 import pytest
 
-from .stagehelp import ROOT, make_cfg
+from boostnet.errors import ConfigError
+
+from .stagehelp import ROOT, is_fifo, make_cfg, make_fifo
 
 ENV = dict(os.environ, PYTHONDONTWRITEBYTECODE="1", PYTHONPATH=str(ROOT))
 
@@ -647,3 +649,26 @@ def test_every_key_the_stage_graph_names_is_a_settings_field():
     )  # folders, not results
     read = {k.split(".")[0] for k in named}
     assert sorted(sections - read) == [], "sections no stage's lineage compares"
+
+
+def test_collect_refuses_a_fifo_in_its_out_folder_before_writing(tmp_path):
+    from boostnet.report import collect
+
+    out = tmp_path / "out"
+    out.mkdir()
+    p = make_fifo(out, "summary.md")
+    with pytest.raises(ConfigError, match="out="):
+        collect.run({"sweep_dir": str(tmp_path / "nosweep"), "out": str(out), "dpi": 50})
+    assert is_fifo(p) and sorted(q.name for q in out.iterdir()) == ["summary.md"]
+
+
+def test_a_swept_paths_group_gives_each_job_its_own_folders():
+    from omegaconf import OmegaConf
+
+    from boostnet.pipeline.callbacks import shared_folders
+
+    cfg = {
+        "paths": {"data_dir": "data", "reports_dir": "reports"},
+        "hydra": {"overrides": {"task": ["paths=default,sweep"]}},
+    }
+    assert shared_folders(OmegaConf.create(cfg)) == []

@@ -557,3 +557,10 @@ def test_computation_long_refuses_a_stale_or_missing_measurement(art):
     assert c["computation"].verdict == "not measured" and "another train/br" in c["computation"].reason
     art.decision_cost = None
     assert long_claims(art)["computation_n1"].verdict == "not measured"
+
+
+def test_the_disconnect_claim_is_not_reproduced_when_the_ann_diverges_on_its_scenario(tmp_path):
+    art = load_artifacts(write_fixtures(tmp_path / "d"), tmp_path / "r", ("br", "mlp"))
+    assert verdict(art, "disconnect") == "reproduced"
+    set_metric(art, ANN, "paper_load_disconnect", "diverged", 1.0, segment=2)  # a later segment
+    assert verdict(art, "disconnect") == "not reproduced"

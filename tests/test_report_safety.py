@@ -15,6 +15,7 @@ import pandas as pd
 import pytest
 
 from boostnet import artifact_io
+from boostnet.errors import ConfigError
 from boostnet.report import figures, output, stage
 from boostnet.report.artifacts import load_artifacts
 from boostnet.report.build import Report, build_report
@@ -22,7 +23,7 @@ from boostnet.report.claims import TOLERANCES, Context, evaluate_claims
 from boostnet.report.view import EvalView, shipped_sha256
 
 from .report_fixture import EXPERT, PLANT, write_fixtures
-from .stagehelp import make_cfg
+from .stagehelp import is_fifo, make_cfg, make_fifo
 
 HOSTILE = "a|b<script>alert(1)</script>\r\nx`y*z*_w_ [l](javascript:alert(2)) \\ \x00\u2028end"
 PNG = b"\x89PNG\r\n\x1a\n" + b"\x00" * 16  # the signature is all local_png looks at
@@ -400,3 +401,133 @@ def test_temporaries_of_a_killed_report_are_removed_and_others_kept(tmp_path):
         p.write_text("x")
     write_report(Report(markdown="# r\n", html="<p>r</p>", figures={}, metrics={}), out)
     assert not any(p.exists() for p in left) and all(p.exists() for p in kept)
+
+
+def test_the_report_refuses_a_fifo_among_its_files_before_writing(tmp_path):
+    from types import SimpleNamespace
+
+    from boostnet.report.output import write_report
+
+    p = make_fifo(tmp_path, "report.html")
+    rep = SimpleNamespace(figures={}, markdown="m", html="h", metrics={}, claims=[], warnings=[])
+    with pytest.raises(ConfigError, match="paths.reports_dir"):
+        write_report(rep, tmp_path)
+    assert is_fifo(p) and sorted(q.name for q in tmp_path.iterdir()) == ["report.html"]
+
+
+_BENCH = {
+    "decision_cost": {  # make bench's schema (a subset): the MPC is cheaper in C, ×0.055 side by side
+        "hidden": 15,
+        "ann_flops": 282,
+        "mpc_flops": {"1": 29},
+        "mpc_c_us": {"1": 0.012},
+        "ann_by_hidden": {"15": {"c": 0.215}},
+        "mpc_over_ann_time_ratio_at_N1": {"C -O2 scalar": {"median": 0.055, "unit": "x"}},
+    }
+}
+
+
+def _report(d, out):
+    from boostnet.report import stage
+
+    from .test_report import _cfg
+
+    rep = stage.run(_cfg(d, out))
+    return {c.key: c for c in rep.claims}, (out / "report.md").read_text()
+
+
+@pytest.fixture(scope="module")
+def forged(tmp_path_factory):
+    """The fixture's test accuracy set to the paper's 97.3 % while its confusion matrix says 100 %,
+    the class counts of simulate/meta.json edited, both adopted (the import step); bench.json with the
+    cost figures flipped by hand and its record recomputed (a forger can), the side-by-side ratio left."""
+    import json
+
+    from boostnet.report.provenance import write_vouched_json
+
+    from .report_fixture import record_lineage, write_fixtures
+
+    root = tmp_path_factory.mktemp("forged")
+    d = write_fixtures(root / "data")
+    p = d / "train" / "br" / "metrics.json"
+    m = json.loads(p.read_text())
+    (tn, fp), (fn, tp) = m["confusion_matrix"]
+    m["confusion_matrix"], m["test_accuracy"] = [[tn + fp, 0], [0, fn + tp]], 0.973
+    artifact_io.write_json(m, p)
+    sm = json.loads((d / "simulate" / "meta.json").read_text())
+    sm["rows_per_class"] = {"0": sm["rows"] - 100, "1": 100}
+    artifact_io.write_json(sm, d / "simulate" / "meta.json")
+    record_lineage(d, ("simulate", "train"))
+    out = root / "reports"
+    bench = json.loads(json.dumps(_BENCH))
+    bench["decision_cost"]["mpc_c_us"] = {"1": 9.0}  # "cheaper" flag flipped; ×0.055 still beside it
+    write_vouched_json(bench, out / "bench.json")
+    return _report(d, out)
+
+
+def test_an_edited_and_adopted_accuracy_does_not_flip_the_claim(forged):
+    claims, _ = forged
+    c = claims["accuracy"]
+    assert c.verdict != "reproduced" and "confusion matrix" in c.reason, (c.verdict, c.reason)
+
+
+def test_an_edited_class_balance_is_cross_checked_against_the_samples(forged):
+    claims, _ = forged
+    for key in ("class_balance", "dataset_rows"):
+        assert claims[key].verdict == "not measured" and "samples.parquet" in claims[key].reason
+
+
+def test_every_claim_resting_on_an_imported_stage_is_marked_and_the_report_lists_them(forged):
+    claims, md = forged
+    assert all("rests on imported" in c.reason and "(imported)" in c.measured for c in claims.values())
+    assert "train is imported" in md and "simulate is imported" in md
+
+
+def test_imported_stages_follow_the_upstream_records():
+    from boostnet.report.provenance import imported_stages
+
+    metas = {
+        "simulate": {"imported": True, "upstream": {}},
+        "split": {"upstream": {"simulate": "x"}},
+        "search": {"upstream": {"split": "x"}},
+        "evaluate": {"upstream": {}},
+    }
+    got = imported_stages(metas)
+    assert got == {"simulate": ["simulate"], "split": ["simulate"], "search": ["simulate"], "evaluate": []}
+
+
+def test_a_cost_flag_that_contradicts_its_own_ratio_flips_nothing(forged):
+    claims, _ = forged
+    c = claims["computation"]
+    assert c.verdict == "not measured" and "disagrees with itself" in c.reason, (c.verdict, c.reason)
+
+
+def test_an_edited_bench_json_is_left_out_of_the_report(tmp_path):
+    import json
+
+    from boostnet.report.provenance import write_vouched_json
+
+    from .report_fixture import write_fixtures
+
+    d = write_fixtures(tmp_path / "data")
+    out = tmp_path / "reports"
+    write_vouched_json(_BENCH, out / "bench.json")
+    bench = json.loads((out / "bench.json").read_text())
+    bench["decision_cost"]["mpc_c_us"] = {"1": 9.0}  # consistent with its ratio, but edited by hand
+    bench["decision_cost"]["mpc_over_ann_time_ratio_at_N1"] = {"C -O2 scalar": {"median": 42.0}}
+    artifact_io.write_json(bench, out / "bench.json")
+    claims, md = _report(d, out)
+    c = claims["computation"]
+    assert c.verdict == "not measured" and "edited" in c.reason, c.reason
+    assert "bench.json left out" in md
+
+
+def test_a_bench_json_without_its_record_is_not_read(tmp_path):
+    from boostnet.report.provenance import meta_path, read_vouched_json, write_vouched_json
+
+    write_vouched_json(_BENCH, tmp_path / "bench.json")
+    doc, sha, why = read_vouched_json(tmp_path / "bench.json")
+    assert doc == _BENCH and sha and why is None
+    meta_path(tmp_path / "bench.json").unlink()
+    doc, sha, why = read_vouched_json(tmp_path / "bench.json")
+    assert doc is None and "no bench.meta.json" in why

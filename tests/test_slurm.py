@@ -286,3 +286,76 @@ def test_pipeline_sweep_on_slurm_equals_joblib(tmp_path):
             )
             differ = [k for k in a if not diff.same_but_timing(a[k], b[k])]
             assert not differ, f"{point}/{part}: differ beyond timing between slurm and joblib: {differ}"
+
+
+@pytest.fixture
+def slurm_tool():
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("slurm_cluster", ROOT / "tools" / "slurm_cluster.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def _layout(mod, tmp_path):
+    lay = mod.Layout(tmp_path / "slurm")
+    lay.munge.mkdir(parents=True)
+    return lay
+
+
+def test_a_planted_slurm_conf_link_is_refused_not_written_through(slurm_tool, tmp_path, monkeypatch):
+    lay = _layout(slurm_tool, tmp_path)
+    target = tmp_path / "etc_file"
+    target.write_text("precious")
+    lay.conf.symlink_to(target)
+    hw = dict(CPUs=2, Boards=1, SocketsPerBoard=1, CoresPerSocket=2, ThreadsPerCore=1, RealMemory=1000)
+    monkeypatch.setattr(slurm_tool, "hardware", lambda: hw)
+    with pytest.raises(slurm_tool.Failure, match="symbolic link"):
+        slurm_tool.write_conf(lay, 6817, 6818)
+    assert target.read_text() == "precious"
+
+
+def test_a_munge_key_link_to_a_missing_path_creates_nothing(slurm_tool, tmp_path):
+    lay = _layout(slurm_tool, tmp_path)
+    missing = tmp_path / "nowhere" / "key"
+    missing.parent.mkdir()
+    lay.key.symlink_to(missing)
+    with pytest.raises(slurm_tool.Failure, match="symbolic link"):
+        slurm_tool.write_key(lay)
+    assert not missing.exists()
+
+
+@pytest.mark.skipif(os.geteuid() != 0, reason="chown to another user needs root")
+def test_a_world_readable_key_of_another_user_is_refused(slurm_tool, tmp_path):
+    lay = _layout(slurm_tool, tmp_path)
+    lay.key.write_bytes(b"k" * 64)
+    os.chown(lay.key, 12345, 12345)
+    lay.key.chmod(0o644)
+    with pytest.raises(slurm_tool.Failure, match="owned by uid 12345 with mode 0644"):
+        slurm_tool.write_key(lay)
+    assert lay.key.read_bytes() == b"k" * 64
+
+
+def test_a_world_readable_key_is_refused(slurm_tool, tmp_path):
+    lay = _layout(slurm_tool, tmp_path)
+    lay.key.write_bytes(b"k" * 64)
+    lay.key.chmod(0o644)
+    with pytest.raises(slurm_tool.Failure, match="mode 0644"):
+        slurm_tool.write_key(lay)
+
+
+def test_munged_is_started_without_force(slurm_tool, tmp_path, monkeypatch):
+    lay = _layout(slurm_tool, tmp_path)
+    seen = []
+
+    def fake_run(cmd, **kw):
+        seen.append(cmd)
+        return subprocess.CompletedProcess(cmd, 1, "", "stop here")
+
+    monkeypatch.setattr(slurm_tool, "tool", lambda name: name)
+    monkeypatch.setattr(slurm_tool.subprocess, "run", fake_run)
+    name, comm, pid, log = lay.daemons[0]
+    with pytest.raises(slurm_tool.Failure):
+        slurm_tool.start(lay, name, comm, pid, log)
+    assert seen and seen[0][0] == "munged" and "--force" not in seen[0]

@@ -4,6 +4,7 @@ further-scenario figures, examples/my_scenario.yaml, and counted words in the si
 
 from __future__ import annotations
 
+import importlib
 import io
 import pickle
 import re
@@ -17,7 +18,7 @@ from PIL import Image
 
 from boostnet.errors import ConfigError, OverrideError
 
-from .stagehelp import ROOT, make_cfg
+from .stagehelp import ROOT, is_fifo, make_cfg, make_fifo
 
 #: 60 ms: Vref 95 V, 100 V from 20 ms, 95 V again from 40 ms; the name in mixed case.
 STEP = {
@@ -255,3 +256,22 @@ def test_no_count_is_written_with_s_in_brackets():
                 if re.search(r"\}\s+[a-z][a-z ]*[a-z]\(s\)", line):  # not "fit (s)", a unit
                     bad.append(f"{f.relative_to(ROOT)}:{k}: {line.strip()}")
     assert bad == []
+
+
+@pytest.mark.parametrize(
+    "module, args", [("boostnet.try", ["paper_normal", "mpc", "scale=ci"]), ("boostnet.bus", ["bus_share"])]
+)
+def test_try_and_bus_out_onto_a_fifo_is_one_line_exit_2(tmp_path, capsys, module, args):
+    p = make_fifo(tmp_path)
+    rc = importlib.import_module(module).main([*args, "--out", str(p)])
+    err = [ln for ln in capsys.readouterr().err.splitlines() if ln.strip()]
+    assert rc == 2 and len(err) == 1 and err[0].startswith("error: --out=") and "regular file" in err[0]
+    assert is_fifo(p)
+
+
+def test_an_out_path_with_a_line_break_is_reported_on_one_line(tmp_path, capsys):
+    bad = tmp_path / "no\nsuch" / "x.png"
+    (tmp_path / "no\nsuch").write_text("a file, so the folder cannot be made")
+    rc = importlib.import_module("boostnet.try").main(["paper_normal", "mpc", "scale=ci", "--out", str(bad)])
+    err = [ln for ln in capsys.readouterr().err.splitlines() if ln.strip()]
+    assert rc == 2 and len(err) == 1 and err[0].startswith("error: "), err

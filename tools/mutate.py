@@ -50,7 +50,6 @@ T_METRICS = ["tests/test_metrics.py", "tests/test_metrics_segments.py"]
 T_TRAINBR = ["tests/test_trainbr.py", "tests/test_trainbr_history.py"]
 T_CLAIMS = ["tests/test_report_claims.py"]
 T_IO = ["tests/test_artifact_io.py"]
-T30 = "tests/test_reliab3.py"  # issue 30's tests
 
 
 @dataclass
@@ -487,7 +486,7 @@ MUTANTS: list[Mutant] = [
         "issue30-blocking-as-long-as-horizon-refused",
         "boostnet/pipeline/settings.py",
         [("        if len(ex.blocking) > ex.horizon:", "        if len(ex.blocking) >= ex.horizon:")],
-        [f"{T30}::test_a_blocking_list_as_long_as_the_horizon_is_accepted"],
+        ["tests/test_mpc_long.py::test_a_blocking_list_as_long_as_the_horizon_is_accepted"],
         "settings: a blocking list as long as the horizon refused (> became >=)",
     ),
     M(
@@ -501,7 +500,9 @@ MUTANTS: list[Mutant] = [
                 "",
             )
         ],
-        [f"{T30}::test_the_disconnect_claim_is_not_reproduced_when_the_ann_diverges_on_its_scenario"],
+        [
+            "tests/test_report_claims.py::test_the_disconnect_claim_is_not_reproduced_when_the_ann_diverges_on_its_scenario"
+        ],
         "claims: the transient rule (c_disconnect, c_double, the reconnect) without its diverged guard",
     ),
     M(
@@ -515,14 +516,14 @@ MUTANTS: list[Mutant] = [
         return dict(zip(PARTS""",
             )
         ],
-        [f"{T30}::test_the_blocked_split_sizes_validation_by_its_own_fraction"],
+        ["tests/test_learning_stages.py::test_the_blocked_split_sizes_validation_by_its_own_fraction"],
         "blocked split: the validation block sized by the test fraction",
     ),
     M(
         "issue30-swept-paths-group-not-per-job",
         "boostnet/pipeline/callbacks.py",
         [('in swept or "paths" in swept or any(', "in swept or any(")],
-        [f"{T30}::test_a_swept_paths_group_gives_each_job_its_own_folders"],
+        ["tests/test_pipeline_layer.py::test_a_swept_paths_group_gives_each_job_its_own_folders"],
         "IsolatedJobs: a swept paths group no longer per job",
     ),
     M(
@@ -534,14 +535,16 @@ MUTANTS: list[Mutant] = [
                 'c["n_disagreements_beyond_rounding"] == 0 for c in ran',
             )
         ],
-        [f"{T30}::test_deploy_does_not_pass_when_the_per_call_entry_points_disagree_with_the_batch"],
+        [
+            "tests/test_export.py::test_deploy_does_not_pass_when_the_per_call_entry_points_disagree_with_the_batch"
+        ],
         "export.deploy: passed ignores per_call_equals_batch",
     ),
     M(
         "issue30-has-timing-ignores-lists",
         "boostnet/pipeline/lineage.py",
         [("    return isinstance(obj, list) and any(_has_timing(v) for v in obj)", "    return False")],
-        [f"{T30}::test_timing_fields_inside_lists_are_masked_from_the_lineage_hash"],
+        ["tests/test_lineage.py::test_timing_fields_inside_lists_are_masked_from_the_lineage_hash"],
         "lineage._has_timing ignores lists (the contract: any field)",
     ),
     M(
@@ -553,7 +556,7 @@ MUTANTS: list[Mutant] = [
                 "if self._maps is not None:",
             )
         ],
-        [f"{T30}::test_the_long_expert_decides_after_a_load_step_as_a_fresh_controller_does"],
+        ["tests/test_mpc_long.py::test_the_long_expert_decides_after_a_load_step_as_a_fresh_controller_does"],
         "long expert: the block-map cache ignores the load conductance g",
     ),
     M(
