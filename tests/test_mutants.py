@@ -19,5 +19,10 @@ def test_every_mutant_snippet_occurs_once():
     for m in mutate.MUTANTS:
         text = (ROOT / m.file).read_text()
         problems += [f"{m.id}: {old!r} x{text.count(old)}" for old, _ in m.edits if text.count(old) != 1]
-        problems += [f"{m.id}: no test file {t}" for t in m.tests if not (ROOT / t.split("::")[0]).is_file()]
+        for t in m.tests:
+            path, _, name = t.partition("::")
+            if not (ROOT / path).is_file():
+                problems.append(f"{m.id}: no test file {path}")
+            elif name and f"def {name.split('[')[0]}(" not in (ROOT / path).read_text():
+                problems.append(f"{m.id}: no test {name} in {path}")
     assert problems == [] and len(mutate.MUTANTS) >= 30
