@@ -379,8 +379,8 @@ class ImitationMargins:
 
 @dataclass(frozen=True)
 class Imitation:
-    """ "performs like the expert" in closed loop (`boostnet.imitation`): the selection's rule and the
-    report's verdict"""
+    """the closed-loop rule of "performs like the expert" (`boostnet.imitation`): the selection's and
+    the report's verdict"""
 
     scenarios: list = kind(_scenarios, "the validation scenarios, `conf/scenario/select/`")
     margins: ImitationMargins
