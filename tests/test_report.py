@@ -359,3 +359,13 @@ def test_regulates_is_per_segment_in_the_tables_and_whole_scenario_apart(arts, t
     # metrics written before the per-segment metric existed: the steady-state error decides
     old = m[m.metric != "regulates"]
     assert EvalView(old, art.evaluate_meta).segment_regulates("ann_br", sc, 1, 0.02)
+
+
+def test_the_report_names_sections_by_title_not_by_a_number_that_moves(rendered):
+    """The sections are numbered as they come (optional ones come and go), so the text must not
+    quote a section's number: "section 7" was the closed-loop section only while the sections
+    before it were all present."""
+    out, rep = rendered
+    md = (out / "report.md").read_text()
+    assert re.findall(r"\bsection \d+", md, flags=re.I) == []
+    assert "the section *Closed loop*" in md and "the section *The paper's claims*" in md

@@ -416,7 +416,7 @@ def _front_section(d: _Doc, i: _Inputs) -> None:
         Para(
             "**Verdicts:** "
             + ", ".join(f"{n} {v}" for v, n in counts.items() if n)
-            + " (section 1 gives each claim's rule and tolerance); each verdict word's rule:"
+            + " (the section *The paper's claims* gives each claim's rule and tolerance); each verdict word's rule:"
         )
     )
     d.add(Bullets(front.verdict_lines(claims), css="verdicts"))
@@ -457,7 +457,7 @@ def _front_section(d: _Doc, i: _Inputs) -> None:
     if findings:
         d.add(
             Para(
-                f"**Regulation** (every segment ends within ±{fmt_num(100 * cx.band, 0)} % of Vref; section 7), "
+                f"**Regulation** (every segment ends within ±{fmt_num(100 * cx.band, 0)} % of Vref; the section *Closed loop*), "
                 "scenarios per controller:"
             )
         )
