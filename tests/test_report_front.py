@@ -57,7 +57,15 @@ def _claims(art, expert=EXPERT) -> dict:
 
 # --- the conclusion ------------------------------------------------------------------------------
 def _c(key, verdict, source="Sec. IV"):
-    return Claim(key, f"claim {key}", source, "p", "m", "rule", verdict)
+    return Claim(
+        key=key,
+        claim=f"claim {key}",
+        source=source,
+        paper="p",
+        measured="m",
+        criterion="rule",
+        verdict=verdict,
+    )
 
 
 CLAIMS = [

@@ -403,7 +403,7 @@ MUTANTS: list[Mutant] = [
     M(
         "claims-double-wrong-event",
         CLAIMS,
-        [("        lambda a, b: b < a,\n", "        lambda a, b: b > a,\n")],
+        [("        pred=lambda a, b: b < a,\n", "        pred=lambda a, b: b > a,\n")],
         T_CLAIMS,
         "double: looks for a load decrease",
     ),

@@ -94,8 +94,11 @@ TOLERANCES = _conf_tolerances()
 ANN = "ann_br"  # the paper's network (Bayesian regularisation)
 
 
-@dataclass
+@dataclass(kw_only=True)
 class Claim:
+    """One row of the claims table: the paper's claim, its number beside the measured one, the rule
+    and the verdict with its reason (keyword fields: nine strings are unreadable by position)."""
+
     key: str
     claim: str
     source: str
@@ -143,8 +146,17 @@ class Context:
     margins: dict | None = None  # imitation.margins the network was selected with ("performs like")
 
 
-def _missing(key, claim, source, paper, criterion, why) -> Claim:
-    return Claim(key, claim, source, paper, "—", criterion, NOT_MEASURED, why)
+def _missing(key, *, claim, source, paper, criterion, why) -> Claim:
+    return Claim(
+        key=key,
+        claim=claim,
+        source=source,
+        paper=paper,
+        measured="—",
+        criterion=criterion,
+        verdict=NOT_MEASURED,
+        reason=why,
+    )
 
 
 # ---------------------------------------------------------------------------------------------
@@ -218,15 +230,15 @@ def c_rows(cx: Context) -> Claim:
         same = "the paper's" if rows == p["total"] else f"not the paper's {fmt_num(p['total'], 0)}"
         verdict, why = SETUP, f"{how} {'give' if k > 1 else 'gives'} {fmt_num(rows, 0)} samples, {same}"
     return Claim(
-        "dataset_rows",
-        claim,
-        "Fig. 6 (sum of the matrix)",
-        fmt_num(p["total"], 0),
-        fmt_num(rows, 0),
-        crit,
-        verdict,
-        why,
-        nums,
+        key="dataset_rows",
+        claim=claim,
+        source="Fig. 6 (sum of the matrix)",
+        paper=fmt_num(p["total"], 0),
+        measured=fmt_num(rows, 0),
+        criterion=crit,
+        verdict=verdict,
+        reason=why,
+        numbers=nums,
     )
 
 
@@ -252,15 +264,15 @@ def c_balance(cx: Context) -> Claim:
         f"1 − Vin/Vref = {fmt_num(duty)} % predicts"
     )
     return Claim(
-        "class_balance",
-        "Class imbalance of the data set",
-        "Fig. 6",
-        f"{fmt_num(p['class0_pct'])} % / {fmt_num(p['class1_pct'])} %",
-        f"switch ON {fmt_num(on)} %, OFF {fmt_num(100 - on)} %",
-        f"minority share within ±{fmt_num(tol)} pt",
-        REPRODUCED if ok else DIFFERS,
-        reason,
-        {"measured": on},
+        key="class_balance",
+        claim="Class imbalance of the data set",
+        source="Fig. 6",
+        paper=f"{fmt_num(p['class0_pct'])} % / {fmt_num(p['class1_pct'])} %",
+        measured=f"switch ON {fmt_num(on)} %, OFF {fmt_num(100 - on)} %",
+        criterion=f"minority share within ±{fmt_num(tol)} pt",
+        verdict=REPRODUCED if ok else DIFFERS,
+        reason=reason,
+        numbers={"measured": on},
     )
 
 
@@ -286,15 +298,15 @@ def c_split(cx: Context) -> Claim:
             + " %: not the configured split"
         )
     return Claim(
-        "split",
-        "Random split train / test / validation",
-        "Sec. III, Fig. 5",
-        paper,
-        meas,
-        f"a setting: split.* (the paper's within ±{fmt_num(tol)} pt or not)",
-        verdict,
-        "; ".join(x for x in (what, _neighbours(cx)) if x),
-        {"measured": pct["train"]},
+        key="split",
+        claim="Random split train / test / validation",
+        source="Sec. III, Fig. 5",
+        paper=paper,
+        measured=meas,
+        criterion=f"a setting: split.* (the paper's within ±{fmt_num(tol)} pt or not)",
+        verdict=verdict,
+        reason="; ".join(x for x in (what, _neighbours(cx)) if x),
+        numbers={"measured": pct["train"]},
     )
 
 
@@ -326,29 +338,29 @@ def c_hidden(cx: Context) -> Claim:
     grid = sorted(int(x) for x in sub["hidden"].unique()) if len(sub) else []
     if grid and PAPER["hidden"] not in grid and not ok:  # CONFIG_FIXED: no run of this grid selects it
         return Claim(
-            "hidden",
-            f"Grid search selects {PAPER['hidden']} hidden neurons",
-            "Sec. III",
-            str(PAPER["hidden"]),
-            str(h),
-            "equal (a setting where the grid lacks it)",
-            SETUP,
-            f"the searched grid ({', '.join(map(str, grid))} neurons: search.hidden{_scale(cx, ', ', '')}) does not hold "
+            key="hidden",
+            claim=f"Grid search selects {PAPER['hidden']} hidden neurons",
+            source="Sec. III",
+            paper=str(PAPER["hidden"]),
+            measured=str(h),
+            criterion="equal (a setting where the grid lacks it)",
+            verdict=SETUP,
+            reason=f"the searched grid ({', '.join(map(str, grid))} neurons: search.hidden{_scale(cx, ', ', '')}) does not hold "
             f"{PAPER['hidden']}, so no run could select it; " + "; ".join(bits),
-            {"measured": h},
+            numbers={"measured": h},
         )
     if PAPER["hidden"] in means.index:
         bits.append(f"{fmt_num(100 * means[PAPER['hidden']], 2)} % at {PAPER['hidden']}")
     return Claim(
-        "hidden",
-        f"Grid search selects {PAPER['hidden']} hidden neurons",
-        "Sec. III",
-        str(PAPER["hidden"]),
-        str(h),
-        "equal",
-        REPRODUCED if ok else DIFFERS,
-        "; ".join(bits) if not ok else "",
-        {"measured": h},
+        key="hidden",
+        claim=f"Grid search selects {PAPER['hidden']} hidden neurons",
+        source="Sec. III",
+        paper=str(PAPER["hidden"]),
+        measured=str(h),
+        criterion="equal",
+        verdict=REPRODUCED if ok else DIFFERS,
+        reason="; ".join(bits) if not ok else "",
+        numbers={"measured": h},
     )
 
 
@@ -365,7 +377,12 @@ def c_search_resolves(cx: Context) -> Claim:
     means, sds = g.mean(), g.std(ddof=1)
     if len(means) < 2 or d["seed"].nunique() < 2 or not np.isfinite(sds).any():
         return _missing(
-            "search_resolves", claim, src, paper, crit, "fewer than two sizes or one seed per size"
+            "search_resolves",
+            claim=claim,
+            source=src,
+            paper=paper,
+            criterion=crit,
+            why="fewer than two sizes or one seed per size",
         )
     spread = float(np.nanmedian(sds.to_numpy()))
     rng = float(means.max() - means.min())
@@ -380,15 +397,15 @@ def c_search_resolves(cx: Context) -> Claim:
         + ("" if ok else ": the curve is flat within the seed spread, so the selection is noise")
     )
     return Claim(
-        "search_resolves",
-        claim,
-        src,
-        paper,
-        meas,
-        crit,
-        REPRODUCED if ok else NOT_REPRODUCED,
-        reason,
-        {"measured": rng / spread if spread > 0 else float("inf")},
+        key="search_resolves",
+        claim=claim,
+        source=src,
+        paper=paper,
+        measured=meas,
+        criterion=crit,
+        verdict=REPRODUCED if ok else NOT_REPRODUCED,
+        reason=reason,
+        numbers={"measured": rng / spread if spread > 0 else float("inf")},
     )
 
 
@@ -401,11 +418,11 @@ def c_accuracy(cx: Context) -> Claim:
     if br is None:
         return _missing(
             "accuracy",
-            "Accuracy of the BR network",
-            "abstract, Sec. III",
-            paper,
-            crit,
-            "train/br was not produced",
+            claim="Accuracy of the BR network",
+            source="abstract, Sec. III",
+            paper=paper,
+            criterion=crit,
+            why="train/br was not produced",
         )
     acc = 100.0 * float(br["test_accuracy"])
     verdict = REPRODUCED if lo <= acc <= hi else (DIFFERS if acc > hi else NOT_REPRODUCED)
@@ -422,15 +439,15 @@ def c_accuracy(cx: Context) -> Claim:
         extra.append(f"MLP baseline: {fmt_num(100 * float(mlp['test_accuracy']), 2)} %")
     extra.append("paper's figure is over all data, this is the held-out test split")
     return Claim(
-        "accuracy",
-        f"Accuracy of the BR network ≈ {fmt_num(PAPER['accuracy_pct'], 0)} %",
-        "abstract, Sec. III, Fig. 6",
-        paper,
-        f"{fmt_num(acc, 2)} % (hidden {md_text(br.get('hidden', '?'))})",
-        crit,
-        verdict,
-        "; ".join(extra),
-        {"measured": acc},
+        key="accuracy",
+        claim=f"Accuracy of the BR network ≈ {fmt_num(PAPER['accuracy_pct'], 0)} %",
+        source="abstract, Sec. III, Fig. 6",
+        paper=paper,
+        measured=f"{fmt_num(acc, 2)} % (hidden {md_text(br.get('hidden', '?'))})",
+        criterion=crit,
+        verdict=verdict,
+        reason="; ".join(extra),
+        numbers={"measured": acc},
     )
 
 
@@ -441,9 +458,16 @@ def c_settle(cx: Context) -> Claim:
     claim, src = f"Reaches Vref in ≈ {fmt_num(PAPER['settle_ms'], 0)} ms at start-up", "Sec. IV, Fig. 7"
     paper = f"≈ {fmt_num(PAPER['settle_ms'], 0)} ms"
     if not cx.ev.has(ANN, sc):
-        return _missing("settle", claim, src, paper, crit, f"{ANN} was not evaluated on {sc}")
+        return _missing(
+            "settle",
+            claim=claim,
+            source=src,
+            paper=paper,
+            criterion=crit,
+            why=f"{ANN} was not evaluated on {sc}",
+        )
     if cx.ev.foreign(sc):
-        return _missing("settle", claim, src, paper, crit, cx.ev.foreign(sc))
+        return _missing("settle", claim=claim, source=src, paper=paper, criterion=crit, why=cx.ev.foreign(sc))
     t = 1e3 * cx.ev.get(ANN, sc, 0, "settling_time_s")
     t_mpc = 1e3 * cx.ev.get("mpc", sc, 0, "settling_time_s")
     rise = 1e3 * cx.ev.get(ANN, sc, 0, "rise_time_s")
@@ -456,10 +480,28 @@ def c_settle(cx: Context) -> Claim:
     )
     if not np.isfinite(t):
         return Claim(
-            "settle", claim, src, paper, meas, crit, NOT_REPRODUCED, "never settles", {"measured": t}
+            key="settle",
+            claim=claim,
+            source=src,
+            paper=paper,
+            measured=meas,
+            criterion=crit,
+            verdict=NOT_REPRODUCED,
+            reason="never settles",
+            numbers={"measured": t},
         )
     if abs(t - PAPER["settle_ms"]) <= tol:
-        return Claim("settle", claim, src, paper, meas, crit, REPRODUCED, "", {"measured": t})
+        return Claim(
+            key="settle",
+            claim=claim,
+            source=src,
+            paper=paper,
+            measured=meas,
+            criterion=crit,
+            verdict=REPRODUCED,
+            reason="",
+            numbers={"measured": t},
+        )
     s = cx.ev.scenario[sc]
     v0 = float((s.d.get("initial") or {}).get("vc_v", s.value_at("vin_v", 0.0)))
     vref, vin = s.value_at("vref_v", 0.0), s.value_at("vin_v", 0.0)
@@ -473,7 +515,17 @@ def c_settle(cx: Context) -> Claim:
     if cx.expert.get("cost") == "current_reference" and "i_max_a" in cx.expert:
         reason += f"; the expert limits its current reference to {fmt_num(float(cx.expert['i_max_a']), 0)} A"
     reason = f"{fmt_num(t / PAPER['settle_ms'])} × the paper's time; " + reason
-    return Claim("settle", claim, src, paper, meas, crit, NOT_REPRODUCED, reason, {"measured": t})
+    return Claim(
+        key="settle",
+        claim=claim,
+        source=src,
+        paper=paper,
+        measured=meas,
+        criterion=crit,
+        verdict=NOT_REPRODUCED,
+        reason=reason,
+        numbers={"measured": t},
+    )
 
 
 def _shipped(cx: Context, scenarios) -> tuple[list[str], list[str]]:
@@ -532,12 +584,14 @@ TRANSIENT_RULE = (
 )
 
 
-def _transient_claim(cx: Context, key, claim, src, paper, sc, pred, what, explain) -> Claim:
+def _transient_claim(cx: Context, key, *, claim, src, paper, sc, pred, what, explain) -> Claim:
     """The "no transient" rule at the first load change ``pred`` of ``sc`` (TOLERANCES transient_pct);
     ``explain(g)`` gives the reason of a pass, from the trace's figures."""
     tol = cx.tol["transient_pct"]
     crit = TRANSIENT_RULE.format(tol=fmt_num(tol))
-    event = _load_event(cx, key, claim, src, paper, crit, sc, pred, what)
+    event = _load_event(
+        cx, key, claim=claim, source=src, paper=paper, criterion=crit, sc=sc, pred=pred, what=what
+    )
     if isinstance(event, Claim):
         return event
     _, g = event
@@ -551,7 +605,15 @@ def _transient_claim(cx: Context, key, claim, src, paper, sc, pred, what, explai
     else:
         reason = "; ".join(x for x in (why, _startup_note(cx, sc)) if x)
     return Claim(
-        key, claim, src, paper, meas, crit, REPRODUCED if ok else NOT_REPRODUCED, reason, {"measured": tr}
+        key=key,
+        claim=claim,
+        source=src,
+        paper=paper,
+        measured=meas,
+        criterion=crit,
+        verdict=REPRODUCED if ok else NOT_REPRODUCED,
+        reason=reason,
+        numbers={"measured": tr},
     )
 
 
@@ -562,17 +624,28 @@ def _startup_note(cx: Context, sc: str) -> str:
     return ""
 
 
-def _load_event(cx: Context, key, claim, source, paper, criterion, sc: str, pred, what: str):
+def _load_event(cx: Context, key, *, claim, source, paper, criterion, sc: str, pred, what: str):
     """(scenario view, segment) of the first load change ``pred(before, after)`` in ``sc`` as the ANN
     ran it, or the missing-evidence Claim saying why there is none."""
     if not cx.ev.has(ANN, sc) or sc not in cx.ev.scenario:
-        return _missing(key, claim, source, paper, criterion, f"{ANN} was not evaluated on {sc}")
+        return _missing(
+            key,
+            claim=claim,
+            source=source,
+            paper=paper,
+            criterion=criterion,
+            why=f"{ANN} was not evaluated on {sc}",
+        )
     if cx.ev.foreign(sc):
-        return _missing(key, claim, source, paper, criterion, cx.ev.foreign(sc))
+        return _missing(
+            key, claim=claim, source=source, paper=paper, criterion=criterion, why=cx.ev.foreign(sc)
+        )
     s = cx.ev.scenario[sc]
     g = _segment_where(s, pred)
     if g is None:
-        return _missing(key, claim, source, paper, criterion, f"{sc} has no {what}")
+        return _missing(
+            key, claim=claim, source=source, paper=paper, criterion=criterion, why=f"{sc} has no {what}"
+        )
     return s, g
 
 
@@ -598,13 +671,13 @@ def c_disconnect(cx: Context) -> Claim:
     return _transient_claim(
         cx,
         "disconnect",
-        "No transient when the load is disconnected",
-        "Sec. IV, Fig. 8",
-        "no transient",
-        sc,
-        lambda a, b: math.isfinite(a) and math.isinf(b),
-        "load disconnection",
-        explain,
+        claim="No transient when the load is disconnected",
+        src="Sec. IV, Fig. 8",
+        paper="no transient",
+        sc=sc,
+        pred=lambda a, b: math.isfinite(a) and math.isinf(b),
+        what="load disconnection",
+        explain=explain,
     )
 
 
@@ -618,13 +691,13 @@ def c_reconnect_transient(cx: Context) -> Claim:
     return _transient_claim(
         cx,
         "reconnect_transient",
-        "No transient when the load is reconnected",
-        "Sec. IV, Fig. 8",
-        "no transient",
-        sc,
-        lambda a, b: math.isinf(a) and math.isfinite(b),
-        "load reconnection",
-        explain,
+        claim="No transient when the load is reconnected",
+        src="Sec. IV, Fig. 8",
+        paper="no transient",
+        sc=sc,
+        pred=lambda a, b: math.isinf(a) and math.isfinite(b),
+        what="load reconnection",
+        explain=explain,
     )
 
 
@@ -655,7 +728,12 @@ def c_offset(cx: Context) -> Claim:
     segs = _load_change_segments(cx)
     if not segs:
         return _missing(
-            "offset", claim, src, paper, crit, f"{ANN} was not evaluated on a shipped paper load scenario"
+            "offset",
+            claim=claim,
+            source=src,
+            paper=paper,
+            criterion=crit,
+            why=f"{ANN} was not evaluated on a shipped paper load scenario",
         )
 
     def worst(c):
@@ -702,15 +780,15 @@ def c_offset(cx: Context) -> Claim:
         alone = [lab for s, g, lab in off if not (has_mpc and off_pct("mpc", s, g) > tol)]
         reason = f"{ANN} off by more than {fmt_num(tol)} % where the MPC is not: " + ", ".join(alone)
     return Claim(
-        "offset",
-        claim,
-        src,
-        paper,
-        meas,
-        crit,
-        verdict,
-        reason,
-        {"measured": 100 * w_ann, "mpc": 100 * w_mpc},
+        key="offset",
+        claim=claim,
+        source=src,
+        paper=paper,
+        measured=meas,
+        criterion=crit,
+        verdict=verdict,
+        reason=reason,
+        numbers={"measured": 100 * w_ann, "mpc": 100 * w_mpc},
     )
 
 
@@ -731,13 +809,13 @@ def c_reconnect(cx: Context) -> Claim:
     event = _load_event(
         cx,
         "reconnect",
-        claim,
-        src,
-        paper,
-        crit,
-        sc,
-        lambda a, b: math.isinf(a) and math.isfinite(b),
-        "load reconnection",
+        claim=claim,
+        source=src,
+        paper=paper,
+        criterion=crit,
+        sc=sc,
+        pred=lambda a, b: math.isinf(a) and math.isfinite(b),
+        what="load reconnection",
     )
     if isinstance(event, Claim):
         return event
@@ -758,43 +836,43 @@ def c_reconnect(cx: Context) -> Claim:
     eff = cx.ev.vref(sc, g) * i_out / (vin * i_l) if np.isfinite(i_l) and i_l > 0 else float("nan")
     if ok_out and not (np.isfinite(eff) and eff >= cx.tol["efficiency_min"]):
         return Claim(
-            "reconnect",
-            claim,
-            src,
-            paper,
-            meas,
-            crit
+            key="reconnect",
+            claim=claim,
+            source=src,
+            paper=paper,
+            measured=meas,
+            criterion=crit
             + f", inductor current carrying it (efficiency ≥ {fmt_num(100 * cx.tol['efficiency_min'], 0)} %)",
-            NOT_REPRODUCED,
-            f"power balance off: output {fmt_num(i_out, 2, 'A')} at Vref from {fmt_num(i_l, 1, 'A')} in the inductor "
+            verdict=NOT_REPRODUCED,
+            reason=f"power balance off: output {fmt_num(i_out, 2, 'A')} at Vref from {fmt_num(i_l, 1, 'A')} in the inductor "
             f"(efficiency {fmt_num(100 * eff, 1)} %), so {ANN} does not regulate there",
-            {"measured": i_out},
+            numbers={"measured": i_out},
         )
     if ok_out:
         return Claim(
-            "reconnect",
-            claim,
-            src,
-            paper,
-            meas,
-            crit,
-            REPRODUCED,
-            f"implied by regulation: any controller that holds Vref gives Vref/R = {fmt_num(implied, 2, 'A')} "
+            key="reconnect",
+            claim=claim,
+            source=src,
+            paper=paper,
+            measured=meas,
+            criterion=crit,
+            verdict=REPRODUCED,
+            reason=f"implied by regulation: any controller that holds Vref gives Vref/R = {fmt_num(implied, 2, 'A')} "
             f"here, so this tests only that {ANN} regulates after the reconnection",
-            {"measured": i_out},
+            numbers={"measured": i_out},
         )
     note = _startup_note(cx, sc)
     return Claim(
-        "reconnect",
-        claim,
-        src,
-        paper,
-        meas,
-        crit,
-        DIFFERS,
-        f"Vref/R = {fmt_num(implied, 2, 'A')} at the output; the load current does not match"
+        key="reconnect",
+        claim=claim,
+        source=src,
+        paper=paper,
+        measured=meas,
+        criterion=crit,
+        verdict=DIFFERS,
+        reason=f"Vref/R = {fmt_num(implied, 2, 'A')} at the output; the load current does not match"
         + (f"; {note}" if note else ""),
-        {"measured": i_out},
+        numbers={"measured": i_out},
     )
 
 
@@ -811,13 +889,13 @@ def c_double(cx: Context) -> Claim:
     return _transient_claim(
         cx,
         "double",
-        "Voltage stable without distortion when the load doubles",
-        "Sec. IV, Fig. 9",
-        "no distortion",
-        sc,
-        lambda a, b: b < a,
-        "load increase",
-        explain,
+        claim="Voltage stable without distortion when the load doubles",
+        src="Sec. IV, Fig. 9",
+        paper="no distortion",
+        sc=sc,
+        pred=lambda a, b: b < a,
+        what="load increase",
+        explain=explain,
     )
 
 
@@ -829,10 +907,17 @@ def c_pi_overshoot(cx: Context, pi: str) -> Claim:
     src, paper = "Sec. IV, Fig. 9", "PI overshoots, ANN does not"
     if not (cx.ev.has(ANN, sc) and cx.ev.has(pi, sc)):
         return _missing(
-            f"pi_overshoot_{pi}", claim, src, paper, crit, f"{ANN} or {md_text(pi)} was not evaluated on {sc}"
+            f"pi_overshoot_{pi}",
+            claim=claim,
+            source=src,
+            paper=paper,
+            criterion=crit,
+            why=f"{ANN} or {md_text(pi)} was not evaluated on {sc}",
         )
     if cx.ev.foreign(sc):
-        return _missing(f"pi_overshoot_{pi}", claim, src, paper, crit, cx.ev.foreign(sc))
+        return _missing(
+            f"pi_overshoot_{pi}", claim=claim, source=src, paper=paper, criterion=crit, why=cx.ev.foreign(sc)
+        )
     os_pi, os_ann = (cx.ev.max_over_segments(c, sc, "overshoot_pct") for c in (pi, ANN))
     il_pi, il_ann = (cx.ev.max_over_segments(c, sc, "peak_il_a") for c in (pi, ANN))
     vref = cx.ev.vref(sc, 0)
@@ -845,14 +930,14 @@ def c_pi_overshoot(cx: Context, pi: str) -> Claim:
     nums = {"measured": os_pi}
     if not (np.isfinite(os_pi) and np.isfinite(os_ann) and os_pi >= os_ann + m):
         return Claim(
-            f"pi_overshoot_{pi}",
-            claim,
-            src,
-            paper,
-            meas,
-            crit,
-            NOT_REPRODUCED,
-            "; ".join(
+            key=f"pi_overshoot_{pi}",
+            claim=claim,
+            source=src,
+            paper=paper,
+            measured=meas,
+            criterion=crit,
+            verdict=NOT_REPRODUCED,
+            reason="; ".join(
                 x
                 for x in (
                     "the PI does not overshoot more than the ANN",
@@ -860,21 +945,21 @@ def c_pi_overshoot(cx: Context, pi: str) -> Claim:
                 )
                 if x
             ),
-            nums,
+            numbers=nums,
         )
     if settles:
         note = fragile_note(cx, os_pi - os_ann - m, m, "pt")
         origin = f"margin {fmt_num(m)} pt: half the ±2 % band (Fig. 9 is not in the source to read a resolution from)"
         return Claim(
-            f"pi_overshoot_{pi}",
-            claim,
-            src,
-            paper,
-            meas,
-            crit,
-            REPRODUCED,
-            "; ".join(x for x in (note, origin) if x),
-            nums,
+            key=f"pi_overshoot_{pi}",
+            claim=claim,
+            source=src,
+            paper=paper,
+            measured=meas,
+            criterion=crit,
+            verdict=REPRODUCED,
+            reason="; ".join(x for x in (note, origin) if x),
+            numbers=nums,
         )
     why = (
         "diverges"
@@ -884,15 +969,15 @@ def c_pi_overshoot(cx: Context, pi: str) -> Claim:
         )
     )
     return Claim(
-        f"pi_overshoot_{pi}",
-        claim,
-        src,
-        paper,
-        meas,
-        crit,
-        DIFFERS,
-        f"it overshoots, but does not regulate this plant: it {why}",
-        nums,
+        key=f"pi_overshoot_{pi}",
+        claim=claim,
+        source=src,
+        paper=paper,
+        measured=meas,
+        criterion=crit,
+        verdict=DIFFERS,
+        reason=f"it overshoots, but does not regulate this plant: it {why}",
+        numbers=nums,
     )
 
 
@@ -903,7 +988,7 @@ def c_better_than_pi(cx: Context, pis: list[str]) -> Claim:
     pairs = [(p, s) for p in pis for s in scs if cx.ev.has(p, s)]
     if not pairs:
         why = "; ".join(foreign) or f"no PI controller evaluated beside {ANN}"
-        return _missing("better_than_pi", claim, src, paper, crit, why)
+        return _missing("better_than_pi", claim=claim, source=src, paper=paper, criterion=crit, why=why)
     worse, parts = [], []
     for p, s in pairs:
         a, b = cx.ev.sum_over_segments(ANN, s, "iae_vs"), cx.ev.sum_over_segments(p, s, "iae_vs")
@@ -919,15 +1004,15 @@ def c_better_than_pi(cx: Context, pis: list[str]) -> Claim:
     meas = f"worst IAE: {ANN} {fmt_num(ann, 2)} V·s; " + ", ".join(parts) + " V·s"
     ok = not worse
     return Claim(
-        "better_than_pi",
-        claim,
-        src,
-        paper,
-        meas,
-        crit,
-        REPRODUCED if ok else NOT_REPRODUCED,
-        "; ".join(([] if ok else ["PI better: " + ", ".join(worse)]) + _left_out(foreign)),
-        {"measured": ann},
+        key="better_than_pi",
+        claim=claim,
+        source=src,
+        paper=paper,
+        measured=meas,
+        criterion=crit,
+        verdict=REPRODUCED if ok else NOT_REPRODUCED,
+        reason="; ".join(([] if ok else ["PI better: " + ", ".join(worse)]) + _left_out(foreign)),
+        numbers={"measured": ann},
     )
 
 
@@ -941,7 +1026,7 @@ def c_like_mpc(cx: Context) -> Claim:
     scs, foreign = _shipped(cx, [s for s in PAPER_SCENARIOS if cx.ev.has(ANN, s) and cx.ev.has("mpc", s)])
     if not scs:
         why = "; ".join(foreign) or f"{ANN} and mpc not both evaluated"
-        return _missing("like_mpc", claim, src, paper, crit, why)
+        return _missing("like_mpc", claim=claim, source=src, paper=paper, criterion=crit, why=why)
     met = cx.art.metrics[cx.art.metrics["scenario"].isin(scs)]
     cand = met[met["controller"] == ANN].assign(candidate=0)
     checks = imitation.compare(cand, met[met["controller"] == "mpc"], m)
@@ -976,15 +1061,15 @@ def c_like_mpc(cx: Context) -> Claim:
         + [f"margins: {m.describe()}"]
     )
     return Claim(
-        "like_mpc",
-        claim,
-        src,
-        paper,
-        meas,
-        crit,
-        REPRODUCED if ok else NOT_REPRODUCED,
-        reason,
-        {
+        key="like_mpc",
+        claim=claim,
+        source=src,
+        paper=paper,
+        measured=meas,
+        criterion=crit,
+        verdict=REPRODUCED if ok else NOT_REPRODUCED,
+        reason=reason,
+        numbers={
             "measured": worst,
             "agreement_pct": 100 * agree if np.isfinite(agree) else float("nan"),
             "cost_gap_pct": 100 * gap if np.isfinite(gap) else float("nan"),
@@ -1024,7 +1109,14 @@ def c_fsw(cx: Context) -> Claim:
     foreign = _shipped(cx, [s for s in cx.ev.scenarios if cx.ev.has(ANN, s)])[1]
     if not vals:
         why = f"no regulating loaded segment of {ANN} recorded on a shipped scenario"
-        return _missing("fsw", claim, src, paper, crit, "; ".join([why] + _left_out(foreign)))
+        return _missing(
+            "fsw",
+            claim=claim,
+            source=src,
+            paper=paper,
+            criterion=crit,
+            why="; ".join([why] + _left_out(foreign)),
+        )
     lo, hi = min(vals), max(vals)
     spread = (hi[0] - lo[0]) / hi[0] if hi[0] > 0 else 0.0
     mv, _ = _fsw(cx, "mpc")
@@ -1069,15 +1161,15 @@ def c_fsw(cx: Context) -> Claim:
         halves.append(f"{plural(skipped, 'segment')} left out where {ANN} does not regulate")
     reason = "; ".join(halves + _left_out(foreign))
     return Claim(
-        "fsw",
-        claim,
-        src,
-        paper,
-        meas,
-        crit + f"; and the MPC's spread > {fmt_num(100 * tol, 0)} % (unlike the MPC)",
-        verdict,
-        reason,
-        {"measured": 100 * spread, "mpc": 100 * mspread},
+        key="fsw",
+        claim=claim,
+        source=src,
+        paper=paper,
+        measured=meas,
+        criterion=crit + f"; and the MPC's spread > {fmt_num(100 * tol, 0)} % (unlike the MPC)",
+        verdict=verdict,
+        reason=reason,
+        numbers={"measured": 100 * spread, "mpc": 100 * mspread},
     )
 
 
@@ -1193,7 +1285,16 @@ def _computation_stage(cx: Context) -> Claim:
     ns = t.get("ns_per_decision") or {}
     if not ex.get("measured") or net is None:
         why = ex.get("why") or "cost/decision_cost.json has no train/br network"
-        return Claim("computation", claim, src, paper, "—", crit, NOT_MEASURED, md_text(why))
+        return Claim(
+            key="computation",
+            claim=claim,
+            source=src,
+            paper=paper,
+            measured="—",
+            criterion=crit,
+            verdict=NOT_MEASURED,
+            reason=md_text(why),
+        )
     h = md_text(net["hidden"])
     ops_txt = f"ops {fmt_num(ex['ops'], 0)} vs {fmt_num(net['ops'], 0)}"
     if "mpc" not in ns or "br" not in ns:
@@ -1203,7 +1304,14 @@ def _computation_stage(cx: Context) -> Claim:
         )
         meas = f"N = {horizon} MPC vs {h}-neuron ANN: {ops_txt}; no C time"
         return Claim(
-            "computation", claim, src, paper, meas, crit, NOT_MEASURED, f"C time not measured: {md_text(why)}"
+            key="computation",
+            claim=claim,
+            source=src,
+            paper=paper,
+            measured=meas,
+            criterion=crit,
+            verdict=NOT_MEASURED,
+            reason=f"C time not measured: {md_text(why)}",
         )
     cheaper_ops = float(net["ops"]) < float(ex["ops"])
     side = time_side(ns["br"], ns["mpc"])
@@ -1240,15 +1348,15 @@ def _computation_stage(cx: Context) -> Claim:
     if emb:
         bits.append(emb)
     return Claim(
-        "computation",
-        claim,
-        src,
-        paper,
-        meas,
-        crit,
-        cost_verdict(cheaper_ops, side),
-        "; ".join(bits),
-        {
+        key="computation",
+        claim=claim,
+        source=src,
+        paper=paper,
+        measured=meas,
+        criterion=crit,
+        verdict=cost_verdict(cheaper_ops, side),
+        reason="; ".join(bits),
+        numbers={
             "measured": float(ex["ops"]) / float(net["ops"]),
             "time_ratio": float(ns["mpc"]["median"]) / float(ns["br"]["median"]),
         },
@@ -1286,7 +1394,14 @@ def _computation_bench(cx: Context) -> Claim:
         )
         emb = embedded_cost_text(cx.art.bench)
         return Claim(
-            "computation", claim, src, paper, "—", crit, NOT_MEASURED, why + ops + (f"; {emb}" if emb else "")
+            key="computation",
+            claim=claim,
+            source=src,
+            paper=paper,
+            measured="—",
+            criterion=crit,
+            verdict=NOT_MEASURED,
+            reason=why + ops + (f"; {emb}" if emb else ""),
         )
     cheaper_ops = b["ops_ann"] is not None and b["ops_mpc"] is not None and b["ops_ann"] < b["ops_mpc"]
     cheaper_c = b["c_ann_us"] < b["c_mpc_us"]
@@ -1314,15 +1429,15 @@ def _computation_bench(cx: Context) -> Claim:
     if embedded_cost_text(cx.art.bench):
         bits.append(embedded_cost_text(cx.art.bench))
     return Claim(
-        "computation",
-        claim,
-        src,
-        paper,
-        meas,
-        crit,
-        verdict,
-        "; ".join(bits),
-        {"measured": b["c_mpc_us"] / b["c_ann_us"]},
+        key="computation",
+        claim=claim,
+        source=src,
+        paper=paper,
+        measured=meas,
+        criterion=crit,
+        verdict=verdict,
+        reason="; ".join(bits),
+        numbers={"measured": b["c_mpc_us"] / b["c_ann_us"]},
     )
 
 
@@ -1352,8 +1467,26 @@ def _computation_long(cx: Context) -> list[Claim]:
         why = "decision_cost.json has no train/br network"
     if why is not None:
         return [
-            Claim("computation", claim, src, paper, "—", crit, NOT_MEASURED, why),
-            Claim("computation_n1", claim_n1, src, paper, "—", crit_n1, NOT_MEASURED, why),
+            Claim(
+                key="computation",
+                claim=claim,
+                source=src,
+                paper=paper,
+                measured="—",
+                criterion=crit,
+                verdict=NOT_MEASURED,
+                reason=why,
+            ),
+            Claim(
+                key="computation_n1",
+                claim=claim_n1,
+                source=src,
+                paper=paper,
+                measured="—",
+                criterion=crit_n1,
+                verdict=NOT_MEASURED,
+                reason=why,
+            ),
         ]
     goal = float(cx.tol["computation_ratio_goal"])
     net, ex, n1 = nets["br"], dc["expert_long"], dc["expert_n1"]
@@ -1387,26 +1520,26 @@ def _computation_long(cx: Context) -> list[Claim]:
     )
     return [
         Claim(
-            "computation",
-            claim,
-            src,
-            paper,
-            meas,
-            crit,
-            verdict(ex["ops_bnb"], ex["c_bnb_ns"]),
-            reason,
-            {"measured": ratio},
+            key="computation",
+            claim=claim,
+            source=src,
+            paper=paper,
+            measured=meas,
+            criterion=crit,
+            verdict=verdict(ex["ops_bnb"], ex["c_bnb_ns"]),
+            reason=reason,
+            numbers={"measured": ratio},
         ),
         Claim(
-            "computation_n1",
-            claim_n1,
-            src,
-            paper,
-            meas_n1,
-            crit_n1,
-            verdict(n1["ops"], n1["c_ns"]),
-            reason_n1,
-            {"measured": ratio_n1},
+            key="computation_n1",
+            claim=claim_n1,
+            source=src,
+            paper=paper,
+            measured=meas_n1,
+            criterion=crit_n1,
+            verdict=verdict(n1["ops"], n1["c_ns"]),
+            reason=reason_n1,
+            numbers={"measured": ratio_n1},
         ),
     ]
 
@@ -1447,15 +1580,15 @@ def _literal_row(cx: Context, run: dict, first: bool) -> Claim:
         )
     )
     return Claim(
-        key,
-        claim,
-        src,
-        paper,
-        meas,
-        crit,
-        REPRODUCED if ok else NOT_REPRODUCED,
-        reason,
-        {"measured": float(run["vc_final_v"])},
+        key=key,
+        claim=claim,
+        source=src,
+        paper=paper,
+        measured=meas,
+        criterion=crit,
+        verdict=REPRODUCED if ok else NOT_REPRODUCED,
+        reason=reason,
+        numbers={"measured": float(run["vc_final_v"])},
     )
 
 
@@ -1471,7 +1604,12 @@ def _literal_long(cx: Context) -> Claim | None:
     if not run:
         claim = "MPC with the cost of eq. (6) over the expert's long span regulates"
         return _missing(
-            "literal_long", claim, src, paper, crit, "evaluate/paper_literal.json has no long-span run"
+            "literal_long",
+            claim=claim,
+            source=src,
+            paper=paper,
+            criterion=crit,
+            why="evaluate/paper_literal.json has no long-span run",
         )
     span = float(run["span_ms"])
     claim = f"MPC with the cost of eq. (6) over a {fmt_num(span, 2, 'ms')} span (move blocking) regulates"
@@ -1489,15 +1627,15 @@ def _literal_long(cx: Context) -> Claim | None:
         f"{', length-weighted' if run.get('weight_by_length') else ''}: the span outlasts the non-minimum-phase dip"
     )
     return Claim(
-        "literal_long",
-        claim,
-        src,
-        paper,
-        meas,
-        crit,
-        REPRODUCED if ok else NOT_REPRODUCED,
-        why,
-        {"measured": sse},
+        key="literal_long",
+        claim=claim,
+        source=src,
+        paper=paper,
+        measured=meas,
+        criterion=crit,
+        verdict=REPRODUCED if ok else NOT_REPRODUCED,
+        reason=why,
+        numbers={"measured": sse},
     )
 
 
@@ -1509,11 +1647,11 @@ def c_literal(cx: Context) -> list[Claim]:
         out = [
             _missing(
                 "literal",
-                claim,
-                src,
-                paper,
-                crit,
-                "evaluate/paper_literal.json absent (evaluate.literal_check=false)",
+                claim=claim,
+                source=src,
+                paper=paper,
+                criterion=crit,
+                why="evaluate/paper_literal.json absent (evaluate.literal_check=false)",
             )
         ]
     else:
