@@ -398,7 +398,14 @@ stages:
     - boostnet/report/__init__.py
     - boostnet/report/artifacts.py
     - boostnet/report/build.py
-    - boostnet/report/claims.py
+    - boostnet/report/claims/__init__.py
+    - boostnet/report/claims/base.py
+    - boostnet/report/claims/closed_loop.py
+    - boostnet/report/claims/computation.py
+    - boostnet/report/claims/data.py
+    - boostnet/report/claims/literal.py
+    - boostnet/report/claims/loads.py
+    - boostnet/report/claims/network.py
     - boostnet/report/decision.py
     - boostnet/report/figures.py
     - boostnet/report/front.py

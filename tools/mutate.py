@@ -42,7 +42,11 @@ PLANT, MPC, METRICS, TRAINBR = (
     "boostnet/metrics.py",
     "boostnet/learning/trainbr.py",
 )
-CLAIMS, IO = "boostnet/report/claims.py", "boostnet/artifact_io.py"
+CLAIMS_CLOSED_LOOP = "boostnet/report/claims/closed_loop.py"
+CLAIMS_COMPUTATION = "boostnet/report/claims/computation.py"
+CLAIMS_DATA = "boostnet/report/claims/data.py"
+CLAIMS_LOADS = "boostnet/report/claims/loads.py"
+IO = "boostnet/artifact_io.py"
 
 T_PLANT = ["tests/test_plant.py", "tests/test_plant_pwm.py"]
 T_MPC = ["tests/test_mpc.py", "tests/test_mpc_scalar_oracle.py"]
@@ -68,7 +72,7 @@ MUTANTS: list[Mutant] = [
     # --- the seven survivors of issue #21 (their selections start with the tests that missed them) ---
     M(
         "claims-better-than-pi-inverted",
-        CLAIMS,
+        CLAIMS_CLOSED_LOOP,
         [("(not np.isfinite(b) or a < b)", "(not np.isfinite(b) or a > b)")],
         ["tests/test_report.py"] + T_CLAIMS,
         "better_than_pi: comparison a < b inverted",
@@ -357,21 +361,21 @@ MUTANTS: list[Mutant] = [
     # --- claims ---
     M(
         "claims-rows-at-least",
-        CLAIMS,
+        CLAIMS_DATA,
         [("if want is not None and rows != want:", "if want is not None and rows < want:")],
         T_CLAIMS,
         "dataset_rows: a data set larger than the configured one passes as setup",
     ),
     M(
         "claims-balance-named-class",
-        CLAIMS,
+        CLAIMS_DATA,
         [("minority = min(on, 100.0 - on)", "minority = on")],
         T_CLAIMS,
         "class_balance: ON share taken as minority",
     ),
     M(
         "claims-split-train-only",
-        CLAIMS,
+        CLAIMS_DATA,
         [
             (
                 'dev = max(abs(pct[k] - PAPER["split_pct"][k]) for k in PAPER["split_pct"])',
@@ -383,14 +387,14 @@ MUTANTS: list[Mutant] = [
     ),
     M(
         "claims-settle-one-sided",
-        CLAIMS,
+        CLAIMS_CLOSED_LOOP,
         [('if abs(t - PAPER["settle_ms"]) <= tol:', 'if t <= PAPER["settle_ms"] + tol:')],
         T_CLAIMS,
         "settle: one-sided tolerance",
     ),
     M(
         "claims-reconnect-absolute-tol",
-        CLAIMS,
+        CLAIMS_LOADS,
         [
             (
                 "ok_out = np.isfinite(i_out) and abs(i_out - target) <= tol * target",
@@ -402,14 +406,14 @@ MUTANTS: list[Mutant] = [
     ),
     M(
         "claims-double-wrong-event",
-        CLAIMS,
+        CLAIMS_LOADS,
         [("        pred=lambda a, b: b < a,\n", "        pred=lambda a, b: b > a,\n")],
         T_CLAIMS,
         "double: looks for a load decrease",
     ),
     M(
         "claims-pi-overshoot-no-margin",
-        CLAIMS,
+        CLAIMS_CLOSED_LOOP,
         [("os_pi >= os_ann + m", "os_pi >= os_ann")],
         T_CLAIMS,
         "pi_overshoot: margin dropped",
@@ -423,14 +427,14 @@ MUTANTS: list[Mutant] = [
     ),
     M(
         "claims-like-mpc-unweighted",
-        CLAIMS,
+        CLAIMS_CLOSED_LOOP,
         [("w = sc.segment_end(g) - sc.segment_start(g)", "w = 1.0")],
         T_CLAIMS,
         "like_mpc: agreement averaged over segments, not weighted by duration",
     ),
     M(
         "claims-fsw-no-regulation-filter",
-        CLAIMS,
+        CLAIMS_CLOSED_LOOP,
         [
             (
                 "if not (np.isfinite(e) and abs(e) <= cx.band * abs(cx.ev.vref(s, g))):",
@@ -442,7 +446,7 @@ MUTANTS: list[Mutant] = [
     ),
     M(
         "claims-computation-either",
-        CLAIMS,
+        CLAIMS_COMPUTATION,
         [("    if cheaper_ops and cheaper_c:\n", "    if cheaper_ops or cheaper_c:\n")],
         T_CLAIMS,
         "computation: cheaper in one measure suffices",
@@ -491,7 +495,7 @@ MUTANTS: list[Mutant] = [
     ),
     M(
         "issue30-disconnect-without-diverged-guard",
-        CLAIMS,
+        CLAIMS_LOADS,
         [
             (
                 """    if ev.diverged(c, sc):
