@@ -721,9 +721,11 @@ def strict_yaml(text: str, key: str = "scenario"):
         raise ConfigError(key, "the file", f"a YAML file nested at most {MAX_YAML_DEPTH} deep") from None
 
 
-def load_scenario(
-    ref: str, scenario_dir: Path, root: Path | None = None, rng=None, default_vin_v: float = 70.0
-) -> Scenario:
+def read_scenario(ref: str, scenario_dir: Path, root: Path | None = None):
+    """The mapping of scenario file ``ref`` (a shipped name or a path), read once: size-bounded,
+    with the strict YAML loader, its name checked against the file's. :func:`parse_scenario` makes
+    episodes of it (each draw of its random loads one more parse, never one more read: the episodes
+    of one run cannot come from two versions of the file)."""
     path = resolve_scenario_path(ref, scenario_dir, root)
     size = path.stat().st_size
     if size > MAX_FILE_BYTES:
@@ -733,7 +735,13 @@ def load_scenario(
     raw = read_yaml(path)
     if isinstance(raw, dict):
         _check_identity(raw, path, Path(scenario_dir), root)
-    return parse_scenario(raw, rng=rng, default_vin_v=default_vin_v)
+    return raw
+
+
+def load_scenario(
+    ref: str, scenario_dir: Path, root: Path | None = None, rng=None, default_vin_v: float = 70.0
+) -> Scenario:
+    return parse_scenario(read_scenario(ref, scenario_dir, root), rng=rng, default_vin_v=default_vin_v)
 
 
 def read_yaml(path: Path):

@@ -66,13 +66,21 @@ def test_unsorted_scenario_file_by_path(tmp_path):
     assert r.returncode == 2 and "sorted" in r.stderr and files_under(out) == []
 
 
-def test_episodes_are_further_draws_of_the_scenario_the_first_the_one_episode(tmp_path):
+def test_episodes_are_further_draws_of_the_scenario_the_first_the_one_episode(tmp_path, monkeypatch):
     """simulate.episodes = 3: three draws of the training scenario's random loads from one stream,
-    each from the scenario's initial state; the first is the single-episode data, sample for sample."""
+    each from the scenario's initial state; the first is the single-episode data, sample for sample.
+    The scenario file is read once for all of them and the feature-set episodes (no episode can come
+    from another version of the file)."""
+    from boostnet import scenario
+
+    reads, real = [], scenario.read_yaml
+    monkeypatch.setattr(scenario, "read_yaml", lambda path: reads.append(path.name) or real(path))
     one, three = tmp_path / "one", tmp_path / "three"
     common = ("scale=ci", "simulate.progress=false", "simulate.duration_s=0.05")
     stage.run(make_cfg(f"paths.data_dir={one}", *common))
+    reads.clear()
     meta = stage.run(make_cfg(f"paths.data_dir={three}", *common, "simulate.episodes=3"))
+    assert reads.count("train.yaml") == 1, reads
     a = pd.read_parquet(one / "simulate" / "samples.parquet")
     b = pd.read_parquet(three / "simulate" / "samples.parquet")
     assert "episode" not in a.columns and list(b["episode"].unique()) == [0, 1, 2]

@@ -25,7 +25,7 @@ import boostnet
 from boostnet import artifact_io, dataset
 from boostnet.controllers import make_expert
 from boostnet.errors import within
-from boostnet.scenario import load_scenario
+from boostnet.scenario import parse_scenario, read_scenario
 from boostnet.simulation import simulate
 from boostnet.text import plural
 
@@ -74,23 +74,18 @@ GENERAL_UNITS = {
 FEATURE_EPISODES, FEATURE_STRIDE = 8, 1
 
 
-def feature_sets(sc_ref, st: settings.Settings, expert, plant: dict) -> dict:
+def feature_sets(raw: dict, st: settings.Settings, expert, plant: dict) -> dict:
     """Is the expert's decision a function of the network's inputs? Its labels on FEATURE_EPISODES
     episodes of the training scenario (each with its own load draws), leave-one-episode-out k-NN error
     per feature set (boostnet.learning.feature_sets): time neighbours cannot leak, and the loads of
-    one episode recur, drawn afresh, in the others."""
+    one episode recur, drawn afresh, in the others. ``raw``: the scenario file's mapping, as read
+    for the training episodes."""
     from boostnet.dataset import load_features
     from boostnet.learning.feature_sets import knn_errors
 
     eps = []
     for e in range(FEATURE_EPISODES):
-        sc = load_scenario(
-            sc_ref,
-            SCENARIO_DIR,
-            ROOT,
-            rng=np.random.default_rng([st.seed, 29, e]),
-            default_vin_v=plant["vin_v"],
-        )
+        sc = parse_scenario(raw, rng=np.random.default_rng([st.seed, 29, e]), default_vin_v=plant["vin_v"])
         if st.simulate.duration_s is not None:
             sc = sc.truncated(st.simulate.duration_s)
         eps.append(sc)
@@ -141,9 +136,10 @@ def run(cfg) -> dict:
     # simulate.episodes draws of the scenario's random loads, one after the other from one stream:
     # the first is the paper's one episode whatever the count.
     rng = np.random.default_rng(seed)
+    raw = read_scenario(st.simulate.scenario, SCENARIO_DIR, ROOT)  # once for every episode
     eps = []
     for _ in range(st.simulate.episodes):
-        sc = load_scenario(st.simulate.scenario, SCENARIO_DIR, ROOT, rng=rng, default_vin_v=plant["vin_v"])
+        sc = parse_scenario(raw, rng=rng, default_vin_v=plant["vin_v"])
         eps.append(sc if st.simulate.duration_s is None else sc.truncated(st.simulate.duration_s))
     t0 = time.perf_counter()
     res = simulate(eps, expert, plant, seed=seed, progress=st.simulate.progress)
@@ -159,7 +155,7 @@ def run(cfg) -> dict:
         units = {**UNITS, "t_s": GENERAL_UNITS["t_s"], "episode": GENERAL_UNITS["episode"]}
         meta = {"scenario": eps[0].to_dict(), "episodes": [sc.to_dict() for sc in eps], "units": units}
     timing = {"wall_time_s": wall, "periods": int(res.n_steps.sum())}
-    fs = feature_sets(st.simulate.scenario, st, make_expert(asdict(st.expert)), plant)
+    fs = feature_sets(raw, st, make_expert(asdict(st.expert)), plant)
     out = _write(cfg, stage, st, df, meta, timing, {"feature_sets.json": fs})
     print(f"simulate: {len(df)} samples ({meta['rows_per_class']['1']} switch-ON) -> {out} in {wall:.2f} s")
     return meta
