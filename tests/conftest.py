@@ -1,6 +1,9 @@
 from pathlib import Path
 
 import pytest
+import yaml
+
+from .stagehelp import TINY
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENARIO_DIR = ROOT / "conf" / "scenario"
@@ -30,3 +33,10 @@ def pytest_terminal_summary(terminalreporter):
     parts = ", ".join(f"{n} {why}" for why, n in sorted(reasons.items(), key=lambda kv: -kv[1]))
     hint = " (the Gymnasium tests need: pip install -e '.[peers]')" if "gym" in parts else ""
     terminalreporter.write_line(f"not run: {len(skipped)} skipped: {parts}{hint}")
+
+
+@pytest.fixture
+def tiny(tmp_path) -> Path:
+    p = tmp_path / "my scenario.yaml"  # a space: the path must survive the Hydra list it is put in
+    p.write_text(yaml.safe_dump(TINY, sort_keys=False))
+    return p

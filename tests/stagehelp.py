@@ -8,6 +8,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pandas as pd
 from hydra import compose, initialize_config_dir
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -49,3 +50,51 @@ def make_fifo(tmp_path, name="pipe"):
 
 def is_fifo(p) -> bool:
     return stat.S_ISFIFO(os.lstat(p).st_mode)
+
+
+PY_ENV = dict(os.environ, PYTHONPATH=str(ROOT), PYTHONDONTWRITEBYTECODE="1")
+
+
+TINY = {
+    "name": "tiny_step",
+    "description": "40 ms at 95 V, the load 20 -> 10 ohm at 20 ms",
+    "duration_s": 0.04,
+    "vref_v": [[0.0, 95.0]],
+    "load_ohm": [[0.0, 20.0], [0.02, 10.0]],
+    "vin_v": [[0.0, 70.0]],
+    "initial": {"vc_v": 95.0, "il_a": 6.5},
+}
+
+
+def py(*args, cwd=ROOT, timeout=300):
+    return subprocess.run(
+        [sys.executable, *args],
+        cwd=cwd,
+        env=PY_ENV,
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+        check=False,
+    )
+
+
+def one_line(r) -> str:
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error: "), r.stderr
+    return lines[0]
+
+
+def run_evaluate(tmp_path, scenarios: str, controllers: str, *extra: str, data: str = "data") -> pd.DataFrame:
+    """The evaluate stage as a user runs it, into ``tmp_path/data``; its metrics.parquet."""
+    r = run_stage(
+        "evaluate",
+        f"evaluate.scenarios={scenarios}",
+        f"evaluate.controllers={controllers}",
+        "evaluate.literal_check=false",
+        f"paths.data_dir={tmp_path / data}",
+        f"paths.reports_dir={tmp_path / 'reports'}",
+        *extra,
+        cwd=tmp_path,
+    )
+    assert r.returncode == 0, r.stderr
+    return pd.read_parquet(tmp_path / data / "evaluate" / "metrics.parquet")

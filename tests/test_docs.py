@@ -164,3 +164,23 @@ def test_the_contracts_config_key_rows_name_the_settings_fields():
             tp = typing.get_type_hints(S._section_type(tp))[part]
         declared = [f.name for f in fields(S._section_type(tp))]
         assert sorted(set(listed)) == sorted(declared), section
+
+
+def test_the_docs_the_code_cites_are_in_the_repository():
+    """Issue 18: the notes the README, the report and the code point to ship with the repository."""
+    import re
+
+    assert (ROOT / "docs" / "paper-notes.md").is_file() and (ROOT / "docs" / "contract.md").is_file()
+    notes = (ROOT / "docs" / "paper-notes.md").read_text()
+    sections = set(re.findall(r"^##+ (\d+(?:\.\d+)?)[. ]", notes, flags=re.M))
+    files = [
+        p for d in ("boostnet", "bench", "conf", "stages", "tests", "tools") for p in (ROOT / d).rglob("*.py")
+    ]
+    files += [*(ROOT / "conf").rglob("*.yaml"), ROOT / "README.md", *(ROOT / "docs").glob("*.md")]
+    for path in files:
+        text = path.read_text(encoding="utf-8")
+        if path.name == "test_docs.py":
+            continue
+        assert "PAPER-NOTES" not in text and "CONTRACT.md" not in text, path
+        for sec in re.findall(r"docs/paper-notes\.md,? sections? (\d+(?:\.\d+)?)", text):
+            assert sec in sections, (path, sec)

@@ -12,8 +12,9 @@ import sys
 from pathlib import Path
 
 import pytest
+import yaml
 
-from .stagehelp import ROOT
+from .stagehelp import PY_ENV, ROOT, make_cfg, one_line
 from .test_engines import CI, DVC_SMALL, ENV, STAGES, copy_project
 
 
@@ -98,3 +99,40 @@ def test_dvc_guard_on_a_deeply_nested_meta_json_is_one_line(tmp_path, capsys):
     meta.write_text('{"config_read": ' + "[" * 100_000 + "]" * 100_000 + "}")
     rc, err = _guard(capsys, ROOT / "params.yaml", tmp_path / "data")
     assert rc == 2 and len(err) == 1 and "simulate" in err[0], err
+
+
+def test_the_dvc_guard_names_artifacts_another_config_made(tmp_path):
+    from omegaconf import OmegaConf
+
+    from boostnet.pipeline.config import to_dict
+    from boostnet.pipeline.dvc_guard import conflicts, main
+    from boostnet.pipeline.lineage import stage_config
+
+    full = to_dict(make_cfg())
+    ci = to_dict(make_cfg("scale=ci"))
+    meta = {"stage": "split", "config_read": stage_config(OmegaConf.create(full), "split")}
+    (tmp_path / "data" / "split").mkdir(parents=True)
+    (tmp_path / "data" / "split" / "meta.json").write_text(json.dumps(meta))
+    assert conflicts(full, tmp_path / "data") == []
+    (found,) = conflicts(ci, tmp_path / "data")
+    assert "split was made with scale.name=full, params.yaml has scale.name=ci" in found
+    (tmp_path / "params.yaml").write_text(yaml.safe_dump(ci))
+    assert main([str(tmp_path / "params.yaml"), str(tmp_path / "data")]) == 2
+
+
+def test_a_stage_file_of_another_project_refuses_in_one_line(tmp_path):
+    import shutil
+
+    shutil.copytree(ROOT / "stages", tmp_path / "other" / "stages")
+    shutil.copytree(ROOT / "conf", tmp_path / "other" / "conf")
+    env = {k: v for k, v in PY_ENV.items() if k != "PYTHONPATH"}
+    r = subprocess.run(
+        [sys.executable, str(tmp_path / "other" / "stages" / "split.py")],
+        cwd=tmp_path,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=120,
+        check=False,
+    )
+    assert r.returncode == 2 and "is not the project of the boostnet package it imports" in one_line(r)

@@ -411,3 +411,17 @@ def test_seeding_copies_what_the_stage_reads_dagger_included(tmp_path):
     (src / "dagger").rmdir()
     assert "dagger" not in sweep.seed_inputs("report", src, tmp_path / "job2")
     assert sweep.seed_inputs("export", src, tmp_path / "job3") == ["simulate", "split", "search", "train"]
+
+
+def test_a_refusal_inside_a_submitit_job_raises_so_the_submitting_side_sees_it(tmp_path, monkeypatch):
+    """Without SLURM accounting a job that exits without a result looks unfinished forever
+    (submitit polls sacct): inside a submitit job the one-line refusal is raised instead."""
+    from boostnet.pipeline.runner import StageRefused, main
+
+    cfg = make_cfg(f"paths.data_dir={tmp_path / 'd'}")
+    with pytest.raises(SystemExit) as e:
+        main("split", cfg)  # no simulate/: refused
+    assert e.value.code == 2
+    monkeypatch.setenv("SUBMITIT_EXECUTOR", "slurm")
+    with pytest.raises(StageRefused, match=r"simulate is missing.*\(exit status 2\)"):
+        main("split", cfg)

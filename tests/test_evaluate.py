@@ -8,7 +8,7 @@ import pytest
 
 from boostnet.pipeline import evaluate as stage
 
-from .stagehelp import files_under, make_cfg, run_stage
+from .stagehelp import files_under, make_cfg, run_evaluate, run_stage
 
 SHORT = """name: short_step
 duration_s: 0.25
@@ -174,3 +174,14 @@ def test_runs_that_end_a_segment_outside_the_band_are_named():
     )  # fmt: skip
     assert unregulated(m, [sc], 0.02) == ["off on steps", "nan on steps"]
     assert unregulated(m, [sc], 0.03) == ["nan on steps"]
+
+
+def test_a_single_scenario_path_is_a_one_element_list(tiny, tmp_path):
+    from boostnet.pipeline import settings
+
+    st = settings.load(make_cfg(f"evaluate.scenarios={tiny.name}", "evaluate.controllers=mpc"))
+    assert st.evaluate.scenarios == [tiny.name] and st.evaluate.controllers == ["mpc"]
+    plain = tmp_path / "plain.yaml"  # no brackets and no quoting: a path Hydra takes as one string
+    plain.write_text(tiny.read_text())
+    m = run_evaluate(tmp_path, str(plain), "mpc", data="d")
+    assert set(m["scenario"]) == {"tiny_step"} and set(m["controller"]) == {"mpc"}

@@ -23,6 +23,7 @@ from boostnet.pipeline.lineage import Inputs, StageRun, adopt, content_sha256
 
 from .conftest import ROOT
 from .report_fixture import record_lineage, write_fixtures
+from .stagehelp import one_line, run_stage
 
 
 def _cfg(data, **sections):
@@ -560,3 +561,28 @@ def test_timing_fields_inside_lists_are_masked_from_the_lineage_hash():
     b = json.dumps({"fits": [{"seed": 0, "fit_time_s": 2.5}]}).encode()
     c = json.dumps({"fits": [{"seed": 1, "fit_time_s": 1.0}]}).encode()
     assert content_sha256("x.json", a) == content_sha256("x.json", b) != content_sha256("x.json", c)
+
+
+def test_seed_from_on_its_own_runs_one_stage_into_a_scratch_folder(tmp_path, tiny):
+    source = write_fixtures(tmp_path / "data")
+    before = {p: p.stat().st_mtime_ns for p in source.rglob("*") if p.is_file()}
+    scratch = tmp_path / "scratch"
+    r = run_stage(
+        "evaluate",
+        f"paths.data_dir={scratch}",
+        f"paths.reports_dir={tmp_path / 'r'}",
+        f"paths.seed_from={source}",
+        f"evaluate.scenarios=['{tiny}']",
+        "evaluate.controllers=[ann_br]",
+        "evaluate.literal_check=false",
+        "plant=paper_100uF",
+        cwd=tmp_path,
+    )
+    assert r.returncode == 0, r.stderr
+    assert (scratch / "evaluate" / "metrics.parquet").is_file() and (scratch / "train" / "br").is_dir()
+    assert "train" in json.loads((scratch / ".seeded.json").read_text())["stages"]
+    assert {p: p.stat().st_mtime_ns for p in source.rglob("*") if p.is_file()} == before  # source untouched
+    r = run_stage(
+        "evaluate", f"paths.data_dir={tmp_path / 's2'}", f"paths.seed_from={tmp_path / 'r'}", cwd=tmp_path
+    )
+    assert r.returncode == 2 and "paths.seed_from" in one_line(r)

@@ -12,13 +12,15 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pandas as pd
 import pytest
 import yaml
 from PIL import Image
 
 from boostnet.errors import ConfigError, OverrideError
 
-from .stagehelp import ROOT, is_fifo, make_cfg, make_fifo
+from .report_fixture import write_fixtures
+from .stagehelp import ROOT, TINY, is_fifo, make_cfg, make_fifo, one_line, py, run_evaluate
 
 #: 60 ms: Vref 95 V, 100 V from 20 ms, 95 V again from 40 ms; the name in mixed case.
 STEP = {
@@ -275,3 +277,74 @@ def test_an_out_path_with_a_line_break_is_reported_on_one_line(tmp_path, capsys)
     rc = importlib.import_module("boostnet.try").main(["paper_normal", "mpc", "scale=ci", "--out", str(bad)])
     err = [ln for ln in capsys.readouterr().err.splitlines() if ln.strip()]
     assert rc == 2 and len(err) == 1 and err[0].startswith("error: "), err
+
+
+def test_try_prints_the_table_writes_the_figure_and_gives_the_evaluate_stages_numbers(tiny, tmp_path):
+    fig = tmp_path / "out" / "fig.png"
+    r = py(
+        "-m",
+        "boostnet.try",
+        str(tiny),
+        "mpc",
+        "pi_tuned",
+        "--out",
+        str(fig),
+        "--data-dir",
+        str(tmp_path / "none"),
+    )
+    assert r.returncode == 0, r.stderr
+    out = r.stdout.splitlines()
+    assert out[0] == f"tiny_step: {TINY['description']}"
+    header = out[1].split()
+    assert header[:3] == ["controller", "segment", "settle"] and header[-1] == "regulates"
+    rows = [line for line in out if line.startswith(("mpc ", "pi_tuned "))]
+    assert [row.split()[0] for row in rows] == ["mpc", "mpc", "pi_tuned", "pi_tuned"]  # two segments each
+    assert out[-1] == f"figure: {fig}"
+    assert fig.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and fig.stat().st_size > 20_000
+
+    # The oracle: the evaluate stage on the same scenario and controllers writes the same metrics.
+    stage = run_evaluate(tmp_path, f"['{tiny}']", "[mpc,pi_tuned]")
+    from boostnet.trial import run
+
+    trial = run(["mpc", "pi_tuned"], str(tiny), data_dir=tmp_path / "none")
+    pd.testing.assert_frame_equal(trial.metrics.reset_index(drop=True), stage.reset_index(drop=True))
+    # ... and the printed table shows those numbers (ss err of segment 1, in V, 3 decimals).
+    ss = trial.metric("mpc", "steady_state_error_v", 1)
+    assert f"{ss:.3f}" in rows[1].split()
+    assert set(trial.traces.columns) >= {"controller", "t_s", "vc_v", "il_a", "vref_v"}
+
+
+def test_try_uses_the_trained_networks_when_there_and_says_how_to_make_them_when_not(tmp_path, tiny):
+    from boostnet.trial import run
+
+    empty = run(None, str(tiny), data_dir=tmp_path / "empty")  # default controllers: ann_br is skipped
+    assert empty.controllers == ["mpc", "pi_tuned"]
+    assert len(empty.notes) == 1 and "ann_br skipped" in empty.notes[0] and "make train" in empty.notes[0]
+    r = py("-m", "boostnet.try", str(tiny), "ann_br", "--data-dir", str(tmp_path / "empty"))
+    assert r.returncode == 2 and "empty/train is missing" in one_line(r) and "make train" in one_line(r)
+
+    data = write_fixtures(tmp_path / "data")  # synthetic networks with their lineage records
+    full = run(None, str(tiny), data_dir=data)
+    assert full.controllers == ["mpc", "ann_br", "pi_tuned"] and not full.notes
+    assert 0.0 <= full.metric("ann_br", "mpc_agreement") <= 1.0  # the ANN runs beside the expert
+
+
+@pytest.mark.parametrize(
+    "args, says",
+    [
+        (["nope_scenario"], "nope_scenario"),
+        (["@", "mpc", "nocontroller"], "controller='nocontroller' is not allowed"),
+        (["@", "mpc", "plant.lh=0.01"], "did you mean plant.l_h?"),
+        (["@", "mpc", "plant=nope"], "plant=nope is not allowed: expected one of"),
+        (["@", "mpc", "expert.horizon=0"], "expert.horizon"),
+        (["@", "mpc", "mpc"], "distinct"),
+        (["@", "mpc", "--dpi", "0"], "--dpi=0 is not allowed: expected an integer in 10..600"),
+        (["@", "mpc", "--out", "/"], "--out='/' is not allowed: expected a file path"),
+    ],
+)
+def test_try_refuses_bad_input_in_one_line(tiny, tmp_path, args, says):
+    args = [str(tiny) if a == "@" else a for a in args]
+    out = [] if "--out" in args else ["--out", str(tmp_path / "f.png")]
+    r = py("-m", "boostnet.try", *args, *out)
+    assert r.returncode == 2 and says in one_line(r), r.stderr
+    assert not (tmp_path / "f.png").exists()
