@@ -50,6 +50,7 @@ from .network import c_accuracy, c_hidden, c_search_resolves
 
 
 def evaluate_claims(cx: Context) -> list[Claim]:
+    """Every claim of the report, in the claims table's order (a PI claim per PI evaluated)."""
     pis = [c for c in cx.ev.controllers if c.startswith("pi_")]
     out = [
         c_rows(cx),
