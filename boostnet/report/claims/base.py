@@ -89,6 +89,35 @@ class Claim:
     numbers: dict = field(default_factory=dict)
 
 
+@dataclass(frozen=True, kw_only=True)
+class ClaimRow:
+    """What every outcome of one claim shares: its key, the paper's claim, source and number, and the
+    rule. Each outcome then gives only its verdict and what it measured (``verdict``), or why
+    nothing was measured (``missing``)."""
+
+    key: str
+    claim: str
+    source: str
+    paper: str
+    criterion: str
+
+    def verdict(self, verdict: str, *, measured: str, reason: str = "", numbers: dict | None = None) -> Claim:
+        return Claim(
+            key=self.key,
+            claim=self.claim,
+            source=self.source,
+            paper=self.paper,
+            measured=measured,
+            criterion=self.criterion,
+            verdict=verdict,
+            reason=reason,
+            numbers={} if numbers is None else numbers,
+        )
+
+    def missing(self, why: str) -> Claim:
+        return self.verdict(NOT_MEASURED, measured="—", reason=why)
+
+
 def fmt_num(x, nd=1, unit="") -> str:
     """A number for prose: NaN/inf shown as such, units appended."""
     if x is None or (isinstance(x, float) and math.isnan(x)):
@@ -123,19 +152,6 @@ class Context:
     steady_window_s: float = 0.01
     osc_window_s: float = 0.2
     margins: dict | None = None  # imitation.margins the network was selected with ("performs like")
-
-
-def missing_claim(key, *, claim, source, paper, criterion, why) -> Claim:
-    return Claim(
-        key=key,
-        claim=claim,
-        source=source,
-        paper=paper,
-        measured="—",
-        criterion=criterion,
-        verdict=NOT_MEASURED,
-        reason=why,
-    )
 
 
 def scale_note(cx: Context, sep: str = " (", end: str = ")") -> str:

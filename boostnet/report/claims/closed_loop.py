@@ -19,11 +19,11 @@ from .base import (
     PAPER,
     REPRODUCED,
     Claim,
+    ClaimRow,
     Context,
     fmt_num,
     fragile_note,
     left_out_lines,
-    missing_claim,
     shipped_scenarios,
 )
 
@@ -34,19 +34,11 @@ def c_settle(cx: Context) -> Claim:
     crit = f"|t − {fmt_num(PAPER['settle_ms'], 0)} ms| ≤ {fmt_num(tol, 0)} ms ({fmt_num(100 * cx.band, 0)} % band)"
     claim, src = f"Reaches Vref in ≈ {fmt_num(PAPER['settle_ms'], 0)} ms at start-up", "Sec. IV, Fig. 7"
     paper = f"≈ {fmt_num(PAPER['settle_ms'], 0)} ms"
+    row = ClaimRow(key="settle", claim=claim, source=src, paper=paper, criterion=crit)
     if not cx.ev.has(ANN, sc):
-        return missing_claim(
-            "settle",
-            claim=claim,
-            source=src,
-            paper=paper,
-            criterion=crit,
-            why=f"{ANN} was not evaluated on {sc}",
-        )
+        return row.missing(f"{ANN} was not evaluated on {sc}")
     if cx.ev.foreign(sc):
-        return missing_claim(
-            "settle", claim=claim, source=src, paper=paper, criterion=crit, why=cx.ev.foreign(sc)
-        )
+        return row.missing(cx.ev.foreign(sc))
     t = 1e3 * cx.ev.get(ANN, sc, 0, "settling_time_s")
     t_mpc = 1e3 * cx.ev.get("mpc", sc, 0, "settling_time_s")
     rise = 1e3 * cx.ev.get(ANN, sc, 0, "rise_time_s")
@@ -58,29 +50,9 @@ def c_settle(cx: Context) -> Claim:
         f"{fmt_num(rise)} ms" if np.isfinite(rise) else "n/a"
     )
     if not np.isfinite(t):
-        return Claim(
-            key="settle",
-            claim=claim,
-            source=src,
-            paper=paper,
-            measured=meas,
-            criterion=crit,
-            verdict=NOT_REPRODUCED,
-            reason="never settles",
-            numbers={"measured": t},
-        )
+        return row.verdict(NOT_REPRODUCED, measured=meas, reason="never settles", numbers={"measured": t})
     if abs(t - PAPER["settle_ms"]) <= tol:
-        return Claim(
-            key="settle",
-            claim=claim,
-            source=src,
-            paper=paper,
-            measured=meas,
-            criterion=crit,
-            verdict=REPRODUCED,
-            reason="",
-            numbers={"measured": t},
-        )
+        return row.verdict(REPRODUCED, measured=meas, reason="", numbers={"measured": t})
     s = cx.ev.scenario[sc]
     v0 = float((s.d.get("initial") or {}).get("vc_v", s.value_at("vin_v", 0.0)))
     vref, vin = s.value_at("vref_v", 0.0), s.value_at("vin_v", 0.0)
@@ -94,17 +66,7 @@ def c_settle(cx: Context) -> Claim:
     if cx.expert.get("cost") == "current_reference" and "i_max_a" in cx.expert:
         reason += f"; the expert limits its current reference to {fmt_num(float(cx.expert['i_max_a']), 0)} A"
     reason = f"{fmt_num(t / PAPER['settle_ms'])} × the paper's time; " + reason
-    return Claim(
-        key="settle",
-        claim=claim,
-        source=src,
-        paper=paper,
-        measured=meas,
-        criterion=crit,
-        verdict=NOT_REPRODUCED,
-        reason=reason,
-        numbers={"measured": t},
-    )
+    return row.verdict(NOT_REPRODUCED, measured=meas, reason=reason, numbers={"measured": t})
 
 
 def c_pi_overshoot(cx: Context, pi: str) -> Claim:
@@ -113,19 +75,11 @@ def c_pi_overshoot(cx: Context, pi: str) -> Claim:
     crit = f"PI overshoot ≥ ANN overshoot + {fmt_num(m)} pt, and PI regulates"
     claim = f"PI overshoots in voltage and current ({md_text(pi)})"
     src, paper = "Sec. IV, Fig. 9", "PI overshoots, ANN does not"
+    row = ClaimRow(key=f"pi_overshoot_{pi}", claim=claim, source=src, paper=paper, criterion=crit)
     if not (cx.ev.has(ANN, sc) and cx.ev.has(pi, sc)):
-        return missing_claim(
-            f"pi_overshoot_{pi}",
-            claim=claim,
-            source=src,
-            paper=paper,
-            criterion=crit,
-            why=f"{ANN} or {md_text(pi)} was not evaluated on {sc}",
-        )
+        return row.missing(f"{ANN} or {md_text(pi)} was not evaluated on {sc}")
     if cx.ev.foreign(sc):
-        return missing_claim(
-            f"pi_overshoot_{pi}", claim=claim, source=src, paper=paper, criterion=crit, why=cx.ev.foreign(sc)
-        )
+        return row.missing(cx.ev.foreign(sc))
     os_pi, os_ann = (cx.ev.max_over_segments(c, sc, "overshoot_pct") for c in (pi, ANN))
     il_pi, il_ann = (cx.ev.max_over_segments(c, sc, "peak_il_a") for c in (pi, ANN))
     vref = cx.ev.vref(sc, 0)
@@ -137,14 +91,9 @@ def c_pi_overshoot(cx: Context, pi: str) -> Claim:
     settles = np.isfinite(cx.ev.get(pi, sc, last, "settling_time_s")) and not cx.ev.diverged(pi, sc)
     nums = {"measured": os_pi}
     if not (np.isfinite(os_pi) and np.isfinite(os_ann) and os_pi >= os_ann + m):
-        return Claim(
-            key=f"pi_overshoot_{pi}",
-            claim=claim,
-            source=src,
-            paper=paper,
+        return row.verdict(
+            NOT_REPRODUCED,
             measured=meas,
-            criterion=crit,
-            verdict=NOT_REPRODUCED,
             reason="; ".join(
                 x
                 for x in (
@@ -158,16 +107,8 @@ def c_pi_overshoot(cx: Context, pi: str) -> Claim:
     if settles:
         note = fragile_note(cx, os_pi - os_ann - m, m, "pt")
         origin = f"margin {fmt_num(m)} pt: half the ±2 % band (Fig. 9 is not in the source to read a resolution from)"
-        return Claim(
-            key=f"pi_overshoot_{pi}",
-            claim=claim,
-            source=src,
-            paper=paper,
-            measured=meas,
-            criterion=crit,
-            verdict=REPRODUCED,
-            reason="; ".join(x for x in (note, origin) if x),
-            numbers=nums,
+        return row.verdict(
+            REPRODUCED, measured=meas, reason="; ".join(x for x in (note, origin) if x), numbers=nums
         )
     why = (
         "diverges"
@@ -176,14 +117,9 @@ def c_pi_overshoot(cx: Context, pi: str) -> Claim:
             f"never settles (steady-state error {fmt_num(cx.ev.get(pi, sc, last, 'steady_state_error_v'), 1, 'V')} at the end)"
         )
     )
-    return Claim(
-        key=f"pi_overshoot_{pi}",
-        claim=claim,
-        source=src,
-        paper=paper,
+    return row.verdict(
+        DIFFERS,
         measured=meas,
-        criterion=crit,
-        verdict=DIFFERS,
         reason=f"it overshoots, but does not regulate this plant: it {why}",
         numbers=nums,
     )
@@ -194,9 +130,10 @@ def c_better_than_pi(cx: Context, pis: list[str]) -> Claim:
     crit = "lower IAE than every PI on every paper scenario"
     scs, foreign = shipped_scenarios(cx, [s for s in PAPER_SCENARIOS if cx.ev.has(ANN, s)])
     pairs = [(p, s) for p in pis for s in scs if cx.ev.has(p, s)]
+    row = ClaimRow(key="better_than_pi", claim=claim, source=src, paper=paper, criterion=crit)
     if not pairs:
         why = "; ".join(foreign) or f"no PI controller evaluated beside {ANN}"
-        return missing_claim("better_than_pi", claim=claim, source=src, paper=paper, criterion=crit, why=why)
+        return row.missing(why)
     worse, parts = [], []
     for p, s in pairs:
         a, b = cx.ev.sum_over_segments(ANN, s, "iae_vs"), cx.ev.sum_over_segments(p, s, "iae_vs")
@@ -211,14 +148,9 @@ def c_better_than_pi(cx: Context, pis: list[str]) -> Claim:
     ann = float(np.max([cx.ev.sum_over_segments(ANN, s, "iae_vs") for s in scs]))
     meas = f"worst IAE: {ANN} {fmt_num(ann, 2)} V·s; " + ", ".join(parts) + " V·s"
     ok = not worse
-    return Claim(
-        key="better_than_pi",
-        claim=claim,
-        source=src,
-        paper=paper,
+    return row.verdict(
+        REPRODUCED if ok else NOT_REPRODUCED,
         measured=meas,
-        criterion=crit,
-        verdict=REPRODUCED if ok else NOT_REPRODUCED,
         reason="; ".join(([] if ok else ["PI better: " + ", ".join(worse)]) + left_out_lines(foreign)),
         numbers={"measured": ann},
     )
@@ -234,9 +166,10 @@ def c_like_mpc(cx: Context) -> Claim:
     scs, foreign = shipped_scenarios(
         cx, [s for s in PAPER_SCENARIOS if cx.ev.has(ANN, s) and cx.ev.has("mpc", s)]
     )
+    row = ClaimRow(key="like_mpc", claim=claim, source=src, paper=paper, criterion=crit)
     if not scs:
         why = "; ".join(foreign) or f"{ANN} and mpc not both evaluated"
-        return missing_claim("like_mpc", claim=claim, source=src, paper=paper, criterion=crit, why=why)
+        return row.missing(why)
     met = cx.art.metrics[cx.art.metrics["scenario"].isin(scs)]
     cand = met[met["controller"] == ANN].assign(candidate=0)
     checks = imitation.compare(cand, met[met["controller"] == "mpc"], m)
@@ -270,14 +203,9 @@ def c_like_mpc(cx: Context) -> Claim:
         + left_out_lines(foreign)
         + [f"margins: {m.describe()}"]
     )
-    return Claim(
-        key="like_mpc",
-        claim=claim,
-        source=src,
-        paper=paper,
+    return row.verdict(
+        REPRODUCED if ok else NOT_REPRODUCED,
         measured=meas,
-        criterion=crit,
-        verdict=REPRODUCED if ok else NOT_REPRODUCED,
         reason=reason,
         numbers={
             "measured": worst,
@@ -319,13 +247,8 @@ def c_fsw(cx: Context) -> Claim:
     foreign = shipped_scenarios(cx, [s for s in cx.ev.scenarios if cx.ev.has(ANN, s)])[1]
     if not vals:
         why = f"no regulating loaded segment of {ANN} recorded on a shipped scenario"
-        return missing_claim(
-            "fsw",
-            claim=claim,
-            source=src,
-            paper=paper,
-            criterion=crit,
-            why="; ".join([why] + left_out_lines(foreign)),
+        return ClaimRow(key="fsw", claim=claim, source=src, paper=paper, criterion=crit).missing(
+            "; ".join([why] + left_out_lines(foreign))
         )
     lo, hi = min(vals), max(vals)
     spread = (hi[0] - lo[0]) / hi[0] if hi[0] > 0 else 0.0
@@ -370,14 +293,10 @@ def c_fsw(cx: Context) -> Claim:
     if skipped:
         halves.append(f"{plural(skipped, 'segment')} left out where {ANN} does not regulate")
     reason = "; ".join(halves + left_out_lines(foreign))
-    return Claim(
+    return ClaimRow(
         key="fsw",
         claim=claim,
         source=src,
         paper=paper,
-        measured=meas,
         criterion=crit + f"; and the MPC's spread > {fmt_num(100 * tol, 0)} % (unlike the MPC)",
-        verdict=verdict,
-        reason=reason,
-        numbers={"measured": 100 * spread, "mpc": 100 * mspread},
-    )
+    ).verdict(verdict, measured=meas, reason=reason, numbers={"measured": 100 * spread, "mpc": 100 * mspread})

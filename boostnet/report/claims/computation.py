@@ -8,7 +8,7 @@ import math
 from boostnet.text import plural
 
 from ..render import md_text
-from .base import DIFFERS, NOT_MEASURED, NOT_REPRODUCED, REPRODUCED, Claim, Context, fmt_num
+from .base import DIFFERS, NOT_MEASURED, NOT_REPRODUCED, REPRODUCED, Claim, ClaimRow, Context, fmt_num
 
 
 def _num_or_none(x):
@@ -121,18 +121,10 @@ def _computation_stage(cx: Context) -> Claim:
     )
     ex, net = dc.get("expert") or {}, (dc.get("networks") or {}).get("br")
     ns = t.get("ns_per_decision") or {}
+    row = ClaimRow(key="computation", claim=claim, source=src, paper=paper, criterion=crit)
     if not ex.get("measured") or net is None:
         why = ex.get("why") or "cost/decision_cost.json has no train/br network"
-        return Claim(
-            key="computation",
-            claim=claim,
-            source=src,
-            paper=paper,
-            measured="—",
-            criterion=crit,
-            verdict=NOT_MEASURED,
-            reason=md_text(why),
-        )
+        return row.verdict(NOT_MEASURED, measured="—", reason=md_text(why))
     h = md_text(net["hidden"])
     ops_txt = f"ops {fmt_num(ex['ops'], 0)} vs {fmt_num(net['ops'], 0)}"
     if "mpc" not in ns or "br" not in ns:
@@ -141,16 +133,7 @@ def _computation_stage(cx: Context) -> Claim:
             f"{', '.join(map(md_text, net.get('features') or []))}"
         )
         meas = f"N = {horizon} MPC vs {h}-neuron ANN: {ops_txt}; no C time"
-        return Claim(
-            key="computation",
-            claim=claim,
-            source=src,
-            paper=paper,
-            measured=meas,
-            criterion=crit,
-            verdict=NOT_MEASURED,
-            reason=f"C time not measured: {md_text(why)}",
-        )
+        return row.verdict(NOT_MEASURED, measured=meas, reason=f"C time not measured: {md_text(why)}")
     cheaper_ops = float(net["ops"]) < float(ex["ops"])
     side = time_side(ns["br"], ns["mpc"])
     m = t.get("machine") or {}
@@ -185,14 +168,9 @@ def _computation_stage(cx: Context) -> Claim:
     emb = embedded_cost_text(cx.art.bench)
     if emb:
         bits.append(emb)
-    return Claim(
-        key="computation",
-        claim=claim,
-        source=src,
-        paper=paper,
+    return row.verdict(
+        cost_verdict(cheaper_ops, side),
         measured=meas,
-        criterion=crit,
-        verdict=cost_verdict(cheaper_ops, side),
         reason="; ".join(bits),
         numbers={
             "measured": float(ex["ops"]) / float(net["ops"]),
@@ -215,6 +193,7 @@ def _computation_bench(cx: Context) -> Claim:
     crit = f"ANN cheaper than the N = {horizon} MPC in operations and in compiled time (bench.json)"
     br = cx.art.train.get("br") or {}
     b = bench_decision_cost(cx.art.bench, horizon)
+    row = ClaimRow(key="computation", claim=claim, source=src, paper=paper, criterion=crit)
     if b is None:
         why = (
             "no cost/decision_cost.json (make cost; make all runs it)"
@@ -231,16 +210,7 @@ def _computation_bench(cx: Context) -> Claim:
             else ""
         )
         emb = embedded_cost_text(cx.art.bench)
-        return Claim(
-            key="computation",
-            claim=claim,
-            source=src,
-            paper=paper,
-            measured="—",
-            criterion=crit,
-            verdict=NOT_MEASURED,
-            reason=why + ops + (f"; {emb}" if emb else ""),
-        )
+        return row.verdict(NOT_MEASURED, measured="—", reason=why + ops + (f"; {emb}" if emb else ""))
     cheaper_ops = b["ops_ann"] is not None and b["ops_mpc"] is not None and b["ops_ann"] < b["ops_mpc"]
     cheaper_c = b["c_ann_us"] < b["c_mpc_us"]
     h = md_text(b["hidden"])
@@ -266,16 +236,8 @@ def _computation_bench(cx: Context) -> Claim:
         )
     if embedded_cost_text(cx.art.bench):
         bits.append(embedded_cost_text(cx.art.bench))
-    return Claim(
-        key="computation",
-        claim=claim,
-        source=src,
-        paper=paper,
-        measured=meas,
-        criterion=crit,
-        verdict=verdict,
-        reason="; ".join(bits),
-        numbers={"measured": b["c_mpc_us"] / b["c_ann_us"]},
+    return row.verdict(
+        verdict, measured=meas, reason="; ".join(bits), numbers={"measured": b["c_mpc_us"] / b["c_ann_us"]}
     )
 
 
@@ -305,26 +267,12 @@ def _computation_long(cx: Context) -> list[Claim]:
         why = "decision_cost.json has no train/br network"
     if why is not None:
         return [
-            Claim(
-                key="computation",
-                claim=claim,
-                source=src,
-                paper=paper,
-                measured="—",
-                criterion=crit,
-                verdict=NOT_MEASURED,
-                reason=why,
+            ClaimRow(key="computation", claim=claim, source=src, paper=paper, criterion=crit).verdict(
+                NOT_MEASURED, measured="—", reason=why
             ),
-            Claim(
-                key="computation_n1",
-                claim=claim_n1,
-                source=src,
-                paper=paper,
-                measured="—",
-                criterion=crit_n1,
-                verdict=NOT_MEASURED,
-                reason=why,
-            ),
+            ClaimRow(
+                key="computation_n1", claim=claim_n1, source=src, paper=paper, criterion=crit_n1
+            ).verdict(NOT_MEASURED, measured="—", reason=why),
         ]
     goal = float(cx.tol["computation_ratio_goal"])
     net, ex, n1 = nets["br"], dc["expert_long"], dc["expert_n1"]
@@ -357,27 +305,11 @@ def _computation_long(cx: Context) -> list[Claim]:
         else ""
     )
     return [
-        Claim(
-            key="computation",
-            claim=claim,
-            source=src,
-            paper=paper,
-            measured=meas,
-            criterion=crit,
-            verdict=verdict(ex["ops_bnb"], ex["c_bnb_ns"]),
-            reason=reason,
-            numbers={"measured": ratio},
+        ClaimRow(key="computation", claim=claim, source=src, paper=paper, criterion=crit).verdict(
+            verdict(ex["ops_bnb"], ex["c_bnb_ns"]), measured=meas, reason=reason, numbers={"measured": ratio}
         ),
-        Claim(
-            key="computation_n1",
-            claim=claim_n1,
-            source=src,
-            paper=paper,
-            measured=meas_n1,
-            criterion=crit_n1,
-            verdict=verdict(n1["ops"], n1["c_ns"]),
-            reason=reason_n1,
-            numbers={"measured": ratio_n1},
+        ClaimRow(key="computation_n1", claim=claim_n1, source=src, paper=paper, criterion=crit_n1).verdict(
+            verdict(n1["ops"], n1["c_ns"]), measured=meas_n1, reason=reason_n1, numbers={"measured": ratio_n1}
         ),
     ]
 

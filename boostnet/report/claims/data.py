@@ -11,6 +11,7 @@ from .base import (
     REPRODUCED,
     SETUP,
     Claim,
+    ClaimRow,
     Context,
     fmt_num,
     paper_cm_numbers,
@@ -80,17 +81,13 @@ def c_rows(cx: Context) -> Claim:
             how = f"the {fmt_num(dur, 3, 's')} training episode {at}"
         same = "the paper's" if rows == p["total"] else f"not the paper's {fmt_num(p['total'], 0)}"
         verdict, why = SETUP, f"{how} {'give' if k > 1 else 'gives'} {fmt_num(rows, 0)} samples, {same}"
-    return Claim(
+    return ClaimRow(
         key="dataset_rows",
         claim=claim,
         source="Fig. 6 (sum of the matrix)",
         paper=fmt_num(p["total"], 0),
-        measured=fmt_num(rows, 0),
         criterion=crit,
-        verdict=verdict,
-        reason=why,
-        numbers=nums,
-    )
+    ).verdict(verdict, measured=fmt_num(rows, 0), reason=why, numbers=nums)
 
 
 def c_balance(cx: Context) -> Claim:
@@ -114,14 +111,15 @@ def c_balance(cx: Context) -> Claim:
         f"{'ON' if on <= 50 else 'OFF'} ({fmt_num(minority)} %), as the steady-state duty "
         f"1 − Vin/Vref = {fmt_num(duty)} % predicts"
     )
-    return Claim(
+    return ClaimRow(
         key="class_balance",
         claim="Class imbalance of the data set",
         source="Fig. 6",
         paper=f"{fmt_num(p['class0_pct'])} % / {fmt_num(p['class1_pct'])} %",
-        measured=f"switch ON {fmt_num(on)} %, OFF {fmt_num(100 - on)} %",
         criterion=f"minority share within ±{fmt_num(tol)} pt",
-        verdict=REPRODUCED if ok else DIFFERS,
+    ).verdict(
+        REPRODUCED if ok else DIFFERS,
+        measured=f"switch ON {fmt_num(on)} %, OFF {fmt_num(100 - on)} %",
         reason=reason,
         numbers={"measured": on},
     )
@@ -148,14 +146,15 @@ def c_split(cx: Context) -> Claim:
             + " / ".join(fmt_num(conf[k]) for k in order)
             + " %: not the configured split"
         )
-    return Claim(
+    return ClaimRow(
         key="split",
         claim="Random split train / test / validation",
         source="Sec. III, Fig. 5",
         paper=paper,
-        measured=meas,
         criterion=f"a setting: split.* (the paper's within ±{fmt_num(tol)} pt or not)",
-        verdict=verdict,
+    ).verdict(
+        verdict,
+        measured=meas,
         reason="; ".join(x for x in (what, neighbours_text(cx)) if x),
         numbers={"measured": pct["train"]},
     )

@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 
 from ..render import md_text
-from .base import NOT_REPRODUCED, REPRODUCED, Claim, Context, fmt_num, missing_claim
+from .base import NOT_REPRODUCED, REPRODUCED, Claim, ClaimRow, Context, fmt_num
 
 
 def _literal_row(cx: Context, run: dict, first: bool) -> Claim:
@@ -33,14 +33,9 @@ def _literal_row(cx: Context, run: dict, first: bool) -> Claim:
             f"'{md_text(cx.expert.get('cost', '?'))}' cost with N = {md_text(cx.expert.get('horizon', '?'))}"
         )
     )
-    return Claim(
-        key=key,
-        claim=claim,
-        source=src,
-        paper=paper,
+    return ClaimRow(key=key, claim=claim, source=src, paper=paper, criterion=crit).verdict(
+        REPRODUCED if ok else NOT_REPRODUCED,
         measured=meas,
-        criterion=crit,
-        verdict=REPRODUCED if ok else NOT_REPRODUCED,
         reason=reason,
         numbers={"measured": float(run["vc_final_v"])},
     )
@@ -57,13 +52,8 @@ def _literal_long(cx: Context) -> Claim | None:
     crit = f"|steady-state error| <= {fmt_num(tol, 2, 'V')} on paper_normal's start-up segment"
     if not run:
         claim = "MPC with the cost of eq. (6) over the expert's long span regulates"
-        return missing_claim(
-            "literal_long",
-            claim=claim,
-            source=src,
-            paper=paper,
-            criterion=crit,
-            why="evaluate/paper_literal.json has no long-span run",
+        return ClaimRow(key="literal_long", claim=claim, source=src, paper=paper, criterion=crit).missing(
+            "evaluate/paper_literal.json has no long-span run"
         )
     span = float(run["span_ms"])
     claim = f"MPC with the cost of eq. (6) over a {fmt_num(span, 2, 'ms')} span (move blocking) regulates"
@@ -80,16 +70,8 @@ def _literal_long(cx: Context) -> Claim | None:
         f"N = {md_text(run['horizon'])}, blocking {md_text(run['blocking'])}"
         f"{', length-weighted' if run.get('weight_by_length') else ''}: the span outlasts the non-minimum-phase dip"
     )
-    return Claim(
-        key="literal_long",
-        claim=claim,
-        source=src,
-        paper=paper,
-        measured=meas,
-        criterion=crit,
-        verdict=REPRODUCED if ok else NOT_REPRODUCED,
-        reason=why,
-        numbers={"measured": sse},
+    return ClaimRow(key="literal_long", claim=claim, source=src, paper=paper, criterion=crit).verdict(
+        REPRODUCED if ok else NOT_REPRODUCED, measured=meas, reason=why, numbers={"measured": sse}
     )
 
 
@@ -99,13 +81,8 @@ def c_literal(cx: Context) -> list[Claim]:
     lit = cx.art.literal
     if not lit:
         out = [
-            missing_claim(
-                "literal",
-                claim=claim,
-                source=src,
-                paper=paper,
-                criterion=crit,
-                why="evaluate/paper_literal.json absent (evaluate.literal_check=false)",
+            ClaimRow(key="literal", claim=claim, source=src, paper=paper, criterion=crit).missing(
+                "evaluate/paper_literal.json absent (evaluate.literal_check=false)"
             )
         ]
     else:

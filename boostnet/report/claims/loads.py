@@ -15,10 +15,10 @@ from .base import (
     PAPER,
     REPRODUCED,
     Claim,
+    ClaimRow,
     Context,
     fmt_num,
     fragile_note,
-    missing_claim,
     segment_where,
 )
 
@@ -73,16 +73,8 @@ def _transient_claim(cx: Context, key, *, claim, src, paper, sc, pred, what, exp
         reason = "; ".join(x for x in (explain(g), fragile_note(cx, tol - tr, tol, "pt")) if x)
     else:
         reason = "; ".join(x for x in (why, _startup_note(cx, sc)) if x)
-    return Claim(
-        key=key,
-        claim=claim,
-        source=src,
-        paper=paper,
-        measured=meas,
-        criterion=crit,
-        verdict=REPRODUCED if ok else NOT_REPRODUCED,
-        reason=reason,
-        numbers={"measured": tr},
+    return ClaimRow(key=key, claim=claim, source=src, paper=paper, criterion=crit).verdict(
+        REPRODUCED if ok else NOT_REPRODUCED, measured=meas, reason=reason, numbers={"measured": tr}
     )
 
 
@@ -96,25 +88,15 @@ def _startup_note(cx: Context, sc: str) -> str:
 def _load_event(cx: Context, key, *, claim, source, paper, criterion, sc: str, pred, what: str):
     """(scenario view, segment) of the first load change ``pred(before, after)`` in ``sc`` as the ANN
     ran it, or the missing-evidence Claim saying why there is none."""
+    row = ClaimRow(key=key, claim=claim, source=source, paper=paper, criterion=criterion)
     if not cx.ev.has(ANN, sc) or sc not in cx.ev.scenario:
-        return missing_claim(
-            key,
-            claim=claim,
-            source=source,
-            paper=paper,
-            criterion=criterion,
-            why=f"{ANN} was not evaluated on {sc}",
-        )
+        return row.missing(f"{ANN} was not evaluated on {sc}")
     if cx.ev.foreign(sc):
-        return missing_claim(
-            key, claim=claim, source=source, paper=paper, criterion=criterion, why=cx.ev.foreign(sc)
-        )
+        return row.missing(cx.ev.foreign(sc))
     s = cx.ev.scenario[sc]
     g = segment_where(s, pred)
     if g is None:
-        return missing_claim(
-            key, claim=claim, source=source, paper=paper, criterion=criterion, why=f"{sc} has no {what}"
-        )
+        return row.missing(f"{sc} has no {what}")
     return s, g
 
 
@@ -195,15 +177,9 @@ def c_offset(cx: Context) -> Claim:
     )
     crit = f"|steady-state error| ≤ {fmt_num(tol)} % of Vref after every load change"
     segs = _load_change_segments(cx)
+    row = ClaimRow(key="offset", claim=claim, source=src, paper=paper, criterion=crit)
     if not segs:
-        return missing_claim(
-            "offset",
-            claim=claim,
-            source=src,
-            paper=paper,
-            criterion=crit,
-            why=f"{ANN} was not evaluated on a shipped paper load scenario",
-        )
+        return row.missing(f"{ANN} was not evaluated on a shipped paper load scenario")
 
     def worst(c):
         vals = [
@@ -213,14 +189,16 @@ def c_offset(cx: Context) -> Claim:
         vals = [v for v in vals if np.isfinite(v[0])]
         return max(vals) if len(vals) == len(segs) else (float("nan"), "", 0)
 
-    def row(c):
+    def errors_text(c):
         return f"{c} " + ", ".join(
             f"{lab} {'+' if (e := cx.ev.get(c, s, g, 'steady_state_error_v')) >= 0 else ''}{fmt_num(e, 2, 'V')}"
             for s, g, lab in segs
         )
 
-    meas = row(ANN) + (
-        f"; mpc {row('mpc').removeprefix('mpc ')}" if all(cx.ev.has("mpc", s) for s, _, _ in segs) else ""
+    meas = errors_text(ANN) + (
+        f"; mpc {errors_text('mpc').removeprefix('mpc ')}"
+        if all(cx.ev.has("mpc", s) for s, _, _ in segs)
+        else ""
     )
     w_ann, w_mpc = (
         worst(ANN)[0],
@@ -248,16 +226,8 @@ def c_offset(cx: Context) -> Claim:
         verdict = NOT_REPRODUCED
         alone = [lab for s, g, lab in off if not (has_mpc and off_pct("mpc", s, g) > tol)]
         reason = f"{ANN} off by more than {fmt_num(tol)} % where the MPC is not: " + ", ".join(alone)
-    return Claim(
-        key="offset",
-        claim=claim,
-        source=src,
-        paper=paper,
-        measured=meas,
-        criterion=crit,
-        verdict=verdict,
-        reason=reason,
-        numbers={"measured": 100 * w_ann, "mpc": 100 * w_mpc},
+    return row.verdict(
+        verdict, measured=meas, reason=reason, numbers={"measured": 100 * w_ann, "mpc": 100 * w_mpc}
     )
 
 
@@ -304,41 +274,32 @@ def c_reconnect(cx: Context) -> Claim:
     vin = float(cx.plant.get("vin_v", 70.0))
     eff = cx.ev.vref(sc, g) * i_out / (vin * i_l) if np.isfinite(i_l) and i_l > 0 else float("nan")
     if ok_out and not (np.isfinite(eff) and eff >= cx.tol["efficiency_min"]):
-        return Claim(
+        return ClaimRow(
             key="reconnect",
             claim=claim,
             source=src,
             paper=paper,
-            measured=meas,
             criterion=crit
             + f", inductor current carrying it (efficiency ≥ {fmt_num(100 * cx.tol['efficiency_min'], 0)} %)",
-            verdict=NOT_REPRODUCED,
+        ).verdict(
+            NOT_REPRODUCED,
+            measured=meas,
             reason=f"power balance off: output {fmt_num(i_out, 2, 'A')} at Vref from {fmt_num(i_l, 1, 'A')} in the inductor "
             f"(efficiency {fmt_num(100 * eff, 1)} %), so {ANN} does not regulate there",
             numbers={"measured": i_out},
         )
     if ok_out:
-        return Claim(
-            key="reconnect",
-            claim=claim,
-            source=src,
-            paper=paper,
+        return ClaimRow(key="reconnect", claim=claim, source=src, paper=paper, criterion=crit).verdict(
+            REPRODUCED,
             measured=meas,
-            criterion=crit,
-            verdict=REPRODUCED,
             reason=f"implied by regulation: any controller that holds Vref gives Vref/R = {fmt_num(implied, 2, 'A')} "
             f"here, so this tests only that {ANN} regulates after the reconnection",
             numbers={"measured": i_out},
         )
     note = _startup_note(cx, sc)
-    return Claim(
-        key="reconnect",
-        claim=claim,
-        source=src,
-        paper=paper,
+    return ClaimRow(key="reconnect", claim=claim, source=src, paper=paper, criterion=crit).verdict(
+        DIFFERS,
         measured=meas,
-        criterion=crit,
-        verdict=DIFFERS,
         reason=f"Vref/R = {fmt_num(implied, 2, 'A')} at the output; the load current does not match"
         + (f"; {note}" if note else ""),
         numbers={"measured": i_out},

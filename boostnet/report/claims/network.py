@@ -15,9 +15,9 @@ from .base import (
     REPRODUCED,
     SETUP,
     Claim,
+    ClaimRow,
     Context,
     fmt_num,
-    missing_claim,
     scale_note,
 )
 
@@ -49,28 +49,30 @@ def c_hidden(cx: Context) -> Claim:
         bits.append(f"{fmt_num(100 * means[h], 2)} % at {h}")
     grid = sorted(int(x) for x in sub["hidden"].unique()) if len(sub) else []
     if grid and PAPER["hidden"] not in grid and not ok:  # CONFIG_FIXED: no run of this grid selects it
-        return Claim(
+        return ClaimRow(
             key="hidden",
             claim=f"Grid search selects {PAPER['hidden']} hidden neurons",
             source="Sec. III",
             paper=str(PAPER["hidden"]),
-            measured=str(h),
             criterion="equal (a setting where the grid lacks it)",
-            verdict=SETUP,
+        ).verdict(
+            SETUP,
+            measured=str(h),
             reason=f"the searched grid ({', '.join(map(str, grid))} neurons: search.hidden{scale_note(cx, ', ', '')}) does not hold "
             f"{PAPER['hidden']}, so no run could select it; " + "; ".join(bits),
             numbers={"measured": h},
         )
     if PAPER["hidden"] in means.index:
         bits.append(f"{fmt_num(100 * means[PAPER['hidden']], 2)} % at {PAPER['hidden']}")
-    return Claim(
+    return ClaimRow(
         key="hidden",
         claim=f"Grid search selects {PAPER['hidden']} hidden neurons",
         source="Sec. III",
         paper=str(PAPER["hidden"]),
-        measured=str(h),
         criterion="equal",
-        verdict=REPRODUCED if ok else DIFFERS,
+    ).verdict(
+        REPRODUCED if ok else DIFFERS,
+        measured=str(h),
         reason="; ".join(bits) if not ok else "",
         numbers={"measured": h},
     )
@@ -87,15 +89,9 @@ def c_search_resolves(cx: Context) -> Claim:
     d = df[df["model"] == model] if "model" in df.columns else df.iloc[0:0]
     g = d.groupby("hidden")["val_accuracy"]
     means, sds = g.mean(), g.std(ddof=1)
+    row = ClaimRow(key="search_resolves", claim=claim, source=src, paper=paper, criterion=crit)
     if len(means) < 2 or d["seed"].nunique() < 2 or not np.isfinite(sds).any():
-        return missing_claim(
-            "search_resolves",
-            claim=claim,
-            source=src,
-            paper=paper,
-            criterion=crit,
-            why="fewer than two sizes or one seed per size",
-        )
+        return row.missing("fewer than two sizes or one seed per size")
     spread = float(np.nanmedian(sds.to_numpy()))
     rng = float(means.max() - means.min())
     ok = rng > k * spread
@@ -108,14 +104,9 @@ def c_search_resolves(cx: Context) -> Claim:
         f"best mean at {md_text(int(means.idxmax()))} neurons; rule '{md_text(sel.get('rule', '?'))}' selects {md_text(h)}"
         + ("" if ok else ": the curve is flat within the seed spread, so the selection is noise")
     )
-    return Claim(
-        key="search_resolves",
-        claim=claim,
-        source=src,
-        paper=paper,
+    return row.verdict(
+        REPRODUCED if ok else NOT_REPRODUCED,
         measured=meas,
-        criterion=crit,
-        verdict=REPRODUCED if ok else NOT_REPRODUCED,
         reason=reason,
         numbers={"measured": rng / spread if spread > 0 else float("inf")},
     )
@@ -128,14 +119,13 @@ def c_accuracy(cx: Context) -> Claim:
     crit = f"test accuracy in [{fmt_num(lo)}, {fmt_num(hi)}] % (Fig. 6's {fmt_num(PAPER['accuracy_fig_pct'])} % ± {fmt_num(tol)} pt)"
     paper = f"≈ {fmt_num(PAPER['accuracy_pct'], 0)} % ({fmt_num(PAPER['accuracy_fig_pct'])} % in Fig. 6)"
     if br is None:
-        return missing_claim(
-            "accuracy",
+        return ClaimRow(
+            key="accuracy",
             claim="Accuracy of the BR network",
             source="abstract, Sec. III",
             paper=paper,
             criterion=crit,
-            why="train/br was not produced",
-        )
+        ).missing("train/br was not produced")
     acc = 100.0 * float(br["test_accuracy"])
     verdict = REPRODUCED if lo <= acc <= hi else (DIFFERS if acc > hi else NOT_REPRODUCED)
     extra = []
@@ -150,14 +140,15 @@ def c_accuracy(cx: Context) -> Claim:
     if mlp is not None:
         extra.append(f"MLP baseline: {fmt_num(100 * float(mlp['test_accuracy']), 2)} %")
     extra.append("paper's figure is over all data, this is the held-out test split")
-    return Claim(
+    return ClaimRow(
         key="accuracy",
         claim=f"Accuracy of the BR network ≈ {fmt_num(PAPER['accuracy_pct'], 0)} %",
         source="abstract, Sec. III, Fig. 6",
         paper=paper,
-        measured=f"{fmt_num(acc, 2)} % (hidden {md_text(br.get('hidden', '?'))})",
         criterion=crit,
-        verdict=verdict,
+    ).verdict(
+        verdict,
+        measured=f"{fmt_num(acc, 2)} % (hidden {md_text(br.get('hidden', '?'))})",
         reason="; ".join(extra),
         numbers={"measured": acc},
     )
