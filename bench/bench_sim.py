@@ -167,10 +167,12 @@ def run(quick: bool = False, repeats: int | None = None) -> dict:
 
 
 #: The simulators this tree's is timed against (issue 33's speed regression): 26110ce, the last one
-#: before the regression was measured; ef54423, the commit before the regression was undone.
+#: before the regression was measured; ef54423, the commit before the regression was undone;
+#: 4c9f7cf, the one before the loop was made of parts (adafe6c).
 COMMITS = {
     "26110ce": "before the regression (MPC without the diode in its prediction)",
     "ef54423": "the commit before the fix",
+    "4c9f7cf": "the commit before the loop's parts",
 }
 
 
