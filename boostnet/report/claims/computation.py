@@ -124,7 +124,7 @@ def _computation_stage(cx: Context) -> Claim:
     row = ClaimRow(key="computation", claim=claim, source=src, paper=paper, criterion=crit)
     if not ex.get("measured") or net is None:
         why = ex.get("why") or "cost/decision_cost.json has no train/br network"
-        return row.verdict(NOT_MEASURED, measured="—", reason=md_text(why))
+        return row.missing(md_text(why))
     h = md_text(net["hidden"])
     ops_txt = f"ops {fmt_num(ex['ops'], 0)} vs {fmt_num(net['ops'], 0)}"
     if "mpc" not in ns or "br" not in ns:
@@ -210,7 +210,7 @@ def _computation_bench(cx: Context) -> Claim:
             else ""
         )
         emb = embedded_cost_text(cx.art.bench)
-        return row.verdict(NOT_MEASURED, measured="—", reason=why + ops + (f"; {emb}" if emb else ""))
+        return row.missing(why + ops + (f"; {emb}" if emb else ""))
     cheaper_ops = b["ops_ann"] is not None and b["ops_mpc"] is not None and b["ops_ann"] < b["ops_mpc"]
     cheaper_c = b["c_ann_us"] < b["c_mpc_us"]
     h = md_text(b["hidden"])
@@ -267,12 +267,10 @@ def _computation_long(cx: Context) -> list[Claim]:
         why = "decision_cost.json has no train/br network"
     if why is not None:
         return [
-            ClaimRow(key="computation", claim=claim, source=src, paper=paper, criterion=crit).verdict(
-                NOT_MEASURED, measured="—", reason=why
-            ),
+            ClaimRow(key="computation", claim=claim, source=src, paper=paper, criterion=crit).missing(why),
             ClaimRow(
                 key="computation_n1", claim=claim_n1, source=src, paper=paper, criterion=crit_n1
-            ).verdict(NOT_MEASURED, measured="—", reason=why),
+            ).missing(why),
         ]
     goal = float(cx.tol["computation_ratio_goal"])
     net, ex, n1 = nets["br"], dc["expert_long"], dc["expert_n1"]
