@@ -3,6 +3,8 @@ Fig. 6)."""
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 
 from boostnet.text import plural
@@ -48,14 +50,15 @@ def c_hidden(cx: Context) -> Claim:
     if h in means.index:
         bits.append(f"{fmt_num(100 * means[h], 2)} % at {h}")
     grid = sorted(int(x) for x in sub["hidden"].unique()) if len(sub) else []
+    row = ClaimRow(
+        key="hidden",
+        claim=f"Grid search selects {PAPER['hidden']} hidden neurons",
+        source="Sec. III",
+        paper=str(PAPER["hidden"]),
+        criterion="equal",
+    )
     if grid and PAPER["hidden"] not in grid and not ok:  # CONFIG_FIXED: no run of this grid selects it
-        return ClaimRow(
-            key="hidden",
-            claim=f"Grid search selects {PAPER['hidden']} hidden neurons",
-            source="Sec. III",
-            paper=str(PAPER["hidden"]),
-            criterion="equal (a setting where the grid lacks it)",
-        ).verdict(
+        return replace(row, criterion="equal (a setting where the grid lacks it)").verdict(
             SETUP,
             measured=str(h),
             reason=f"the searched grid ({', '.join(map(str, grid))} neurons: search.hidden{scale_note(cx, ', ', '')}) does not hold "
@@ -64,13 +67,7 @@ def c_hidden(cx: Context) -> Claim:
         )
     if PAPER["hidden"] in means.index:
         bits.append(f"{fmt_num(100 * means[PAPER['hidden']], 2)} % at {PAPER['hidden']}")
-    return ClaimRow(
-        key="hidden",
-        claim=f"Grid search selects {PAPER['hidden']} hidden neurons",
-        source="Sec. III",
-        paper=str(PAPER["hidden"]),
-        criterion="equal",
-    ).verdict(
+    return row.verdict(
         REPRODUCED if ok else DIFFERS,
         measured=str(h),
         reason="; ".join(bits) if not ok else "",
