@@ -156,10 +156,25 @@ def event_schedule(scenarios: list[Scenario], t_s: float, mg_rows: list[int] | N
     return changes
 
 
+#: The divergence rule's current limit, in amperes per volt of ``diverge_v``.
+DIVERGE_A_PER_V = 100
+
+
 def out_of_range(vc_v: np.ndarray, il_a: np.ndarray, diverge_v: float) -> np.ndarray:
-    """The divergence rule of every simulator: |v| past ``diverge_v``, |i| past 100 x that (in
-    amperes), or either not a number. Per row."""
-    return ~(np.abs(vc_v) <= diverge_v) | ~(np.abs(il_a) <= 100 * diverge_v)
+    """The divergence rule of every simulator: |v| past ``diverge_v``, |i| past DIVERGE_A_PER_V x
+    that (in amperes), or either not a number. Per row."""
+    return ~(np.abs(vc_v) <= diverge_v) | ~(np.abs(il_a) <= DIVERGE_A_PER_V * diverge_v)
+
+
+def any_out_of_range(vc_v: np.ndarray, il_a: np.ndarray, diverge_v: float) -> bool:
+    """``out_of_range(...).any()`` by one reduction per array: the watchdog's common case (nothing
+    out of range) in 0.7x the element-wise rule's time at B = 1 (timeit). A NaN makes the maximum
+    NaN and the comparison False."""
+    top = np.maximum.reduce
+    return not (
+        top(np.abs(vc_v), initial=0.0) <= diverge_v
+        and top(np.abs(il_a), initial=0.0) <= DIVERGE_A_PER_V * diverge_v
+    )
 
 
 def _conductance(ohm: np.ndarray) -> np.ndarray:
@@ -395,17 +410,9 @@ class Watchdog:
         self.rows_of = rows_of  # units -> rows
 
     def check(self, k: int, plant: Plant) -> None:
-        # The common case (nothing out of range) in one reduction per array: 0.7x the time of the
-        # element-wise rule at B = 1 (timeit). A NaN makes the maximum NaN and the comparison False.
-        top = np.maximum.reduce
-        if (
-            top(np.abs(plant.vc), initial=0.0) <= self.diverge_v
-            and top(np.abs(plant.il), initial=0.0) <= 100 * self.diverge_v
-        ):
+        if not any_out_of_range(plant.vc, plant.il, self.diverge_v):
             return
         bad = out_of_range(plant.vc, plant.il, self.diverge_v)
-        if not bad.any():
-            return
         if self.unit_of is not None:
             bad = self.unit_of(bad)
         new = bad & ~self.diverged

@@ -23,7 +23,7 @@ from boostnet.metrics import (
     segment_bounds,
 )
 from boostnet.scenario import parse_scenario
-from boostnet.simulation import TRACE_COLUMNS, simulate
+from boostnet.simulation import TRACE_COLUMNS, any_out_of_range, out_of_range, simulate
 
 T = 50e-6
 
@@ -305,6 +305,28 @@ def test_diverged_all_nan_and_current():
     assert m[0, "peak_il_a"] == 1.0
     m = metrics_of(np.full(n, 48.0), 48.0, diverge_v=40.0)
     assert m[0, "diverged"] == 1.0
+
+
+@pytest.mark.parametrize(
+    "vc, il, out",
+    [
+        ([48.0, 47.0], [1.0, -2.0], False),
+        ([100.0, -100.0], [1e4, -1e4], False),  # on the bounds is inside (<=)
+        ([48.0, 100.000001], [1.0, 1.0], True),
+        ([-101.0, 48.0], [1.0, 1.0], True),
+        ([48.0, 48.0], [1.0, -10000.01], True),  # the current limit: 100 A per volt of diverge_v
+        ([np.nan, 48.0], [1.0, 1.0], True),
+        ([48.0, 48.0], [1.0, np.nan], True),
+        ([48.0, np.inf], [1.0, 1.0], True),
+        ([], [], False),
+    ],
+)
+def test_the_watchdogs_one_reduction_is_the_element_wise_divergence_rule(vc, il, out):
+    """any_out_of_range (the watchdog's common case) against hand-worked cases at diverge_v = 100 V,
+    and against out_of_range row by row."""
+    vc, il = np.array(vc, dtype=float), np.array(il, dtype=float)
+    assert any_out_of_range(vc, il, 100.0) is out
+    assert bool(out_of_range(vc, il, 100.0).any()) is out
 
 
 # ---------------------------------------------------------------------------

@@ -30,6 +30,7 @@ import numpy as np
 
 from ..errors import ConfigError, check_number
 from ..plant import ModeMaps, PlantParams, check_resolvable, step_switch
+from ..simulation import out_of_range
 from .config import load_plant, resolve_scenario
 from .rewards import make_reward
 
@@ -210,7 +211,7 @@ class BoostConverterEnv(gym.Env):
         self._apply(self._k)
         self._measure()
         vc, il = float(self._vc[0]), float(self._il[0])
-        diverged = not (abs(vc) <= self.diverge_v and abs(il) <= 100 * self.diverge_v)
+        diverged = bool(out_of_range(vc, il, self.diverge_v))
         unsafe = any(not lo <= {"vc_v": vc, "il_a": il}[k] <= hi for k, (lo, hi) in self.safe_set.items())
         reward = -math.inf if diverged else self.reward_fn(self._inputs["vref_v"], vc, il, u, self._u_prev)
         reward = float(reward)
